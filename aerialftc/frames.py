@@ -113,3 +113,26 @@ def thesis_from_drake(p_WB, rpy_rh, v_WB, rpy_dot_rh, a_WB, rpy_ddot_rh, w_B_rh)
 def wrap_angle(a):
     """Angle(s) wrapped to (−π, π]."""
     return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+
+
+def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
+    """Θ̈ (thesis angles) from right-handed body rates ω and their derivative ω̇ (batched).
+
+    The time derivative of 2.17, computed in right-handed ZYX angles and converted once.
+    """
+    e = rh_euler(euler_thesis)
+    w = np.asarray(body_rates_rh, dtype=float)
+    wd = np.asarray(body_accel_rh, dtype=float)
+    cphi, sphi = np.cos(e[..., 0]), np.sin(e[..., 0])
+    cth, tth = np.cos(e[..., 1]), np.tan(e[..., 1])
+    p, q, r = w[..., 0], w[..., 1], w[..., 2]
+    pd, qd, rd = wd[..., 0], wd[..., 1], wd[..., 2]
+    a = q * sphi + r * cphi
+    phid = p + a * tth
+    thd = q * cphi - r * sphi
+    ad = qd * sphi + rd * cphi + thd * phid
+    out = np.empty_like(w)
+    out[..., 0] = pd + ad * tth + a * thd / (cth * cth)
+    out[..., 1] = qd * cphi - rd * sphi - a * phid
+    out[..., 2] = ad / cth + a * thd * np.sin(e[..., 1]) / (cth * cth)
+    return out * PITCH_SIGN

@@ -1,0 +1,314 @@
+"""The aerial-manipulator plant: a Drake MultibodyPlant with a floating quadrotor and a revolute arm.
+
+The quadrotor is a free rigid body (mass m_Q, inertia I_Q of 2.26, centre of mass at the body
+origin). The arm's links are solid cylinders (2.66-2.67) on revolute joints laid out by DH Table
+2.1 from the base frame ^B p_0, ^B R_0 (2.68-2.73). MultibodyPlant gives the exact floating-base
+coupling that the thesis approximates with Newton-Euler plus recursive Newton-Euler.
+
+Blocks added by :func:`add_plant`:
+
+* ``plant`` (MultibodyPlant) and ``scene_graph`` (for Meshcat; visual geometry only, no contact).
+* ``rotor_forces`` (:class:`RotorForces`): input ``rotor_speed`` (4, effective RPM) and the plant
+  state; output ``generalized_force`` — the rotor wrench (2.32-2.46) applied to the floating
+  joint — and ``control_actual``, U1..U4 realised by those speeds (2.48).
+* ``state_output`` (:class:`StateOutput`): the plant state and accelerations in thesis
+  coordinates, port ``state`` (21, see :mod:`aerialftc.frames`) and ``arm_state`` (q, q̇).
+* ``servo`` (:class:`JointServo`) when the arm has joints: PD torques on ``joint_reference``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, SceneGraph
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    RevoluteJoint,
+    RotationalInertia,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from aerialftc.frames import STATE_SIZE, thesis_from_drake
+from aerialftc.systems.rotors import mix, rotor_wrench
+from aerialftc.vehicles import Vehicle
+
+
+@dataclass(frozen=True)
+class PlantLayout:
+    """Where the floating base and the arm joints sit in the MultibodyPlant's state vector."""
+
+    nq: int
+    nv: int
+    n_arm: int
+    arm_q: tuple[int, ...]  # position indices of the arm joints
+    arm_v: tuple[int, ...]  # velocity indices (into v, not into x)
+
+    @property
+    def nx(self) -> int:
+        return self.nq + self.nv
+
+
+def build_multibody(plant: MultibodyPlant, vehicle: Vehicle, scene_graph=None) -> PlantLayout:
+    """Add the quadrotor and its arm to ``plant`` and finalize it. Returns the state layout."""
+    # The Crazyflie tables (2.2, 2.3) give I_zz > I_xx + I_yy, which no rigid body can have (the
+    # triangle inequality of principal moments). Drake would refuse it; the thesis's numbers are
+    # the identified ones, so they are used as given with the validity check skipped. The
+    # equations of motion only need a positive-definite inertia, which these are.
+    G = UnitInertia(vehicle.I_xx / vehicle.m_Q, vehicle.I_yy / vehicle.m_Q, vehicle.I_zz / vehicle.m_Q)
+    body = plant.AddRigidBody(
+        "quadrotor", SpatialInertia(vehicle.m_Q, np.zeros(3), G, skip_validity_check=True)
+    )
+    arm = vehicle.arm
+    links = []
+    if arm is not None:
+        parent, X_PF = body, RigidTransform(
+            RotationMatrix(np.asarray(arm.R_B0, float)), np.asarray(arm.base_offset, float)
+        )
+        for i, L in enumerate(arm.link_lengths):
+            I = arm.link_inertia(i)
+            link = plant.AddRigidBody(
+                f"link{i + 1}",
+                SpatialInertia.MakeFromCentralInertia(
+                    arm.link_masses[i], np.array([L / 2.0, 0.0, 0.0]),
+                    RotationalInertia(I[0, 0], I[1, 1], I[2, 2]),
+                ),
+            )
+            frame_P = plant.AddFrame(
+                FixedOffsetFrame(f"joint{i + 1}_parent", parent.body_frame(), X_PF)
+            )
+            joint = plant.AddJoint(
+                RevoluteJoint(f"joint{i + 1}", frame_P, link.body_frame(), [0.0, 0.0, 1.0])
+            )
+            plant.AddJointActuator(f"joint{i + 1}", joint)
+            links.append(link)
+            parent, X_PF = link, RigidTransform(np.array([L, 0.0, 0.0]))
+    if scene_graph is not None:
+        _register_visuals(plant, vehicle, body, links)
+    plant.Finalize()
+    if body.floating_positions_start() != 0 or body.floating_velocities_start_in_v() != 0:
+        raise RuntimeError("the quadrotor's floating joint must come first in the plant state")
+    arm_q, arm_v = [], []
+    for i in range(len(links)):
+        joint = plant.GetJointByName(f"joint{i + 1}")
+        arm_q.append(joint.position_start())
+        arm_v.append(joint.velocity_start())
+    return PlantLayout(
+        nq=plant.num_positions(), nv=plant.num_velocities(), n_arm=len(links),
+        arm_q=tuple(arm_q), arm_v=tuple(arm_v),
+    )
+
+
+def _register_visuals(plant, vehicle, body, links):
+    """Visual geometry built in code: a body box, four rotor discs, cylinders for the links."""
+    grey, dark, orange = (np.array([0.35, 0.35, 0.4, 1.0]), np.array([0.1, 0.1, 0.1, 0.6]),
+                          np.array([0.9, 0.5, 0.1, 1.0]))
+    span = 2.0 * max(vehicle.l_f, vehicle.l_s)
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(), Box(0.5 * span, 0.5 * span, 0.2 * span), "body", grey
+    )
+    radius = 0.8 * min(vehicle.l_f, vehicle.l_s)
+    for i, p in enumerate(vehicle.rotor_positions):
+        plant.RegisterVisualGeometry(
+            body, RigidTransform(p + [0, 0, 0.06 * span]), Cylinder(radius, 0.01 * span),
+            f"rotor{i + 1}", dark,
+        )
+        # arms of the cross from the body to each rotor
+        R = RotationMatrix.MakeZRotation(np.arctan2(p[1], p[0])) @ RotationMatrix.MakeYRotation(
+            np.pi / 2
+        )
+        plant.RegisterVisualGeometry(
+            body, RigidTransform(R, p / 2), Cylinder(0.04 * span, np.linalg.norm(p)),
+            f"boom{i + 1}", grey,
+        )
+    if vehicle.arm is not None:
+        for i, link in enumerate(links):
+            L, r = vehicle.arm.link_lengths[i], vehicle.arm.link_radii[i]
+            plant.RegisterVisualGeometry(
+                link, RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [L / 2, 0, 0]),
+                Cylinder(r, L), f"link{i + 1}", orange,
+            )
+
+
+def _quaternion_rotation(q):
+    """Rotation matrix of the unit quaternion (w, x, y, z) — plain numpy on 4 numbers."""
+    w, x, y, z = q / np.sqrt(q @ q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class RotorForces(LeafSystem):
+    """Rotor wrench on the floating base (2.32-2.46) as a generalized force.
+
+    Input ports: ``rotor_speed`` (4, effective RPM), ``plant_state`` (MultibodyPlant state).
+    Output ports: ``generalized_force`` (nv: [τ_W, f_W] on the floating joint, zeros on the arm),
+    ``control_actual`` (4, U1..U4 that these speeds realise, eq 2.48).
+    """
+
+    def __init__(self, vehicle: Vehicle, layout: PlantLayout):
+        super().__init__()
+        self._vehicle = vehicle
+        self._nv = layout.nv
+        self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
+        self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
+        self._nq = layout.nq
+        self.DeclareVectorOutputPort("generalized_force", layout.nv, self._calc_force)
+        self.DeclareVectorOutputPort("control_actual", 4, self._calc_control)
+
+    def _calc_force(self, context, output):
+        x = self._x.Eval(context)
+        R = _quaternion_rotation(x[:4])
+        w_B = R.T @ x[self._nq : self._nq + 3]
+        f_B, t_B = rotor_wrench(self._speed.Eval(context), w_B, self._vehicle)
+        tau = np.zeros(self._nv)
+        tau[:3] = R @ t_B
+        tau[3:6] = R @ f_B
+        output.SetFromVector(tau)
+
+    def _calc_control(self, context, output):
+        output.SetFromVector(mix(self._speed.Eval(context), self._vehicle))
+
+
+class StateOutput(LeafSystem):
+    """MultibodyPlant state → thesis coordinates (the only place angles change convention).
+
+    Input ports: ``plant_state``, ``generalized_acceleration``.
+    Output ports: ``state`` (21: pose, rates, accelerations, body rates; aerialftc.frames),
+    ``arm_state`` (2·n_arm: joint angles then joint rates).
+    """
+
+    def __init__(self, layout: PlantLayout):
+        super().__init__()
+        self._layout = layout
+        self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
+        self._vdot = self.DeclareVectorInputPort("generalized_acceleration", layout.nv)
+        self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc_state)
+        self.DeclareVectorOutputPort(
+            "arm_state", 2 * layout.n_arm, self._calc_arm,
+            prerequisites_of_calc={self.input_port_ticket(self._x.get_index())},
+        )
+        self._arm_q = np.asarray(layout.arm_q, dtype=int)
+        self._arm_v = np.asarray(layout.arm_v, dtype=int) + layout.nq
+
+    def _calc_state(self, context, output):
+        x = self._x.Eval(context)
+        vdot = self._vdot.Eval(context)
+        nq = self._layout.nq
+        q = x[:4]
+        rpy = RollPitchYaw(_quaternion_rotation(q))
+        R = rpy.ToRotationMatrix().matrix()
+        w_W, v_W = x[nq : nq + 3], x[nq + 3 : nq + 6]
+        rpy_dot = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)
+        rpy_ddot = rpy.CalcRpyDDtFromRpyDtAndAngularAccelInParent(rpy_dot, vdot[:3])
+        output.SetFromVector(
+            thesis_from_drake(
+                x[4:7], rpy.vector(), v_W, rpy_dot, vdot[3:6], rpy_ddot, R.T @ w_W
+            )
+        )
+
+    def _calc_arm(self, context, output):
+        x = self._x.Eval(context)
+        output.SetFromVector(np.concatenate([x[self._arm_q], x[self._arm_v]]))
+
+
+class JointServo(LeafSystem):
+    """PD joint servo: τ = kp (q_ref − q) + kd (q̇_ref − q̇), per joint.
+
+    Input ports: ``joint_reference`` (2n: q_ref then q̇_ref), ``arm_state`` (2n).
+    Output port: ``joint_torque`` (n, N·m).
+    """
+
+    def __init__(self, kp, kd):
+        super().__init__()
+        self._kp = np.asarray(kp, dtype=float)
+        self._kd = np.asarray(kd, dtype=float)
+        n = self._kp.size
+        self._n = n
+        self._ref = self.DeclareVectorInputPort("joint_reference", 2 * n)
+        self._arm = self.DeclareVectorInputPort("arm_state", 2 * n)
+        self.DeclareVectorOutputPort("joint_torque", n, self._calc)
+
+    def _calc(self, context, output):
+        r = self._ref.Eval(context)
+        a = self._arm.Eval(context)
+        n = self._n
+        output.SetFromVector(self._kp * (r[:n] - a[:n]) + self._kd * (r[n:] - a[n:]))
+
+
+@dataclass
+class PlantHandles:
+    """What a diagram builder needs from :func:`add_plant`."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    layout: PlantLayout
+    rotor_forces: RotorForces
+    state_output: StateOutput
+    servo: JointServo | None
+
+
+def add_plant(
+    builder: DiagramBuilder, vehicle: Vehicle, *, time_step: float = 1e-3, name: str = "plant"
+) -> PlantHandles:
+    """Add the aerial-manipulator MultibodyPlant and its rotor, state and servo blocks.
+
+    Parameters
+    ----------
+    builder : DiagramBuilder
+    vehicle : Vehicle
+    time_step : float
+        0 for a continuous plant (integrated by the simulator's integrator), otherwise the
+        discrete MultibodyPlant period in seconds (default 1 kHz).
+
+    Returns
+    -------
+    PlantHandles
+        The exported ports are ``rotor_forces.rotor_speed`` (input), ``servo.joint_reference``
+        (input, arm only), ``state_output.state`` / ``arm_state`` and
+        ``rotor_forces.control_actual`` (outputs).
+    """
+    if not time_step >= 0:
+        raise ValueError(f"plant time_step must be >= 0, got {time_step!r}")
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), builder)
+    plant.set_name(name)
+    layout = build_multibody(plant, vehicle, scene_graph)
+    forces = builder.AddNamedSystem("rotor_forces", RotorForces(vehicle, layout))
+    state_out = builder.AddNamedSystem("state_output", StateOutput(layout))
+    builder.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
+    builder.Connect(
+        forces.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port()
+    )
+    builder.Connect(plant.get_state_output_port(), state_out.GetInputPort("plant_state"))
+    builder.Connect(
+        plant.get_generalized_acceleration_output_port(),
+        state_out.GetInputPort("generalized_acceleration"),
+    )
+    servo = None
+    if layout.n_arm:
+        servo = builder.AddNamedSystem(
+            "servo", JointServo(vehicle.arm.servo_kp, vehicle.arm.servo_kd)
+        )
+        builder.Connect(state_out.GetOutputPort("arm_state"), servo.GetInputPort("arm_state"))
+        builder.Connect(servo.GetOutputPort("joint_torque"), plant.get_actuation_input_port())
+    return PlantHandles(plant, scene_graph, layout, forces, state_out, servo)
+
+
+def set_plant_state(plant, plant_context, vehicle: Vehicle, position, yaw=0.0, arm_q=None):
+    """Place the vehicle at rest at ``position`` (m) with ``yaw`` (rad) and the arm at ``arm_q``."""
+    body = plant.GetBodyByName("quadrotor")
+    plant.SetFreeBodyPose(
+        plant_context, body, RigidTransform(RollPitchYaw(0.0, 0.0, yaw), np.asarray(position))
+    )
+    if vehicle.arm is not None:
+        q = vehicle.arm.stowed if arm_q is None else arm_q
+        for i, qi in enumerate(q):
+            plant.GetJointByName(f"joint{i + 1}").set_angle(plant_context, float(qi))

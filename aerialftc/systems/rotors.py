@@ -1,0 +1,260 @@
+"""Rotor models: the mixer (2.47) and its inverse with fault compensation (3.1), the rotor lag
+(2.88), loss-of-effectiveness faults (2.48), and the rotor wrench on the body (2.32-2.46).
+
+Pure functions first (batched over a leading axis), then the LeafSystems that wrap them:
+
+* :class:`Mixer` — ``control`` (U1..U4) → ``rotor_speed_command`` (RPM, clipped to the rotor
+  limits) and ``saturated`` (1.0 where a rotor hit a limit). With the optional
+  ``effectiveness_estimate`` input connected it is the active-FTC fault compensator: each speed
+  from the inverse mixer is divided by the estimated effectiveness f̂_i before clipping, which is
+  what eq 3.1 means (its printed rows 2-3 carry other signs than 2.47; the mixer is 2.47).
+* :class:`RotorLag` — discrete first-order lag, exact for a command held over each step (2.88),
+  separate rise and fall time constants.
+* :class:`FaultInjector` — per-rotor effectiveness schedule (steps and ramps); outputs the
+  ``effectiveness`` f_e(t) and the ``rotor_speed`` f_e·ω seen by the airframe (2.48).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from aerialftc.vehicles import RPM_TO_RAD_S, ROTOR_SPIN, Vehicle
+
+
+# --------------------------------------------------------------------------------------------
+# Functional core
+# --------------------------------------------------------------------------------------------
+def mixer_matrix(vehicle: Vehicle) -> np.ndarray:
+    """The 4×4 matrix of eq 2.47 mapping squared rotor speeds (RPM²) to U1..U4."""
+    k, lf, ls, cq = vehicle.k, vehicle.l_f, vehicle.l_s, vehicle.c_Q
+    return np.array(
+        [
+            [k, k, k, k],
+            [-k * lf, -k * lf, k * lf, k * lf],
+            [k * ls, -k * ls, -k * ls, k * ls],
+            [-cq, cq, -cq, cq],
+        ]
+    )
+
+
+def mix(omega, vehicle: Vehicle) -> np.ndarray:
+    """U1..U4 from rotor speeds ω (RPM), eq 2.47. Shape (..., 4) → (..., 4)."""
+    w = np.asarray(omega, dtype=float)
+    return (w * w) @ mixer_matrix(vehicle).T
+
+
+def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
+    """Rotor-speed commands (RPM) realising U1..U4, with the fault compensation of eq 3.1.
+
+    Parameters
+    ----------
+    U : array_like, shape (..., 4)
+        Desired thrust (N) and moments (N·m), thesis signs.
+    vehicle : Vehicle
+    effectiveness : array_like, shape (..., 4), optional
+        Estimated remaining effectiveness f̂_i in (0, 1]; each speed is divided by it.
+
+    Returns
+    -------
+    omega_cmd : ndarray, shape (..., 4)
+        Commands clipped to [omega_min, omega_max].
+    saturated : ndarray of bool, shape (..., 4)
+        True where the unclipped command lay outside the limits (including a negative ω²).
+    """
+    M_inv = np.linalg.inv(mixer_matrix(vehicle))
+    w2 = np.asarray(U, dtype=float) @ M_inv.T
+    w = np.sqrt(np.maximum(w2, 0.0))
+    if effectiveness is not None:
+        w = w / np.clip(np.asarray(effectiveness, dtype=float), 1e-3, 1.0)
+    lo, hi = vehicle.omega_min, vehicle.omega_max
+    saturated = (w2 < lo * lo) | (w > hi) | (w < lo)
+    return np.clip(w, lo, hi), saturated
+
+
+def rotor_lag_step(omega, omega_cmd, dt, T_up, T_down):
+    """One step of the rotor lag 2.88: ω + (ω_des − ω)(1 − exp(−Δt/T_c)).
+
+    T_c is ``T_up`` where the command is above the current speed, ``T_down`` otherwise. The step
+    is the exact solution of Tω̇ = ω_des − ω over Δt for a command held constant.
+    """
+    omega = np.asarray(omega, dtype=float)
+    omega_cmd = np.asarray(omega_cmd, dtype=float)
+    T = np.where(omega_cmd >= omega, T_up, T_down)
+    return omega + (omega_cmd - omega) * (1.0 - np.exp(-dt / T))
+
+
+def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
+    """Body-frame force and torque of the four rotors (2.32-2.46).
+
+    Parameters
+    ----------
+    omega : (..., 4) effective rotor speeds f_e·ω (RPM), the speeds the airframe sees (2.48).
+    body_rate_rh : (..., 3) right-handed body angular velocity (rad/s).
+
+    Returns
+    -------
+    force_B, torque_B : (..., 3) each, right-handed body frame. The thrust is k·Σω² along +z
+    (2.33); the torque is Σ r_i × F_i (2.39-2.40; τ_y = −U3, see aerialftc.frames), the yaw
+    reaction −Σ s_i c_Q ω_i² (2.41-2.43) and the gyroscopic moment I_r(q ω̄, −p ω̄, 0) with
+    ω̄ = −ω1 + ω2 − ω3 + ω4 converted to rad/s (2.44-2.46).
+    """
+    w = np.asarray(omega, dtype=float)
+    wb = np.asarray(body_rate_rh, dtype=float)
+    U = mix(w, vehicle)
+    force = np.zeros(U.shape[:-1] + (3,))
+    force[..., 2] = U[..., 0]
+    wbar = (w @ -ROTOR_SPIN) * RPM_TO_RAD_S  # 2.45 in rad/s
+    torque = np.stack(
+        [
+            U[..., 1] + vehicle.I_r * wb[..., 1] * wbar,
+            -U[..., 2] - vehicle.I_r * wb[..., 0] * wbar,
+            U[..., 3],
+        ],
+        axis=-1,
+    )
+    return force, torque
+
+
+# --------------------------------------------------------------------------------------------
+# Fault schedule
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RotorFault:
+    """Loss of effectiveness of one rotor: f_e drops by ``loss`` from time ``t``.
+
+    ``ramp`` = 0 is an abrupt step; ``ramp`` > 0 reaches the full loss linearly over that many
+    seconds. Rotors are numbered 1..4 as in the thesis.
+    """
+
+    rotor: int
+    loss: float
+    t: float
+    ramp: float = 0.0
+
+    def __post_init__(self):
+        if self.rotor not in (1, 2, 3, 4):
+            raise ValueError(f"fault rotor must be 1, 2, 3 or 4, got {self.rotor!r}")
+        if not (0.0 <= self.loss < 1.0):
+            raise ValueError(f"fault loss must be in [0, 1), got {self.loss!r}")
+        if not (math.isfinite(self.t) and self.t >= 0.0):
+            raise ValueError(f"fault time must be a finite t >= 0, got {self.t!r}")
+        if not (math.isfinite(self.ramp) and self.ramp >= 0.0):
+            raise ValueError(f"fault ramp must be a finite duration >= 0, got {self.ramp!r}")
+
+    @classmethod
+    def parse(cls, text: str) -> RotorFault:
+        """Parse the command-line form ``ROTOR:LOSS@T`` (e.g. ``3:0.1@12``)."""
+        try:
+            rotor, rest = text.split(":")
+            loss, t = rest.split("@")
+            return cls(rotor=int(rotor), loss=float(loss), t=float(t))
+        except ValueError as err:
+            if "fault" in str(err):
+                raise
+            raise ValueError(f"fault {text!r} is not of the form ROTOR:LOSS@T") from None
+
+    def as_dict(self) -> dict:
+        return {"rotor": self.rotor, "loss": self.loss, "t": self.t, "ramp": self.ramp}
+
+
+def effectiveness_at(t, faults) -> np.ndarray:
+    """f_e(t) for each rotor (shape (..., 4) for an array of times): faults multiply."""
+    t = np.asarray(t, dtype=float)
+    f = np.ones(t.shape + (4,))
+    for fault in faults:
+        if fault.ramp > 0.0:
+            frac = np.clip((t - fault.t) / fault.ramp, 0.0, 1.0)
+        else:
+            frac = (t >= fault.t).astype(float)
+        f[..., fault.rotor - 1] *= 1.0 - fault.loss * frac
+    return f
+
+
+# --------------------------------------------------------------------------------------------
+# LeafSystems
+# --------------------------------------------------------------------------------------------
+class Mixer(LeafSystem):
+    """U1..U4 → clipped rotor-speed commands; the fault compensator when f̂ is connected.
+
+    Input ports: ``control`` (4), ``effectiveness_estimate`` (4, optional).
+    Output ports: ``rotor_speed_command`` (4, RPM), ``saturated`` (4, 1.0 where clipped).
+    """
+
+    def __init__(self, vehicle: Vehicle):
+        super().__init__()
+        self._vehicle = vehicle
+        self._control = self.DeclareVectorInputPort("control", 4)
+        self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
+        self.DeclareVectorOutputPort("rotor_speed_command", 4, self._calc_command)
+        self.DeclareVectorOutputPort("saturated", 4, self._calc_saturated)
+
+    def _mix(self, context):
+        f_hat = self._estimate.Eval(context) if self._estimate.HasValue(context) else None
+        return inverse_mix(self._control.Eval(context), self._vehicle, f_hat)
+
+    def _calc_command(self, context, output):
+        output.SetFromVector(self._mix(context)[0])
+
+    def _calc_saturated(self, context, output):
+        output.SetFromVector(self._mix(context)[1].astype(float))
+
+
+class RotorLag(LeafSystem):
+    """Discrete rotor lag (2.88) at ``period``; state and output ``rotor_speed`` (RPM).
+
+    Input port ``rotor_speed_command`` (4). The initial speed is ``initial`` (e.g. hover).
+    """
+
+    def __init__(self, vehicle: Vehicle, *, period: float = 1e-3, initial=None):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"RotorLag period must be positive, got {period!r}")
+        self._vehicle = vehicle
+        self._period = period
+        self._decay_up = 1.0 - math.exp(-period / vehicle.T_c_up)
+        self._decay_down = 1.0 - math.exp(-period / vehicle.T_c_down)
+        self._command = self.DeclareVectorInputPort("rotor_speed_command", 4)
+        x0 = np.full(4, vehicle.hover_omega) if initial is None else np.asarray(initial, float)
+        self._state = self.DeclareDiscreteState(BasicVector(x0))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("rotor_speed", self._state)
+
+    def _update(self, context, discrete_state):
+        w = context.get_discrete_state(self._state).get_value()
+        cmd = self._command.Eval(context)
+        # 2.88 with the two time constants; the exponentials are precomputed for the period.
+        gain = np.where(cmd >= w, self._decay_up, self._decay_down)
+        discrete_state.get_mutable_vector(self._state).set_value(w + (cmd - w) * gain)
+
+
+class FaultInjector(LeafSystem):
+    """Loss-of-effectiveness faults (2.48).
+
+    Input port ``rotor_speed`` (4, RPM, after the lag). Output ports ``rotor_speed`` (4, the
+    effective f_e·ω) and ``effectiveness`` (4, f_e(t)).
+    """
+
+    def __init__(self, faults=()):
+        super().__init__()
+        self._faults = tuple(faults)
+        self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
+        self.DeclareVectorOutputPort("rotor_speed", 4, self._calc_speed)
+        self.DeclareVectorOutputPort(
+            "effectiveness", 4, self._calc_effectiveness,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    @property
+    def faults(self):
+        return self._faults
+
+    def _calc_speed(self, context, output):
+        f = effectiveness_at(context.get_time(), self._faults)
+        output.SetFromVector(f * self._speed.Eval(context))
+
+    def _calc_effectiveness(self, context, output):
+        output.SetFromVector(effectiveness_at(context.get_time(), self._faults))
