@@ -1,0 +1,350 @@
+"""Chapter 4 performance indices against closed forms and against scipy's own STFT."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import get_window, stft
+
+from aerialftc.tuning import indices as ix
+from aerialftc.tuning.indices import StftSettings
+
+FS = 500.0  # Hz, the thesis's control-loop rate
+N = 1000  # 2 s at 500 Hz; FFT bins every 0.5 Hz
+
+
+def _time(n=N, fs=FS):
+    return np.arange(n) / fs
+
+
+# -- eq 4.2–4.5: a tone on an FFT bin -----------------------------------------------------------
+@pytest.mark.parametrize("amplitude", [0.3, 2.0])
+@pytest.mark.parametrize("f0", [25.0, 60.0, 173.5])  # bins 50, 120, 347; 25 Hz = 10 % of 250 Hz
+def test_tone_in_band_reads_its_amplitude(amplitude, f0):
+    t = _time()
+    u = amplitude * np.sin(2 * np.pi * f0 * t)
+    f, a = ix.amplitude_spectrum(t, u)
+    k0 = int(round(f0 * N / FS))
+    assert f[k0] == pytest.approx(f0, abs=1e-12)
+    assert a[k0] == pytest.approx(amplitude, rel=1e-12)  # eq 4.4: 2|Y|/n
+    assert np.max(np.delete(a, k0)) < 1e-12 * amplitude
+    out = ix.fft_indices(t, u)  # default band (0.1, 1.0) of [0, 250 Hz]
+    assert out["IAFA"] == pytest.approx(amplitude, rel=1e-9)
+    assert out["IFAFA"] == pytest.approx(f0 * amplitude, rel=1e-9)
+    assert out["ISFA"] == pytest.approx(amplitude**2, rel=1e-9)
+    assert out["IFSFA"] == pytest.approx(f0 * amplitude**2, rel=1e-9)
+    assert ix.iafa(t, u) == pytest.approx(amplitude, rel=1e-9)
+    assert ix.ifafa(t, u) == pytest.approx(f0 * amplitude, rel=1e-9)
+
+
+@pytest.mark.parametrize("f0", [2.0, 24.5])  # below 10 % of Nyquist (25 Hz)
+def test_tone_out_of_band_gives_zero(f0):
+    t = _time()
+    u = 1.5 * np.sin(2 * np.pi * f0 * t) + 0.7  # the offset (DC) is out of band as well
+    out = ix.fft_indices(t, u)
+    for name in ("IFAFA", "IAFA", "ISFA", "IFSFA"):
+        assert abs(out[name]) < 1e-10, name
+    # the full band picks up the tone and the offset: IAFA = 1.5 + 0.7
+    assert ix.iafa(t, u, band=(0.0, 1.0)) == pytest.approx(2.2, rel=1e-9)
+    assert ix.ifafa(t, u, band=(0.0, 1.0)) == pytest.approx(f0 * 1.5, rel=1e-9)
+
+
+def test_dc_and_nyquist_amplitudes_not_doubled():
+    t = _time()
+    u = 0.4 + 0.25 * np.cos(np.pi * FS * t)  # constant plus a tone at Nyquist, n even
+    f, a = ix.amplitude_spectrum(t, u)
+    assert f[-1] == pytest.approx(FS / 2)
+    assert a[0] == pytest.approx(0.4, rel=1e-12)
+    assert a[-1] == pytest.approx(0.25, rel=1e-12)
+
+
+def test_amplitude_does_not_grow_with_record_length():
+    short, long_ = _time(1000), _time(4000)
+    a_short = ix.iafa(short, np.sin(2 * np.pi * 100 * short))
+    a_long = ix.iafa(long_, np.sin(2 * np.pi * 100 * long_))
+    assert a_short == pytest.approx(1.0, rel=1e-9)
+    assert a_long == pytest.approx(1.0, rel=1e-9)
+
+
+# -- eq 4.1 and Section 4.2.2: closed forms -----------------------------------------------------
+T = 2.0
+T_FINE = np.linspace(0.0, T, 2001)  # dt = 1 ms
+
+
+@pytest.mark.parametrize("c", [0.5, -1.25])
+def test_constant_signal_closed_forms(c):
+    e = np.full_like(T_FINE, c)
+    assert ix.iae(T_FINE, e) == pytest.approx(abs(c) * T, rel=1e-12)
+    assert ix.itae(T_FINE, e) == pytest.approx(abs(c) * T**2 / 2, rel=1e-12)
+    assert ix.ise(T_FINE, e) == pytest.approx(c**2 * T, rel=1e-12)
+    assert ix.itse(T_FINE, e) == pytest.approx(c**2 * T**2 / 2, rel=1e-12)
+    # the control-input indices are the same integrals on u
+    assert ix.iaci(T_FINE, e) == pytest.approx(abs(c) * T, rel=1e-12)
+    assert ix.itaci(T_FINE, e) == pytest.approx(abs(c) * T**2 / 2, rel=1e-12)
+    assert ix.isci(T_FINE, e) == pytest.approx(c**2 * T, rel=1e-12)
+    assert ix.itsci(T_FINE, e) == pytest.approx(c**2 * T**2 / 2, rel=1e-12)
+
+
+@pytest.mark.parametrize("k", [3.0, -0.5])
+def test_linear_signal_closed_forms(k):
+    e = k * T_FINE
+    # IAE integrand is linear: trapezoid exact; the others are polynomial, trapezoid error
+    # ~ dt²/T² ≈ 2.5e-7 relative.
+    assert ix.iae(T_FINE, e) == pytest.approx(abs(k) * T**2 / 2, rel=1e-12)
+    assert ix.itae(T_FINE, e) == pytest.approx(abs(k) * T**3 / 3, rel=1e-6)
+    assert ix.ise(T_FINE, e) == pytest.approx(k**2 * T**3 / 3, rel=1e-6)
+    assert ix.itse(T_FINE, e) == pytest.approx(k**2 * T**4 / 4, rel=1e-6)
+    assert ix.itsci(T_FINE, e) == pytest.approx(k**2 * T**4 / 4, rel=1e-6)
+
+
+# -- spans ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("fn", [ix.iae, ix.itae, ix.ise, ix.itse, ix.iaci, ix.itsci])
+@pytest.mark.parametrize("split", [T / 2, T / 2 + 1e-3 / 3])  # on a sample, and between samples
+def test_span_indices_add_up(fn, split):
+    e = np.random.default_rng(3).standard_normal(T_FINE.size)
+    whole = fn(T_FINE, e)
+    parts = fn(T_FINE, e, span=(0.0, split)) + fn(T_FINE, e, span=(split, T))
+    assert parts == pytest.approx(whole, rel=1e-12)
+    assert fn(T_FINE, e, span=(0.0, T)) == pytest.approx(whole, rel=1e-12)
+
+
+def test_fault_free_and_faulty_parts():
+    t_fault = 1.2
+    e = np.where(T_FINE >= t_fault, 0.5, 0.0)  # error only after the fault
+    assert ix.iae(T_FINE, e, span=(0.0, t_fault - 1e-3)) == 0.0  # IAE_n
+    assert ix.iae(T_FINE, e, span=(t_fault, T)) == pytest.approx(0.5 * (T - t_fault), rel=1e-12)
+    # ITAE over the faulty part uses absolute time: 0.5·(T² − t_f²)/2
+    expected = 0.5 * (T**2 - t_fault**2) / 2
+    assert ix.itae(T_FINE, e, span=(t_fault, T)) == pytest.approx(expected, rel=1e-12)
+
+
+def test_span_selects_samples_for_spectral_indices():
+    t = _time(2000)
+    u = np.where(t < 2.0, np.sin(2 * np.pi * 50 * t), 3.0 * np.sin(2 * np.pi * 80 * t))
+    first = ix.fft_indices(t, u, span=(0.0, 2.0 - 1 / FS))
+    second = ix.fft_indices(t, u, span=(2.0, t[-1]))
+    assert first["IFAFA"] == pytest.approx(50.0, rel=1e-9)
+    assert second["IFAFA"] == pytest.approx(240.0, rel=1e-9)
+
+
+# -- eq 4.6–4.9: the STFT against scipy.signal.stft ---------------------------------------------
+@pytest.mark.parametrize("window", ["hann", "hamming", "bartlett"])
+def test_windows_are_the_thesis_symmetric_ones(window):
+    size = 45
+    n_big = size - 1  # eq 4.7–4.9: M = N + 1
+    n = np.arange(size)
+    expected = {
+        "hann": 0.5 * (1 - np.cos(2 * np.pi * n / n_big)),
+        "hamming": 0.54 - 0.46 * np.cos(2 * np.pi * n / n_big),
+        "bartlett": np.where(n <= n_big / 2, 2 * n / n_big, 2 - 2 * n / n_big),
+    }[window]
+    np.testing.assert_allclose(StftSettings(window, size).window_values(), expected, atol=1e-15)
+
+
+def _reference_stft(u, settings):
+    """|y_stft| via the legacy scipy.signal.stft, frames wholly inside the signal, unscaled."""
+    win = get_window(settings.window, settings.size, fftbins=False)
+    f, _, z = stft(
+        u,
+        FS,
+        window=win,
+        nperseg=settings.size,
+        noverlap=settings.overlap_samples,
+        boundary=None,
+        padded=False,
+        detrend=False,
+        return_onesided=True,
+        scaling="spectrum",  # scales by 1/Σh; undone below
+    )
+    return f, np.abs(z) * win.sum()
+
+
+SETTINGS = [
+    StftSettings(),
+    StftSettings("hamming", 30, 0.75),
+    StftSettings("bartlett", 44, 0.5),
+    StftSettings("hann", 16, 0.0),
+]
+
+
+def _chatter_signals(n=1500, seed=7):
+    t = _time(n)
+    rng = np.random.default_rng(seed)
+    u = 0.2 * np.sign(np.sin(2 * np.pi * 40 * t)) + 0.05 * rng.standard_normal(n) + 0.3
+    s = np.sin(2 * np.pi * 1.7 * t) + 0.02 * rng.standard_normal(n)
+    return t, u, s
+
+
+def test_thesis_overlap_is_41_samples():
+    assert StftSettings().overlap_samples == 41
+    assert StftSettings().hop == 4
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+def test_stft_matches_scipy_stft(settings):
+    t, u, _ = _chatter_signals()
+    f, t_frames, mag = ix.stft_magnitude(t, u, settings=settings)
+    f_ref, mag_ref = _reference_stft(u, settings)
+    np.testing.assert_allclose(f, f_ref, rtol=1e-14)
+    assert mag.shape == mag_ref.shape
+    np.testing.assert_allclose(mag, mag_ref, rtol=1e-10, atol=1e-12 * mag_ref.max())
+    assert t_frames.size == mag.shape[-1]
+
+
+def _reference_p_bar(t, u, s, settings):
+    """P̄ of eq 4.11 by explicit loops: sign-change instants, nearest frame centre, mean."""
+    f, mag = _reference_stft(u, settings)
+    instants = set()
+    for j in range(len(s) - 1):
+        if np.sign(s[j]) != np.sign(s[j + 1]):
+            instants.update((j, j + 1))
+    centres = np.arange(mag.shape[1]) * settings.hop + (settings.size - 1) / 2
+    frames = []
+    for j in sorted(instants):
+        dist = np.abs(centres - j)
+        frames.append(int(np.flatnonzero(dist == dist.min())[-1]))  # ties: later frame
+    return f, mag[:, frames].mean(axis=1), len(instants)
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+def test_stft_chattering_indices_match_direct_computation(settings):
+    t, u, s = _chatter_signals()
+    f_ref, p_ref, r_ref = _reference_p_bar(t, u, s, settings)
+    f, p_bar, r, fs = ix.mean_surface_spectrum(t, u, s, settings=settings)
+    assert fs == pytest.approx(FS, rel=1e-12)
+    assert int(r) == r_ref and r_ref > 10
+    np.testing.assert_allclose(p_bar, p_ref, rtol=1e-10)
+    band = f_ref >= 0.1 * FS / 2
+    out = ix.stft_chattering_indices(t, u, s, settings=settings)
+    assert out["IFAP"] == pytest.approx(np.sum(f_ref[band] * p_ref[band]), rel=1e-10)
+    assert out["IAP"] == pytest.approx(np.sum(p_ref[band]), rel=1e-10)
+    assert out["ISP"] == pytest.approx(np.sum(p_ref[band] ** 2), rel=1e-10)
+    assert out["IFSP"] == pytest.approx(np.sum(f_ref[band] * p_ref[band] ** 2), rel=1e-10)
+    assert ix.ifap(t, u, s, settings=settings) == pytest.approx(out["IFAP"], rel=1e-14)
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+def test_oscillation_indices_match_mean_over_all_frames(settings):
+    t, u, _ = _chatter_signals()
+    f_ref, mag_ref = _reference_stft(u, settings)
+    o_ref = mag_ref.mean(axis=1)  # eq 4.13 read as the mean over every frame
+    out = ix.oscillation_indices(t, u, settings=settings)
+    assert out["IFACO"] == pytest.approx(np.sum(f_ref * o_ref), rel=1e-10)
+    assert out["IACO"] == pytest.approx(np.sum(o_ref), rel=1e-10)
+    assert out["ISCO"] == pytest.approx(np.sum(o_ref**2), rel=1e-10)
+    assert out["IFSCO"] == pytest.approx(np.sum(f_ref * o_ref**2), rel=1e-10)
+
+
+def test_single_sign_change_uses_the_two_nearest_frames():
+    settings = StftSettings()
+    t, u, _ = _chatter_signals()
+    j = 700  # s changes sign between samples 700 and 701
+    s = np.where(np.arange(t.size) <= j, 1.0, -1.0)
+    _, mag = _reference_stft(u, settings)
+    # frame centres 4m + 22: sample 700 → m = 169.5 → 170 (tie, later); 701 → 169.75 → 170
+    expected = mag[:, 170]
+    _, p_bar, r, _ = ix.mean_surface_spectrum(t, u, s, settings=settings)
+    assert int(r) == 2
+    np.testing.assert_allclose(p_bar, expected, rtol=1e-10)
+
+
+@pytest.mark.parametrize("s_value", [1.0, -0.3, 0.0])
+def test_surface_that_never_changes_sign_gives_zero(s_value):
+    t, u, _ = _chatter_signals()
+    s = np.full_like(t, s_value)
+    out = ix.stft_chattering_indices(t, u, s)
+    assert out == {"IFAP": 0.0, "IAP": 0.0, "ISP": 0.0, "IFSP": 0.0}
+    assert ix.ifap(t, u, s) == 0.0
+
+
+# -- batches and all_indices ----------------------------------------------------------------------
+def test_all_indices_names_and_finite():
+    t, u, s = _chatter_signals()
+    out = ix.all_indices(t, 0.1 * s, u, s)
+    assert tuple(out) == ix.INDEX_NAMES
+    assert set(out) == {
+        "IAE", "ITAE", "ISE", "ITSE", "IACI", "ITACI", "ISCI", "ITSCI",
+        "IFAFA", "IAFA", "ISFA", "IFSFA", "IFAP", "IAP", "ISP", "IFSP",
+        "IFACO", "IACO", "ISCO", "IFSCO",
+    }  # fmt: skip
+    assert all(isinstance(v, float) and np.isfinite(v) and v >= 0 for v in out.values())
+    assert out["IAE"] == pytest.approx(float(ix.iae(t, 0.1 * s)), rel=1e-14)
+
+
+def test_batch_axis_equals_loop():
+    rows = [_chatter_signals(seed=k) for k in range(6)]
+    t = rows[0][0]
+    u = np.stack([r[1] for r in rows]).reshape(2, 3, -1)
+    s = np.stack([r[2] for r in rows]).reshape(2, 3, -1)
+    s[1, 2] = 1.0  # one row never reaches the surface
+    e = 0.1 * s
+    span = (0.1, 2.5)
+    batched = ix.all_indices(t, e, u, s, span=span)
+    for i in range(2):
+        for j in range(3):
+            single = ix.all_indices(t, e[i, j], u[i, j], s[i, j], span=span)
+            for name, value in single.items():
+                assert batched[name].shape == (2, 3)
+                assert batched[name][i, j] == pytest.approx(value, rel=1e-12, abs=1e-300), name
+    assert batched["IFAP"][1, 2] == 0.0
+
+
+def test_surface_broadcasts_against_a_batch_of_controls():
+    t, u, s = _chatter_signals()
+    u2 = np.stack([u, 2 * u])
+    out = ix.ifap(t, u2, s)  # STFT is linear: doubling u doubles P̄
+    assert out[1] == pytest.approx(2 * out[0], rel=1e-12)
+
+
+# -- bad input ----------------------------------------------------------------------------------
+def test_bad_input_raises():
+    t = _time(200)
+    u = np.sin(t)
+    with pytest.raises(ValueError, match="e must have last axis"):
+        ix.iae(t, u[:-1])
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        ix.iae(t[:1], u[:1])
+    with pytest.raises(ValueError, match="e contains non-finite"):
+        ix.iae(t, np.where(t > 0.1, np.nan, u))
+    with pytest.raises(ValueError, match="t contains non-finite"):
+        ix.iae(np.where(t > 0.1, np.inf, t), u)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        ix.iae(t[::-1], u)
+    with pytest.raises(ValueError, match="t must be 1-D"):
+        ix.iae(np.stack([t, t]), u)
+    with pytest.raises(ValueError, match="outside the data"):
+        ix.iae(t, u, span=(-1.0, 0.2))
+    with pytest.raises(ValueError, match="outside the data"):
+        ix.ifafa(t, u, span=(0.0, 10.0))
+    with pytest.raises(ValueError, match="t0 < t1"):
+        ix.iae(t, u, span=(0.3, 0.2))
+    with pytest.raises(ValueError, match="span must be a pair"):
+        ix.iae(t, u, span=0.3)
+    with pytest.raises(ValueError, match="band"):
+        ix.iafa(t, u, band=(0.5, 0.2))
+    with pytest.raises(ValueError, match="uniformly sampled"):
+        ix.iafa(t**2, u)
+    with pytest.raises(ValueError, match="window size"):
+        ix.iaco(t[:40], u[:40])
+    with pytest.raises(ValueError, match="s must have last axis"):
+        ix.ifap(t, u, u[:-1])
+    with pytest.raises(ValueError, match="broadcast"):
+        ix.ifap(t, np.stack([u, u]), np.stack([u, u, u]))
+    with pytest.raises(ValueError, match="settings"):
+        ix.iaco(t, u, settings="hann")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"window": "kaiser"}, "window"),
+        ({"size": 3}, "size"),
+        ({"size": 45.0}, "size"),
+        ({"overlap": 1.0}, "overlap"),
+        ({"overlap": -0.1}, "overlap"),
+        ({"overlap": float("nan")}, "overlap"),
+    ],
+)
+def test_stft_settings_validation(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        StftSettings(**kwargs)
