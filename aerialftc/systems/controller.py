@@ -1,0 +1,218 @@
+"""The cascaded sliding-mode controller of the thesis (Ch 3.3.2–3.7) as a Drake LeafSystem.
+
+A thin shell around :func:`aerialftc.systems.smc.smc_update`: a periodic discrete update (the
+firmware's 500 Hz control loop by default) unpacks the held controller state, calls the pure
+function once, and stores the new state together with the outputs it computed. Outputs read the
+held values (zero-order hold), so no output depends directly on an input and contexts clone.
+
+Ports
+-----
+inputs:  ``state`` (21, thesis coordinates, :mod:`aerialftc.frames`), ``reference`` (12).
+outputs: ``control`` (4: desired U1 [N], U2, U3, U4 [N·m], thesis signs), ``sliding_surface``
+(6: s for X, Y, Z, φ, θ, ψ), ``attitude_reference`` (2: φ_d, θ_d of 3.6–3.7) and
+``controller_state`` (the whole discrete state; labels from :meth:`controller_state_names`).
+
+Discrete state (one vector): held U (4) | held s (6) | held (φ_d, θ_d) (2) | ∫e (6, integral
+surfaces) | α (6, Plestan / Shtessel) | r0, r1 (6 + 6, Roy) | U_B (6, super-twisting) |
+attitude-filter position (2) and rate (2) | started (1). Before the first update the held U is
+hover thrust (m·g, 0, 0, 0) and s, φ_d, θ_d are zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from aerialftc.controllers import controller_spec, default_gains
+from aerialftc.frames import DOF_NAMES, REFERENCE_SIZE, STATE_SIZE
+from aerialftc.systems.smc import (
+    DEFAULT_FILTER_OMEGA,
+    DEFAULT_MAX_TILT,
+    SMCState,
+    VehicleTerms,
+    initial_state,
+    smc_update,
+)
+from aerialftc.vehicles import GRAVITY
+
+_HELD = (("U", ("U1", "U2", "U3", "U4")), ("s", DOF_NAMES), ("att_d", ("roll", "pitch")))
+
+
+def _layout(structure):
+    """(SMCState field or held name, labels) blocks of the discrete state, in order."""
+    blocks = list(_HELD)
+    if structure.surface == "integral":
+        blocks.append(("integral", DOF_NAMES))
+    if structure.adaptation in ("plestan", "shtessel"):
+        blocks.append(("alpha", DOF_NAMES))
+    if structure.adaptation == "roy":
+        blocks += [("r0", DOF_NAMES), ("r1", DOF_NAMES)]
+    if structure.super_twisting:
+        blocks.append(("u_b", DOF_NAMES))
+    blocks += [
+        ("att_filter", ("roll", "pitch")),
+        ("att_filter_rate", ("roll", "pitch")),
+        ("started", ("",)),
+    ]
+    return blocks
+
+
+class SlidingModeController(LeafSystem):
+    """``SlidingModeController(vehicle, name, gains=None, *, period=1/500)``.
+
+    Parameters
+    ----------
+    vehicle : aerialftc.vehicles.Vehicle
+        Supplies the total mass and the body inertias of 3.13.
+    name : str
+        Thesis controller name (:data:`aerialftc.controllers.CONTROLLER_NAMES`).
+    gains : gains dataclass, optional
+        Of the type registered for ``name``; default :func:`default_gains` for the vehicle.
+    period : float
+        Control period, s (500 Hz, the Crazyflie attitude loop, Ch 4.5).
+    max_tilt, filter_omega : float
+        Guards of :func:`aerialftc.systems.smc.smc_update` (rad; rad/s).
+    """
+
+    def __init__(
+        self,
+        vehicle,
+        name,
+        gains=None,
+        *,
+        period=1.0 / 500.0,
+        max_tilt=DEFAULT_MAX_TILT,
+        filter_omega=DEFAULT_FILTER_OMEGA,
+    ):
+        LeafSystem.__init__(self)
+        spec = controller_spec(name)
+        if gains is None:
+            gains = default_gains(name, vehicle.name)
+        if type(gains) is not spec.gains_type:
+            raise ValueError(
+                f"gains for {name} must be {spec.gains_type.__name__}, got {type(gains).__name__}"
+            )
+        if any(np.ndim(getattr(gains, f)) != 1 for f in spec.fields):
+            raise ValueError(f"gains for {name} must be one gain set (shape (6,) per field)")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"period must be positive and finite, got {period!r}")
+        if not (0.0 < max_tilt < np.pi / 2):
+            raise ValueError(f"max_tilt must be in (0, π/2), got {max_tilt!r}")
+        if not (np.isfinite(filter_omega) and filter_omega > 0):
+            raise ValueError(f"filter_omega must be positive and finite, got {filter_omega!r}")
+        self._name = name
+        self._structure = spec.structure
+        self._gains = gains
+        self._terms = VehicleTerms.from_vehicle(vehicle)
+        self._dt = float(period)
+        self._max_tilt = float(max_tilt)
+        self._filter_omega = float(filter_omega)
+
+        blocks = _layout(self._structure)
+        self._names = [f"{b}_{lab}" if lab else b for b, labels in blocks for lab in labels]
+        self._slices = {}
+        start = 0
+        for block, labels in blocks:
+            self._slices[block] = slice(start, start + len(labels))
+            start += len(labels)
+        self._size = start
+        self._zero6 = np.zeros(6)
+
+        x0 = np.zeros(self._size)
+        x0[self._slices["U"]] = [self._terms.mass * GRAVITY, 0.0, 0.0, 0.0]  # hover
+        init = initial_state(self._structure, gains)
+        for field in SMCState._fields:
+            if field in self._slices:
+                x0[self._slices[field]] = np.reshape(getattr(init, field), -1)
+        self._xd_index = self.DeclareDiscreteState(x0)
+
+        self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
+        self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        held = {self.xd_ticket()}
+        for port, block in (
+            ("control", "U"),
+            ("sliding_surface", "s"),
+            ("attitude_reference", "att_d"),
+        ):
+            sl = self._slices[block]
+            self.DeclareVectorOutputPort(
+                port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
+            )
+        self.DeclareVectorOutputPort(
+            "controller_state",
+            self._size,
+            self._copier(slice(0, self._size)),
+            prerequisites_of_calc=held,
+        )
+
+    # -- public helpers --------------------------------------------------------------------------
+    @property
+    def controller_name(self) -> str:
+        return self._name
+
+    @property
+    def gains(self):
+        return self._gains
+
+    @property
+    def period(self) -> float:
+        return self._dt
+
+    def controller_state_names(self) -> list[str]:
+        """Labels of the ``controller_state`` output, e.g. 'U1', 's_X', 'alpha_roll'."""
+        return list(self._names)
+
+    def state_slice(self, block: str) -> slice:
+        """Where a block ('U', 's', 'att_d', 'integral', 'alpha', 'r0', 'r1', 'u_b', …) sits."""
+        try:
+            return self._slices[block]
+        except KeyError:
+            raise ValueError(
+                f"{self._name} has no state block {block!r}; blocks: {', '.join(self._slices)}"
+            ) from None
+
+    # -- Drake callbacks -------------------------------------------------------------------------
+    def _copier(self, sl):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._xd_index).value()[sl])
+
+        return calc
+
+    def _update(self, context, discrete_state):
+        xd = context.get_discrete_state(self._xd_index).value()
+        sl = self._slices
+        z = self._zero6
+        ctrl = SMCState(
+            xd[sl["integral"]] if "integral" in sl else z,
+            xd[sl["alpha"]] if "alpha" in sl else z,
+            xd[sl["r0"]] if "r0" in sl else z,
+            xd[sl["r1"]] if "r1" in sl else z,
+            xd[sl["u_b"]] if "u_b" in sl else z,
+            xd[sl["att_filter"]],
+            xd[sl["att_filter_rate"]],
+            xd[sl["started"]][0],
+        )
+        U, s, att_d, new = smc_update(
+            self._structure,
+            self._terms,
+            self._gains,
+            self._state_port.Eval(context),
+            self._reference_port.Eval(context),
+            ctrl,
+            self._dt,
+            max_tilt=self._max_tilt,
+            filter_omega=self._filter_omega,
+        )
+        out = np.empty(self._size)
+        out[sl["U"]] = U
+        out[sl["s"]] = s
+        out[sl["att_d"]] = att_d
+        for field in ("integral", "alpha", "r0", "r1", "u_b", "att_filter", "att_filter_rate"):
+            if field in sl:
+                out[sl[field]] = getattr(new, field)
+        out[sl["started"]] = new.started
+        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
+
+
+__all__ = ["SlidingModeController"]
