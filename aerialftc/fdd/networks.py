@@ -1,0 +1,237 @@
+"""Neural networks of the FDD unit: feed-forward and cascade-forward nets (Ch 3.2.3, Figs 3.6-3.7).
+
+Both kinds have hyperbolic-tangent hidden layers and a linear output layer (Ch 3.2.3). In the
+feed-forward net (Fig 3.6) layer ``i`` sees only the output of layer ``i-1`` (the input vector for
+the first layer). In the cascade-forward net (Fig 3.7, as MATLAB ``cascadeforwardnet``) every
+layer, the output layer included, sees the input vector and the outputs of all earlier layers;
+its weight matrix acts on the concatenation ``[x, h_1, ..., h_{i-1}]`` in that order.
+
+Inputs and targets are scaled to [-1, 1] as MATLAB ``mapminmax`` does,
+``x_n = (x - x_offset) * x_gain - 1`` with ``x_offset = min``, ``x_gain = 2 / (max - min)``
+(a constant row gets ``gain = 1``, as in MATLAB). The scaling lives in buffers of the module,
+so a saved state dict or an exported weight bundle carries it with the weights.
+
+Everything is float64 by default: Levenberg-Marquardt needs it, and the numpy inference path is
+checked against torch to 1e-10.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+KINDS = ("feedforward", "cascade")
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """Architecture of one FDD network.
+
+    Parameters
+    ----------
+    kind : {"feedforward", "cascade"}
+        Layer wiring, Fig 3.6 or Fig 3.7.
+    n_in : int
+        Number of inputs (features).
+    hidden : tuple of int
+        Sizes of the tanh hidden layers; ``()`` gives a linear model.
+    n_out : int
+        Number of linear outputs.
+
+    Example
+    -------
+    >>> NetworkSpec("cascade", n_in=3, hidden=(4, 4), n_out=2).layer_input_sizes
+    (3, 7, 11)
+    """
+
+    kind: str
+    n_in: int
+    hidden: tuple[int, ...]
+    n_out: int
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"NetworkSpec.kind must be one of {KINDS}, got {self.kind!r}")
+        for name in ("n_in", "n_out"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"NetworkSpec.{name} must be a positive integer, got {value!r}")
+        try:
+            hidden = tuple(self.hidden)
+        except TypeError:
+            raise ValueError(
+                f"NetworkSpec.hidden must be a tuple of positive integers, got {self.hidden!r}"
+            ) from None
+        if not all(
+            isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in hidden
+        ):
+            raise ValueError(
+                f"NetworkSpec.hidden must be a tuple of positive integers, got {self.hidden!r}"
+            )
+        object.__setattr__(self, "n_in", int(self.n_in))
+        object.__setattr__(self, "n_out", int(self.n_out))
+        object.__setattr__(self, "hidden", tuple(int(h) for h in hidden))
+
+    @property
+    def layer_sizes(self) -> tuple[int, ...]:
+        """Number of neurons of each layer, hidden layers then the output layer."""
+        return (*self.hidden, self.n_out)
+
+    @property
+    def layer_input_sizes(self) -> tuple[int, ...]:
+        """Length of the vector each layer's weight matrix multiplies."""
+        if self.kind == "feedforward":
+            return (self.n_in, *self.hidden)
+        return tuple(self.n_in + sum(self.hidden[:i]) for i in range(len(self.hidden) + 1))
+
+    @property
+    def n_params(self) -> int:
+        """Number of weights and biases."""
+        return sum(
+            (r + 1) * s for r, s in zip(self.layer_input_sizes, self.layer_sizes, strict=True)
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "n_in": self.n_in,
+            "hidden": list(self.hidden),
+            "n_out": self.n_out,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> NetworkSpec:
+        return cls(kind=d["kind"], n_in=d["n_in"], hidden=tuple(d["hidden"]), n_out=d["n_out"])
+
+
+def minmax_scaling(data) -> tuple[np.ndarray, np.ndarray]:
+    """``(offset, gain)`` of MATLAB ``mapminmax`` to [-1, 1] for the columns of ``data`` (N, n).
+
+    A column with a zero range gets ``gain = 1`` (it maps to -1 at its training value), as MATLAB.
+    """
+    data = np.asarray(data, dtype=float)
+    if data.ndim != 2 or data.shape[0] < 1:
+        raise ValueError(f"data must be a non-empty (N, n) array, got shape {data.shape}")
+    if not np.all(np.isfinite(data)):
+        raise ValueError("data must be finite to fit the min-max normalisation")
+    lo, hi = data.min(axis=0), data.max(axis=0)
+    span = hi - lo
+    gain = np.where(span > 0, 2.0 / np.where(span > 0, span, 1.0), 1.0)
+    return lo, gain
+
+
+class _Core(nn.Module):
+    """The net on normalised signals: tanh hidden layers, linear output (Figs 3.6-3.7)."""
+
+    def __init__(self, spec: NetworkSpec, dtype):
+        super().__init__()
+        self.cascade = spec.kind == "cascade"
+        self.layers = nn.ModuleList(
+            nn.Linear(r, s, dtype=dtype)
+            for r, s in zip(spec.layer_input_sizes, spec.layer_sizes, strict=True)
+        )
+
+    def forward(self, xn: torch.Tensor) -> torch.Tensor:
+        *hidden, out = self.layers
+        if self.cascade:
+            seen = [xn]  # Fig 3.7: input and every earlier layer's output feed each layer
+            for layer in hidden:
+                seen.append(torch.tanh(layer(torch.cat(seen, dim=-1))))
+            return out(torch.cat(seen, dim=-1))
+        h = xn
+        for layer in hidden:
+            h = torch.tanh(layer(h))
+        return out(h)
+
+
+class Network(nn.Module):
+    """An FDD network in physical units: min-max scaling, :class:`_Core`, inverse scaling.
+
+    Build with :func:`build_network`. ``forward`` takes raw inputs (..., n_in) and returns raw
+    outputs (..., n_out); ``core`` is the net on normalised signals, the part that is trained.
+    """
+
+    def __init__(self, spec: NetworkSpec, dtype=torch.float64):
+        super().__init__()
+        self.spec = spec
+        self.core = _Core(spec, dtype)
+        # Identity scaling until fit_normalisation: (x - (-1)) * 1 - 1 = x.
+        self.register_buffer("x_offset", -torch.ones(spec.n_in, dtype=dtype))
+        self.register_buffer("x_gain", torch.ones(spec.n_in, dtype=dtype))
+        self.register_buffer("y_offset", -torch.ones(spec.n_out, dtype=dtype))
+        self.register_buffer("y_gain", torch.ones(spec.n_out, dtype=dtype))
+
+    def fit_normalisation(self, X, Y) -> None:
+        """Fit the input and output min-max scaling from training data ``X`` (N, n_in), ``Y``."""
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.spec.n_in:
+            raise ValueError(f"X must have shape (N, {self.spec.n_in}), got {X.shape}")
+        if Y.ndim != 2 or Y.shape[1] != self.spec.n_out:
+            raise ValueError(f"Y must have shape (N, {self.spec.n_out}), got {Y.shape}")
+        for name, data in (("x", X), ("y", Y)):
+            offset, gain = minmax_scaling(data)
+            getattr(self, f"{name}_offset").copy_(torch.as_tensor(offset))
+            getattr(self, f"{name}_gain").copy_(torch.as_tensor(gain))
+
+    def normalise_inputs(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.x_offset) * self.x_gain - 1.0
+
+    def normalise_outputs(self, y: torch.Tensor) -> torch.Tensor:
+        return (y - self.y_offset) * self.y_gain - 1.0
+
+    def denormalise_outputs(self, yn: torch.Tensor) -> torch.Tensor:
+        return (yn + 1.0) / self.y_gain + self.y_offset
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.denormalise_outputs(self.core(self.normalise_inputs(x)))
+
+
+def _init_nguyen_widrow(layer: nn.Linear, generator: torch.Generator) -> None:
+    """Nguyen-Widrow initialisation of a tanh layer for inputs in [-1, 1] (MATLAB ``initnw``)."""
+    s, r = layer.weight.shape
+    magnitude = 0.7 * s ** (1.0 / r)
+    w = 2.0 * torch.rand(s, r, generator=generator, dtype=layer.weight.dtype) - 1.0
+    w = magnitude * w / w.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    spread = torch.linspace(-1.0, 1.0, s, dtype=w.dtype) if s > 1 else torch.zeros(1, dtype=w.dtype)
+    b = magnitude * spread * torch.sign(w[:, 0])
+    with torch.no_grad():
+        layer.weight.copy_(w)
+        layer.bias.copy_(b)
+
+
+def _init_uniform(layer: nn.Linear, generator: torch.Generator) -> None:
+    """Uniform(-1, 1)/sqrt(fan_in) for the linear output layer."""
+    s, r = layer.weight.shape
+    scale = 1.0 / math.sqrt(r)
+    with torch.no_grad():
+        for p in (layer.weight, layer.bias):
+            p.copy_(scale * (2.0 * torch.rand(p.shape, generator=generator, dtype=p.dtype) - 1.0))
+
+
+def build_network(
+    spec: NetworkSpec, *, generator: torch.Generator | None = None, dtype=torch.float64
+) -> Network:
+    """A freshly initialised :class:`Network` for ``spec``.
+
+    Hidden layers get Nguyen-Widrow weights, the output layer small uniform ones, all drawn from
+    ``generator`` (a seeded ``torch.Generator`` makes the net reproducible).
+
+    Example
+    -------
+    >>> net = build_network(NetworkSpec("feedforward", 20, (20,), 4),
+    ...                     generator=torch.Generator().manual_seed(0))
+    """
+    if not isinstance(spec, NetworkSpec):
+        raise ValueError(f"spec must be a NetworkSpec, got {type(spec).__name__}")
+    if generator is None:
+        generator = torch.Generator().manual_seed(0)
+    net = Network(spec, dtype=dtype)
+    *hidden, out = net.core.layers
+    for layer in hidden:
+        _init_nguyen_widrow(layer, generator)
+    _init_uniform(out, generator)
+    return net
