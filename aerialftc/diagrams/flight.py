@@ -1,0 +1,311 @@
+"""The passive / active FTC diagram, and ``simulate()`` returning a :class:`FlightLog`.
+
+``make_ftc_diagram(scenario)`` wires (Fig 3.1 / 3.2)::
+
+    trajectory ─> controller ─> mixer [← fdd] ─> rotors (2.88) ─> faults (2.48) ─> plant
+    arm_schedule ─> servo ─> plant arm joints;  plant.state ─> controller
+
+and logs every signal at the control rate. ``simulate`` runs it with a divergence monitor: a
+non-finite state, the vehicle below the ground (crash), or a tilt beyond 80° ends the run with a
+status instead of an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.primitives import VectorLogSink
+
+from aerialftc.fdd.perfect import PerfectFdd
+from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
+from aerialftc.scenario import Scenario, resolve_gains
+from aerialftc.systems.controller import SlidingModeController
+from aerialftc.systems.plant import add_plant, set_plant_state
+from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
+from aerialftc.systems.trajectory import Trajectory, TrajectorySource
+
+CRASH_DEPTH = 0.2  # m below the ground (Z = 0) that counts as a crash
+MAX_TILT = np.deg2rad(80.0)  # roll or pitch beyond this counts as divergence
+
+
+class JointSchedule(LeafSystem):
+    """Joint-angle reference from a min-snap schedule: output ``joint_reference`` (q, q̇)."""
+
+    def __init__(self, trajectory: Trajectory, n: int):
+        super().__init__()
+        self._traj = trajectory
+        self._n = n
+        self.DeclareVectorOutputPort(
+            "joint_reference", 2 * n, self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc(self, context, output):
+        r = self._traj.reference_at(context.get_time())
+        n = self._n
+        output.SetFromVector(np.concatenate([r[:n], r[4 : 4 + n]]))
+
+
+def mission_trajectory(scenario: Scenario) -> Trajectory:
+    """The X, Y, Z, ψ reference: rest-to-rest min-snap segments between the waypoints."""
+    wp = scenario.mission.waypoints
+    return Trajectory.from_waypoints(wp[:, 0], wp[:, 1:])
+
+
+def arm_schedule(scenario: Scenario) -> Trajectory | None:
+    """Joint schedule: for each cycle extend over 40 %, hold 20 %, retract over 40 %."""
+    arm = scenario.vehicle.arm
+    if arm is None:
+        return None
+    n = arm.n_dof
+    stowed = np.zeros(4)
+    stowed[:n] = arm.stowed
+    target = stowed.copy()
+    if scenario.mission.arm_target:
+        target[:n] = scenario.mission.arm_target
+    times, points = [0.0], [stowed]
+    for c in scenario.mission.arm_cycles:
+        for frac, point in ((0.0, stowed), (0.4, target), (0.6, target), (1.0, stowed)):
+            t = c.t_start + frac * c.duration
+            if t > times[-1]:
+                times.append(t)
+                points.append(point)
+    end = max(scenario.duration, times[-1]) + 1.0
+    times.append(end)
+    points.append(stowed)
+    return Trajectory.from_waypoints(np.array(times), np.array(points))
+
+
+@dataclass
+class FtcDiagram:
+    """A built diagram and the handles ``simulate`` needs."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    loggers: dict
+    controller: object
+    scenario: Scenario
+    meshcat_visualizer: object = None
+
+
+def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
+    """Build the passive (``fdd = "none"``) or active FTC diagram of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    meshcat : pydrake.geometry.Meshcat, optional
+        When given, a MeshcatVisualizer is added (the caller starts and records it).
+    """
+    v = scenario.vehicle
+    period = scenario.control_period
+    b = DiagramBuilder()
+    h = add_plant(b, v, time_step=scenario.time_step)
+    traj = b.AddNamedSystem("trajectory", TrajectorySource(mission_trajectory(scenario)))
+    if scenario.controller in ("Mellinger", "PID"):
+        from aerialftc.systems.baselines import MellingerController, PidController
+
+        cls = MellingerController if scenario.controller == "Mellinger" else PidController
+        ctrl = b.AddNamedSystem("controller", cls(v, period=period))
+    else:
+        ctrl = b.AddNamedSystem(
+            "controller",
+            SlidingModeController(v, scenario.controller, resolve_gains(scenario), period=period),
+        )
+    mixer = b.AddNamedSystem("mixer", Mixer(v))
+    rotors = b.AddNamedSystem(
+        "rotors", RotorLag(v, period=scenario.time_step if scenario.time_step > 0 else 1e-3)
+    )
+    faults = b.AddNamedSystem("faults", FaultInjector(scenario.faults))
+    b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
+    b.Connect(h.state_output.GetOutputPort("state"), ctrl.GetInputPort("state"))
+    b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
+    b.Connect(mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command"))
+    b.Connect(rotors.GetOutputPort("rotor_speed"), faults.GetInputPort("rotor_speed"))
+    b.Connect(faults.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
+    signals = {
+        "state": h.state_output.GetOutputPort("state"),
+        "reference": traj.GetOutputPort("reference"),
+        "control": ctrl.GetOutputPort("control"),
+        "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
+        "rotor_speed": rotors.GetOutputPort("rotor_speed"),
+        "rotor_command": mixer.GetOutputPort("rotor_speed_command"),
+        "saturated": mixer.GetOutputPort("saturated"),
+        "effectiveness": faults.GetOutputPort("effectiveness"),
+        "sliding_surface": ctrl.GetOutputPort("sliding_surface"),
+        "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
+        "controller_state": ctrl.GetOutputPort("controller_state"),
+    }
+    if scenario.fdd == "perfect":
+        fdd = b.AddNamedSystem(
+            "fdd",
+            PerfectFdd(
+                scenario.faults, delay=scenario.fdd_delay, noise=scenario.fdd_noise,
+                seed=scenario.seed, period=period, duration=scenario.duration,
+            ),
+        )
+        b.Connect(
+            fdd.GetOutputPort("effectiveness_estimate"),
+            mixer.GetInputPort("effectiveness_estimate"),
+        )
+        signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
+    if h.servo is not None:
+        sched = b.AddNamedSystem("arm_schedule", JointSchedule(arm_schedule(scenario), v.arm.n_dof))
+        b.Connect(sched.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
+        signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
+        signals["joint_reference"] = sched.GetOutputPort("joint_reference")
+    loggers = {}
+    for name, port in signals.items():
+        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
+        b.Connect(port, sink.get_input_port())
+        loggers[name] = sink
+    visualizer = None
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        visualizer = MeshcatVisualizer.AddToBuilder(b, h.scene_graph, meshcat)
+    diagram = b.Build()
+    diagram.set_name("aerialftc")
+    return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer)
+
+
+@dataclass
+class FlightLog:
+    """Everything a flight recorded, sampled at the control rate. ``signals[name]`` is (N, n)."""
+
+    t: np.ndarray
+    signals: dict
+    status: str  # "completed" | "crashed" | "diverged"
+    message: str
+    sim_time_s: float
+    wall_time_s: float
+    controller_state_names: list = field(default_factory=list)
+
+    def save(self, path) -> None:
+        np.savez_compressed(
+            path, t=self.t, status=self.status, message=self.message,
+            sim_time_s=self.sim_time_s, wall_time_s=self.wall_time_s,
+            controller_state_names=np.array(self.controller_state_names),
+            **{f"signal_{k}": v for k, v in self.signals.items()},
+        )
+
+    @classmethod
+    def load(cls, path) -> FlightLog:
+        with np.load(path) as data:
+            signals = {k[7:]: data[k] for k in data.files if k.startswith("signal_")}
+            return cls(
+                t=data["t"], signals=signals, status=str(data["status"]),
+                message=str(data["message"]), sim_time_s=float(data["sim_time_s"]),
+                wall_time_s=float(data["wall_time_s"]),
+                controller_state_names=list(data["controller_state_names"]),
+            )
+
+    def tracking_error(self) -> np.ndarray:
+        """(N, 6) errors x − x_d for X, Y, Z, roll, pitch, yaw (yaw wrapped)."""
+        from aerialftc.frames import wrap_angle
+
+        pose = self.signals["state"][:, POSE]
+        ref = self.signals["reference"][:, REF_POS]
+        att = self.signals["attitude_reference"]
+        e = np.empty_like(pose)
+        e[:, 0:3] = pose[:, 0:3] - ref[:, 0:3]
+        e[:, 3:5] = pose[:, 3:5] - att
+        e[:, 5] = wrap_angle(pose[:, 5] - ref[:, 3])
+        return e
+
+
+def _monitor(plant, time_step):
+    def check(root_context):
+        ctx = plant.GetMyContextFromRoot(root_context)
+        x = (
+            ctx.get_discrete_state_vector().value()
+            if time_step > 0
+            else ctx.get_continuous_state_vector().CopyToVector()
+        )
+        if not np.all(np.isfinite(x)):
+            return EventStatus.ReachedTermination(plant, "diverged: non-finite plant state")
+        if x[6] < -CRASH_DEPTH:
+            return EventStatus.ReachedTermination(plant, "crashed: below the ground")
+        w, qx, qy, _ = x[0], x[1], x[2], x[3]
+        # tilt of body z from vertical: cos(tilt) = 1 − 2(qx² + qy²) for a unit quaternion
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy) / max(x[:4] @ x[:4], 1e-12)
+        if cos_tilt < np.cos(MAX_TILT):
+            return EventStatus.ReachedTermination(plant, "diverged: tilt beyond 80 degrees")
+        del w
+        return EventStatus.DidNothing()
+
+    return check
+
+
+def simulate(built: FtcDiagram | Scenario, scenario: Scenario | None = None, *,
+             progress: bool = False, chunk: float = 0.5) -> FlightLog:
+    """Fly a scenario and return its :class:`FlightLog`; never raises on divergence.
+
+    Parameters
+    ----------
+    built : FtcDiagram or Scenario
+        A diagram from :func:`make_ftc_diagram`, or a scenario (the diagram is built).
+    progress : bool
+        Show a tqdm progress bar in simulated seconds.
+    """
+    if isinstance(built, Scenario):
+        built = make_ftc_diagram(built)
+    scenario = scenario or built.scenario
+    sim = Simulator(built.diagram)
+    root = sim.get_mutable_context()
+    plant_ctx = built.plant.GetMyMutableContextFromRoot(root)
+    start = scenario.mission.waypoints[0]
+    set_plant_state(built.plant, plant_ctx, scenario.vehicle, start[1:4], yaw=start[4])
+    sim.set_monitor(_monitor(built.plant, scenario.time_step))
+    sim.Initialize()
+    status, message = "completed", ""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(scenario.duration, 3), unit="sim s", leave=False)
+    wall0 = time.perf_counter()
+    t = 0.0
+    try:
+        while t < scenario.duration - 1e-12:
+            t_next = min(t + chunk, scenario.duration)
+            sim.AdvanceTo(t_next)
+            if bar is not None:
+                bar.update(round(t_next - t, 3))
+            t = root.get_time()
+            if t < t_next - 1e-9:  # the monitor stopped the run
+                break
+    except RuntimeError as err:
+        status, message = "diverged", str(err).splitlines()[0]
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall0
+    t = root.get_time()
+    if status == "completed" and t < scenario.duration - 1e-9:
+        status_msg = _monitor(built.plant, scenario.time_step)(root)
+        message = status_msg.message() or "stopped early"
+        status = "crashed" if message.startswith("crashed") else "diverged"
+    signals, times = {}, None
+    for name, sink in built.loggers.items():
+        log = sink.FindLog(root)
+        signals[name] = log.data().T.copy()
+        if times is None:
+            times = log.sample_times().copy()
+    names = []
+    if hasattr(built.controller, "controller_state_names"):
+        names = list(built.controller.controller_state_names())
+    if status != "completed":
+        # keep the finite part of the record
+        finite = np.all(np.isfinite(signals["state"]), axis=1)
+        keep = np.cumprod(finite).astype(bool)
+        times = times[keep]
+        signals = {k: v[keep] for k, v in signals.items()}
+    return FlightLog(times, signals, status, message, float(t), wall, names)
+
+
+__all__ = ["DOF_NAMES", "FlightLog", "FtcDiagram", "STATE_SIZE", "make_ftc_diagram", "simulate"]

@@ -1,0 +1,188 @@
+"""What a flight writes: ``summary.json`` (DESIGN.md's fields), the log and the PNG plots.
+
+Per-DoF signals for the indices (Ch 4, computed on the *actual* control inputs as the thesis
+does): the error e = x − x_d (roll and pitch against the cascade's desired attitude), the
+control input (X, Y: the virtual inputs U_x, U_y of 3.4–3.5 realised by the actual thrust and
+attitude; Z, roll, pitch, yaw: the actual U1..U4 from the rotor speeds after lag and fault) and
+the controller's sliding surface.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from aerialftc.diagrams.flight import FlightLog
+from aerialftc.frames import DOF_NAMES, POSE
+from aerialftc.scenario import Scenario
+from aerialftc.systems.smc import attitude_to_virtual
+from aerialftc.tuning import indices as ix
+
+
+def actual_dof_inputs(log: FlightLog, mass: float) -> np.ndarray:
+    """(N, 6) actual control input per DoF: U_x, U_y (3.4–3.5), U1, U2, U3, U4."""
+    pose = log.signals["state"][:, POSE]
+    U = log.signals["control_actual"]
+    ux, uy = attitude_to_virtual(pose[:, 3], pose[:, 4], pose[:, 5], U[:, 0], mass)
+    return np.column_stack([ux, uy, U])
+
+
+def desired_dof_inputs(log: FlightLog, mass: float) -> np.ndarray:
+    """(N, 6) desired control input per DoF (the controller's U with the desired attitude)."""
+    pose = log.signals["state"][:, POSE]
+    U = log.signals["control"]
+    att = log.signals["attitude_reference"]
+    ux, uy = attitude_to_virtual(att[:, 0], att[:, 1], pose[:, 5], U[:, 0], mass)
+    return np.column_stack([ux, uy, U])
+
+
+def flight_indices(log: FlightLog, scenario: Scenario) -> tuple[dict, dict, dict]:
+    """(indices, all_indices, max_abs_error) per DoF for summary.json."""
+    t = log.t
+    e = log.tracking_error()
+    u = actual_dof_inputs(log, scenario.vehicle.mass)
+    s = log.signals["sliding_surface"]
+    t_end = float(t[-1]) if len(t) else 0.0
+    fault_times = [f.t for f in scenario.faults if f.t < t_end]
+    t_fault = min(fault_times) if fault_times else None
+    out, extra, max_err = {}, {}, {}
+    enough = len(t) >= 64
+    for i, dof in enumerate(DOF_NAMES):
+        d = {"IAE_n": None, "IAE_f": None, "ITAE": None, "IACI": None, "IFAP": None}
+        if enough:
+            t0 = float(t[0])
+            if t_fault is not None and t_fault > t0:
+                d["IAE_n"] = float(ix.iae(t, e[:, i], span=(t0, t_fault)))
+                d["IAE_f"] = float(ix.iae(t, e[:, i], span=(t_fault, t_end)))
+            else:
+                d["IAE_n"] = float(ix.iae(t, e[:, i]))
+            d["ITAE"] = float(ix.itae(t, e[:, i]))
+            d["IACI"] = float(ix.iaci(t, u[:, i]))
+            d["IFAP"] = float(ix.ifap(t, u[:, i], s[:, i]))
+            extra[dof] = {k: float(v) for k, v in ix.all_indices(t, e[:, i], u[:, i], s[:, i]).items()}
+        out[dof] = d
+        max_err[dof] = float(np.abs(e[:, i]).max()) if len(t) else None
+    return out, extra, max_err
+
+
+def write_summary(path: Path, log: FlightLog, scenario: Scenario, **extra) -> dict:
+    """Write ``summary.json``; returns the dict."""
+    indices, all_ix, max_err = flight_indices(log, scenario)
+    summary = {
+        "scenario": scenario.name,
+        "vehicle": scenario.vehicle.name,
+        "controller": scenario.controller,
+        "fdd": scenario.fdd,
+        "seed": scenario.seed,
+        "status": log.status,
+        "message": log.message,
+        "sim_time_s": log.sim_time_s,
+        "wall_time_s": log.wall_time_s,
+        "real_time_factor": log.sim_time_s / log.wall_time_s if log.wall_time_s > 0 else None,
+        "faults": [{"rotor": f.rotor, "loss": f.loss, "t": f.t} for f in scenario.faults],
+        "indices": indices,
+        "all_indices": all_ix,
+        "max_abs_error": max_err,
+        "saturation_fraction": float(np.mean(log.signals["saturated"])) if len(log.t) else None,
+        "samples_collected": extra.pop("samples_collected", 0),
+        "samples_planned": extra.pop("samples_planned", 0),
+        "coverage_fraction": extra.pop("coverage_fraction", None),
+    }
+    summary.update(extra)
+    Path(path).write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]:
+    """PNG plots: tracking errors, desired and actual control inputs, rotors, path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    t = log.t
+    paths = []
+    fault_t = [f.t for f in scenario.faults if len(t) and f.t <= t[-1]]
+
+    def mark(ax):
+        for ft in fault_t:
+            ax.axvline(ft, color="r", lw=0.8, ls="--")
+
+    e = log.tracking_error()
+    units = ("m", "m", "m", "rad", "rad", "rad")
+    fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, e[:, i], lw=0.8)
+        ax.set_ylabel(f"e_{DOF_NAMES[i]} [{units[i]}]")
+        mark(ax)
+    axes[0].set_title(f"{scenario.name}: tracking error, {scenario.controller} (fdd {scenario.fdd})")
+    axes[-1].set_xlabel("t [s]")
+    paths.append(_save(fig, out_dir / "tracking_error.png"))
+
+    m = scenario.vehicle.mass
+    ud, ua = desired_dof_inputs(log, m), actual_dof_inputs(log, m)
+    labels = ("U_x [m/s²]", "U_y [m/s²]", "U1 [N]", "U2 [N·m]", "U3 [N·m]", "U4 [N·m]")
+    fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, ud[:, i], lw=0.8, label="desired")
+        ax.plot(t, ua[:, i], lw=0.8, label="actual")
+        ax.set_ylabel(labels[i])
+        mark(ax)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title("control inputs")
+    axes[-1].set_xlabel("t [s]")
+    paths.append(_save(fig, out_dir / "control_inputs.png"))
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for i in range(4):
+        a1.plot(t, log.signals["rotor_speed"][:, i], lw=0.8, label=f"rotor {i + 1}")
+    a1.axhline(scenario.vehicle.omega_max, color="k", lw=0.6, ls=":")
+    a1.set_ylabel("rotor speed [RPM]")
+    a1.legend(loc="lower right", ncol=4)
+    for i in range(4):
+        a2.plot(t, log.signals["effectiveness"][:, i], lw=1.0, label=f"f_e{i + 1}")
+    if "effectiveness_estimate" in log.signals:
+        for i in range(4):
+            a2.plot(t, log.signals["effectiveness_estimate"][:, i], lw=0.8, ls="--")
+    a2.set_ylabel("effectiveness")
+    a2.set_xlabel("t [s]")
+    a2.legend(loc="lower left", ncol=4)
+    paths.append(_save(fig, out_dir / "rotors.png"))
+
+    pose = log.signals["state"]
+    ref = log.signals["reference"]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    a1.plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="reference")
+    a1.plot(pose[:, 0], pose[:, 1], lw=1, label="flown")
+    a1.set_xlabel("X [m]")
+    a1.set_ylabel("Y [m]")
+    a1.axis("equal")
+    a1.legend()
+    a2.plot(t, ref[:, 2], "k--", lw=1, label="Z ref")
+    a2.plot(t, pose[:, 2], lw=1, label="Z")
+    a2.set_xlabel("t [s]")
+    a2.set_ylabel("Z [m]")
+    a2.legend()
+    paths.append(_save(fig, out_dir / "path.png"))
+
+    if "arm_state" in log.signals:
+        n = log.signals["arm_state"].shape[1] // 2
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        for i in range(n):
+            ax.plot(t, log.signals["joint_reference"][:, i], "--", lw=1, label=f"q{i + 1} ref")
+            ax.plot(t, log.signals["arm_state"][:, i], lw=1, label=f"q{i + 1}")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("joint angle [rad]")
+        ax.legend(ncol=2)
+        paths.append(_save(fig, out_dir / "arm.png"))
+    plt.close("all")
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
