@@ -218,15 +218,17 @@ class FlightLog:
         return e
 
 
-def _monitor(plant, time_step):
+def _monitor(plant, plant_context, time_step):
+    """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt."""
+    state = (
+        plant_context.get_discrete_state_vector()
+        if time_step > 0
+        else plant_context.get_continuous_state_vector()
+    )
+
     def check(root_context):
-        ctx = plant.GetMyContextFromRoot(root_context)
-        x = (
-            ctx.get_discrete_state_vector().value()
-            if time_step > 0
-            else ctx.get_continuous_state_vector().CopyToVector()
-        )
-        if not np.all(np.isfinite(x)):
+        x = state.CopyToVector()
+        if not np.isfinite(x.sum()):
             return EventStatus.ReachedTermination(plant, "diverged: non-finite plant state")
         if x[6] < -CRASH_DEPTH:
             return EventStatus.ReachedTermination(plant, "crashed: below the ground")
@@ -260,7 +262,8 @@ def simulate(built: FtcDiagram | Scenario, scenario: Scenario | None = None, *,
     plant_ctx = built.plant.GetMyMutableContextFromRoot(root)
     start = scenario.mission.waypoints[0]
     set_plant_state(built.plant, plant_ctx, scenario.vehicle, start[1:4], yaw=start[4])
-    sim.set_monitor(_monitor(built.plant, scenario.time_step))
+    monitor = _monitor(built.plant, plant_ctx, scenario.time_step)
+    sim.set_monitor(monitor)
     sim.Initialize()
     status, message = "completed", ""
     bar = None
@@ -287,7 +290,7 @@ def simulate(built: FtcDiagram | Scenario, scenario: Scenario | None = None, *,
     wall = time.perf_counter() - wall0
     t = root.get_time()
     if status == "completed" and t < scenario.duration - 1e-9:
-        status_msg = _monitor(built.plant, scenario.time_step)(root)
+        status_msg = monitor(root)
         message = status_msg.message() or "stopped early"
         status = "crashed" if message.startswith("crashed") else "diverged"
     signals, times = {}, None

@@ -135,8 +135,10 @@ def _register_visuals(plant, vehicle, body, links):
 
 
 def _quaternion_rotation(q):
-    """Rotation matrix of the unit quaternion (w, x, y, z) — plain numpy on 4 numbers."""
-    w, x, y, z = q / np.sqrt(q @ q)
+    """Rotation matrix of the quaternion (w, x, y, z), normalised — plain floats on 4 numbers."""
+    w, x, y, z = q.tolist()
+    n = 1.0 / (w * w + x * x + y * y + z * z) ** 0.5
+    w, x, y, z = w * n, x * n, y * n, z * n
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],

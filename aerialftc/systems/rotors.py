@@ -16,6 +16,7 @@ Pure functions first (batched over a leading axis), then the LeafSystems that wr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -28,10 +29,11 @@ from aerialftc.vehicles import RPM_TO_RAD_S, ROTOR_SPIN, Vehicle
 # --------------------------------------------------------------------------------------------
 # Functional core
 # --------------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=64)
 def mixer_matrix(vehicle: Vehicle) -> np.ndarray:
-    """The 4×4 matrix of eq 2.47 mapping squared rotor speeds (RPM²) to U1..U4."""
+    """The 4×4 matrix of eq 2.47 mapping squared rotor speeds (RPM²) to U1..U4 (read-only)."""
     k, lf, ls, cq = vehicle.k, vehicle.l_f, vehicle.l_s, vehicle.c_Q
-    return np.array(
+    M = np.array(
         [
             [k, k, k, k],
             [-k * lf, -k * lf, k * lf, k * lf],
@@ -39,6 +41,15 @@ def mixer_matrix(vehicle: Vehicle) -> np.ndarray:
             [-cq, cq, -cq, cq],
         ]
     )
+    M.flags.writeable = False
+    return M
+
+
+@functools.lru_cache(maxsize=64)
+def _inverse_mixer_matrix_T(vehicle: Vehicle) -> np.ndarray:
+    Minv_T = np.linalg.inv(mixer_matrix(vehicle)).T
+    Minv_T.flags.writeable = False
+    return Minv_T
 
 
 def mix(omega, vehicle: Vehicle) -> np.ndarray:
@@ -65,8 +76,7 @@ def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
     saturated : ndarray of bool, shape (..., 4)
         True where the unclipped command lay outside the limits (including a negative ω²).
     """
-    M_inv = np.linalg.inv(mixer_matrix(vehicle))
-    w2 = np.asarray(U, dtype=float) @ M_inv.T
+    w2 = np.asarray(U, dtype=float) @ _inverse_mixer_matrix_T(vehicle)
     w = np.sqrt(np.maximum(w2, 0.0))
     if effectiveness is not None:
         w = w / np.clip(np.asarray(effectiveness, dtype=float), 1e-3, 1.0)
@@ -163,6 +173,15 @@ class RotorFault:
 
 def effectiveness_at(t, faults) -> np.ndarray:
     """f_e(t) for each rotor (shape (..., 4) for an array of times): faults multiply."""
+    if isinstance(t, float | int):  # the per-step path: plain floats, no array temporaries
+        f = [1.0, 1.0, 1.0, 1.0]
+        for fault in faults:
+            if fault.ramp > 0.0:
+                frac = min(max((t - fault.t) / fault.ramp, 0.0), 1.0)
+            else:
+                frac = 1.0 if t >= fault.t else 0.0
+            f[fault.rotor - 1] *= 1.0 - fault.loss * frac
+        return np.array(f)
     t = np.asarray(t, dtype=float)
     f = np.ones(t.shape + (4,))
     for fault in faults:
