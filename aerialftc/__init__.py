@@ -1,3 +1,3 @@
-"""aerialftc: fault-tolerant sliding-mode control of quadrotor-based aerial manipulators on Drake."""
+"""aerialftc: fault-tolerant sliding-mode control of quadrotor aerial manipulators on Drake."""
 
 __version__ = "0.1.0"

@@ -75,8 +75,8 @@ def cmd_fly(args) -> int:
     write_plots(out, log, scenario)
     err = summary["max_abs_error"]
     print(
-        f"{scenario.name}: {log.status} after {log.sim_time_s:.2f} s sim in {log.wall_time_s:.1f} s "
-        f"wall ({summary['real_time_factor'] or 0:.2f}x real time); max |e| "
+        f"{scenario.name}: {log.status} after {log.sim_time_s:.2f} s sim in "
+        f"{log.wall_time_s:.1f} s wall ({summary['real_time_factor'] or 0:.2f}x real time); max |e| "
         + ", ".join(f"{k} {v:.4f}" for k, v in err.items() if v is not None)
         + f"; written to {out}"
     )
@@ -91,8 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("scenario", help="a shipped scenario name or a TOML file")
     fly.add_argument("--controller", help="thesis controller name (e.g. ISMC_h, AISMC_ph)")
     fly.add_argument("--fdd", choices=("none", "perfect"), help="fault detection and diagnosis")
-    fly.add_argument("--fault", action="append", metavar="ROTOR:LOSS@T",
-                     help="rotor fault (repeatable); replaces the scenario's faults")
+    fly.add_argument(
+        "--fault",
+        action="append",
+        metavar="ROTOR:LOSS@T",
+        help="rotor fault (repeatable); replaces the scenario's faults",
+    )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")
     fly.add_argument("--meshcat", action="store_true", help="record a Meshcat replay.html")

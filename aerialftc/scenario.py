@@ -43,7 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aerialftc.controllers import CONTROLLER_NAMES, gains_from_mapping
+from aerialftc.controllers import CONTROLLER_NAMES, field_bounds, gains_from_mapping
+from aerialftc.frames import DOF_NAMES
 from aerialftc.systems.rotors import RotorFault
 from aerialftc.vehicles import Vehicle, vehicle_by_name
 
@@ -107,9 +108,16 @@ class Scenario:
             lines.append("[controller.gains]")
             for key, value in self.gains.items():
                 lines.append(f"{key} = {_toml_list(value)}")
-        lines += ["", "[plant]", f"time_step = {self.time_step!r}", "", "[fdd]",
-                  f'mode = "{self.fdd}"', f"delay = {self.fdd_delay!r}",
-                  f"noise = {self.fdd_noise!r}"]
+        lines += [
+            "",
+            "[plant]",
+            f"time_step = {self.time_step!r}",
+            "",
+            "[fdd]",
+            f'mode = "{self.fdd}"',
+            f"delay = {self.fdd_delay!r}",
+            f"noise = {self.fdd_noise!r}",
+        ]
         for fault in self.faults:
             lines += ["", "[[faults]]"] + [f"{k} = {v!r}" for k, v in fault.as_dict().items()]
         lines += ["", "[mission]", "waypoints = ["]
@@ -171,8 +179,18 @@ def _number(table, key, default=None, *, where):
 
 def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
     """Build a Scenario from a parsed TOML mapping; ScenarioError on anything wrong."""
-    known = {"name", "vehicle", "duration", "seed", "controller", "plant", "fdd", "faults",
-             "mission", "description"}
+    known = {
+        "name",
+        "vehicle",
+        "duration",
+        "seed",
+        "controller",
+        "plant",
+        "fdd",
+        "faults",
+        "mission",
+        "description",
+    }
     unknown = sorted(set(data) - known)
     if unknown:
         raise ScenarioError(f"{source}: unknown top-level key(s) {', '.join(unknown)}")
@@ -184,8 +202,10 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         mission = _mission(data.get("mission"), vehicle)
         faults = tuple(
             RotorFault(
-                rotor=int(f.get("rotor", 0)), loss=_number(f, "loss", where="faults"),
-                t=_number(f, "t", where="faults"), ramp=_number(f, "ramp", 0.0, where="faults"),
+                rotor=int(f.get("rotor", 0)),
+                loss=_number(f, "loss", where="faults"),
+                t=_number(f, "t", where="faults"),
+                ramp=_number(f, "ramp", 0.0, where="faults"),
             )
             for f in data.get("faults", [])
         )
@@ -273,9 +293,26 @@ def validate(s: Scenario) -> None:
 def resolve_gains(s: Scenario):
     """The controller's gains dataclass: the scenario's values over the vehicle's defaults.
 
-    Gains must lie inside the registry's tuning bounds (Tables 5.3, 6.2, 6.3).
+    Every gain the scenario sets must lie inside the registry's bounds (Tables 5.3, 6.2, 6.3).
+    The shipped defaults and presets are the thesis's own numbers and are taken as they are
+    (some of them, e.g. k1 = 0 of Tables 4.1 and 7.2, lie outside the tuning bounds).
     """
     try:
-        return gains_from_mapping(s.controller, s.gains, s.vehicle.name, within_tuning_bounds=True)
+        gains = gains_from_mapping(s.controller, s.gains, s.vehicle.name)
+        bounds = field_bounds(s.controller, s.vehicle.name)
+        for key in s.gains:
+            if key not in bounds:
+                continue
+            lo, hi = bounds[key]
+            value = np.asarray(getattr(gains, key), dtype=float)
+            for i, dof in enumerate(DOF_NAMES):
+                if not (lo[i] <= value[i] <= hi[i]):
+                    raise ScenarioError(
+                        f"{s.controller}: gain {key}_{dof} = {value[i]:g} outside its bounds "
+                        f"[{lo[i]:g}, {hi[i]:g}] for {s.vehicle.name}"
+                    )
+        return gains
+    except ScenarioError:
+        raise
     except ValueError as err:
         raise ScenarioError(str(err).splitlines()[0]) from None

@@ -37,7 +37,9 @@ def _positive(obj, *names):
     for name in names:
         value = getattr(obj, name)
         if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be positive and finite, got {value!r}")
+            raise ValueError(
+                f"{type(obj).__name__}.{name} must be positive and finite, got {value!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,12 @@ class ArmParams:
     def __post_init__(self):
         n = len(self.link_lengths)
         for name in (
-            "link_masses", "link_radii", "joint_lower", "joint_upper", "stowed", "servo_kp",
+            "link_masses",
+            "link_radii",
+            "joint_lower",
+            "joint_upper",
+            "stowed",
+            "servo_kp",
             "servo_kd",
         ):
             if len(getattr(self, name)) != n:
@@ -167,8 +174,20 @@ class Vehicle:
     def __post_init__(self):
         if not self.name:
             raise ValueError("Vehicle.name must be a non-empty string")
-        _positive(self, "m_Q", "I_xx", "I_yy", "I_zz", "I_r", "l_f", "l_s", "k", "c_Q",
-                  "T_c_up", "T_c_down")
+        _positive(
+            self,
+            "m_Q",
+            "I_xx",
+            "I_yy",
+            "I_zz",
+            "I_r",
+            "l_f",
+            "l_s",
+            "k",
+            "c_Q",
+            "T_c_up",
+            "T_c_down",
+        )
         if not (0.0 <= self.omega_min < self.omega_max):
             raise ValueError(f"Vehicle.omega_min must be in [0, omega_max), got {self.omega_min}")
 
@@ -298,12 +317,18 @@ def vehicle_by_name(name: str) -> Vehicle:
     try:
         return VEHICLES[name.upper()]
     except KeyError:
-        raise ValueError(
-            f"unknown vehicle {name!r}; choose one of {', '.join(VEHICLES)}"
-        ) from None
+        raise ValueError(f"unknown vehicle {name!r}; choose one of {', '.join(VEHICLES)}") from None
 
 
 __all__ = [
-    "ArmParams", "CRAZYFLIE", "CRAZYFLIE_AM", "GRAVITY", "LARGE_AM", "PwmMap", "RPM_TO_RAD_S",
-    "VEHICLES", "Vehicle", "vehicle_by_name",
+    "ArmParams",
+    "CRAZYFLIE",
+    "CRAZYFLIE_AM",
+    "GRAVITY",
+    "LARGE_AM",
+    "PwmMap",
+    "RPM_TO_RAD_S",
+    "VEHICLES",
+    "Vehicle",
+    "vehicle_by_name",
 ]

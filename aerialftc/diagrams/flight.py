@@ -124,7 +124,9 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
     b.Connect(h.state_output.GetOutputPort("state"), ctrl.GetInputPort("state"))
     b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
-    b.Connect(mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command"))
+    b.Connect(
+        mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
+    )
     b.Connect(rotors.GetOutputPort("rotor_speed"), faults.GetInputPort("rotor_speed"))
     b.Connect(faults.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
     signals = {
@@ -144,8 +146,12 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         fdd = b.AddNamedSystem(
             "fdd",
             PerfectFdd(
-                scenario.faults, delay=scenario.fdd_delay, noise=scenario.fdd_noise,
-                seed=scenario.seed, period=period, duration=scenario.duration,
+                scenario.faults,
+                delay=scenario.fdd_delay,
+                noise=scenario.fdd_noise,
+                seed=scenario.seed,
+                period=period,
+                duration=scenario.duration,
             ),
         )
         b.Connect(
@@ -187,8 +193,12 @@ class FlightLog:
 
     def save(self, path) -> None:
         np.savez_compressed(
-            path, t=self.t, status=self.status, message=self.message,
-            sim_time_s=self.sim_time_s, wall_time_s=self.wall_time_s,
+            path,
+            t=self.t,
+            status=self.status,
+            message=self.message,
+            sim_time_s=self.sim_time_s,
+            wall_time_s=self.wall_time_s,
             controller_state_names=np.array(self.controller_state_names),
             **{f"signal_{k}": v for k, v in self.signals.items()},
         )
@@ -198,8 +208,11 @@ class FlightLog:
         with np.load(path) as data:
             signals = {k[7:]: data[k] for k in data.files if k.startswith("signal_")}
             return cls(
-                t=data["t"], signals=signals, status=str(data["status"]),
-                message=str(data["message"]), sim_time_s=float(data["sim_time_s"]),
+                t=data["t"],
+                signals=signals,
+                status=str(data["status"]),
+                message=str(data["message"]),
+                sim_time_s=float(data["sim_time_s"]),
                 wall_time_s=float(data["wall_time_s"]),
                 controller_state_names=list(data["controller_state_names"]),
             )
@@ -243,8 +256,13 @@ def _monitor(plant, plant_context, time_step):
     return check
 
 
-def simulate(built: FtcDiagram | Scenario, scenario: Scenario | None = None, *,
-             progress: bool = False, chunk: float = 0.5) -> FlightLog:
+def simulate(
+    built: FtcDiagram | Scenario,
+    scenario: Scenario | None = None,
+    *,
+    progress: bool = False,
+    chunk: float = 0.5,
+) -> FlightLog:
     """Fly a scenario and return its :class:`FlightLog`; never raises on divergence.
 
     Parameters

@@ -61,7 +61,9 @@ def flight_indices(log: FlightLog, scenario: Scenario) -> tuple[dict, dict, dict
             d["ITAE"] = float(ix.itae(t, e[:, i]))
             d["IACI"] = float(ix.iaci(t, u[:, i]))
             d["IFAP"] = float(ix.ifap(t, u[:, i], s[:, i]))
-            extra[dof] = {k: float(v) for k, v in ix.all_indices(t, e[:, i], u[:, i], s[:, i]).items()}
+            extra[dof] = {
+                k: float(v) for k, v in ix.all_indices(t, e[:, i], u[:, i], s[:, i]).items()
+            }
         out[dof] = d
         max_err[dof] = float(np.abs(e[:, i]).max()) if len(t) else None
     return out, extra, max_err
@@ -118,7 +120,9 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
         ax.plot(t, e[:, i], lw=0.8)
         ax.set_ylabel(f"e_{DOF_NAMES[i]} [{units[i]}]")
         mark(ax)
-    axes[0].set_title(f"{scenario.name}: tracking error, {scenario.controller} (fdd {scenario.fdd})")
+    axes[0].set_title(
+        f"{scenario.name}: tracking error, {scenario.controller} (fdd {scenario.fdd})"
+    )
     axes[-1].set_xlabel("t [s]")
     paths.append(_save(fig, out_dir / "tracking_error.png"))
 

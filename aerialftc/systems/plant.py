@@ -1,4 +1,4 @@
-"""The aerial-manipulator plant: a Drake MultibodyPlant with a floating quadrotor and a revolute arm.
+"""The aerial-manipulator plant: a Drake MultibodyPlant, floating quadrotor and revolute arm.
 
 The quadrotor is a free rigid body (mass m_Q, inertia I_Q of 2.26, centre of mass at the body
 origin). The arm's links are solid cylinders (2.66-2.67) on revolute joints laid out by DH Table
@@ -59,22 +59,28 @@ def build_multibody(plant: MultibodyPlant, vehicle: Vehicle, scene_graph=None) -
     # triangle inequality of principal moments). Drake would refuse it; the thesis's numbers are
     # the identified ones, so they are used as given with the validity check skipped. The
     # equations of motion only need a positive-definite inertia, which these are.
-    G = UnitInertia(vehicle.I_xx / vehicle.m_Q, vehicle.I_yy / vehicle.m_Q, vehicle.I_zz / vehicle.m_Q)
+    G = UnitInertia(
+        vehicle.I_xx / vehicle.m_Q, vehicle.I_yy / vehicle.m_Q, vehicle.I_zz / vehicle.m_Q
+    )
     body = plant.AddRigidBody(
         "quadrotor", SpatialInertia(vehicle.m_Q, np.zeros(3), G, skip_validity_check=True)
     )
     arm = vehicle.arm
     links = []
     if arm is not None:
-        parent, X_PF = body, RigidTransform(
-            RotationMatrix(np.asarray(arm.R_B0, float)), np.asarray(arm.base_offset, float)
+        parent, X_PF = (
+            body,
+            RigidTransform(
+                RotationMatrix(np.asarray(arm.R_B0, float)), np.asarray(arm.base_offset, float)
+            ),
         )
         for i, L in enumerate(arm.link_lengths):
             I = arm.link_inertia(i)
             link = plant.AddRigidBody(
                 f"link{i + 1}",
                 SpatialInertia.MakeFromCentralInertia(
-                    arm.link_masses[i], np.array([L / 2.0, 0.0, 0.0]),
+                    arm.link_masses[i],
+                    np.array([L / 2.0, 0.0, 0.0]),
                     RotationalInertia(I[0, 0], I[1, 1], I[2, 2]),
                 ),
             )
@@ -98,15 +104,21 @@ def build_multibody(plant: MultibodyPlant, vehicle: Vehicle, scene_graph=None) -
         arm_q.append(joint.position_start())
         arm_v.append(joint.velocity_start())
     return PlantLayout(
-        nq=plant.num_positions(), nv=plant.num_velocities(), n_arm=len(links),
-        arm_q=tuple(arm_q), arm_v=tuple(arm_v),
+        nq=plant.num_positions(),
+        nv=plant.num_velocities(),
+        n_arm=len(links),
+        arm_q=tuple(arm_q),
+        arm_v=tuple(arm_v),
     )
 
 
 def _register_visuals(plant, vehicle, body, links):
     """Visual geometry built in code: a body box, four rotor discs, cylinders for the links."""
-    grey, dark, orange = (np.array([0.35, 0.35, 0.4, 1.0]), np.array([0.1, 0.1, 0.1, 0.6]),
-                          np.array([0.9, 0.5, 0.1, 1.0]))
+    grey, dark, orange = (
+        np.array([0.35, 0.35, 0.4, 1.0]),
+        np.array([0.1, 0.1, 0.1, 0.6]),
+        np.array([0.9, 0.5, 0.1, 1.0]),
+    )
     span = 2.0 * max(vehicle.l_f, vehicle.l_s)
     plant.RegisterVisualGeometry(
         body, RigidTransform(), Box(0.5 * span, 0.5 * span, 0.2 * span), "body", grey
@@ -114,23 +126,32 @@ def _register_visuals(plant, vehicle, body, links):
     radius = 0.8 * min(vehicle.l_f, vehicle.l_s)
     for i, p in enumerate(vehicle.rotor_positions):
         plant.RegisterVisualGeometry(
-            body, RigidTransform(p + [0, 0, 0.06 * span]), Cylinder(radius, 0.01 * span),
-            f"rotor{i + 1}", dark,
+            body,
+            RigidTransform(p + [0, 0, 0.06 * span]),
+            Cylinder(radius, 0.01 * span),
+            f"rotor{i + 1}",
+            dark,
         )
         # arms of the cross from the body to each rotor
         R = RotationMatrix.MakeZRotation(np.arctan2(p[1], p[0])) @ RotationMatrix.MakeYRotation(
             np.pi / 2
         )
         plant.RegisterVisualGeometry(
-            body, RigidTransform(R, p / 2), Cylinder(0.04 * span, np.linalg.norm(p)),
-            f"boom{i + 1}", grey,
+            body,
+            RigidTransform(R, p / 2),
+            Cylinder(0.04 * span, np.linalg.norm(p)),
+            f"boom{i + 1}",
+            grey,
         )
     if vehicle.arm is not None:
         for i, link in enumerate(links):
             L, r = vehicle.arm.link_lengths[i], vehicle.arm.link_radii[i]
             plant.RegisterVisualGeometry(
-                link, RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [L / 2, 0, 0]),
-                Cylinder(r, L), f"link{i + 1}", orange,
+                link,
+                RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [L / 2, 0, 0]),
+                Cylinder(r, L),
+                f"link{i + 1}",
+                orange,
             )
 
 
@@ -195,7 +216,9 @@ class StateOutput(LeafSystem):
         self._vdot = self.DeclareVectorInputPort("generalized_acceleration", layout.nv)
         self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc_state)
         self.DeclareVectorOutputPort(
-            "arm_state", 2 * layout.n_arm, self._calc_arm,
+            "arm_state",
+            2 * layout.n_arm,
+            self._calc_arm,
             prerequisites_of_calc={self.input_port_ticket(self._x.get_index())},
         )
         self._arm_q = np.asarray(layout.arm_q, dtype=int)
@@ -212,9 +235,7 @@ class StateOutput(LeafSystem):
         rpy_dot = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)
         rpy_ddot = rpy.CalcRpyDDtFromRpyDtAndAngularAccelInParent(rpy_dot, vdot[:3])
         output.SetFromVector(
-            thesis_from_drake(
-                x[4:7], rpy.vector(), v_W, rpy_dot, vdot[3:6], rpy_ddot, R.T @ w_W
-            )
+            thesis_from_drake(x[4:7], rpy.vector(), v_W, rpy_dot, vdot[3:6], rpy_ddot, R.T @ w_W)
         )
 
     def _calc_arm(self, context, output):

@@ -124,15 +124,19 @@ class ReferenceModel(LeafSystem):
         m, _, I_S = lumped_mass_properties(vehicle)
         self._mass_properties = (m, I_S)
         n_arm = vehicle.arm.n_dof if vehicle.arm else 0
-        self._arm = np.concatenate(
-            [np.asarray(vehicle.arm.stowed, float), np.zeros(n_arm)]
-        ) if n_arm else np.zeros(0)
+        self._arm = (
+            np.concatenate([np.asarray(vehicle.arm.stowed, float), np.zeros(n_arm)])
+            if n_arm
+            else np.zeros(0)
+        )
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._dist = self.DeclareVectorInputPort("disturbance", 6)
         self._x = self.DeclareContinuousState(REFERENCE_STATE_SIZE)
         self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc_state)
         self.DeclareVectorOutputPort(
-            "arm_state", 2 * n_arm, lambda c, o: o.SetFromVector(self._arm),
+            "arm_state",
+            2 * n_arm,
+            lambda c, o: o.SetFromVector(self._arm),
             prerequisites_of_calc={self.nothing_ticket()},
         )
         self.DeclareStateOutputPort("model_state", self._x)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from aerialftc.vehicles import RPM_TO_RAD_S, ROTOR_SPIN, Vehicle
+from aerialftc.vehicles import ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
 
 # --------------------------------------------------------------------------------------------
@@ -263,7 +263,9 @@ class FaultInjector(LeafSystem):
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self.DeclareVectorOutputPort("rotor_speed", 4, self._calc_speed)
         self.DeclareVectorOutputPort(
-            "effectiveness", 4, self._calc_effectiveness,
+            "effectiveness",
+            4,
+            self._calc_effectiveness,
             prerequisites_of_calc={self.time_ticket()},
         )
 

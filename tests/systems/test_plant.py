@@ -89,7 +89,9 @@ def test_multibody_plant_matches_newton_euler_model():
     mbp = solve_ivp(mbp_xdot, (0, 5), x0, **tol)
     ref = solve_ivp(
         lambda t, x: newton_euler_derivatives(x, _speeds(t, v.hover_omega), v),
-        (0, 5), ReferenceModel.initial_state([0, 0, 1]), **tol,
+        (0, 5),
+        ReferenceModel.initial_state([0, 0, 1]),
+        **tol,
     )
     so = h.state_output.GetMyMutableContextFromRoot(ctx)
     worst_pos = worst_ang = swing = 0.0

@@ -84,8 +84,11 @@ def test_rotor_lag_step_response_is_closed_form(direction):
     np.testing.assert_allclose(w, expected, rtol=1e-12)
     assert abs(w[-1] - wc) < 1e-2 * abs(w0 - wc) or t[-1] < 5 * T
     # the pure function is the same formula for any step length
-    np.testing.assert_allclose(rotor_lag_step(w0, wc, 0.05, v.T_c_up, v.T_c_down),
-                               wc + (w0 - wc) * np.exp(-0.05 / T), rtol=1e-14)
+    np.testing.assert_allclose(
+        rotor_lag_step(w0, wc, 0.05, v.T_c_up, v.T_c_down),
+        wc + (w0 - wc) * np.exp(-0.05 / T),
+        rtol=1e-14,
+    )
 
 
 def test_faults_step_ramp_and_validation():

@@ -1,0 +1,699 @@
+"""Closed-loop inverse kinematics of the arm (Ch 3.8, eqs 3.93-3.102) and its sampling motions.
+
+The arm is planar: its joint axes are all z_0 (DH Table 2.1, α_i = 0), so the end effector (the
+tip of the last link, the origin of DH frame O_n) moves in the x_0-y_0 plane of the arm base frame
+O_0. The translational Jacobian from the MultibodyPlant is 3 × n with a zero z_0 row; the CLIK
+uses its two in-plane rows, which for the 2-DoF arm are a square Jacobian of rank 2 away from the
+straight-arm singularity (q_2 = 0).
+
+Closed loop (3.93-3.96 with the usual CLIK error feedback): the task-space command
+v = ẋ_d + K (x_d − x) is mapped to joint rates by the weighted damped least-squares inverse
+
+    J* = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² 1)⁻¹                                          (3.95)
+
+with the joint-limit weighting W = W_JL (3.97-3.102), and integrated at the control rate,
+q(t_{k+1}) = q(t_k) + q̇(t_k) Δt (3.94), then clipped to the joint limits as a final safeguard.
+x is the end-effector position of the *measured* joint angles, so the loop is closed on the real
+arm; q is the integrated joint reference sent to the servo.
+
+Why damping matters for the weighting: for the non-redundant 2-DoF arm with λ = 0 the weighted
+pseudo-inverse of the square J is J⁻¹ whatever W is. With λ > 0 a large W_i shrinks joint i's
+column of J W^(-1/2), so its rate goes to zero near its limit and the other joint does what it can.
+
+Floating base: the quadrotor is the arm's base (Ch 3.2, 3.8). Targets are given in the arm base
+frame O_0 (the sampling motion: the plants lie below the hovering vehicle), or in the world frame
+and converted with the quadrotor pose and rates from the ``state`` port (:func:`world_to_arm_base`).
+
+Systems
+-------
+``ClikController(vehicle, *, gains, period=1/500, frame="base")``
+    Inputs ``ee_reference`` (6: desired EE position in O_0 — or the world frame with
+    ``frame="world"`` — then its velocity), ``arm_state`` (2n: q then q̇; optional, when
+    unconnected the loop closes on the integrated reference), ``state`` (21, ``frame="world"``
+    only). Outputs ``joint_reference`` (2n: q_ref then q̇_ref, for the JointServo) and
+    ``ee_position`` (3: the actual EE position in O_0). Discrete state q_ref | q̇_ref | |∂H/∂q|
+    (the last for the rule of 3.102), updated every ``period``; q_ref starts at the stowed pose.
+``EndEffectorPathSource(windows)``
+    Output ``ee_reference`` (6) in O_0: the stowed EE position at rest, and in each sampling
+    window the min-snap extend / hold / retract path of :func:`arm_sampling_motion`.
+``JointScheduleSource(vehicle, windows)``
+    Output ``joint_reference`` (2n) directly, from :func:`arm_joint_motion` windows — the 1-DoF
+    Crazyflie arm is positioned by its one joint angle (Ch 2.3.1), no inverse kinematics needed.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from aerialftc.frames import BODY_RATE, PITCH_SIGN, STATE_SIZE, rotation_body_to_world
+from aerialftc.systems.plant import build_multibody
+from aerialftc.systems.trajectory import eval_poly, minsnap_segment
+from aerialftc.vehicles import ArmParams, Vehicle
+
+TASK_ROWS = (0, 1)  # the in-plane rows x_0, y_0 of the translational Jacobian
+PLANE_TOL = 1e-3  # m, how far off the arm plane a target may lie
+_DIST_FLOOR = 1e-12  # rad, keeps ∂H/∂q finite when a clipped joint sits exactly on its limit
+
+
+# -- gains ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClikGains:
+    """CLIK gains.
+
+    Attributes
+    ----------
+    K : float
+        1/s, task-space error gain (v = ẋ_d + K e). The discrete loop needs K·Δt < 2.
+    damping : float
+        m, λ of the damped least-squares inverse (3.95); > 0 keeps q̇ bounded by
+        ‖v‖/(2λ) at the singularity.
+    joint_limit_weighting : bool
+        Use W = W_JL (3.97-3.102); False gives W = 1 (plain DLS).
+    """
+
+    K: float = 20.0  # 1/s, chosen: 5 % error left after 0.15 s
+    damping: float = 0.01  # m, chosen: ~1/10 of the smallest singular value of J mid-range
+    joint_limit_weighting: bool = True
+
+    def __post_init__(self):
+        for name in ("K", "damping"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ValueError(f"ClikGains.{name} must be positive and finite, got {value!r}")
+        if not isinstance(self.joint_limit_weighting, bool):
+            raise ValueError(
+                "ClikGains.joint_limit_weighting must be a bool, "
+                f"got {self.joint_limit_weighting!r}"
+            )
+
+
+# -- kinematics from the MultibodyPlant ----------------------------------------------------------
+
+
+class ArmKinematics:
+    """Forward kinematics and the EE translational Jacobian of ``vehicle``'s arm, in O_0.
+
+    A private MultibodyPlant built by :func:`aerialftc.systems.plant.build_multibody` with the
+    quadrotor at its default (identity) pose; only the arm's joint columns of the Jacobian are
+    used, and quantities are measured and expressed in the arm base frame (``joint1_parent``), so
+    the base pose does not enter. The plant context is a scratch workspace: every result is a
+    function of the joint angles passed in, nothing is remembered between calls.
+    """
+
+    def __init__(self, vehicle: Vehicle):
+        arm = vehicle.arm
+        if arm is None:
+            raise ValueError(f"vehicle {vehicle.name!r} has no arm")
+        self._arm = arm
+        plant = MultibodyPlant(0.0)
+        layout = build_multibody(plant, vehicle)
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._q_full = plant.GetPositions(self._context).copy()
+        self._arm_q = np.asarray(layout.arm_q, dtype=int)
+        self._arm_v = np.asarray(layout.arm_v, dtype=int)
+        self._base = plant.GetFrameByName("joint1_parent")
+        self._tip_frame = plant.GetBodyByName(f"link{arm.n_dof}").body_frame()
+        self._tip = np.array([[arm.link_lengths[-1]], [0.0], [0.0]])  # (L_n, 0, 0) in link n
+
+    @property
+    def n(self) -> int:
+        return self._arm.n_dof
+
+    @property
+    def arm(self) -> ArmParams:
+        return self._arm
+
+    def _set(self, q):
+        self._q_full[self._arm_q] = q
+        self._plant.SetPositions(self._context, self._q_full)
+
+    def _one(self, fn, q, shape):
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1:] != (self.n,):
+            raise ValueError(f"q must have shape (..., {self.n}), got {q.shape}")
+        flat = q.reshape(-1, self.n)
+        out = np.empty((flat.shape[0],) + shape)
+        for i, qi in enumerate(flat):
+            self._set(qi)
+            out[i] = fn()
+        return out.reshape(q.shape[:-1] + shape)
+
+    def position(self, q) -> np.ndarray:
+        """EE position in O_0 (eqs 2.51-2.52 evaluated by the plant): (..., n) → (..., 3), m."""
+
+        def fn():
+            return self._plant.CalcPointsPositions(
+                self._context, self._tip_frame, self._tip, self._base
+            )[:, 0]
+
+        return self._one(fn, q, (3,))
+
+    def jacobian(self, q) -> np.ndarray:
+        """∂p_EE/∂q in O_0 (the J_P of 2.55-2.56): (..., n) → (..., 3, n), m/rad."""
+
+        def fn():
+            J = self._plant.CalcJacobianTranslationalVelocity(
+                self._context, JacobianWrtVariable.kV, self._tip_frame, self._tip,
+                self._base, self._base,
+            )  # fmt: skip
+            return J[:, self._arm_v]
+
+        return self._one(fn, q, (3, self.n))
+
+
+# -- pure functions ------------------------------------------------------------------------------
+
+
+def weighted_dls_pinv(J, W, lam) -> np.ndarray:
+    """Weighted damped least-squares inverse J* = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² 1)⁻¹ (eq 3.95).
+
+    Parameters
+    ----------
+    J : array_like, shape (..., m, n)
+    W : array_like, shape (..., n) or (..., n, n)
+        Positive definite weight: its diagonal when W has one axis fewer than J, else full.
+    lam : float or array_like broadcasting with the batch shape
+        Damping λ (units of J). λ = 0 and W = 1 give the Moore-Penrose right inverse of a
+        full-row-rank J.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n, m)
+
+    Examples
+    --------
+    >>> J = np.array([[1.0, 0.0], [0.0, 2.0]])
+    >>> weighted_dls_pinv(J, np.ones(2), 0.0)
+    array([[1. , 0. ],
+           [0. , 0.5]])
+    """
+    J = np.asarray(J, dtype=float)
+    W = np.asarray(W, dtype=float)
+    m = J.shape[-2]
+    if W.ndim < J.ndim:  # the diagonal of W
+        winv_jt = np.swapaxes(J, -1, -2) / W[..., :, None]  # W⁻¹ Jᵀ
+    else:
+        winv_jt = np.linalg.solve(W, np.swapaxes(J, -1, -2))
+    lam2 = np.asarray(lam, dtype=float) ** 2
+    A = J @ winv_jt + lam2[..., None, None] * np.eye(m)
+    # J* = W⁻¹Jᵀ A⁻¹ = (A⁻¹ (W⁻¹Jᵀ)ᵀ)ᵀ since A is symmetric
+    return np.swapaxes(np.linalg.solve(A, np.swapaxes(winv_jt, -1, -2)), -1, -2)
+
+
+def joint_limit_gradient(q, q_min, q_max) -> np.ndarray:
+    """∂H/∂q_i of the joint-limit function H (eqs 3.99-3.100), shape (..., n).
+
+    Zero at mid-range and unbounded at either limit; distances are floored at 1e-12 rad so a
+    joint clipped onto its limit gives a huge, finite value.
+    """
+    q = np.asarray(q, dtype=float)
+    lo, hi = np.asarray(q_min, dtype=float), np.asarray(q_max, dtype=float)
+    d_hi = np.maximum(hi - q, _DIST_FLOOR)
+    d_lo = np.maximum(q - lo, _DIST_FLOOR)
+    return 0.25 * (hi - lo) ** 2 * (2.0 * q - hi - lo) / (d_hi**2 * d_lo**2)  # eq 3.100
+
+
+def joint_limit_weights(q, q_min, q_max, prev_grad) -> tuple[np.ndarray, np.ndarray]:
+    """Diagonal of the joint-limit weighting W_JL (eqs 3.101-3.102) and the new |∂H/∂q|.
+
+    W_i = 1 + |∂H/∂q_i| while |∂H/∂q_i| is not decreasing (the joint moves toward a limit, or
+    stands), else 1 (moving away: no penalty) — Chan & Dubey's weighted least-norm rule.
+
+    Parameters
+    ----------
+    q, q_min, q_max : array_like, shape (..., n), rad
+    prev_grad : array_like, shape (..., n)
+        |∂H/∂q| at the previous step (the value this function returned then).
+
+    Returns
+    -------
+    (W, grad) : the diagonal of W_JL, and |∂H/∂q| at q to pass as ``prev_grad`` next step.
+    """
+    grad = np.abs(joint_limit_gradient(q, q_min, q_max))
+    toward = grad - np.asarray(prev_grad, dtype=float) >= 0.0  # Δ|∂H/∂q_i| ≥ 0, eq 3.102
+    return np.where(toward, 1.0 + grad, 1.0), grad
+
+
+class ClikStep(NamedTuple):
+    """Result of one CLIK step: the new joint reference, its rate and |∂H/∂q| at the old q."""
+
+    q: np.ndarray  # rad
+    qdot: np.ndarray  # rad/s, (q_new − q)/Δt, consistent with the clipping
+    grad: np.ndarray  # |∂H/∂q| for the next step's prev_grad
+
+
+def clik_step(
+    q, x_d, xdot_d, x_actual, J, gains: ClikGains, dt, *, q_min, q_max, prev_grad=None,
+    clip: bool = True,
+) -> ClikStep:  # fmt: skip
+    """One CLIK step (eqs 3.93-3.96, 3.94): q̇ = J*_W (ẋ_d + K (x_d − x)), q ← q + q̇ Δt.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n)
+        Integrated joint reference (rad); the weights W_JL are evaluated here.
+    x_d, xdot_d, x_actual : array_like, shape (..., m)
+        Desired task position and velocity, and the actual one (m, m/s); m = 2 for the planar arm.
+    J : array_like, shape (..., m, n)
+        Task Jacobian at the actual configuration (m/rad).
+    gains : ClikGains
+    dt : float
+        Control period Δt (s).
+    q_min, q_max : array_like, shape (n,)
+        Joint limits (rad).
+    prev_grad : array_like or None
+        |∂H/∂q| of the previous step (None: taken equal to the current one, so the weight is on).
+    clip : bool
+        Clip the new q to [q_min, q_max] (the final safeguard). Off only to test the weighting.
+    """
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    q = np.asarray(q, dtype=float)
+    e = np.asarray(x_d, dtype=float) - np.asarray(x_actual, dtype=float)
+    v = np.asarray(xdot_d, dtype=float) + gains.K * e  # closed-loop task velocity
+    if gains.joint_limit_weighting:
+        grad_now = np.abs(joint_limit_gradient(q, q_min, q_max))
+        prev = grad_now if prev_grad is None else prev_grad
+        W, grad = joint_limit_weights(q, q_min, q_max, prev)
+    else:
+        W, grad = np.ones_like(q), np.abs(joint_limit_gradient(q, q_min, q_max))
+    qdot = (weighted_dls_pinv(J, W, gains.damping) @ v[..., None])[..., 0]  # eq 3.96
+    q_new = q + qdot * dt  # eq 3.94
+    if clip:
+        q_new = np.clip(q_new, q_min, q_max)
+        qdot = (q_new - q) / dt
+    return ClikStep(q_new, qdot, grad)
+
+
+def world_to_arm_base(p_W, v_W, state, arm: ArmParams) -> tuple[np.ndarray, np.ndarray]:
+    """A world-frame EE target (position, velocity) in the arm base frame O_0 of the moving base.
+
+    With ^E R_B from the thesis angles (2.11), r_B = ^E R_Bᵀ (p_W − p_Q) and
+    x_0 = ^B R_0ᵀ (r_B − ^B p_0), ẋ_0 = ^B R_0ᵀ (^E R_Bᵀ (v_W − v_Q) − ω_B × r_B), the relative
+    velocity seen from the rotating body (ω_B right-handed, from the state's p, q, r).
+
+    Parameters
+    ----------
+    p_W, v_W : array_like, shape (..., 3)
+    state : array_like, shape (..., 21)
+        The thesis ``state`` (aerialftc.frames).
+    arm : ArmParams
+    """
+    s = np.asarray(state, dtype=float)
+    if s.shape[-1] != STATE_SIZE:
+        raise ValueError(f"state must have {STATE_SIZE} entries, got shape {s.shape}")
+    R = rotation_body_to_world(s[..., 3:6])
+    w_B = s[..., BODY_RATE] * PITCH_SIGN  # thesis q → right-handed
+    r_W = np.asarray(p_W, dtype=float) - s[..., 0:3]
+    r_B = np.einsum("...ji,...j->...i", R, r_W)
+    rdot_B = np.einsum("...ji,...j->...i", R, np.asarray(v_W, dtype=float) - s[..., 6:9])
+    rdot_B = rdot_B - np.cross(w_B, r_B)
+    R_B0 = np.asarray(arm.R_B0, dtype=float)
+    x0 = (r_B - np.asarray(arm.base_offset, dtype=float)) @ R_B0
+    return x0, rdot_B @ R_B0
+
+
+# -- sampling motions ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ArmMotion:
+    """Rest → target → rest, min-snap (eqs 3.2-3.3, rest-to-rest) each way with a hold between.
+
+    ``space`` is "task" (positions in O_0, m) or "joint" (angles, rad). Local time τ runs from 0
+    (start of the extension) to :attr:`duration`; outside it the motion rests at ``rest``.
+    """
+
+    space: str
+    rest: np.ndarray
+    target: np.ndarray
+    t_extend: float  # s
+    t_hold: float  # s
+    t_retract: float  # s
+    _extend: np.ndarray = field(init=False, repr=False)
+    _retract: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        if self.space not in ("task", "joint"):
+            raise ValueError(f"ArmMotion.space must be 'task' or 'joint', got {self.space!r}")
+        for name in ("t_extend", "t_retract"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        if not (np.isfinite(self.t_hold) and self.t_hold >= 0):
+            raise ValueError(f"t_hold must be non-negative and finite, got {self.t_hold!r}")
+        rest = np.array(self.rest, dtype=float)
+        target = np.array(self.target, dtype=float)
+        for a in (rest, target):
+            a.flags.writeable = False
+        object.__setattr__(self, "rest", rest)
+        object.__setattr__(self, "target", target)
+        object.__setattr__(self, "_extend", minsnap_segment(rest, target, self.t_extend))
+        object.__setattr__(self, "_retract", minsnap_segment(target, rest, self.t_retract))
+
+    @property
+    def duration(self) -> float:
+        return self.t_extend + self.t_hold + self.t_retract
+
+    def evaluate(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity at local time ``tau`` (s)."""
+        zero = np.zeros_like(self.rest)
+        if tau <= 0.0 or tau >= self.duration:
+            return self.rest.copy(), zero
+        if tau < self.t_extend:
+            return eval_poly(self._extend, tau), eval_poly(self._extend, tau, 1)
+        tau -= self.t_extend + self.t_hold
+        if tau <= 0.0:
+            return self.target.copy(), zero
+        return eval_poly(self._retract, tau), eval_poly(self._retract, tau, 1)
+
+
+def planar_ik(arm: ArmParams, target) -> np.ndarray:
+    """Both elbow solutions (2, 2) of the 2-DoF arm reaching ``target`` (x_0, y_0), rad.
+
+    Closed form of the DH forward kinematics x = L1 c1 + L2 c12, y = L1 s1 + L2 s12; rows are
+    the elbow-negative (q2 ≤ 0) and elbow-positive solutions. Used for validation only.
+    """
+    L1, L2 = arm.link_lengths
+    x, y = float(target[0]), float(target[1])
+    c2 = np.clip((x * x + y * y - L1 * L1 - L2 * L2) / (2.0 * L1 * L2), -1.0, 1.0)
+    sols = []
+    for q2 in (-np.arccos(c2), np.arccos(c2)):
+        q1 = np.arctan2(y, x) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+        sols.append((np.pi - np.mod(np.pi - q1, 2 * np.pi), q2))
+    return np.array(sols)
+
+
+def check_reachable(arm: ArmParams, target, rest=None) -> np.ndarray:
+    """Validate an EE target of the 2-DoF arm in O_0; returns it as an array, ValueError if not.
+
+    Rejected: off the arm plane by more than 1 mm, farther from the shoulder than L1 + L2,
+    nearer than |L1 − L2|, reachable only outside the joint limits, or (with ``rest``) a straight
+    path from ``rest`` that passes inside the inner radius |L1 − L2|.
+    """
+    p = np.asarray(target, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"target_base_frame must be 3 finite numbers, got {target!r}")
+    if arm.n_dof != 2:
+        raise ValueError(f"a task-space target needs a 2-DoF arm, this one has {arm.n_dof}")
+    L1, L2 = arm.link_lengths
+    r, r_min, r_max = float(np.hypot(p[0], p[1])), abs(L1 - L2), L1 + L2
+    if abs(p[2]) > PLANE_TOL:
+        raise ValueError(f"target_base_frame {p.tolist()} is {abs(p[2]):.4g} m off the arm plane")
+    if r > r_max:
+        raise ValueError(
+            f"target_base_frame {p.tolist()} is out of reach: {r:.4g} m from the shoulder "
+            f"> L1 + L2 = {r_max:.4g} m"
+        )
+    if r < r_min:
+        raise ValueError(
+            f"target_base_frame {p.tolist()} is out of reach: {r:.4g} m from the shoulder "
+            f"< |L1 - L2| = {r_min:.4g} m"
+        )
+    lo, hi = np.asarray(arm.joint_lower), np.asarray(arm.joint_upper)
+    sols = planar_ik(arm, p)
+    if not np.any(np.all((sols >= lo) & (sols <= hi), axis=1)):
+        raise ValueError(f"target_base_frame {p.tolist()} needs joint angles beyond the limits")
+    if rest is not None:
+        a, b = np.asarray(rest, dtype=float)[:2], p[:2]
+        d = b - a
+        s = np.clip(-(a @ d) / max(d @ d, 1e-30), 0.0, 1.0)
+        closest = float(np.linalg.norm(a + s * d))
+        if closest < r_min - 1e-9:
+            raise ValueError(
+                f"the path to target_base_frame {p.tolist()} passes {closest:.4g} m from the "
+                f"shoulder, inside the inner reach |L1 - L2| = {r_min:.4g} m"
+            )
+    return p
+
+
+def stowed_ee_position(vehicle: Vehicle) -> np.ndarray:
+    """EE position (3, m) in O_0 at the stowed joint angles."""
+    return ArmKinematics(vehicle).position(np.asarray(vehicle.arm.stowed, dtype=float))
+
+
+def arm_sampling_motion(
+    vehicle: Vehicle, target_base_frame, t_extend: float, t_hold: float, t_retract: float
+) -> ArmMotion:
+    """Task-space sampling motion of the 2-DoF arm: stowed EE → ``target`` → stowed (min snap).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        With a 2-DoF arm (LARGE_AM).
+    target_base_frame : array_like, shape (3,)
+        EE target in O_0 (m); z_0 within 1 mm of 0. For LARGE_AM x_0 points down, so
+        (0.16, 0, 0) is 16 cm below the shoulder.
+    t_extend, t_hold, t_retract : float
+        Durations (s).
+
+    Raises
+    ------
+    ValueError
+        One line, if the target is out of reach (see :func:`check_reachable`).
+    """
+    if vehicle.arm is None:
+        raise ValueError(f"vehicle {vehicle.name!r} has no arm")
+    rest = stowed_ee_position(vehicle)
+    target = check_reachable(vehicle.arm, target_base_frame, rest=rest)
+    return ArmMotion("task", rest, target, t_extend, t_hold, t_retract)
+
+
+def arm_joint_motion(
+    vehicle: Vehicle, q_target, t_extend: float, t_hold: float, t_retract: float
+) -> ArmMotion:
+    """Joint-space sampling motion: stowed → ``q_target`` (rad) → stowed, min snap each way."""
+    arm = vehicle.arm
+    if arm is None:
+        raise ValueError(f"vehicle {vehicle.name!r} has no arm")
+    q = np.atleast_1d(np.asarray(q_target, dtype=float))
+    if q.shape != (arm.n_dof,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"q_target must be {arm.n_dof} finite angles, got {q_target!r}")
+    if np.any(q < arm.joint_lower) or np.any(q > arm.joint_upper):
+        raise ValueError(
+            f"q_target {q.tolist()} is outside the joint limits "
+            f"[{list(arm.joint_lower)}, {list(arm.joint_upper)}]"
+        )
+    return ArmMotion("joint", np.asarray(arm.stowed, dtype=float), q, t_extend, t_hold, t_retract)
+
+
+def _check_windows(windows, space: str, rest) -> tuple[list[float], list[ArmMotion]]:
+    pairs = sorted(((float(t), m) for t, m in windows), key=lambda p: p[0])
+    for t, m in pairs:
+        if not isinstance(m, ArmMotion) or m.space != space:
+            raise ValueError(f"windows must pair a start time with a {space}-space ArmMotion")
+        if not np.isfinite(t):
+            raise ValueError(f"window start time must be finite, got {t!r}")
+        if rest is not None and not np.allclose(m.rest, rest, atol=1e-12):
+            raise ValueError("windows must all rest at the same (stowed) position")
+    for (t0, m0), (t1, _) in zip(pairs[:-1], pairs[1:], strict=True):
+        if t1 < t0 + m0.duration:
+            raise ValueError(
+                f"sampling windows overlap: one starts at {t1} before {t0 + m0.duration}"
+            )
+    return [t for t, _ in pairs], [m for _, m in pairs]
+
+
+def _motion_at(starts, motions, rest, t):
+    k = bisect.bisect_right(starts, t) - 1
+    if k < 0:
+        return rest, np.zeros_like(rest)
+    return motions[k].evaluate(t - starts[k])
+
+
+# -- Drake systems -------------------------------------------------------------------------------
+
+
+class ClikController(LeafSystem):
+    """CLIK (3.93-3.102) at the control rate: EE reference → joint reference for the servo.
+
+    See the module docstring for the ports and the discrete state.
+    """
+
+    def __init__(
+        self, vehicle: Vehicle, *, gains: ClikGains | None = None, period: float = 1.0 / 500.0,
+        frame: str = "base",
+    ):  # fmt: skip
+        super().__init__()
+        if vehicle.arm is None:
+            raise ValueError(f"vehicle {vehicle.name!r} has no arm for CLIK")
+        gains = ClikGains() if gains is None else gains
+        if not isinstance(gains, ClikGains):
+            raise ValueError(f"gains must be ClikGains, got {type(gains).__name__}")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"period must be positive and finite, got {period!r}")
+        if not gains.K * period < 2.0:
+            raise ValueError(
+                f"gains.K * period must be < 2 for a stable loop, got {gains.K * period}"
+            )
+        if frame not in ("base", "world"):
+            raise ValueError(f"frame must be 'base' or 'world', got {frame!r}")
+        arm = vehicle.arm
+        n = arm.n_dof
+        self._n = n
+        self._arm = arm
+        self._gains = gains
+        self._dt = float(period)
+        self._frame = frame
+        self._kin = ArmKinematics(vehicle)
+        self._q_min = np.asarray(arm.joint_lower, dtype=float)
+        self._q_max = np.asarray(arm.joint_upper, dtype=float)
+        q0 = np.asarray(arm.stowed, dtype=float)
+        grad0 = np.abs(joint_limit_gradient(q0, self._q_min, self._q_max))
+        self._xd = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(n), grad0]))
+        self._ee_ref = self.DeclareVectorInputPort("ee_reference", 6)
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
+        self._state = self.DeclareVectorInputPort("state", STATE_SIZE) if frame == "world" else None
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "joint_reference", 2 * n, self._calc_joint_reference,
+            prerequisites_of_calc={self.xd_ticket()},
+        )  # fmt: skip
+        self.DeclareVectorOutputPort(
+            "ee_position", 3, self._calc_ee_position,
+            prerequisites_of_calc={
+                self.xd_ticket(), self.input_port_ticket(self._arm_state.get_index())
+            },
+        )  # fmt: skip
+
+    @property
+    def gains(self) -> ClikGains:
+        return self._gains
+
+    @property
+    def period(self) -> float:
+        return self._dt
+
+    @property
+    def kinematics(self) -> ArmKinematics:
+        return self._kin
+
+    def _actual_q(self, context, xd):
+        if self._arm_state.HasValue(context):
+            return self._arm_state.Eval(context)[: self._n]
+        return xd[: self._n]  # unconnected: close the loop on the integrated reference
+
+    def _desired(self, context):
+        r = self._ee_ref.Eval(context)
+        if self._frame == "world":
+            return world_to_arm_base(r[:3], r[3:], self._state.Eval(context), self._arm)
+        return r[:3], r[3:]
+
+    def _update(self, context: Context, discrete_state) -> None:
+        n = self._n
+        xd = context.get_discrete_state(self._xd).value()
+        q_act = self._actual_q(context, xd)
+        rows = list(TASK_ROWS)
+        x_act = self._kin.position(q_act)[rows]
+        J = self._kin.jacobian(q_act)[rows]
+        x_d, xdot_d = self._desired(context)
+        step = clik_step(
+            xd[:n], x_d[rows], xdot_d[rows], x_act, J, self._gains, self._dt,
+            q_min=self._q_min, q_max=self._q_max, prev_grad=xd[2 * n :],
+        )  # fmt: skip
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(
+            np.concatenate([step.q, step.qdot, step.grad])
+        )
+
+    def _calc_joint_reference(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(context.get_discrete_state(self._xd).value()[: 2 * self._n])
+
+    def _calc_ee_position(self, context: Context, output: BasicVector) -> None:
+        xd = context.get_discrete_state(self._xd).value()
+        output.SetFromVector(self._kin.position(self._actual_q(context, xd)))
+
+
+class EndEffectorPathSource(LeafSystem):
+    """``ee_reference`` (6: position in O_0, velocity) from task-space sampling windows.
+
+    Parameters
+    ----------
+    windows : sequence of (t_start, ArmMotion)
+        Non-overlapping windows from :func:`arm_sampling_motion`; between them the output holds
+        the stowed EE position with zero velocity.
+    vehicle : Vehicle, optional
+        Needed only when ``windows`` is empty (to know the stowed position).
+    """
+
+    def __init__(self, windows: Sequence, *, vehicle: Vehicle | None = None):
+        super().__init__()
+        windows = list(windows)
+        if windows:
+            rest = np.asarray(windows[0][1].rest, dtype=float)
+        elif vehicle is not None:
+            rest = stowed_ee_position(vehicle)
+        else:
+            raise ValueError("EndEffectorPathSource needs windows or a vehicle")
+        self._starts, self._motions = _check_windows(windows, "task", rest)
+        self._rest = rest
+        self.DeclareVectorOutputPort(
+            "ee_reference", 6, self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def reference_at(self, t: float) -> np.ndarray:
+        p, v = _motion_at(self._starts, self._motions, self._rest, float(t))
+        return np.concatenate([p, v])
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.reference_at(context.get_time()))
+
+
+class JointScheduleSource(LeafSystem):
+    """``joint_reference`` (2n: q then q̇) from joint-space sampling windows (the 1-DoF arm).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    windows : sequence of (t_start, ArmMotion)
+        Non-overlapping windows from :func:`arm_joint_motion`; between them the stowed angles.
+    """
+
+    def __init__(self, vehicle: Vehicle, windows: Sequence):
+        super().__init__()
+        if vehicle.arm is None:
+            raise ValueError(f"vehicle {vehicle.name!r} has no arm")
+        rest = np.asarray(vehicle.arm.stowed, dtype=float)
+        self._starts, self._motions = _check_windows(list(windows), "joint", rest)
+        self._rest = rest
+        self.DeclareVectorOutputPort(
+            "joint_reference", 2 * rest.size, self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def reference_at(self, t: float) -> np.ndarray:
+        q, qd = _motion_at(self._starts, self._motions, self._rest, float(t))
+        return np.concatenate([q, qd])
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.reference_at(context.get_time()))
+
+
+__all__ = [
+    "ArmKinematics",
+    "ArmMotion",
+    "ClikController",
+    "ClikGains",
+    "ClikStep",
+    "EndEffectorPathSource",
+    "JointScheduleSource",
+    "arm_joint_motion",
+    "arm_sampling_motion",
+    "check_reachable",
+    "clik_step",
+    "joint_limit_gradient",
+    "joint_limit_weights",
+    "planar_ik",
+    "stowed_ee_position",
+    "weighted_dls_pinv",
+    "world_to_arm_base",
+]
