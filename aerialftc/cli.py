@@ -76,7 +76,8 @@ def cmd_fly(args) -> int:
     err = summary["max_abs_error"]
     print(
         f"{scenario.name}: {log.status} after {log.sim_time_s:.2f} s sim in "
-        f"{log.wall_time_s:.1f} s wall ({summary['real_time_factor'] or 0:.2f}x real time); max |e| "
+        f"{log.wall_time_s:.1f} s wall ({summary['real_time_factor'] or 0:.2f}x real time); "
+        "max |e| "
         + ", ".join(f"{k} {v:.4f}" for k, v in err.items() if v is not None)
         + f"; written to {out}"
     )

@@ -26,6 +26,14 @@ Layout (all sections but ``mission`` optional)::
     loss = 0.1
     t = 14.0
     ramp = 0.0                 # s, 0 = abrupt
+    [[disturbances]]           # constant body-frame wrench windows (eq 2.18 F_D, τ_D)
+    t_start = 6.0
+    t_end = 12.0
+    force = [0.0, 0.0, 0.0]    # N
+    torque = [0.0, 1e-4, 0.0]  # N·m
+    [noise]                    # uniform bounded sensor noise on the state the controller sees
+    position = 0.0             # m; also angle (rad), velocity (m/s), rate (rad/s),
+                               # accel (m/s²), angular_accel (rad/s²)
     [mission]
     waypoints = [[t, X, Y, Z, yaw], ...]      # rest-to-rest min-snap segments between them
     arm_target = [q1, q2]                     # rad, joint angles at full extension
@@ -45,6 +53,7 @@ import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES, field_bounds, gains_from_mapping
 from aerialftc.frames import DOF_NAMES
+from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
 from aerialftc.systems.rotors import RotorFault
 from aerialftc.vehicles import Vehicle, vehicle_by_name
 
@@ -83,6 +92,8 @@ class Scenario:
     fdd_delay: float = 0.0
     fdd_noise: float = 0.0
     faults: tuple[RotorFault, ...] = ()
+    disturbances: tuple[DisturbanceWindow, ...] = ()
+    noise: NoiseBounds = NoiseBounds()
     seed: int = 0
     source: str = ""
 
@@ -120,6 +131,17 @@ class Scenario:
         ]
         for fault in self.faults:
             lines += ["", "[[faults]]"] + [f"{k} = {v!r}" for k, v in fault.as_dict().items()]
+        for d in self.disturbances:
+            lines += [
+                "",
+                "[[disturbances]]",
+                f"t_start = {d.t_start!r}",
+                f"t_end = {d.t_end!r}",
+                f"force = {_toml_list(d.force)}",
+                f"torque = {_toml_list(d.torque)}",
+            ]
+        if self.noise.active:
+            lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
         lines += ["", "[mission]", "waypoints = ["]
         lines += [f"  {_toml_list(row)}," for row in self.mission.waypoints]
         lines.append("]")
@@ -190,6 +212,8 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         "faults",
         "mission",
         "description",
+        "disturbances",
+        "noise",
     }
     unknown = sorted(set(data) - known)
     if unknown:
@@ -209,6 +233,20 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             )
             for f in data.get("faults", [])
         )
+        disturbances = tuple(
+            DisturbanceWindow(
+                t_start=_number(d, "t_start", where="disturbances"),
+                t_end=_number(d, "t_end", where="disturbances"),
+                force=tuple(float(x) for x in d.get("force", (0.0, 0.0, 0.0))),
+                torque=tuple(float(x) for x in d.get("torque", (0.0, 0.0, 0.0))),
+            )
+            for d in data.get("disturbances", [])
+        )
+        noise_table = data.get("noise", {})
+        unknown_noise = sorted(set(noise_table) - set(NoiseBounds.__dataclass_fields__))
+        if unknown_noise:
+            raise ScenarioError(f"unknown noise key(s) {', '.join(unknown_noise)}")
+        noise = NoiseBounds(**{k: _number(noise_table, k, where="noise") for k in noise_table})
         seed = data.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ScenarioError(f"seed must be a non-negative integer, got {seed!r}")
@@ -225,6 +263,8 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             fdd_delay=_number(fdd, "delay", 0.0, where="fdd"),
             fdd_noise=_number(fdd, "noise", 0.0, where="fdd"),
             faults=faults,
+            disturbances=disturbances,
+            noise=noise,
             seed=seed,
             source=source,
         )

@@ -24,6 +24,7 @@ from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
 from aerialftc.scenario import Scenario, resolve_gains
 from aerialftc.systems.controller import SlidingModeController
+from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
 from aerialftc.systems.trajectory import Trajectory, TrajectorySource
@@ -122,7 +123,20 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     )
     faults = b.AddNamedSystem("faults", FaultInjector(scenario.faults))
     b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
-    b.Connect(h.state_output.GetOutputPort("state"), ctrl.GetInputPort("state"))
+    measured = h.state_output.GetOutputPort("state")
+    if scenario.noise.active:
+        noise = b.AddNamedSystem(
+            "sensor_noise",
+            SensorNoise(
+                scenario.noise, seed=scenario.seed, period=period, duration=scenario.duration
+            ),
+        )
+        b.Connect(measured, noise.GetInputPort("state"))
+        measured = noise.GetOutputPort("state")
+    b.Connect(measured, ctrl.GetInputPort("state"))
+    if scenario.disturbances:
+        dist = b.AddNamedSystem("disturbance", DisturbanceSource(scenario.disturbances))
+        b.Connect(dist.GetOutputPort("disturbance"), h.rotor_forces.GetInputPort("disturbance"))
     b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
     b.Connect(
         mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
@@ -142,6 +156,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
     }
+    if scenario.noise.active:
+        signals["measured_state"] = measured
     if scenario.fdd == "perfect":
         fdd = b.AddNamedSystem(
             "fdd",

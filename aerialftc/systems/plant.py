@@ -172,7 +172,8 @@ def _quaternion_rotation(q):
 class RotorForces(LeafSystem):
     """Rotor wrench on the floating base (2.32-2.46) as a generalized force.
 
-    Input ports: ``rotor_speed`` (4, effective RPM), ``plant_state`` (MultibodyPlant state).
+    Input ports: ``rotor_speed`` (4, effective RPM), ``plant_state`` (MultibodyPlant state),
+    ``disturbance`` (6, optional: body-frame force F_D then torque τ_D of 2.18).
     Output ports: ``generalized_force`` (nv: [τ_W, f_W] on the floating joint, zeros on the arm),
     ``control_actual`` (4, U1..U4 that these speeds realise, eq 2.48).
     """
@@ -183,6 +184,7 @@ class RotorForces(LeafSystem):
         self._nv = layout.nv
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
+        self._dist = self.DeclareVectorInputPort("disturbance", 6)
         self._nq = layout.nq
         self.DeclareVectorOutputPort("generalized_force", layout.nv, self._calc_force)
         self.DeclareVectorOutputPort("control_actual", 4, self._calc_control)
@@ -192,6 +194,9 @@ class RotorForces(LeafSystem):
         R = _quaternion_rotation(x[:4])
         w_B = R.T @ x[self._nq : self._nq + 3]
         f_B, t_B = rotor_wrench(self._speed.Eval(context), w_B, self._vehicle)
+        if self._dist.HasValue(context):
+            d = self._dist.Eval(context)
+            f_B, t_B = f_B + d[:3], t_B + d[3:]
         tau = np.zeros(self._nv)
         tau[:3] = R @ t_B
         tau[3:6] = R @ f_B

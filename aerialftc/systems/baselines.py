@@ -1,0 +1,770 @@
+"""Crazyflie-firmware baseline controllers with the ports of the sliding-mode controller.
+
+Two controllers of the Crazyflie firmware (bitcraze/crazyflie-firmware, ``src/modules/src/
+controller``), re-expressed in physical units (N, N·m) and right-handed SO(3) geometry:
+
+* :func:`mellinger_update` / :class:`MellingerController` — ``controller_mellinger.c``
+  (Mellinger & Kumar, ICRA 2011, with the firmware's integral terms and angular-velocity D term):
+  position PID → desired force vector F_des → thrust F_des·z_B and desired rotation R_d from
+  z_d = F_des/|F_des| and the yaw reference → attitude error on SO(3) → PD (+I) moments.
+* :func:`pid_update` / :class:`PidController` — ``controller_pid.c`` with
+  ``position_controller_pid.c`` and ``attitude_pid_controller.c``: position P(I) → velocity PI →
+  desired roll/pitch (thrust tilt) and thrust; attitude PID → rate PID → moments.
+
+Ports (identical to :class:`aerialftc.systems.controller.SlidingModeController`)
+--------------------------------------------------------------------------------
+inputs:  ``state`` (21, thesis coordinates, :mod:`aerialftc.frames`), ``reference`` (12).
+outputs: ``control`` (4: U1 [N], U2, U3, U4 [N·m], thesis signs: U3 is the moment about −y),
+``sliding_surface`` (6: for these baselines the tracking errors e = x − x_d for X, Y, Z, φ, θ, ψ,
+with φ_d, θ_d the controller's own desired attitude and ψ − ψ_d wrapped), ``attitude_reference``
+(2: φ_d, θ_d, thesis signs) and ``controller_state`` (the whole discrete state; labels from
+``controller_state_names()``). One Drake discrete state vector holds the held outputs, the
+integrators and the previous errors; a periodic update at ``period`` (500 Hz, the firmware's
+``ATTITUDE_RATE``) advances it and the outputs read it (zero-order hold, no direct feedthrough).
+
+Signs
+-----
+Internally everything is right-handed (Drake / firmware-physical): R = ^E R_B (2.11, which
+:func:`aerialftc.frames.rotation_body_to_world` builds from thesis angles), body rates
+ω = (p, q_rh, r) with q_rh = −q_thesis, moments τ = (τ_x, τ_y, τ_z). At the boundary the outputs
+become the thesis's: U2 = τ_x, U3 = −τ_y, U4 = τ_z, θ_d,thesis = −θ_d,rh.
+
+Gains: firmware defaults → physical units → each vehicle
+--------------------------------------------------------
+Firmware constants used (Crazyflie 2.x, ``platform_defaults_cf2.h``, ``controller_mellinger.c``,
+``power_distribution_quadrotor.c``): mass m_CF = 0.027 kg (the long-standing CF_MASS; the newest
+firmware says 0.029), ``massThrust`` = 132000 PWM per newton of *total* thrust, arm length
+0.046 m (so a moment arm l = 0.046/√2 per axis), ``THRUST2TORQUE`` κ_τ = 0.005964552 m, inertia
+I_CF = diag(1.657e-5, 1.666e-5, 2.926e-5) kg·m² (Förster's identification, the usual CF 2.x
+value). The legacy power distribution adds ∓roll/2, ±pitch/2, ±yaw to each motor's PWM, and the
+firmware's own thrust model (the one ``massThrust`` encodes) is linear, f_motor = PWM/(4·132000):
+
+* a roll/pitch command unit is κ_rp = l/(2·massThrust) = 1.232e-7 N·m;
+* a yaw command unit is κ_y = κ_τ/massThrust = 4.519e-8 N·m;
+* a PID thrust unit (``control->thrust``, PWM per motor) is 1/massThrust N of total thrust.
+
+The physical CF gain G_CF = (firmware gain) × (unit conversion); then each vehicle gets
+G_vehicle = G_CF × (m_vehicle/m_CF) for gains that produce a force (position → F = m·a, so the
+closed-loop accelerations, natural frequencies and damping ratios are the CF's) and
+G_vehicle = G_CF × (I_vehicle/I_CF) per axis for gains that produce a moment (θ̈ = τ/I, same
+natural frequency and damping as the firmware on its own CF). Kinematic gains (m/s per m, rad
+of tilt per m/s, rad/s per rad) carry over unchanged. :func:`mellinger_gains_cf2` and
+:func:`pid_gains_cf2` give the converted CF values; ``for_vehicle`` scales them.
+
+Mellinger specifics. The firmware's eR is vee(R_dᵀR − RᵀR_d) *without* the ½ (the "slow
+version" comment in ``controller_mellinger.c``); here e_R = ½·vee(R_dᵀR − RᵀR_d), so the
+physical k_R is 2·kR_fw·κ. Per unit inertia on the CF: k_R/I = 1038 s⁻², k_ω/I = 148 s⁻¹
+(ω_n ≈ 32 rad/s, ζ ≈ 2.3; with the kd_omega_rp term below, which adds 1.48·I of effective
+inertia, ω_n ≈ 20 rad/s, ζ ≈ 1.5) for roll/pitch; 185 s⁻² and 18.5 s⁻¹ (ω_n ≈ 13.6 rad/s, ζ ≈ 0.68)
+for yaw. Position gains per unit mass: kp/m = 14.8 s⁻², kd/m = 7.4 s⁻¹ (ω_n ≈ 3.85 rad/s,
+ζ ≈ 0.96) in x, y and 46.3 s⁻², 14.8 s⁻¹ (ω_n ≈ 6.8 rad/s, ζ ≈ 1.09) in z; ki = 0.05 N/(m·s)
+(newer releases set ki_z = 1.5). The firmware's angular-acceleration term ``kd_omega_rp`` = 200
+is 1.48·I_xx N·m·s²/rad. Its loop gain (1.48) and the PID's rate-D loop gain (1.06) exceed 1,
+so the firmware's raw difference quotient makes a lag-free discrete loop diverge (the firmware
+relies on motor lag); both derivatives here go through a first-order filter (``d_filter_hz``,
+30 Hz by default, not in the firmware; ``inf`` restores the raw quotient).
+``for_vehicle(..., kd_omega_rp=False)`` drops the term. Like the firmware, the Mellinger law
+has no tilt limit: a 1 m position step (kp/m = 14.8 s⁻²) tilts the vehicle by about 41°; the
+firmware is normally fed smooth trajectories.
+
+PID specifics (``platform_defaults_cf2.h``): position kp 2 s⁻¹ (z: ki 0.5 s⁻²), velocity limit
+1.1 m/s (1.0 m/s × the firmware's 1.1 overhead); velocity xy kp 25 °/(m/s), ki 1 °/m → tilt,
+limit 20°; velocity z kp 25, ki 15 in units of 1000 PWM → 0.189 N·s/m and 0.114 N/m on the CF,
+hover feed-forward m·g (the firmware's thrustBase 36000 ≈ 1.03·m_CF·g), floor 20000/36000 of
+hover; attitude kp 6 s⁻¹, ki 3 s⁻² (yaw: 6, 1, kd 0.35), integral limits 20° s (yaw 360° s);
+rate kp 250, ki 500, kd 2.5 per °/s (yaw: 120, 16.7, 0) → k/I = 106 s⁻¹, 212 s⁻², 1.06 for roll
+and pitch, 10.6 s⁻¹, 1.48 s⁻² for yaw; rate integral limits 33.3° (yaw 166.7°). Position and
+velocity integral limits are the firmware's DEFAULT_PID_INTEGRATION_LIMIT 5000. The rate D term
+(loop gain 1.06) goes through the same first-order filter (30 Hz by default).
+
+Uncertain constants: the CF 2.x inertia (identified values, not in the firmware) and the linear
+PWM→thrust model (the firmware's own, via massThrust); DEFAULT_PID_INTEGRATION_LIMIT = 5000 is
+from memory of pid.h. Moment gains scale with the quadrotor body inertia only (Vehicle.I_xx, …;
+the arm's inertia is not added), force gains with the total mass.
+
+Deviations from the firmware, all deliberate: one loop rate for every stage (the firmware runs
+the position loops at 100 Hz); the reference velocity is fed forward into the PID's velocity
+setpoint (the newest firmware's position mode drops it); rate limits ``max_rate`` on the PID's
+attitude-loop output (the firmware has none); no sensor or setpoint low-pass filters; physical
+units, no int16 saturation (the mixer and rotors saturate).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from aerialftc.frames import (
+    BODY_RATE,
+    DOF_NAMES,
+    PITCH_SIGN,
+    REF_ACC,
+    REF_POS,
+    REF_VEL,
+    REFERENCE_SIZE,
+    STATE_SIZE,
+    rh_euler,
+    rotation_body_to_world,
+    wrap_angle,
+)
+from aerialftc.systems.smc import VehicleTerms
+
+# -- Crazyflie 2.x firmware constants (see the module docstring) --------------------------------
+CF2_MASS = 0.027  # kg, CF_MASS of the firmware the default gains were tuned with
+CF2_INERTIA = np.array([1.657e-5, 1.666e-5, 2.926e-5])  # kg·m², CF 2.x (Förster 2015)
+CF2_MASS_THRUST = 132000.0  # PWM per N of total thrust, controller_mellinger.c massThrust
+CF2_ARM_LENGTH = 0.046  # m, ARM_LENGTH, platform_defaults_cf2.h
+CF2_THRUST2TORQUE = 0.005964552  # m, THRUST2TORQUE, platform_defaults_cf2.h
+ROLL_PITCH_UNIT = CF2_ARM_LENGTH / math.sqrt(2.0) / (2.0 * CF2_MASS_THRUST)  # N·m per unit
+YAW_UNIT = CF2_THRUST2TORQUE / CF2_MASS_THRUST  # N·m per unit
+MOMENT_UNIT = np.array([ROLL_PITCH_UNIT, ROLL_PITCH_UNIT, YAW_UNIT])
+THRUST_UNIT = 1.0 / CF2_MASS_THRUST  # N of total thrust per PWM unit (control->thrust)
+DEG = math.pi / 180.0
+PID_INTEGRATION_LIMIT = 5000.0  # DEFAULT_PID_INTEGRATION_LIMIT of pid.h
+DEFAULT_D_FILTER_HZ = 30.0  # Hz, first-order filter on rate derivative terms (not in firmware)
+_MIN_NORM = 1e-9
+_AXES = ("x", "y", "z")
+_E_Z = np.array([0.0, 0.0, 1.0])
+
+
+# -- validated gain dataclasses ------------------------------------------------------------------
+def _validate(obj, spec):
+    """Coerce every field to a read-only float array and check shape and bounds (ValueError)."""
+    cls = type(obj).__name__
+    for f in dataclasses.fields(obj):
+        vector, lower, strict, may_be_inf = spec[f.name]
+        value = np.array(getattr(obj, f.name), dtype=float)
+        if vector and (value.ndim == 0 or value.shape[-1] != 3):
+            raise ValueError(f"{cls}.{f.name} must have 3 entries (x, y, z), got {value.shape}")
+        bad = np.isnan(value) | np.isneginf(value)
+        if not may_be_inf:
+            bad |= np.isposinf(value)
+        bad |= (value <= lower) if strict else (value < lower)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            where = f"[{_AXES[i % 3]}]" if vector and value.ndim == 1 else ""
+            rng = f"{'>' if strict else '≥'} {lower:g}" + ("" if may_be_inf else " and finite")
+            raise ValueError(f"{cls}.{f.name}{where} = {float(value.flat[i])!r} must be {rng}")
+        value.setflags(write=False)
+        object.__setattr__(obj, f.name, value)
+
+
+class _GainsBase:
+    _spec: ClassVar[dict]
+
+    def __post_init__(self):
+        _validate(self, self._spec)
+
+    def replace(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name).tolist() for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True, eq=False)
+class MellingerGains(_GainsBase):
+    """Gains of :func:`mellinger_update`, physical units for one vehicle; per-axis (x, y, z).
+
+    Every vector field has shape (..., 3); a leading batch axis gives one gain set per row.
+    """
+
+    kp: np.ndarray  # N/m, position error → force
+    kd: np.ndarray  # N·s/m, velocity error → force
+    ki: np.ndarray  # N/(m·s), position-error integral → force
+    i_range: np.ndarray  # m·s, limit of the position-error integral
+    kR: np.ndarray  # N·m/rad, attitude error e_R (with the ½) → moment
+    kw: np.ndarray  # N·m·s/rad, angular-velocity error → moment
+    ki_m: np.ndarray  # N·m/(rad·s), ∫e_R → moment
+    i_range_m: np.ndarray  # rad·s, limit of ∫e_R
+    kd_omega: np.ndarray  # N·m·s²/rad, filtered d/dt of the angular-velocity error → moment
+    d_filter_hz: np.ndarray  # Hz, scalar, cutoff of that derivative's filter (inf = none)
+
+    _spec: ClassVar[dict] = {
+        "kp": (True, 0.0, True, False),
+        "kd": (True, 0.0, True, False),
+        "ki": (True, 0.0, False, False),
+        "i_range": (True, 0.0, False, True),
+        "kR": (True, 0.0, True, False),
+        "kw": (True, 0.0, True, False),
+        "ki_m": (True, 0.0, False, False),
+        "i_range_m": (True, 0.0, False, True),
+        "kd_omega": (True, 0.0, False, False),
+        "d_filter_hz": (False, 0.0, True, True),
+    }
+
+    @classmethod
+    def for_vehicle(cls, vehicle, *, kd_omega_rp: bool = True) -> MellingerGains:
+        """The firmware defaults (:func:`mellinger_gains_cf2`) scaled by mass and inertia.
+
+        Force gains × m_vehicle/m_CF (total mass), moment gains × I_vehicle/I_CF per axis.
+        ``kd_omega_rp=False`` drops the firmware's (filtered) angular-acceleration D term.
+        """
+        return _scaled(mellinger_gains_cf2(kd_omega_rp=kd_omega_rp), vehicle, MELLINGER_FORCE)
+
+
+@dataclass(frozen=True, eq=False)
+class PidGains(_GainsBase):
+    """Gains of :func:`pid_update`, physical units for one vehicle; per-axis (x, y, z).
+
+    x, y of the position and velocity stages act in the yaw-aligned frame, z in the world frame.
+    The velocity stage's x, y outputs are tilt angles (rad), its z output thrust (N).
+    """
+
+    kp_pos: np.ndarray  # 1/s, position error → velocity setpoint
+    ki_pos: np.ndarray  # 1/s², its integral
+    i_range_pos: np.ndarray  # m·s
+    max_vel: np.ndarray  # m/s, velocity-setpoint limit
+    kp_vel: np.ndarray  # x, y: rad·s/m (tilt); z: N·s/m (thrust)
+    ki_vel: np.ndarray  # x, y: rad/m; z: N/m
+    i_range_vel: np.ndarray  # m
+    max_tilt: np.ndarray  # rad, scalar, limit of the desired roll and pitch
+    thrust_min: np.ndarray  # N, scalar, floor of U1
+    kp_att: np.ndarray  # 1/s, attitude error → body-rate setpoint
+    ki_att: np.ndarray  # 1/s²
+    kd_att: np.ndarray  # dimensionless (rad/s per rad/s)
+    i_range_att: np.ndarray  # rad·s
+    max_rate: np.ndarray  # rad/s, body-rate-setpoint limit
+    kp_rate: np.ndarray  # N·m·s/rad
+    ki_rate: np.ndarray  # N·m/rad
+    kd_rate: np.ndarray  # N·m·s²/rad, on the filtered derivative of the rate error
+    i_range_rate: np.ndarray  # rad
+    d_filter_hz: np.ndarray  # Hz, scalar, cutoff of the rate-derivative filter (inf = none)
+
+    _spec: ClassVar[dict] = {
+        "kp_pos": (True, 0.0, True, False),
+        "ki_pos": (True, 0.0, False, False),
+        "i_range_pos": (True, 0.0, False, True),
+        "max_vel": (True, 0.0, True, True),
+        "kp_vel": (True, 0.0, True, False),
+        "ki_vel": (True, 0.0, False, False),
+        "i_range_vel": (True, 0.0, False, True),
+        "max_tilt": (False, 0.0, True, False),
+        "thrust_min": (False, 0.0, False, False),
+        "kp_att": (True, 0.0, True, False),
+        "ki_att": (True, 0.0, False, False),
+        "kd_att": (True, 0.0, False, False),
+        "i_range_att": (True, 0.0, False, True),
+        "max_rate": (True, 0.0, True, True),
+        "kp_rate": (True, 0.0, True, False),
+        "ki_rate": (True, 0.0, False, False),
+        "kd_rate": (True, 0.0, False, False),
+        "i_range_rate": (True, 0.0, False, True),
+        "d_filter_hz": (False, 0.0, True, True),
+    }
+
+    def __post_init__(self):
+        super().__post_init__()
+        if np.any(self.max_tilt >= np.pi / 2):
+            raise ValueError(f"PidGains.max_tilt must be below π/2, got {self.max_tilt!r}")
+
+    @classmethod
+    def for_vehicle(cls, vehicle) -> PidGains:
+        """The firmware defaults (:func:`pid_gains_cf2`) scaled by mass and inertia.
+
+        Thrust gains and the thrust floor × m_vehicle/m_CF, rate-loop gains × I_vehicle/I_CF per
+        axis; the kinematic position, velocity-tilt and attitude gains are unchanged.
+        """
+        return _scaled(pid_gains_cf2(), vehicle, PID_FORCE)
+
+
+# which fields scale with mass (all axes, or z only) and which with inertia
+MELLINGER_FORCE = {
+    "mass": ("kp", "kd", "ki"),
+    "mass_z": (),
+    "inertia": ("kR", "kw", "ki_m", "kd_omega"),
+}
+PID_FORCE = {
+    "mass": ("thrust_min",),
+    "mass_z": ("kp_vel", "ki_vel"),
+    "inertia": ("kp_rate", "ki_rate", "kd_rate"),
+}
+
+
+def _scaled(cf_gains, vehicle, which):
+    mass_ratio = vehicle.mass / CF2_MASS
+    inertia_ratio = np.array([vehicle.I_xx, vehicle.I_yy, vehicle.I_zz]) / CF2_INERTIA
+    z_only = np.array([1.0, 1.0, mass_ratio])
+    changes = {n: getattr(cf_gains, n) * mass_ratio for n in which["mass"]}
+    changes |= {n: getattr(cf_gains, n) * z_only for n in which["mass_z"]}
+    changes |= {n: getattr(cf_gains, n) * inertia_ratio for n in which["inertia"]}
+    return cf_gains.replace(**changes)
+
+
+def mellinger_gains_cf2(*, kd_omega_rp: bool = True) -> MellingerGains:
+    """controller_mellinger.c defaults converted to physical units for the CF 2.x itself."""
+    return MellingerGains(
+        kp=[0.4, 0.4, 1.25],  # N/m, kp_xy, kp_z (already newtons: F = m a + kp e)
+        kd=[0.2, 0.2, 0.4],  # N·s/m, kd_xy, kd_z
+        ki=[0.05, 0.05, 0.05],  # N/(m·s), ki_xy, ki_z
+        i_range=[2.0, 2.0, 0.4],  # m·s, i_range_xy, i_range_z
+        # the firmware's eR lacks the ½: physical gain per our e_R is 2·k_fw·(N·m per unit)
+        kR=2.0 * np.array([70000.0, 70000.0, 60000.0]) * MOMENT_UNIT,  # kR_xy, kR_z
+        kw=np.array([20000.0, 20000.0, 12000.0]) * MOMENT_UNIT,  # kw_xy, kw_z
+        ki_m=2.0 * np.array([0.0, 0.0, 500.0]) * MOMENT_UNIT,  # ki_m_xy, ki_m_z
+        i_range_m=np.array([1.0, 1.0, 1500.0]) / 2.0,  # rad·s, i_range_m_xy, i_range_m_z
+        kd_omega=(200.0 if kd_omega_rp else 0.0) * np.array([1.0, 1.0, 0.0]) * MOMENT_UNIT,
+        d_filter_hz=DEFAULT_D_FILTER_HZ,
+    )
+
+
+def pid_gains_cf2() -> PidGains:
+    """platform_defaults_cf2.h PID defaults converted to physical units for the CF 2.x itself."""
+    per_deg_rate = MOMENT_UNIT / DEG  # N·m per (rad/s) for a gain given per (deg/s)
+    return PidGains(
+        kp_pos=[2.0, 2.0, 2.0],  # 1/s, PID_POS_{X,Y,Z}_KP
+        ki_pos=[0.0, 0.0, 0.5],  # 1/s², PID_POS_{X,Y,Z}_KI
+        i_range_pos=[PID_INTEGRATION_LIMIT] * 3,
+        max_vel=[1.1, 1.1, 1.1],  # m/s, PID_POS_VEL_*_MAX × 1.1 overhead
+        # xy: degrees of tilt per m/s → rad; z: 1000 PWM (thrustScale) per m/s → N
+        kp_vel=[25.0 * DEG, 25.0 * DEG, 25.0 * 1000.0 * THRUST_UNIT],
+        ki_vel=[1.0 * DEG, 1.0 * DEG, 15.0 * 1000.0 * THRUST_UNIT],
+        i_range_vel=[PID_INTEGRATION_LIMIT] * 3,
+        max_tilt=20.0 * DEG,  # PID_VEL_ROLL_MAX, PID_VEL_PITCH_MAX
+        thrust_min=20000.0 / 36000.0 * CF2_MASS * 9.81,  # THRUST_MIN / THRUST_BASE of hover
+        kp_att=[6.0, 6.0, 6.0],  # PID_{ROLL,PITCH,YAW}_KP, (deg/s)/deg
+        ki_att=[3.0, 3.0, 1.0],
+        kd_att=[0.0, 0.0, 0.35],
+        i_range_att=[20.0 * DEG, 20.0 * DEG, 360.0 * DEG],
+        max_rate=[2.0 * np.pi, 2.0 * np.pi, np.pi],  # rad/s, chosen (not in the firmware)
+        kp_rate=np.array([250.0, 250.0, 120.0]) * per_deg_rate,  # PID_*_RATE_KP
+        ki_rate=np.array([500.0, 500.0, 16.7]) * per_deg_rate,  # PID_*_RATE_KI
+        kd_rate=np.array([2.5, 2.5, 0.0]) * per_deg_rate,  # PID_*_RATE_KD
+        i_range_rate=np.array([33.3, 33.3, 166.7]) * DEG,  # PID_*_RATE_INTEGRATION_LIMIT
+        d_filter_hz=DEFAULT_D_FILTER_HZ,
+    )
+
+
+# -- controller states ---------------------------------------------------------------------------
+class MellingerState(NamedTuple):
+    """States advanced by :func:`mellinger_update`; each (..., 3) except ``started`` (...,)."""
+
+    pos_integral: np.ndarray  # ∫(p − p_d) dt, m·s, clamped to ±i_range
+    att_integral: np.ndarray  # ∫e_R dt, rad·s, clamped to ±i_range_m
+    prev_rate_error: np.ndarray  # e_ω at the previous step, rad/s
+    rate_error_derivative: np.ndarray  # filtered d e_ω/dt, rad/s²
+    started: np.ndarray  # 0 before the first update (no previous error yet), else 1
+
+
+class PidState(NamedTuple):
+    """States advanced by :func:`pid_update`; each (..., 3) except ``started`` (...,)."""
+
+    pos_integral: np.ndarray  # m·s (x, y yaw-aligned)
+    vel_integral: np.ndarray  # m
+    att_integral: np.ndarray  # rad·s
+    rate_integral: np.ndarray  # rad
+    prev_att_error: np.ndarray  # rad
+    prev_rate_error: np.ndarray  # rad/s
+    rate_error_derivative: np.ndarray  # rad/s², filtered
+    started: np.ndarray
+
+
+def initial_mellinger_state(batch_shape=()) -> MellingerState:
+    z = np.zeros(tuple(batch_shape) + (3,))
+    return MellingerState(z, z.copy(), z.copy(), z.copy(), np.zeros(batch_shape))
+
+
+def initial_pid_state(batch_shape=()) -> PidState:
+    z = np.zeros(tuple(batch_shape) + (3,))
+    return PidState(*(z.copy() for _ in range(7)), np.zeros(batch_shape))
+
+
+# -- building blocks -----------------------------------------------------------------------------
+def attitude_error(R_d, R):
+    """e_R = ½·vee(R_dᵀR − RᵀR_d) on SO(3) (Lee et al. 2010; Mellinger & Kumar 2011), (..., 3)."""
+    E = np.swapaxes(R_d, -1, -2) @ R
+    E = E - np.swapaxes(E, -1, -2)
+    return 0.5 * np.stack([E[..., 2, 1], E[..., 0, 2], E[..., 1, 0]], axis=-1)
+
+
+def desired_rotation(force, yaw):
+    """R_d with z_d = F/|F| and x_d in the plane of z_d and (cos ψ, sin ψ, 0), (..., 3, 3)."""
+    norm = np.linalg.norm(force, axis=-1, keepdims=True)
+    z_d = np.where(norm > _MIN_NORM, force / np.maximum(norm, _MIN_NORM), _E_Z)
+    x_c = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=-1)
+    y_d = np.cross(z_d, x_c)
+    y_d = y_d / np.maximum(np.linalg.norm(y_d, axis=-1, keepdims=True), _MIN_NORM)
+    x_d = np.cross(y_d, z_d)
+    return np.stack([x_d, y_d, z_d], axis=-1)
+
+
+def thesis_roll_pitch(R):
+    """(φ, θ_thesis) of a rotation ^E R_B, (..., 2): φ = atan2(R21, R22), θ = asin(R20)."""
+    return np.stack(
+        [np.arctan2(R[..., 2, 1], R[..., 2, 2]), np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))],
+        axis=-1,
+    )
+
+
+def filtered_difference(e, e_prev, d_prev, started, dt, cutoff_hz):
+    """First-order-filtered (e − e_prev)/dt; zero before the first update. Shapes (..., 3).
+
+    d_k = d_{k−1} + a·((e_k − e_{k−1})/dt − d_{k−1}), a = dt·ω_c/(1 + dt·ω_c); cutoff inf → a = 1
+    (the firmware's raw difference quotient).
+    """
+    wc_dt = 2.0 * np.pi * np.asarray(cutoff_hz, dtype=float) * dt
+    finite = np.isfinite(wc_dt)
+    a = np.where(finite, np.where(finite, wc_dt, 0.0) / (1.0 + np.where(finite, wc_dt, 0.0)), 1.0)
+    on = (np.asarray(started) > 0)[..., None]
+    raw = np.where(on, (e - e_prev) / dt, 0.0)
+    return np.where(on, d_prev + a[..., None] * (raw - d_prev), 0.0)
+
+
+def _clamp(x, limit):
+    return np.minimum(np.maximum(x, -limit), limit)
+
+
+def _unpack(vt, state, reference):
+    state = np.asarray(state, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    R = rotation_body_to_world(state[..., 3:6])  # ^E R_B, eq 2.11 (right-handed matrix)
+    w = state[..., BODY_RATE] * PITCH_SIGN  # right-handed body rates
+    mass = np.asarray(vt.mass, dtype=float)[..., None]
+    return state, reference, R, w, mass
+
+
+def _errors(state, reference, att_d):
+    """e = x − x_d for X, Y, Z, φ, θ, ψ (thesis angles; ψ wrapped), shape (..., 6)."""
+    shape = np.broadcast_shapes(state.shape[:-1], reference.shape[:-1], att_d.shape[:-1])
+    e = np.empty(shape + (6,))
+    e[..., 0:3] = state[..., 0:3] - reference[..., 0:3]
+    e[..., 3:5] = state[..., 3:5] - att_d
+    e[..., 5] = wrap_angle(state[..., 5] - reference[..., 3])
+    return e
+
+
+def _control(thrust, tau):
+    """Thesis U = (U1, U2, U3, U4) from thrust and right-handed moments: U3 = −τ_y."""
+    U = np.empty(np.broadcast_shapes(np.shape(thrust), tau.shape[:-1]) + (4,))
+    U[..., 0] = thrust
+    U[..., 1:4] = tau * PITCH_SIGN
+    return U
+
+
+# -- the two control laws ------------------------------------------------------------------------
+def mellinger_update(
+    gains: MellingerGains,
+    vehicle_terms: VehicleTerms,
+    state,
+    reference,
+    ctrl_state: MellingerState,
+    dt: float,
+):
+    """One period of the firmware's Mellinger controller (controller_mellinger.c), physical units.
+
+    Integrators advance first and are used in the same step, as in the firmware.
+
+    F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p;  U1 = max(F_des·z_B, 0);
+    R_d from z_d = F_des/|F_des| and ψ_ref;  e_R = ½ vee(R_dᵀR − RᵀR_d);
+    e_ω = ω − ω_d with ω_d = (0, 0, ψ̇_ref);  τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω
+    (ė_ω filtered); τ = 0 while U1 = 0 (the firmware zeroes moments without thrust).
+
+    Parameters
+    ----------
+    gains : MellingerGains
+    vehicle_terms : VehicleTerms
+        Total mass and g (the inertias are already in the gains).
+    state : array (..., 21)
+        Thesis ``state`` (frames.py).
+    reference : array (..., 12)
+    ctrl_state : MellingerState
+    dt : float
+        Control period, s.
+
+    Returns
+    -------
+    U : (..., 4) U1 [N], U2, U3, U4 [N·m], thesis signs.
+    errors : (..., 6) e = x − x_d (X, Y, Z, φ, θ, ψ), φ_d, θ_d from R_d.
+    attitude_reference : (..., 2) φ_d, θ_d (thesis signs) of R_d.
+    new_state : MellingerState
+
+    Example
+    -------
+    >>> g = MellingerGains.for_vehicle(LARGE_AM)
+    >>> U, e, att, st = mellinger_update(g, VehicleTerms.from_vehicle(LARGE_AM), x, r,
+    ...                                  initial_mellinger_state(), 0.002)
+    """
+    g = gains
+    state, reference, R, w, mass = _unpack(vehicle_terms, state, reference)
+    r_pos, r_vel, r_acc = reference[..., REF_POS], reference[..., REF_VEL], reference[..., REF_ACC]
+    e_p = state[..., 0:3] - r_pos[..., 0:3]
+    e_v = state[..., 6:9] - r_vel[..., 0:3]
+    pos_int = _clamp(ctrl_state.pos_integral + dt * e_p, g.i_range)
+    force = mass * (r_acc[..., 0:3] + vehicle_terms.gravity * _E_Z)  # feed-forward m(a + g ẑ)
+    force = force - g.kp * e_p - g.kd * e_v - g.ki * pos_int
+    thrust = np.maximum(np.sum(force * R[..., :, 2], axis=-1), 0.0)  # F_des · z_B
+
+    R_d = desired_rotation(force, r_pos[..., 3])
+    e_R = attitude_error(R_d, R)
+    w_d = np.zeros(np.broadcast_shapes(w.shape, r_vel.shape[:-1] + (3,)))
+    w_d[..., 2] = r_vel[..., 3]  # firmware: roll/pitch rate setpoints zero, yaw rate from ψ̇_ref
+    e_w = w - w_d
+    att_int = _clamp(ctrl_state.att_integral + dt * e_R, g.i_range_m)
+    d_e_w = filtered_difference(
+        e_w,
+        ctrl_state.prev_rate_error,
+        ctrl_state.rate_error_derivative,
+        ctrl_state.started,
+        dt,
+        g.d_filter_hz,
+    )
+    tau = -g.kR * e_R - g.kw * e_w - g.ki_m * att_int - g.kd_omega * d_e_w
+    tau = np.where((thrust > 0.0)[..., None], tau, 0.0)
+
+    att_d = thesis_roll_pitch(R_d)
+    new = MellingerState(pos_int, att_int, e_w, d_e_w, np.ones(np.shape(ctrl_state.started)))
+    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+
+
+def pid_update(
+    gains: PidGains,
+    vehicle_terms: VehicleTerms,
+    state,
+    reference,
+    ctrl_state: PidState,
+    dt: float,
+):
+    """One period of the firmware's cascaded PID (controller_pid.c), physical units.
+
+    Stages (x, y in the frame yawed by the current ψ, as position_controller_pid.c):
+    v_sp = clamp(v_ref − kp_pos·e_p − ki_pos·∫e_p, ±max_vel);
+    e_v = v − v_sp, o = kp_vel·e_v + ki_vel·∫e_v;  θ_d,rh = clamp(−o_x), φ_d = clamp(o_y)
+    (±max_tilt), U1 = max(m g − o_z, thrust_min);
+    e_Θ = Θ − Θ_d (right-handed ZYX, ψ wrapped), ω_sp = clamp(−kp_att·e_Θ − ki_att·∫e_Θ −
+    kd_att·ė_Θ, ±max_rate);  e_ω = ω − ω_sp, τ = −kp_rate·e_ω − ki_rate·∫e_ω − kd_rate·ė_ω
+    (ė_ω filtered). Integrators advance first and clamp at their limits, as pid.c.
+
+    Parameters and returns as :func:`mellinger_update` (``gains`` a :class:`PidGains`,
+    ``ctrl_state`` a :class:`PidState`); ``errors`` use φ_d, θ_d of the velocity stage.
+    """
+    g = gains
+    state, reference, R, w, mass = _unpack(vehicle_terms, state, reference)
+    del R
+    r_pos, r_vel = reference[..., REF_POS], reference[..., REF_VEL]
+    psi = state[..., 5]
+    c, s = np.cos(psi), np.sin(psi)
+
+    def yaw_aligned(vec):
+        return np.stack(
+            [c * vec[..., 0] + s * vec[..., 1], -s * vec[..., 0] + c * vec[..., 1], vec[..., 2]],
+            axis=-1,
+        )
+
+    # position → velocity setpoint (with the reference velocity fed forward)
+    e_p = yaw_aligned(state[..., 0:3] - r_pos[..., 0:3])
+    pos_int = _clamp(ctrl_state.pos_integral + dt * e_p, g.i_range_pos)
+    v_sp = _clamp(yaw_aligned(r_vel[..., 0:3]) - g.kp_pos * e_p - g.ki_pos * pos_int, g.max_vel)
+    # velocity → tilt and thrust
+    e_v = yaw_aligned(state[..., 6:9]) - v_sp
+    vel_int = _clamp(ctrl_state.vel_integral + dt * e_v, g.i_range_vel)
+    out = g.kp_vel * e_v + g.ki_vel * vel_int
+    phi_d = _clamp(out[..., 1], g.max_tilt)  # +y needs negative roll
+    theta_d_rh = _clamp(-out[..., 0], g.max_tilt)  # +x needs positive (right-handed) pitch
+    thrust = np.maximum(mass[..., 0] * vehicle_terms.gravity - out[..., 2], g.thrust_min)
+
+    # attitude → body-rate setpoint
+    euler = rh_euler(state[..., 3:6])
+    att_sp = np.stack(np.broadcast_arrays(phi_d, theta_d_rh, r_pos[..., 3]), axis=-1)
+    e_att = euler - att_sp
+    e_att[..., 2] = wrap_angle(e_att[..., 2])
+    att_int = _clamp(ctrl_state.att_integral + dt * e_att, g.i_range_att)
+    on = (np.asarray(ctrl_state.started) > 0)[..., None]
+    d_att = np.where(on, wrap_angle(e_att - ctrl_state.prev_att_error) / dt, 0.0)
+    w_sp = _clamp(-g.kp_att * e_att - g.ki_att * att_int - g.kd_att * d_att, g.max_rate)
+    # rate → moments
+    e_w = w - w_sp
+    rate_int = _clamp(ctrl_state.rate_integral + dt * e_w, g.i_range_rate)
+    d_e_w = filtered_difference(
+        e_w,
+        ctrl_state.prev_rate_error,
+        ctrl_state.rate_error_derivative,
+        ctrl_state.started,
+        dt,
+        g.d_filter_hz,
+    )
+    tau = -g.kp_rate * e_w - g.ki_rate * rate_int - g.kd_rate * d_e_w
+
+    att_d = np.stack([phi_d, -theta_d_rh], axis=-1)  # thesis signs
+    new = PidState(
+        pos_int,
+        vel_int,
+        att_int,
+        rate_int,
+        e_att,
+        e_w,
+        d_e_w,
+        np.ones(np.shape(ctrl_state.started)),
+    )
+    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+
+
+# -- Drake shells --------------------------------------------------------------------------------
+_HELD = (("U", ("U1", "U2", "U3", "U4")), ("e", DOF_NAMES), ("att_d", ("roll", "pitch")))
+
+
+class _BaselineController(LeafSystem):
+    """Shared shell: one discrete state = held outputs | controller-state blocks | started."""
+
+    _gains_type: ClassVar[type]
+    _state_type: ClassVar[type]
+
+    def __init__(self, vehicle, gains, period):
+        LeafSystem.__init__(self)
+        cls = type(self).__name__
+        if gains is None:
+            gains = self._gains_type.for_vehicle(vehicle)
+        if type(gains) is not self._gains_type:
+            raise ValueError(
+                f"{cls} gains must be {self._gains_type.__name__}, got {type(gains).__name__}"
+            )
+        if any(getattr(gains, f.name).ndim > 1 for f in dataclasses.fields(gains)):
+            raise ValueError(f"{cls} gains must be one gain set (shape (3,) per field)")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"period must be positive and finite, got {period!r}")
+        self._gains = gains
+        self._terms = VehicleTerms.from_vehicle(vehicle)
+        self._dt = float(period)
+
+        blocks = list(_HELD) + [(f, _AXES) for f in self._state_type._fields[:-1]]
+        blocks.append(("started", ("",)))
+        self._names = [f"{b}_{lab}" if lab else b for b, labels in blocks for lab in labels]
+        self._slices = {}
+        start = 0
+        for block, labels in blocks:
+            self._slices[block] = slice(start, start + len(labels))
+            start += len(labels)
+        self._size = start
+        x0 = np.zeros(self._size)
+        x0[self._slices["U"]] = [self._terms.mass * self._terms.gravity, 0.0, 0.0, 0.0]  # hover
+        self._xd_index = self.DeclareDiscreteState(x0)
+
+        self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
+        self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        held = {self.xd_ticket()}
+        for port, block in (
+            ("control", "U"),
+            ("sliding_surface", "e"),
+            ("attitude_reference", "att_d"),
+        ):
+            sl = self._slices[block]
+            self.DeclareVectorOutputPort(
+                port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
+            )
+        self.DeclareVectorOutputPort(
+            "controller_state",
+            self._size,
+            self._copier(slice(0, self._size)),
+            prerequisites_of_calc=held,
+        )
+
+    @property
+    def gains(self):
+        return self._gains
+
+    @property
+    def period(self) -> float:
+        return self._dt
+
+    def controller_state_names(self) -> list[str]:
+        """Labels of the ``controller_state`` output, e.g. 'U_U1', 'e_X', 'pos_integral_z'."""
+        return list(self._names)
+
+    def state_slice(self, block: str) -> slice:
+        """Where a block ('U', 'e', 'att_d', 'pos_integral', …, 'started') sits."""
+        try:
+            return self._slices[block]
+        except KeyError:
+            raise ValueError(
+                f"{type(self).__name__} has no state block {block!r}; "
+                f"blocks: {', '.join(self._slices)}"
+            ) from None
+
+    def _copier(self, sl):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._xd_index).value()[sl])
+
+        return calc
+
+    def _update(self, context, discrete_state):
+        xd = context.get_discrete_state(self._xd_index).value()
+        sl = self._slices
+        fields = self._state_type._fields
+        ctrl = self._state_type(*(xd[sl[f]] for f in fields[:-1]), xd[sl["started"]][0])
+        U, e, att_d, new = self._law(
+            self._gains,
+            self._terms,
+            self._state_port.Eval(context),
+            self._reference_port.Eval(context),
+            ctrl,
+            self._dt,
+        )
+        out = np.empty(self._size)
+        out[sl["U"]] = U
+        out[sl["e"]] = e
+        out[sl["att_d"]] = att_d
+        for f in fields:
+            out[sl[f]] = getattr(new, f)
+        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
+
+
+class MellingerController(_BaselineController):
+    """``MellingerController(vehicle, gains=None, *, period=1/500)``: :func:`mellinger_update`.
+
+    Default gains :meth:`MellingerGains.for_vehicle`. Ports as the module docstring.
+    """
+
+    _gains_type = MellingerGains
+    _state_type = MellingerState
+
+    def __init__(self, vehicle, gains=None, *, period=1.0 / 500.0):
+        super().__init__(vehicle, gains, period)
+
+    @staticmethod
+    def _law(*args):
+        return mellinger_update(*args)
+
+
+class PidController(_BaselineController):
+    """``PidController(vehicle, gains=None, *, period=1/500)``: :func:`pid_update`.
+
+    Default gains :meth:`PidGains.for_vehicle`. Ports as the module docstring.
+    """
+
+    _gains_type = PidGains
+    _state_type = PidState
+
+    def __init__(self, vehicle, gains=None, *, period=1.0 / 500.0):
+        super().__init__(vehicle, gains, period)
+
+    @staticmethod
+    def _law(*args):
+        return pid_update(*args)
+
+
+__all__ = [
+    "CF2_INERTIA",
+    "CF2_MASS",
+    "MellingerController",
+    "MellingerGains",
+    "MellingerState",
+    "PidController",
+    "PidGains",
+    "PidState",
+    "attitude_error",
+    "desired_rotation",
+    "filtered_difference",
+    "initial_mellinger_state",
+    "initial_pid_state",
+    "mellinger_gains_cf2",
+    "mellinger_update",
+    "pid_gains_cf2",
+    "pid_update",
+    "thesis_roll_pitch",
+]

@@ -1,0 +1,113 @@
+"""Disturbances and sensor noise: the uncertainty blocks of Chs 4.5 and 5.4.
+
+* :class:`DisturbanceSource` — output ``disturbance`` (6): a body-frame force F_D (N) and torque
+  τ_D (N·m) of eq 2.18, the sum of the windows active at time t (constant inside each window).
+* :class:`SensorNoise` — input ``state`` (21, thesis coordinates), output ``state`` plus
+  uniform bounded noise, a fresh draw each sample period (held between), seeded and precomputed
+  so the block is stateless and a seed reproduces the run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from aerialftc.frames import STATE_SIZE
+
+
+@dataclass(frozen=True)
+class DisturbanceWindow:
+    """A constant body-frame wrench from ``t_start`` to ``t_end`` (s)."""
+
+    t_start: float
+    t_end: float
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)  # N, body frame
+    torque: tuple[float, float, float] = (0.0, 0.0, 0.0)  # N·m, body frame
+
+    def __post_init__(self):
+        if not (math.isfinite(self.t_start) and self.t_start >= 0 and self.t_end > self.t_start):
+            raise ValueError(
+                f"disturbance window needs 0 <= t_start < t_end, got {self.t_start}, {self.t_end}"
+            )
+        for name in ("force", "torque"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"disturbance {name} must be three finite numbers, got {v!r}")
+
+
+def disturbance_at(t: float, windows) -> np.ndarray:
+    """The 6-vector [F_D, τ_D] at time t (sum of the active windows)."""
+    d = np.zeros(6)
+    for w in windows:
+        if w.t_start <= t < w.t_end:
+            d[:3] += w.force
+            d[3:] += w.torque
+    return d
+
+
+class DisturbanceSource(LeafSystem):
+    def __init__(self, windows):
+        super().__init__()
+        self._windows = tuple(windows)
+        self.DeclareVectorOutputPort(
+            "disturbance", 6, self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc(self, context, output):
+        output.SetFromVector(disturbance_at(context.get_time(), self._windows))
+
+
+@dataclass(frozen=True)
+class NoiseBounds:
+    """Half-widths of uniform noise on the 21-element state (aerialftc.frames layout).
+
+    ``position`` (m), ``angle`` (rad), ``velocity`` (m/s), ``rate`` (rad/s), ``accel`` (m/s²)
+    and ``angular_accel`` (rad/s²); the body rates take ``rate``.
+    """
+
+    position: float = 0.0
+    angle: float = 0.0
+    velocity: float = 0.0
+    rate: float = 0.0
+    accel: float = 0.0
+    angular_accel: float = 0.0
+
+    def __post_init__(self):
+        for name, value in self.__dict__.items():
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"noise.{name} must be a finite bound >= 0, got {value!r}")
+
+    @property
+    def vector(self) -> np.ndarray:
+        b = np.empty(STATE_SIZE)
+        b[0:3], b[3:6] = self.position, self.angle
+        b[6:9], b[9:12] = self.velocity, self.rate
+        b[12:15], b[15:18] = self.accel, self.angular_accel
+        b[18:21] = self.rate
+        return b
+
+    @property
+    def active(self) -> bool:
+        return bool(np.any(self.vector > 0))
+
+
+class SensorNoise(LeafSystem):
+    """``state`` → ``state`` + U(−b, b), drawn once per ``period`` from a seeded table."""
+
+    def __init__(self, bounds: NoiseBounds, *, seed=0, period=0.002, duration=60.0):
+        super().__init__()
+        if not (period > 0 and duration > 0):
+            raise ValueError("SensorNoise needs period > 0 and duration > 0")
+        n = int(np.ceil(duration / period)) + 2
+        rng = np.random.default_rng(seed)
+        self._table = rng.uniform(-1.0, 1.0, (n, STATE_SIZE)) * bounds.vector
+        self._period = float(period)
+        self._in = self.DeclareVectorInputPort("state", STATE_SIZE)
+        self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc)
+
+    def _calc(self, context, output):
+        k = min(int(context.get_time() / self._period + 1e-9), len(self._table) - 1)
+        output.SetFromVector(self._in.Eval(context) + self._table[k])
