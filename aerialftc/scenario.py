@@ -58,7 +58,7 @@ from aerialftc.systems.rotors import RotorFault
 from aerialftc.vehicles import Vehicle, vehicle_by_name
 
 BASELINE_NAMES = ("Mellinger", "PID")
-FDD_MODES = ("none", "perfect")
+FDD_MODES = ("none", "perfect", "nn")
 
 
 class ScenarioError(ValueError):
@@ -76,6 +76,9 @@ class Mission:
     waypoints: np.ndarray  # (n, 5): t, X, Y, Z, ψ
     arm_target: tuple[float, ...] = ()
     arm_cycles: tuple[ArmCycle, ...] = ()
+    # (m, 5): t, Z, φ, θ, ψ — altitude-and-attitude control (Ch 2.6.3, 3.4.5, 4.5): when given,
+    # the controller takes φ_d, θ_d from here instead of the X-Y cascade
+    attitude: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -91,11 +94,14 @@ class Scenario:
     fdd: str = "none"
     fdd_delay: float = 0.0
     fdd_noise: float = 0.0
+    fdd_model: str = ""  # path of a neural FDD model (.npz); "" = the shipped one
     faults: tuple[RotorFault, ...] = ()
     disturbances: tuple[DisturbanceWindow, ...] = ()
     noise: NoiseBounds = NoiseBounds()
     seed: int = 0
     source: str = ""
+    # raw [tuning] table (objectives, algorithm settings), read by aerialftc.tuning
+    tuning: dict = field(default_factory=dict)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed, validated again."""
@@ -128,6 +134,7 @@ class Scenario:
             f'mode = "{self.fdd}"',
             f"delay = {self.fdd_delay!r}",
             f"noise = {self.fdd_noise!r}",
+            *([f'model = "{self.fdd_model}"'] if self.fdd_model else []),
         ]
         for fault in self.faults:
             lines += ["", "[[faults]]"] + [f"{k} = {v!r}" for k, v in fault.as_dict().items()]
@@ -214,6 +221,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         "description",
         "disturbances",
         "noise",
+        "tuning",
     }
     unknown = sorted(set(data) - known)
     if unknown:
@@ -262,6 +270,8 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             fdd=str(fdd.get("mode", "none")),
             fdd_delay=_number(fdd, "delay", 0.0, where="fdd"),
             fdd_noise=_number(fdd, "noise", 0.0, where="fdd"),
+            fdd_model=str(fdd.get("model", "")),
+            tuning=dict(data.get("tuning", {})),
             faults=faults,
             disturbances=disturbances,
             noise=noise,
@@ -306,7 +316,21 @@ def _mission(table, vehicle: Vehicle) -> Mission:
         for c in cycles:
             if not (c.duration > 0 and c.t_start >= 0):
                 raise ScenarioError("mission.arm_cycles need t_start >= 0 and duration > 0")
-    return Mission(waypoints=wp, arm_target=target, arm_cycles=cycles)
+    attitude = None
+    if "attitude" in table:
+        try:
+            attitude = np.asarray(table["attitude"], dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                "mission.attitude must be rows of [t, Z, roll, pitch, yaw]"
+            ) from None
+        if attitude.ndim != 2 or attitude.shape[1] != 5 or len(attitude) < 2:
+            raise ScenarioError(
+                "mission.attitude must be at least two rows of [t, Z, roll, pitch, yaw]"
+            )
+        if not np.all(np.isfinite(attitude)) or np.any(np.diff(attitude[:, 0]) <= 0):
+            raise ScenarioError("mission.attitude must be finite with strictly increasing times")
+    return Mission(waypoints=wp, arm_target=target, arm_cycles=cycles, attitude=attitude)
 
 
 def validate(s: Scenario) -> None:

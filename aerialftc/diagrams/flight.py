@@ -175,6 +175,19 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
             mixer.GetInputPort("effectiveness_estimate"),
         )
         signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
+    elif scenario.fdd == "nn":
+        from aerialftc.fdd.system import NeuralFdd
+
+        fdd = b.AddNamedSystem("fdd", NeuralFdd.from_scenario(scenario))
+        b.Connect(measured, fdd.GetInputPort("state"))
+        b.Connect(ctrl.GetOutputPort("control"), fdd.GetInputPort("control"))
+        if h.servo is not None:
+            b.Connect(h.state_output.GetOutputPort("arm_state"), fdd.GetInputPort("arm_state"))
+        b.Connect(
+            fdd.GetOutputPort("effectiveness_estimate"),
+            mixer.GetInputPort("effectiveness_estimate"),
+        )
+        signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
     if h.servo is not None:
         sched = b.AddNamedSystem("arm_schedule", JointSchedule(arm_schedule(scenario), v.arm.n_dof))
         b.Connect(sched.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
