@@ -30,6 +30,7 @@ def cmd_fly(args) -> int:
     import numpy as np
 
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
+    from aerialftc.diagrams.missions import mission_metrics
     from aerialftc.diagrams.report import write_plots, write_summary
     from aerialftc.scenario import ScenarioError, load_scenario
     from aerialftc.systems.rotors import RotorFault
@@ -57,22 +58,20 @@ def cmd_fly(args) -> int:
     out = Path(args.out) if args.out else _default_out("fly", scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(scenario.to_toml())
-    meshcat = None
+    built = make_ftc_diagram(scenario)
+    log = simulate(built, progress=not args.quiet)
+    log.save(out / "log.npz")
+    summary = write_summary(out / "summary.json", log, scenario, **mission_metrics(log, scenario))
+    write_plots(out, log, scenario)
     if args.meshcat:
         from pydrake.geometry import StartMeshcat
 
+        from aerialftc.diagrams.visual import draw_mission, record_replay
+
         meshcat = StartMeshcat()
-    built = make_ftc_diagram(scenario, meshcat=meshcat)
-    if meshcat is not None:
-        built.meshcat_visualizer.StartRecording()
-    log = simulate(built, progress=not args.quiet)
-    if meshcat is not None:
-        built.meshcat_visualizer.StopRecording()
-        built.meshcat_visualizer.PublishRecording()
+        draw_mission(meshcat, scenario, log)
+        record_replay(meshcat, scenario, log)
         (out / "replay.html").write_text(meshcat.StaticHtml())
-    log.save(out / "log.npz")
-    summary = write_summary(out / "summary.json", log, scenario)
-    write_plots(out, log, scenario)
     err = summary["max_abs_error"]
     print(
         f"{scenario.name}: {log.status} after {log.sim_time_s:.2f} s sim in "
@@ -81,8 +80,46 @@ def cmd_fly(args) -> int:
         + ", ".join(f"{k} {v:.4f}" for k, v in err.items() if v is not None)
         + f"; written to {out}"
     )
+    if summary.get("samples_planned"):
+        print(
+            f"coverage {summary['coverage_fraction']:.3f}, samples collected "
+            f"{summary['samples_collected']}/{summary['samples_planned']}"
+        )
     del np
     return 0 if log.status == "completed" else 1
+
+
+def cmd_replay(args) -> int:
+    import time
+
+    from aerialftc.diagrams.flight import FlightLog
+    from aerialftc.scenario import load_scenario
+
+    run = Path(args.run_dir)
+    if not (run / "log.npz").is_file() or not (run / "scenario.toml").is_file():
+        raise UsageError(f"{run} is not a flight directory (needs log.npz and scenario.toml)")
+    try:
+        scenario = load_scenario(run / "scenario.toml")
+        log = FlightLog.load(run / "log.npz")
+    except (ValueError, OSError, KeyError) as err:
+        raise UsageError(f"{run}: {str(err).splitlines()[0]}") from None
+    from pydrake.geometry import StartMeshcat
+
+    from aerialftc.diagrams.visual import draw_mission, record_replay
+
+    meshcat = StartMeshcat()
+    draw_mission(meshcat, scenario, log)
+    record_replay(meshcat, scenario, log)
+    if args.html:
+        Path(args.html).write_text(meshcat.StaticHtml())
+    print(f"replaying {run} at {meshcat.web_url()} (use the animation controls)")
+    if args.no_wait:
+        return 0
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,10 +137,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")
-    fly.add_argument("--meshcat", action="store_true", help="record a Meshcat replay.html")
+    fly.add_argument(
+        "--meshcat", action="store_true", help="record the flight to Meshcat and save replay.html"
+    )
     fly.add_argument("--out", help="run directory (default runs/fly-NAME-TIME)")
     fly.add_argument("--quiet", action="store_true", help="no progress bar")
     fly.set_defaults(func=cmd_fly)
+    replay = sub.add_parser("replay", help="re-open a saved flight in a live Meshcat")
+    replay.add_argument("run_dir", help="a directory written by `aerialftc fly`")
+    replay.add_argument("--html", help="also save a standalone replay file here")
+    replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
+    replay.set_defaults(func=cmd_replay)
+    from aerialftc.studies.chatter import add_study_parser
+
+    add_study_parser(sub)
     return p
 
 

@@ -182,6 +182,24 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
         ax.set_ylabel("joint angle [rad]")
         ax.legend(ncol=2)
         paths.append(_save(fig, out_dir / "arm.png"))
+    if "ee_position" in log.signals:
+        err = np.linalg.norm(
+            log.signals["ee_position"] - log.signals["ee_reference"][:, :3], axis=1
+        )
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        ax.semilogy(t, np.maximum(err, 1e-9), lw=0.8)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("|EE error| in O_0 [m]")
+        ax.set_title("end-effector tracking error (CLIK)")
+        paths.append(_save(fig, out_dir / "end_effector.png"))
+    spec = scenario.mission.coverage
+    if spec is not None:
+        from aerialftc.diagrams.coverage import plot_plan
+
+        fig, ax = plt.subplots(figsize=(7, 7))
+        plot_plan(ax, spec.field, spec.plan, samples=spec.samples, flown=pose[:, :2])
+        ax.set_title(f"{scenario.name}: top view")
+        paths.append(_save(fig, out_dir / "top_view.png"))
     plt.close("all")
     return paths
 

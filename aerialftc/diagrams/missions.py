@@ -1,0 +1,168 @@
+"""Farm-coverage missions (Ch 6.1, 6.6): a coverage plan with sample stops as a scenario mission,
+and the mission metrics of ``summary.json``.
+
+A ``[mission]`` table with ``type = "coverage"`` is turned by :func:`coverage_mission` into the
+timed waypoints of :class:`aerialftc.scenario.Mission` plus a :class:`CoverageSpec` that keeps
+the field, the plan, the hover stops and the sampling geometry::
+
+    [mission]
+    type = "coverage"
+    field = "hexagon"          # or "rectangle", or vertices = [[x, y], ...]
+    circumradius = 12.0        # m (hexagon); width, height (rectangle); rotation (rad)
+    pattern = "back-and-forth" # or "spiral"
+    altitude = 3.0             # m
+    swath = 4.0                # m, ground swath of the remote-sensing camera
+    speed = 1.5                # m/s, peak ground speed of a leg
+    yaw_rate = 0.8             # rad/s, peak yaw rate of a turn
+    samples = [[x, y], ...]    # plant positions (inside the field)
+    hover_time = 5.6           # s per sample stop (Ch 6.2)
+    arm_cycle_time = 4.0       # s, extend + hold + retract, centred in the hover
+    ee_target = [0.16, 0.0, 0.0]  # m, end-effector target in the arm base frame O_0 (CLIK)
+    sample_tolerance = 0.02    # m: a sample is collected when the EE comes this close
+
+The sample point of a stop is where the end effector is meant to be at full extension with the
+vehicle exactly on its hover point: hover position + R_z(ψ)·(^B p_0 + ^B R_0 · ee_target).
+All the samples are at the same depth below the hovering vehicle (Ch 6.6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aerialftc.diagrams.coverage import (
+    CoveragePlan,
+    Field,
+    HoverStop,
+    back_and_forth,
+    coverage_fraction,
+    spiral,
+)
+from aerialftc.frames import POSE, rotation_body_to_world
+from aerialftc.vehicles import Vehicle
+
+
+@dataclass(frozen=True)
+class CoverageSpec:
+    """What a coverage mission keeps beyond its waypoints."""
+
+    field: Field
+    plan: CoveragePlan
+    pattern: str
+    altitude: float
+    swath: float
+    samples: np.ndarray  # (k, 2) ground positions
+    hovers: tuple[HoverStop, ...]
+    ee_target: tuple[float, float, float]  # m, in O_0
+    sample_tolerance: float  # m
+    sample_points: np.ndarray  # (k, 3) world positions the EE must reach
+
+
+def _field(table) -> Field:
+    kind = table.get("field", "hexagon")
+    rotation = float(table.get("rotation", 0.0))
+    center = tuple(table.get("center", (0.0, 0.0)))
+    if "vertices" in table:
+        return Field(np.asarray(table["vertices"], dtype=float))
+    if kind == "hexagon":
+        return Field.regular_hexagon(float(table.get("circumradius", 12.0)), center, rotation)
+    if kind == "rectangle":
+        return Field.rectangle(
+            float(table.get("width", 30.0)), float(table.get("height", 20.0)), center, rotation
+        )
+    raise ValueError(f"mission.field must be 'hexagon', 'rectangle' or vertices, got {kind!r}")
+
+
+def coverage_mission(table: dict, vehicle: Vehicle):
+    """(waypoints (m, 5), arm cycles [(t_start, duration)], CoverageSpec) from a mission table."""
+    field = _field(table)
+    pattern = str(table.get("pattern", "back-and-forth"))
+    altitude = float(table.get("altitude", 3.0))
+    swath = float(table.get("swath", 4.0))
+    if pattern == "back-and-forth":
+        plan = back_and_forth(field, altitude, swath)
+    elif pattern == "spiral":
+        plan = spiral(field, altitude, swath)
+    else:
+        raise ValueError(f"mission.pattern must be 'back-and-forth' or 'spiral', got {pattern!r}")
+    samples = np.asarray(table.get("samples", []), dtype=float).reshape(-1, 2)
+    hover_time = float(table.get("hover_time", 5.6))
+    arm_cycle = float(table.get("arm_cycle_time", min(4.0, hover_time)))
+    schedule = plan.to_waypoints(
+        float(table.get("speed", 1.5)),
+        float(table.get("yaw_rate", 0.8)),
+        samples=samples,
+        hover_time=hover_time,
+        arm_cycle_time=arm_cycle,
+    )
+    waypoints = np.column_stack([schedule.times, schedule.waypoints])
+    ee_target = tuple(float(x) for x in table.get("ee_target", (0.16, 0.0, 0.0)))
+    tol = float(table.get("sample_tolerance", 0.02))
+    if not tol > 0:
+        raise ValueError(f"mission.sample_tolerance must be positive, got {tol!r}")
+    points = np.zeros((len(samples), 3))
+    if len(samples):
+        if vehicle.arm is None:
+            raise ValueError(f"mission.samples need an arm; {vehicle.name} has none")
+        from aerialftc.systems.clik import check_reachable
+
+        check_reachable(vehicle.arm, ee_target)
+        p_B = np.asarray(vehicle.arm.base_offset) + np.asarray(vehicle.arm.R_B0) @ ee_target
+        for h in schedule.hovers:
+            k = int(np.searchsorted(schedule.times, h.t_start + 1e-9) - 1)
+            yaw = schedule.waypoints[max(k, 0), 3]
+            R = rotation_body_to_world(np.array([0.0, 0.0, yaw]))
+            points[h.sample_index] = np.array([h.xy[0], h.xy[1], altitude]) + R @ p_B
+    cycles = [(h.arm_start, h.arm_end - h.arm_start) for h in schedule.hovers]
+    spec = CoverageSpec(
+        field=field,
+        plan=plan,
+        pattern=pattern,
+        altitude=altitude,
+        swath=swath,
+        samples=samples,
+        hovers=schedule.hovers,
+        ee_target=ee_target,
+        sample_tolerance=tol,
+        sample_points=points,
+    )
+    return waypoints, cycles, spec
+
+
+def end_effector_world(log, vehicle: Vehicle, index=slice(None)) -> np.ndarray:
+    """(N, 3) world end-effector positions from the logged pose and joint angles."""
+    from aerialftc.systems.clik import ArmKinematics
+
+    arm = vehicle.arm
+    q = log.signals["arm_state"][index, : arm.n_dof]
+    pose = log.signals["state"][index, POSE]
+    p0 = ArmKinematics(vehicle).position(q)  # in O_0
+    p_B = np.asarray(arm.base_offset) + p0 @ np.asarray(arm.R_B0).T
+    R = rotation_body_to_world(pose[:, 3:6])
+    return pose[:, 0:3] + np.einsum("nij,nj->ni", R, p_B)
+
+
+def mission_metrics(log, scenario) -> dict:
+    """``coverage_fraction``, ``samples_collected``, ``samples_planned`` and per-sample misses."""
+    spec = scenario.mission.coverage
+    if spec is None:
+        return {}
+    track = log.signals["state"][:, 0:2]
+    fraction = coverage_fraction(spec.field, track, spec.swath) if len(track) > 1 else 0.0
+    misses = []
+    for h in spec.hovers:
+        window = np.flatnonzero((log.t >= h.arm_start) & (log.t <= h.arm_end))
+        if not window.size:
+            misses.append(None)
+            continue
+        window = window[:: max(1, window.size // 400)]  # ≤ ~400 poses: ~5 ms apart at 500 Hz
+        ee = end_effector_world(log, scenario.vehicle, window)
+        misses.append(float(np.linalg.norm(ee - spec.sample_points[h.sample_index], axis=1).min()))
+    collected = sum(1 for m in misses if m is not None and m <= spec.sample_tolerance)
+    return {
+        "coverage_fraction": float(fraction),
+        "samples_collected": collected,
+        "samples_planned": len(spec.hovers),
+        "sample_miss_distance_m": misses,
+    }

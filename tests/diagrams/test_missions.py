@@ -1,0 +1,92 @@
+"""Farm-coverage missions: planning into a scenario, sample collection, bad mission input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aerialftc.cli import main
+from aerialftc.diagrams.flight import simulate
+from aerialftc.diagrams.missions import end_effector_world, mission_metrics
+from aerialftc.scenario import ScenarioError, load_scenario, scenario_from_mapping
+
+SMALL = {
+    "vehicle": "LARGE_AM",
+    "controller": {"name": "AISMC_ph", "preset": "table6.4/AISMC_ph"},
+    "fdd": {"mode": "perfect"},
+    "faults": [{"rotor": 3, "loss": 0.1, "t": 5.0}],
+    "mission": {
+        "type": "coverage",
+        "field": "rectangle",
+        "width": 8.0,
+        "height": 4.0,
+        "altitude": 2.0,
+        "swath": 2.0,
+        "speed": 2.0,
+        "yaw_rate": 1.5,
+        "samples": [[1.0, 0.5]],
+        "hover_time": 4.0,
+        "arm_cycle_time": 3.0,
+        "ee_target": [0.16, 0.0, 0.0],
+        "sample_tolerance": 0.02,
+    },
+}
+
+
+def _small(**mission):
+    data = json.loads(json.dumps(SMALL))
+    data["mission"].update(mission)
+    return scenario_from_mapping(data)
+
+
+def test_farm_coverage_scenario_plans_the_mission():
+    s = load_scenario("farm-coverage")
+    spec = s.mission.coverage
+    assert spec.field.num_vertices == 6
+    assert len(spec.hovers) == 4 and len(s.mission.arm_cycles) == 4
+    wp = s.mission.waypoints
+    np.testing.assert_allclose(wp[0, 1:3], wp[-1, 1:3])  # ends where it started
+    assert wp[0, 3] == 0.0 and wp[-1, 3] == 0.0  # take off from and land on the ground
+    # every sample point is 0.2 m below the hover point (0.04 m shoulder + 0.16 m reach)
+    np.testing.assert_allclose(spec.sample_points[:, 2], spec.altitude - 0.20, atol=1e-12)
+    assert s.faults[0].t > spec.hovers[0].t_end  # the fault comes between samples
+
+
+def test_small_coverage_flight_collects_its_sample():
+    s = _small()
+    log = simulate(s)
+    assert log.status == "completed"
+    m = mission_metrics(log, s)
+    assert m["samples_planned"] == 1
+    assert m["samples_collected"] == 1, m
+    assert m["sample_miss_distance_m"][0] < 0.02
+    assert m["coverage_fraction"] >= 0.99
+    # the end effector's world position from the log matches the CLIK's own in O_0 at rest
+    k = int(np.argmin(np.abs(log.t - s.mission.coverage.hovers[0].t_start)))
+    ee = end_effector_world(log, s.vehicle, slice(k, k + 1))[0]
+    body = log.signals["state"][k, :3]
+    assert np.linalg.norm(ee - body) < 0.2  # stowed arm tucked under the body
+
+
+@pytest.mark.parametrize(
+    "mission, needle",
+    [
+        ({"field": "polygon", "vertices": [[0, 0], [4, 0], [1, 1], [0, 4]]}, "convex"),
+        ({"swath": 0.0}, "swath"),
+        ({"samples": [[30.0, 0.0]]}, "samples[0]"),
+        ({"ee_target": [0.5, 0.0, 0.0]}, "reach"),
+    ],
+)
+def test_bad_mission_input_is_rejected(mission, needle, tmp_path, capsys):
+    with pytest.raises(ScenarioError, match=needle.replace("[", r"\[")):
+        _small(**mission)
+    data = json.loads(json.dumps(SMALL))
+    data["mission"].update(mission)
+    lines = ["[mission]"]
+    for k, v in data["mission"].items():
+        lines.append(f"{k} = {json.dumps(v)}")
+    path = tmp_path / "bad.toml"
+    path.write_text('vehicle = "LARGE_AM"\n' + "\n".join(lines) + "\n")
+    assert main(["fly", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err
