@@ -1,0 +1,186 @@
+"""Shared pieces of the system identification (Ch 2.6): CSV reading and validation, the smoothing
+differentiator, and confidence intervals.
+
+Log formats
+-----------
+Both logs are comma-separated text with a header row; column order is free, extra columns are
+ignored, a missing required column is a ``ValueError`` naming it. Every value must be a finite
+number; ``timestamp`` must increase strictly.
+
+Rotor step test (:func:`aerialftc.sysid.rotor.read_rotor_log`), one rotor on a test mount:
+
+=============  =====  ==========================================================================
+column         unit   meaning
+=============  =====  ==========================================================================
+``timestamp``  ms     time of the sample
+``pwm``        —      16-bit PWM duty cycle commanded to the rotor (0 … 65535), held until the
+                      next change; a change logged at sample i acts from that sample on
+``rpm``        RPM    measured rotor speed
+=============  =====  ==========================================================================
+
+Flight log (:func:`aerialftc.sysid.flight.read_flight_log`), Crazyflie log-variable names:
+
+=============================  =====  ==========================================================
+column                         unit   meaning
+=============================  =====  ==========================================================
+``timestamp``                  ms     time of the sample (uniform sampling, e.g. 2 ms at 500 Hz)
+``stateEstimate.x/.y/.z``      m      position X, Y, Z in the world frame (z up)
+``stabilizer.roll``            deg    roll φ (thesis sign, right-handed about body x)
+``stabilizer.pitch``           deg    pitch θ in the thesis's sign: nose up positive, i.e. the
+                                      negative of the right-handed ZYX pitch (aerialftc.frames)
+``stabilizer.yaw``             deg    yaw ψ, right-handed about world z, wrapped to (−180, 180]
+``gyro.x/.y/.z``               deg/s  right-handed body rates p, q, r (body x forward, y left,
+                                      z up), so ``gyro.y`` ≈ −θ̇ at small angles
+``acc.z``                      g      accelerometer, body z: specific force (thrust / mass) in
+                                      units of g, ≈ 1 in hover
+``motor.m1`` … ``motor.m4``    —      16-bit PWM duty cycle of rotors 1 … 4 (the numbering and
+                                      positions of aerialftc.vehicles / eq 2.47), commanded at
+                                      this sample and held until the next one
+=============================  =====  ==========================================================
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from scipy.signal import savgol_filter
+
+
+def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[str, np.ndarray]:
+    """Read the ``required`` columns of a CSV log as float arrays (validated; see module doc).
+
+    Raises ValueError (one line) for a missing file, missing columns (all named), non-numeric
+    or non-finite values, too few rows, or a timestamp that does not increase strictly.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{kind} log {str(path)!r} does not exist")
+    with path.open(newline="") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise ValueError(f"{kind} log {str(path)!r} is empty") from None
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise ValueError(f"{kind} log {str(path)!r} lacks column(s): {', '.join(missing)}")
+        idx = [header.index(c) for c in required]
+        rows = []
+        for line_no, row in enumerate(reader, start=2):
+            if not row or all(not cell.strip() for cell in row):
+                continue
+            try:
+                rows.append([float(row[i]) for i in idx])
+            except (ValueError, IndexError):
+                raise ValueError(
+                    f"{kind} log {str(path)!r} line {line_no}: a required value is missing "
+                    "or not a number"
+                ) from None
+    data = np.array(rows, dtype=float).reshape(-1, len(required))
+    if len(data) < min_rows:
+        raise ValueError(
+            f"{kind} log {str(path)!r} has {len(data)} samples; need at least {min_rows}"
+        )
+    bad = ~np.isfinite(data)
+    if bad.any():
+        col = required[int(np.nonzero(bad.any(axis=0))[0][0])]
+        raise ValueError(f"{kind} log {str(path)!r}: column {col} has non-finite values")
+    out = {c: data[:, j] for j, c in enumerate(required)}
+    check_timestamps(out["timestamp"], kind=kind)
+    return out
+
+
+def check_timestamps(timestamp_ms, *, kind: str, uniform: bool = False) -> float:
+    """Validate a timestamp column (ms); return the median sample period in seconds."""
+    t = np.asarray(timestamp_ms, dtype=float)
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise ValueError(f"{kind} log: timestamp must increase strictly")
+    median = float(np.median(dt))
+    if uniform and np.max(np.abs(dt - median)) > 0.1 * median:
+        raise ValueError(
+            f"{kind} log: timestamp sampling is not uniform (periods {dt.min():g}-{dt.max():g} ms)"
+        )
+    return median / 1000.0
+
+
+def write_csv(path, columns: dict[str, np.ndarray], formats: dict[str, str]) -> Path:
+    """Write equal-length columns with a header row; ``formats`` maps a column to a % format."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    n = len(columns[names[0]])
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        cols = [(formats.get(c, "%.9g"), np.asarray(columns[c])) for c in names]
+        for i in range(n):
+            writer.writerow([fmt % col[i] for fmt, col in cols])
+    return path
+
+
+def odd_window(seconds: float, dt: float, polyorder: int) -> int:
+    """An odd Savitzky-Golay window length (samples) spanning about ``seconds``."""
+    n = max(int(round(seconds / dt)), polyorder + 2)
+    return n + 1 if n % 2 == 0 else n
+
+
+def smooth(x, window: int, polyorder: int):
+    """Savitzky-Golay smoothing along axis 0."""
+    return savgol_filter(np.asarray(x, dtype=float), window, polyorder, axis=0, mode="interp")
+
+
+def derivative(x, window: int, polyorder: int, dt: float):
+    """Savitzky-Golay first derivative along axis 0 (the smoothing differentiator)."""
+    return savgol_filter(
+        np.asarray(x, dtype=float), window, polyorder, deriv=1, delta=dt, axis=0, mode="interp"
+    )
+
+
+def correlation_inflation(residual, max_lag: int) -> float:
+    """sqrt(1 + 2 Σ ρ_k) over lags 1..max_lag (Bartlett weights), at least 1.
+
+    Residuals of smoothed signals are correlated over the smoothing window, so the i.i.d.
+    covariance (JᵀJ)⁻¹ s² is too optimistic by this factor in standard deviation.
+    """
+    e = np.asarray(residual, dtype=float)
+    e = e - e.mean()
+    var = float(e @ e)
+    if var == 0.0 or len(e) < 3:
+        return 1.0
+    total = 1.0
+    for k in range(1, min(max_lag, len(e) - 1) + 1):
+        rho = float(e[:-k] @ e[k:]) / var
+        total += 2.0 * (1.0 - k / (max_lag + 1)) * rho
+    return math.sqrt(max(total, 1.0))
+
+
+def covariance_from_jacobian(J, residual, n_params: int, inflation: float = 1.0):
+    """Parameter covariance s²(JᵀJ)⁻¹ (times ``inflation``²) and the degrees of freedom."""
+    J = np.asarray(J, dtype=float)
+    dof = max(len(residual) - n_params, 1)
+    s2 = float(np.asarray(residual) @ np.asarray(residual)) / dof
+    scale = np.linalg.norm(J, axis=0)
+    scale[scale == 0] = 1.0
+    Js = J / scale  # column scaling keeps the inverse well conditioned
+    cov = np.linalg.pinv(Js.T @ Js) / np.outer(scale, scale) * s2 * inflation**2
+    return cov, dof
+
+
+def confidence_interval(value: float, std: float, dof: int, level: float = 0.95):
+    """Two-sided Student-t interval (lo, hi)."""
+    half = float(stats.t.ppf(0.5 + level / 2.0, dof)) * std
+    return (float(value - half), float(value + half))
+
+
+def format_table(title: str, rows) -> str:
+    """Plain-text table: rows of (name, value, (lo, hi) or None, unit)."""
+    lines = [title, f"{'parameter':<14}{'estimate':>14}{'95% CI low':>14}{'95% CI high':>14}  unit"]
+    for name, value, ci, unit in rows:
+        lo, hi = ("", "") if ci is None else (f"{ci[0]:.6g}", f"{ci[1]:.6g}")
+        lines.append(f"{name:<14}{value:>14.6g}{lo:>14}{hi:>14}  {unit}")
+    return "\n".join(lines)
