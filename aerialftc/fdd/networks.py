@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-KINDS = ("feedforward", "cascade")
+from aerialftc.fdd import KINDS  # noqa: E402
 
 
 @dataclass(frozen=True)
