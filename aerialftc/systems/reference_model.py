@@ -1,27 +1,69 @@
-"""The thesis's own equations of motion (2.81-2.85) as a second plant with the plant's ports.
+"""The thesis's own equations of motion (2.81-2.85, arm wrench by RNE 2.59-2.79) as a second plant.
 
-State (12): X, Y, Z (m), φ, θ, ψ (thesis angles, rad), u, v, w (body velocity, m/s), p, q, r
-(right-handed body rates, rad/s). The thesis writes 2.85 for its pitch-up-positive U3; here the
+State: X, Y, Z (m), φ, θ, ψ (thesis angles, rad), u, v, w (body velocity, m/s), p, q, r
+(right-handed body rates, rad/s) — 12 — then, with an arm, the joint angles q_1..q_n (rad) and
+rates q̇_1..q̇_n (rad/s): 12 + 2n. The thesis writes 2.85 for its pitch-up-positive U3; here the
 body torques come from :func:`aerialftc.systems.rotors.rotor_wrench`, the one implementation of
 2.32-2.46, so the moment about +y is −U3 (see :mod:`aerialftc.frames`).
 
-* Translation, 2.82: V̇ = (F_G + [0, 0, U1] − m ω×V + f_1 + F_D)/m with F_G of 2.31.
-* Rotation, 2.85: ω̇ = I⁻¹(τ_T + τ_G − ω×Iω + μ_1 + τ_D).
+Without an arm (:func:`newton_euler_derivatives`)
+-------------------------------------------------
+* Translation, 2.82: V̇ = (F_G + [0, 0, U1] − m ω×V + F_D)/m with F_G of 2.31.
+* Rotation, 2.85: ω̇ = I⁻¹(τ_T + τ_G − ω×Iω + τ_D).
 * Kinematics: Γ̇ = ^E R_B V (2.12, R of 2.11); Θ̇ from 2.17 (row 2 sign-corrected, frames.py).
 
-Without an arm this is the exact rigid-body motion, so it must agree with the MultibodyPlant
-(tests pin it to 1e-6). With an arm the arm's joints are held at their stowed angles and their
-mass and inertia are lumped into m and I_S (2.19-2.27); the exact floating-base coupling of a
-moving arm is the MultibodyPlant's job.
+This is the exact rigid-body motion, so it agrees with the MultibodyPlant (tests pin it to 1e-6).
+The same function with ``mass_properties`` from :func:`lumped_mass_properties` is the old lumped
+model of an arm vehicle (arm frozen, its mass and inertia in m and I_S, 2.19-2.27); the system
+identification still uses it that way.
 
-Ports: input ``rotor_speed`` (4, effective RPM), optional ``disturbance`` (6: F_D then τ_D in the
-body frame); output ``state`` (21, thesis coordinates) and ``arm_state`` (the held joints).
+With a moving arm (:func:`arm_model_derivatives`)
+-------------------------------------------------
+``coupling="thesis"`` (default) is the thesis's reading, and an approximation in three places:
+
+* Joints, decoupled: q̈ = M_arm(q)⁻¹(τ − b(q, q̇, ω, g_B)) with M_arm and b from RNE
+  (:func:`aerialftc.systems.rne.arm_mass_matrix`, :func:`~aerialftc.systems.rne.arm_bias`): the
+  quadrotor is the arm's floating base, moving at ω with gravity folded in as 2.71 does, but its
+  linear and angular *acceleration* is left out of the arm's equation (the arm controller treats
+  it as a disturbance). Approximation 1.
+* Arm wrench on the body: with that q̈,
+  (f_1, μ_1) = −[W(q, q̇, q̈; ω, ω̇ = 0, a = −g_B) − W(q, 0, 0; ω, 0, 0)], W being the RNE wrench
+  the base exerts on link 1 moved to the body origin (sign: the module docstring of
+  :mod:`aerialftc.systems.rne`). The first term is 2.71/2.75 with Γ̈ = 0 and ω̇_0 = 0: gravity
+  on the arm (its weight *and* its moment about the body origin) and the arm's motion relative to
+  the body (q̈, q̇², Coriolis 2ω×q̇). The second removes the arm's rigid-body velocity product
+  (ω × I ω of the arm as if frozen), which 2.85's ω × I_S ω already counts. Nothing of the
+  arm's inertia against the body's own acceleration is in f_1, μ_1: that is in m and I_S.
+* Body, 2.82 and 2.85: V̇ = (−m_Q g e + [0, 0, U1] − m ω×V + f_1 + F_D)/m with m the total mass
+  and m_Q g (2.82 as printed: the arm's weight comes through f_1), and
+  ω̇ = I_S(q)⁻¹(τ_T + τ_G − ω × I_S ω + μ_1 + τ_D) with I_S(q) about the system centre of mass at
+  the current q (2.19-2.27). Written about the body origin, this drops the offset C_M of the
+  centre of mass: the cross terms m S(C_M) between translation and rotation and the parallel-axis
+  part m S(C_M)S(C_M)ᵀ of the inertia about the body origin. Approximation 2. The rate
+  dependence of I_S(q) (İ_S ω) is left out as in 2.85. Approximation 3.
+
+``coupling="exact"`` solves the coupled base + arm equations instead: the quadrotor's own
+Newton-Euler (m_Q, I_Q about its centre of mass at the body origin) with the arm's wrench from
+RNE at the *unknown* body and joint accelerations, which is linear in them
+(:func:`aerialftc.systems.rne.floating_base_terms`), so one (6+n)×(6+n) solve per step gives V̇,
+ω̇ and q̈. This is the same mechanics as the MultibodyPlant (tests: 1e-9).
+
+With the arm stowed and still (q̇ = 0, τ holding it), the thesis reading equals the old lumped
+model except for the arm's gravity moment about the body origin, which the lumped model drops
+and 2.85 keeps through μ_1.
+
+Ports
+-----
+Inputs: ``rotor_speed`` (4, effective RPM); ``disturbance`` (6, optional: F_D then τ_D in the
+body frame); with an arm, ``joint_torque`` (n, N·m; unconnected means zero) — the
+MultibodyPlant's actuation, driven by the same :class:`aerialftc.systems.plant.JointServo`.
+Outputs: ``state`` (21, thesis coordinates), ``arm_state`` (2n: q then q̇), ``model_state``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from aerialftc.frames import (
     STATE_SIZE,
@@ -29,39 +71,61 @@ from aerialftc.frames import (
     euler_rates,
     rotation_body_to_world,
 )
+from aerialftc.systems.rne import _cross, floating_base_terms
 from aerialftc.systems.rotors import rotor_wrench
 from aerialftc.vehicles import GRAVITY, Vehicle
 
 REFERENCE_STATE_SIZE = 12
+COUPLINGS = ("thesis", "exact")
+
+
+def arm_mass_properties(q, vehicle: Vehicle):
+    """Total mass m, centre of mass C_M (..., 3) and inertia I_S (..., 3, 3) about C_M at the
+    joint angles ``q`` (..., n), body frame (2.19-2.27), batched."""
+    arm = vehicle.arm
+    if arm is None:
+        raise ValueError(f"vehicle {vehicle.name!r} has no arm")
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (arm.n_dof,):
+        raise ValueError(f"q must have {arm.n_dof} entries on its last axis, got shape {q.shape}")
+    batch = q.shape[:-1]
+    R0 = np.asarray(arm.R_B0, dtype=float)
+    p = np.broadcast_to(np.asarray(arm.base_offset, dtype=float), batch + (3,))
+    masses = [vehicle.m_Q]
+    coms = [np.zeros(batch + (3,))]
+    inertias = [np.broadcast_to(vehicle.inertia, batch + (3, 3))]
+    angle = np.zeros(batch)
+    for i, L in enumerate(arm.link_lengths):
+        angle = angle + q[..., i]
+        c, s = np.cos(angle), np.sin(angle)
+        Rz = np.zeros(batch + (3, 3))
+        Rz[..., 0, 0], Rz[..., 0, 1], Rz[..., 1, 0], Rz[..., 1, 1] = c, -s, s, c
+        Rz[..., 2, 2] = 1.0
+        R_i = R0 @ Rz  # 2.21
+        masses.append(arm.link_masses[i])
+        coms.append(p + R_i[..., :, 0] * (L / 2.0))  # 2.20
+        inertias.append(R_i @ arm.link_inertia(i) @ np.swapaxes(R_i, -1, -2))  # 2.22
+        p = p + R_i[..., :, 0] * L
+    m = float(sum(masses))
+    C_M = sum(mi * ci for mi, ci in zip(masses, coms, strict=True)) / m  # 2.19
+    I_S = np.zeros(batch + (3, 3))
+    for mi, ci, Ii in zip(masses, coms, inertias, strict=True):
+        d = ci - C_M  # 2.24
+        dd = np.einsum("...i,...i->...", d, d)
+        I_S = I_S + Ii + mi * (dd[..., None, None] * np.eye(3) - d[..., :, None] * d[..., None, :])
+        # 2.23 / 2.27: m S(C) S(C)^T
+    return m, C_M, I_S
 
 
 def lumped_mass_properties(vehicle: Vehicle, arm_q=None):
-    """Total mass m, centre of mass C_M (body frame) and inertia I_S about C_M (2.19-2.27)."""
-    m = vehicle.m_Q
+    """Total mass m, centre of mass C_M (body frame) and inertia I_S about C_M (2.19-2.27).
+
+    ``arm_q`` defaults to the stowed angles; see :func:`arm_mass_properties` for a batch.
+    """
     if vehicle.arm is None:
-        return m, np.zeros(3), vehicle.inertia
-    arm = vehicle.arm
-    q = np.asarray(arm.stowed if arm_q is None else arm_q, dtype=float)
-    R = np.asarray(arm.R_B0, dtype=float)
-    p = np.asarray(arm.base_offset, dtype=float)
-    masses, coms, inertias = [vehicle.m_Q], [np.zeros(3)], [vehicle.inertia]
-    angle = 0.0
-    for i, L in enumerate(arm.link_lengths):
-        angle += q[i]
-        c, s = np.cos(angle), np.sin(angle)
-        R_i = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # 2.21
-        masses.append(arm.link_masses[i])
-        coms.append(p + R_i @ np.array([L / 2.0, 0.0, 0.0]))  # 2.20
-        inertias.append(R_i @ arm.link_inertia(i) @ R_i.T)  # 2.22
-        p = p + R_i @ np.array([L, 0.0, 0.0])
-    masses = np.array(masses)
-    m = masses.sum()
-    C_M = (masses[:, None] * np.array(coms)).sum(axis=0) / m  # 2.19
-    I_S = np.zeros((3, 3))
-    for mi, ci, Ii in zip(masses, coms, inertias, strict=True):
-        d = ci - C_M  # 2.24
-        I_S += Ii + mi * (d @ d * np.eye(3) - np.outer(d, d))  # 2.23 / 2.27: m S(C) S(C)^T
-    return m, C_M, I_S
+        return vehicle.m_Q, np.zeros(3), vehicle.inertia
+    q = vehicle.arm.stowed if arm_q is None else arm_q
+    return arm_mass_properties(q, vehicle)
 
 
 def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, disturbance=None):
@@ -115,37 +179,141 @@ def reference_state_output(x, xdot):
     )
 
 
-class ReferenceModel(LeafSystem):
-    """Continuous-time Newton-Euler model (2.81-2.85) with the plant's ports."""
+def _concat_batched(parts):
+    """Concatenate on the last axis after broadcasting the leading (batch) axes only."""
+    batch = np.broadcast_shapes(*(np.shape(a)[:-1] for a in parts))
+    return np.concatenate([np.broadcast_to(a, batch + np.shape(a)[-1:]) for a in parts], axis=-1)
 
-    def __init__(self, vehicle: Vehicle):
+
+def _cross_inertia(w, I):
+    """ω × (I ω) for batched ω (..., 3) and I (3, 3) or (..., 3, 3)."""
+    return _cross(w, np.einsum("...ij,...j->...i", I, w))
+
+
+def arm_model_derivatives(
+    x, omega, joint_torque, vehicle: Vehicle, *, disturbance=None, coupling: str = "thesis"
+):
+    """ẋ of the (12 + 2n)-state model with a moving arm, batched over leading axes.
+
+    Parameters
+    ----------
+    x : (..., 12 + 2n) state, see the module docstring.
+    omega : (..., 4) effective rotor speeds (RPM).
+    joint_torque : (..., n) joint actuator torques τ (N·m).
+    vehicle : Vehicle with an arm.
+    disturbance : (..., 6) body-frame force F_D and torque τ_D, optional.
+    coupling : "thesis" (decoupled arm, 2.82/2.85 with I_S(q) and the RNE wrench) or "exact"
+        (the coupled base + arm equations), see the module docstring.
+
+    Returns
+    -------
+    xdot : (..., 12 + 2n)
+
+    Example
+    -------
+    >>> from aerialftc.vehicles import LARGE_AM
+    >>> x = ReferenceModel.initial_state([0, 0, 1], arm_q=LARGE_AM.arm.stowed)
+    >>> arm_model_derivatives(x, [LARGE_AM.hover_omega] * 4, [0.0, 0.0], LARGE_AM).shape
+    (16,)
+    """
+    arm = vehicle.arm
+    if arm is None:
+        raise ValueError(f"vehicle {vehicle.name!r} has no arm; use newton_euler_derivatives")
+    if coupling not in COUPLINGS:
+        raise ValueError(f"coupling must be one of {COUPLINGS}, got {coupling!r}")
+    n = arm.n_dof
+    x = np.asarray(x, dtype=float)
+    if x.shape[-1:] != (REFERENCE_STATE_SIZE + 2 * n,):
+        raise ValueError(f"x must have {REFERENCE_STATE_SIZE + 2 * n} entries, got {x.shape}")
+    tau = np.asarray(joint_torque, dtype=float)
+    if tau.shape[-1:] != (n,):
+        raise ValueError(f"joint_torque must have {n} entries, got shape {tau.shape}")
+    euler, V, w = x[..., 3:6], x[..., 6:9], x[..., 9:12]
+    q, qd = x[..., 12 : 12 + n], x[..., 12 + n :]
+    R = rotation_body_to_world(euler)
+    g_B = -GRAVITY * R[..., 2, :]  # gravity in the body frame, ^E R_B^T (0, 0, −g)
+    f_B, t_B = rotor_wrench(omega, w, vehicle)
+    f_B = f_B + vehicle.m_Q * g_B  # 2.31 with the quadrotor's mass (2.82 as printed)
+    if disturbance is not None:
+        d = np.asarray(disturbance, dtype=float)
+        f_B = f_B + d[..., :3]
+        t_B = t_B + d[..., 3:]
+    if coupling == "thesis":
+        H, h, w_rigid = floating_base_terms(q, qd, arm, w, g_B, rigid_velocity_product=True)
+        # joints: M_arm q̈ = τ − b(q, q̇, ω, g_B), the body's acceleration left out
+        qdd = np.linalg.solve(H[..., 6:, 6:], (tau - h[..., 6:])[..., None])[..., 0]
+        # wrench of the body on the arm at that q̈ (linear in q̈), less the frozen arm's ω×Iω
+        w_arm = np.einsum("...ij,...j->...i", H[..., 0:6, 6:], qdd) + h[..., 0:6] - w_rigid
+        f1, mu1 = -w_arm[..., 0:3], -w_arm[..., 3:6]  # 2.78-2.79, on the body (Newton III)
+        m, _, I_S = arm_mass_properties(q, vehicle)
+        Vdot = (f_B - m * _cross(w, V) + f1) / m  # 2.82
+        torque = t_B - _cross_inertia(w, I_S) + mu1
+        wdot = np.linalg.solve(I_S, torque[..., None])[..., 0]  # 2.85
+    else:
+        H, h = floating_base_terms(q, qd, arm, w, g_B)
+        A = H.copy()
+        A[..., 0:3, 0:3] += vehicle.m_Q * np.eye(3)
+        A[..., 3:6, 3:6] += vehicle.inertia
+        rhs = _concat_batched([f_B, t_B - _cross_inertia(w, vehicle.inertia), tau])
+        acc = np.linalg.solve(A, (rhs - h)[..., None])[..., 0]
+        Vdot = acc[..., 0:3] - _cross(w, V)  # a_B = V̇ + ω × V
+        wdot, qdd = acc[..., 3:6], acc[..., 6:]
+    parts = [
+        np.einsum("...ij,...j->...i", R, V),  # 2.12
+        euler_rates(euler, w),  # 2.17
+        Vdot,
+        wdot,
+        qd,
+        qdd,
+    ]
+    return _concat_batched(parts)
+
+
+class ReferenceModel(LeafSystem):
+    """Continuous-time Newton-Euler model (2.81-2.85, arm by RNE) with the plant's ports.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    coupling : "thesis" (default) or "exact", used when the vehicle has an arm (see
+        :func:`arm_model_derivatives`).
+    """
+
+    def __init__(self, vehicle: Vehicle, *, coupling: str = "thesis"):
         super().__init__()
+        if coupling not in COUPLINGS:
+            raise ValueError(f"coupling must be one of {COUPLINGS}, got {coupling!r}")
         self._vehicle = vehicle
+        self._coupling = coupling
         m, _, I_S = lumped_mass_properties(vehicle)
         self._mass_properties = (m, I_S)
-        n_arm = vehicle.arm.n_dof if vehicle.arm else 0
-        self._arm = (
-            np.concatenate([np.asarray(vehicle.arm.stowed, float), np.zeros(n_arm)])
-            if n_arm
-            else np.zeros(0)
-        )
+        n = vehicle.arm.n_dof if vehicle.arm else 0
+        self._n = n
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._dist = self.DeclareVectorInputPort("disturbance", 6)
-        self._x = self.DeclareContinuousState(REFERENCE_STATE_SIZE)
+        self._torque = self.DeclareVectorInputPort("joint_torque", n) if n else None
+        x0 = self.initial_state(np.zeros(3), arm_q=vehicle.arm.stowed if n else None)
+        self._x = self.DeclareContinuousState(BasicVector(x0))
         self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc_state)
         self.DeclareVectorOutputPort(
             "arm_state",
-            2 * n_arm,
-            lambda c, o: o.SetFromVector(self._arm),
-            prerequisites_of_calc={self.nothing_ticket()},
+            2 * n,
+            lambda c, o: o.SetFromVector(
+                c.get_continuous_state_vector().CopyToVector()[REFERENCE_STATE_SIZE:]
+            ),
+            prerequisites_of_calc={self.xc_ticket()},
         )
         self.DeclareStateOutputPort("model_state", self._x)
 
     def _xdot(self, context):
         x = context.get_continuous_state_vector().CopyToVector()
         d = self._dist.Eval(context) if self._dist.HasValue(context) else None
-        return x, newton_euler_derivatives(
-            x, self._speed.Eval(context), self._vehicle, self._mass_properties, d
+        omega = self._speed.Eval(context)
+        if not self._n:
+            return x, newton_euler_derivatives(x, omega, self._vehicle, self._mass_properties, d)
+        tau = self._torque.Eval(context) if self._torque.HasValue(context) else np.zeros(self._n)
+        return x, arm_model_derivatives(
+            x, omega, tau, self._vehicle, disturbance=d, coupling=self._coupling
         )
 
     def DoCalcTimeDerivatives(self, context, derivatives):
@@ -153,12 +321,17 @@ class ReferenceModel(LeafSystem):
 
     def _calc_state(self, context, output):
         x, xdot = self._xdot(context)
-        output.SetFromVector(reference_state_output(x, xdot))
+        k = REFERENCE_STATE_SIZE
+        output.SetFromVector(reference_state_output(x[:k], xdot[:k]))
 
     @staticmethod
-    def initial_state(position, yaw=0.0):
-        """A state at rest at ``position`` with heading ``yaw``."""
+    def initial_state(position, yaw=0.0, arm_q=None):
+        """A state at rest at ``position`` with heading ``yaw``; with ``arm_q`` the joints at
+        those angles and still (12 + 2n entries), else the 12-entry state."""
         x = np.zeros(REFERENCE_STATE_SIZE)
         x[0:3] = position
         x[5] = yaw
-        return x
+        if arm_q is None:
+            return x
+        q = np.atleast_1d(np.asarray(arm_q, dtype=float))
+        return np.concatenate([x, q, np.zeros_like(q)])
