@@ -13,6 +13,9 @@ Layout (all sections but ``mission`` optional)::
     [controller]
     name = "ISMC_h"
     period = 0.002             # s
+    preset = ""                # optional thesis gain set (controllers.PRESETS), e.g.
+                               # "table4.1/CSMC_1": the base instead of the defaults, taken as
+                               # printed (outside the tuning bounds where the thesis is)
     [controller.gains]         # per-DoF lists (X, Y, Z, roll, pitch, yaw); missing → defaults
     k1 = [...]
     [plant]
@@ -38,6 +41,7 @@ Layout (all sections but ``mission`` optional)::
     waypoints = [[t, X, Y, Z, yaw], ...]      # rest-to-rest min-snap segments between them
     arm_target = [q1, q2]                     # rad, joint angles at full extension
     arm_cycles = [[t_start, duration], ...]   # extend-and-retract cycles
+    attitude = [[t, Z, roll, pitch, yaw], ...] # altitude-and-attitude control (X, Y free)
 """
 
 from __future__ import annotations
@@ -79,6 +83,11 @@ class Mission:
     # (m, 5): t, Z, φ, θ, ψ — altitude-and-attitude control (Ch 2.6.3, 3.4.5, 4.5): when given,
     # the controller takes φ_d, θ_d from here instead of the X-Y cascade
     attitude: np.ndarray | None = None
+    # end-effector target in the arm base frame O_0 (m): arm cycles run CLIK in task space
+    ee_target: tuple[float, ...] = ()
+    # farm-coverage missions (aerialftc.diagrams.missions): the plan, the stops, the table
+    coverage: object = None
+    table: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -89,6 +98,7 @@ class Scenario:
     duration: float
     controller: str = "ISMC_h"
     gains: dict = field(default_factory=dict)
+    gains_preset: str = ""  # key of controllers.PRESETS used as the base of the gains
     control_period: float = 0.002
     time_step: float = 0.001
     fdd: str = "none"
@@ -120,6 +130,7 @@ class Scenario:
             "[controller]",
             f'name = "{self.controller}"',
             f"period = {self.control_period!r}",
+            *([f'preset = "{self.gains_preset}"'] if self.gains_preset else []),
         ]
         if self.gains:
             lines.append("[controller.gains]")
@@ -149,14 +160,37 @@ class Scenario:
             ]
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
-        lines += ["", "[mission]", "waypoints = ["]
-        lines += [f"  {_toml_list(row)}," for row in self.mission.waypoints]
-        lines.append("]")
-        if self.mission.arm_target:
-            lines.append(f"arm_target = {_toml_list(self.mission.arm_target)}")
-            cycles = [[c.t_start, c.duration] for c in self.mission.arm_cycles]
-            lines.append(f"arm_cycles = {_toml_list(cycles)}")
+        lines += ["", "[mission]"]
+        if self.mission.coverage is not None:  # the planner re-derives the waypoints
+            lines += [f"{k} = {_toml_value(v)}" for k, v in self.mission.table.items()]
+        else:
+            lines.append("waypoints = [")
+            lines += [f"  {_toml_list(row)}," for row in self.mission.waypoints]
+            lines.append("]")
+            if self.mission.ee_target:
+                lines.append(f"ee_target = {_toml_list(self.mission.ee_target)}")
+            if self.mission.arm_target:
+                lines.append(f"arm_target = {_toml_list(self.mission.arm_target)}")
+            if self.mission.arm_cycles:
+                cycles = [[c.t_start, c.duration] for c in self.mission.arm_cycles]
+                lines.append(f"arm_cycles = {_toml_list(cycles)}")
+        if self.mission.attitude is not None:
+            lines.append("attitude = [")
+            lines += [f"  {_toml_list(row)}," for row in self.mission.attitude]
+            lines.append("]")
+        if self.tuning:  # strings, integers, floats and lists of them: their JSON is TOML
+            import json
+
+            lines += ["", "[tuning]"] + [f"{k} = {json.dumps(v)}" for k, v in self.tuning.items()]
         return "\n".join(lines) + "\n"
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return _toml_list(value)
 
 
 def _toml_list(value) -> str:
@@ -265,6 +299,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             duration=_number(data, "duration", float(mission.waypoints[-1, 0]), where="scenario"),
             controller=str(ctrl.get("name", "ISMC_h")),
             gains={k: list(np.asarray(v, float)) for k, v in ctrl.get("gains", {}).items()},
+            gains_preset=str(ctrl.get("preset", "")),
             control_period=_number(ctrl, "period", 0.002, where="controller"),
             time_step=_number(plant, "time_step", 0.001, where="plant"),
             fdd=str(fdd.get("mode", "none")),
@@ -289,6 +324,20 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
 def _mission(table, vehicle: Vehicle) -> Mission:
     if not table:
         raise ScenarioError("mission.waypoints is required")
+    if table.get("type") == "coverage":
+        from aerialftc.diagrams.missions import coverage_mission
+
+        try:
+            wp, cycles, spec = coverage_mission(table, vehicle)
+        except ValueError as err:
+            raise ScenarioError(f"mission: {str(err).splitlines()[0]}") from None
+        return Mission(
+            waypoints=wp,
+            arm_cycles=tuple(ArmCycle(t, d) for t, d in cycles),
+            ee_target=spec.ee_target if cycles else (),
+            coverage=spec,
+            table=dict(table),
+        )
     try:
         wp = np.asarray(table.get("waypoints", []), dtype=float)
     except (TypeError, ValueError):
@@ -300,10 +349,20 @@ def _mission(table, vehicle: Vehicle) -> Mission:
     if np.any(np.diff(wp[:, 0]) <= 0):
         raise ScenarioError("mission.waypoints times must be strictly increasing")
     target = tuple(float(q) for q in table.get("arm_target", ()))
+    ee_target = tuple(float(x) for x in table.get("ee_target", ()))
     cycles = tuple(ArmCycle(float(c[0]), float(c[1])) for c in table.get("arm_cycles", ()))
     if cycles and vehicle.arm is None:
         raise ScenarioError(f"mission.arm_cycles given but {vehicle.name} has no arm")
-    if vehicle.arm is not None and cycles:
+    if ee_target:
+        from aerialftc.systems.clik import check_reachable
+
+        if vehicle.arm is None:
+            raise ScenarioError(f"mission.ee_target given but {vehicle.name} has no arm")
+        try:
+            check_reachable(vehicle.arm, ee_target)
+        except ValueError as err:
+            raise ScenarioError(f"mission.ee_target: {str(err).splitlines()[0]}") from None
+    elif vehicle.arm is not None and cycles:
         arm = vehicle.arm
         if len(target) != arm.n_dof:
             raise ScenarioError(f"mission.arm_target must have {arm.n_dof} joint angles")
@@ -330,7 +389,9 @@ def _mission(table, vehicle: Vehicle) -> Mission:
             )
         if not np.all(np.isfinite(attitude)) or np.any(np.diff(attitude[:, 0]) <= 0):
             raise ScenarioError("mission.attitude must be finite with strictly increasing times")
-    return Mission(waypoints=wp, arm_target=target, arm_cycles=cycles, attitude=attitude)
+    return Mission(
+        waypoints=wp, arm_target=target, arm_cycles=cycles, attitude=attitude, ee_target=ee_target
+    )
 
 
 def validate(s: Scenario) -> None:
@@ -359,10 +420,28 @@ def resolve_gains(s: Scenario):
 
     Every gain the scenario sets must lie inside the registry's bounds (Tables 5.3, 6.2, 6.3).
     The shipped defaults and presets are the thesis's own numbers and are taken as they are
-    (some of them, e.g. k1 = 0 of Tables 4.1 and 7.2, lie outside the tuning bounds).
+    (some of them, e.g. k1 = 0 of Tables 4.1 and 7.2, lie outside the tuning bounds). With
+    ``controller.preset`` the preset, not the default, supplies the gains the scenario omits.
     """
     try:
-        gains = gains_from_mapping(s.controller, s.gains, s.vehicle.name)
+        if s.gains_preset:
+            from aerialftc.controllers import PRESETS
+
+            if s.gains_preset not in PRESETS:
+                raise ScenarioError(
+                    f"unknown controller.preset {s.gains_preset!r}; choose one of "
+                    f"{', '.join(PRESETS)}"
+                )
+            base = PRESETS[s.gains_preset]
+            if base.controller != s.controller:
+                raise ScenarioError(
+                    f"controller.preset {s.gains_preset!r} is for {base.controller}, "
+                    f"not {s.controller}"
+                )
+            mapping = {**base.gains.as_dict(), **s.gains}
+            gains = gains_from_mapping(s.controller, mapping, s.vehicle.name)
+        else:
+            gains = gains_from_mapping(s.controller, s.gains, s.vehicle.name)
         bounds = field_bounds(s.controller, s.vehicle.name)
         for key in s.gains:
             if key not in bounds:

@@ -3,7 +3,7 @@
 ``make_ftc_diagram(scenario)`` wires (Fig 3.1 / 3.2)::
 
     trajectory ─> controller ─> mixer [← fdd] ─> rotors (2.88) ─> faults (2.48) ─> plant
-    arm_schedule ─> servo ─> plant arm joints;  plant.state ─> controller
+    arm path ─> CLIK (or a joint schedule) ─> servo ─> plant arm joints;  plant.state ─> controller
 
 and logs every signal at the control rate. ``simulate`` runs it with a divergence monitor: a
 non-finite state, the vehicle below the ground (crash), or a tilt beyond 80° ends the run with a
@@ -17,13 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
 from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
 from aerialftc.scenario import Scenario, resolve_gains
-from aerialftc.systems.controller import SlidingModeController
+from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
 from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
@@ -33,51 +33,36 @@ CRASH_DEPTH = 0.2  # m below the ground (Z = 0) that counts as a crash
 MAX_TILT = np.deg2rad(80.0)  # roll or pitch beyond this counts as divergence
 
 
-class JointSchedule(LeafSystem):
-    """Joint-angle reference from a min-snap schedule: output ``joint_reference`` (q, q̇)."""
-
-    def __init__(self, trajectory: Trajectory, n: int):
-        super().__init__()
-        self._traj = trajectory
-        self._n = n
-        self.DeclareVectorOutputPort(
-            "joint_reference", 2 * n, self._calc, prerequisites_of_calc={self.time_ticket()}
-        )
-
-    def _calc(self, context, output):
-        r = self._traj.reference_at(context.get_time())
-        n = self._n
-        output.SetFromVector(np.concatenate([r[:n], r[4 : 4 + n]]))
-
-
 def mission_trajectory(scenario: Scenario) -> Trajectory:
     """The X, Y, Z, ψ reference: rest-to-rest min-snap segments between the waypoints."""
     wp = scenario.mission.waypoints
     return Trajectory.from_waypoints(wp[:, 0], wp[:, 1:])
 
 
-def arm_schedule(scenario: Scenario) -> Trajectory | None:
-    """Joint schedule: for each cycle extend over 40 %, hold 20 %, retract over 40 %."""
-    arm = scenario.vehicle.arm
-    if arm is None:
-        return None
-    n = arm.n_dof
-    stowed = np.zeros(4)
-    stowed[:n] = arm.stowed
-    target = stowed.copy()
-    if scenario.mission.arm_target:
-        target[:n] = scenario.mission.arm_target
-    times, points = [0.0], [stowed]
-    for c in scenario.mission.arm_cycles:
-        for frac, point in ((0.0, stowed), (0.4, target), (0.6, target), (1.0, stowed)):
-            t = c.t_start + frac * c.duration
-            if t > times[-1]:
-                times.append(t)
-                points.append(point)
-    end = max(scenario.duration, times[-1]) + 1.0
-    times.append(end)
-    points.append(stowed)
-    return Trajectory.from_waypoints(np.array(times), np.array(points))
+def attitude_trajectory(scenario: Scenario) -> Trajectory | None:
+    """Altitude-and-attitude missions (Ch 3.4.5, 4.5): min-snap (Z, φ, θ, ψ), else None."""
+    att = scenario.mission.attitude
+    return None if att is None else Trajectory.from_waypoints(att[:, 0], att[:, 1:])
+
+
+def arm_windows(scenario: Scenario) -> list:
+    """(t_start, ArmMotion) per arm cycle: extend over 40 %, hold 20 %, retract over 40 %.
+
+    Task space through CLIK when the mission has an ``ee_target``, else joint space to
+    ``arm_target``.
+    """
+    from aerialftc.systems.clik import arm_joint_motion, arm_sampling_motion
+
+    m, v = scenario.mission, scenario.vehicle
+    out = []
+    for c in m.arm_cycles:
+        d = c.duration
+        if m.ee_target:
+            motion = arm_sampling_motion(v, m.ee_target, 0.4 * d, 0.2 * d, 0.4 * d)
+        else:
+            motion = arm_joint_motion(v, m.arm_target, 0.4 * d, 0.2 * d, 0.4 * d)
+        out.append((c.t_start, motion))
+    return out
 
 
 @dataclass
@@ -106,7 +91,12 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     period = scenario.control_period
     b = DiagramBuilder()
     h = add_plant(b, v, time_step=scenario.time_step)
-    traj = b.AddNamedSystem("trajectory", TrajectorySource(mission_trajectory(scenario)))
+    att_traj = attitude_trajectory(scenario)
+    if att_traj is None:
+        traj = b.AddNamedSystem("trajectory", TrajectorySource(mission_trajectory(scenario)))
+    else:  # X, Y held at the start (not tracked), Z, ψ and φ_d, θ_d from the attitude rows
+        hold = scenario.mission.waypoints[0, 1:3]
+        traj = b.AddNamedSystem("trajectory", AttitudeMissionSource(att_traj, hold))
     if scenario.controller in ("Mellinger", "PID"):
         from aerialftc.systems.baselines import MellingerController, PidController
 
@@ -123,6 +113,10 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     )
     faults = b.AddNamedSystem("faults", FaultInjector(scenario.faults))
     b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
+    if att_traj is not None:
+        if not ctrl.HasInputPort("attitude_command"):
+            raise ValueError(f"{scenario.controller} has no altitude-and-attitude mode")
+        b.Connect(traj.GetOutputPort("attitude_command"), ctrl.GetInputPort("attitude_command"))
     measured = h.state_output.GetOutputPort("state")
     if scenario.noise.active:
         noise = b.AddNamedSystem(
@@ -189,10 +183,25 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         )
         signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
     if h.servo is not None:
-        sched = b.AddNamedSystem("arm_schedule", JointSchedule(arm_schedule(scenario), v.arm.n_dof))
-        b.Connect(sched.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
+        from aerialftc.systems.clik import (
+            ClikController,
+            EndEffectorPathSource,
+            JointScheduleSource,
+        )
+
+        windows = arm_windows(scenario)
+        if scenario.mission.ee_target:
+            path = b.AddNamedSystem("ee_path", EndEffectorPathSource(windows, vehicle=v))
+            arm_ref = b.AddNamedSystem("clik", ClikController(v, period=period))
+            b.Connect(path.GetOutputPort("ee_reference"), arm_ref.GetInputPort("ee_reference"))
+            b.Connect(h.state_output.GetOutputPort("arm_state"), arm_ref.GetInputPort("arm_state"))
+            signals["ee_reference"] = path.GetOutputPort("ee_reference")
+            signals["ee_position"] = arm_ref.GetOutputPort("ee_position")
+        else:
+            arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
+        b.Connect(arm_ref.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
         signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
-        signals["joint_reference"] = sched.GetOutputPort("joint_reference")
+        signals["joint_reference"] = arm_ref.GetOutputPort("joint_reference")
     loggers = {}
     for name, port in signals.items():
         sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))

@@ -7,7 +7,11 @@ held values (zero-order hold), so no output depends directly on an input and con
 
 Ports
 -----
-inputs:  ``state`` (21, thesis coordinates, :mod:`aerialftc.frames`), ``reference`` (12).
+inputs:  ``state`` (21, thesis coordinates, :mod:`aerialftc.frames`), ``reference`` (12) and the
+optional ``attitude_command`` (6: φ_d, θ_d, φ̇_d, θ̇_d, φ̈_d, θ̈_d, thesis signs). When
+``attitude_command`` is connected the controller runs altitude-and-attitude control (Ch 3.4.5,
+4.5): roll and pitch track the command instead of 3.6–3.7, Z and ψ track ``reference``, and X, Y
+are not controlled (their surfaces read 0).
 outputs: ``control`` (4: desired U1 [N], U2, U3, U4 [N·m], thesis signs), ``sliding_surface``
 (6: s for X, Y, Z, φ, θ, ψ), ``attitude_reference`` (2: φ_d, θ_d of 3.6–3.7) and
 ``controller_state`` (the whole discrete state; labels from :meth:`controller_state_names`).
@@ -16,6 +20,9 @@ Discrete state (one vector): held U (4) | held s (6) | held (φ_d, θ_d) (2) | �
 surfaces) | α (6, Plestan / Shtessel) | r0, r1 (6 + 6, Roy) | U_B (6, super-twisting) |
 attitude-filter position (2) and rate (2) | started (1). Before the first update the held U is
 hover thrust (m·g, 0, 0, 0) and s, φ_d, θ_d are zero.
+
+:class:`AttitudeMissionSource` is the matching source: from a min-snap trajectory in (Z, φ, θ, ψ)
+it outputs ``reference`` (X, Y held, Z and ψ from the trajectory) and ``attitude_command``.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from aerialftc.controllers import controller_spec, default_gains
-from aerialftc.frames import DOF_NAMES, REFERENCE_SIZE, STATE_SIZE
+from aerialftc.frames import DOF_NAMES, REF_ACC, REF_POS, REF_VEL, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.systems.smc import (
     DEFAULT_FILTER_OMEGA,
     DEFAULT_MAX_TILT,
@@ -128,6 +135,7 @@ class SlidingModeController(LeafSystem):
 
         self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
         self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
+        self._attitude_port = self.DeclareVectorInputPort("attitude_command", 6)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         held = {self.xd_ticket()}
         for port, block in (
@@ -193,6 +201,9 @@ class SlidingModeController(LeafSystem):
             xd[sl["att_filter_rate"]],
             xd[sl["started"]][0],
         )
+        attitude = None
+        if self._attitude_port.HasValue(context):
+            attitude = self._attitude_port.Eval(context)
         U, s, att_d, new = smc_update(
             self._structure,
             self._terms,
@@ -203,6 +214,7 @@ class SlidingModeController(LeafSystem):
             self._dt,
             max_tilt=self._max_tilt,
             filter_omega=self._filter_omega,
+            attitude_command=attitude,
         )
         out = np.empty(self._size)
         out[sl["U"]] = U
@@ -215,4 +227,53 @@ class SlidingModeController(LeafSystem):
         discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
 
 
-__all__ = ["SlidingModeController"]
+class AttitudeMissionSource(LeafSystem):
+    """``AttitudeMissionSource(trajectory, hold_xy)``: references for altitude-and-attitude control.
+
+    Parameters
+    ----------
+    trajectory : aerialftc.systems.trajectory.Trajectory
+        Min-snap trajectory whose four channels are read as (Z, φ, θ, ψ) (thesis angles, rad).
+    hold_xy : (float, float)
+        X, Y (m) written into ``reference`` (not tracked: the controller leaves X, Y free).
+
+    Ports
+    -----
+    outputs: ``reference`` (12: X, Y held, Z and ψ with their rates and accelerations from the
+    trajectory) and ``attitude_command`` (6: φ_d, θ_d, φ̇_d, θ̇_d, φ̈_d, θ̈_d). No inputs, no state.
+    """
+
+    def __init__(self, trajectory, hold_xy):
+        LeafSystem.__init__(self)
+        hold = np.asarray(hold_xy, dtype=float)
+        if hold.shape != (2,) or not np.all(np.isfinite(hold)):
+            raise ValueError(f"hold_xy must be two finite numbers, got {hold_xy!r}")
+        self._trajectory = trajectory
+        self._hold = hold
+        time_only = {self.time_ticket()}
+        self.DeclareVectorOutputPort(
+            "reference", REFERENCE_SIZE, self._calc_reference, prerequisites_of_calc=time_only
+        )
+        self.DeclareVectorOutputPort(
+            "attitude_command", 6, self._calc_attitude, prerequisites_of_calc=time_only
+        )
+
+    @property
+    def trajectory(self):
+        return self._trajectory
+
+    def _calc_reference(self, context, output: BasicVector):
+        r = self._trajectory.reference_at(context.get_time())  # channels Z, φ, θ, ψ
+        out = np.zeros(REFERENCE_SIZE)
+        pos, vel, acc = r[REF_POS], r[REF_VEL], r[REF_ACC]
+        out[REF_POS] = (self._hold[0], self._hold[1], pos[0], pos[3])
+        out[REF_VEL] = (0.0, 0.0, vel[0], vel[3])
+        out[REF_ACC] = (0.0, 0.0, acc[0], acc[3])
+        output.SetFromVector(out)
+
+    def _calc_attitude(self, context, output: BasicVector):
+        r = self._trajectory.reference_at(context.get_time())
+        output.SetFromVector(np.concatenate([r[REF_POS][1:3], r[REF_VEL][1:3], r[REF_ACC][1:3]]))
+
+
+__all__ = ["AttitudeMissionSource", "SlidingModeController"]

@@ -313,6 +313,7 @@ def smc_update(
     *,
     max_tilt: float = DEFAULT_MAX_TILT,
     filter_omega: float = DEFAULT_FILTER_OMEGA,
+    attitude_command=None,
 ):
     """One control period of the cascaded 6-DoF sliding-mode controller.
 
@@ -333,6 +334,11 @@ def smc_update(
         States at step k (see :func:`initial_state`).
     dt : float
         Control period, s.
+    attitude_command : array (..., 6), optional
+        Altitude-and-attitude control (Ch 3.4.5, 4.5): φ_d, θ_d, φ̇_d, θ̇_d, φ̈_d, θ̈_d (thesis
+        signs) used instead of the cascade 3.4–3.7 and its filter. X and Y are then not
+        controlled: their errors, surfaces and integrals are held at zero. The filter states
+        follow the command so that the cascade could take over without a jump.
 
     Returns
     -------
@@ -341,7 +347,7 @@ def smc_update(
     surface : array (..., 6)
         s at step k for X, Y, Z, φ, θ, ψ.
     desired_attitude : array (..., 2)
-        φ_d, θ_d (rad), eq 3.6–3.7.
+        φ_d, θ_d (rad), eq 3.6–3.7 (or the commanded attitude).
     new_ctrl_state : SMCState
         States at step k + 1 (forward Euler).
 
@@ -400,26 +406,40 @@ def smc_update(
             reach = -gain * sigma - gains.k2 * s  # 3.18 / 3.35
         return s, reach - c1 * e_dot - c2 * e + acc_d - f  # 3.25 / 3.31
 
-    # pass 1: X, Y, Z → U_x, U_y, U1 → φ_d, θ_d (3.4–3.7)
-    _, v = commanded_acceleration()
-    u1 = b_inv[..., 2] * v[..., 2]
-    att_d = virtual_to_attitude(
-        v[..., 0], v[..., 1], u1, r_pos[..., 3], vehicle_terms.mass, max_tilt
-    )
-    att_rate, att_acc, filt, filt_rate = attitude_reference_filter(
-        att_d,
-        ctrl_state.att_filter,
-        ctrl_state.att_filter_rate,
-        ctrl_state.started,
-        dt,
-        filter_omega,
-    )
+    if attitude_command is None:
+        # pass 1: X, Y, Z → U_x, U_y, U1 → φ_d, θ_d (3.4–3.7)
+        _, v = commanded_acceleration()
+        u1 = b_inv[..., 2] * v[..., 2]
+        att_d = virtual_to_attitude(
+            v[..., 0], v[..., 1], u1, r_pos[..., 3], vehicle_terms.mass, max_tilt
+        )
+        att_rate, att_acc, filt, filt_rate = attitude_reference_filter(
+            att_d,
+            ctrl_state.att_filter,
+            ctrl_state.att_filter_rate,
+            ctrl_state.started,
+            dt,
+            filter_omega,
+        )
+    else:
+        # altitude-and-attitude control: φ_d, θ_d and their derivatives given; X, Y free
+        cmd = np.asarray(attitude_command, dtype=float)
+        if cmd.shape[-1:] != (6,):
+            raise ValueError(f"attitude_command must have last axis 6, got shape {cmd.shape}")
+        att_d = np.broadcast_to(cmd[..., 0:2], shape[:-1] + (2,)).copy()
+        att_rate, att_acc = cmd[..., 2:4], cmd[..., 4:6]
+        filt, filt_rate = att_d, np.broadcast_to(att_rate, att_d.shape).copy()
+        e[..., 0:2] = 0.0
+        e_dot[..., 0:2] = 0.0
+        acc_d[..., 0:2] = 0.0  # f of X, Y is 0 too (3.13)
     e[..., 3:5] = pose[..., 3:5] - att_d
     e_dot[..., 3:5] = pose_rate[..., 3:5] - att_rate
     acc_d[..., 3:5] = att_acc
     # pass 2: all six DoFs with the attitude errors in place
     s, v = commanded_acceleration()
     U = b_inv[..., 2:6] * v[..., 2:6]
+    if attitude_command is not None:
+        s[..., 0:2] = 0.0  # X, Y uncontrolled (a ∫e held from before would otherwise show)
 
     # advance the controller states by forward Euler
     new_integral = integral + dt * e if st.surface == "integral" else integral
