@@ -1,0 +1,132 @@
+"""``aerialftc tune`` and ``aerialftc pick`` (DESIGN.md, "Command line").
+
+::
+
+    aerialftc tune SCENARIO --controller NAME --algorithm mopso|nsga2|nsga3|mopso-cd
+                   --pop N --gens N --seed N [--workers N | --scheduler ADDRESS]
+                   --out DIR [--resume DIR]
+    aerialftc pick RUN_DIR [--method knee|weighted|thesis] [--keep F] [--weight NAME=W ...]
+                   [--out gains.toml]
+
+Defaults for the controller, algorithm, pop, gens and seed come from the scenario's
+``[tuning]`` table (``controller`` from ``[controller] name``). ``--resume DIR`` continues a run;
+the settings are the run's own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_tune_parser(subparsers):
+    """Declare ``tune`` on an argparse subparsers object; returns the parser."""
+    from aerialftc.tuning.runner import ALGORITHMS
+
+    p = subparsers.add_parser("tune", help="multi-objective gain tuning (Ch 5), resumable")
+    p.add_argument("scenario", nargs="?", help="shipped scenario name or TOML file")
+    p.add_argument("--controller", help="controller to tune (default the scenario's)")
+    p.add_argument("--algorithm", choices=ALGORITHMS, help="default [tuning] algorithm or mopso")
+    p.add_argument("--pop", type=int, help="population size (default [tuning] pop or 25)")
+    p.add_argument("--gens", type=int, help="generations incl. the first (default 80)")
+    p.add_argument("--seed", type=int, help="seed (default [tuning] seed or 0)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--out", help="run directory (default runs/tune-NAME-TIME)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--quiet", action="store_true", help="no per-generation lines")
+    p.set_defaults(func=cmd_tune)
+    return p
+
+
+def cmd_tune(args) -> int:
+    """Run or resume a tuning run; 0 when it finished."""
+    import time
+
+    from aerialftc.cli import UsageError
+    from aerialftc.scenario import load_scenario
+    from aerialftc.tuning.runner import tune
+
+    log = None if args.quiet else print
+    try:
+        if args.resume:
+            if args.out and Path(args.out) != Path(args.resume):
+                raise ValueError("--out and --resume name different directories")
+            result = tune(
+                None,
+                out_dir=args.resume,
+                resume=True,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                log=log,
+            )
+        else:
+            if not args.scenario:
+                raise ValueError("tune needs a SCENARIO (or --resume DIR)")
+            scenario = load_scenario(args.scenario)
+            table = scenario.tuning
+            out = (
+                args.out or Path("runs") / f"tune-{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+            )
+            result = tune(
+                scenario,
+                args.controller,
+                algorithm=args.algorithm or table.get("algorithm", "mopso"),
+                pop=args.pop if args.pop is not None else table.get("pop", 25),
+                gens=args.gens if args.gens is not None else table.get("gens", 80),
+                seed=args.seed if args.seed is not None else table.get("seed", 0),
+                out_dir=out,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                log=log,
+            )
+    except ValueError as err:
+        raise UsageError(str(err).splitlines()[0]) from None
+    print(
+        f"tune: {result.n_eval} evaluations ({result.n_flown} flown now) in "
+        f"{result.wall_time_s:.1f} s; front of {len(result.F)}; written to {result.out_dir}"
+    )
+    return 0
+
+
+def add_pick_parser(subparsers):
+    """Declare ``pick`` on an argparse subparsers object; returns the parser."""
+    from aerialftc.tuning.pareto import METHODS
+
+    p = subparsers.add_parser("pick", help="choose gains from a tuning run's Pareto front")
+    p.add_argument("run_dir", help="a tuning run directory (front.csv)")
+    p.add_argument("--method", choices=METHODS, default="thesis")
+    p.add_argument("--keep", type=float, default=0.25, help="thesis: fraction kept per stage")
+    p.add_argument("--weight", action="append", metavar="NAME=W", help="weighted: objective weight")
+    p.add_argument("--out", help="scenario file written (default RUN_DIR/gains.toml)")
+    p.set_defaults(func=cmd_pick)
+    return p
+
+
+def cmd_pick(args) -> int:
+    """Write the chosen gains as a scenario ``aerialftc fly`` accepts."""
+    from aerialftc.cli import UsageError
+    from aerialftc.tuning.pareto import pick
+
+    try:
+        weights = {}
+        for item in args.weight or ():
+            name, sep, value = item.partition("=")
+            if not sep:
+                raise ValueError(f"--weight {item!r}: expected NAME=W")
+            try:
+                weights[name] = float(value)
+            except ValueError:
+                raise ValueError(f"--weight {item!r}: W must be a number") from None
+        row, _, path = pick(
+            args.run_dir, args.method, out=args.out, keep=args.keep, weights=weights
+        )
+    except ValueError as err:
+        raise UsageError(str(err).splitlines()[0]) from None
+    print(
+        f"pick: front row {row} ({args.method}) written to {path}; fly it with aerialftc fly {path}"
+    )
+    return 0
+
+
+__all__ = ["add_pick_parser", "add_tune_parser", "cmd_pick", "cmd_tune"]

@@ -1,0 +1,284 @@
+"""The gain-tuning problem (Ch 5.4, 6.2, 7.2) as a pymoo problem: gains in, flight indices out.
+
+Decision vector: the registry's tuning vector of a controller (:func:`tuning_labels`, field-major,
+DoF-minor) with its per-DoF bounds (Tables 5.3, 6.2, 6.3 via :func:`tuning_bounds`).
+
+Objectives: Chapter 4 indices per degree of freedom, named in the scenario's ``[tuning]`` table::
+
+    [tuning]
+    objectives = ["IAE", "ISCI", "IFAP"]          # Ch 5: IAE, ISCI, IFAP (text: ITSE, IACI)
+    # objectives = ["IAE_n", "IAE_f", "IACI", "IFAP"]   # Ch 6
+    # objectives = ["ITAE_n", "ITAE_f", "IFAP", "IFACO"]  # Ch 7
+    dofs = ["X", "Y", "Z", "roll", "pitch", "yaw"]  # default all six
+
+An index name is any of :data:`aerialftc.tuning.indices.INDEX_NAMES`; the suffix ``_n`` takes it
+over the fault-free part of the flight (before the first fault), ``_f`` over the faulty part.
+Objective ``j`` is DoF-major: ``f"{index}_{dof}"`` for each DoF, then each index.
+
+The indices are computed on the signals of :mod:`aerialftc.diagrams.report` (tracking error,
+the actual control inputs, the sliding surface), once per flight; indices of one family (the
+FFT, STFT-chattering and STFT-oscillation groups) come from one spectral computation.
+
+Feasibility: a flight that crashes, diverges, or raises is infeasible, ``G = 1 + (1 − t_end /
+duration) > 0`` (a longer flight is less infeasible), its objectives are :data:`PENALTY`, and
+its status is kept; a completed flight has ``G = 0``. Nothing an evaluation does aborts a run.
+
+The problem holds data only (scenario, controller, objective names) and pickles for a process
+pool or Dask. The flight's diagram is rebuilt for every evaluation because the controller gains
+are construction arguments of the controller block; building it costs about 10 ms against
+seconds of simulation (``benchmarks/tuning_throughput.py``), so it is not the bottleneck.
+"""
+
+from __future__ import annotations
+
+import time
+import types
+from dataclasses import dataclass
+
+import numpy as np
+from pymoo.core.problem import ElementwiseProblem, LoopedElementwiseEvaluation
+
+from aerialftc.controllers import (
+    controller_spec,
+    default_gains,
+    gains_from_vector,
+    tuning_bounds,
+    tuning_labels,
+)
+from aerialftc.frames import DOF_NAMES
+from aerialftc.scenario import Scenario, ScenarioError, load_scenario, resolve_gains
+from aerialftc.tuning import indices as ix
+
+PENALTY = 1e12  # objective value of an infeasible evaluation (pymoo needs finite F)
+TUNING_KEYS = ("objectives", "dofs", "algorithm", "pop", "gens", "seed")
+DEFAULT_OBJECTIVES = ("IAE", "ISCI", "IFAP")  # Ch 5.5
+
+# index name → (family, signal kind); a family is computed in one call per span
+_ERROR = {"IAE": ix.iae, "ITAE": ix.itae, "ISE": ix.ise, "ITSE": ix.itse}
+_CONTROL = {"IACI": ix.iaci, "ITACI": ix.itaci, "ISCI": ix.isci, "ITSCI": ix.itsci}
+_FFT = ("IFAFA", "IAFA", "ISFA", "IFSFA")
+_STFT = ("IFAP", "IAP", "ISP", "IFSP")
+_OSC = ("IFACO", "IACO", "ISCO", "IFSCO")
+SPANS = ("", "_n", "_f")
+
+
+def parse_objective(name: str) -> tuple[str, str]:
+    """``"IAE_n"`` → ``("IAE", "_n")``; ValueError for an unknown index name."""
+    base, span = str(name), ""
+    for suffix in ("_n", "_f"):
+        if base.endswith(suffix):
+            base, span = base[: -len(suffix)], suffix
+    if base not in ix.INDEX_NAMES:
+        raise ValueError(
+            f"tuning.objectives: unknown index {name!r}; use one of "
+            f"{', '.join(ix.INDEX_NAMES)}, optionally with _n or _f"
+        )
+    return base, span
+
+
+def objective_values(
+    t: np.ndarray,
+    error: np.ndarray,
+    control: np.ndarray,
+    surface: np.ndarray,
+    objectives,
+    dofs,
+    t_fault: float | None = None,
+) -> np.ndarray:
+    """Objective vector of one flight, DoF-major (all objectives of ``dofs[0]``, then …).
+
+    Parameters
+    ----------
+    t : (N,) array
+        Sample times, s.
+    error, control, surface : (N, 6) arrays
+        Tracking error, actual control input and sliding surface per DoF (X, Y, Z, φ, θ, ψ).
+    objectives : sequence of str
+        Index names, optionally suffixed ``_n`` (before ``t_fault``) or ``_f`` (after).
+    dofs : sequence of int
+        DoF columns.
+    t_fault : float, optional
+        Time of the first fault; required for ``_n`` / ``_f`` objectives.
+
+    Returns
+    -------
+    (len(dofs) * len(objectives),) array
+    """
+    parsed = [parse_objective(o) for o in objectives]
+    cols = list(dofs)
+    e, u, s = (np.asarray(a, float)[:, cols].T for a in (error, control, surface))  # (d, N)
+    t0, t1 = float(t[0]), float(t[-1])
+    spans = {"": None}
+    if any(sp for _, sp in parsed):
+        if t_fault is None or not (t0 < t_fault < t1):
+            raise ValueError("tuning.objectives: _n / _f need a fault inside the flight")
+        spans = {"": None, "_n": (t0, t_fault), "_f": (t_fault, t1)}
+    cache: dict[tuple[str, str], np.ndarray] = {}
+    for base, sp in parsed:
+        if (base, sp) in cache:
+            continue
+        span = spans[sp]
+        if base in _ERROR:
+            cache[(base, sp)] = _ERROR[base](t, e, span=span)
+        elif base in _CONTROL:
+            cache[(base, sp)] = _CONTROL[base](t, u, span=span)
+        else:
+            if base in _FFT:
+                group = ix.fft_indices(t, u, span=span)
+            elif base in _STFT:
+                group = ix.stft_chattering_indices(t, u, s, span=span)
+            else:
+                group = ix.oscillation_indices(t, u, span=span)
+            for k, v in group.items():
+                cache[(k, sp)] = np.asarray(v)
+    table = np.stack([np.asarray(cache[p], float).reshape(len(cols)) for p in parsed], axis=1)
+    return table.reshape(-1)  # (d, n_idx) → DoF-major
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One finished evaluation."""
+
+    x: np.ndarray
+    F: np.ndarray
+    G: float
+    status: str  # "completed" | "crashed" | "diverged" | "error"
+    message: str
+    wall_time_s: float
+
+    @property
+    def feasible(self) -> bool:
+        return self.G <= 0.0
+
+
+class _NoFixed(types.SimpleNamespace):
+    """Stand-in for ``fixed`` when a controller has no fixed gains."""
+
+
+class GainTuningProblem(ElementwiseProblem):
+    """Controller gains of ``scenario`` as a pymoo problem.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A scenario (or a shipped name / TOML path); its ``[tuning]`` table names the objectives.
+    controller : str, optional
+        Controller to tune; default the scenario's.
+    objectives, dofs : sequence of str, optional
+        Override ``[tuning] objectives`` / ``dofs``.
+    **kwargs
+        Passed to :class:`pymoo.core.problem.ElementwiseProblem` (``elementwise_runner``).
+
+    Example
+    -------
+    >>> p = GainTuningProblem("quad-tuning")
+    >>> p.n_var, p.n_obj
+    (30, 18)
+    """
+
+    def __init__(self, scenario, controller=None, *, objectives=None, dofs=None, **kwargs):
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        table = dict(scenario.tuning)
+        unknown = sorted(set(table) - set(TUNING_KEYS))
+        if unknown:
+            raise ValueError(f"tuning: unknown key(s) {', '.join(unknown)}")
+        controller = str(controller or scenario.controller)
+        spec = controller_spec(controller)
+        objectives = tuple(objectives or table.get("objectives", DEFAULT_OBJECTIVES))
+        if not objectives:
+            raise ValueError("tuning.objectives must name at least one index")
+        for name in objectives:
+            parse_objective(name)
+        dof_names = tuple(dofs or table.get("dofs", DOF_NAMES))
+        bad = [d for d in dof_names if d not in DOF_NAMES]
+        if bad or not dof_names:
+            raise ValueError(f"tuning.dofs: unknown DoF {bad[0] if bad else ''!r}")
+        if any(parse_objective(o)[1] for o in objectives):
+            faults = [f.t for f in scenario.faults if 0.0 < f.t < scenario.duration]
+            if not faults:
+                raise ValueError("tuning.objectives: _n / _f need a fault inside the flight")
+        vehicle = scenario.vehicle.name
+        if controller == scenario.controller:
+            fixed = resolve_gains(scenario)
+        elif spec.fixed:
+            fixed = default_gains(controller, vehicle)
+        else:
+            fixed = None
+        xl, xu = tuning_bounds(controller, vehicle)
+        n_obj = len(objectives) * len(dof_names)
+        super().__init__(n_var=xl.size, n_obj=n_obj, n_ieq_constr=1, xl=xl, xu=xu, **kwargs)
+        self.scenario = scenario
+        self.controller = controller
+        self.objectives = objectives
+        self.dofs = dof_names
+        self.fixed = fixed
+        self.var_labels = tuning_labels(controller)
+        self.obj_labels = [f"{o}_{d}" for d in dof_names for o in objectives]
+
+    def __getstate__(self):
+        # a runner (process pool, Dask client) stays with the parent process
+        state = self.__dict__.copy()
+        state["elementwise_runner"] = LoopedElementwiseEvaluation()
+        return state
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def gains(self, x):
+        """The gains dataclass of a decision vector."""
+        fixed = self.fixed if self.fixed is not None else _NoFixed()
+        return gains_from_vector(self.controller, x, self.scenario.vehicle.name, fixed=fixed)
+
+    def scenario_for(self, x) -> Scenario:
+        """The scenario flown for decision vector ``x``."""
+        return self.scenario.replace(controller=self.controller, gains=self.gains(x).as_dict())
+
+    def evaluate_gains(self, x) -> Evaluation:
+        """Fly ``x`` and compute its objectives; never raises."""
+        from aerialftc.diagrams.flight import simulate
+        from aerialftc.diagrams.report import actual_dof_inputs
+
+        x = np.asarray(x, dtype=float)
+        wall0 = time.perf_counter()
+        duration = self.scenario.duration
+        try:
+            scenario = self.scenario_for(x)
+            log = simulate(scenario)
+            status, message = log.status, log.message
+            F = np.full(self.n_obj, PENALTY)
+            if status == "completed":
+                t_fault = min((f.t for f in scenario.faults), default=None)
+                F = objective_values(
+                    log.t,
+                    log.tracking_error(),
+                    actual_dof_inputs(log, scenario.vehicle.mass),
+                    log.signals["sliding_surface"],
+                    self.objectives,
+                    [DOF_NAMES.index(d) for d in self.dofs],
+                    t_fault,
+                )
+                if not np.all(np.isfinite(F)):
+                    status, message = "diverged", "non-finite index"
+                    F = np.full(self.n_obj, PENALTY)
+            G = 0.0 if status == "completed" else 1.0 + (1.0 - log.sim_time_s / duration)
+        except (ScenarioError, ValueError, RuntimeError, FloatingPointError) as err:
+            status, message = "error", str(err).splitlines()[0] if str(err) else type(err).__name__
+            F, G = np.full(self.n_obj, PENALTY), 2.0
+        return Evaluation(x, F, float(G), status, message, time.perf_counter() - wall0)
+
+    def _evaluate(self, x, out, *args, **kwargs):
+        ev = self.evaluate_gains(x)
+        out["F"] = ev.F
+        out["G"] = np.array([ev.G])
+        out["status"] = ev.status
+        out["message"] = ev.message
+        out["wall_time_s"] = ev.wall_time_s
+
+
+__all__ = [
+    "DEFAULT_OBJECTIVES",
+    "Evaluation",
+    "GainTuningProblem",
+    "PENALTY",
+    "objective_values",
+    "parse_objective",
+]

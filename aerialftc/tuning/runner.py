@@ -1,0 +1,558 @@
+"""Persistent, resumable multi-objective gain tuning (Ch 5 / 6.2 / 7.2; DESIGN.md principle 9).
+
+A run directory holds::
+
+    run.json              settings (scenario, controller, algorithm, pop, gens, seed, objectives)
+    scenario.toml         the scenario tuned (with its [tuning] table)
+    evaluations.sqlite    every finished evaluation, stored as it arrives: decision vector,
+                          objectives, constraint, status, message, wall time, generation
+    checkpoint.pkl        the pymoo algorithm after the last finished generation (atomic write)
+    front.csv             gains and objectives of the final non-dominated feasible set
+    history.csv           per generation: evaluations, normalised hypervolume, front size
+    front.png             pairwise scatter of a few objectives of the front
+
+Resuming (``tune(..., resume=True)``) loads the checkpoint and continues; every decision vector
+already in SQLite (looked up by the SHA-256 of its float64 bytes) is read back instead of flown.
+Evaluations are deterministic and the algorithm's random generator is part of the checkpoint,
+so a run killed at any point and resumed ends with the front of an uninterrupted run.
+
+Evaluations run in the calling process (``workers=1``), in a local process pool (``workers>1``)
+or on a Dask cluster (``scheduler=ADDRESS``, needs ``dask[distributed]``); results are gathered
+as they complete and put back in population order, so the front does not depend on where they
+ran.
+
+Hypervolume (history.csv): objectives are normalised with the ideal and nadir of the first
+generation's feasible evaluations (kept in the run so a resumed run uses the same), the reference
+point is 1.1 in every objective and the value is divided by 1.1^m (1 = the box from the first
+generation's ideal to the reference point; a later front that beats that ideal exceeds 1). Exact
+hypervolume in 18 dimensions takes tens of seconds for 20 points, so for more than 6 objectives
+the value is the mean over the DoFs of the hypervolume of each DoF's objectives (the thesis's
+per-DoF fronts, Figs 5.6-5.11).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import hashlib
+import json
+import os
+import pickle
+import sqlite3
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aerialftc.tuning.mopso import MOPSO, non_dominated_unique
+from aerialftc.tuning.problem import Evaluation, GainTuningProblem
+
+ALGORITHMS = ("mopso", "nsga2", "nsga3", "mopso-cd")
+REF_POINT = 1.1  # normalised reference point of the hypervolume
+EXACT_HV_MAX_OBJ = 6
+
+
+# =================================================================================================
+# Storage
+# =================================================================================================
+
+
+def vector_key(x) -> str:
+    """SHA-256 of a decision vector's float64 little-endian bytes (the SQLite look-up key)."""
+    return hashlib.sha256(np.ascontiguousarray(x, dtype="<f8").tobytes()).hexdigest()
+
+
+class RunStore:
+    """The SQLite file of a run: evaluations as they arrive, per-generation history, metadata."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self._db = sqlite3.connect(self.path)
+        self._db.execute(
+            "CREATE TABLE IF NOT EXISTS evaluations (key TEXT PRIMARY KEY, x TEXT, f TEXT, "
+            "g REAL, status TEXT, message TEXT, wall_time_s REAL, generation INTEGER, "
+            "stored_at REAL)"
+        )
+        self._db.execute(
+            "CREATE TABLE IF NOT EXISTS history (generation INTEGER PRIMARY KEY, n_eval INTEGER, "
+            "hypervolume REAL, front_size INTEGER, wall_time_s REAL)"
+        )
+        self._db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+        self._db.commit()
+
+    def close(self):
+        self._db.close()
+
+    def get(self, key: str) -> Evaluation | None:
+        row = self._db.execute(
+            "SELECT x, f, g, status, message, wall_time_s FROM evaluations WHERE key = ?", (key,)
+        ).fetchone()
+        if row is None:
+            return None
+        return _evaluation(row)
+
+    def put(self, key: str, ev: Evaluation, generation: int) -> None:
+        self._db.execute(
+            "INSERT OR REPLACE INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                key,
+                json.dumps(ev.x.tolist()),
+                json.dumps(ev.F.tolist()),
+                ev.G,
+                ev.status,
+                ev.message,
+                ev.wall_time_s,
+                generation,
+                time.time(),
+            ),
+        )
+        self._db.commit()  # one commit per evaluation: a kill -9 loses nothing finished
+
+    def evaluations(self) -> list[Evaluation]:
+        rows = self._db.execute(
+            "SELECT x, f, g, status, message, wall_time_s FROM evaluations ORDER BY rowid"
+        )
+        return [_evaluation(r) for r in rows]
+
+    def count(self) -> int:
+        return int(self._db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0])
+
+    def add_history(self, generation, n_eval, hypervolume, front_size, wall_time_s) -> None:
+        self._db.execute(
+            "INSERT OR REPLACE INTO history VALUES (?, ?, ?, ?, ?)",
+            (generation, n_eval, hypervolume, front_size, wall_time_s),
+        )
+        self._db.commit()
+
+    def history(self) -> list[tuple]:
+        return list(self._db.execute("SELECT * FROM history ORDER BY generation"))
+
+    def set_meta(self, key: str, value) -> None:
+        self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
+        self._db.commit()
+
+    def get_meta(self, key: str, default=None):
+        row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return default if row is None else json.loads(row[0])
+
+
+def _evaluation(row) -> Evaluation:
+    x, f, g, status, message, wall = row
+    return Evaluation(np.array(json.loads(x)), np.array(json.loads(f)), g, status, message, wall)
+
+
+# =================================================================================================
+# Evaluation runner (a pymoo elementwise runner)
+# =================================================================================================
+
+
+def _evaluate_task(problem: GainTuningProblem, x: np.ndarray) -> Evaluation:
+    """What a worker runs (module level, so it pickles)."""
+    return problem.evaluate_gains(x)
+
+
+def _out(ev: Evaluation) -> dict:
+    return {
+        "F": ev.F,
+        "G": np.array([ev.G]),
+        "status": ev.status,
+        "message": ev.message,
+        "wall_time_s": ev.wall_time_s,
+    }
+
+
+class PersistentRunner:
+    """Evaluate a population through SQLite: cached vectors are read, the rest are flown.
+
+    Parameters
+    ----------
+    store : RunStore
+    executor : concurrent.futures.Executor, optional
+        A process pool or a Dask ``Client.get_executor()``; None evaluates in this process.
+    """
+
+    def __init__(self, store: RunStore, executor=None):
+        self.store = store
+        self.executor = executor
+        self.generation = 0
+        self.n_flown = 0
+        self.n_cached = 0
+
+    def __call__(self, f, X):
+        problem = f.problem
+        results: list[Evaluation | None] = [None] * len(X)
+        todo: dict[str, list[int]] = {}
+        for i, x in enumerate(X):
+            key = vector_key(x)
+            ev = self.store.get(key)
+            if ev is not None:
+                results[i] = ev
+                self.n_cached += 1
+            else:
+                todo.setdefault(key, []).append(i)
+
+        def finish(key, ev):
+            self.store.put(key, ev, self.generation)
+            self.n_flown += 1
+            for i in todo[key]:
+                results[i] = ev
+
+        if self.executor is None:
+            for key, rows in todo.items():
+                finish(key, _evaluate_task(problem, X[rows[0]]))
+        else:
+            futures = {
+                self.executor.submit(_evaluate_task, problem, X[rows[0]]): key
+                for key, rows in todo.items()
+            }
+            for fut in cf.as_completed(futures):
+                finish(futures[fut], fut.result())
+        return [_out(ev) for ev in results]
+
+    def __getstate__(self):
+        raise TypeError("PersistentRunner stays in the parent process")
+
+
+# =================================================================================================
+# Algorithms, hypervolume
+# =================================================================================================
+
+
+def reference_directions(n_obj: int, pop: int) -> np.ndarray:
+    """Das-Dennis directions for NSGA-III: the most partitions with at most ``pop`` directions.
+
+    With ``pop < n_obj`` one partition (``n_obj`` directions) is used; pymoo then raises the
+    population to ``n_obj``.
+    """
+    from math import comb
+
+    from pymoo.util.ref_dirs import get_reference_directions
+
+    p = 1
+    while comb(n_obj + p, p + 1) <= pop:
+        p += 1
+    return get_reference_directions("das-dennis", n_obj, n_partitions=p)
+
+
+def _nsga3_comparison(pop, P, random_state=None, **kwargs):
+    """NSGA-III's tournament rule at module level: pymoo's own is a closure and cannot pickle."""
+    from pymoo.algorithms.moo.nsga3 import comp_by_cv_then_random
+
+    return comp_by_cv_then_random(pop, P, random_state=random_state, **kwargs)
+
+
+def make_algorithm(name: str, pop: int, n_obj: int):
+    """A pymoo algorithm by CLI name (Table 5.1 defaults for MOPSO, Table 5.2 spirit for NSGA-II).
+
+    MOPSO's repository is unbounded in practice (Table 6.1 uses 3000).
+    """
+    if name == "mopso":
+        return MOPSO(pop_size=pop, repository_size=3000)
+    if name == "nsga2":
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+
+        return NSGA2(pop_size=pop)
+    if name == "nsga3":
+        from pymoo.algorithms.moo.nsga3 import NSGA3
+        from pymoo.operators.selection.tournament import TournamentSelection
+
+        return NSGA3(
+            ref_dirs=reference_directions(n_obj, pop),
+            pop_size=pop,
+            selection=TournamentSelection(func_comp=_nsga3_comparison),
+        )
+    if name == "mopso-cd":
+        from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
+
+        return MOPSO_CD(pop_size=pop)
+    raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {name!r}")
+
+
+def normalised_hypervolume(F, ideal, nadir, groups=None) -> float:
+    """Hypervolume of ``F`` normalised by (ideal, nadir), reference 1.1, divided by 1.1^m.
+
+    Parameters
+    ----------
+    F : (n, m) array
+        Objective values (feasible).
+    ideal, nadir : (m,) arrays
+        Normalisation bounds; a degenerate range counts as 1.
+    groups : list of index arrays, optional
+        Objective groups (one per DoF); with more than 6 objectives the result is the mean of
+        the groups' hypervolumes (module docstring).
+
+    Returns
+    -------
+    float in [0, 1]
+    """
+    from moocore import hypervolume
+
+    F = np.atleast_2d(np.asarray(F, float))
+    if F.size == 0:
+        return 0.0
+    ideal, nadir = np.asarray(ideal, float), np.asarray(nadir, float)
+    scale = np.where(nadir - ideal > 0, nadir - ideal, 1.0)
+    Fn = (F - ideal) / scale
+    m = Fn.shape[1]
+    if m > EXACT_HV_MAX_OBJ:
+        if not groups:
+            raise ValueError("groups are needed for more than 6 objectives")
+        parts = [
+            normalised_hypervolume(Fn[:, g], np.zeros(len(g)), np.ones(len(g))) for g in groups
+        ]
+        return float(np.mean(parts))
+    inside = np.all(Fn < REF_POINT, axis=1)
+    if not inside.any():
+        return 0.0
+    return float(hypervolume(Fn[inside], ref=np.full(m, REF_POINT)) / REF_POINT**m)
+
+
+def feasible_front(pop) -> tuple[np.ndarray, np.ndarray]:
+    """(X, F) of the feasible non-dominated members of a population (duplicates once)."""
+    if pop is None or len(pop) == 0:
+        return np.empty((0, 0)), np.empty((0, 0))
+    X, F, CV = pop.get("X"), pop.get("F"), pop.get("CV").reshape(-1)
+    ok = CV <= 0
+    X, F = X[ok], F[ok]
+    if len(F) == 0:
+        return X, F
+    keep = non_dominated_unique(F, np.zeros(len(F)))
+    return X[keep], F[keep]
+
+
+# =================================================================================================
+# The run
+# =================================================================================================
+
+
+@dataclass
+class TuneResult:
+    out_dir: Path
+    X: np.ndarray  # front decision vectors
+    F: np.ndarray  # front objectives
+    n_eval: int  # evaluations the algorithm asked for
+    n_flown: int  # flown in this call (not read from SQLite)
+    wall_time_s: float
+    history: list
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _executor(workers: int, scheduler: str | None):
+    if scheduler:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise ValueError(
+                "--scheduler needs dask[distributed] (pip install 'aerialftc[dask]')"
+            ) from None
+        client = Client(scheduler)
+        return client.get_executor(pure=False), client
+    if workers > 1:
+        import multiprocessing as mp
+
+        return cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")), None
+    return None, None
+
+
+def tune(
+    scenario,
+    controller: str | None = None,
+    *,
+    algorithm: str = "mopso",
+    pop: int = 25,
+    gens: int = 80,
+    seed: int = 0,
+    out_dir,
+    workers: int = 1,
+    scheduler: str | None = None,
+    resume: bool = False,
+    log=None,
+) -> TuneResult:
+    """Run (or resume) a gain-tuning run into ``out_dir``; see the module docstring.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        Ignored when resuming (the run directory's scenario.toml is used).
+    controller : str, optional
+        Default the scenario's.
+    algorithm : {"mopso", "nsga2", "nsga3", "mopso-cd"}
+    pop, gens, seed : int
+        Population, generations (``n_gen``, the first included: ``pop × gens`` evaluations),
+        seed of the algorithm's generator.
+    workers : int
+        Local processes (1: this process).
+    scheduler : str, optional
+        Dask scheduler address (``tcp://host:8786``); overrides ``workers``.
+    resume : bool
+        Continue the run in ``out_dir``.
+    log : callable, optional
+        Called with one progress line per generation.
+    """
+    from pymoo.termination import get_termination
+
+    from aerialftc.scenario import load_scenario
+
+    out = Path(out_dir)
+    settings_path = out / "run.json"
+    if resume:
+        if not settings_path.is_file():
+            raise ValueError(f"--resume: {out} is not a tuning run directory (no run.json)")
+        settings = json.loads(settings_path.read_text())
+        scenario = load_scenario(out / "scenario.toml")
+    else:
+        if settings_path.exists():
+            raise ValueError(f"--out: {out} already holds a run; use --resume {out}")
+        for name, value, low in (("pop", pop, 1), ("gens", gens, 1), ("workers", workers, 1)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+        if not hasattr(scenario, "tuning"):
+            scenario = load_scenario(scenario)
+    problem = GainTuningProblem(scenario, settings["controller"] if resume else controller)
+    if not resume:
+        settings = {
+            "scenario": scenario.name,
+            "controller": problem.controller,
+            "algorithm": algorithm,
+            "pop": pop,
+            "gens": gens,
+            "seed": seed,
+            "objectives": list(problem.objectives),
+            "dofs": list(problem.dofs),
+            "var_labels": problem.var_labels,
+            "obj_labels": problem.obj_labels,
+        }
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scenario.toml").write_text(scenario.to_toml())
+        settings_path.write_text(json.dumps(settings, indent=2) + "\n")
+    store = RunStore(out / "evaluations.sqlite")
+    executor, client = _executor(workers, scheduler)
+    runner = PersistentRunner(store, executor)
+    ckpt = out / "checkpoint.pkl"
+    wall0 = time.perf_counter()
+    try:
+        if resume and ckpt.is_file():
+            algo = pickle.loads(ckpt.read_bytes())
+            algo.problem.elementwise_runner = runner
+            problem = algo.problem
+        else:
+            problem.elementwise_runner = runner
+            algo = make_algorithm(settings["algorithm"], settings["pop"], problem.n_obj)
+            algo.setup(
+                problem,
+                termination=get_termination("n_gen", settings["gens"]),
+                seed=settings["seed"],
+                verbose=False,
+            )
+        groups = [
+            np.arange(k * len(problem.objectives), (k + 1) * len(problem.objectives))
+            for k in range(len(problem.dofs))
+        ]
+        while algo.has_next():
+            runner.generation = (algo.n_gen or 1) - 1  # 0: the initial population
+            t_gen = time.perf_counter()
+            algo.next()
+            _, F = feasible_front(algo.opt)
+            norm = store.get_meta("normalisation")
+            if norm is None and len(F):
+                feas = [e.F for e in store.evaluations() if e.feasible]
+                norm = [np.min(feas, axis=0).tolist(), np.max(feas, axis=0).tolist()]
+                store.set_meta("normalisation", norm)
+            hv = normalised_hypervolume(F, *norm, groups=groups) if norm and len(F) else 0.0
+            done = algo.n_gen - 1  # pymoo's counter already points at the next generation
+            store.add_history(done, algo.evaluator.n_eval, hv, len(F), time.perf_counter() - t_gen)
+            _write_atomic(ckpt, pickle.dumps(algo))
+            if log is not None:
+                log(
+                    f"gen {done}/{settings['gens']}: {algo.evaluator.n_eval} evaluations "
+                    f"({runner.n_flown} flown, {runner.n_cached} from the store), front "
+                    f"{len(F)}, hypervolume {hv:.4f}"
+                )
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True)
+        if client is not None:
+            client.close()
+    X, F = feasible_front(algo.opt)
+    history = store.history()
+    write_outputs(out, problem, X, F, history)
+    store.close()
+    return TuneResult(
+        out, X, F, algo.evaluator.n_eval, runner.n_flown, time.perf_counter() - wall0, history
+    )
+
+
+def write_outputs(out: Path, problem: GainTuningProblem, X, F, history) -> None:
+    """front.csv, history.csv and front.png."""
+    with open(out / "front.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(problem.var_labels + problem.obj_labels)
+        for x, f in zip(X, F, strict=True):
+            w.writerow([repr(float(v)) for v in (*x, *f)])
+    with open(out / "history.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["generation", "n_eval", "hypervolume", "front_size", "wall_time_s"])
+        w.writerows(history)
+    plot_front(out / "front.png", F, problem.obj_labels, problem.dofs, problem.objectives)
+
+
+def plot_front(path: Path, F, labels, dofs, objectives, max_objectives: int = 4) -> Path:
+    """Pairwise scatter of a few objectives: one DoF's (Z if tuned, as Fig 5.12) indices."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dof = "Z" if "Z" in dofs else dofs[0]
+    k = list(dofs).index(dof)
+    cols = list(range(k * len(objectives), (k + 1) * len(objectives)))[:max_objectives]
+    if len(cols) < 2:
+        cols = list(range(min(max_objectives, len(labels))))
+    n = len(cols)
+    fig, axes = plt.subplots(
+        max(n - 1, 1), max(n - 1, 1), figsize=(3.2 * n, 3.2 * n), squeeze=False
+    )
+    F = np.atleast_2d(F)
+    for i in range(1, n):
+        for j in range(n - 1):
+            ax = axes[i - 1, j]
+            if j >= i:
+                ax.axis("off")
+                continue
+            if F.size:
+                ax.scatter(F[:, cols[j]], F[:, cols[i]], s=10)
+            ax.set_xlabel(labels[cols[j]])
+            ax.set_ylabel(labels[cols[i]])
+    fig.suptitle(f"Pareto front ({len(F) if F.size else 0} members), {dof}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+__all__ = [
+    "ALGORITHMS",
+    "PersistentRunner",
+    "RunStore",
+    "TuneResult",
+    "feasible_front",
+    "make_algorithm",
+    "normalised_hypervolume",
+    "plot_front",
+    "reference_directions",
+    "tune",
+    "vector_key",
+]

@@ -1,0 +1,83 @@
+"""The gain-tuning problem: bounds, objective vector, infeasible flights, pickling."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from aerialftc.controllers import gains_to_vector, tuning_bounds
+from aerialftc.scenario import load_scenario, resolve_gains
+from aerialftc.systems.rotors import RotorFault
+from aerialftc.tuning.problem import (
+    PENALTY,
+    GainTuningProblem,
+    objective_values,
+    parse_objective,
+)
+from aerialftc.tuning.runner import PersistentRunner, RunStore
+
+
+@pytest.fixture(scope="module")
+def short():
+    return load_scenario("quad-tuning").replace(duration=0.8)
+
+
+def test_quad_tuning_is_the_chapter_5_problem():
+    p = GainTuningProblem("quad-tuning")
+    assert (p.n_var, p.n_obj, p.n_ieq_constr) == (30, 18, 1)  # ISMC_b: 5 gains × 6 DoFs
+    xl, xu = tuning_bounds("ISMC_b", "CRAZYFLIE")  # Table 5.3
+    np.testing.assert_array_equal(p.xl, xl)
+    np.testing.assert_array_equal(p.xu, xu)
+    assert p.obj_labels[:4] == ["IAE_X", "ISCI_X", "IFAP_X", "IAE_Y"]
+    assert p.obj_labels[-1] == "IFAP_yaw"
+
+
+def test_objective_values_closed_forms():
+    fs, T = 500.0, 2.0
+    t = np.arange(int(T * fs) + 1) / fs
+    c = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    e = np.tile(c, (len(t), 1))  # constant errors
+    u = np.tile(2 * c, (len(t), 1))  # constant inputs
+    s = np.ones_like(e)  # s never changes sign: IFAP = 0 by definition
+    F = objective_values(t, e, u, s, ["IAE", "ISCI", "IFAP"], [2, 5])
+    # DoF-major: Z then yaw; IAE = |c| T, ISCI = (2c)² T
+    np.testing.assert_allclose(F, [0.3 * T, 0.36 * T, 0.0, 0.6 * T, 1.44 * T, 0.0], rtol=1e-12)
+    # fault-free and faulty spans add up to the whole record (eq 4.1 over adjacent spans)
+    G = objective_values(t, e, u, s, ["IAE_n", "IAE_f", "IAE"], [0], t_fault=0.7)
+    np.testing.assert_allclose(G, [0.1 * 0.7, 0.1 * 1.3, 0.1 * T], rtol=1e-12)
+
+
+def test_bad_objectives_raise(short):
+    assert parse_objective("ITAE_f") == ("ITAE", "_f")
+    with pytest.raises(ValueError, match="unknown index 'IXYZ'"):
+        GainTuningProblem(short, objectives=["IAE", "IXYZ"])
+    with pytest.raises(ValueError, match="need a fault"):
+        GainTuningProblem(short, objectives=["IAE_n"])
+    with pytest.raises(ValueError, match="tuning: unknown key"):
+        GainTuningProblem(short.replace(tuning={"objective": ["IAE"]}))
+    faulty = short.replace(faults=(RotorFault(rotor=1, loss=0.1, t=0.4),))
+    assert GainTuningProblem(faulty, objectives=["IAE_n", "IAE_f"]).n_obj == 12
+
+
+def test_unstable_gains_are_infeasible_and_marked(short, tmp_path):
+    p = GainTuningProblem(short)
+    nominal = gains_to_vector(resolve_gains(short))
+    X = np.stack([nominal, p.xu])  # every gain on its Table 5.3 maximum: the flight tips over
+    store = RunStore(tmp_path / "e.sqlite")
+    p.elementwise_runner = PersistentRunner(store)
+    out = p.evaluate(X, return_values_of=["F", "G", "status"], return_as_dictionary=True)
+    assert list(out["status"]) == ["completed", "diverged"]
+    assert out["G"][0, 0] == 0.0 and out["G"][1, 0] > 1.0
+    assert np.all(out["F"][0] < PENALTY) and np.all(out["F"][1] == PENALTY)
+    stored = {ev.status for ev in store.evaluations()}
+    assert stored == {"completed", "diverged"} and store.count() == 2
+
+
+def test_problem_pickles_without_its_runner(short, tmp_path):
+    p = GainTuningProblem(short)
+    p.elementwise_runner = PersistentRunner(RunStore(tmp_path / "e.sqlite"))
+    q = pickle.loads(pickle.dumps(p))
+    assert not isinstance(q.elementwise_runner, PersistentRunner)
+    assert q.obj_labels == p.obj_labels and q.scenario.duration == 0.8
