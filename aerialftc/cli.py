@@ -40,9 +40,12 @@ def cmd_fly(args) -> int:
         changes = {}
         if args.controller:
             changes["controller"] = args.controller
-            changes["gains"] = {} if args.controller != scenario.controller else scenario.gains
+            if args.controller != scenario.controller:  # the scenario's gains are another's
+                changes["gains"], changes["gains_preset"] = {}, ""
         if args.fdd:
             changes["fdd"] = args.fdd
+        if args.fdd_model:
+            changes["fdd_model"] = args.fdd_model
         if args.fault:
             changes["faults"] = tuple(RotorFault.parse(f) for f in args.fault)
         if args.seed is not None:
@@ -122,13 +125,67 @@ def cmd_replay(args) -> int:
         return 0
 
 
+def cmd_sysid(args) -> int:
+    from aerialftc.sysid.flight import run_flight
+    from aerialftc.sysid.rotor import run_rotor
+
+    try:
+        if args.sysid_command == "rotor":
+            fit = run_rotor(args.log, args.out, args.plot, degree=args.degree)
+        elif args.sysid_command == "flight":
+            fit = run_flight(args.log, args.mass, args.arm_length, args.rotor, args.out, args.plot)
+        else:  # generate
+            from aerialftc.sysid.generate import generate_flight_log, generate_rotor_log
+            from aerialftc.vehicles import vehicle_by_name
+
+            vehicle = vehicle_by_name(args.vehicle)
+            if args.kind == "rotor":
+                generate_rotor_log(vehicle, args.out, args.seed)
+            else:
+                generate_flight_log(vehicle, args.out, args.seed, duration=args.duration)
+            print(f"wrote simulated {args.kind} log of {vehicle.name} to {args.out}")
+            return 0
+    except (ValueError, OSError) as err:
+        raise UsageError(str(err).splitlines()[0]) from None
+    print(fit.table())
+    print(f"written to {args.out}")
+    return 0
+
+
+def _add_sysid_parser(sub) -> None:
+    sysid = sub.add_parser("sysid", help="identify rotor and airframe parameters from logs")
+    ss = sysid.add_subparsers(dest="sysid_command", required=True, parser_class=_Parser)
+    rotor = ss.add_parser("rotor", help="PWM map (2.86/2.87) and time constants (2.88)")
+    rotor.add_argument("log", help="rotor step-test CSV: timestamp (ms), pwm, rpm")
+    rotor.add_argument("--out", required=True, help="output JSON")
+    rotor.add_argument("--degree", type=int, default=2, choices=(1, 2), help="PWM map degree")
+    rotor.add_argument("--plot", help="directory for fit figures")
+    flight = ss.add_parser("flight", help="k, c_Q and the inertias from a flight log (2.92)")
+    flight.add_argument("log", help="flight CSV with Crazyflie log-variable columns")
+    flight.add_argument("--mass", type=float, required=True, help="vehicle mass (kg)")
+    flight.add_argument("--arm-length", type=float, help="rotor arm length l_f = l_s (m)")
+    flight.add_argument("--rotor", help="rotor model JSON from `sysid rotor`")
+    flight.add_argument("--out", required=True, help="output JSON")
+    flight.add_argument("--plot", help="directory for fit figures")
+    gen = ss.add_parser("generate", help="write a simulated log (for trying the pipeline)")
+    gen.add_argument("kind", choices=("rotor", "flight"))
+    gen.add_argument("--vehicle", default="CRAZYFLIE")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--duration", type=float, default=8.0, help="flight log length (s)")
+    gen.add_argument("--out", required=True, help="output CSV")
+    sysid.set_defaults(func=cmd_sysid)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="aerialftc", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     fly = sub.add_parser("fly", help="fly a scenario and write its run directory")
     fly.add_argument("scenario", help="a shipped scenario name or a TOML file")
     fly.add_argument("--controller", help="thesis controller name (e.g. ISMC_h, AISMC_ph)")
-    fly.add_argument("--fdd", choices=("none", "perfect"), help="fault detection and diagnosis")
+    fly.add_argument(
+        "--fdd", choices=("none", "perfect", "nn"), help="fault detection and diagnosis"
+    )
+    fly.add_argument("--fdd-model", help="neural FDD model file (default: the shipped one)")
     fly.add_argument(
         "--fault",
         action="append",
@@ -148,9 +205,17 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--html", help="also save a standalone replay file here")
     replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
     replay.set_defaults(func=cmd_replay)
+    _add_sysid_parser(sub)
     from aerialftc.studies.chatter import add_study_parser
 
     add_study_parser(sub)
+    from aerialftc.tuning.cli import add_pick_parser, add_tune_parser
+
+    add_tune_parser(sub)
+    add_pick_parser(sub)
+    from aerialftc.fdd.cli import add_fdd_parser
+
+    add_fdd_parser(sub)
     return p
 
 

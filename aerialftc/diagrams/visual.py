@@ -38,6 +38,11 @@ def draw_mission(meshcat, scenario, log=None) -> None:
     if log is not None and len(log.t):
         flown = log.signals["state"][:, 0:3].T
         meshcat.SetLine("/mission/flown_path", flown, 1.5, Rgba(0.9, 0.5, 0.1, 1.0))
+    # look at the whole mission from behind and above its start
+    lo, hi = path.min(axis=1), path.max(axis=1)
+    center = 0.5 * (lo + hi)
+    size = max(float(np.max(hi - lo)), 1.0)
+    meshcat.SetCameraPose(center + np.array([-0.9, -0.9, 0.8]) * size, center)
 
 
 def record_replay(meshcat, scenario, log, *, rate_hz: float = 30.0):
