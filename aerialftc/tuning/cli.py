@@ -35,6 +35,11 @@ def add_tune_parser(subparsers):
     p.add_argument("--out", help="run directory (default runs/tune-NAME-TIME)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     p.add_argument("--quiet", action="store_true", help="no per-generation lines")
+    p.add_argument(
+        "--initial-spread", type=float, metavar="FACTOR",
+        help="seed the first population within ×[1/FACTOR, FACTOR] of the scenario's gains "
+        "(default [tuning] initial_spread, else uniform in the bounds)",
+    )  # fmt: skip
     p.set_defaults(func=cmd_tune)
     return p
 
@@ -79,6 +84,11 @@ def cmd_tune(args) -> int:
                 workers=args.workers,
                 scheduler=args.scheduler,
                 log=log,
+                initial_spread=(
+                    args.initial_spread
+                    if args.initial_spread is not None
+                    else table.get("initial_spread")
+                ),
             )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

@@ -50,7 +50,7 @@ from aerialftc.scenario import Scenario, ScenarioError, load_scenario, resolve_g
 from aerialftc.tuning import indices as ix
 
 PENALTY = 1e12  # objective value of an infeasible evaluation (pymoo needs finite F)
-TUNING_KEYS = ("objectives", "dofs", "algorithm", "pop", "gens", "seed")
+TUNING_KEYS = ("objectives", "dofs", "algorithm", "pop", "gens", "seed", "initial_spread")
 DEFAULT_OBJECTIVES = ("IAE", "ISCI", "IFAP")  # Ch 5.5
 
 # index name → (family, signal kind); a family is computed in one call per span
@@ -215,6 +215,17 @@ class GainTuningProblem(ElementwiseProblem):
         self.fixed = fixed
         self.var_labels = tuning_labels(controller)
         self.obj_labels = [f"{o}_{d}" for d in dof_names for o in objectives]
+
+    @property
+    def nominal(self) -> np.ndarray:
+        """The scenario's own gains as a decision vector, clipped to the bounds."""
+        from aerialftc.controllers import gains_to_vector
+
+        if self.controller == self.scenario.controller:
+            x0 = gains_to_vector(resolve_gains(self.scenario))
+        else:
+            x0 = gains_to_vector(default_gains(self.controller, self.scenario.vehicle.name))
+        return np.clip(x0, self.xl, self.xu)
 
     def __getstate__(self):
         # a runner (process pool, Dask client) stays with the parent process

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pymoo.core.sampling import Sampling
 
 from aerialftc.tuning.mopso import MOPSO, non_dominated_unique
 from aerialftc.tuning.problem import Evaluation, GainTuningProblem
@@ -242,17 +243,42 @@ def _nsga3_comparison(pop, P, random_state=None, **kwargs):
     return comp_by_cv_then_random(pop, P, random_state=random_state, **kwargs)
 
 
-def make_algorithm(name: str, pop: int, n_obj: int):
+class AroundNominalSampling(Sampling):
+    """Initial population log-uniform within ×[1/spread, spread] of the scenario's gains.
+
+    The thesis seeded its initial population with flyable gains (Ch 5.3); uniform samples of
+    the Table 5.3 box mostly crash this model (the Crazyflie's 70 ms rotor lag against attitude
+    gains up to k2 = 125). The first member is the nominal vector itself; all are clipped to
+    the bounds, and the algorithms may still move anywhere inside them.
+    """
+
+    def __init__(self, spread: float = 3.0):
+        super().__init__()
+        if not (np.isfinite(spread) and spread >= 1.0):
+            raise ValueError(f"initial spread must be a finite factor >= 1, got {spread!r}")
+        self.spread = float(spread)
+
+    def _do(self, problem, n_samples, *args, random_state=None, **kwargs):
+        rng = random_state if random_state is not None else np.random.default_rng()
+        x0 = problem.nominal
+        X = x0 * self.spread ** rng.uniform(-1.0, 1.0, (n_samples, problem.n_var))
+        X[0] = x0
+        return np.clip(X, problem.xl, problem.xu)
+
+
+def make_algorithm(name: str, pop: int, n_obj: int, sampling=None):
     """A pymoo algorithm by CLI name (Table 5.1 defaults for MOPSO, Table 5.2 spirit for NSGA-II).
 
-    MOPSO's repository is unbounded in practice (Table 6.1 uses 3000).
+    MOPSO's repository is unbounded in practice (Table 6.1 uses 3000). ``sampling`` replaces
+    the uniform initial population (e.g. :class:`AroundNominalSampling`).
     """
+    extra = {} if sampling is None else {"sampling": sampling}
     if name == "mopso":
-        return MOPSO(pop_size=pop, repository_size=3000)
+        return MOPSO(pop_size=pop, repository_size=3000, **extra)
     if name == "nsga2":
         from pymoo.algorithms.moo.nsga2 import NSGA2
 
-        return NSGA2(pop_size=pop)
+        return NSGA2(pop_size=pop, **extra)
     if name == "nsga3":
         from pymoo.algorithms.moo.nsga3 import NSGA3
         from pymoo.operators.selection.tournament import TournamentSelection
@@ -261,11 +287,12 @@ def make_algorithm(name: str, pop: int, n_obj: int):
             ref_dirs=reference_directions(n_obj, pop),
             pop_size=pop,
             selection=TournamentSelection(func_comp=_nsga3_comparison),
+            **extra,
         )
     if name == "mopso-cd":
         from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
 
-        return MOPSO_CD(pop_size=pop)
+        return MOPSO_CD(pop_size=pop, **extra)
     raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {name!r}")
 
 
@@ -376,6 +403,7 @@ def tune(
     scheduler: str | None = None,
     resume: bool = False,
     log=None,
+    initial_spread: float | None = None,
 ) -> TuneResult:
     """Run (or resume) a gain-tuning run into ``out_dir``; see the module docstring.
 
@@ -397,6 +425,9 @@ def tune(
         Continue the run in ``out_dir``.
     log : callable, optional
         Called with one progress line per generation.
+    initial_spread : float, optional
+        Seed the initial population around the scenario's gains (:class:`AroundNominalSampling`)
+        instead of uniformly in the bounds.
     """
     from pymoo.termination import get_termination
 
@@ -430,6 +461,7 @@ def tune(
             "pop": pop,
             "gens": gens,
             "seed": seed,
+            "initial_spread": initial_spread,
             "objectives": list(problem.objectives),
             "dofs": list(problem.dofs),
             "var_labels": problem.var_labels,
@@ -450,7 +482,9 @@ def tune(
             problem = algo.problem
         else:
             problem.elementwise_runner = runner
-            algo = make_algorithm(settings["algorithm"], settings["pop"], problem.n_obj)
+            spread = settings.get("initial_spread")
+            sampling = None if spread is None else AroundNominalSampling(spread)
+            algo = make_algorithm(settings["algorithm"], settings["pop"], problem.n_obj, sampling)
             algo.setup(
                 problem,
                 termination=get_termination("n_gen", settings["gens"]),

@@ -170,3 +170,19 @@ def test_checkpoint_of_every_algorithm_resumes_identically(name):
     copy.next()
     np.testing.assert_array_equal(copy.pop.get("X"), algo.pop.get("X"))
     np.testing.assert_array_equal(copy.opt.get("F"), algo.opt.get("F"))
+
+
+def test_around_nominal_sampling_seeds_the_population():
+    """The first member is the scenario's gains; the rest lie within the spread and the bounds."""
+    from aerialftc.tuning.problem import GainTuningProblem
+    from aerialftc.tuning.runner import AroundNominalSampling
+
+    problem = GainTuningProblem("quad-tuning")
+    X = AroundNominalSampling(2.0).do(problem, 50, random_state=np.random.default_rng(1)).get("X")
+    x0 = problem.nominal
+    np.testing.assert_allclose(X[0], x0)
+    assert np.all(X >= problem.xl) and np.all(X <= problem.xu)
+    ratio = X / x0
+    assert np.all(ratio >= 0.5 - 1e-12) and np.all(ratio <= 2.0 + 1e-12)
+    with pytest.raises(ValueError, match="spread"):
+        AroundNominalSampling(0.5)
