@@ -97,7 +97,7 @@ from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from aerialftc.frames import (
     BODY_RATE,
@@ -112,6 +112,7 @@ from aerialftc.frames import (
     rotation_body_to_world,
     wrap_angle,
 )
+from aerialftc.systems.controller import HeldStateController
 from aerialftc.systems.smc import VehicleTerms
 
 # -- Crazyflie 2.x firmware constants (see the module docstring) --------------------------------
@@ -608,7 +609,7 @@ def pid_update(
 _HELD = (("U", ("U1", "U2", "U3", "U4")), ("e", DOF_NAMES), ("att_d", ("roll", "pitch")))
 
 
-class _BaselineController(LeafSystem):
+class _BaselineController(HeldStateController):
     """Shared shell: one discrete state = held outputs | controller-state blocks | started."""
 
     _gains_type: ClassVar[type]
@@ -616,6 +617,7 @@ class _BaselineController(LeafSystem):
 
     def __init__(self, vehicle, gains, period):
         LeafSystem.__init__(self)
+        self._label = type(self).__name__
         cls = type(self).__name__
         if gains is None:
             gains = self._gains_type.for_vehicle(vehicle)
@@ -663,34 +665,6 @@ class _BaselineController(LeafSystem):
             self._copier(slice(0, self._size)),
             prerequisites_of_calc=held,
         )
-
-    @property
-    def gains(self):
-        return self._gains
-
-    @property
-    def period(self) -> float:
-        return self._dt
-
-    def controller_state_names(self) -> list[str]:
-        """Labels of the ``controller_state`` output, e.g. 'U_U1', 'e_X', 'pos_integral_z'."""
-        return list(self._names)
-
-    def state_slice(self, block: str) -> slice:
-        """Where a block ('U', 'e', 'att_d', 'pos_integral', …, 'started') sits."""
-        try:
-            return self._slices[block]
-        except KeyError:
-            raise ValueError(
-                f"{type(self).__name__} has no state block {block!r}; "
-                f"blocks: {', '.join(self._slices)}"
-            ) from None
-
-    def _copier(self, sl):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._xd_index).value()[sl])
-
-        return calc
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state(self._xd_index).value()

@@ -64,7 +64,44 @@ def _layout(structure):
     return blocks
 
 
-class SlidingModeController(LeafSystem):
+class HeldStateController(LeafSystem):
+    """Shell shared by every controller block: one discrete state vector holding the output.
+
+    Subclasses set ``_gains``, ``_dt``, ``_names`` (labels of the state vector), ``_slices``
+    (block name → slice), ``_xd_index`` (the discrete state group) and ``_label`` (for errors).
+    """
+
+    @property
+    def gains(self):
+        return self._gains
+
+    @property
+    def period(self) -> float:
+        return self._dt
+
+    def controller_state_names(self) -> list[str]:
+        """Labels of the ``controller_state`` output, e.g. 'U1', 's_X', 'alpha_roll'."""
+        return list(self._names)
+
+    def state_slice(self, block: str) -> slice:
+        """Where a block ('U', 's', 'att_d', 'integral', 'alpha', …) sits in the state."""
+        try:
+            return self._slices[block]
+        except KeyError:
+            raise ValueError(
+                f"{self._label} has no state block {block!r}; blocks: {', '.join(self._slices)}"
+            ) from None
+
+    def _copier(self, sl):
+        """An output calc copying ``sl`` of the held discrete state (zero-order hold)."""
+
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._xd_index).value()[sl])
+
+        return calc
+
+
+class SlidingModeController(HeldStateController):
     """``SlidingModeController(vehicle, name, gains=None, *, period=1/500)``.
 
     Parameters
@@ -108,6 +145,7 @@ class SlidingModeController(LeafSystem):
         if not (np.isfinite(filter_omega) and filter_omega > 0):
             raise ValueError(f"filter_omega must be positive and finite, got {filter_omega!r}")
         self._name = name
+        self._label = name
         self._structure = spec.structure
         self._gains = gains
         self._terms = VehicleTerms.from_vehicle(vehicle)
@@ -159,34 +197,7 @@ class SlidingModeController(LeafSystem):
     def controller_name(self) -> str:
         return self._name
 
-    @property
-    def gains(self):
-        return self._gains
-
-    @property
-    def period(self) -> float:
-        return self._dt
-
-    def controller_state_names(self) -> list[str]:
-        """Labels of the ``controller_state`` output, e.g. 'U1', 's_X', 'alpha_roll'."""
-        return list(self._names)
-
-    def state_slice(self, block: str) -> slice:
-        """Where a block ('U', 's', 'att_d', 'integral', 'alpha', 'r0', 'r1', 'u_b', …) sits."""
-        try:
-            return self._slices[block]
-        except KeyError:
-            raise ValueError(
-                f"{self._name} has no state block {block!r}; blocks: {', '.join(self._slices)}"
-            ) from None
-
     # -- Drake callbacks -------------------------------------------------------------------------
-    def _copier(self, sl):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._xd_index).value()[sl])
-
-        return calc
-
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state(self._xd_index).value()
         sl = self._slices
