@@ -143,12 +143,28 @@ def end_effector_world(log, vehicle: Vehicle, index=slice(None)) -> np.ndarray:
     return pose[:, 0:3] + np.einsum("nij,nj->ni", R, p_B)
 
 
+def thin_track(track, step: float) -> np.ndarray:
+    """The polyline ``track`` (N, 2) with a point kept every ``step`` metres of arc length.
+
+    The flown track is logged at 500 Hz (mm apart); the coverage metric needs segments only as
+    fine as its own grid. The first and last points are always kept.
+    """
+    track = np.asarray(track, dtype=float)
+    if len(track) < 3:
+        return track
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(track, axis=0), axis=1))])
+    keep = np.flatnonzero(np.diff(np.floor(arc / step), prepend=-1.0) > 0)
+    if keep[-1] != len(track) - 1:
+        keep = np.append(keep, len(track) - 1)
+    return track[keep]
+
+
 def mission_metrics(log, scenario) -> dict:
     """``coverage_fraction``, ``samples_collected``, ``samples_planned`` and per-sample misses."""
     spec = scenario.mission.coverage
     if spec is None:
         return {}
-    track = log.signals["state"][:, 0:2]
+    track = thin_track(log.signals["state"][:, 0:2], spec.swath / 40.0)
     fraction = coverage_fraction(spec.field, track, spec.swath) if len(track) > 1 else 0.0
     misses = []
     for h in spec.hovers:

@@ -90,3 +90,19 @@ def test_bad_mission_input_is_rejected(mission, needle, tmp_path, capsys):
     assert main(["fly", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err
+
+
+def test_thinning_the_flown_track_keeps_its_shape_and_coverage():
+    from aerialftc.diagrams.coverage import Field, coverage_fraction
+    from aerialftc.diagrams.missions import thin_track
+
+    t = np.linspace(0.0, 1.0, 20001)
+    track = np.column_stack([-3.0 + 6.0 * t, 0.5 * np.sin(6.0 * t)])  # 500 Hz-like density
+    thin = thin_track(track, 0.05)
+    assert len(thin) < len(track) / 50
+    np.testing.assert_array_equal(thin[0], track[0])
+    np.testing.assert_array_equal(thin[-1], track[-1])
+    assert np.all(np.linalg.norm(np.diff(thin[:-1], axis=0), axis=1) > 0.04)
+    field = Field.rectangle(8.0, 4.0)
+    full = coverage_fraction(field, track[::10], 1.0)
+    assert abs(coverage_fraction(field, thin, 1.0) - full) < 2e-3
