@@ -27,8 +27,6 @@ def _default_out(kind: str, name: str) -> Path:
 
 
 def cmd_fly(args) -> int:
-    import numpy as np
-
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
     from aerialftc.diagrams.missions import mission_metrics
     from aerialftc.diagrams.report import write_plots, write_summary
@@ -88,7 +86,6 @@ def cmd_fly(args) -> int:
             f"coverage {summary['coverage_fraction']:.3f}, samples collected "
             f"{summary['samples_collected']}/{summary['samples_planned']}"
         )
-    del np
     return 0 if log.status == "completed" else 1
 
 

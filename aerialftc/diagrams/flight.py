@@ -283,12 +283,11 @@ def _monitor(plant, plant_context, time_step):
             return EventStatus.ReachedTermination(plant, "diverged: non-finite plant state")
         if x[6] < -CRASH_DEPTH:
             return EventStatus.ReachedTermination(plant, "crashed: below the ground")
-        w, qx, qy, _ = x[0], x[1], x[2], x[3]
+        qx, qy = x[1], x[2]
         # tilt of body z from vertical: cos(tilt) = 1 − 2(qx² + qy²) for a unit quaternion
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy) / max(x[:4] @ x[:4], 1e-12)
         if cos_tilt < np.cos(MAX_TILT):
             return EventStatus.ReachedTermination(plant, "diverged: tilt beyond 80 degrees")
-        del w
         return EventStatus.DidNothing()
 
     return check
