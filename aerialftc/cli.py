@@ -56,10 +56,13 @@ def cmd_fly(args) -> int:
             scenario = scenario.replace(**changes)
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
+    try:
+        built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named here
+    except ValueError as err:
+        raise UsageError(str(err).splitlines()[0]) from None
     out = Path(args.out) if args.out else _default_out("fly", scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(scenario.to_toml())
-    built = make_ftc_diagram(scenario)
     log = simulate(built, progress=not args.quiet)
     log.save(out / "log.npz")
     summary = write_summary(out / "summary.json", log, scenario, **mission_metrics(log, scenario))

@@ -156,6 +156,7 @@ def test_bad_scenarios_exit_2_with_one_line(case, tmp_path, capsys):
         (["--fault", "3:1.5@2"], "loss"),
         (["--fault", "garbage"], "ROTOR:LOSS@T"),
         (["--seed", "-1"], "seed"),
+        (["--fdd", "nn", "--fdd-model", "/no/such/model.npz"], "not found"),
     ],
 )
 def test_bad_command_line_exits_2(argv, needle, tmp_path, capsys):
