@@ -146,8 +146,8 @@ def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, d
     R = rotation_body_to_world(euler)
     f_B, t_B = rotor_wrench(omega, w, vehicle)
     gravity_B = -m * GRAVITY * R[..., 2, :]  # 2.31: third row of ^E R_B is [sθ, cθ sφ, cθ cφ]
-    force = f_B + gravity_B - m * np.cross(w, V)
-    torque = t_B - np.cross(w, w @ I_S.T)
+    force = f_B + gravity_B - m * _cross(w, V)
+    torque = t_B - _cross(w, w @ I_S.T)
     if disturbance is not None:
         d = np.asarray(disturbance, dtype=float)
         force = force + d[..., :3]
@@ -166,7 +166,7 @@ def reference_state_output(x, xdot):
     xdot = np.asarray(xdot, dtype=float)
     euler, V, w = x[..., 3:6], x[..., 6:9], x[..., 9:12]
     R = rotation_body_to_world(euler)
-    accel_W = np.einsum("...ij,...j->...i", R, xdot[..., 6:9] + np.cross(w, V))
+    accel_W = np.einsum("...ij,...j->...i", R, xdot[..., 6:9] + _cross(w, V))
     return np.concatenate(
         [
             x[..., 0:6],

@@ -40,6 +40,11 @@ def add_tune_parser(subparsers):
         help="seed the first population within ×[1/FACTOR, FACTOR] of the scenario's gains "
         "(default [tuning] initial_spread, else uniform in the bounds)",
     )  # fmt: skip
+    p.add_argument(
+        "--engine", choices=("fast", "drake"),
+        help="evaluation engine: fast (numpy, whole population at once) or drake (the full "
+        "diagram); default fast where the scenario allows it",
+    )  # fmt: skip
     p.set_defaults(func=cmd_tune)
     return p
 
@@ -89,6 +94,7 @@ def cmd_tune(args) -> int:
                     if args.initial_spread is not None
                     else table.get("initial_spread")
                 ),
+                engine=getattr(args, "engine", None),
             )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

@@ -199,7 +199,13 @@ class PersistentRunner:
             for i in todo[key]:
                 results[i] = ev
 
-        if self.executor is None:
+        if hasattr(problem, "evaluate_population"):  # the fast engine: all unseen rows at once
+            keys = list(todo)
+            if keys:
+                batch = problem.evaluate_population(np.array([X[todo[k][0]] for k in keys]))
+                for key, ev in zip(keys, batch, strict=True):
+                    finish(key, ev)
+        elif self.executor is None:
             for key, rows in todo.items():
                 finish(key, _evaluate_task(problem, X[rows[0]]))
         else:
@@ -390,6 +396,25 @@ def _executor(workers: int, scheduler: str | None):
     return None, None
 
 
+ENGINES = ("fast", "drake")
+
+
+def _make_problem(scenario, controller, engine):
+    """The tuning problem of ``engine`` (None: "fast" where the scenario allows it)."""
+    from aerialftc.tuning.fast import FastGainTuningProblem
+
+    if engine is not None and engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "drake":
+        return GainTuningProblem(scenario, controller)
+    try:
+        return FastGainTuningProblem(scenario, controller)
+    except ValueError:
+        if engine == "fast":
+            raise
+        return GainTuningProblem(scenario, controller)
+
+
 def tune(
     scenario,
     controller: str | None = None,
@@ -404,6 +429,7 @@ def tune(
     resume: bool = False,
     log=None,
     initial_spread: float | None = None,
+    engine: str | None = None,
 ) -> TuneResult:
     """Run (or resume) a gain-tuning run into ``out_dir``; see the module docstring.
 
@@ -428,6 +454,11 @@ def tune(
     initial_spread : float, optional
         Seed the initial population around the scenario's gains (:class:`AroundNominalSampling`)
         instead of uniformly in the bounds.
+    engine : {"fast", "drake"}, optional
+        Evaluation engine: "fast" (:class:`aerialftc.tuning.fast.FastGainTuningProblem`, the
+        whole population at once in numpy; vehicles without an arm, no FDD, no noise) or "drake"
+        (the full diagram, one flight per evaluation). Default "fast" where the scenario allows
+        it, else "drake"; a resumed run keeps its engine.
     """
     from pymoo.termination import get_termination
 
@@ -452,7 +483,9 @@ def tune(
             raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
         if not hasattr(scenario, "tuning"):
             scenario = load_scenario(scenario)
-    problem = GainTuningProblem(scenario, settings["controller"] if resume else controller)
+    if resume:
+        engine = settings.get("engine", "drake")
+    problem = _make_problem(scenario, settings["controller"] if resume else controller, engine)
     if not resume:
         settings = {
             "scenario": scenario.name,
@@ -462,6 +495,7 @@ def tune(
             "gens": gens,
             "seed": seed,
             "initial_spread": initial_spread,
+            "engine": "fast" if hasattr(problem, "evaluate_population") else "drake",
             "objectives": list(problem.objectives),
             "dofs": list(problem.dofs),
             "var_labels": problem.var_labels,

@@ -32,7 +32,7 @@ def scenario_file(tmp_path_factory):
 @pytest.fixture(scope="module")
 def reference(scenario_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "reference"
-    return tune(str(scenario_file), pop=POP, gens=GENS, seed=SEED, out_dir=out)
+    return tune(str(scenario_file), pop=POP, gens=GENS, seed=SEED, out_dir=out, engine="drake")
 
 
 def _count(db: Path) -> int:
@@ -57,7 +57,10 @@ def test_run_writes_its_directory(reference):
 
 @pytest.mark.slow
 def test_seed_reproduces_the_front_in_a_process_pool(reference, scenario_file, tmp_path):
-    run = tune(str(scenario_file), pop=POP, gens=GENS, seed=SEED, out_dir=tmp_path / "r", workers=2)
+    run = tune(
+        str(scenario_file), pop=POP, gens=GENS, seed=SEED, out_dir=tmp_path / "r", workers=2,
+        engine="drake",
+    )  # fmt: skip
     np.testing.assert_array_equal(run.X, reference.X)
     np.testing.assert_array_equal(run.F, reference.F)
 
@@ -67,6 +70,7 @@ def test_kill_9_and_resume_lose_nothing(reference, scenario_file, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "aerialftc.cli", "tune", str(scenario_file), "--pop", str(POP)]
     cmd += ["--gens", str(GENS), "--seed", str(SEED), "--out", str(out), "--quiet"]
+    cmd += ["--engine", "drake"]  # one evaluation at a time, each stored as it finishes
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     # kill once the first generation is checkpointed and the second has stored an evaluation
@@ -96,6 +100,7 @@ def test_dask_local_cluster_gives_the_same_front(reference, scenario_file, tmp_p
             seed=SEED,
             out_dir=tmp_path / "dask",
             scheduler=cluster.scheduler_address,
+            engine="drake",
         )
     np.testing.assert_array_equal(run.F, reference.F)
 

@@ -1,0 +1,120 @@
+"""The fast evaluation engine against the Drake diagram it replaces (aerialftc.tuning.fast).
+
+Both engines call the same functions with the same event order and the same semi-implicit step
+of the discrete plant, so they differ only by floating-point rounding: signals to 1e-9 and
+objectives to 1e-6 relative over the 2 s flights here (measured: ~1e-13 over the full 6 s).
+"""
+
+from __future__ import annotations
+
+import sqlite3
+
+import numpy as np
+import pytest
+
+from aerialftc.diagrams.flight import simulate
+from aerialftc.frames import POSE
+from aerialftc.scenario import load_scenario
+from aerialftc.tuning.fast import FastGainTuningProblem, check_supported, simulate_population
+from aerialftc.tuning.problem import PENALTY, GainTuningProblem
+from aerialftc.tuning.runner import tune
+
+DURATION = 2.0  # s: take-off of quad-tuning (the engines agree to rounding over any length)
+
+
+@pytest.fixture(scope="module")
+def problems():
+    scenario = load_scenario("quad-tuning").replace(duration=DURATION)
+    return FastGainTuningProblem(scenario), GainTuningProblem(scenario)
+
+
+def _unstable(problem):
+    """Attitude c1 at its upper bound: diverges (tilt > 80°) at 1.484 s against the rotor lag."""
+    x = problem.nominal.copy()
+    for dof in ("roll", "pitch"):
+        i = problem.var_labels.index(f"c1_{dof}")
+        x[i] = problem.xu[i]
+    return x
+
+
+def _perturbed(problem):
+    rng = np.random.default_rng(1)
+    return np.clip(
+        problem.nominal * 1.3 ** rng.uniform(-1, 1, problem.n_var), problem.xl, problem.xu
+    )
+
+
+def test_same_problem_as_the_drake_engine(problems):
+    fast, drake = problems
+    assert (
+        (fast.n_var, fast.n_obj, fast.n_ieq_constr) == (drake.n_var, drake.n_obj, 1) == (30, 18, 1)
+    )
+    np.testing.assert_array_equal(fast.xl, drake.xl)
+    np.testing.assert_array_equal(fast.xu, drake.xu)
+    assert fast.obj_labels == drake.obj_labels and not fast.elementwise
+
+
+def test_signals_and_objectives_match_drake(problems):
+    fast, drake = problems
+    X = np.array([fast.nominal, _perturbed(fast)])
+    res = simulate_population(fast.scenario_for(fast.nominal), X)
+    evs = fast.evaluate_population(X)
+    for i, x in enumerate(X):
+        log = simulate(drake.scenario_for(x))
+        assert log.status == res.status[i] == "completed"
+        np.testing.assert_array_equal(res.t, log.t)
+        np.testing.assert_allclose(res.pose[i], log.signals["state"][:, POSE], rtol=0, atol=1e-9)
+        for name in ("sliding_surface", "control_actual", "attitude_reference"):
+            np.testing.assert_allclose(
+                getattr(res, name)[i], log.signals[name], rtol=0, atol=1e-9, err_msg=name
+            )
+        ref = drake.evaluate_gains(x)
+        assert evs[i].G == ref.G == 0.0 and evs[i].status == "completed"
+        np.testing.assert_allclose(evs[i].F, ref.F, rtol=1e-6)
+
+
+def test_unstable_particle_is_frozen_without_touching_the_others(problems):
+    fast, drake = problems
+    bad = _unstable(fast)
+    evs = fast.evaluate_population(np.array([fast.nominal, bad, fast.nominal]))
+    alone = fast.evaluate_gains(fast.nominal)
+    ref = drake.evaluate_gains(bad)  # the Drake monitor stops the same flight at the same step
+    assert evs[1].status == ref.status == "diverged" and evs[1].message == ref.message
+    assert evs[1].G == pytest.approx(ref.G, abs=1e-12) and evs[1].G == pytest.approx(
+        1.0 + (1.0 - 1.484 / DURATION), abs=1e-9
+    )
+    np.testing.assert_array_equal(evs[1].F, np.full(18, PENALTY))
+    for i in (0, 2):
+        assert evs[i].status == "completed" and evs[i].G == 0.0
+        np.testing.assert_allclose(evs[i].F, alone.F, rtol=1e-9)
+
+
+def test_identical_particles_fly_identically(problems):
+    fast, _ = problems
+    x = _perturbed(fast)
+    res = simulate_population(fast.scenario_for(x), np.tile(x, (3, 1)))
+    for name in ("pose", "sliding_surface", "control", "control_actual"):
+        a = getattr(res, name)
+        np.testing.assert_array_equal(a[1], a[0])
+        np.testing.assert_array_equal(a[2], a[0])
+
+
+def test_unsupported_scenarios_are_refused():
+    s = load_scenario("quad-tuning")
+    with pytest.raises(ValueError, match="fdd"):
+        check_supported(s.replace(fdd="perfect"))
+    with pytest.raises(ValueError, match="gains_batch"):
+        simulate_population(s, np.zeros(30))
+
+
+def test_tune_with_the_fast_engine_stores_every_row_and_resumes(tmp_path):
+    path = tmp_path / "short.toml"
+    path.write_text(load_scenario("quad-tuning").replace(duration=0.5).to_toml())
+    out = tmp_path / "run"
+    run = tune(str(path), pop=4, gens=2, seed=3, out_dir=out)
+    with sqlite3.connect(out / "evaluations.sqlite") as con:
+        stored = con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+    assert run.n_eval == 8 and run.n_flown == stored >= 4 and run.F.shape[1] == 18
+    again = tune(None, out_dir=out, resume=True)  # finished: nothing is flown again
+    assert again.n_flown == 0
+    np.testing.assert_array_equal(again.F, run.F)
