@@ -106,8 +106,6 @@ from aerialftc.frames import (
     REF_ACC,
     REF_POS,
     REF_VEL,
-    REFERENCE_SIZE,
-    STATE_SIZE,
     rh_euler,
     rotation_body_to_world,
     wrap_angle,
@@ -646,25 +644,7 @@ class _BaselineController(HeldStateController):
         x0[self._slices["U"]] = [self._terms.mass * self._terms.gravity, 0.0, 0.0, 0.0]  # hover
         self._xd_index = self.DeclareDiscreteState(x0)
 
-        self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
-        self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
-        held = {self.xd_ticket()}
-        for port, block in (
-            ("control", "U"),
-            ("sliding_surface", "e"),
-            ("attitude_reference", "att_d"),
-        ):
-            sl = self._slices[block]
-            self.DeclareVectorOutputPort(
-                port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
-            )
-        self.DeclareVectorOutputPort(
-            "controller_state",
-            self._size,
-            self._copier(slice(0, self._size)),
-            prerequisites_of_calc=held,
-        )
+        self._declare_ports(surface_block="e")
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state(self._xd_index).value()

@@ -92,6 +92,30 @@ class HeldStateController(LeafSystem):
                 f"{self._label} has no state block {block!r}; blocks: {', '.join(self._slices)}"
             ) from None
 
+    def _declare_ports(self, surface_block: str) -> None:
+        """The common ports: inputs ``state`` and ``reference``; the periodic update; outputs
+        ``control``, ``sliding_surface`` (block ``surface_block``), ``attitude_reference`` and
+        ``controller_state``, all read from the held state (no direct feedthrough)."""
+        self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
+        self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        held = {self.xd_ticket()}
+        for port, block in (
+            ("control", "U"),
+            ("sliding_surface", surface_block),
+            ("attitude_reference", "att_d"),
+        ):
+            sl = self._slices[block]
+            self.DeclareVectorOutputPort(
+                port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
+            )
+        self.DeclareVectorOutputPort(
+            "controller_state",
+            self._size,
+            self._copier(slice(0, self._size)),
+            prerequisites_of_calc=held,
+        )
+
     def _copier(self, sl):
         """An output calc copying ``sl`` of the held discrete state (zero-order hold)."""
 
@@ -171,26 +195,8 @@ class SlidingModeController(HeldStateController):
                 x0[self._slices[field]] = np.reshape(getattr(init, field), -1)
         self._xd_index = self.DeclareDiscreteState(x0)
 
-        self._state_port = self.DeclareVectorInputPort("state", STATE_SIZE)
-        self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
+        self._declare_ports(surface_block="s")
         self._attitude_port = self.DeclareVectorInputPort("attitude_command", 6)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
-        held = {self.xd_ticket()}
-        for port, block in (
-            ("control", "U"),
-            ("sliding_surface", "s"),
-            ("attitude_reference", "att_d"),
-        ):
-            sl = self._slices[block]
-            self.DeclareVectorOutputPort(
-                port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
-            )
-        self.DeclareVectorOutputPort(
-            "controller_state",
-            self._size,
-            self._copier(slice(0, self._size)),
-            prerequisites_of_calc=held,
-        )
 
     # -- public helpers --------------------------------------------------------------------------
     @property
