@@ -633,13 +633,7 @@ class _BaselineController(HeldStateController):
 
         blocks = list(_HELD) + [(f, _AXES) for f in self._state_type._fields[:-1]]
         blocks.append(("started", ("",)))
-        self._names = [f"{b}_{lab}" if lab else b for b, labels in blocks for lab in labels]
-        self._slices = {}
-        start = 0
-        for block, labels in blocks:
-            self._slices[block] = slice(start, start + len(labels))
-            start += len(labels)
-        self._size = start
+        self._lay_out_state(blocks)
         x0 = np.zeros(self._size)
         x0[self._slices["U"]] = [self._terms.mass * self._terms.gravity, 0.0, 0.0, 0.0]  # hover
         self._xd_index = self.DeclareDiscreteState(x0)

@@ -92,6 +92,16 @@ class HeldStateController(LeafSystem):
                 f"{self._label} has no state block {block!r}; blocks: {', '.join(self._slices)}"
             ) from None
 
+    def _lay_out_state(self, blocks) -> None:
+        """Set ``_names``, ``_slices`` and ``_size`` from (block, labels) pairs in order."""
+        self._names = [f"{b}_{lab}" if lab else b for b, labels in blocks for lab in labels]
+        self._slices = {}
+        start = 0
+        for block, labels in blocks:
+            self._slices[block] = slice(start, start + len(labels))
+            start += len(labels)
+        self._size = start
+
     def _declare_ports(self, surface_block: str) -> None:
         """The common ports: inputs ``state`` and ``reference``; the periodic update; outputs
         ``control``, ``sliding_surface`` (block ``surface_block``), ``attitude_reference`` and
@@ -178,13 +188,7 @@ class SlidingModeController(HeldStateController):
         self._filter_omega = float(filter_omega)
 
         blocks = _layout(self._structure)
-        self._names = [f"{b}_{lab}" if lab else b for b, labels in blocks for lab in labels]
-        self._slices = {}
-        start = 0
-        for block, labels in blocks:
-            self._slices[block] = slice(start, start + len(labels))
-            start += len(labels)
-        self._size = start
+        self._lay_out_state(blocks)
         self._zero6 = np.zeros(6)
 
         x0 = np.zeros(self._size)
