@@ -136,3 +136,27 @@ def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
     out[..., 1] = qd * cphi - rd * sphi - a * phid
     out[..., 2] = ad / cth + a * thd * np.sin(e[..., 1]) / (cth * cth)
     return out * PITCH_SIGN
+
+
+def quaternion_rotation(q):
+    """^W R_B of a quaternion (w, x, y, z), normalised first — the MultibodyPlant's floating pose.
+
+    ``q`` of shape (4,) gives (3, 3) through plain floats (the per-step path of the plant
+    blocks); (..., 4) gives (..., 3, 3). The formula is written once for both.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 1:
+        w, x, y, z = q.tolist()
+        n = 1.0 / (w * w + x * x + y * y + z * z) ** 0.5
+        w, x, y, z = w * n, x * n, y * n, z * n
+    else:
+        q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
+        w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    return R if q.ndim == 1 else np.moveaxis(R, (0, 1), (-2, -1))

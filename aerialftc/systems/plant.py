@@ -33,7 +33,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from aerialftc.frames import STATE_SIZE, thesis_from_drake
+from aerialftc.frames import STATE_SIZE, quaternion_rotation, thesis_from_drake
 from aerialftc.systems.rotors import mix, rotor_wrench
 from aerialftc.vehicles import Vehicle
 
@@ -155,20 +155,6 @@ def _register_visuals(plant, vehicle, body, links):
             )
 
 
-def _quaternion_rotation(q):
-    """Rotation matrix of the quaternion (w, x, y, z), normalised — plain floats on 4 numbers."""
-    w, x, y, z = q.tolist()
-    n = 1.0 / (w * w + x * x + y * y + z * z) ** 0.5
-    w, x, y, z = w * n, x * n, y * n, z * n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 class RotorForces(LeafSystem):
     """Rotor wrench on the floating base (2.32-2.46) as a generalized force.
 
@@ -191,7 +177,7 @@ class RotorForces(LeafSystem):
 
     def _calc_force(self, context, output):
         x = self._x.Eval(context)
-        R = _quaternion_rotation(x[:4])
+        R = quaternion_rotation(x[:4])
         w_B = R.T @ x[self._nq : self._nq + 3]
         f_B, t_B = rotor_wrench(self._speed.Eval(context), w_B, self._vehicle)
         if self._dist.HasValue(context):
@@ -234,7 +220,7 @@ class StateOutput(LeafSystem):
         vdot = self._vdot.Eval(context)
         nq = self._layout.nq
         q = x[:4]
-        rpy = RollPitchYaw(_quaternion_rotation(q))
+        rpy = RollPitchYaw(quaternion_rotation(q))
         R = rpy.ToRotationMatrix().matrix()
         w_W, v_W = x[nq : nq + 3], x[nq + 3 : nq + 6]
         rpy_dot = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)

@@ -51,7 +51,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES, gains_from_vector
-from aerialftc.frames import DOF_NAMES, POSE, REFERENCE_SIZE, STATE_SIZE, thesis_euler
+from aerialftc.frames import (
+    DOF_NAMES,
+    POSE,
+    REFERENCE_SIZE,
+    STATE_SIZE,
+    quaternion_rotation,
+    thesis_euler,
+)
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
 from aerialftc.systems.disturbances import disturbance_at
 from aerialftc.systems.reference_model import (
@@ -206,29 +213,6 @@ class _Gains:
         return _Gains({k: v[rows] for k, v in self._values.items()})
 
 
-def _quat_rotation(q):
-    """^W R_B of quaternions (w, x, y, z) (..., 4), normalised as Drake's state output does."""
-    q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = (
-        1 - 2 * (y * y + z * z),
-        2 * (x * y - w * z),
-        2 * (x * z + w * y),
-    )
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = (
-        2 * (x * y + w * z),
-        1 - 2 * (x * x + z * z),
-        2 * (y * z - w * x),
-    )
-    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = (
-        2 * (x * z - w * y),
-        2 * (y * z + w * x),
-        1 - 2 * (x * x + y * y),
-    )
-    return R
-
-
 def _omega_times_quat(w, q):
     """(0, ω) ⊗ q: twice q̇ for a world-frame angular velocity ω (the quaternion mobilizer)."""
     out = np.empty_like(q)
@@ -314,7 +298,7 @@ def simulate_population(
     x = np.tile(ReferenceModel.initial_state(start[1:4], yaw=start[4]), (B, 1))
     p_W, v_W, w_W = x[:, 0:3].copy(), np.zeros((B, 3)), np.zeros((B, 3))
     quat = np.tile([np.cos(start[4] / 2.0), 0.0, 0.0, np.sin(start[4] / 2.0)], (B, 1))
-    R = _quat_rotation(quat)
+    R = quaternion_rotation(quat)
     omega = np.full((B, 4), v.hover_omega)
     U = np.tile([terms.mass * GRAVITY, 0.0, 0.0, 0.0], (B, 1))  # held before the first update
     s_held = np.zeros((B, 6))
@@ -359,7 +343,7 @@ def simulate_population(
             w_W = w_W + h * np.einsum("...ij,...j->...i", R, xdot[:, 9:12])
             p_W = p_W + h * v_W
             quat = quat + (0.5 * h) * _omega_times_quat(w_W, quat)
-            R = _quat_rotation(quat)
+            R = quaternion_rotation(quat)
             x = _model_state(p_W, R, v_W, w_W)
             # rotors: the mixer of the U held at t_n (before this instant's controller update)
             omega_cmd, _ = inverse_mix(U, v)
