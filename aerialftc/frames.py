@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from aerialftc.jit import njit, vectorize
+
 # -- "state" port: thesis coordinates ------------------------------------------------------------
 STATE_SIZE = 21
 POSE = slice(0, 6)  # X, Y, Z, φ, θ, ψ
@@ -54,23 +56,67 @@ def rh_euler(euler_thesis):
     return np.asarray(euler_thesis) * PITCH_SIGN
 
 
+@njit
+def rotation_into(phi, theta, psi, R):
+    """Write ^E R_B of eq 2.11 (thesis angles) into the (3, 3) array ``R`` (kernel)."""
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    R[0, 0] = cpsi * cth
+    R[0, 1] = -cpsi * sth * sphi - spsi * cphi
+    R[0, 2] = -cpsi * sth * cphi + spsi * sphi
+    R[1, 0] = spsi * cth
+    R[1, 1] = -spsi * sth * sphi + cpsi * cphi
+    R[1, 2] = -spsi * sth * cphi - cpsi * sphi
+    R[2, 0] = sth
+    R[2, 1] = cth * sphi
+    R[2, 2] = cth * cphi
+
+
+@njit
+def _rotation_batch(e, out):
+    for i in range(e.shape[0]):
+        rotation_into(e[i, 0], e[i, 1], e[i, 2], out[i])
+
+
+def _rows(a, width):
+    """(n, width) contiguous float rows of ``a`` (..., width), and its leading shape."""
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1:] != (width,):
+        raise ValueError(f"expected a last axis of {width}, got shape {a.shape}")
+    return np.ascontiguousarray(a.reshape(-1, width)), a.shape[:-1]
+
+
+def _broadcast_rows(*arrays):
+    """Broadcast (..., 3) arrays to one leading shape; contiguous (n, 3) rows of each."""
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+    lead = arrays[0].shape[:-1]
+    return [np.ascontiguousarray(a.reshape(-1, a.shape[-1])) for a in arrays], lead
+
+
 def rotation_body_to_world(euler_thesis):
-    """^E R_B of eq 2.11 in the thesis's angles, shape (..., 3, 3)."""
-    e = np.asarray(euler_thesis, dtype=float)
-    cphi, sphi = np.cos(e[..., 0]), np.sin(e[..., 0])
-    cth, sth = np.cos(e[..., 1]), np.sin(e[..., 1])
-    cpsi, spsi = np.cos(e[..., 2]), np.sin(e[..., 2])
-    R = np.empty(e.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cpsi * cth
-    R[..., 0, 1] = -cpsi * sth * sphi - spsi * cphi
-    R[..., 0, 2] = -cpsi * sth * cphi + spsi * sphi
-    R[..., 1, 0] = spsi * cth
-    R[..., 1, 1] = -spsi * sth * sphi + cpsi * cphi
-    R[..., 1, 2] = -spsi * sth * cphi - cpsi * sphi
-    R[..., 2, 0] = sth
-    R[..., 2, 1] = cth * sphi
-    R[..., 2, 2] = cth * cphi
-    return R
+    """^E R_B of eq 2.11 in the thesis's angles, shape (..., 3) → (..., 3, 3)."""
+    e, lead = _rows(euler_thesis, 3)
+    out = np.empty((e.shape[0], 3, 3))
+    _rotation_batch(e, out)
+    return out.reshape(lead + (3, 3))
+
+
+@njit
+def euler_rates_into(phi, theta, p, q, r, out):
+    """Write Θ̇ (thesis angles) from right-handed body rates (p, q, r) into ``out`` (3,):
+    eq 2.17 with row 2 sign-corrected (kernel)."""
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    tth, secth = np.tan(theta), 1.0 / np.cos(theta)
+    out[0] = p - sphi * tth * q - cphi * tth * r  # 2.17 row 1
+    out[1] = -(cphi * q - sphi * r)  # 2.17 row 2, negated: θ_thesis = -θ_rh
+    out[2] = (sphi * q + cphi * r) * secth  # 2.17 row 3
+
+
+@njit
+def _euler_rates_batch(e, w, out):
+    for i in range(e.shape[0]):
+        euler_rates_into(e[i, 0], e[i, 1], w[i, 0], w[i, 1], w[i, 2], out[i])
 
 
 def euler_rates(euler_thesis, body_rates_rh):
@@ -78,16 +124,10 @@ def euler_rates(euler_thesis, body_rates_rh):
 
     Shapes (..., 3) → (..., 3). Singular at θ = ±π/2 like every ZYX parametrisation.
     """
-    e = np.asarray(euler_thesis, dtype=float)
-    w = np.asarray(body_rates_rh, dtype=float)
-    cphi, sphi = np.cos(e[..., 0]), np.sin(e[..., 0])
-    tth, secth = np.tan(e[..., 1]), 1.0 / np.cos(e[..., 1])
-    p, q, r = w[..., 0], w[..., 1], w[..., 2]
+    (e, w), lead = _broadcast_rows(euler_thesis, body_rates_rh)
     out = np.empty_like(w)
-    out[..., 0] = p - sphi * tth * q - cphi * tth * r  # 2.17 row 1
-    out[..., 1] = -(cphi * q - sphi * r)  # 2.17 row 2, negated: θ_thesis = -θ_rh
-    out[..., 2] = (sphi * q + cphi * r) * secth  # 2.17 row 3
-    return out
+    _euler_rates_batch(e, w, out)
+    return out.reshape(lead + (3,))
 
 
 def thesis_from_drake(p_WB, rpy_rh, v_WB, rpy_dot_rh, a_WB, rpy_ddot_rh, w_B_rh):
@@ -110,9 +150,34 @@ def thesis_from_drake(p_WB, rpy_rh, v_WB, rpy_dot_rh, a_WB, rpy_ddot_rh, w_B_rh)
     return out
 
 
+@vectorize
 def wrap_angle(a):
-    """Angle(s) wrapped to (−π, π]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+    """Angle(s) wrapped to (−π, π] (a ufunc; a scalar call inside kernels)."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+@njit
+def euler_accelerations_into(phi, theta, p, q, r, pd, qd, rd, out):
+    """Write Θ̈ (thesis angles) from right-handed body rates ω and ω̇ into ``out`` (3,): the time
+    derivative of 2.17, computed in right-handed ZYX angles and converted once (kernel)."""
+    phi_rh, th_rh = phi * PITCH_SIGN[0], theta * PITCH_SIGN[1]
+    cphi, sphi = np.cos(phi_rh), np.sin(phi_rh)
+    cth, tth = np.cos(th_rh), np.tan(th_rh)
+    a = q * sphi + r * cphi
+    phid = p + a * tth
+    thd = q * cphi - r * sphi
+    ad = qd * sphi + rd * cphi + thd * phid
+    out[0] = (pd + ad * tth + a * thd / (cth * cth)) * PITCH_SIGN[0]
+    out[1] = (qd * cphi - rd * sphi - a * phid) * PITCH_SIGN[1]
+    out[2] = (ad / cth + a * thd * np.sin(th_rh) / (cth * cth)) * PITCH_SIGN[2]
+
+
+@njit
+def _euler_accelerations_batch(e, w, wd, out):
+    for i in range(e.shape[0]):
+        euler_accelerations_into(
+            e[i, 0], e[i, 1], w[i, 0], w[i, 1], w[i, 2], wd[i, 0], wd[i, 1], wd[i, 2], out[i]
+        )
 
 
 def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
@@ -120,43 +185,52 @@ def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
 
     The time derivative of 2.17, computed in right-handed ZYX angles and converted once.
     """
-    e = rh_euler(euler_thesis)
-    w = np.asarray(body_rates_rh, dtype=float)
-    wd = np.asarray(body_accel_rh, dtype=float)
-    cphi, sphi = np.cos(e[..., 0]), np.sin(e[..., 0])
-    cth, tth = np.cos(e[..., 1]), np.tan(e[..., 1])
-    p, q, r = w[..., 0], w[..., 1], w[..., 2]
-    pd, qd, rd = wd[..., 0], wd[..., 1], wd[..., 2]
-    a = q * sphi + r * cphi
-    phid = p + a * tth
-    thd = q * cphi - r * sphi
-    ad = qd * sphi + rd * cphi + thd * phid
+    (e, w, wd), lead = _broadcast_rows(euler_thesis, body_rates_rh, body_accel_rh)
     out = np.empty_like(w)
-    out[..., 0] = pd + ad * tth + a * thd / (cth * cth)
-    out[..., 1] = qd * cphi - rd * sphi - a * phid
-    out[..., 2] = ad / cth + a * thd * np.sin(e[..., 1]) / (cth * cth)
-    return out * PITCH_SIGN
+    _euler_accelerations_batch(e, w, wd, out)
+    return out.reshape(lead + (3,))
+
+
+@njit
+def quaternion_rotation_into(q, R):
+    """Write ^W R_B of the quaternion ``q`` (w, x, y, z), normalised first, into ``R`` (kernel)."""
+    n = 1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w, x, y, z = q[0] * n, q[1] * n, q[2] * n, q[3] * n
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit
+def _quaternion_batch(q, out):
+    for i in range(q.shape[0]):
+        quaternion_rotation_into(q[i], out[i])
 
 
 def quaternion_rotation(q):
     """^W R_B of a quaternion (w, x, y, z), normalised first — the MultibodyPlant's floating pose.
 
-    ``q`` of shape (4,) gives (3, 3) through plain floats (the per-step path of the plant
-    blocks); (..., 4) gives (..., 3, 3). The formula is written once for both.
+    Shape (..., 4) → (..., 3, 3).
     """
-    q = np.asarray(q, dtype=float)
-    if q.ndim == 1:
-        w, x, y, z = q.tolist()
-        n = 1.0 / (w * w + x * x + y * y + z * z) ** 0.5
-        w, x, y, z = w * n, x * n, y * n, z * n
-    else:
-        q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
-        w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return R if q.ndim == 1 else np.moveaxis(R, (0, 1), (-2, -1))
+    qs, lead = _rows(q, 4)
+    out = np.empty((qs.shape[0], 3, 3))
+    _quaternion_batch(qs, out)
+    return out.reshape(lead + (3, 3))
+
+
+@njit
+def thesis_euler_of_rotation_into(R, out):
+    """Write the thesis's (φ, θ, ψ) of a rotation matrix ^E R_B into ``out`` (3,) (kernel).
+
+    Right-handed ZYX roll-pitch-yaw as Drake's ``RollPitchYaw(R)`` gives it away from
+    θ = ±π/2, then :data:`PITCH_SIGN` (the conversion of :func:`thesis_euler`).
+    """
+    out[0] = np.arctan2(R[2, 1], R[2, 2]) * PITCH_SIGN[0]
+    out[1] = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])) * PITCH_SIGN[1]
+    out[2] = np.arctan2(R[1, 0], R[0, 0]) * PITCH_SIGN[2]

@@ -66,13 +66,17 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from aerialftc.frames import (
+    PITCH_SIGN,
     STATE_SIZE,
-    euler_accelerations,
+    euler_accelerations_into,
     euler_rates,
+    euler_rates_into,
     rotation_body_to_world,
+    rotation_into,
 )
+from aerialftc.jit import cross_into, njit
 from aerialftc.systems.rne import _cross, floating_base_terms
-from aerialftc.systems.rotors import rotor_wrench
+from aerialftc.systems.rotors import mixer_matrix, rotor_wrench, rotor_wrench_into
 from aerialftc.vehicles import GRAVITY, Vehicle
 
 REFERENCE_STATE_SIZE = 12
@@ -128,6 +132,50 @@ def lumped_mass_properties(vehicle: Vehicle, arm_q=None):
     return arm_mass_properties(q, vehicle)
 
 
+@njit
+def newton_euler_into(x, R, omega, m, I_S, I_S_inv, disturbance, M, I_r, xdot, work):
+    """Write ẋ of the 12-state reference model (2.81-2.85) into ``xdot`` (12,) (kernel).
+
+    ``x`` (12,) and ``R`` = ^E R_B of its angles (:func:`aerialftc.frames.rotation_into`, or the
+    plant's own rotation matrix, which a caller may already hold), effective rotor speeds
+    ``omega`` (4,, RPM), mass ``m``, inertia ``I_S`` and its inverse (3, 3), body-frame
+    ``disturbance`` (6,: F_D, τ_D), mixer ``M`` and rotor inertia ``I_r`` of
+    :func:`aerialftc.systems.rotors.rotor_wrench_into`; ``work`` is scratch of at least
+    :data:`NEWTON_EULER_WORK` floats (kernels do not allocate per step).
+    """
+    V, w = x[6:9], x[9:12]
+    f_B, t_B = work[0:3], work[3:6]
+    rotor_wrench_into(M, I_r, omega, w, f_B, t_B)
+    Iw, wxV, wxIw = work[6:9], work[9:12], work[12:15]
+    for i in range(3):
+        Iw[i] = I_S[i, 0] * w[0] + I_S[i, 1] * w[1] + I_S[i, 2] * w[2]
+    cross_into(w, V, wxV)
+    cross_into(w, Iw, wxIw)
+    torque = t_B  # in place
+    for i in range(3):
+        xdot[i] = R[i, 0] * V[0] + R[i, 1] * V[1] + R[i, 2] * V[2]  # 2.12
+        gravity_i = -m * GRAVITY * R[2, i]  # 2.31: third row of ^E R_B is [sθ, cθ sφ, cθ cφ]
+        xdot[6 + i] = (f_B[i] + gravity_i - m * wxV[i] + disturbance[i]) / m  # 2.82
+        torque[i] = t_B[i] - wxIw[i] + disturbance[3 + i]
+    euler_rates_into(x[3], x[4], w[0], w[1], w[2], xdot[3:6])  # 2.17
+    for i in range(3):  # 2.85
+        xdot[9 + i] = (
+            I_S_inv[i, 0] * torque[0] + I_S_inv[i, 1] * torque[1] + I_S_inv[i, 2] * torque[2]
+        )
+
+
+NEWTON_EULER_WORK = 15
+"""Scratch floats :func:`newton_euler_into` needs."""
+
+
+@njit
+def _newton_euler_batch(x, omega, m, I_S, I_S_inv, d, M, I_r, xdot):
+    work, R = np.empty(NEWTON_EULER_WORK), np.empty((3, 3))
+    for i in range(x.shape[0]):
+        rotation_into(x[i, 3], x[i, 4], x[i, 5], R)
+        newton_euler_into(x[i], R, omega[i], m, I_S, I_S_inv, d[i], M, I_r, xdot[i], work)
+
+
 def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, disturbance=None):
     """ẋ of the 12-state reference model (2.81-2.85), batched over a leading axis.
 
@@ -142,41 +190,64 @@ def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, d
     if mass_properties is None:
         mass_properties = lumped_mass_properties(vehicle)[0::2]
     m, I_S = mass_properties
-    euler, V, w = x[..., 3:6], x[..., 6:9], x[..., 9:12]
-    R = rotation_body_to_world(euler)
-    f_B, t_B = rotor_wrench(omega, w, vehicle)
-    gravity_B = -m * GRAVITY * R[..., 2, :]  # 2.31: third row of ^E R_B is [sθ, cθ sφ, cθ cφ]
-    force = f_B + gravity_B - m * _cross(w, V)
-    torque = t_B - _cross(w, w @ I_S.T)
-    if disturbance is not None:
-        d = np.asarray(disturbance, dtype=float)
-        force = force + d[..., :3]
-        torque = torque + d[..., 3:]
-    xdot = np.empty_like(x)
-    xdot[..., 0:3] = np.einsum("...ij,...j->...i", R, V)  # 2.12
-    xdot[..., 3:6] = euler_rates(euler, w)  # 2.17
-    xdot[..., 6:9] = force / m  # 2.82
-    xdot[..., 9:12] = torque @ np.linalg.inv(I_S).T  # 2.85
-    return xdot
+    I_S = np.ascontiguousarray(I_S, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    d = np.zeros(6) if disturbance is None else np.asarray(disturbance, dtype=float)
+    lead = np.broadcast_shapes(x.shape[:-1], omega.shape[:-1], d.shape[:-1])
+    rows = [
+        np.ascontiguousarray(np.broadcast_to(a, lead + a.shape[-1:]).reshape(-1, a.shape[-1]))
+        for a in (x, omega, d)
+    ]
+    xdot = np.empty_like(rows[0])
+    _newton_euler_batch(
+        rows[0], rows[1], float(m), I_S, np.linalg.inv(I_S), rows[2],
+        mixer_matrix(vehicle), float(vehicle.I_r), xdot,
+    )  # fmt: skip
+    return xdot.reshape(lead + (12,))
+
+
+@njit
+def reference_state_into(x, R, xdot, out, work):
+    """Write the 21-element thesis ``state`` from the reference model's ``x`` and ``xdot`` (12,
+    each) into ``out`` (21,) (kernel): pose, its rates, world acceleration, Θ̈, body rates.
+    ``R`` is ^E R_B of the angles of ``x`` (as for :func:`newton_euler_into`); ``work``:
+    scratch of at least :data:`REFERENCE_STATE_WORK` floats."""
+    w = x[9:12]
+    a_B, wxV = work[0:3], work[3:6]
+    cross_into(w, x[6:9], wxV)
+    for i in range(3):
+        a_B[i] = xdot[6 + i] + wxV[i]
+    for i in range(6):
+        out[i] = x[i]
+        out[6 + i] = xdot[i]
+    for i in range(3):
+        out[12 + i] = R[i, 0] * a_B[0] + R[i, 1] * a_B[1] + R[i, 2] * a_B[2]
+        out[18 + i] = w[i] * PITCH_SIGN[i]
+    euler_accelerations_into(x[3], x[4], w[0], w[1], w[2], xdot[9], xdot[10], xdot[11], out[15:18])
+
+
+REFERENCE_STATE_WORK = 6
+"""Scratch floats :func:`reference_state_into` needs."""
+
+
+@njit
+def _reference_state_batch(x, xdot, out):
+    work, R = np.empty(REFERENCE_STATE_WORK), np.empty((3, 3))
+    for i in range(x.shape[0]):
+        rotation_into(x[i, 3], x[i, 4], x[i, 5], R)
+        reference_state_into(x[i], R, xdot[i], out[i], work)
 
 
 def reference_state_output(x, xdot):
     """The 21-element thesis ``state`` from the reference model's state and derivative."""
     x = np.asarray(x, dtype=float)
     xdot = np.asarray(xdot, dtype=float)
-    euler, V, w = x[..., 3:6], x[..., 6:9], x[..., 9:12]
-    R = rotation_body_to_world(euler)
-    accel_W = np.einsum("...ij,...j->...i", R, xdot[..., 6:9] + _cross(w, V))
-    return np.concatenate(
-        [
-            x[..., 0:6],
-            xdot[..., 0:6],
-            accel_W,
-            euler_accelerations(euler, w, xdot[..., 9:12]),
-            w * np.array([1.0, -1.0, 1.0]),
-        ],
-        axis=-1,
-    )
+    lead = np.broadcast_shapes(x.shape[:-1], xdot.shape[:-1])
+    xr = np.ascontiguousarray(np.broadcast_to(x[..., :12], lead + (12,)).reshape(-1, 12))
+    dr = np.ascontiguousarray(np.broadcast_to(xdot[..., :12], lead + (12,)).reshape(-1, 12))
+    out = np.empty((xr.shape[0], STATE_SIZE))
+    _reference_state_batch(xr, dr, out)
+    return out.reshape(lead + (STATE_SIZE,))
 
 
 def _concat_batched(parts):

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from aerialftc.jit import njit, vectorize
 from aerialftc.vehicles import ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
 
@@ -46,16 +47,68 @@ def mixer_matrix(vehicle: Vehicle) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _inverse_mixer_matrix_T(vehicle: Vehicle) -> np.ndarray:
-    Minv_T = np.linalg.inv(mixer_matrix(vehicle)).T
-    Minv_T.flags.writeable = False
-    return Minv_T
+def _inverse_mixer_matrix(vehicle: Vehicle) -> np.ndarray:
+    Minv = np.ascontiguousarray(np.linalg.inv(mixer_matrix(vehicle)))
+    Minv.flags.writeable = False
+    return Minv
+
+
+@njit
+def mix_row(M, w, r):
+    """U_r, row ``r`` of eq 2.47 (M·ω², ``M`` from :func:`mixer_matrix`), of speeds ``w``."""
+    acc = 0.0
+    for c in range(4):
+        acc += M[r, c] * (w[c] * w[c])
+    return acc
+
+
+@njit
+def mix_into(M, w, out):
+    """Write U1..U4 = M·ω² (eq 2.47) into ``out`` (kernel)."""
+    for r in range(4):
+        out[r] = mix_row(M, w, r)
+
+
+@njit
+def _mix_batch(M, w, out):
+    for i in range(w.shape[0]):
+        mix_into(M, w[i], out[i])
+
+
+def _rows4(a):
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1:] != (4,):
+        raise ValueError(f"expected a last axis of 4, got shape {a.shape}")
+    return np.ascontiguousarray(a.reshape(-1, 4)), a.shape[:-1]
 
 
 def mix(omega, vehicle: Vehicle) -> np.ndarray:
     """U1..U4 from rotor speeds ω (RPM), eq 2.47. Shape (..., 4) → (..., 4)."""
-    w = np.asarray(omega, dtype=float)
-    return (w * w) @ mixer_matrix(vehicle).T
+    w, lead = _rows4(omega)
+    out = np.empty_like(w)
+    _mix_batch(mixer_matrix(vehicle), w, out)
+    return out.reshape(lead + (4,))
+
+
+@njit
+def inverse_mix_into(Minv, U, effectiveness, lo, hi, omega_out, saturated_out):
+    """Clipped rotor-speed commands realising U (2.47 inverted, ``Minv`` = M⁻¹) with the fault
+    compensation of eq 3.1 (each speed divided by f̂_i, clipped to [1e-3, 1]); writes
+    ``omega_out`` and ``saturated_out`` (1.0 where the unclipped command left [lo, hi]) (kernel).
+    """
+    for r in range(4):
+        w2 = 0.0
+        for c in range(4):
+            w2 += Minv[r, c] * U[c]
+        w = np.sqrt(max(w2, 0.0)) / min(max(effectiveness[r], 1e-3), 1.0)
+        saturated_out[r] = 1.0 if (w2 < lo * lo) or (w > hi) or (w < lo) else 0.0
+        omega_out[r] = min(max(w, lo), hi)
+
+
+@njit
+def _inverse_mix_batch(Minv, U, eff, lo, hi, out, sat):
+    for i in range(U.shape[0]):
+        inverse_mix_into(Minv, U[i], eff[i], lo, hi, out[i], sat[i])
 
 
 def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
@@ -76,25 +129,50 @@ def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
     saturated : ndarray of bool, shape (..., 4)
         True where the unclipped command lay outside the limits (including a negative ω²).
     """
-    w2 = np.asarray(U, dtype=float) @ _inverse_mixer_matrix_T(vehicle)
-    w = np.sqrt(np.maximum(w2, 0.0))
-    if effectiveness is not None:
-        w = w / np.clip(np.asarray(effectiveness, dtype=float), 1e-3, 1.0)
-    lo, hi = vehicle.omega_min, vehicle.omega_max
-    saturated = (w2 < lo * lo) | (w > hi) | (w < lo)
-    return np.clip(w, lo, hi), saturated
+    U = np.asarray(U, dtype=float)
+    eff = np.ones(4) if effectiveness is None else np.asarray(effectiveness, dtype=float)
+    U, eff = np.broadcast_arrays(U, eff)
+    Ur, lead = _rows4(U)
+    er, _ = _rows4(eff)
+    out, sat = np.empty_like(Ur), np.empty_like(Ur)
+    lo, hi = float(vehicle.omega_min), float(vehicle.omega_max)
+    _inverse_mix_batch(_inverse_mixer_matrix(vehicle), Ur, er, lo, hi, out, sat)
+    return out.reshape(lead + (4,)), sat.reshape(lead + (4,)) > 0.5
 
 
+@vectorize
 def rotor_lag_step(omega, omega_cmd, dt, T_up, T_down):
     """One step of the rotor lag 2.88: ω + (ω_des − ω)(1 − exp(−Δt/T_c)).
 
     T_c is ``T_up`` where the command is above the current speed, ``T_down`` otherwise. The step
-    is the exact solution of Tω̇ = ω_des − ω over Δt for a command held constant.
+    is the exact solution of Tω̇ = ω_des − ω over Δt for a command held constant. A ufunc: any
+    shapes that broadcast.
     """
-    omega = np.asarray(omega, dtype=float)
-    omega_cmd = np.asarray(omega_cmd, dtype=float)
-    T = np.where(omega_cmd >= omega, T_up, T_down)
+    T = T_up if omega_cmd >= omega else T_down
     return omega + (omega_cmd - omega) * (1.0 - np.exp(-dt / T))
+
+
+@njit
+def rotor_wrench_into(M, I_r, w, wb, force_out, torque_out):
+    """Write the body-frame force and torque of the four rotors (2.32-2.46) into ``force_out``
+    and ``torque_out`` (3,) from effective speeds ``w`` (RPM) and right-handed body rates ``wb``
+    (rad/s); ``M`` from :func:`mixer_matrix`, ``I_r`` the rotor inertia (kernel)."""
+    wbar = 0.0
+    for i in range(4):
+        wbar -= ROTOR_SPIN[i] * w[i]
+    wbar *= RPM_TO_RAD_S  # 2.45 in rad/s
+    force_out[0] = 0.0
+    force_out[1] = 0.0
+    force_out[2] = mix_row(M, w, 0)
+    torque_out[0] = mix_row(M, w, 1) + I_r * wb[1] * wbar
+    torque_out[1] = -mix_row(M, w, 2) - I_r * wb[0] * wbar
+    torque_out[2] = mix_row(M, w, 3)
+
+
+@njit
+def _rotor_wrench_batch(M, I_r, w, wb, force, torque):
+    for i in range(w.shape[0]):
+        rotor_wrench_into(M, I_r, w[i], wb[i], force[i], torque[i])
 
 
 def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
@@ -114,19 +192,12 @@ def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
     """
     w = np.asarray(omega, dtype=float)
     wb = np.asarray(body_rate_rh, dtype=float)
-    U = mix(w, vehicle)
-    force = np.zeros(U.shape[:-1] + (3,))
-    force[..., 2] = U[..., 0]
-    wbar = (w @ -ROTOR_SPIN) * RPM_TO_RAD_S  # 2.45 in rad/s
-    torque = np.stack(
-        [
-            U[..., 1] + vehicle.I_r * wb[..., 1] * wbar,
-            -U[..., 2] - vehicle.I_r * wb[..., 0] * wbar,
-            U[..., 3],
-        ],
-        axis=-1,
-    )
-    return force, torque
+    lead = np.broadcast_shapes(w.shape[:-1], wb.shape[:-1])
+    wr, _ = _rows4(np.broadcast_to(w, lead + (4,)))
+    br = np.ascontiguousarray(np.broadcast_to(wb, lead + (3,)).reshape(-1, 3))
+    force, torque = np.empty_like(br), np.empty_like(br)
+    _rotor_wrench_batch(mixer_matrix(vehicle), float(vehicle.I_r), wr, br, force, torque)
+    return force.reshape(lead + (3,)), torque.reshape(lead + (3,))
 
 
 # --------------------------------------------------------------------------------------------

@@ -47,7 +47,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from aerialftc.frames import POSE, POSE_ACCEL, POSE_RATE, REF_ACC, REF_POS, REF_VEL
+from aerialftc.frames import wrap_angle
+from aerialftc.jit import njit, vectorize
 from aerialftc.vehicles import GRAVITY
 
 DEFAULT_MAX_TILT = np.pi / 6  # rad, guard on φ_d, θ_d (not in the thesis)
@@ -107,122 +108,192 @@ class SMCState(NamedTuple):
     started: np.ndarray  # (...,) 0 before the first update (filter not yet initialised), else 1
 
 
-# -- reaching functions --------------------------------------------------------------------------
+# -- reaching functions (ufuncs: any batch shape; scalars inside the kernel) --------------------
+@vectorize
 def sign_reaching(s):
     """σ_D = sgn(s), eq 3.19–3.20 (sgn(0) = 0)."""
     return np.sign(s)
 
 
+@vectorize
 def tanh_reaching(s, lam):
     """σ_H = tanh(s/λ), eq 3.22."""
     return np.tanh(s / lam)
 
 
+@vectorize
 def sat_reaching(s, lam):
     """σ_B = sat(s): s/λ inside the boundary layer |s| < λ, sgn(s) outside, eq 3.23–3.24."""
-    return np.minimum(np.maximum(s / lam, -1.0), 1.0)
+    return min(max(s / lam, -1.0), 1.0)
+
+
+_REACHING = {"sgn": 0, "tanh": 1, "sat": 2}
+_ADAPTATION = {None: 0, "plestan": 1, "roy": 2, "shtessel": 3}
+
+
+@njit
+def _reach(kind, s, lam):
+    """σ for the integer ``kind`` 0 sgn, 1 tanh, 2 sat (kernel)."""
+    if kind == 0:
+        return sign_reaching(s)
+    if kind == 1:
+        return tanh_reaching(s, lam)
+    return sat_reaching(s, lam)
 
 
 def reaching_function(kind: str, s, lam=None):
     """σ for ``kind`` in {"sgn", "tanh", "sat"} (3.19, 3.22, 3.23)."""
     if kind == "sgn":
-        return np.sign(s)
+        return sign_reaching(s)
     if kind == "tanh":
-        return np.tanh(s / lam)
+        return tanh_reaching(s, lam)
     if kind == "sat":
-        return np.minimum(np.maximum(s / lam, -1.0), 1.0)  # np.clip is slow on small arrays
+        return sat_reaching(s, lam)
     raise ValueError(f"reaching kind must be 'sgn', 'tanh' or 'sat', got {kind!r}")
 
 
 # -- surfaces and control laws -------------------------------------------------------------------
+@vectorize
 def classical_surface(e, e_dot, c1):
     """s = c1·e + ė, eq 3.15."""
     return c1 * e + e_dot
 
 
+@vectorize
 def integral_surface(e, e_dot, e_integral, c1, c2):
     """s = c1·e + ė + c2·∫e dτ, eq 3.30."""
     return c1 * e + e_dot + c2 * e_integral
 
 
-def equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2=0.0):
-    """U_eq = b⁻¹(−c1·ė − c2·e + ẍ_d − f(x)), eq 3.25 (c2 = 0) and the ISMC part of 3.31."""
+@vectorize
+def _equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2):
     return b_inv * (-c1 * e_dot - c2 * e + acc_d - f)
 
 
+def equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2=0.0):
+    """U_eq = b⁻¹(−c1·ė − c2·e + ẍ_d − f(x)), eq 3.25 (c2 = 0) and the ISMC part of 3.31."""
+    return _equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2)
+
+
+@vectorize
 def corrective_control(b_inv, s, sigma, k1, k2):
     """U_D = b⁻¹(−k1·σ − k2·s), eq 3.18; with k1 → α it is the adaptive 3.35."""
     return b_inv * (-k1 * sigma - k2 * s)
 
 
+@vectorize
 def super_twisting_control(s, k1, u_b):
     """The super-twisting reaching term −k1·√|s|·sgn(s) + U_B, eq 3.60 (α for k1: 3.74)."""
     return -k1 * np.sqrt(np.abs(s)) * np.sign(s) + u_b
 
 
+@vectorize
 def super_twisting_integral_rate(s, k2):
     """U̇_B = −k2·sgn(s), eq 3.60 (β for k2: 3.74)."""
     return -k2 * np.sign(s)
 
 
+@vectorize
 def plestan_gain_rate(alpha, s, eta_alpha, mu, alpha_m, eta_D):
     """α̇ of the Plestan law, eq 3.37: η_α·|s|·sgn(|s| − μ) if α > α_m, else η_D."""
     abs_s = np.abs(s)
-    return np.where(alpha > alpha_m, eta_alpha * abs_s * np.sign(abs_s - mu), eta_D)
+    return eta_alpha * abs_s * np.sign(abs_s - mu) if alpha > alpha_m else eta_D
 
 
+@vectorize
 def shtessel_gain_rate(alpha, s, eta_alpha, mu, alpha_m, eta_D):
     """α̇ of the Shtessel law, eq 3.76: η_α·sgn(|s| − μ) if α > α_m, else η_D."""
-    return np.where(alpha > alpha_m, eta_alpha * np.sign(np.abs(s) - mu), eta_D)
+    return eta_alpha * np.sign(np.abs(s) - mu) if alpha > alpha_m else eta_D
 
 
+@vectorize
 def shtessel_beta(alpha, eta_beta):
     """β = η_β·α, eq 3.77."""
     return eta_beta * alpha
 
 
+@vectorize
 def roy_gain(r0, r1, e):
     """α = r0 + r1·|e|, eq 3.44."""
     return r0 + r1 * np.abs(e)
 
 
+@vectorize
+def roy_r0_rate(r0, s, rho0):
+    """ṙ0 = |s| − ρ0·r0, eq 3.45."""
+    return np.abs(s) - rho0 * r0
+
+
+@vectorize
+def roy_r1_rate(r1, s, e, rho1):
+    """ṙ1 = |s|·|e| − ρ1·r1, eq 3.46."""
+    return np.abs(s) * np.abs(e) - rho1 * r1
+
+
 def roy_gain_rates(r0, r1, s, e, rho0, rho1):
     """(ṙ0, ṙ1) = (|s| − ρ0·r0, |s|·|e| − ρ1·r1), eq 3.45–3.46."""
-    abs_s = np.abs(s)
-    return abs_s - rho0 * r0, abs_s * np.abs(e) - rho1 * r1
+    return roy_r0_rate(r0, s, rho0), roy_r1_rate(r1, s, e, rho1)
+
+
+@vectorize
+def _projected_euler_step(value, rate, dt, floor, ceiling):
+    new = value + dt * rate
+    new = max(new, min(value, floor))
+    return min(new, max(value, ceiling))
 
 
 def projected_euler_step(value, rate, dt, floor, ceiling=np.inf):
     """value + dt·rate, never carried from ≥ floor to below it nor from ≤ ceiling to above it."""
-    new = value + dt * rate
-    new = np.maximum(new, np.minimum(value, floor))
-    return np.minimum(new, np.maximum(value, ceiling))
+    return _projected_euler_step(value, rate, dt, floor, ceiling)
 
 
 # -- model terms and the cascade -----------------------------------------------------------------
+@njit
+def model_terms_into(mass, I_xx, I_yy, I_zz, gravity, phi, theta, phid, thetad, psid, f, b_inv):
+    """Write f(x) and b(x)⁻¹ of eq 3.11–3.13 (thesis angles) into ``f``, ``b_inv`` (6,) (kernel)."""
+    f[0] = 0.0
+    f[1] = 0.0
+    f[2] = -gravity  # a_1
+    f[3] = -(I_yy - I_zz) / I_xx * thetad * psid  # a_2, 3.13 in thesis angles
+    f[4] = -(I_zz - I_xx) / I_yy * phid * psid  # a_3, 3.13 in thesis angles
+    f[5] = -(I_xx - I_yy) / I_zz * thetad * phid  # a_4, 3.13 in thesis angles
+    b_inv[0] = 1.0  # b_x = b_y = 1
+    b_inv[1] = 1.0
+    b_inv[2] = mass / max(np.cos(theta) * np.cos(phi), _MIN_COS_TILT)  # 1/b_1
+    b_inv[3] = I_xx  # 1/b_2
+    b_inv[4] = I_yy  # 1/b_3
+    b_inv[5] = I_zz  # 1/b_4
+
+
+@njit
+def _model_terms_batch(vt, pose, rate, f, b_inv):
+    for i in range(pose.shape[0]):
+        model_terms_into(
+            vt[i, 0], vt[i, 1], vt[i, 2], vt[i, 3], vt[i, 4],
+            pose[i, 3], pose[i, 4], rate[i, 3], rate[i, 4], rate[i, 5], f[i], b_inv[i],
+        )  # fmt: skip
+
+
+def _terms_rows(vt: VehicleTerms, lead):
+    """(n, 5) rows of mass, I_xx, I_yy, I_zz, g broadcast to the leading shape ``lead``."""
+    cols = [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in vt]
+    return np.ascontiguousarray(np.stack(cols, axis=-1).reshape(-1, 5))
+
+
 def model_terms(vt: VehicleTerms, pose, pose_rate):
     """f(x) and b(x)⁻¹ of eq 3.11–3.13 in thesis angles, shapes (..., 6) each.
 
     b⁻¹ maps the commanded accelerations to (U_x, U_y, U1, U2, U3, U4); a_2..a_4 carry the sign
     correction for the thesis pitch described in the module docstring (3.13, frames.py).
     """
-    phi, theta = pose[..., 3], pose[..., 4]
-    phid, thetad, psid = pose_rate[..., 3], pose_rate[..., 4], pose_rate[..., 5]
-    Ixx, Iyy, Izz = vt.I_xx, vt.I_yy, vt.I_zz
-    mass_shape = np.shape(vt.mass)
-    shape = pose.shape if not mass_shape else np.broadcast_shapes(pose.shape, mass_shape + (6,))
-    f = np.zeros(shape)
-    f[..., 2] = -vt.gravity  # a_1
-    f[..., 3] = -(Iyy - Izz) / Ixx * thetad * psid  # a_2, 3.13 in thesis angles
-    f[..., 4] = -(Izz - Ixx) / Iyy * phid * psid  # a_3, 3.13 in thesis angles
-    f[..., 5] = -(Ixx - Iyy) / Izz * thetad * phid  # a_4, 3.13 in thesis angles
-    b_inv = np.empty_like(f)
-    b_inv[..., 0:2] = 1.0  # b_x = b_y = 1
-    b_inv[..., 2] = vt.mass / np.maximum(np.cos(theta) * np.cos(phi), _MIN_COS_TILT)  # 1/b_1
-    b_inv[..., 3] = Ixx  # 1/b_2
-    b_inv[..., 4] = Iyy  # 1/b_3
-    b_inv[..., 5] = Izz  # 1/b_4
-    return f, b_inv
+    pose = np.asarray(pose, dtype=float)
+    pose_rate = np.asarray(pose_rate, dtype=float)
+    lead = np.broadcast_shapes(pose.shape[:-1], pose_rate.shape[:-1], np.shape(vt.mass))
+    rows = [np.ascontiguousarray(np.broadcast_to(a, lead + (6,)).reshape(-1, 6))
+            for a in (pose, pose_rate)]  # fmt: skip
+    f, b_inv = np.empty_like(rows[0]), np.empty_like(rows[0])
+    _model_terms_batch(_terms_rows(vt, lead), rows[0], rows[1], f, b_inv)
+    return f.reshape(lead + (6,)), b_inv.reshape(lead + (6,))
 
 
 def attitude_to_virtual(phi, theta, psi, u1, mass):
@@ -235,22 +306,61 @@ def attitude_to_virtual(phi, theta, psi, u1, mass):
     return u_x, u_y
 
 
+@njit
+def virtual_to_attitude_pair(u_x, u_y, u1, psi_d, mass, max_tilt):
+    """Desired (φ_d, θ_d) from the virtual inputs, eq 3.6–3.7 (kernel; see virtual_to_attitude)."""
+    smax = np.sin(max_tilt)
+    u1 = max(u1, _MIN_THRUST_FRACTION * mass * GRAVITY)
+    cpsi, spsi = np.cos(psi_d), np.sin(psi_d)
+    ratio = mass / u1
+    sphi = min(max(ratio * (spsi * u_x - cpsi * u_y), -smax), smax)  # 3.6
+    phi = np.arcsin(sphi)
+    sth = -ratio / np.cos(phi) * (cpsi * u_x + spsi * u_y)  # 3.7
+    return phi, np.arcsin(min(max(sth, -smax), smax))
+
+
+@njit
+def _virtual_to_attitude_batch(a, max_tilt, out):
+    for i in range(a.shape[0]):
+        out[i, 0], out[i, 1] = virtual_to_attitude_pair(
+            a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], max_tilt
+        )
+
+
 def virtual_to_attitude(u_x, u_y, u1, psi_d, mass, max_tilt=DEFAULT_MAX_TILT):
     """Desired (φ_d, θ_d) from the virtual inputs, eq 3.6–3.7; shape (..., 2).
 
     Exact inverse of 3.4–3.5 (with ψ = ψ_d) while both arcsin arguments are within
     ±sin(max_tilt); beyond that each angle is limited to ±max_tilt.
     """
-    smax = np.sin(max_tilt)
-    u1 = np.maximum(u1, _MIN_THRUST_FRACTION * mass * GRAVITY)
-    cpsi, spsi = np.cos(psi_d), np.sin(psi_d)
-    ratio = mass / u1
-    sphi = np.minimum(np.maximum(ratio * (spsi * u_x - cpsi * u_y), -smax), smax)  # 3.6
-    out = np.empty(np.shape(sphi) + (2,))
-    out[..., 0] = phi = np.arcsin(sphi)
-    sth = -ratio / np.cos(phi) * (cpsi * u_x + spsi * u_y)  # 3.7
-    out[..., 1] = np.arcsin(np.minimum(np.maximum(sth, -smax), smax))
-    return out
+    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (u_x, u_y, u1, psi_d, mass)))
+    lead = args[0].shape
+    rows = np.ascontiguousarray(np.stack(args, axis=-1).reshape(-1, 5))
+    out = np.empty((rows.shape[0], 2))
+    _virtual_to_attitude_batch(rows, float(max_tilt), out)
+    return out.reshape(lead + (2,))
+
+
+@njit
+def attitude_filter_step(att_d, pos, rate, started, dt, omega):
+    """One step of the critically damped filter of one desired angle (kernel, scalars).
+
+    ẍ_f = ω²(x_d − x_f) − 2ω·ẋ_f by semi-implicit Euler; returns (rate, acceleration, new x_f,
+    new ẋ_f). Before the first update (``started`` = 0) the filter starts at rest on x_d.
+    """
+    if not started > 0:
+        pos, rate = att_d, 0.0
+    acc = omega * omega * (att_d - pos) - 2.0 * omega * rate
+    new_rate = rate + dt * acc
+    return rate, acc, pos + dt * new_rate, new_rate
+
+
+@njit
+def _attitude_filter_batch(a, dt, omega, out):
+    for i in range(a.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = attitude_filter_step(
+            a[i, 0], a[i, 1], a[i, 2], a[i, 3], dt, omega
+        )
 
 
 def attitude_reference_filter(att_d, att_filter, att_filter_rate, started, dt, omega):
@@ -259,19 +369,16 @@ def attitude_reference_filter(att_d, att_filter, att_filter_rate, started, dt, o
     ẍ_f = ω²(x_d − x_f) − 2ω·ẋ_f; returns (rate, acceleration, new x_f, new ẋ_f), semi-implicit
     Euler. Before the first update (``started`` = 0) the filter starts at rest on x_d.
     """
-    if np.all(started):  # the common case: skip the per-element selection
-        pos, rate = att_filter, att_filter_rate
-    else:
-        on = (np.asarray(started) > 0)[..., None]
-        pos = np.where(on, att_filter, att_d)
-        rate = np.where(on, att_filter_rate, 0.0)
-    acc = omega * omega * (att_d - pos) - 2.0 * omega * rate
-    new_rate = rate + dt * acc
-    return rate, acc, pos + dt * new_rate, new_rate
-
-
-def _wrap(a):
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    started = np.asarray(started, dtype=float)[..., None]
+    args = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (att_d, att_filter, att_filter_rate, started))
+    )
+    lead = args[0].shape
+    rows = np.ascontiguousarray(np.stack(args, axis=-1).reshape(-1, 4))
+    out = np.empty_like(rows)
+    _attitude_filter_batch(rows, float(dt), float(omega), out)
+    out = out.reshape(lead + (4,))
+    return out[..., 0], out[..., 1], out[..., 2], out[..., 3]
 
 
 def structure_of(name_or_structure) -> SMCStructure:
@@ -284,6 +391,24 @@ def structure_of(name_or_structure) -> SMCStructure:
         raise ValueError(
             f"unknown controller {name_or_structure!r}; choose one of {', '.join(STRUCTURES)}"
         ) from None
+
+
+def structure_codes(name_or_structure) -> np.ndarray:
+    """The kernel's integer form of a structure: (integral, reaching, adaptation, twisting).
+
+    integral 1 for 3.30 (0 for 3.15); reaching 0 sgn, 1 tanh, 2 sat; adaptation 0 none,
+    1 Plestan, 2 Roy, 3 Shtessel; twisting 1 for the super-twisting family.
+    """
+    st = structure_of(name_or_structure)
+    return np.array(
+        [
+            int(st.surface == "integral"),
+            _REACHING[st.reaching],
+            _ADAPTATION[st.adaptation],
+            int(st.super_twisting),
+        ],
+        dtype=np.int64,
+    )
 
 
 def initial_state(name_or_structure, gains, batch_shape=()) -> SMCState:
@@ -300,6 +425,173 @@ def initial_state(name_or_structure, gains, batch_shape=()) -> SMCState:
         r1 = np.broadcast_to(gains.r1_i, shape).astype(float)
     z2 = np.zeros(tuple(batch_shape) + (2,))
     return SMCState(zeros, alpha, r0, r1, zeros.copy(), z2, z2.copy(), np.zeros(batch_shape))
+
+
+# -- the packed forms the kernel reads -----------------------------------------------------------
+GAIN_FIELDS = (
+    "k1", "k2", "c1", "c2", "lam", "eta_alpha", "mu", "alpha_m", "eta_D", "alpha_max",
+    "rho0", "rho1", "r0_m", "r1_m", "eta_beta",
+)  # fmt: skip
+"""Rows of a packed gain array (:func:`pack_gains`); a field a controller lacks is NaN."""
+_G = {name: i for i, name in enumerate(GAIN_FIELDS)}
+CTRL_STATE_SIZE = 35
+"""Packed :class:`SMCState`: ∫e, α, r0, r1, U_B (6 each), filter x_f, ẋ_f (2 each), started."""
+_CTRL_SLICES = {
+    "integral": slice(0, 6), "alpha": slice(6, 12), "r0": slice(12, 18), "r1": slice(18, 24),
+    "u_b": slice(24, 30), "att_filter": slice(30, 32), "att_filter_rate": slice(32, 34),
+    "started": slice(34, 35),
+}  # fmt: skip
+
+
+def pack_gains(gains) -> np.ndarray:
+    """(..., 15, 6) array of a gains object's fields in :data:`GAIN_FIELDS` order (NaN if absent).
+
+    Fields broadcast to (..., 6). A packed array passed to :func:`smc_update` is used as is.
+    """
+    values = [getattr(gains, name, np.nan) for name in GAIN_FIELDS]
+    values = [np.asarray(np.nan if v is None else v, dtype=float) for v in values]
+    lead = np.broadcast_shapes(*(v.shape[:-1] if v.ndim else () for v in values))
+    return np.stack([np.broadcast_to(v, lead + (6,)) for v in values], axis=-2)
+
+
+def pack_state(ctrl_state: SMCState) -> np.ndarray:
+    """(..., 35) packed form of an :class:`SMCState` (layout :data:`CTRL_STATE_SIZE`)."""
+    parts = [np.asarray(getattr(ctrl_state, f), dtype=float) for f in SMCState._fields]
+    parts[-1] = parts[-1][..., None]
+    lead = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return np.concatenate([np.broadcast_to(p, lead + p.shape[-1:]) for p in parts], axis=-1)
+
+
+def unpack_state(packed) -> SMCState:
+    """The :class:`SMCState` of a packed (..., 35) array (views)."""
+    packed = np.asarray(packed, dtype=float)
+    return SMCState(*(packed[..., _CTRL_SLICES[f]] for f in SMCState._fields[:-1]),
+                    packed[..., 34])  # fmt: skip
+
+
+@njit
+def _dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
+    """(s, b·U) of DoF ``i``: surface 3.15/3.30, reaching law 3.18/3.35/3.44/3.60/3.74, and
+    the equivalent control 3.25/3.31 (kernel)."""
+    c1 = G[2, i]
+    c2 = G[3, i] if codes[0] == 1 else 0.0
+    if codes[0] == 1:
+        s = integral_surface(e[i], e_dot[i], cs[i], c1, c2)  # 3.30
+    else:
+        s = classical_surface(e[i], e_dot[i], c1)  # 3.15
+    adaptation = codes[2]
+    if codes[3] == 1:
+        gain = cs[6 + i] if adaptation == 3 else G[0, i]
+        reach = super_twisting_control(s, gain, cs[24 + i])  # 3.60 / 3.74
+    else:
+        sigma = _reach(codes[1], s, G[4, i])
+        if adaptation == 2:
+            gain = roy_gain(cs[12 + i], cs[18 + i], e[i])  # 3.44
+        elif adaptation == 1 or adaptation == 3:
+            gain = cs[6 + i]
+        else:
+            gain = G[0, i]
+        reach = corrective_control(1.0, s, sigma, gain, G[1, i])  # 3.18 / 3.35 with b = 1
+    return s, reach + _equivalent_control(1.0, e[i], e_dot[i], acc_d[i], f[i], c1, c2)
+
+
+@njit
+def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, cmd,
+             U_out, s_out, att_out, cs_out, work):  # fmt: skip
+    """One control period of the cascaded 6-DoF sliding-mode controller for one vehicle (kernel).
+
+    ``codes`` from :func:`structure_codes`, ``vt`` (5,: mass, I_xx, I_yy, I_zz, g), ``G`` (15, 6)
+    from :func:`pack_gains`, ``state`` (21,), ``ref`` (12,), ``cs`` (35,) from
+    :func:`pack_state`; ``cmd`` (6,) is used when ``has_cmd``. Writes U (4,), s (6,), φ_d, θ_d
+    (2,) and the next packed state (35,); ``work`` is scratch of at least :data:`SMC_WORK`
+    floats. See :func:`smc_update` for the meaning.
+    """
+    f, b_inv = work[0:6], work[6:12]
+    model_terms_into(vt[0], vt[1], vt[2], vt[3], vt[4], state[3], state[4], state[9], state[10],
+                     state[11], f, b_inv)  # fmt: skip
+    # errors of the directly commanded DoFs X, Y, Z, ψ (3.17); φ, θ filled after 3.6–3.7
+    e, e_dot, acc_d = work[12:18], work[18:24], work[24:30]
+    e[:] = 0.0
+    e_dot[:] = 0.0
+    acc_d[:] = 0.0
+    for i in range(3):
+        e[i] = state[i] - ref[i]
+        e_dot[i] = state[6 + i] - ref[4 + i]
+        acc_d[i] = ref[8 + i]
+    e[5] = wrap_angle(state[5] - ref[3])
+    e_dot[5] = state[11] - ref[7]
+    acc_d[5] = ref[11]
+    att_rate, att_acc = work[30:32], work[32:34]
+    if not has_cmd:
+        # pass 1: X, Y, Z → U_x, U_y, U1 → φ_d, θ_d (3.4–3.7)
+        _, vx = _dof_law(codes, 0, e, e_dot, acc_d, f, G, cs)
+        _, vy = _dof_law(codes, 1, e, e_dot, acc_d, f, G, cs)
+        _, vz = _dof_law(codes, 2, e, e_dot, acc_d, f, G, cs)
+        att_out[0], att_out[1] = virtual_to_attitude_pair(
+            vx, vy, b_inv[2] * vz, ref[3], vt[0], max_tilt
+        )
+        for j in range(2):
+            att_rate[j], att_acc[j], cs_out[30 + j], cs_out[32 + j] = attitude_filter_step(
+                att_out[j], cs[30 + j], cs[32 + j], cs[34], dt, filter_omega
+            )
+    else:
+        # altitude-and-attitude control: φ_d, θ_d and their derivatives given; X, Y free
+        for j in range(2):
+            att_out[j] = cmd[j]
+            att_rate[j] = cmd[2 + j]
+            att_acc[j] = cmd[4 + j]
+            cs_out[30 + j] = cmd[j]
+            cs_out[32 + j] = cmd[2 + j]
+            e[j] = 0.0
+            e_dot[j] = 0.0
+            acc_d[j] = 0.0  # f of X, Y is 0 too (3.13)
+    for j in range(2):
+        e[3 + j] = state[3 + j] - att_out[j]
+        e_dot[3 + j] = state[9 + j] - att_rate[j]
+        acc_d[3 + j] = att_acc[j]
+    # pass 2: all six DoFs with the attitude errors in place
+    for i in range(6):
+        s_out[i], v = _dof_law(codes, i, e, e_dot, acc_d, f, G, cs)
+        if i >= 2:
+            U_out[i - 2] = b_inv[i] * v
+    if has_cmd:
+        s_out[0] = 0.0  # X, Y uncontrolled (a ∫e held from before would otherwise show)
+        s_out[1] = 0.0
+    # advance the controller states by forward Euler
+    adaptation = codes[2]
+    for i in range(6):
+        s = s_out[i]
+        cs_out[i] = cs[i] + dt * e[i] if codes[0] == 1 else cs[i]
+        alpha, r0, r1, u_b = cs[6 + i], cs[12 + i], cs[18 + i], cs[24 + i]
+        if adaptation == 1:
+            rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
+            alpha = _projected_euler_step(alpha, rate, dt, G[7, i], G[9, i])
+        elif adaptation == 3:
+            rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
+            alpha = _projected_euler_step(cs[6 + i], rate, dt, G[7, i], G[9, i])
+        elif adaptation == 2:
+            d0 = roy_r0_rate(r0, s, G[10, i])  # 3.45
+            d1 = roy_r1_rate(r1, s, e[i], G[11, i])  # 3.46
+            r0 = _projected_euler_step(r0, d0, dt, G[12, i], np.inf)
+            r1 = _projected_euler_step(r1, d1, dt, G[13, i], np.inf)
+        if codes[3] == 1:
+            beta = shtessel_beta(cs[6 + i], G[14, i]) if adaptation == 3 else G[1, i]
+            u_b = u_b + dt * super_twisting_integral_rate(s, beta)  # 3.60 / 3.74
+        cs_out[6 + i], cs_out[12 + i], cs_out[18 + i], cs_out[24 + i] = alpha, r0, r1, u_b
+    cs_out[34] = 1.0
+
+
+SMC_WORK = 34
+"""Scratch floats :func:`smc_step` needs."""
+
+
+@njit
+def _smc_batch(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, cmd,
+               U, s, att, cs_new):  # fmt: skip
+    work = np.empty(SMC_WORK)
+    for i in range(state.shape[0]):
+        smc_step(codes, vt[i], G[i], state[i], ref[i], cs[i], dt, max_tilt, filter_omega,
+                 has_cmd, cmd[i], U[i], s[i], att[i], cs_new[i], work)  # fmt: skip
 
 
 def smc_update(
@@ -323,9 +615,10 @@ def smc_update(
         Thesis controller name ("CSMC", "ISMC", …, "ACSTSMC_t") or its structure.
     vehicle_terms : VehicleTerms
         Total mass, inertias and g used in 3.13.
-    gains : object
+    gains : object or ndarray
         Attributes broadcastable to (..., 6) as needed by the structure (k1, k2, c1, c2, lam,
-        eta_alpha, mu, alpha_m, eta_D, alpha_max, rho0, rho1, r0_m, r1_m, eta_beta).
+        eta_alpha, mu, alpha_m, eta_D, alpha_max, rho0, rho1, r0_m, r1_m, eta_beta), or their
+        packed (..., 15, 6) form from :func:`pack_gains`.
     state : array (..., 21)
         The thesis ``state`` (frames.py).
     reference : array (..., 12)
@@ -351,124 +644,58 @@ def smc_update(
     new_ctrl_state : SMCState
         States at step k + 1 (forward Euler).
 
+    The law itself is the kernel :func:`smc_step`; this function broadcasts the batch, packs
+    the arguments and loops it.
+
     Example
     -------
     >>> terms = VehicleTerms.from_vehicle(LARGE_AM)
     >>> st = initial_state("ISMC", gains, (1000,))
     >>> U, s, att, st = smc_update("ISMC", terms, gains, x, r, st, 0.002)
     """
-    st = structure_of(name_or_structure)
+    codes = structure_codes(name_or_structure)
     state = np.asarray(state, dtype=float)
     reference = np.asarray(reference, dtype=float)
-    pose, pose_rate, pose_acc = state[..., POSE], state[..., POSE_RATE], state[..., POSE_ACCEL]
-    r_pos, r_vel, r_acc = reference[..., REF_POS], reference[..., REF_VEL], reference[..., REF_ACC]
-    f, b_inv = model_terms(vehicle_terms, pose, pose_rate)
-    shape = f.shape
-    if reference.shape[:-1] != shape[:-1] or ctrl_state.integral.shape != shape:
-        shape = np.broadcast_shapes(shape, reference.shape[:-1] + (6,), ctrl_state.integral.shape)
-    del pose_acc  # the control laws use positions and rates only
+    G = gains if isinstance(gains, np.ndarray) else pack_gains(gains)
+    cs = pack_state(ctrl_state)
+    has_cmd = attitude_command is not None
+    cmd = np.zeros(6) if not has_cmd else np.asarray(attitude_command, dtype=float)
+    if cmd.shape[-1:] != (6,):
+        raise ValueError(f"attitude_command must have last axis 6, got shape {cmd.shape}")
+    lead = np.broadcast_shapes(
+        state.shape[:-1], reference.shape[:-1], cs.shape[:-1], G.shape[:-2], cmd.shape[:-1],
+        np.shape(vehicle_terms.mass),
+    )  # fmt: skip
 
-    # errors of the directly commanded DoFs X, Y, Z, ψ (3.17); φ, θ filled after 3.6–3.7
-    e = np.zeros(shape)
-    e_dot = np.zeros(shape)
-    acc_d = np.zeros(shape)
-    e[..., 0:3] = pose[..., 0:3] - r_pos[..., 0:3]
-    e[..., 5] = _wrap(pose[..., 5] - r_pos[..., 3])
-    e_dot[..., 0:3] = pose_rate[..., 0:3] - r_vel[..., 0:3]
-    e_dot[..., 5] = pose_rate[..., 5] - r_vel[..., 3]
-    acc_d[..., 0:3] = r_acc[..., 0:3]
-    acc_d[..., 5] = r_acc[..., 3]
+    def rows(a, tail):
+        return np.ascontiguousarray(np.broadcast_to(a, lead + tail).reshape((-1,) + tail))
 
-    c1 = gains.c1
-    c2 = gains.c2 if st.surface == "integral" else 0.0
-    integral = ctrl_state.integral
-    alpha = None  # the fixed or adapted gain of σ (unused by Roy and CSTSMC)
-    if st.adaptation in ("plestan", "shtessel"):
-        alpha = ctrl_state.alpha
-    elif st.adaptation is None and not st.super_twisting:
-        alpha = gains.k1
-    lam = getattr(gains, "lam", None)
-
-    def commanded_acceleration():
-        """Surface s and b·U for all six DoFs from the current e, ė, ẍ_d (3.26/3.31/3.36/3.61)."""
-        if st.surface == "integral":
-            s = c1 * e + e_dot + c2 * integral  # 3.30
-        else:
-            s = c1 * e + e_dot  # 3.15
-        if st.super_twisting:
-            if st.adaptation == "shtessel":
-                reach = super_twisting_control(s, ctrl_state.alpha, ctrl_state.u_b)  # 3.74
-            else:
-                reach = super_twisting_control(s, gains.k1, ctrl_state.u_b)  # 3.60
-        else:
-            sigma = reaching_function(st.reaching, s, lam)
-            gain = roy_gain(ctrl_state.r0, ctrl_state.r1, e) if st.adaptation == "roy" else alpha
-            reach = -gain * sigma - gains.k2 * s  # 3.18 / 3.35
-        return s, reach - c1 * e_dot - c2 * e + acc_d - f  # 3.25 / 3.31
-
-    if attitude_command is None:
-        # pass 1: X, Y, Z → U_x, U_y, U1 → φ_d, θ_d (3.4–3.7)
-        _, v = commanded_acceleration()
-        u1 = b_inv[..., 2] * v[..., 2]
-        att_d = virtual_to_attitude(
-            v[..., 0], v[..., 1], u1, r_pos[..., 3], vehicle_terms.mass, max_tilt
-        )
-        att_rate, att_acc, filt, filt_rate = attitude_reference_filter(
-            att_d,
-            ctrl_state.att_filter,
-            ctrl_state.att_filter_rate,
-            ctrl_state.started,
-            dt,
-            filter_omega,
-        )
-    else:
-        # altitude-and-attitude control: φ_d, θ_d and their derivatives given; X, Y free
-        cmd = np.asarray(attitude_command, dtype=float)
-        if cmd.shape[-1:] != (6,):
-            raise ValueError(f"attitude_command must have last axis 6, got shape {cmd.shape}")
-        att_d = np.broadcast_to(cmd[..., 0:2], shape[:-1] + (2,)).copy()
-        att_rate, att_acc = cmd[..., 2:4], cmd[..., 4:6]
-        filt, filt_rate = att_d, np.broadcast_to(att_rate, att_d.shape).copy()
-        e[..., 0:2] = 0.0
-        e_dot[..., 0:2] = 0.0
-        acc_d[..., 0:2] = 0.0  # f of X, Y is 0 too (3.13)
-    e[..., 3:5] = pose[..., 3:5] - att_d
-    e_dot[..., 3:5] = pose_rate[..., 3:5] - att_rate
-    acc_d[..., 3:5] = att_acc
-    # pass 2: all six DoFs with the attitude errors in place
-    s, v = commanded_acceleration()
-    U = b_inv[..., 2:6] * v[..., 2:6]
-    if attitude_command is not None:
-        s[..., 0:2] = 0.0  # X, Y uncontrolled (a ∫e held from before would otherwise show)
-
-    # advance the controller states by forward Euler
-    new_integral = integral + dt * e if st.surface == "integral" else integral
-    new_alpha, new_r0, new_r1, new_ub = (
-        ctrl_state.alpha,
-        ctrl_state.r0,
-        ctrl_state.r1,
-        ctrl_state.u_b,
-    )
-    if st.adaptation == "plestan":
-        rate = plestan_gain_rate(alpha, s, gains.eta_alpha, gains.mu, gains.alpha_m, gains.eta_D)
-        new_alpha = projected_euler_step(alpha, rate, dt, gains.alpha_m, gains.alpha_max)
-    elif st.adaptation == "shtessel":
-        rate = shtessel_gain_rate(alpha, s, gains.eta_alpha, gains.mu, gains.alpha_m, gains.eta_D)
-        new_alpha = projected_euler_step(alpha, rate, dt, gains.alpha_m, gains.alpha_max)
-    elif st.adaptation == "roy":
-        r0, r1 = ctrl_state.r0, ctrl_state.r1
-        dr0, dr1 = roy_gain_rates(r0, r1, s, e, gains.rho0, gains.rho1)
-        new_r0 = projected_euler_step(r0, dr0, dt, gains.r0_m)
-        new_r1 = projected_euler_step(r1, dr1, dt, gains.r1_m)
-    if st.super_twisting:
-        beta = shtessel_beta(alpha, gains.eta_beta) if st.adaptation == "shtessel" else gains.k2
-        new_ub = ctrl_state.u_b + dt * super_twisting_integral_rate(s, beta)  # 3.60 / 3.74
-    started = np.ones(np.shape(ctrl_state.started))
-    new_state = SMCState(new_integral, new_alpha, new_r0, new_r1, new_ub, filt, filt_rate, started)
-    return U, s, att_d, new_state
+    n = int(np.prod(lead, dtype=int))
+    U, s, att = np.empty((n, 4)), np.empty((n, 6)), np.empty((n, 2))
+    cs_new = np.empty((n, CTRL_STATE_SIZE))
+    _smc_batch(
+        codes, _terms_rows(vehicle_terms, lead), rows(G, G.shape[-2:]), rows(state, (21,)),
+        rows(reference, (12,)), rows(cs, (CTRL_STATE_SIZE,)), float(dt), float(max_tilt),
+        float(filter_omega), has_cmd, rows(cmd, (6,)), U, s, att, cs_new,
+    )  # fmt: skip
+    new = unpack_state(cs_new.reshape(lead + (CTRL_STATE_SIZE,)))
+    return U.reshape(lead + (4,)), s.reshape(lead + (6,)), att.reshape(lead + (2,)), new
 
 
 __all__ = [
+    "SMC_WORK",
+    "CTRL_STATE_SIZE",
+    "GAIN_FIELDS",
+    "attitude_filter_step",
+    "model_terms_into",
+    "pack_gains",
+    "pack_state",
+    "roy_r0_rate",
+    "roy_r1_rate",
+    "smc_step",
+    "structure_codes",
+    "unpack_state",
+    "virtual_to_attitude_pair",
     "DEFAULT_FILTER_OMEGA",
     "DEFAULT_MAX_TILT",
     "STRUCTURES",

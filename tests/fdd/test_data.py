@@ -38,10 +38,13 @@ def test_commanded_control_is_eq_3_1_compensation():
     M = mixer_matrix(v)
     w2 = np.full(4, v.hover_omega**2) * np.array([1.0, 1.05, 0.97, 1.02])
     U = M @ w2
-    np.testing.assert_allclose(commanded_control(U, v), U, rtol=1e-12)  # f̂ = 1: unchanged
+    scale = 1e-12 * np.abs(U).max()  # U3 is 0 in exact arithmetic: round-off only
+    np.testing.assert_allclose(commanded_control(U, v), U, rtol=1e-12, atol=scale)  # f̂ = 1
     f_hat = np.array([1.0, 0.9, 1.0, 1.0])
     # ω_i -> ω_i / f̂_i (eq 3.1): U_cmd = M diag(1/f̂²) M⁻¹ U, below the speed limit here
-    np.testing.assert_allclose(commanded_control(U, v, f_hat), M @ (w2 / f_hat**2), rtol=1e-12)
+    np.testing.assert_allclose(
+        commanded_control(U, v, f_hat), M @ (w2 / f_hat**2), rtol=1e-12, atol=scale
+    )
 
 
 def test_random_flight_is_valid_and_seeded():
