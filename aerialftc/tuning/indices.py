@@ -51,7 +51,9 @@ Readings of the thesis (where it is silent or ambiguous)
   after the last centre take the first/last frame), and P̄ is the mean of |Y[m, k]| over the
   instants, so r is the number of instants and a frame holding several instants weighs more.
   If s never changes sign the sliding surface is never reached, P̄ is undefined, and IFAP, IAP,
-  ISP and IFSP are defined as 0.0 (no chattering measured).
+  ISP and IFSP are defined as 0.0 (no chattering measured). Frames holding no instant weigh
+  zero in P̄, so only the frames holding one are transformed (a few % of them in a tuning
+  flight), in blocks of bounded size: thousands of flights cost milliseconds each, not GBs.
 * Frames of O (eq 4.13): m is unspecified; O[k] is read as the mean of |Y[m, k]| over all frames,
   the all-frames, full-band counterpart of P̄. Full band includes DC (f = 0), which IFACO and
   IFSCO weight by zero.
@@ -60,9 +62,11 @@ Readings of the thesis (where it is silent or ambiguous)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.signal import ShortTimeFFT, get_window
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.signal import get_window
 
 __all__ = [
     "StftSettings",
@@ -104,6 +108,9 @@ THESIS_BAND = (0.1, 1.0)  # chattering band: from 10 % of the highest frequency 
 FULL_BAND = (0.0, 1.0)  # control-input oscillation indices use the full range (Section 4.4)
 _WINDOWS = ("hann", "hamming", "bartlett")  # eq 4.7, 4.8, 4.9
 _UNIFORM_RTOL = 0.01  # spectral indices need sampling steps within 1 % of their mean
+_FRAME_BLOCK = 8192  # STFT frames transformed at once: a few MB whatever the batch size
+_ROW_BLOCK = 256  # rows per block of a batch in the STFT indices: temporaries of a few MB
+_BLOCK_ELEMENTS = 1 << 18  # samples per block of the integral indices: 2 MB temporaries
 
 INDEX_NAMES = (
     "IAE",
@@ -223,37 +230,67 @@ def _check_band(band) -> tuple[float, float]:
     return a, b
 
 
-def _span_samples(t: np.ndarray, span, min_samples: int) -> tuple[np.ndarray, float]:
-    """Boolean mask of the samples in the span and their sampling frequency (Hz)."""
+def _span_samples(t: np.ndarray, span, min_samples: int) -> tuple[slice, float]:
+    """The samples in the span (a slice: t is increasing) and their sampling frequency (Hz)."""
     t0, t1 = _check_span(span, t)
     tol = 1e-6 * float(np.median(np.diff(t)))
-    mask = (t >= t0 - tol) & (t <= t1 + tol)
-    n = int(mask.sum())
+    first = int(np.searchsorted(t, t0 - tol, side="left"))  # first t ≥ t0 − tol
+    stop = int(np.searchsorted(t, t1 + tol, side="right"))  # past the last t ≤ t1 + tol
+    n = stop - first
     if n < min_samples:
         raise ValueError(f"span holds {n} samples, needs at least {min_samples}")
-    dt = np.diff(t[mask])
+    dt = np.diff(t[first:stop])
     if np.max(np.abs(dt - dt.mean())) > _UNIFORM_RTOL * dt.mean():
         raise ValueError("t must be uniformly sampled (within 1 %) for spectral indices")
-    return mask, 1.0 / float(dt.mean())
+    return slice(first, stop), 1.0 / float(dt.mean())
 
 
 # -- error and control-input indices (eq 4.1, Section 4.2.2) ------------------------------------
+def _integration_weights(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    """w (N,) with Σ w_i g_i = ∫_{t0}^{t1} of the piecewise-linear interpolant of g.
+
+    The trapezoid rule on the nodes t0, the samples strictly inside (t0, t1), t1; the end nodes
+    are linear interpolations between their neighbouring samples, so their weights are shared
+    between those two samples.
+    """
+    inside = np.flatnonzero((t > t0) & (t < t1))
+    nodes = np.concatenate(([t0], t[inside], [t1]))
+    half = 0.5 * np.diff(nodes)
+    node_w = np.zeros(nodes.size)
+    node_w[:-1] += half
+    node_w[1:] += half
+    w = np.zeros(t.size)
+    w[inside] = node_w[1:-1]
+    for tq, wq in ((t0, node_w[0]), (t1, node_w[-1])):
+        i = int(np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2))
+        a = (tq - t[i]) / (t[i + 1] - t[i])
+        w[i] += wq * (1.0 - a)
+        w[i + 1] += wq * a
+    return w
+
+
 def _time_integral(t, x, span, time_power: int, value_power: int, name: str) -> np.ndarray:
     """∫ t^p |x|^q dt over the span, exact for the piecewise-linear interpolant of the integrand."""
     t = _check_time(t)
     x = _check_signal(x, t, name)
     t0, t1 = _check_span(span, t)
-    g = np.abs(x) ** value_power * t**time_power
-    inside = (t > t0) & (t < t1)
-
-    def at(tq: float) -> np.ndarray:  # linear interpolation of g at tq, along the last axis
-        i = int(np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2))
-        w = (tq - t[i]) / (t[i + 1] - t[i])
-        return g[..., i] * (1.0 - w) + g[..., i + 1] * w
-
-    nodes = np.concatenate(([t0], t[inside], [t1]))
-    values = np.concatenate((at(t0)[..., None], g[..., inside], at(t1)[..., None]), axis=-1)
-    return np.trapezoid(values, nodes, axis=-1)
+    w = _integration_weights(t, t0, t1) * t**time_power  # the integral is linear in |x|^q
+    rows = x.reshape(-1, t.size)
+    # blocks that are contiguous in memory: of samples when the rows are columns side by side
+    by_sample = rows.flags.f_contiguous and not rows.flags.c_contiguous
+    axis = 1 if by_sample else 0
+    step = max(1, _BLOCK_ELEMENTS // rows.shape[1 - axis])
+    out = np.zeros(rows.shape[0])
+    for b in range(0, rows.shape[axis], step):
+        cut = (slice(None), slice(b, b + step)) if by_sample else slice(b, b + step)
+        g = np.abs(rows[cut])
+        if value_power != 1:
+            g **= value_power
+        if by_sample:
+            out += g @ w[b : b + step]
+        else:
+            out[cut] = g @ w
+    return out.reshape(x.shape[:-1])[()]
 
 
 def itae(t, e, *, span=None) -> np.ndarray:
@@ -276,7 +313,7 @@ def itae(t, e, *, span=None) -> np.ndarray:
     Examples
     --------
     >>> t = np.linspace(0.0, 2.0, 201)
-    >>> float(itae(t, np.ones_like(t)))  # ∫₀² t dt
+    >>> round(float(itae(t, np.ones_like(t))), 12)  # ∫₀² t dt
     2.0
     """
     return _time_integral(t, e, span, 1, 1, "e")
@@ -355,8 +392,8 @@ def amplitude_spectrum(t, u, *, span=None) -> tuple[np.ndarray, np.ndarray]:
     """
     t = _check_time(t)
     u = _check_signal(u, t, "u")
-    mask, fs = _span_samples(t, span, 2)
-    x = u[..., mask]
+    sl, fs = _span_samples(t, span, 2)
+    x = u[..., sl]
     n = x.shape[-1]
     y = np.fft.rfft(x, axis=-1)  # eq 4.2–4.3
     amp = np.abs(y) / n
@@ -408,18 +445,54 @@ def ifsfa(t, u, *, band=THESIS_BAND, span=None) -> np.ndarray:
 
 
 # -- STFT (eq 4.6–4.9) ---------------------------------------------------------------------------
-def _stft(x: np.ndarray, fs: float, settings: StftSettings) -> tuple[np.ndarray, np.ndarray]:
-    """|Y[..., k, m]| for frames wholly inside x (frame m: samples mR … mR+M−1), and f (Hz)."""
+@lru_cache(maxsize=16)
+def _window(settings: StftSettings) -> np.ndarray:
+    h = settings.window_values()
+    h.flags.writeable = False
+    return h
+
+
+def _frame_grid(n: int, fs: float, settings) -> tuple[np.ndarray, int]:
+    """Bin frequencies f (Hz) and the number of frames wholly inside n samples."""
     if not isinstance(settings, StftSettings):
         raise ValueError(f"settings must be a StftSettings, got {type(settings).__name__}")
-    n, size, hop = x.shape[-1], settings.size, settings.hop
-    if n < size:
-        raise ValueError(f"signal span holds {n} samples, fewer than the window size {size}")
-    sft = ShortTimeFFT(settings.window_values(), hop=hop, fs=fs, fft_mode="onesided")
-    # k_offset = m_num_mid puts slice 0 at samples 0 … M−1 (Matlab's stft frame grid).
-    frames = (n - size) // hop + 1
-    y = sft.stft(x, p0=0, p1=frames, k_offset=sft.m_num_mid, axis=-1)  # eq 4.6, unscaled
-    return sft.f, np.abs(y)
+    if n < settings.size:
+        raise ValueError(
+            f"signal span holds {n} samples, fewer than the window size {settings.size}"
+        )
+    return np.fft.rfftfreq(settings.size, d=1.0 / fs), (n - settings.size) // settings.hop + 1
+
+
+def _frame_magnitude(frames: np.ndarray, settings: StftSettings) -> np.ndarray:
+    """|y_stft[m, k]| of eq 4.6: raw one-sided DFT of each windowed frame, (..., M) → (..., K)."""
+    return np.abs(np.fft.rfft(frames * _window(settings), axis=-1))
+
+
+def _frames(x: np.ndarray, count: int, settings: StftSettings) -> np.ndarray:
+    """View (..., F, M) of the frames of x: frame m covers samples mR … mR + M − 1."""
+    windows = sliding_window_view(x, settings.size, axis=-1)
+    return windows[..., : (count - 1) * settings.hop + 1 : settings.hop, :]
+
+
+def _stft(x: np.ndarray, fs: float, settings: StftSettings) -> tuple[np.ndarray, np.ndarray]:
+    """|Y[..., k, m]| for frames wholly inside x (frame m: samples mR … mR+M−1), and f (Hz)."""
+    f, count = _frame_grid(x.shape[-1], fs, settings)
+    return f, np.swapaxes(_frame_magnitude(_frames(x, count, settings), settings), -1, -2)
+
+
+def _weighted_frame_sum(framed, rows, frames, weights, settings: StftSettings) -> np.ndarray:
+    """Σ_j weights_j · |y_stft[rows_j, frames_j, :]| per row of ``framed`` (R, F, M), (R, K).
+
+    Only the listed frames are transformed, :data:`_FRAME_BLOCK` at a time; ``rows`` ascending.
+    """
+    total = np.zeros((framed.shape[0], settings.size // 2 + 1))
+    for b in range(0, rows.size, _FRAME_BLOCK):
+        r = rows[b : b + _FRAME_BLOCK]
+        segments = framed[r, frames[b : b + _FRAME_BLOCK]]  # (P, M) copies
+        mag = _frame_magnitude(segments, settings) * weights[b : b + _FRAME_BLOCK, None]
+        first = np.flatnonzero(np.concatenate(([True], r[1:] != r[:-1])))  # runs of one row
+        total[r[first]] += np.add.reduceat(mag, first, axis=0)
+    return total
 
 
 def stft_magnitude(
@@ -449,10 +522,10 @@ def stft_magnitude(
     """
     t = _check_time(t)
     u = _check_signal(u, t, "u")
-    mask, fs = _span_samples(t, span, 2)
-    f, mag = _stft(u[..., mask], fs, settings)
+    sl, fs = _span_samples(t, span, 2)
+    f, mag = _stft(u[..., sl], fs, settings)
     centres = np.arange(mag.shape[-1]) * settings.hop + 0.5 * (settings.size - 1)
-    ts = t[mask]
+    ts = t[sl]
     return f, ts[0] + centres / fs, mag
 
 
@@ -472,7 +545,7 @@ def surface_instants(s) -> np.ndarray:
     """
     sign = np.sign(np.asarray(s, dtype=float))
     change = sign[..., 1:] != sign[..., :-1]
-    hit = np.zeros(sign.shape, dtype=bool)
+    hit = np.zeros_like(sign, dtype=bool)  # same memory layout as s: the ORs run in order
     hit[..., :-1] |= change
     hit[..., 1:] |= change
     return hit
@@ -511,20 +584,37 @@ def mean_surface_spectrum(
         u, s = np.broadcast_arrays(u, s)
     except ValueError:
         raise ValueError(f"s of shape {s.shape} does not broadcast with u {u.shape}") from None
-    mask, fs = _span_samples(t, span, 2)
-    f, mag = _stft(u[..., mask], fs, settings)
-    hit = surface_instants(s[..., mask])
-    n, frames = hit.shape[-1], mag.shape[-1]
-    # nearest frame of each sample: centre of frame m is mR + (M−1)/2 (monotone in the sample)
+    sl, fs = _span_samples(t, span, 2)
+    x, s = u[..., sl], s[..., sl]
+    batch, n = x.shape[:-1], x.shape[-1]
+    f, frames = _frame_grid(n, fs, settings)
+    x, s = x.reshape(-1, n), s.reshape(-1, n)
+    # nearest frame of each sample: centre of frame m is mR + (M−1)/2 (ties to the later frame)
     offset = (np.arange(n) - 0.5 * (settings.size - 1)) / settings.hop
     nearest = np.clip(np.floor(offset + 0.5).astype(int), 0, frames - 1)
-    edges = np.searchsorted(nearest, np.arange(frames + 1), side="left")
-    cum = np.concatenate((np.zeros(hit.shape[:-1] + (1,)), np.cumsum(hit, axis=-1)), axis=-1)
-    counts = cum[..., edges[1:]] - cum[..., edges[:-1]]  # instants per frame, (..., F)
-    r = counts.sum(axis=-1)
-    total = np.einsum("...km,...m->...k", mag, counts)
-    p_bar = np.where(r[..., None] > 0, total / np.maximum(r, 1)[..., None], 0.0)
-    return f, p_bar, r.astype(int), fs
+    total, r = np.empty((x.shape[0], f.size)), np.empty(x.shape[0], dtype=int)
+    for b in range(0, x.shape[0], _ROW_BLOCK):
+        rows = slice(b, b + _ROW_BLOCK)
+        total[rows], r[rows] = _surface_frame_sum(x[rows], s[rows], nearest, settings)
+    p_bar = total / np.maximum(r, 1)[:, None]  # total is 0 where r = 0
+    return f, p_bar.reshape(batch + f.shape), r.reshape(batch)[()], fs
+
+
+def _surface_frame_sum(x, s, nearest, settings: StftSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Σ over the instants of |y_stft| of their nearest frame, and the instant count, per row."""
+    hit = surface_instants(s)
+    if hit.flags.f_contiguous and not hit.flags.c_contiguous:  # columns side by side: read so
+        sample, row = np.nonzero(hit.T)
+    else:
+        row, sample = np.nonzero(hit)
+    # instants per (row, frame); the frames holding none weigh nothing in eq 4.11, so only the
+    # frames holding instants are transformed
+    frames = int(nearest[-1]) + 1
+    counts = np.bincount(row * frames + nearest[sample], minlength=x.shape[0] * frames)
+    used = np.flatnonzero(counts)  # ascending: row-major
+    framed = _frames(x, frames, settings)
+    total = _weighted_frame_sum(framed, used // frames, used % frames, counts[used], settings)
+    return total, np.bincount(row, minlength=x.shape[0])
 
 
 def stft_chattering_indices(
@@ -591,9 +681,16 @@ def oscillation_spectrum(
     """
     t = _check_time(t)
     u = _check_signal(u, t, "u")
-    mask, fs = _span_samples(t, span, 2)
-    f, mag = _stft(u[..., mask], fs, settings)
-    return f, mag.mean(axis=-1), fs
+    sl, fs = _span_samples(t, span, 2)
+    x = u[..., sl]
+    batch, n = x.shape[:-1], x.shape[-1]
+    f, frames = _frame_grid(n, fs, settings)
+    x = _frames(x.reshape(-1, n), frames, settings)  # (R, F, M) view
+    total = np.empty((x.shape[0], f.size))
+    step = max(1, _FRAME_BLOCK // frames)  # rows per block: bounded memory for any batch
+    for b in range(0, x.shape[0], step):
+        total[b : b + step] = _frame_magnitude(x[b : b + step], settings).sum(axis=-2)
+    return f, (total / frames).reshape(batch + f.shape), fs
 
 
 def oscillation_indices(

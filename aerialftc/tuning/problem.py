@@ -76,6 +76,14 @@ def parse_objective(name: str) -> tuple[str, str]:
     return base, span
 
 
+def _dof_rows(a, cols: list) -> np.ndarray:
+    """(N, n) signals → (d, N) rows of the columns ``cols``; a view when they are all, in order."""
+    a = np.asarray(a, float)
+    if a.ndim == 2 and cols == list(range(a.shape[1])):
+        return a.T  # thousands of flights side by side: no copy of the whole record
+    return a[:, cols].T
+
+
 def objective_values(
     t: np.ndarray,
     error: np.ndarray,
@@ -106,7 +114,7 @@ def objective_values(
     """
     parsed = [parse_objective(o) for o in objectives]
     cols = list(dofs)
-    e, u, s = (np.asarray(a, float)[:, cols].T for a in (error, control, surface))  # (d, N)
+    e, u, s = (_dof_rows(a, cols) for a in (error, control, surface))  # (d, N)
     t0, t1 = float(t[0]), float(t[-1])
     spans = {"": None}
     if any(sp for _, sp in parsed):

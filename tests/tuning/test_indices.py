@@ -248,6 +248,71 @@ def test_single_sign_change_uses_the_two_nearest_frames():
     np.testing.assert_allclose(p_bar, expected, rtol=1e-10)
 
 
+def _direct_p_bar(u, s, settings):
+    """P̄ (eq 4.11) of each row from the per-frame DFT of eq 4.6 written out, over every frame."""
+    size, hop = settings.size, settings.hop
+    h = get_window(settings.window, size, fftbins=False)
+    k = np.arange(size // 2 + 1)
+    basis = np.exp(-2j * np.pi * np.outer(np.arange(size), k) / size)  # e^{-j2πnk/M}
+    frames = (u.shape[-1] - size) // hop + 1
+    centres = np.arange(frames) * hop + (size - 1) / 2
+    p_bar, r = np.zeros((u.shape[0], k.size)), np.zeros(u.shape[0], dtype=int)
+    for i in range(u.shape[0]):
+        segs = np.stack([u[i, m * hop : m * hop + size] for m in range(frames)])
+        mag = np.abs((segs * h) @ basis)  # |Σ_n x[mR+n] h[n] e^{-j2πkn/M}|, every frame
+        sign = np.sign(s[i])
+        change = np.flatnonzero(sign[1:] != sign[:-1])
+        instants = sorted(set(change) | set(change + 1))
+        for j in instants:
+            dist = np.abs(centres - j)
+            p_bar[i] += mag[np.flatnonzero(dist == dist.min())[-1]]  # ties: later frame
+        r[i] = len(instants)
+        p_bar[i] /= max(r[i], 1)
+    return p_bar, r
+
+
+@pytest.mark.parametrize("blocks", [None, (5, 7)])  # default blocks; tiny row / frame blocks
+def test_frame_subset_equals_full_stft_definition(blocks, monkeypatch):
+    """Only frames holding sign changes are transformed; P̄ must equal the all-frames eq 4.6."""
+    if blocks is not None:
+        monkeypatch.setattr(ix, "_ROW_BLOCK", blocks[0])
+        monkeypatch.setattr(ix, "_FRAME_BLOCK", blocks[1])
+    n, rows = 900, 12
+    t = _time(n)
+    rng = np.random.default_rng(3)
+    f_chat = rng.uniform(20.0, 120.0, (rows, 1))
+    u = np.sign(np.sin(2 * np.pi * f_chat * t)) + 0.1 * rng.standard_normal((rows, n))
+    s = np.sin(2 * np.pi * rng.uniform(0.5, 4.0, (rows, 1)) * t) + 0.2 * rng.standard_normal(
+        (rows, n)
+    )  # noisy crossings: bursts of sign changes, several instants per frame
+    s[4] = np.abs(s[4]) + 0.1  # never reaches the surface
+    s[7, 300:] = 0.0  # touching zero counts as a change
+    for settings in (StftSettings(), StftSettings("hamming", 30, 0.75)):
+        p_ref, r_ref = _direct_p_bar(u, s, settings)
+        assert r_ref[4] == 0 and np.all(np.delete(r_ref, 4) > 10)
+        for layout in (u, np.asfortranarray(u)):  # rows, and flights side by side as columns
+            _, p_bar, r, _ = ix.mean_surface_spectrum(
+                t, layout, np.asfortranarray(s), settings=settings
+            )
+            np.testing.assert_array_equal(r, r_ref)
+            np.testing.assert_allclose(p_bar, p_ref, rtol=1e-12, atol=1e-12 * p_ref.max())
+
+
+@pytest.mark.parametrize("block", [None, 1000])  # default; blocks of a few samples or rows
+def test_integral_indices_do_not_depend_on_memory_layout(block, monkeypatch):
+    if block is not None:
+        monkeypatch.setattr(ix, "_BLOCK_ELEMENTS", block)
+    t, u, s = _chatter_signals(n=700)
+    batch = np.stack([u, s, -2 * u, s**2])
+    for span in (None, (0.013, 1.2051)):  # ends between samples
+        for fn in (ix.iae, ix.isci, ix.itse):
+            by_row = fn(t, batch, span=span)
+            by_column = fn(t, np.asfortranarray(batch), span=span)
+            singles = [fn(t, row, span=span) for row in batch]
+            np.testing.assert_allclose(by_column, by_row, rtol=1e-13)
+            np.testing.assert_allclose(by_row, singles, rtol=1e-13)
+
+
 @pytest.mark.parametrize("s_value", [1.0, -0.3, 0.0])
 def test_surface_that_never_changes_sign_gives_zero(s_value):
     t, u, _ = _chatter_signals()
