@@ -57,13 +57,21 @@ def cmd_fly(args) -> int:
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
     try:
-        built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named here
+        if args.engine == "fast":
+            from aerialftc.tuning import fast
+
+            fast.check_supported(scenario)
+        else:
+            built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
     out = Path(args.out) if args.out else _default_out("fly", scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(scenario.to_toml())
-    log = simulate(built, progress=not args.quiet)
+    if args.engine == "fast":
+        log = fast.fly(scenario)
+    else:
+        log = simulate(built, progress=not args.quiet)
     log.save(out / "log.npz")
     summary = write_summary(out / "summary.json", log, scenario, **mission_metrics(log, scenario))
     write_plots(out, log, scenario)
@@ -78,7 +86,7 @@ def cmd_fly(args) -> int:
         (out / "replay.html").write_text(meshcat.StaticHtml())
     err = summary["max_abs_error"]
     print(
-        f"{scenario.name}: {log.status} after {log.sim_time_s:.2f} s sim in "
+        f"{scenario.name} ({args.engine}): {log.status} after {log.sim_time_s:.2f} s sim in "
         f"{log.wall_time_s:.1f} s wall ({summary['real_time_factor'] or 0:.2f}x real time); "
         "max |e| "
         + ", ".join(f"{k} {v:.4f}" for k, v in err.items() if v is not None)
@@ -191,6 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="ROTOR:LOSS@T",
         help="rotor fault (repeatable); replaces the scenario's faults",
+    )
+    fly.add_argument(
+        "--engine",
+        choices=("drake", "fast"),
+        default="drake",
+        help="drake: the full diagram (MultibodyPlant); fast: the compiled engine of tuning "
+        "(no arm, FDD, sensor noise or attitude mission), to compare a single flight",
     )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")

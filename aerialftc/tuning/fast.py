@@ -1,18 +1,26 @@
-"""Fast evaluation engine: a whole population of gain sets flown at once in vectorised numpy.
+"""Fast evaluation engine: a whole population of gain sets flown at once, compiled.
 
 The Drake diagram of :mod:`aerialftc.diagrams.flight` flies one gain set at a time (about 3.7 s
 per 6 s flight of ``quad-tuning``). For a vehicle without an arm the same closed loop is a
-handful of pure functions, each already the one implementation behind a LeafSystem:
+handful of kernels of the functional core, each the one implementation behind a LeafSystem's
+numpy function; the step loop here (:func:`_fly_one`, numba) calls them per particle, and
+``prange`` spreads the particles over the cores. Why numba: the vectorised-numpy version of this
+loop (the engine's first version) paid about 0.75 ms of fixed dispatch overhead per 1 ms plant
+step whatever the population size, which made a 6,000-evaluation MOPSO (60 generations of 100)
+take 414 s; compiled, a particle-step costs about 1.2 µs of one core and nothing is fixed per
+step (benchmarks/fast_engine.py). torch on the CPU has a larger per-operation overhead than
+numpy for arrays this small, so it was not a candidate for the step loop.
 
-* controller: :func:`aerialftc.systems.smc.smc_update` at the control period, held output, the
-  initial state of :func:`~aerialftc.systems.smc.initial_state`, hover thrust held before the
-  first update (as :class:`~aerialftc.systems.controller.SlidingModeController`);
-* rotors: :func:`~aerialftc.systems.rotors.inverse_mix` (2.47, clipped), the lag
+* controller: :func:`aerialftc.systems.smc.smc_step` (the kernel of ``smc_update``) at the
+  control period, held output, the initial state of :func:`~aerialftc.systems.smc.initial_state`,
+  hover thrust held before the first update (as
+  :class:`~aerialftc.systems.controller.SlidingModeController`);
+* rotors: :func:`~aerialftc.systems.rotors.inverse_mix_into` (2.47, clipped), the lag
   :func:`~aerialftc.systems.rotors.rotor_lag_step` (2.88) and the faults
   :func:`~aerialftc.systems.rotors.effectiveness_at` (2.48);
-* airframe: :func:`aerialftc.systems.reference_model.newton_euler_derivatives` (2.81-2.85, the
+* airframe: :func:`aerialftc.systems.reference_model.newton_euler_into` (2.81-2.85, the
   exact rigid body without an arm, rotor wrench of 2.32-2.46) with the controller's 21-element
-  ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_output`;
+  ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_into`;
 * mission and uncertainty: :func:`aerialftc.diagrams.flight.mission_trajectory` and
   :func:`aerialftc.systems.disturbances.disturbance_at`, sampled once per step for all particles.
 
@@ -47,8 +55,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, fields
+from types import SimpleNamespace
 
 import numpy as np
+from numba import prange
 
 from aerialftc.controllers import CONTROLLER_NAMES, gains_from_vector
 from aerialftc.frames import (
@@ -56,26 +66,38 @@ from aerialftc.frames import (
     POSE,
     REFERENCE_SIZE,
     STATE_SIZE,
-    quaternion_rotation,
-    thesis_euler,
+    quaternion_rotation_into,
+    thesis_euler_of_rotation_into,
 )
+from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
 from aerialftc.systems.disturbances import disturbance_at
 from aerialftc.systems.reference_model import (
+    NEWTON_EULER_WORK,
+    REFERENCE_STATE_WORK,
     ReferenceModel,
     lumped_mass_properties,
-    newton_euler_derivatives,
-    reference_state_output,
+    newton_euler_into,
+    reference_state_into,
 )
-from aerialftc.systems.rne import _cross
-from aerialftc.systems.rotors import effectiveness_at, inverse_mix, mix, rotor_lag_step
+from aerialftc.systems.rotors import (
+    _inverse_mixer_matrix,
+    effectiveness_at,
+    inverse_mix_into,
+    mix_into,
+    mixer_matrix,
+    rotor_lag_step,
+)
 from aerialftc.systems.smc import (
     DEFAULT_FILTER_OMEGA,
     DEFAULT_MAX_TILT,
+    SMC_WORK,
     VehicleTerms,
     initial_state,
-    smc_update,
-    structure_of,
+    pack_gains,
+    pack_state,
+    smc_step,
+    structure_codes,
 )
 from aerialftc.tuning.problem import PENALTY, Evaluation, GainTuningProblem, objective_values
 from aerialftc.vehicles import GRAVITY
@@ -100,6 +122,9 @@ class BatchResult:
     message : (B,) the diagram monitor's message ("" when completed).
     sim_time_s : (B,) time at which each flight ended, s.
     wall_time_s : float, for the whole batch.
+    detail : dict name → (B, N, k): ``state`` (21), ``rotor_speed``, ``rotor_command``,
+        ``saturated`` (4 each), when flown with ``detail=True``; else empty.
+    effectiveness : (N, 4) the fault schedule f_e(t) (shared).
     """
 
     t: np.ndarray
@@ -113,6 +138,8 @@ class BatchResult:
     message: np.ndarray
     sim_time_s: np.ndarray
     wall_time_s: float
+    detail: dict
+    effectiveness: np.ndarray
 
     @property
     def size(self) -> int:
@@ -138,6 +165,11 @@ def _as_log(result: BatchResult, rows):
         "control": result.control[rows].reshape(b * n, 4),
         "control_actual": result.control_actual[rows].reshape(b * n, 4),
     }
+    if result.detail:
+        signals["state"] = result.detail["state"][rows].reshape(b * n, STATE_SIZE)
+        signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
+        for name in ("rotor_speed", "rotor_command", "saturated"):
+            signals[name] = result.detail[name][rows].reshape(b * n, 4)
     t = np.tile(result.t, b)
     if b == 1:
         i = int(rows[0])
@@ -195,53 +227,165 @@ def _batched_gains(scenario: Scenario, gains_batch):
             f"gains_batch: gains for {gains.controller}, scenario flies {scenario.controller}"
         )
     values = {f.name: np.asarray(getattr(gains, f.name), dtype=float) for f in fields(gains)}
-    values = {k: v for k, v in values.items() if v.ndim}
+    values = {k: (v[None] if v.ndim == 1 else v) for k, v in values.items() if v.ndim}
     batch = np.broadcast_shapes(*(v.shape for v in values.values()))
     if len(batch) != 2 or batch[1] != 6:
         raise ValueError(f"gains_batch: fields must be (B, 6), got {batch}")
-    return _Gains({k: np.broadcast_to(v, batch).copy() for k, v in values.items()}), batch[0]
+    batched = {k: np.broadcast_to(v, batch).copy() for k, v in values.items()}
+    return SimpleNamespace(**batched), batch[0]
 
 
-class _Gains:
-    """Attribute view of (B, 6) gain arrays that can be narrowed to surviving particles."""
-
-    def __init__(self, values):
-        self._values = values
-        self.__dict__.update(values)
-
-    def take(self, rows):
-        return _Gains({k: v[rows] for k, v in self._values.items()})
+STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
+STATUS_MESSAGES = (
+    "",
+    "diverged: non-finite plant state",
+    "crashed: below the ground",
+    "diverged: tilt beyond 80 degrees",
+)
 
 
-def _omega_times_quat(w, q):
-    """(0, ω) ⊗ q: twice q̇ for a world-frame angular velocity ω (the quaternion mobilizer)."""
-    out = np.empty_like(q)
-    out[..., 0] = -np.einsum("...i,...i->...", w, q[..., 1:])
-    out[..., 1:] = q[..., 0:1] * w + _cross(w, q[..., 1:])
+@njit
+def _fly_one(b, codes, vt, G, cs0, init, sched, mats, params, ratio, n_steps, logs, detail,
+             status, sim_time):  # fmt: skip
+    """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see :func:`simulate_population`).
+
+    ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
+    written only where their first axis is not empty.
+    """
+    x0, quat0, omega0, U0 = init
+    eff_log, eff_next, dist0, dist_next, ref = sched
+    I_S, I_S_inv, M, Minv = mats
+    h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
+    max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
+    pose, att_log, s_log, u_log, ua_log = logs
+    state_log, rotor_log, cmd_log, sat_log = detail
+    x, xdot = x0.copy(), np.empty(12)
+    p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
+    quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
+    quaternion_rotation_into(quat, R)
+    omega, omega_cmd, sat, we = omega0.copy(), np.empty(4), np.empty(4), np.empty(4)
+    U, s_held, att_held = U0.copy(), np.zeros(6), np.zeros(2)
+    cs, cs_new = cs0.copy(), np.empty(cs0.size)
+    state, a_B, wxV, ones, no_cmd = np.empty(21), np.empty(3), np.empty(3), np.ones(4), np.zeros(6)
+    w_ne, w_ref, w_smc = (
+        np.empty(NEWTON_EULER_WORK),
+        np.empty(REFERENCE_STATE_WORK),
+        np.empty(SMC_WORK),
+    )
+    for i in range(4):
+        we[i] = omega[i] * eff_log[0, i]
+    newton_euler_into(x, R, we, m, I_S, I_S_inv, dist0, M, I_r, xdot, w_ne)
+    k = 0
+    for n in range(n_steps + 1):
+        tick = n % ratio == 0
+        if tick:  # the loggers publish the values held at t_n, before its updates
+            k = n // ratio
+            pose[b, k] = x[0:6]
+            att_log[b, k] = att_held
+            s_log[b, k] = s_held
+            u_log[b, k] = U
+            for i in range(4):
+                we[i] = omega[i] * eff_log[n, i]
+            mix_into(M, we, ua_log[b, k])  # 2.47-2.48
+            if state_log.shape[0] > 0:
+                reference_state_into(x, R, xdot, state_log[b, k], w_ref)
+                rotor_log[b, k] = omega
+                inverse_mix_into(Minv, U, ones, lo, hi, cmd_log[b, k], sat_log[b, k])
+        if n == n_steps:
+            break
+        # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
+        # quaternion) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
+        cross_into(x[9:12], x[6:9], wxV)
+        for i in range(3):
+            a_B[i] = xdot[6 + i] + wxV[i]
+        for i in range(3):
+            v_W[i] += h * (R[i, 0] * a_B[0] + R[i, 1] * a_B[1] + R[i, 2] * a_B[2])
+            w_W[i] += h * (R[i, 0] * xdot[9] + R[i, 1] * xdot[10] + R[i, 2] * xdot[11])
+        for i in range(3):
+            p_W[i] += h * v_W[i]
+        dq[0] = -(w_W[0] * quat[1] + w_W[1] * quat[2] + w_W[2] * quat[3])  # (0, ω) ⊗ q
+        dq[1] = quat[0] * w_W[0] + (w_W[1] * quat[3] - w_W[2] * quat[2])
+        dq[2] = quat[0] * w_W[1] + (w_W[2] * quat[1] - w_W[0] * quat[3])
+        dq[3] = quat[0] * w_W[2] + (w_W[0] * quat[2] - w_W[1] * quat[1])
+        for i in range(4):
+            quat[i] += (0.5 * h) * dq[i]
+        quaternion_rotation_into(quat, R)
+        # the reference model's 12-state of the plant's, as StateOutput reads it
+        for i in range(3):
+            x[i] = p_W[i]
+            x[6 + i] = R[0, i] * v_W[0] + R[1, i] * v_W[1] + R[2, i] * v_W[2]
+            x[9 + i] = R[0, i] * w_W[0] + R[1, i] * w_W[1] + R[2, i] * w_W[2]
+        thesis_euler_of_rotation_into(R, x[3:6])
+        # rotors: the mixer of the U held at t_n (before this instant's controller update)
+        inverse_mix_into(Minv, U, ones, lo, hi, omega_cmd, sat)
+        for i in range(4):
+            omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
+            we[i] = omega[i] * eff_next[n, i]
+        newton_euler_into(x, R, we, m, I_S, I_S_inv, dist_next[n], M, I_r, xdot, w_ne)
+        if tick:  # the controller sees the airframe already stepped
+            reference_state_into(x, R, xdot, state, w_ref)
+            smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, False,
+                     no_cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
+            cs[:] = cs_new
+        # the diagram's monitor, after the step
+        finite = True
+        for i in range(12):
+            if not np.isfinite(x[i]):
+                finite = False
+        code = 0
+        if not finite:
+            code = 1
+        elif x[2] < -crash_depth:
+            code = 2
+        elif np.cos(x[3]) * np.cos(x[4]) < cos_max_tilt:
+            code = 3
+        if code:
+            status[b] = code
+            sim_time[b] = n * h + h
+            return
+
+
+@parallel_njit
+def _fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_log, eff_next,
+                    dist0, dist_next, ref, I_S, I_S_inv, M, Minv, params, ratio, n_steps,
+                    pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
+                    status, sim_time):  # fmt: skip
+    """All particles, spread over the cores (plain array arguments: numba's parfor lowering
+    does not take tuples)."""
+    for b in prange(n_particles):
+        _fly_one(b, codes, vt, G[b], cs0[b], (x0, quat0, omega0, U0),
+                 (eff_log, eff_next, dist0, dist_next, ref), (I_S, I_S_inv, M, Minv), params,
+                 ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
+                 (state_log, rotor_log, cmd_log, sat_log), status, sim_time)  # fmt: skip
+
+
+_SCHEDULES: dict[str, tuple] = {}
+
+
+def _schedule(scenario: Scenario):
+    """Mission reference at the control instants, and f_e and the disturbance at the plant
+    instants, for ``scenario`` (shared by every particle; cached per scenario text)."""
+    from aerialftc.diagrams.flight import mission_trajectory
+
+    key = scenario.to_toml()
+    if key in _SCHEDULES:
+        return _SCHEDULES[key]
+    h = float(scenario.time_step)
+    ratio = int(round(scenario.control_period / h))
+    n_steps = int(round(scenario.duration / h))
+    traj = mission_trajectory(scenario)
+    faults, windows = tuple(scenario.faults), tuple(scenario.disturbances)
+    t_log = [n * h for n in range(n_steps + 1)]  # t_n, as the step loop forms it
+    t_next = [t + h for t in t_log[:-1]]  # t_n + h, where step n evaluates the derivative
+    ref = np.array([traj.reference_at(t) for t in t_log[::ratio]])
+    eff_log = np.array([effectiveness_at(t, faults) for t in t_log])
+    eff_next = np.array([effectiveness_at(t, faults) for t in t_next])
+    dist = np.array([disturbance_at(t, windows) for t in [0.0] + t_next])
+    out = (ref, eff_log, eff_next, dist[0], dist[1:])
+    if len(_SCHEDULES) > 16:
+        _SCHEDULES.clear()
+    _SCHEDULES[key] = out
     return out
-
-
-def _model_state(p_W, R, v_W, w_W):
-    """The reference model's 12-state (X, Y, Z, thesis angles, body V, body rates) of the plant's
-    state (R of the quaternion), the conversion of :class:`aerialftc.systems.plant.StateOutput`."""
-    rpy = np.stack(
-        [
-            np.arctan2(R[..., 2, 1], R[..., 2, 2]),
-            np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0])),
-            np.arctan2(R[..., 1, 0], R[..., 0, 0]),
-        ],
-        axis=-1,
-    )
-    Rt = np.swapaxes(R, -1, -2)
-    return np.concatenate(
-        [
-            p_W,
-            thesis_euler(rpy),
-            np.einsum("...ij,...j->...i", Rt, v_W),
-            np.einsum("...ij,...j->...i", Rt, w_W),
-        ],
-        axis=-1,
-    )
 
 
 def simulate_population(
@@ -250,8 +394,9 @@ def simulate_population(
     *,
     max_tilt: float = DEFAULT_MAX_TILT,
     filter_omega: float = DEFAULT_FILTER_OMEGA,
+    detail: bool = False,
 ) -> BatchResult:
-    """Fly ``scenario`` once per gain set, all B at once.
+    """Fly ``scenario`` once per gain set, all B at once (compiled, every core).
 
     Parameters
     ----------
@@ -262,6 +407,10 @@ def simulate_population(
         the scenario), or the scenario controller's gains batched over the first axis.
     max_tilt, filter_omega : float
         Guards of :func:`aerialftc.systems.smc.smc_update`, as the controller block.
+    detail : bool
+        Also log the whole 21-element ``state``, the rotor speeds, commands and saturation flags
+        (``BatchResult.detail``) — for single flights (``fly --engine fast``); tuning needs
+        only the pose.
 
     Returns
     -------
@@ -274,7 +423,7 @@ def simulate_population(
     >>> r.pose.shape
     (10, 3001, 6)
     """
-    from aerialftc.diagrams.flight import CRASH_DEPTH, MAX_TILT, mission_trajectory
+    from aerialftc.diagrams.flight import CRASH_DEPTH, MAX_TILT
 
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -282,115 +431,60 @@ def simulate_population(
     gains, B = _batched_gains(scenario, gains_batch)
     wall0 = time.perf_counter()
     v = scenario.vehicle
-    structure = structure_of(scenario.controller)
     terms = VehicleTerms.from_vehicle(v)
     h = float(scenario.time_step)
     dt_c = float(scenario.control_period)
     ratio = int(round(dt_c / h))
     n_steps = int(round(scenario.duration / h))
     n_samples = n_steps // ratio + 1
-    mass_props = lumped_mass_properties(v)[0::2]
-    traj = mission_trajectory(scenario)
-    faults, windows = tuple(scenario.faults), tuple(scenario.disturbances)
-    cos_max_tilt = np.cos(MAX_TILT)
+    m, I_S = lumped_mass_properties(v)[0::2]
+    I_S = np.ascontiguousarray(I_S, dtype=float)
+    ref, eff_log, eff_next, dist0, dist_next = _schedule(scenario)
 
     start = scenario.mission.waypoints[0]
-    x = np.tile(ReferenceModel.initial_state(start[1:4], yaw=start[4]), (B, 1))
-    p_W, v_W, w_W = x[:, 0:3].copy(), np.zeros((B, 3)), np.zeros((B, 3))
-    quat = np.tile([np.cos(start[4] / 2.0), 0.0, 0.0, np.sin(start[4] / 2.0)], (B, 1))
-    R = quaternion_rotation(quat)
-    omega = np.full((B, 4), v.hover_omega)
-    U = np.tile([terms.mass * GRAVITY, 0.0, 0.0, 0.0], (B, 1))  # held before the first update
-    s_held = np.zeros((B, 6))
-    att_held = np.zeros((B, 2))
-    ctrl = initial_state(structure, gains, (B,))
+    x0 = np.ascontiguousarray(ReferenceModel.initial_state(start[1:4], yaw=start[4])[:12])
+    quat0 = np.array([np.cos(start[4] / 2.0), 0.0, 0.0, np.sin(start[4] / 2.0)])
+    omega0 = np.full(4, float(v.hover_omega))
+    U0 = np.array([terms.mass * GRAVITY, 0.0, 0.0, 0.0])  # held before the first update
+    G = np.ascontiguousarray(pack_gains(gains))
+    cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
 
-    t = np.arange(n_samples) * dt_c
     pose = np.zeros((B, n_samples, 6))
-    reference = np.zeros((n_samples, REFERENCE_SIZE))
     att_log = np.zeros((B, n_samples, 2))
     s_log = np.zeros((B, n_samples, 6))
     u_log = np.zeros((B, n_samples, 4))
     ua_log = np.zeros((B, n_samples, 4))
-    status = np.full(B, "completed", dtype=object)
-    message = np.full(B, "", dtype=object)
+    code = np.zeros(B, dtype=np.int64)
+    bd = B if detail else 0
+    detail = tuple(np.zeros((bd, n_samples, k)) for k in (STATE_SIZE, 4, 4, 4))
     sim_time = np.full(B, float(n_steps) * h)
-
-    alive = np.arange(B)  # rows of the full arrays still flying; working arrays are compacted
-    g = gains
-    xdot = newton_euler_derivatives(x, omega * effectiveness_at(0.0, faults), v, mass_props,
-                                    disturbance_at(0.0, windows) if windows else None)  # fmt: skip
-    with np.errstate(all="ignore"):
-        for n in range(n_steps + 1):
-            tn = n * h
-            tick = n % ratio == 0
-            if tick:  # the loggers publish the values held at t_n, before its updates
-                k = n // ratio
-                reference[k] = ref = traj.reference_at(tn)
-                pose[alive, k] = x[:, 0:6]
-                att_log[alive, k] = att_held
-                s_log[alive, k] = s_held
-                u_log[alive, k] = U
-                ua_log[alive, k] = mix(omega * effectiveness_at(tn, faults), v)  # 2.47-2.48
-            if n == n_steps:
-                break
-            # airframe first (Drake steps the discrete MultibodyPlant before the other blocks
-            # at t_n): semi-implicit Euler in the plant's own coordinates (world velocities,
-            # quaternion) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
-            v_W = v_W + h * np.einsum(
-                "...ij,...j->...i", R, xdot[:, 6:9] + _cross(x[:, 9:12], x[:, 6:9])
-            )
-            w_W = w_W + h * np.einsum("...ij,...j->...i", R, xdot[:, 9:12])
-            p_W = p_W + h * v_W
-            quat = quat + (0.5 * h) * _omega_times_quat(w_W, quat)
-            R = quaternion_rotation(quat)
-            x = _model_state(p_W, R, v_W, w_W)
-            # rotors: the mixer of the U held at t_n (before this instant's controller update)
-            omega_cmd, _ = inverse_mix(U, v)
-            omega = rotor_lag_step(omega, omega_cmd, h, v.T_c_up, v.T_c_down)  # 2.88
-            t1 = tn + h
-            d = disturbance_at(t1, windows) if windows else None
-            xdot = newton_euler_derivatives(
-                x, omega * effectiveness_at(t1, faults), v, mass_props, d
-            )
-            if tick:  # the controller sees the airframe already stepped (see the docstring)
-                U, s_held, att_held, ctrl = smc_update(
-                    structure,
-                    terms,
-                    g,
-                    reference_state_output(x, xdot),
-                    ref,
-                    ctrl,
-                    dt_c,
-                    max_tilt=max_tilt,
-                    filter_omega=filter_omega,
-                )
-            # the diagram's monitor, after the step
-            finite = np.isfinite(x.sum(axis=1))
-            crashed = finite & (x[:, 2] < -CRASH_DEPTH)
-            tilted = finite & ~crashed & (np.cos(x[:, 3]) * np.cos(x[:, 4]) < cos_max_tilt)
-            dead = ~finite | crashed | tilted
-            if dead.any():
-                sim_time[alive[dead]] = t1
-                for mask, st, msg in (
-                    (~finite, "diverged", "diverged: non-finite plant state"),
-                    (crashed, "crashed", "crashed: below the ground"),
-                    (tilted, "diverged", "diverged: tilt beyond 80 degrees"),
-                ):
-                    status[alive[mask]], message[alive[mask]] = st, msg
-                keep = ~dead
-                alive = alive[keep]
-                if alive.size == 0:
-                    break
-                x, xdot, omega, U = x[keep], xdot[keep], omega[keep], U[keep]
-                p_W, quat, v_W, w_W, R = p_W[keep], quat[keep], v_W[keep], w_W[keep], R[keep]
-                s_held, att_held = s_held[keep], att_held[keep]
-                ctrl = type(ctrl)(*(np.asarray(a)[keep] for a in ctrl))
-                g = gains.take(alive)
+    params = np.array([
+        h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
+        max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT),
+    ], dtype=float)  # fmt: skip
+    _fly_population(
+        B,
+        structure_codes(scenario.controller),
+        np.array(terms, dtype=float),
+        G,
+        cs0,
+        *(x0, quat0, omega0, U0),
+        *(eff_log, eff_next, dist0, dist_next, ref),
+        *(I_S, np.linalg.inv(I_S), mixer_matrix(v), _inverse_mixer_matrix(v)),
+        params,
+        ratio,
+        n_steps,
+        *(pose, att_log, s_log, u_log, ua_log),
+        *detail,
+        code,
+        sim_time,
+    )
+    status = np.array(STATUS_NAMES, dtype=object)[code]
+    message = np.array(STATUS_MESSAGES, dtype=object)[code]
     return BatchResult(
-        t,
+        np.arange(n_samples) * dt_c,
         pose,
-        reference,
+        ref,
         att_log,
         s_log,
         u_log,
@@ -399,7 +493,31 @@ def simulate_population(
         message,
         sim_time,
         time.perf_counter() - wall0,
+        dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
+        if bd
+        else {},
+        eff_log[::ratio],
     )
+
+
+def fly(scenario: Scenario | str, *, progress: bool = False):
+    """Fly one scenario with its own gains through the fast engine (``fly --engine fast``).
+
+    Returns the :class:`aerialftc.diagrams.flight.FlightLog` the Drake path would write, with
+    the signals this engine has: ``state``, ``reference``, ``control``, ``control_actual``,
+    ``rotor_speed``, ``rotor_command``, ``saturated``, ``effectiveness``, ``sliding_surface``,
+    ``attitude_reference``. Raises ValueError (one line) for a scenario it cannot fly.
+
+    Pose, rates, body rates, controls and rotor signals equal the diagram's to rounding. The
+    accelerations in ``state`` (columns 12-17) are the model's derivative at t_n; the discrete
+    MultibodyPlant reports the last step's (v_n − v_{n−1})/h instead (zero at t = 0), so these
+    columns differ by one plant step (measured: up to 0.07 rad/s² on ``quad-tuning``).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    check_supported(scenario)
+    del progress  # one compiled call: nothing to report on the way
+    return simulate_population(scenario, resolve_gains(scenario), detail=True).flight_log(0)
 
 
 def batch_objectives(result: BatchResult, objectives, dofs, t_fault=None, mass=None):
@@ -551,6 +669,7 @@ class FastGainTuningProblem(GainTuningProblem):
 
 __all__ = [
     "BatchResult",
+    "fly",
     "FastGainTuningProblem",
     "batch_objectives",
     "check_supported",

@@ -118,3 +118,28 @@ def test_tune_with_the_fast_engine_stores_every_row_and_resumes(tmp_path):
     again = tune(None, out_dir=out, resume=True)  # finished: nothing is flown again
     assert again.n_flown == 0
     np.testing.assert_array_equal(again.F, run.F)
+
+
+def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
+    from aerialftc.cli import main
+    from aerialftc.tuning import fast
+
+    s = load_scenario("quad-tuning").replace(duration=DURATION)
+    lf, ld = fast.fly(s), simulate(s)
+    assert lf.status == ld.status == "completed" and lf.sim_time_s == ld.sim_time_s
+    np.testing.assert_array_equal(lf.t, ld.t)
+    # pose, rates and body rates to rounding; the accelerations are not compared: the discrete
+    # MultibodyPlant reports the last step's (v_n - v_{n-1})/h (zero at t = 0), the engine the
+    # model's derivative at t_n (one plant step apart, as documented in fast.fly)
+    for cols in (slice(0, 12), slice(18, 21)):
+        np.testing.assert_allclose(
+            lf.signals["state"][:, cols], ld.signals["state"][:, cols], rtol=0, atol=1e-9
+        )
+    for name in ("rotor_speed", "rotor_command"):  # RPM
+        np.testing.assert_allclose(lf.signals[name], ld.signals[name], rtol=1e-12)
+    for name in ("saturated", "effectiveness", "reference"):
+        np.testing.assert_array_equal(lf.signals[name], ld.signals[name])
+    # the command line: a vehicle with an arm is refused with one line and exit status 2
+    assert main(["fly", "sample-mission", "--engine", "fast", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "without an arm" in err
