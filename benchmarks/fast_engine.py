@@ -2,27 +2,38 @@
 
 Run::
 
-    python benchmarks/fast_engine.py throughput            # evaluations/s at B = 10, 100, 1000
-    python benchmarks/fast_engine.py agreement --n 50      # fast vs Drake on n gain vectors
-    python benchmarks/fast_engine.py mopso --pop 100 --gens 60   # a 6,000-evaluation run
+    python benchmarks/fast_engine.py mopso                  # Table 5.4 MOPSO_1: 50 x 120 = 6,000
+    python benchmarks/fast_engine.py mopso --pop 100 --gens 60 --drake 0
+    python benchmarks/fast_engine.py scaling                # wall time vs population and length
+    python benchmarks/fast_engine.py agreement --n 50       # fast vs Drake on n gain vectors
+    python benchmarks/fast_engine.py compile                # first call with an empty numba cache
 
-``throughput`` flies two populations per size: the nominal gains perturbed by ±10 % (flights that
-complete, the worst case for the engine) and log-uniform ×[1/3, 3] around them (what
-``--initial-spread 3`` seeds; most of these crash early). Times include the objectives.
+``mopso`` is ``aerialftc tune quad-tuning --engine fast --initial-spread 3`` in a temporary
+directory (the thesis's 6,000-evaluation MOPSO took 5,655.6 s, Table 5.4); then, in the same
+run, ``--drake`` evaluations (default 40) drawn from the vectors the run evaluated are flown
+through the Drake diagram: cost per evaluation of both engines, their ratio, and how well the
+stored fast objectives agree with Drake's on those vectors.
+``scaling`` flies populations of 10 … 1,000 (nominal gains perturbed by ±10 %: flights that
+complete, the worst case) for the 6 s mission, and the population of 100 for missions of
+3 … 24 s (quad-tuning with its final hover held longer); times include the objectives.
 ``agreement`` flies the same vectors through both engines: 50 % log-uniform ×[1/3, 3] around
 the nominal gains (most crash), 30 % ×[1/1.3, 1.3] (most complete), 20 % a sweep of the
 attitude c1 from nominal to its upper bound (across the stability limit). It reports the worst
 relative objective difference where both complete, the status agreement and the share of pairs
 whose Pareto relation (i ≺ j, j ≺ i, neither) agrees.
-``mopso`` is ``aerialftc tune quad-tuning --engine fast --initial-spread 3`` in a temporary
-directory. The thesis's 6,000-evaluation tuning took 5,655.6 s (Ch 5.5).
+``compile`` times the first population call in a fresh process with an empty numba cache (what
+a fresh checkout pays once; later processes load the cache).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,20 +50,66 @@ def _around(problem, n, spread, rng):
     return np.clip(X, problem.xl, problem.xu)
 
 
-def throughput(args):
-    p = FastGainTuningProblem(args.scenario, chunk=max(args.sizes))
+def _timed_population(problem, X):
+    t0 = time.perf_counter()
+    evs = problem.evaluate_population(X)
+    return time.perf_counter() - t0, sum(e.status == "completed" for e in evs)
+
+
+def scaling(args):
     rng = np.random.default_rng(0)
-    for label, spread in (("±10 %", 1.1), ("×[1/3, 3]", 3.0)):
-        for B in args.sizes:
-            X = _around(p, B, spread, rng)
-            t0 = time.perf_counter()
-            evs = p.evaluate_population(X)
-            wall = time.perf_counter() - t0
-            done = sum(e.status == "completed" for e in evs)
-            print(
-                f"{label:>10} B={B:5d}: {wall:7.2f} s, {B / wall:7.1f} evaluations/s, "
-                f"6000 in {6000 * wall / B:6.1f} s, {done}/{B} completed"
+    p = FastGainTuningProblem(args.scenario, chunk=max(args.sizes))
+    _timed_population(p, _around(p, 4, 1.1, rng))  # compile / load the cache outside the timing
+    steps = round(args.scenario.duration / args.scenario.time_step)
+    print(f"population size ({args.scenario.duration:g} s mission, {steps} plant steps):")
+    for B in args.sizes:
+        wall, done = _timed_population(p, _around(p, B, 1.1, rng))
+        print(
+            f"  B={B:5d}: {wall:7.3f} s, {B / wall:7.1f} evaluations/s, "
+            f"{wall / (B * steps) * 1e6:5.2f} µs per particle-step, 6,000 in "
+            f"{6000 * wall / B:5.1f} s, {done}/{B} completed"
+        )
+    print("mission length (B = 100):")
+    B = 100
+    for duration in args.durations:
+        s = _longer(args.scenario, duration)
+        q = FastGainTuningProblem(s)
+        n = round(duration / s.time_step)
+        wall, done = _timed_population(q, _around(q, B, 1.1, np.random.default_rng(1)))
+        print(
+            f"  {duration:5.1f} s ({n:6d} steps): {wall:7.3f} s, {B / wall:6.1f} evaluations/s, "
+            f"{wall / (B * n) * 1e6:5.2f} µs per particle-step, {done}/{B} completed"
+        )
+
+
+def _longer(scenario, duration):
+    """``scenario`` with its last waypoint held until ``duration`` (and disturbances to it)."""
+    wp = np.asarray(scenario.mission.waypoints, dtype=float)
+    if duration > wp[-1, 0]:
+        wp = np.vstack([wp, np.r_[duration, wp[-1, 1:]]])
+    else:
+        wp = wp[wp[:, 0] <= duration]
+    dist = tuple(replace(d, t_end=max(d.t_end, duration)) for d in scenario.disturbances)
+    return scenario.replace(
+        duration=duration, mission=replace(scenario.mission, waypoints=wp), disturbances=dist
+    )
+
+
+def compile_time(args):
+    code = (
+        "import time, numpy as np\n"
+        "from aerialftc.tuning.fast import FastGainTuningProblem\n"
+        "p = FastGainTuningProblem('quad-tuning')\n"
+        "t0 = time.perf_counter(); p.evaluate_population(np.tile(p.nominal, (2, 1)))\n"
+        "print(time.perf_counter() - t0)\n"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty cache", "warm cache"):
+            out = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
             )
+            print(f"first population call, {label}: {float(out.stdout.split()[-1]):.1f} s")
 
 
 def _dominance(F):
@@ -109,9 +166,11 @@ def agreement(args):
 
 
 def mopso(args):
-    from aerialftc.tuning.runner import tune
+    from aerialftc.tuning.runner import RunStore, tune
 
     with tempfile.TemporaryDirectory() as tmp:
+        warm = FastGainTuningProblem(args.scenario)  # compile / load the cache outside the timing
+        warm.evaluate_population(np.tile(warm.nominal, (2, 1)))
         t0 = time.perf_counter()
         run = tune(
             args.scenario,
@@ -124,25 +183,56 @@ def mopso(args):
             engine="fast",
         )
         wall = time.perf_counter() - t0
+        store = RunStore(Path(tmp) / "run" / "evaluations.sqlite")
+        stored = store.evaluations()
+        store.close()
+    done = sum(e.status == "completed" for e in stored)
     print(
         f"MOPSO pop {args.pop} × {args.gens} gens: {run.n_eval} evaluations ({run.n_flown} "
-        f"flown) in {wall:.1f} s, front {len(run.F)}; thesis {THESIS_S} s "
-        f"({THESIS_S / wall * run.n_eval / 6000:.0f}x per evaluation)"
+        f"flown, {done} completed) in {wall:.1f} s, front {len(run.F)}; thesis {THESIS_S} s: "
+        f"{THESIS_S / wall * run.n_eval / 6000:.0f}x faster per evaluation"
     )
+    if args.drake <= 0:
+        return
+    rng = np.random.default_rng(args.seed)
+    pick = rng.choice(len(stored), size=min(args.drake, len(stored)), replace=False)
+    drake = GainTuningProblem(args.scenario)
+    t0 = time.perf_counter()
+    ref = [drake.evaluate_gains(stored[i].x) for i in pick]
+    wall_d = (time.perf_counter() - t0) / len(pick)
+    wall_f = wall / run.n_flown
+    print(
+        f"Drake diagram on {len(pick)} of those vectors: {wall_d:.2f} s per evaluation; the "
+        f"fast run {wall_f * 1e3:.2f} ms per evaluation (all costs included): "
+        f"{wall_d / wall_f:.0f}x; 6,000 through Drake ≈ {6000 * wall_d:.0f} s"
+    )
+    st_f = np.array([stored[i].status for i in pick])
+    st_d = np.array([e.status for e in ref])
+    both = (st_f == "completed") & (st_d == "completed")
+    msg = f"status agrees on {np.sum(st_f == st_d)}/{len(pick)}"
+    if both.any():
+        Ff = np.array([stored[i].F for i in pick])[both]
+        Fd = np.array([e.F for e in ref])[both]
+        rel = np.abs(Ff - Fd) / np.maximum(np.abs(Fd), 1e-300)
+        msg += f"; objectives of the {both.sum()} completed in both: max relative {rel.max():.1e}"
+    print(msg)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=("throughput", "agreement", "mopso"))
+    ap.add_argument("part", choices=("scaling", "agreement", "mopso", "compile"))
     ap.add_argument("--scenario", default="quad-tuning")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100, 300, 1000])
+    ap.add_argument("--durations", type=float, nargs="+", default=[3.0, 6.0, 12.0, 24.0])
+    ap.add_argument("--drake", type=int, default=40, help="Drake evaluations after mopso")
     ap.add_argument("--n", type=int, default=50)
-    ap.add_argument("--pop", type=int, default=100)
-    ap.add_argument("--gens", type=int, default=60)
+    ap.add_argument("--pop", type=int, default=50)
+    ap.add_argument("--gens", type=int, default=120)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     args.scenario = load_scenario(args.scenario)
-    {"throughput": throughput, "agreement": agreement, "mopso": mopso}[args.part](args)
+    parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time}
+    parts[args.part](args)
 
 
 if __name__ == "__main__":
