@@ -38,6 +38,7 @@ from aerialftc.systems.smc import (
     SMCState,
     VehicleTerms,
     initial_state,
+    pack_gains,
     smc_update,
 )
 from aerialftc.vehicles import GRAVITY
@@ -182,6 +183,7 @@ class SlidingModeController(HeldStateController):
         self._label = name
         self._structure = spec.structure
         self._gains = gains
+        self._packed_gains = pack_gains(gains)  # packed once: smc_update then uses it as is
         self._terms = VehicleTerms.from_vehicle(vehicle)
         self._dt = float(period)
         self._max_tilt = float(max_tilt)
@@ -228,7 +230,7 @@ class SlidingModeController(HeldStateController):
         U, s, att_d, new = smc_update(
             self._structure,
             self._terms,
-            self._gains,
+            self._packed_gains,
             self._state_port.Eval(context),
             self._reference_port.Eval(context),
             ctrl,

@@ -75,6 +75,9 @@ def _mix_batch(M, w, out):
         mix_into(M, w[i], out[i])
 
 
+_ONES4 = np.ones(4)
+
+
 def _rows4(a):
     a = np.asarray(a, dtype=float)
     if a.shape[-1:] != (4,):
@@ -130,8 +133,9 @@ def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
         True where the unclipped command lay outside the limits (including a negative ω²).
     """
     U = np.asarray(U, dtype=float)
-    eff = np.ones(4) if effectiveness is None else np.asarray(effectiveness, dtype=float)
-    U, eff = np.broadcast_arrays(U, eff)
+    eff = _ONES4 if effectiveness is None else np.asarray(effectiveness, dtype=float)
+    if U.shape != eff.shape:
+        U, eff = np.broadcast_arrays(U, eff)
     Ur, lead = _rows4(U)
     er, _ = _rows4(eff)
     out, sat = np.empty_like(Ur), np.empty_like(Ur)
@@ -193,8 +197,12 @@ def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
     w = np.asarray(omega, dtype=float)
     wb = np.asarray(body_rate_rh, dtype=float)
     lead = np.broadcast_shapes(w.shape[:-1], wb.shape[:-1])
-    wr, _ = _rows4(np.broadcast_to(w, lead + (4,)))
-    br = np.ascontiguousarray(np.broadcast_to(wb, lead + (3,)).reshape(-1, 3))
+    if w.shape[:-1] != lead:
+        w = np.broadcast_to(w, lead + (4,))
+    if wb.shape[:-1] != lead:
+        wb = np.broadcast_to(wb, lead + (3,))
+    wr, _ = _rows4(w)
+    br = np.ascontiguousarray(wb.reshape(-1, 3))
     force, torque = np.empty_like(br), np.empty_like(br)
     _rotor_wrench_batch(mixer_matrix(vehicle), float(vehicle.I_r), wr, br, force, torque)
     return force.reshape(lead + (3,)), torque.reshape(lead + (3,))

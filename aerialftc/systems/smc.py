@@ -276,6 +276,8 @@ def _model_terms_batch(vt, pose, rate, f, b_inv):
 
 def _terms_rows(vt: VehicleTerms, lead):
     """(n, 5) rows of mass, I_xx, I_yy, I_zz, g broadcast to the leading shape ``lead``."""
+    if not lead:  # one vehicle: the per-step path
+        return np.array([vt], dtype=float)
     cols = [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in vt]
     return np.ascontiguousarray(np.stack(cols, axis=-1).reshape(-1, 5))
 
@@ -458,8 +460,11 @@ def pack_state(ctrl_state: SMCState) -> np.ndarray:
     """(..., 35) packed form of an :class:`SMCState` (layout :data:`CTRL_STATE_SIZE`)."""
     parts = [np.asarray(getattr(ctrl_state, f), dtype=float) for f in SMCState._fields]
     parts[-1] = parts[-1][..., None]
-    lead = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
-    return np.concatenate([np.broadcast_to(p, lead + p.shape[-1:]) for p in parts], axis=-1)
+    leads = {p.shape[:-1] for p in parts}
+    if len(leads) > 1:  # the per-step path (one controller) has one leading shape already
+        lead = np.broadcast_shapes(*leads)
+        parts = [np.broadcast_to(p, lead + p.shape[-1:]) for p in parts]
+    return np.concatenate(parts, axis=-1)
 
 
 def unpack_state(packed) -> SMCState:
@@ -668,7 +673,9 @@ def smc_update(
     )  # fmt: skip
 
     def rows(a, tail):
-        return np.ascontiguousarray(np.broadcast_to(a, lead + tail).reshape((-1,) + tail))
+        if a.shape != lead + tail:
+            a = np.broadcast_to(a, lead + tail)
+        return np.ascontiguousarray(a.reshape((-1,) + tail))
 
     n = int(np.prod(lead, dtype=int))
     U, s, att = np.empty((n, 4)), np.empty((n, 6)), np.empty((n, 2))
