@@ -45,6 +45,8 @@ from pymoo.core.population import Population
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.util.display.multi import MultiObjectiveOutput
 
+from aerialftc.jit import njit
+
 __all__ = [
     "BOUNDARIES",
     "MOPSO",
@@ -77,6 +79,99 @@ BOUNDARIES = ("clip", "reflect")
 # =================================================================================================
 
 
+@njit
+def _dominates(fi, cvi, fj, cvj):
+    """Whether solution ``i`` dominates solution ``j`` under feasibility-first dominance (kernel).
+
+    ``fi, fj`` are finite (m,) objective vectors, ``cvi, cvj`` violations without NaN (``<= 0``
+    feasible); the rule is stated in :func:`constrained_dominance`. The Pareto comparison stops
+    at the first objective in which ``i`` is worse.
+    """
+    if cvi <= 0.0 and cvj <= 0.0:
+        strict = False
+        for k in range(fi.shape[0]):
+            if fi[k] > fj[k]:
+                return False
+            if fi[k] < fj[k]:
+                strict = True
+        return strict
+    if cvi <= 0.0:
+        return True  # feasible beats infeasible
+    if cvj <= 0.0:
+        return False
+    return cvi < cvj  # both infeasible: the smaller violation wins
+
+
+@njit
+def _dominance_matrix(F, CV):
+    """``D[i, j] = _dominates(i, j)`` for all pairs of a prepared block (kernel)."""
+    n = F.shape[0]
+    D = np.zeros((n, n), dtype=np.bool_)
+    for i in range(n):
+        for j in range(n):
+            D[i, j] = _dominates(F[i], CV[i], F[j], CV[j])
+    return D
+
+
+@njit
+def _dominated_in_order(F, CV, order, n_front):
+    """Whether each solution of a prepared block is dominated by any other (kernel).
+
+    ``order`` must visit every dominator of a solution before the solution itself (a linear
+    extension of the relation, see :func:`_dominance_order`). The relation is transitive, so a
+    dominated solution is dominated by a non-dominated one that comes earlier: each solution is
+    compared with the non-dominated solutions found so far only, stopping at the first dominator.
+    Rows ``< n_front`` are known not to dominate one another: they are compared with the other
+    rows only.
+    """
+    n = F.shape[0]
+    dominated = np.zeros(n, dtype=np.bool_)
+    known = np.empty(n, dtype=np.int64)  # non-dominated so far, rows < n_front
+    other = np.empty(n, dtype=np.int64)  # non-dominated so far, rows >= n_front
+    n_known = 0
+    n_other = 0
+    for j in order:
+        for a in range(n_other):
+            i = other[a]
+            if _dominates(F[i], CV[i], F[j], CV[j]):
+                dominated[j] = True
+                break
+        if j >= n_front and not dominated[j]:
+            for a in range(n_known):
+                i = known[a]
+                if _dominates(F[i], CV[i], F[j], CV[j]):
+                    dominated[j] = True
+                    break
+        if not dominated[j]:
+            if j < n_front:
+                known[n_known] = j
+                n_known += 1
+            else:
+                other[n_other] = j
+                n_other += 1
+    return dominated
+
+
+def _prepare(F, CV) -> tuple[np.ndarray, np.ndarray]:
+    """Objectives and violations as the kernels take them: invalid rows infinitely violating."""
+    F = np.asarray(F, dtype=float)
+    CV = np.asarray(CV, dtype=float).reshape(-1).copy()
+    invalid = ~np.all(np.isfinite(F), axis=1) | np.isnan(CV)
+    CV[invalid] = np.inf
+    return np.where(np.isfinite(F), F, 0.0), CV
+
+
+def _dominance_order(F: np.ndarray, CV: np.ndarray) -> np.ndarray:
+    """A visiting order in which every dominator precedes what it dominates (prepared input).
+
+    Feasible first, then infeasible by increasing violation; the feasible ones in lexicographic
+    order of the objectives (a Pareto dominator is lexicographically smaller).
+    """
+    feasible = CV <= 0.0
+    keys = np.vstack([F[:, ::-1].T, np.where(feasible, 0.0, CV), ~feasible])
+    return np.lexsort(keys)
+
+
 def constrained_dominance(F: np.ndarray, CV: np.ndarray) -> np.ndarray:
     """Feasibility-first dominance matrix.
 
@@ -95,25 +190,10 @@ def constrained_dominance(F: np.ndarray, CV: np.ndarray) -> np.ndarray:
         the smaller violation. A solution with a non-finite objective (a failed evaluation)
         counts as infinitely violating: every valid solution dominates it.
     """
-    F = np.asarray(F, dtype=float)
-    CV = np.asarray(CV, dtype=float).reshape(-1).copy()
-    invalid = ~np.all(np.isfinite(F), axis=1) | np.isnan(CV)
-    CV[invalid] = np.inf
-    F = np.where(np.isfinite(F), F, 0.0)
-    feasible = CV <= 0.0
-    le = np.all(F[:, None, :] <= F[None, :, :], axis=2)
-    lt = np.any(F[:, None, :] < F[None, :, :], axis=2)
-    pareto = le & lt
-    both_feasible = feasible[:, None] & feasible[None, :]
-    both_infeasible = ~feasible[:, None] & ~feasible[None, :]
-    return (
-        (both_feasible & pareto)
-        | (feasible[:, None] & ~feasible[None, :])
-        | (both_infeasible & (CV[:, None] < CV[None, :]))
-    )
+    return _dominance_matrix(*_prepare(F, CV))
 
 
-def non_dominated_unique(F: np.ndarray, CV: np.ndarray) -> np.ndarray:
+def non_dominated_unique(F: np.ndarray, CV: np.ndarray, n_front: int = 0) -> np.ndarray:
     """Indices of the non-dominated solutions, first occurrence of duplicate objectives only.
 
     Parameters
@@ -122,15 +202,27 @@ def non_dominated_unique(F: np.ndarray, CV: np.ndarray) -> np.ndarray:
         Objective values.
     CV : (n,) array
         Total constraint violation.
+    n_front : int
+        The first ``n_front`` rows are known not to dominate one another (a repository merged
+        with new candidates): comparisons among them are skipped. The result is the same as
+        with 0 when that holds.
 
     Returns
     -------
     (k,) int array
         Increasing indices into ``F`` of the solutions no other solution dominates
         (:func:`constrained_dominance`), with repeated objective vectors kept once.
+
+    Notes
+    -----
+    Compiled, without the (n, n) matrix: each solution is compared with the non-dominated ones
+    before it in an order that puts dominators first, each comparison stopping early.
     """
     F = np.asarray(F, dtype=float)
-    keep = np.flatnonzero(~constrained_dominance(F, CV).any(axis=0))
+    n_front = _check_int("n_front", n_front, 0)
+    Fp, CVp = _prepare(F, CV)
+    order = _dominance_order(Fp, CVp)
+    keep = np.flatnonzero(~_dominated_in_order(Fp, CVp, order, n_front))
     _, first = np.unique(F[keep], axis=0, return_index=True)
     return keep[np.sort(first)]
 
@@ -618,7 +710,7 @@ class MOPSO(Algorithm):
     def _update_repository(self, candidates):
         merged = Population.merge(self.repository, candidates)
         F, CV = merged.get("F"), merged.get("CV").reshape(-1)
-        keep = non_dominated_unique(F, CV)
+        keep = non_dominated_unique(F, CV, n_front=len(self.repository))  # members: non-dominated
         merged, F = merged[keep], F[keep]
         # rebuild the grid when it does not exist yet or a member falls outside it
         if self.grid_origin is None:

@@ -4,15 +4,18 @@ A run directory holds::
 
     run.json              settings (scenario, controller, algorithm, pop, gens, seed, objectives)
     scenario.toml         the scenario tuned (with its [tuning] table)
-    evaluations.sqlite    every finished evaluation, stored as it arrives: decision vector,
-                          objectives, constraint, status, message, wall time, generation
-    checkpoint.pkl        the pymoo algorithm after the last finished generation (atomic write)
+    evaluations.sqlite    every finished evaluation, stored as it arrives (the fast engine's
+                          batch in one commit): decision vector, objectives, constraint,
+                          status, message, wall time, generation
+    checkpoint.pkl        the pymoo algorithm after a finished generation (atomic write; at most
+                          every ``checkpoint_every_s`` seconds, always after the last one)
     front.csv             gains and objectives of the final non-dominated feasible set
     history.csv           per generation: evaluations, normalised hypervolume, front size
     front.png             pairwise scatter of a few objectives of the front
 
 Resuming (``tune(..., resume=True)``) loads the checkpoint and continues; every decision vector
-already in SQLite (looked up by the SHA-256 of its float64 bytes) is read back instead of flown.
+already in SQLite (looked up by the SHA-256 of its float64 bytes) is read back instead of flown,
+so the generations finished after the checkpoint are replayed from the store.
 Evaluations are deterministic and the algorithm's random generator is part of the checkpoint,
 so a run killed at any point and resumed ends with the front of an uninterrupted run.
 
@@ -36,6 +39,7 @@ import concurrent.futures as cf
 import csv
 import hashlib
 import json
+import numbers
 import os
 import pickle
 import sqlite3
@@ -52,6 +56,7 @@ from aerialftc.tuning.problem import Evaluation, GainTuningProblem
 ALGORITHMS = ("mopso", "nsga2", "nsga3", "mopso-cd")
 REF_POINT = 1.1  # normalised reference point of the hypervolume
 EXACT_HV_MAX_OBJ = 6
+CHECKPOINT_EVERY_S = 10.0  # s, default least wall time between two checkpoints
 
 
 # =================================================================================================
@@ -94,8 +99,17 @@ class RunStore:
         return _evaluation(row)
 
     def put(self, key: str, ev: Evaluation, generation: int) -> None:
-        self._db.execute(
-            "INSERT OR REPLACE INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        """Store one evaluation and commit (a kill -9 loses nothing finished)."""
+        self.put_many([(key, ev)], generation)
+
+    def put_many(self, items, generation: int) -> None:
+        """Store ``(key, evaluation)`` pairs of one generation with a single commit.
+
+        For evaluations that finish together (the fast engine's batch): a kill before the
+        commit loses the batch, which a kill during the batch loses anyway.
+        """
+        now = time.time()
+        rows = [
             (
                 key,
                 json.dumps(ev.x.tolist()),
@@ -105,15 +119,24 @@ class RunStore:
                 ev.message,
                 ev.wall_time_s,
                 generation,
-                time.time(),
-            ),
+                now,
+            )
+            for key, ev in items
+        ]
+        self._db.executemany(
+            "INSERT OR REPLACE INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", rows
         )
-        self._db.commit()  # one commit per evaluation: a kill -9 loses nothing finished
+        self._db.commit()
 
-    def evaluations(self) -> list[Evaluation]:
-        rows = self._db.execute(
-            "SELECT x, f, g, status, message, wall_time_s FROM evaluations ORDER BY rowid"
-        )
+    def evaluations(self, max_generation: int | None = None) -> list[Evaluation]:
+        """Stored evaluations in arrival order; those of generations <= ``max_generation``."""
+        query = "SELECT x, f, g, status, message, wall_time_s FROM evaluations"
+        if max_generation is None:
+            rows = self._db.execute(query + " ORDER BY rowid")
+        else:
+            rows = self._db.execute(
+                query + " WHERE generation <= ? ORDER BY rowid", (int(max_generation),)
+            )
         return [_evaluation(r) for r in rows]
 
     def count(self) -> int:
@@ -193,18 +216,23 @@ class PersistentRunner:
             else:
                 todo.setdefault(key, []).append(i)
 
-        def finish(key, ev):
-            self.store.put(key, ev, self.generation)
+        def record(key, ev):
             self.n_flown += 1
             for i in todo[key]:
                 results[i] = ev
+
+        def finish(key, ev):
+            self.store.put(key, ev, self.generation)  # committed as it arrives
+            record(key, ev)
 
         if hasattr(problem, "evaluate_population"):  # the fast engine: all unseen rows at once
             keys = list(todo)
             if keys:
                 batch = problem.evaluate_population(np.array([X[todo[k][0]] for k in keys]))
-                for key, ev in zip(keys, batch, strict=True):
-                    finish(key, ev)
+                items = list(zip(keys, batch, strict=True))
+                self.store.put_many(items, self.generation)  # one commit for the batch
+                for key, ev in items:
+                    record(key, ev)
         elif self.executor is None:
             for key, rows in todo.items():
                 finish(key, _evaluate_task(problem, X[rows[0]]))
@@ -341,8 +369,12 @@ def normalised_hypervolume(F, ideal, nadir, groups=None) -> float:
     return float(hypervolume(Fn[inside], ref=np.full(m, REF_POINT)) / REF_POINT**m)
 
 
-def feasible_front(pop) -> tuple[np.ndarray, np.ndarray]:
-    """(X, F) of the feasible non-dominated members of a population (duplicates once)."""
+def feasible_front(pop, non_dominated: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(X, F) of the feasible non-dominated members of a population (duplicates once).
+
+    ``non_dominated=True`` says no member dominates another (MOPSO's repository): the
+    comparisons are skipped and only duplicates are removed.
+    """
     if pop is None or len(pop) == 0:
         return np.empty((0, 0)), np.empty((0, 0))
     X, F, CV = pop.get("X"), pop.get("F"), pop.get("CV").reshape(-1)
@@ -350,7 +382,7 @@ def feasible_front(pop) -> tuple[np.ndarray, np.ndarray]:
     X, F = X[ok], F[ok]
     if len(F) == 0:
         return X, F
-    keep = non_dominated_unique(F, np.zeros(len(F)))
+    keep = non_dominated_unique(F, np.zeros(len(F)), n_front=len(F) if non_dominated else 0)
     return X[keep], F[keep]
 
 
@@ -430,6 +462,7 @@ def tune(
     log=None,
     initial_spread: float | None = None,
     engine: str | None = None,
+    checkpoint_every_s: float = CHECKPOINT_EVERY_S,
 ) -> TuneResult:
     """Run (or resume) a gain-tuning run into ``out_dir``; see the module docstring.
 
@@ -459,11 +492,21 @@ def tune(
         whole population at once in numpy; vehicles without an arm, no FDD, no noise) or "drake"
         (the full diagram, one flight per evaluation). Default "fast" where the scenario allows
         it, else "drake"; a resumed run keeps its engine.
+    checkpoint_every_s : float
+        Least wall time between two checkpoints (0: every generation). The first generation of
+        a call and the last of the run are always checkpointed; a resume replays the
+        generations after the checkpoint from SQLite (deterministic, nothing flown again).
     """
     from pymoo.termination import get_termination
 
     from aerialftc.scenario import load_scenario
 
+    if (
+        isinstance(checkpoint_every_s, bool)
+        or not isinstance(checkpoint_every_s, numbers.Real)
+        or not checkpoint_every_s >= 0.0
+    ):
+        raise ValueError(f"checkpoint_every_s must be >= 0 seconds, got {checkpoint_every_s!r}")
     out = Path(out_dir)
     settings_path = out / "run.json"
     if resume:
@@ -529,20 +572,28 @@ def tune(
             np.arange(k * len(problem.objectives), (k + 1) * len(problem.objectives))
             for k in range(len(problem.dofs))
         ]
+        last_checkpoint = None  # perf_counter of this call's last checkpoint
         while algo.has_next():
             runner.generation = (algo.n_gen or 1) - 1  # 0: the initial population
             t_gen = time.perf_counter()
             algo.next()
-            _, F = feasible_front(algo.opt)
+            _, F = feasible_front(algo.opt, non_dominated=isinstance(algo, MOPSO))
             norm = store.get_meta("normalisation")
             if norm is None and len(F):
-                feas = [e.F for e in store.evaluations() if e.feasible]
+                # this generation's view also when replaying (later rows may be stored)
+                feas = [e.F for e in store.evaluations(runner.generation) if e.feasible]
                 norm = [np.min(feas, axis=0).tolist(), np.max(feas, axis=0).tolist()]
                 store.set_meta("normalisation", norm)
             hv = normalised_hypervolume(F, *norm, groups=groups) if norm and len(F) else 0.0
             done = algo.n_gen - 1  # pymoo's counter already points at the next generation
             store.add_history(done, algo.evaluator.n_eval, hv, len(F), time.perf_counter() - t_gen)
-            _write_atomic(ckpt, pickle.dumps(algo))
+            if (
+                last_checkpoint is None
+                or time.perf_counter() - last_checkpoint >= checkpoint_every_s
+                or not algo.has_next()
+            ):
+                _write_atomic(ckpt, pickle.dumps(algo))
+                last_checkpoint = time.perf_counter()
             if log is not None:
                 log(
                     f"gen {done}/{settings['gens']}: {algo.evaluator.n_eval} evaluations "
@@ -554,7 +605,7 @@ def tune(
             executor.shutdown(wait=True)
         if client is not None:
             client.close()
-    X, F = feasible_front(algo.opt)
+    X, F = feasible_front(algo.opt, non_dominated=isinstance(algo, MOPSO))
     history = store.history()
     write_outputs(out, problem, X, F, history)
     store.close()
@@ -613,6 +664,7 @@ def plot_front(path: Path, F, labels, dofs, objectives, max_objectives: int = 4)
 
 __all__ = [
     "ALGORITHMS",
+    "CHECKPOINT_EVERY_S",
     "PersistentRunner",
     "RunStore",
     "TuneResult",

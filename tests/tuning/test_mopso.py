@@ -150,6 +150,78 @@ def test_non_dominated_unique_drops_duplicates():
     np.testing.assert_array_equal(non_dominated_unique(F, np.zeros(3)), [0, 2])
 
 
+def _reference_dominance(F, CV):
+    """The feasibility-first rule of constrained_dominance's docstring, pair by pair."""
+    F, CV = np.asarray(F, float), np.asarray(CV, float).copy()
+    CV[~np.all(np.isfinite(F), axis=1) | np.isnan(CV)] = np.inf  # failed: infinitely violating
+    n = len(F)
+    D = np.zeros((n, n), dtype=bool)
+    for i in range(n):
+        for j in range(n):
+            if CV[i] <= 0 and CV[j] <= 0:
+                D[i, j] = bool(np.all(F[i] <= F[j]) and np.any(F[i] < F[j]))
+            elif CV[i] <= 0:
+                D[i, j] = True
+            elif CV[j] > 0:
+                D[i, j] = bool(CV[i] < CV[j])
+    return D
+
+
+def _reference_non_dominated_unique(F, CV):
+    keep = []
+    for j in np.flatnonzero(~_reference_dominance(F, CV).any(axis=0)):
+        if not any(np.array_equal(F[j], F[k]) for k in keep):  # NaN rows never equal
+            keep.append(j)
+    return np.array(keep, dtype=int)
+
+
+def _random_block(rng, n, m, levels, p_feasible):
+    """Objectives on a coarse grid (ties; ``levels=0``: continuous), repeated rows, violations
+    with ties (feasible ones 0 or negative), failed rows (NaN or infinite objective, NaN CV)."""
+    F = rng.integers(0, levels, (n, m)).astype(float) if levels else rng.random((n, m))
+    F[:, -1] = levels * (m - 1) - F[:, :-1].sum(axis=1) + rng.integers(0, 2, n)  # a wide front
+    dup = rng.integers(0, n, n // 5)
+    F[rng.integers(0, n, len(dup))] = F[dup]
+    F[rng.random(n) < 0.05, rng.integers(0, m)] = np.nan
+    F[rng.random(n) < 0.05, rng.integers(0, m)] = np.inf
+    F[rng.random(n) < 0.03, rng.integers(0, m)] = -np.inf
+    CV = np.where(rng.random(n) < p_feasible, -0.5 * rng.integers(0, 3, n), rng.integers(2, 5, n))
+    CV = CV.astype(float)
+    CV[rng.random(n) < 0.05] = np.nan
+    return F, CV
+
+
+@pytest.mark.parametrize(
+    ("seed", "n", "m", "levels", "p_feasible"),
+    [(0, 80, 2, 4, 0.7), (1, 80, 3, 3, 0.7), (2, 60, 18, 2, 0.7), (3, 120, 18, 0, 0.7),
+     (4, 40, 3, 3, 0.0), (5, 30, 2, 3, 1.0)],
+)  # fmt: skip
+def test_compiled_dominance_equals_the_rule(seed, n, m, levels, p_feasible):
+    """Both functions agree exactly with a direct transcription of the rule, also when the
+    repository part (n_front) is given and when no or every row is feasible."""
+    rng = np.random.default_rng(seed)
+    F, CV = _random_block(rng, n, m, levels, p_feasible)
+    np.testing.assert_array_equal(constrained_dominance(F, CV), _reference_dominance(F, CV))
+    expected = _reference_non_dominated_unique(F, CV)
+    np.testing.assert_array_equal(non_dominated_unique(F, CV), expected)
+    # a repository (non-dominated, distinct) merged with candidates, as MOPSO does
+    rep = expected[expected < n // 2]
+    Fm, CVm = np.concatenate([F[rep], F[n // 2 :]]), np.concatenate([CV[rep], CV[n // 2 :]])
+    np.testing.assert_array_equal(
+        non_dominated_unique(Fm, CVm, n_front=len(rep)), _reference_non_dominated_unique(Fm, CVm)
+    )
+
+
+def test_non_dominated_unique_edge_cases():
+    assert non_dominated_unique(np.empty((0, 3)), np.empty(0)).shape == (0,)
+    assert constrained_dominance(np.empty((0, 3)), np.empty(0)).shape == (0, 0)
+    # all failed: none dominates another; NaN rows are never duplicates
+    F = np.array([[np.nan, 1.0], [np.nan, 1.0], [1.0, np.inf]])
+    np.testing.assert_array_equal(non_dominated_unique(F, np.zeros(3)), [0, 1, 2])
+    with pytest.raises(ValueError, match="n_front"):
+        non_dominated_unique(F, np.zeros(3), n_front=-1)
+
+
 def test_personal_best_update_rules():
     F_best = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]])
     F_new = np.array([[0.5, 0.5], [2.0, 2.0], [0.5, 2.0], [0.5, 2.0]])

@@ -191,3 +191,39 @@ def test_around_nominal_sampling_seeds_the_population():
     assert np.all(ratio >= 0.5 - 1e-12) and np.all(ratio <= 2.0 + 1e-12)
     with pytest.raises(ValueError, match="spread"):
         AroundNominalSampling(0.5)
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_resume_replays_the_generations_after_a_sparse_checkpoint(scenario_file, tmp_path):
+    """With checkpoints far apart, a run stopped after generation 2 of 3 holds the checkpoint of
+    generation 1 only; the resume replays generation 2 from SQLite (fast engine, one commit per
+    batch) and ends with the front of an uninterrupted run."""
+    import pickle
+
+    args = dict(pop=POP, gens=3, seed=SEED, engine="fast")
+    whole = tune(str(scenario_file), out_dir=tmp_path / "whole", **args)
+    out = tmp_path / "stopped"
+
+    def stop_after_generation_2(line):
+        if line.startswith("gen 2/"):
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        tune(str(scenario_file), out_dir=out, checkpoint_every_s=1e9, log=stop_after_generation_2,
+             **args)  # fmt: skip
+    assert pickle.loads((out / "checkpoint.pkl").read_bytes()).n_gen == 2  # after generation 1
+    stored = _count(out / "evaluations.sqlite")
+    total = _count(tmp_path / "whole" / "evaluations.sqlite")
+    assert POP < stored < total
+    run = tune(None, out_dir=out, resume=True)
+    assert run.n_flown == total - stored  # generation 2 came from the store
+    np.testing.assert_array_equal(run.X, whole.X)
+    np.testing.assert_array_equal(run.F, whole.F)
+    # generation, evaluations, hypervolume, front size as in the uninterrupted run
+    assert [h[:4] for h in run.history] == [h[:4] for h in whole.history]
+    assert [h[0] for h in run.history] == [1, 2, 3]
+    with pytest.raises(ValueError, match="checkpoint_every_s"):
+        tune(str(scenario_file), out_dir=tmp_path / "x", checkpoint_every_s=-1.0)
