@@ -13,9 +13,11 @@ directory (the thesis's 6,000-evaluation MOPSO took 5,655.6 s, Table 5.4); then,
 run, ``--drake`` evaluations (default 40) drawn from the vectors the run evaluated are flown
 through the Drake diagram: cost per evaluation of both engines, their ratio, and how well the
 stored fast objectives agree with Drake's on those vectors.
-``scaling`` flies populations of 10 … 1,000 (nominal gains perturbed by ±10 %: flights that
-complete, the worst case) for the 6 s mission, and the population of 100 for missions of
-3 … 24 s (quad-tuning with its final hover held longer); times include the objectives.
+``scaling`` flies populations of 10 … 1,000 (nominal gains perturbed by ±10 %: most flights
+complete, the costly case) for the 6 s mission, and a population of 100 within ±1 % of the
+nominal gains for missions of 3 … 24 s (quad-tuning with its final hover held longer; the
+nominal gains are not stable in a long hover, so many of these flights end early — the cost
+is also given per plant step actually flown); times include the objectives.
 ``agreement`` flies the same vectors through both engines: 50 % log-uniform ×[1/3, 3] around
 the nominal gains (most crash), 30 % ×[1/1.3, 1.3] (most complete), 20 % a sweep of the
 attitude c1 from nominal to its upper bound (across the stability limit). It reports the worst
@@ -51,9 +53,14 @@ def _around(problem, n, spread, rng):
 
 
 def _timed_population(problem, X):
+    """Wall time of one population call, completed flights, and plant steps actually flown
+    (a failed flight stops early: t_end = duration·(2 − G), see GainTuningProblem)."""
     t0 = time.perf_counter()
     evs = problem.evaluate_population(X)
-    return time.perf_counter() - t0, sum(e.status == "completed" for e in evs)
+    wall = time.perf_counter() - t0
+    sc = problem.scenario_for(problem.nominal)
+    t_end = np.array([sc.duration * (2.0 - e.G) if e.G > 0 else sc.duration for e in evs])
+    return wall, sum(e.status == "completed" for e in evs), np.sum(t_end) / sc.time_step
 
 
 def scaling(args):
@@ -63,22 +70,23 @@ def scaling(args):
     steps = round(args.scenario.duration / args.scenario.time_step)
     print(f"population size ({args.scenario.duration:g} s mission, {steps} plant steps):")
     for B in args.sizes:
-        wall, done = _timed_population(p, _around(p, B, 1.1, rng))
+        wall, done, flown = _timed_population(p, _around(p, B, 1.1, rng))
         print(
             f"  B={B:5d}: {wall:7.3f} s, {B / wall:7.1f} evaluations/s, "
-            f"{wall / (B * steps) * 1e6:5.2f} µs per particle-step, 6,000 in "
+            f"{wall / flown * 1e6:5.2f} µs per flown particle-step, 6,000 in "
             f"{6000 * wall / B:5.1f} s, {done}/{B} completed"
         )
-    print("mission length (B = 100):")
+    print("mission length (B = 100, gains within ±1 % of nominal, final hover held longer):")
     B = 100
     for duration in args.durations:
         s = _longer(args.scenario, duration)
         q = FastGainTuningProblem(s)
         n = round(duration / s.time_step)
-        wall, done = _timed_population(q, _around(q, B, 1.1, np.random.default_rng(1)))
+        wall, done, flown = _timed_population(q, _around(q, B, 1.01, np.random.default_rng(1)))
         print(
             f"  {duration:5.1f} s ({n:6d} steps): {wall:7.3f} s, {B / wall:6.1f} evaluations/s, "
-            f"{wall / (B * n) * 1e6:5.2f} µs per particle-step, {done}/{B} completed"
+            f"{wall / flown * 1e6:5.2f} µs per flown particle-step, {done}/{B} completed "
+            f"(mean flown {flown / B * s.time_step:.2f} s)"
         )
 
 
