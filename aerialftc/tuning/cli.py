@@ -42,11 +42,21 @@ def add_tune_parser(subparsers):
     )  # fmt: skip
     p.add_argument(
         "--engine", choices=("fast", "drake"),
-        help="evaluation engine: fast (numpy, whole population at once) or drake (the full "
+        help="evaluation engine: fast (compiled, whole population at once) or drake (the full "
         "diagram); default fast where the scenario allows it",
+    )  # fmt: skip
+    p.add_argument(
+        "--checkpoint-every", type=float, metavar="SECONDS",
+        help="write the resume checkpoint at most this often (default 10; 0: every "
+        "generation); a resume replays later generations from the stored evaluations",
     )  # fmt: skip
     p.set_defaults(func=cmd_tune)
     return p
+
+
+def _checkpoint(args) -> dict:
+    every = getattr(args, "checkpoint_every", None)
+    return {} if every is None else {"checkpoint_every_s": every}
 
 
 def cmd_tune(args) -> int:
@@ -69,6 +79,7 @@ def cmd_tune(args) -> int:
                 workers=args.workers,
                 scheduler=args.scheduler,
                 log=log,
+                **_checkpoint(args),
             )
         else:
             if not args.scenario:
@@ -95,6 +106,7 @@ def cmd_tune(args) -> int:
                     else table.get("initial_spread")
                 ),
                 engine=getattr(args, "engine", None),
+                **_checkpoint(args),
             )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

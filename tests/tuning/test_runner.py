@@ -155,6 +155,8 @@ def test_bad_arguments_are_one_line_usage_errors(reference, scenario_file, tmp_p
     assert main(["tune", str(scenario_file), "--out", str(reference.out_dir)]) == 2
     assert main(["tune", "--resume", str(tmp_path)]) == 2
     assert main(["pick", str(tmp_path)]) == 2
+    bad = ["--checkpoint-every", "-1", "--out", str(tmp_path / "y")]
+    assert main(["tune", str(scenario_file), *bad]) == 2
 
 
 @pytest.mark.parametrize("name", ["mopso", "nsga2", "nsga3", "mopso-cd"])
