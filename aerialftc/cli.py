@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("drake", "fast"),
         default="drake",
         help="drake: the full diagram (MultibodyPlant); fast: the compiled engine of tuning "
-        "(no arm, FDD, sensor noise or attitude mission), to compare a single flight",
+        "(no arm, FDD or attitude mission), to compare a single flight",
     )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")

@@ -42,6 +42,11 @@ Layout (all sections but ``mission`` optional)::
     arm_target = [q1, q2]                     # rad, joint angles at full extension
     arm_cycles = [[t_start, duration], ...]   # extend-and-retract cycles
     attitude = [[t, Z, roll, pitch, yaw], ...] # altitude-and-attitude control (X, Y free)
+    [tuning]                   # read by aerialftc.tuning (see tuning.problem.TUNING_KEYS)
+    objectives = ["IAE", "ISCI", "IFAP"]      # per DoF; suffix _n / _f: before / after a fault
+    algorithm = "mopso"                       # also pop, gens, seed, initial_spread, dofs
+    seeds = 1                  # > 1: each gain set flies with noise seeds seed … seed+seeds−1
+                               # and its objectives are their mean (needs [noise] or fdd.noise)
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from aerialftc.frames import STATE_SIZE
+from aerialftc.jit import njit
 
 
 @dataclass(frozen=True)
@@ -94,20 +95,34 @@ class NoiseBounds:
         return bool(np.any(self.vector > 0))
 
 
+def noise_table(bounds: NoiseBounds, *, seed=0, period=0.002, duration=60.0) -> np.ndarray:
+    """(n, 21) uniform noise U(−b, b) on the ``state``, one row per ``period``, from ``seed``.
+
+    Row :func:`noise_index` (t) is added at time t; n covers ``duration`` with two rows to spare.
+    """
+    if not (period > 0 and duration > 0):
+        raise ValueError("sensor noise needs period > 0 and duration > 0")
+    n = int(np.ceil(duration / period)) + 2
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, (n, STATE_SIZE)) * bounds.vector
+
+
+@njit
+def noise_index(t: float, period: float, n: int) -> int:
+    """Row of a :func:`noise_table` of ``n`` rows in use at time ``t`` (held over each period)."""
+    return min(int(t / period + 1e-9), n - 1)
+
+
 class SensorNoise(LeafSystem):
     """``state`` → ``state`` + U(−b, b), drawn once per ``period`` from a seeded table."""
 
     def __init__(self, bounds: NoiseBounds, *, seed=0, period=0.002, duration=60.0):
         super().__init__()
-        if not (period > 0 and duration > 0):
-            raise ValueError("SensorNoise needs period > 0 and duration > 0")
-        n = int(np.ceil(duration / period)) + 2
-        rng = np.random.default_rng(seed)
-        self._table = rng.uniform(-1.0, 1.0, (n, STATE_SIZE)) * bounds.vector
+        self._table = noise_table(bounds, seed=seed, period=period, duration=duration)
         self._period = float(period)
         self._in = self.DeclareVectorInputPort("state", STATE_SIZE)
         self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc)
 
     def _calc(self, context, output):
-        k = min(int(context.get_time() / self._period + 1e-9), len(self._table) - 1)
+        k = noise_index(context.get_time(), self._period, len(self._table))
         output.SetFromVector(self._in.Eval(context) + self._table[k])

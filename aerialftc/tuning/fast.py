@@ -7,8 +7,9 @@ numpy function; the step loop here (:func:`_fly_one`, numba) calls them per part
 ``prange`` spreads the particles over the cores. Why numba: the vectorised-numpy version of this
 loop (the engine's first version) paid about 0.75 ms of fixed dispatch overhead per 1 ms plant
 step whatever the population size, which made a 6,000-evaluation MOPSO (60 generations of 100)
-take 414 s; compiled, a particle-step costs about 1.2 µs of one core and nothing is fixed per
-step (benchmarks/fast_engine.py). torch on the CPU has a larger per-operation overhead than
+take 414 s; compiled, a particle-step costs 0.8-1.1 µs of wall time on this 2-core machine
+(both cores) and nothing is fixed per step, so that tuning takes about 30 s
+(benchmarks/fast_engine.py). torch on the CPU has a larger per-operation overhead than
 numpy for arrays this small, so it was not a candidate for the step loop.
 
 * controller: :func:`aerialftc.systems.smc.smc_step` (the kernel of ``smc_update``) at the
@@ -71,7 +72,7 @@ from aerialftc.frames import (
 )
 from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
-from aerialftc.systems.disturbances import disturbance_at
+from aerialftc.systems.disturbances import disturbance_at, noise_index, noise_table
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
@@ -99,7 +100,14 @@ from aerialftc.systems.smc import (
     smc_step,
     structure_codes,
 )
-from aerialftc.tuning.problem import PENALTY, Evaluation, GainTuningProblem, objective_values
+from aerialftc.tuning.problem import (
+    PENALTY,
+    Evaluation,
+    GainTuningProblem,
+    combine_seeds,
+    failure_violation,
+    objective_values,
+)
 from aerialftc.vehicles import GRAVITY
 
 DEFAULT_CHUNK = 200  # particles per simulate_population call inside the problem (memory)
@@ -197,8 +205,6 @@ def check_supported(scenario: Scenario) -> None:
                          f"{scenario.controller!r}")  # fmt: skip
     if scenario.fdd != "none":
         raise ValueError(f"fdd: the fast engine flies passive FTC only, got {scenario.fdd!r}")
-    if scenario.noise.active:
-        raise ValueError("noise: the fast engine flies without sensor noise")
     if scenario.mission.attitude is not None:
         raise ValueError("mission: the fast engine does not fly attitude missions")
     if not scenario.time_step > 0:
@@ -245,12 +251,14 @@ STATUS_MESSAGES = (
 
 
 @njit
-def _fly_one(b, codes, vt, G, cs0, init, sched, mats, params, ratio, n_steps, logs, detail,
-             status, sim_time):  # fmt: skip
+def _fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
+             detail, status, sim_time):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see :func:`simulate_population`).
 
     ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
-    written only where their first axis is not empty.
+    written only where their first axis is not empty. ``noise`` is this particle's sensor-noise
+    table (:func:`aerialftc.systems.disturbances.noise_table`), added to the state the
+    controller sees, as the diagram's SensorNoise block does.
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -324,6 +332,9 @@ def _fly_one(b, codes, vt, G, cs0, init, sched, mats, params, ratio, n_steps, lo
         newton_euler_into(x, R, we, m, I_S, I_S_inv, dist_next[n], M, I_r, xdot, w_ne)
         if tick:  # the controller sees the airframe already stepped
             reference_state_into(x, R, xdot, state, w_ref)
+            row = noise_index(n * h, dt_c, noise.shape[0])
+            for i in range(21):
+                state[i] += noise[row, i]
             smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, False,
                      no_cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
             cs[:] = cs_new
@@ -347,14 +358,16 @@ def _fly_one(b, codes, vt, G, cs0, init, sched, mats, params, ratio, n_steps, lo
 
 @parallel_njit
 def _fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_log, eff_next,
-                    dist0, dist_next, ref, I_S, I_S_inv, M, Minv, params, ratio, n_steps,
+                    dist0, dist_next, ref, noise, noise_of, I_S, I_S_inv, M, Minv, params,
+                    ratio, n_steps,
                     pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
                     status, sim_time):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
         _fly_one(b, codes, vt, G[b], cs0[b], (x0, quat0, omega0, U0),
-                 (eff_log, eff_next, dist0, dist_next, ref), (I_S, I_S_inv, M, Minv), params,
+                 (eff_log, eff_next, dist0, dist_next, ref), noise[noise_of[b]],
+                 (I_S, I_S_inv, M, Minv), params,
                  ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
                  (state_log, rotor_log, cmd_log, sat_log), status, sim_time)  # fmt: skip
 
@@ -395,13 +408,14 @@ def simulate_population(
     max_tilt: float = DEFAULT_MAX_TILT,
     filter_omega: float = DEFAULT_FILTER_OMEGA,
     detail: bool = False,
+    seeds=None,
 ) -> BatchResult:
     """Fly ``scenario`` once per gain set, all B at once (compiled, every core).
 
     Parameters
     ----------
     scenario : Scenario or str
-        A vehicle without an arm, an SMC controller, no FDD, no sensor noise.
+        A vehicle without an arm, an SMC controller, no FDD, no attitude mission.
     gains_batch : (B, n_var) array or gains dataclass with (B, 6) fields
         Decision vectors in :func:`aerialftc.controllers.tuning_labels` order (fixed gains from
         the scenario), or the scenario controller's gains batched over the first axis.
@@ -411,6 +425,9 @@ def simulate_population(
         Also log the whole 21-element ``state``, the rotor speeds, commands and saturation flags
         (``BatchResult.detail``) — for single flights (``fly --engine fast``); tuning needs
         only the pose.
+    seeds : (B,) ints, optional
+        Sensor-noise seed of each particle (default the scenario's seed for all); used only
+        when the scenario has ``[noise]``.
 
     Returns
     -------
@@ -446,6 +463,16 @@ def simulate_population(
     quat0 = np.array([np.cos(start[4] / 2.0), 0.0, 0.0, np.sin(start[4] / 2.0)])
     omega0 = np.full(4, float(v.hover_omega))
     U0 = np.array([terms.mass * GRAVITY, 0.0, 0.0, 0.0])  # held before the first update
+    seeds = np.full(B, scenario.seed) if seeds is None else np.asarray(seeds).reshape(-1)
+    if seeds.shape != (B,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
+        raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
+    if scenario.noise.active:
+        unique, noise_of = np.unique(seeds, return_inverse=True)
+        noise = np.stack([noise_table(scenario.noise, seed=int(sd), period=dt_c,
+                                      duration=scenario.duration) for sd in unique])  # fmt: skip
+    else:  # a table of zeros: adds nothing
+        noise, noise_of = np.zeros((1, 1, STATE_SIZE)), np.zeros(B, dtype=np.int64)
+    noise_of = np.ascontiguousarray(noise_of, dtype=np.int64)
     G = np.ascontiguousarray(pack_gains(gains))
     cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
 
@@ -470,6 +497,8 @@ def simulate_population(
         cs0,
         *(x0, quat0, omega0, U0),
         *(eff_log, eff_next, dist0, dist_next, ref),
+        noise,
+        noise_of,
         *(I_S, np.linalg.inv(I_S), mixer_matrix(v), _inverse_mixer_matrix(v)),
         params,
         ratio,
@@ -624,17 +653,25 @@ class FastGainTuningProblem(GainTuningProblem):
         return self.evaluate_population(np.asarray(x, dtype=float)[None])[0]
 
     def evaluate_population(self, X) -> list[Evaluation]:
-        """One :class:`~aerialftc.tuning.problem.Evaluation` per row of ``X`` (B, n_var)."""
+        """One :class:`~aerialftc.tuning.problem.Evaluation` per row of ``X`` (B, n_var).
+
+        With ``[tuning] seeds = S`` each row flies S times (noise seeds ``seed … seed + S − 1``)
+        in the same batch, combined by :func:`aerialftc.tuning.problem.combine_seeds`.
+        """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         scenario = self.scenario_for(self.nominal)
         t_fault = min((f.t for f in scenario.faults), default=None)
         dof_idx = [DOF_NAMES.index(d) for d in self.dofs]
+        n_seeds = len(self.seeds)
+        per_chunk = max(1, self.chunk // n_seeds)
         out: list[Evaluation] = []
-        for lo in range(0, X.shape[0], self.chunk):
-            Xc = X[lo : lo + self.chunk]
+        for lo in range(0, X.shape[0], per_chunk):
+            Xc = X[lo : lo + per_chunk]
             w0 = time.perf_counter()
+            flights = np.repeat(Xc, n_seeds, axis=0)  # row i, seed k at i·S + k
+            seeds = np.tile(np.asarray(self.seeds, dtype=np.int64), len(Xc))
             try:
-                res = simulate_population(scenario, Xc)
+                res = simulate_population(scenario, flights, seeds=seeds)
             except ValueError as err:  # e.g. a vector outside the bounds
                 msg = str(err).splitlines()[0]
                 wall = (time.perf_counter() - w0) / len(Xc)
@@ -644,17 +681,18 @@ class FastGainTuningProblem(GainTuningProblem):
             F = batch_objectives(res, self.objectives, dof_idx, t_fault, scenario.vehicle.mass)
             wall = (time.perf_counter() - w0) / len(Xc)
             for i, x in enumerate(Xc):
-                status, message = str(res.status[i]), str(res.message[i])
-                if status == "completed" and not np.all(np.isfinite(F[i])):
-                    status, message = "diverged", "non-finite index"
-                if status == "completed":
-                    Fi, G = F[i], 0.0
-                else:
-                    Fi, G = (
-                        np.full(self.n_obj, PENALTY),
-                        1.0 + (1.0 - res.sim_time_s[i] / scenario.duration),
-                    )
-                out.append(Evaluation(x.copy(), Fi, float(G), status, message, wall))
+                one = []
+                for j in range(i * n_seeds, (i + 1) * n_seeds):
+                    status, message = str(res.status[j]), str(res.message[j])
+                    if status == "completed" and not np.all(np.isfinite(F[j])):
+                        status, message = "diverged", "non-finite index"
+                    if status == "completed":
+                        Fj, G = F[j], 0.0
+                    else:
+                        Fj = np.full(self.n_obj, PENALTY)
+                        G = failure_violation(res.sim_time_s[j], scenario.duration)
+                    one.append(Evaluation(x, Fj, float(G), status, message, wall))
+                out.append(combine_seeds(x.copy(), one, self.n_obj, wall))
         return out
 
     def _evaluate(self, X, out, *args, **kwargs):

@@ -50,7 +50,9 @@ from aerialftc.scenario import Scenario, ScenarioError, load_scenario, resolve_g
 from aerialftc.tuning import indices as ix
 
 PENALTY = 1e12  # objective value of an infeasible evaluation (pymoo needs finite F)
-TUNING_KEYS = ("objectives", "dofs", "algorithm", "pop", "gens", "seed", "initial_spread")
+TUNING_KEYS = (
+    "objectives", "dofs", "algorithm", "pop", "gens", "seed", "initial_spread", "seeds",
+)  # fmt: skip
 DEFAULT_OBJECTIVES = ("IAE", "ISCI", "IFAP")  # Ch 5.5
 
 # index name → (family, signal kind); a family is computed in one call per span
@@ -159,6 +161,25 @@ class Evaluation:
         return self.G <= 0.0
 
 
+def failure_violation(t_end: float, duration: float) -> float:
+    """Constraint value G = 1 + (1 − t_end / duration) of a flight that ended at ``t_end``
+    without completing: in (1, 2], larger the earlier it failed (a completed flight has 0)."""
+    return 1.0 + (1.0 - t_end / duration)
+
+
+def combine_seeds(x, flights, n_obj, wall_time_s) -> Evaluation:
+    """One evaluation of ``x`` from its flights over the noise seeds (``[tuning] seeds``).
+
+    All completed: F is the mean of their objectives, G = 0. Otherwise the worst flight counts
+    (the largest G: the earliest failure), with its status and message, and F = PENALTY.
+    """
+    if all(f.status == "completed" for f in flights):
+        F = np.mean([f.F for f in flights], axis=0) if len(flights) > 1 else flights[0].F
+        return Evaluation(x, F, 0.0, "completed", "", wall_time_s)
+    worst = max(flights, key=lambda f: f.G)
+    return Evaluation(x, np.full(n_obj, PENALTY), worst.G, worst.status, worst.message, wall_time_s)
+
+
 class _NoFixed(types.SimpleNamespace):
     """Stand-in for ``fixed`` when a controller has no fixed gains."""
 
@@ -206,6 +227,11 @@ class GainTuningProblem(ElementwiseProblem):
             faults = [f.t for f in scenario.faults if 0.0 < f.t < scenario.duration]
             if not faults:
                 raise ValueError("tuning.objectives: _n / _f need a fault inside the flight")
+        seeds = table.get("seeds", 1)
+        if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+            raise ValueError(f"tuning.seeds must be an integer >= 1, got {seeds!r}")
+        if seeds > 1 and not (scenario.noise.active or scenario.fdd_noise > 0):
+            raise ValueError("tuning.seeds > 1 needs randomness to average: [noise] or fdd.noise")
         vehicle = scenario.vehicle.name
         if controller == scenario.controller:
             fixed = resolve_gains(scenario)
@@ -221,6 +247,7 @@ class GainTuningProblem(ElementwiseProblem):
         self.objectives = objectives
         self.dofs = dof_names
         self.fixed = fixed
+        self.seeds = tuple(scenario.seed + k for k in range(seeds))
         self.var_labels = tuning_labels(controller)
         self.obj_labels = [f"{o}_{d}" for d in dof_names for o in objectives]
 
@@ -252,15 +279,23 @@ class GainTuningProblem(ElementwiseProblem):
         return self.scenario.replace(controller=self.controller, gains=self.gains(x).as_dict())
 
     def evaluate_gains(self, x) -> Evaluation:
-        """Fly ``x`` and compute its objectives; never raises."""
+        """Fly ``x`` once per seed of ``[tuning] seeds`` and combine (:func:`combine_seeds`);
+        never raises."""
+        x = np.asarray(x, dtype=float)
+        wall0 = time.perf_counter()
+        flights = [self._evaluate_seed(x, seed) for seed in self.seeds]
+        return combine_seeds(x, flights, self.n_obj, time.perf_counter() - wall0)
+
+    def _evaluate_seed(self, x, seed) -> Evaluation:
         from aerialftc.diagrams.flight import simulate
         from aerialftc.diagrams.report import actual_dof_inputs
 
-        x = np.asarray(x, dtype=float)
         wall0 = time.perf_counter()
         duration = self.scenario.duration
         try:
             scenario = self.scenario_for(x)
+            if seed != scenario.seed:
+                scenario = scenario.replace(seed=seed)
             log = simulate(scenario)
             status, message = log.status, log.message
             F = np.full(self.n_obj, PENALTY)
@@ -278,7 +313,7 @@ class GainTuningProblem(ElementwiseProblem):
                 if not np.all(np.isfinite(F)):
                     status, message = "diverged", "non-finite index"
                     F = np.full(self.n_obj, PENALTY)
-            G = 0.0 if status == "completed" else 1.0 + (1.0 - log.sim_time_s / duration)
+            G = 0.0 if status == "completed" else failure_violation(log.sim_time_s, duration)
         except (ScenarioError, ValueError, RuntimeError, FloatingPointError) as err:
             status, message = "error", str(err).splitlines()[0] if str(err) else type(err).__name__
             F, G = np.full(self.n_obj, PENALTY), 2.0
@@ -296,6 +331,8 @@ class GainTuningProblem(ElementwiseProblem):
 __all__ = [
     "DEFAULT_OBJECTIVES",
     "Evaluation",
+    "combine_seeds",
+    "failure_violation",
     "GainTuningProblem",
     "PENALTY",
     "objective_values",

@@ -489,7 +489,7 @@ def tune(
         instead of uniformly in the bounds.
     engine : {"fast", "drake"}, optional
         Evaluation engine: "fast" (:class:`aerialftc.tuning.fast.FastGainTuningProblem`, the
-        whole population at once in numpy; vehicles without an arm, no FDD, no noise) or "drake"
+        whole population at once, compiled; vehicles without an arm, no FDD) or "drake"
         (the full diagram, one flight per evaluation). Default "fast" where the scenario allows
         it, else "drake"; a resumed run keeps its engine.
     checkpoint_every_s : float

@@ -143,3 +143,25 @@ def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
     assert main(["fly", "sample-mission", "--engine", "fast", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "without an arm" in err
+
+
+def test_sensor_noise_and_noise_seeds_match_drake():
+    from aerialftc.systems.disturbances import NoiseBounds
+
+    base = load_scenario("quad-tuning").replace(duration=1.0)
+    noise = NoiseBounds(position=2e-3, angle=5e-3, velocity=1e-2, rate=2e-2)
+    s = base.replace(noise=noise, tuning={**base.tuning, "seeds": 2})
+    fast, drake = FastGainTuningProblem(s), GainTuningProblem(s)
+    assert fast.seeds == drake.seeds == (0, 1)
+    x = fast.nominal
+    ev_f, ev_d = fast.evaluate_gains(x), drake.evaluate_gains(x)
+    assert ev_f.status == ev_d.status == "completed" and ev_f.G == ev_d.G == 0.0
+    np.testing.assert_allclose(ev_f.F, ev_d.F, rtol=1e-6)  # the mean over the two seeds
+    # the seeds really differ, and each flight equals Drake's with that seed
+    res = simulate_population(fast.scenario_for(x), np.tile(x, (2, 1)), seeds=np.array([0, 1]))
+    assert np.abs(res.pose[0] - res.pose[1]).max() > 1e-5
+    for k in (0, 1):
+        log = simulate(drake.scenario_for(x).replace(seed=k))
+        np.testing.assert_allclose(res.pose[k], log.signals["state"][:, POSE], rtol=0, atol=1e-9)
+    with pytest.raises(ValueError, match="seeds > 1 needs randomness"):
+        FastGainTuningProblem(base.replace(tuning={**base.tuning, "seeds": 2}))

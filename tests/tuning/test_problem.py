@@ -81,3 +81,22 @@ def test_problem_pickles_without_its_runner(short, tmp_path):
     q = pickle.loads(pickle.dumps(p))
     assert not isinstance(q.elementwise_runner, PersistentRunner)
     assert q.obj_labels == p.obj_labels and q.scenario.duration == 0.8
+
+
+def test_noise_seeds_combine_to_the_mean_or_the_worst_failure():
+    from aerialftc.tuning.problem import Evaluation, combine_seeds, failure_violation
+
+    x = np.zeros(2)
+    ok = [Evaluation(x, np.array([1.0, 4.0]), 0.0, "completed", "", 0.1),
+          Evaluation(x, np.array([3.0, 2.0]), 0.0, "completed", "", 0.1)]  # fmt: skip
+    ev = combine_seeds(x, ok, 2, 0.2)
+    np.testing.assert_array_equal(ev.F, [2.0, 3.0])
+    assert ev.G == 0.0 and ev.status == "completed"
+    # a flight ending at 1.5 s of 6 s is worse (G = 1.75) than one ending at 4.5 s (1.25)
+    early, late = failure_violation(1.5, 6.0), failure_violation(4.5, 6.0)
+    assert (early, late) == (1.75, 1.25)
+    bad = [ok[0], Evaluation(x, np.full(2, 9.0), late, "crashed", "c", 0.1),
+           Evaluation(x, np.full(2, 9.0), early, "diverged", "d", 0.1)]  # fmt: skip
+    ev = combine_seeds(x, bad, 2, 0.3)
+    assert (ev.G, ev.status, ev.message) == (1.75, "diverged", "d")
+    np.testing.assert_array_equal(ev.F, np.full(2, PENALTY))
