@@ -25,7 +25,11 @@ POP, GENS, SEED = 4, 2, 3
 @pytest.fixture(scope="module")
 def scenario_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("scn") / "short.toml"
-    path.write_text(load_scenario("quad-tuning").replace(duration=0.5).to_toml())
+    s = load_scenario("quad-tuning")
+    # uniform initial population, as the tune() calls below: the command line would otherwise
+    # take the shipped [tuning] initial_spread
+    table = {k: v for k, v in s.tuning.items() if k != "initial_spread"}
+    path.write_text(s.replace(duration=0.5, tuning=table).to_toml())
     return path
 
 
