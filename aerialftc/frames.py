@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aerialftc.jit import njit, vectorize
+from aerialftc.jit import batch_rows, njit, vectorize
 
 # -- "state" port: thesis coordinates ------------------------------------------------------------
 STATE_SIZE = 21
@@ -79,24 +79,9 @@ def _rotation_batch(e, out):
         rotation_into(e[i, 0], e[i, 1], e[i, 2], out[i])
 
 
-def _rows(a, width):
-    """(n, width) contiguous float rows of ``a`` (..., width), and its leading shape."""
-    a = np.asarray(a, dtype=float)
-    if a.shape[-1:] != (width,):
-        raise ValueError(f"expected a last axis of {width}, got shape {a.shape}")
-    return np.ascontiguousarray(a.reshape(-1, width)), a.shape[:-1]
-
-
-def _broadcast_rows(*arrays):
-    """Broadcast (..., 3) arrays to one leading shape; contiguous (n, 3) rows of each."""
-    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
-    lead = arrays[0].shape[:-1]
-    return [np.ascontiguousarray(a.reshape(-1, a.shape[-1])) for a in arrays], lead
-
-
 def rotation_body_to_world(euler_thesis):
     """^E R_B of eq 2.11 in the thesis's angles, shape (..., 3) → (..., 3, 3)."""
-    e, lead = _rows(euler_thesis, 3)
+    (e,), lead = batch_rows(euler_thesis, widths=(3,))
     out = np.empty((e.shape[0], 3, 3))
     _rotation_batch(e, out)
     return out.reshape(lead + (3, 3))
@@ -124,7 +109,7 @@ def euler_rates(euler_thesis, body_rates_rh):
 
     Shapes (..., 3) → (..., 3). Singular at θ = ±π/2 like every ZYX parametrisation.
     """
-    (e, w), lead = _broadcast_rows(euler_thesis, body_rates_rh)
+    (e, w), lead = batch_rows(euler_thesis, body_rates_rh, widths=(3, 3))
     out = np.empty_like(w)
     _euler_rates_batch(e, w, out)
     return out.reshape(lead + (3,))
@@ -185,7 +170,7 @@ def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
 
     The time derivative of 2.17, computed in right-handed ZYX angles and converted once.
     """
-    (e, w, wd), lead = _broadcast_rows(euler_thesis, body_rates_rh, body_accel_rh)
+    (e, w, wd), lead = batch_rows(euler_thesis, body_rates_rh, body_accel_rh, widths=(3, 3, 3))
     out = np.empty_like(w)
     _euler_accelerations_batch(e, w, wd, out)
     return out.reshape(lead + (3,))
@@ -218,7 +203,7 @@ def quaternion_rotation(q):
 
     Shape (..., 4) → (..., 3, 3).
     """
-    qs, lead = _rows(q, 4)
+    (qs,), lead = batch_rows(q, widths=(4,))
     out = np.empty((qs.shape[0], 3, 3))
     _quaternion_batch(qs, out)
     return out.reshape(lead + (3, 3))

@@ -16,6 +16,7 @@ kernels inside its compiled step loop — one implementation of each equation.
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 njit = numba.njit(cache=True, error_model="numpy")
 """Decorator for a compiled scalar or per-particle kernel."""
@@ -41,4 +42,28 @@ def cross_into(a, b, out):
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-__all__ = ["cross_into", "njit", "parallel_njit", "vectorize"]
+def batch_rows(*arrays, widths=None, lead=()):
+    """The batched side of a kernel: broadcast the leading (batch) axes of ``arrays`` (each
+    (..., k_i)) and give each as C-contiguous float rows (n, k_i), with the leading shape.
+
+    ``widths`` (optional) are the required last axes k_i (a ValueError names a wrong one);
+    ``lead`` is a further leading shape to broadcast to (e.g. of a batched gain array).
+    """
+    arrays = [np.asarray(a, dtype=float) for a in arrays]
+    for a, k in zip(arrays, widths or (), strict=False):
+        if a.shape[-1:] != (k,):
+            raise ValueError(f"expected a last axis of {k}, got shape {a.shape}")
+    leads = {a.shape[:-1] for a in arrays}
+    if len(leads) == 1 and not lead:  # the per-step path: nothing to broadcast
+        lead = leads.pop()
+        return [np.ascontiguousarray(a.reshape(-1, a.shape[-1])) for a in arrays], lead
+    lead = np.broadcast_shapes(tuple(lead), *leads)
+    rows = []
+    for a in arrays:
+        if a.shape[:-1] != lead:
+            a = np.broadcast_to(a, lead + a.shape[-1:])
+        rows.append(np.ascontiguousarray(a.reshape(-1, a.shape[-1])))
+    return rows, lead
+
+
+__all__ = ["batch_rows", "cross_into", "njit", "parallel_njit", "vectorize"]

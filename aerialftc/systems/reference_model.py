@@ -74,7 +74,7 @@ from aerialftc.frames import (
     rotation_body_to_world,
     rotation_into,
 )
-from aerialftc.jit import cross_into, njit
+from aerialftc.jit import batch_rows, cross_into, njit
 from aerialftc.systems.rne import _cross, floating_base_terms
 from aerialftc.systems.rotors import mixer_matrix, rotor_wrench, rotor_wrench_into
 from aerialftc.vehicles import GRAVITY, Vehicle
@@ -186,18 +186,12 @@ def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, d
     mass_properties : (m, I_S) from :func:`lumped_mass_properties`; default the vehicle's own.
     disturbance : (..., 6) body-frame force F_D and torque τ_D, optional.
     """
-    x = np.asarray(x, dtype=float)
     if mass_properties is None:
         mass_properties = lumped_mass_properties(vehicle)[0::2]
     m, I_S = mass_properties
     I_S = np.ascontiguousarray(I_S, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    d = np.zeros(6) if disturbance is None else np.asarray(disturbance, dtype=float)
-    lead = np.broadcast_shapes(x.shape[:-1], omega.shape[:-1], d.shape[:-1])
-    rows = [
-        np.ascontiguousarray(np.broadcast_to(a, lead + a.shape[-1:]).reshape(-1, a.shape[-1]))
-        for a in (x, omega, d)
-    ]
+    d = np.zeros(6) if disturbance is None else disturbance
+    rows, lead = batch_rows(x, omega, d)
     xdot = np.empty_like(rows[0])
     _newton_euler_batch(
         rows[0], rows[1], float(m), I_S, np.linalg.inv(I_S), rows[2],
@@ -242,9 +236,7 @@ def reference_state_output(x, xdot):
     """The 21-element thesis ``state`` from the reference model's state and derivative."""
     x = np.asarray(x, dtype=float)
     xdot = np.asarray(xdot, dtype=float)
-    lead = np.broadcast_shapes(x.shape[:-1], xdot.shape[:-1])
-    xr = np.ascontiguousarray(np.broadcast_to(x[..., :12], lead + (12,)).reshape(-1, 12))
-    dr = np.ascontiguousarray(np.broadcast_to(xdot[..., :12], lead + (12,)).reshape(-1, 12))
+    (xr, dr), lead = batch_rows(x[..., :12], xdot[..., :12])
     out = np.empty((xr.shape[0], STATE_SIZE))
     _reference_state_batch(xr, dr, out)
     return out.reshape(lead + (STATE_SIZE,))
@@ -252,8 +244,8 @@ def reference_state_output(x, xdot):
 
 def _concat_batched(parts):
     """Concatenate on the last axis after broadcasting the leading (batch) axes only."""
-    batch = np.broadcast_shapes(*(np.shape(a)[:-1] for a in parts))
-    return np.concatenate([np.broadcast_to(a, batch + np.shape(a)[-1:]) for a in parts], axis=-1)
+    rows, lead = batch_rows(*parts)
+    return np.concatenate(rows, axis=-1).reshape(lead + (-1,))
 
 
 def _cross_inertia(w, I):

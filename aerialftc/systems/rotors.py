@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from aerialftc.jit import njit, vectorize
+from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.vehicles import ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
 
@@ -78,16 +78,9 @@ def _mix_batch(M, w, out):
 _ONES4 = np.ones(4)
 
 
-def _rows4(a):
-    a = np.asarray(a, dtype=float)
-    if a.shape[-1:] != (4,):
-        raise ValueError(f"expected a last axis of 4, got shape {a.shape}")
-    return np.ascontiguousarray(a.reshape(-1, 4)), a.shape[:-1]
-
-
 def mix(omega, vehicle: Vehicle) -> np.ndarray:
     """U1..U4 from rotor speeds ω (RPM), eq 2.47. Shape (..., 4) → (..., 4)."""
-    w, lead = _rows4(omega)
+    (w,), lead = batch_rows(omega, widths=(4,))
     out = np.empty_like(w)
     _mix_batch(mixer_matrix(vehicle), w, out)
     return out.reshape(lead + (4,))
@@ -132,12 +125,8 @@ def inverse_mix(U, vehicle: Vehicle, effectiveness=None):
     saturated : ndarray of bool, shape (..., 4)
         True where the unclipped command lay outside the limits (including a negative ω²).
     """
-    U = np.asarray(U, dtype=float)
-    eff = _ONES4 if effectiveness is None else np.asarray(effectiveness, dtype=float)
-    if U.shape != eff.shape:
-        U, eff = np.broadcast_arrays(U, eff)
-    Ur, lead = _rows4(U)
-    er, _ = _rows4(eff)
+    eff = _ONES4 if effectiveness is None else effectiveness
+    (Ur, er), lead = batch_rows(U, eff, widths=(4, 4))
     out, sat = np.empty_like(Ur), np.empty_like(Ur)
     lo, hi = float(vehicle.omega_min), float(vehicle.omega_max)
     _inverse_mix_batch(_inverse_mixer_matrix(vehicle), Ur, er, lo, hi, out, sat)
@@ -194,15 +183,7 @@ def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
     reaction −Σ s_i c_Q ω_i² (2.41-2.43) and the gyroscopic moment I_r(q ω̄, −p ω̄, 0) with
     ω̄ = −ω1 + ω2 − ω3 + ω4 converted to rad/s (2.44-2.46).
     """
-    w = np.asarray(omega, dtype=float)
-    wb = np.asarray(body_rate_rh, dtype=float)
-    lead = np.broadcast_shapes(w.shape[:-1], wb.shape[:-1])
-    if w.shape[:-1] != lead:
-        w = np.broadcast_to(w, lead + (4,))
-    if wb.shape[:-1] != lead:
-        wb = np.broadcast_to(wb, lead + (3,))
-    wr, _ = _rows4(w)
-    br = np.ascontiguousarray(wb.reshape(-1, 3))
+    (wr, br), lead = batch_rows(omega, body_rate_rh, widths=(4, 3))
     force, torque = np.empty_like(br), np.empty_like(br)
     _rotor_wrench_batch(mixer_matrix(vehicle), float(vehicle.I_r), wr, br, force, torque)
     return force.reshape(lead + (3,)), torque.reshape(lead + (3,))

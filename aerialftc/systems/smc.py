@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from aerialftc.frames import wrap_angle
-from aerialftc.jit import njit, vectorize
+from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.vehicles import GRAVITY
 
 DEFAULT_MAX_TILT = np.pi / 6  # rad, guard on φ_d, θ_d (not in the thesis)
@@ -288,11 +288,7 @@ def model_terms(vt: VehicleTerms, pose, pose_rate):
     b⁻¹ maps the commanded accelerations to (U_x, U_y, U1, U2, U3, U4); a_2..a_4 carry the sign
     correction for the thesis pitch described in the module docstring (3.13, frames.py).
     """
-    pose = np.asarray(pose, dtype=float)
-    pose_rate = np.asarray(pose_rate, dtype=float)
-    lead = np.broadcast_shapes(pose.shape[:-1], pose_rate.shape[:-1], np.shape(vt.mass))
-    rows = [np.ascontiguousarray(np.broadcast_to(a, lead + (6,)).reshape(-1, 6))
-            for a in (pose, pose_rate)]  # fmt: skip
+    rows, lead = batch_rows(pose, pose_rate, lead=np.shape(vt.mass))
     f, b_inv = np.empty_like(rows[0]), np.empty_like(rows[0])
     _model_terms_batch(_terms_rows(vt, lead), rows[0], rows[1], f, b_inv)
     return f.reshape(lead + (6,)), b_inv.reshape(lead + (6,))
@@ -659,31 +655,23 @@ def smc_update(
     >>> U, s, att, st = smc_update("ISMC", terms, gains, x, r, st, 0.002)
     """
     codes = structure_codes(name_or_structure)
-    state = np.asarray(state, dtype=float)
-    reference = np.asarray(reference, dtype=float)
     G = gains if isinstance(gains, np.ndarray) else pack_gains(gains)
     cs = pack_state(ctrl_state)
     has_cmd = attitude_command is not None
     cmd = np.zeros(6) if not has_cmd else np.asarray(attitude_command, dtype=float)
     if cmd.shape[-1:] != (6,):
         raise ValueError(f"attitude_command must have last axis 6, got shape {cmd.shape}")
-    lead = np.broadcast_shapes(
-        state.shape[:-1], reference.shape[:-1], cs.shape[:-1], G.shape[:-2], cmd.shape[:-1],
-        np.shape(vehicle_terms.mass),
-    )  # fmt: skip
-
-    def rows(a, tail):
-        if a.shape != lead + tail:
-            a = np.broadcast_to(a, lead + tail)
-        return np.ascontiguousarray(a.reshape((-1,) + tail))
-
-    n = int(np.prod(lead, dtype=int))
+    gains_lead = np.broadcast_shapes(G.shape[:-2], np.shape(vehicle_terms.mass))
+    (state, reference, cs, cmd), lead = batch_rows(state, reference, cs, cmd, lead=gains_lead)
+    if G.shape[:-2] != lead:
+        G = np.broadcast_to(G, lead + G.shape[-2:])
+    G = np.ascontiguousarray(G.reshape((-1,) + G.shape[-2:]))
+    n = state.shape[0]
     U, s, att = np.empty((n, 4)), np.empty((n, 6)), np.empty((n, 2))
     cs_new = np.empty((n, CTRL_STATE_SIZE))
     _smc_batch(
-        codes, _terms_rows(vehicle_terms, lead), rows(G, G.shape[-2:]), rows(state, (21,)),
-        rows(reference, (12,)), rows(cs, (CTRL_STATE_SIZE,)), float(dt), float(max_tilt),
-        float(filter_omega), has_cmd, rows(cmd, (6,)), U, s, att, cs_new,
+        codes, _terms_rows(vehicle_terms, lead), G, state, reference, cs, float(dt),
+        float(max_tilt), float(filter_omega), has_cmd, cmd, U, s, att, cs_new,
     )  # fmt: skip
     new = unpack_state(cs_new.reshape(lead + (CTRL_STATE_SIZE,)))
     return U.reshape(lead + (4,)), s.reshape(lead + (6,)), att.reshape(lead + (2,)), new
