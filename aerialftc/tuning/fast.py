@@ -105,7 +105,7 @@ from aerialftc.tuning.problem import (
     Evaluation,
     GainTuningProblem,
     combine_seeds,
-    failure_violation,
+    flight_evaluation,
     objective_values,
 )
 from aerialftc.vehicles import GRAVITY
@@ -681,17 +681,19 @@ class FastGainTuningProblem(GainTuningProblem):
             F = batch_objectives(res, self.objectives, dof_idx, t_fault, scenario.vehicle.mass)
             wall = (time.perf_counter() - w0) / len(Xc)
             for i, x in enumerate(Xc):
-                one = []
-                for j in range(i * n_seeds, (i + 1) * n_seeds):
-                    status, message = str(res.status[j]), str(res.message[j])
-                    if status == "completed" and not np.all(np.isfinite(F[j])):
-                        status, message = "diverged", "non-finite index"
-                    if status == "completed":
-                        Fj, G = F[j], 0.0
-                    else:
-                        Fj = np.full(self.n_obj, PENALTY)
-                        G = failure_violation(res.sim_time_s[j], scenario.duration)
-                    one.append(Evaluation(x, Fj, float(G), status, message, wall))
+                one = [
+                    flight_evaluation(
+                        x,
+                        F[j],
+                        str(res.status[j]),
+                        str(res.message[j]),
+                        float(res.sim_time_s[j]),
+                        scenario.duration,
+                        self.n_obj,
+                        wall,
+                    )  # fmt: skip
+                    for j in range(i * n_seeds, (i + 1) * n_seeds)
+                ]
                 out.append(combine_seeds(x.copy(), one, self.n_obj, wall))
         return out
 

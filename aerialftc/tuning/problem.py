@@ -167,6 +167,20 @@ def failure_violation(t_end: float, duration: float) -> float:
     return 1.0 + (1.0 - t_end / duration)
 
 
+def flight_evaluation(x, F, status, message, t_end, duration, n_obj, wall_time_s):
+    """The :class:`Evaluation` of one flight of ``x`` that ended at ``t_end`` with ``status``.
+
+    A completed flight keeps its objectives ``F``, unless one is not finite (then it counts as
+    diverged, "non-finite index"); any other gets PENALTY and G = :func:`failure_violation`.
+    """
+    if status == "completed" and not np.all(np.isfinite(F)):
+        status, message = "diverged", "non-finite index"
+    if status == "completed":
+        return Evaluation(x, F, 0.0, status, message, wall_time_s)
+    G = failure_violation(t_end, duration)
+    return Evaluation(x, np.full(n_obj, PENALTY), G, status, message, wall_time_s)
+
+
 def combine_seeds(x, flights, n_obj, wall_time_s) -> Evaluation:
     """One evaluation of ``x`` from its flights over the noise seeds (``[tuning] seeds``).
 
@@ -297,9 +311,8 @@ class GainTuningProblem(ElementwiseProblem):
             if seed != scenario.seed:
                 scenario = scenario.replace(seed=seed)
             log = simulate(scenario)
-            status, message = log.status, log.message
-            F = np.full(self.n_obj, PENALTY)
-            if status == "completed":
+            F = None
+            if log.status == "completed":
                 t_fault = min((f.t for f in scenario.faults), default=None)
                 F = objective_values(
                     log.t,
@@ -310,14 +323,14 @@ class GainTuningProblem(ElementwiseProblem):
                     [DOF_NAMES.index(d) for d in self.dofs],
                     t_fault,
                 )
-                if not np.all(np.isfinite(F)):
-                    status, message = "diverged", "non-finite index"
-                    F = np.full(self.n_obj, PENALTY)
-            G = 0.0 if status == "completed" else failure_violation(log.sim_time_s, duration)
         except (ScenarioError, ValueError, RuntimeError, FloatingPointError) as err:
-            status, message = "error", str(err).splitlines()[0] if str(err) else type(err).__name__
-            F, G = np.full(self.n_obj, PENALTY), 2.0
-        return Evaluation(x, F, float(G), status, message, time.perf_counter() - wall0)
+            message = str(err).splitlines()[0] if str(err) else type(err).__name__
+            F = np.full(self.n_obj, PENALTY)
+            return Evaluation(x, F, 2.0, "error", message, time.perf_counter() - wall0)
+        return flight_evaluation(
+            x, F, log.status, log.message, log.sim_time_s, duration, self.n_obj,
+            time.perf_counter() - wall0,
+        )  # fmt: skip
 
     def _evaluate(self, x, out, *args, **kwargs):
         ev = self.evaluate_gains(x)
@@ -333,6 +346,7 @@ __all__ = [
     "Evaluation",
     "combine_seeds",
     "failure_violation",
+    "flight_evaluation",
     "GainTuningProblem",
     "PENALTY",
     "objective_values",
