@@ -564,12 +564,12 @@ def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, 
         s = s_out[i]
         cs_out[i] = cs[i] + dt * e[i] if codes[0] == 1 else cs[i]
         alpha, r0, r1, u_b = cs[6 + i], cs[12 + i], cs[18 + i], cs[24 + i]
-        if adaptation == 1:
-            rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
+        if adaptation == 1 or adaptation == 3:
+            if adaptation == 1:
+                rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
+            else:
+                rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
             alpha = _projected_euler_step(alpha, rate, dt, G[7, i], G[9, i])
-        elif adaptation == 3:
-            rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
-            alpha = _projected_euler_step(cs[6 + i], rate, dt, G[7, i], G[9, i])
         elif adaptation == 2:
             d0 = roy_r0_rate(r0, s, G[10, i])  # 3.45
             d1 = roy_r1_rate(r1, s, e[i], G[11, i])  # 3.46

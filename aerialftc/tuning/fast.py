@@ -529,7 +529,7 @@ def simulate_population(
     )
 
 
-def fly(scenario: Scenario | str, *, progress: bool = False):
+def fly(scenario: Scenario | str):
     """Fly one scenario with its own gains through the fast engine (``fly --engine fast``).
 
     Returns the :class:`aerialftc.diagrams.flight.FlightLog` the Drake path would write, with
@@ -545,7 +545,6 @@ def fly(scenario: Scenario | str, *, progress: bool = False):
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     check_supported(scenario)
-    del progress  # one compiled call: nothing to report on the way
     return simulate_population(scenario, resolve_gains(scenario), detail=True).flight_log(0)
 
 
