@@ -221,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
     replay.set_defaults(func=cmd_replay)
     _add_sysid_parser(sub)
+    from aerialftc.studies.envelope import add_limit_parser
+
+    add_limit_parser(sub)
     from aerialftc.studies.chatter import add_study_parser
 
     add_study_parser(sub)
@@ -238,6 +241,11 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command == "limit":  # its errors are ValueErrors (the study module is below)
+            try:
+                return args.func(args)
+            except ValueError as err:
+                raise UsageError(str(err).splitlines()[0]) from None
         return args.func(args)
     except UsageError as err:
         print(f"aerialftc: error: {err}", file=sys.stderr)

@@ -1,0 +1,261 @@
+"""The actuator limit of a rotor fault: the largest loss for which the rotors can still give the
+wrench the flight needs.
+
+The rotors can only give what the mixer (2.47) maps from speeds in [ω_min, ω_max]. A loss L on a
+rotor scales its speed (2.48: ω_actual = f_e·ω, f_e = 1 − L), so its thrust k·(f_e·ω)² and
+counter torque c_Q·(f_e·ω)² both scale by (1 − L)²: a 30 % speed loss is a 51 % thrust loss.
+In effective thrusts T_i = k·(f_e,i·ω_i)² the four rotors give
+
+    U1 = Σ T_i,   U2 = Σ y_i T_i,   U3 = Σ x_i T_i,   U4 = (c_Q/k) Σ s_i T_i,
+    T_i ∈ [k f_e,i² ω_min², k f_e,i² ω_max²],   s = (−1, +1, −1, +1)            (2.47)
+
+with (x_i, y_i) the rotor positions of :attr:`aerialftc.vehicles.Vehicle.rotor_positions`.
+
+**The wrench a flight needs.** Steady flight at load factor n = |a + g ẑ| / g (n = 1 in hover)
+with the centre of mass C of the whole vehicle (quadrotor plus arm at its posture, 2.19) at
+(c_x, c_y) in the body frame: the thrust is U1 = n·m·g along body z, and the rotor forces must
+have no moment about C (gravity and the inertial force act at C), so U2 = c_y·U1, U3 = c_x·U1
+(c_z drops out: the thrust is parallel to it). Holding yaw adds U4 = 0.
+
+**Feasibility.** Yaw held: four equations in four thrusts, one solution T = A⁻¹U; feasible when
+every T_i lies within its bounds. Yaw free (the vehicle may spin, the "relaxed hover"): three
+equations, so the solutions are the line T = T_p + s·n (n ∝ (1, −1, 1, −1) for the cross
+frame), and feasible when the bounds leave an interval of s. Both are exact, no optimiser.
+:func:`feasibility_limit` finds the first loss at which the set stops being feasible (a scan,
+then bisection to ``tol``).
+
+Closed form (symmetric quadrotor, C at the centre, one rotor with loss L, ρ = ω_hover/ω_max):
+
+* yaw held: every rotor must carry m·g/4, so the weak one needs ω_hover/(1 − L) ≤ ω_max:
+  **L* = 1 − ρ**;
+* yaw free: T_1 = T_3 = t, T_2 = T_4 = m·g/2 − t; the weak rotor can drop to t = 0 while its
+  neighbours carry m·g/2 ≤ k·ω_max², so L* = 1 when 2ρ² ≤ 1, else **L* = 1 − √(2ρ² − 1)**.
+
+This is a static limit: it says nothing of the transient after the fault, of the attitude
+excursion a controller needs to get there, or (yaw free) of the dynamics of a spinning vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aerialftc.vehicles import GRAVITY, Vehicle
+
+YAW_MODES = ("held", "free")
+_YAW_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])  # the yaw row of 2.47 divided by c_Q
+
+
+def centre_of_mass(vehicle: Vehicle, arm_q=None) -> np.ndarray:
+    """Body-frame centre of mass (m) of quadrotor plus arm at ``arm_q`` (default: stowed)."""
+    if vehicle.arm is None:
+        if arm_q is not None and len(arm_q):
+            raise ValueError(f"arm_q given but {vehicle.name} has no arm")
+        return np.zeros(3)
+    from aerialftc.systems.reference_model import arm_mass_properties
+
+    arm = vehicle.arm
+    q = np.asarray(arm.stowed if arm_q is None else arm_q, dtype=float)
+    if q.shape != (arm.n_dof,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"arm_q must be {arm.n_dof} finite joint angles, got {q!r}")
+    lo, hi = np.asarray(arm.joint_lower), np.asarray(arm.joint_upper)
+    if np.any(q < lo - 1e-12) or np.any(q > hi + 1e-12):
+        raise ValueError(
+            f"arm_q {q.tolist()} is outside the joint limits {list(arm.joint_lower)} .. "
+            f"{list(arm.joint_upper)} rad"
+        )
+    return np.asarray(arm_mass_properties(q, vehicle)[1], dtype=float)
+
+
+def required_wrench(vehicle: Vehicle, *, load_factor: float = 1.0, arm_q=None) -> np.ndarray:
+    """U1..U4 (N, N·m, thesis signs) of steady flight at ``load_factor`` with yaw held.
+
+    U1 = n·m·g, U2 = c_y·U1, U3 = c_x·U1, U4 = 0 (see the module docstring).
+    """
+    if not (math.isfinite(load_factor) and load_factor > 0):
+        raise ValueError(f"load_factor must be positive and finite, got {load_factor!r}")
+    c = centre_of_mass(vehicle, arm_q)
+    thrust = load_factor * vehicle.mass * GRAVITY
+    return np.array([thrust, c[1] * thrust, c[0] * thrust, 0.0])
+
+
+def peak_load_factor(trajectory, *, step: float = 0.01) -> float:
+    """The largest load factor n = |a + g ẑ| / g along a reference trajectory
+    (:class:`aerialftc.systems.trajectory.Trajectory`), sampled every ``step`` seconds."""
+    from aerialftc.frames import REF_ACC
+
+    if not step > 0:
+        raise ValueError(f"step must be positive, got {step!r}")
+    t = np.arange(trajectory.start_time, trajectory.end_time + step, step)
+    a = trajectory.reference(t)[:, REF_ACC][:, :3]
+    a[:, 2] += GRAVITY
+    return float(np.max(np.linalg.norm(a, axis=1)) / GRAVITY)
+
+
+def _thrust_rows(vehicle: Vehicle) -> np.ndarray:
+    """The 4×4 map of effective thrusts T_i to (U1, U2, U3, U4·k/c_Q) — 2.47 in thrusts."""
+    p = vehicle.rotor_positions
+    return np.vstack([np.ones(4), p[:, 1], p[:, 0], _YAW_SIGN])
+
+
+def thrust_bounds(vehicle: Vehicle, effectiveness) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds (N) of each rotor's effective thrust k·(f_e·ω)² for ω in [ω_min, ω_max]."""
+    f = np.asarray(effectiveness, dtype=float)
+    if f.shape != (4,) or not np.all(np.isfinite(f) & (f >= 0) & (f <= 1)):
+        raise ValueError(f"effectiveness must be four numbers in [0, 1], got {f!r}")
+    f2 = f * f
+    return vehicle.k * f2 * vehicle.omega_min**2, vehicle.k * f2 * vehicle.omega_max**2
+
+
+def thrust_solution(vehicle: Vehicle, U, effectiveness, *, yaw: str = "held"):
+    """Effective rotor thrusts (4,) realising ``U`` within the rotor limits, or None.
+
+    Yaw held: the one solution of all four rows of 2.47. Yaw free: of the line of solutions of
+    rows 1-3 (U4 ignored), the point that leaves the largest margin to the nearest bound.
+    """
+    if yaw not in YAW_MODES:
+        raise ValueError(f"yaw must be one of {', '.join(YAW_MODES)}, got {yaw!r}")
+    U = np.asarray(U, dtype=float)
+    lo, hi = thrust_bounds(vehicle, effectiveness)
+    A = _thrust_rows(vehicle)
+    b = np.array([U[0], U[1], U[2], U[3] * vehicle.k / vehicle.c_Q])
+    eps = 1e-12 * max(1.0, abs(U[0]))
+    if yaw == "held":
+        T = np.linalg.solve(A, b)
+        return T if np.all(T >= lo - eps) and np.all(T <= hi + eps) else None
+    T_p = np.linalg.lstsq(A[:3], b[:3], rcond=None)[0]
+    n = np.linalg.svd(A[:3])[2][-1]  # the null direction of rows 1-3
+    s_lo, s_hi = -np.inf, np.inf
+    for i in range(4):
+        if abs(n[i]) < 1e-14:
+            if not (lo[i] - eps <= T_p[i] <= hi[i] + eps):
+                return None
+            continue
+        a, c = (lo[i] - T_p[i]) / n[i], (hi[i] - T_p[i]) / n[i]
+        s_lo, s_hi = max(s_lo, min(a, c)), min(s_hi, max(a, c))
+    if s_lo > s_hi + eps:
+        return None
+    return T_p + 0.5 * (s_lo + s_hi) * n
+
+
+def _effectiveness(rotors, loss) -> np.ndarray:
+    f = np.ones(4)
+    for r in rotors:
+        f[r - 1] *= 1.0 - loss
+    return f
+
+
+def _check_rotors(rotors) -> tuple[int, ...]:
+    rotors = tuple(int(r) for r in rotors)
+    if not rotors or any(r not in (1, 2, 3, 4) for r in rotors) or len(set(rotors)) != len(rotors):
+        raise ValueError(f"rotors must be distinct rotor numbers 1..4, got {rotors!r}")
+    return rotors
+
+
+def is_feasible(vehicle, rotors, loss, *, yaw="held", load_factor=1.0, arm_q=None) -> bool:
+    """Whether the rotors can give the flight's wrench with ``loss`` on every rotor in
+    ``rotors`` (speed loss, eq 2.48)."""
+    if not (0.0 <= loss <= 1.0):
+        raise ValueError(f"loss must be in [0, 1], got {loss!r}")
+    U = required_wrench(vehicle, load_factor=load_factor, arm_q=arm_q)
+    f = _effectiveness(_check_rotors(rotors), loss)
+    return thrust_solution(vehicle, U, f, yaw=yaw) is not None
+
+
+@dataclass(frozen=True)
+class FeasibilityLimit:
+    """The limit of one fault set: the largest speed loss L* (eq 2.48) that still leaves a
+    rotor-speed solution, and the same as a thrust loss 1 − (1 − L*)²."""
+
+    vehicle: str
+    rotors: tuple[int, ...]
+    yaw: str
+    load_factor: float
+    loss: float  # largest feasible speed loss on each faulted rotor, in [0, 1]; NaN: none
+    centre_of_mass: tuple[float, float, float]  # m, body frame
+
+    @property
+    def thrust_loss(self) -> float:
+        return 1.0 - (1.0 - self.loss) ** 2
+
+
+def feasibility_limit(
+    vehicle: Vehicle,
+    rotors,
+    *,
+    yaw: str = "held",
+    load_factor: float = 1.0,
+    arm_q=None,
+    tol: float = 1e-10,
+    scan: int = 200,
+) -> FeasibilityLimit:
+    """The largest loss L (the same on each rotor of ``rotors``) such that every loss in
+    [0, L] leaves a rotor-speed solution in [ω_min, ω_max] for the flight's wrench.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    rotors : sequence of int
+        The faulted rotors (1..4), all with the same loss.
+    yaw : "held" | "free"
+        Whether the yaw moment must be zero (U4 = 0) or may be given up.
+    load_factor : float
+        n = |a + g ẑ| / g of the flight condition (1 = hover).
+    arm_q : sequence of float, optional
+        Arm joint angles (default: stowed); they set the centre of mass.
+    tol : float
+        Bisection tolerance on L.
+    scan : int
+        Grid points in [0, 1] scanned for the first infeasible loss before bisecting (the
+        feasible set need not shrink monotonically when ω_min > 0).
+
+    Returns
+    -------
+    FeasibilityLimit
+        ``loss`` is NaN when even the fault-free vehicle cannot give the wrench.
+
+    Example
+    -------
+    >>> from aerialftc.vehicles import CRAZYFLIE
+    >>> round(feasibility_limit(CRAZYFLIE, [1]).loss, 4)  # 1 − ω_hover/ω_max
+    0.2036
+    """
+    rotors = _check_rotors(rotors)
+    c = tuple(float(x) for x in centre_of_mass(vehicle, arm_q))
+
+    def ok(L):
+        return is_feasible(vehicle, rotors, L, yaw=yaw, load_factor=load_factor, arm_q=arm_q)
+
+    def result(L):
+        return FeasibilityLimit(vehicle.name, rotors, yaw, float(load_factor), float(L), c)
+
+    if not ok(0.0):
+        return result(math.nan)
+    grid = np.linspace(0.0, 1.0, scan + 1)
+    good = 0.0
+    for L in grid[1:]:
+        if not ok(L):
+            bad = L
+            break
+        good = L
+    else:
+        return result(1.0)
+    while bad - good > tol:
+        mid = 0.5 * (good + bad)
+        good, bad = (mid, bad) if ok(mid) else (good, mid)
+    return result(good)
+
+
+__all__ = [
+    "FeasibilityLimit",
+    "YAW_MODES",
+    "centre_of_mass",
+    "feasibility_limit",
+    "is_feasible",
+    "peak_load_factor",
+    "required_wrench",
+    "thrust_bounds",
+    "thrust_solution",
+]
