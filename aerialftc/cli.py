@@ -58,9 +58,9 @@ def cmd_fly(args) -> int:
         raise UsageError(str(err).splitlines()[0]) from None
     try:
         if args.engine == "fast":
-            from aerialftc.tuning import fast
+            from aerialftc import engine
 
-            fast.check_supported(scenario)
+            engine.check_supported(scenario)
         else:
             built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named
     except ValueError as err:
@@ -69,7 +69,7 @@ def cmd_fly(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(scenario.to_toml())
     if args.engine == "fast":
-        log = fast.fly(scenario)
+        log = engine.fly(scenario)
     else:
         log = simulate(built, progress=not args.quiet)
     log.save(out / "log.npz")

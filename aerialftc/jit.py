@@ -3,7 +3,7 @@
 The per-particle equations (rotation matrices, Euler-rate maps, mixer, rotor wrench,
 Newton-Euler, the sliding-mode controllers) are written once as numba kernels on scalars and
 small arrays. The batched numpy functions the LeafSystems and the tests call loop those kernels
-over the leading axes, and the fast tuning engine (:mod:`aerialftc.tuning.fast`) calls the same
+over the leading axes, and the fast engine (:mod:`aerialftc.engine`) calls the same
 kernels inside its compiled step loop — one implementation of each equation.
 
 * ``error_model="numpy"``: a division by zero gives inf/NaN as in numpy (a diverging flight

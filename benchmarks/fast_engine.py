@@ -1,4 +1,4 @@
-"""The fast evaluation engine (aerialftc.tuning.fast) on quad-tuning: speed and agreement.
+"""The fast engine (aerialftc.engine; tuning in aerialftc.tuning.fast): speed and agreement.
 
 Run::
 

@@ -23,46 +23,18 @@ from pydrake.systems.primitives import VectorLogSink
 from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
 from aerialftc.scenario import Scenario, resolve_gains
+from aerialftc.schedules import (
+    CRASH_DEPTH,
+    MAX_TILT,
+    arm_windows,
+    attitude_trajectory,
+    mission_trajectory,
+)
 from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
 from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
-from aerialftc.systems.trajectory import Trajectory, TrajectorySource
-
-CRASH_DEPTH = 0.2  # m below the ground (Z = 0) that counts as a crash
-MAX_TILT = np.deg2rad(80.0)  # roll or pitch beyond this counts as divergence
-
-
-def mission_trajectory(scenario: Scenario) -> Trajectory:
-    """The X, Y, Z, ψ reference: rest-to-rest min-snap segments between the waypoints."""
-    wp = scenario.mission.waypoints
-    return Trajectory.from_waypoints(wp[:, 0], wp[:, 1:])
-
-
-def attitude_trajectory(scenario: Scenario) -> Trajectory | None:
-    """Altitude-and-attitude missions (Ch 3.4.5, 4.5): min-snap (Z, φ, θ, ψ), else None."""
-    att = scenario.mission.attitude
-    return None if att is None else Trajectory.from_waypoints(att[:, 0], att[:, 1:])
-
-
-def arm_windows(scenario: Scenario) -> list:
-    """(t_start, ArmMotion) per arm cycle: extend over 40 %, hold 20 %, retract over 40 %.
-
-    Task space through CLIK when the mission has an ``ee_target``, else joint space to
-    ``arm_target``.
-    """
-    from aerialftc.systems.clik import arm_joint_motion, arm_sampling_motion
-
-    m, v = scenario.mission, scenario.vehicle
-    out = []
-    for c in m.arm_cycles:
-        d = c.duration
-        if m.ee_target:
-            motion = arm_sampling_motion(v, m.ee_target, 0.4 * d, 0.2 * d, 0.4 * d)
-        else:
-            motion = arm_joint_motion(v, m.arm_target, 0.4 * d, 0.2 * d, 0.4 * d)
-        out.append((c.t_start, motion))
-    return out
+from aerialftc.systems.trajectory import TrajectorySource
 
 
 @dataclass

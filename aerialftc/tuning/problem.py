@@ -181,6 +181,17 @@ def flight_evaluation(x, F, status, message, t_end, duration, n_obj, wall_time_s
     return Evaluation(x, np.full(n_obj, PENALTY), G, status, message, wall_time_s)
 
 
+def evaluation_row(ev: Evaluation) -> dict:
+    """``ev`` as the row a pymoo elementwise runner returns (F, G, status, message, wall time)."""
+    return {
+        "F": ev.F,
+        "G": np.array([ev.G]),
+        "status": ev.status,
+        "message": ev.message,
+        "wall_time_s": ev.wall_time_s,
+    }
+
+
 def combine_seeds(x, flights, n_obj, wall_time_s) -> Evaluation:
     """One evaluation of ``x`` from its flights over the noise seeds (``[tuning] seeds``).
 
@@ -345,6 +356,7 @@ __all__ = [
     "DEFAULT_OBJECTIVES",
     "Evaluation",
     "combine_seeds",
+    "evaluation_row",
     "failure_violation",
     "flight_evaluation",
     "GainTuningProblem",

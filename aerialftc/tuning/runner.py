@@ -51,7 +51,7 @@ import numpy as np
 from pymoo.core.sampling import Sampling
 
 from aerialftc.tuning.mopso import MOPSO, non_dominated_unique
-from aerialftc.tuning.problem import Evaluation, GainTuningProblem
+from aerialftc.tuning.problem import Evaluation, GainTuningProblem, evaluation_row
 
 ALGORITHMS = ("mopso", "nsga2", "nsga3", "mopso-cd")
 REF_POINT = 1.1  # normalised reference point of the hypervolume
@@ -176,16 +176,6 @@ def _evaluate_task(problem: GainTuningProblem, x: np.ndarray) -> Evaluation:
     return problem.evaluate_gains(x)
 
 
-def _out(ev: Evaluation) -> dict:
-    return {
-        "F": ev.F,
-        "G": np.array([ev.G]),
-        "status": ev.status,
-        "message": ev.message,
-        "wall_time_s": ev.wall_time_s,
-    }
-
-
 class PersistentRunner:
     """Evaluate a population through SQLite: cached vectors are read, the rest are flown.
 
@@ -243,7 +233,7 @@ class PersistentRunner:
             }
             for fut in cf.as_completed(futures):
                 finish(futures[fut], fut.result())
-        return [_out(ev) for ev in results]
+        return [evaluation_row(ev) for ev in results]
 
     def __getstate__(self):
         raise TypeError("PersistentRunner stays in the parent process")

@@ -8,8 +8,9 @@ import pytest
 
 from aerialftc.cli import main
 from aerialftc.controllers import preset
-from aerialftc.diagrams.flight import attitude_trajectory, simulate
+from aerialftc.diagrams.flight import simulate
 from aerialftc.scenario import ScenarioError, load_scenario, scenario_from_mapping
+from aerialftc.schedules import attitude_trajectory
 from aerialftc.studies.chatter import (
     INDEX_COLUMNS,
     STUDIES,

@@ -1,4 +1,5 @@
-"""The fast evaluation engine against the Drake diagram it replaces (aerialftc.tuning.fast).
+"""The fast engine (aerialftc.engine) and its tuning problem (aerialftc.tuning.fast) against the
+Drake diagram it replaces.
 
 Both engines call the same functions with the same event order and the same semi-implicit step
 of the discrete plant, so they differ only by floating-point rounding: signals to 1e-9 and
@@ -13,9 +14,10 @@ import numpy as np
 import pytest
 
 from aerialftc.diagrams.flight import simulate
+from aerialftc.engine import check_supported, simulate_population
 from aerialftc.frames import POSE
 from aerialftc.scenario import load_scenario
-from aerialftc.tuning.fast import FastGainTuningProblem, check_supported, simulate_population
+from aerialftc.tuning.fast import FastGainTuningProblem
 from aerialftc.tuning.problem import PENALTY, GainTuningProblem
 from aerialftc.tuning.runner import tune
 
@@ -121,16 +123,16 @@ def test_tune_with_the_fast_engine_stores_every_row_and_resumes(tmp_path):
 
 
 def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
+    from aerialftc import engine
     from aerialftc.cli import main
-    from aerialftc.tuning import fast
 
     s = load_scenario("quad-tuning").replace(duration=DURATION)
-    lf, ld = fast.fly(s), simulate(s)
+    lf, ld = engine.fly(s), simulate(s)
     assert lf.status == ld.status == "completed" and lf.sim_time_s == ld.sim_time_s
     np.testing.assert_array_equal(lf.t, ld.t)
     # pose, rates and body rates to rounding; the accelerations are not compared: the discrete
     # MultibodyPlant reports the last step's (v_n - v_{n-1})/h (zero at t = 0), the engine the
-    # model's derivative at t_n (one plant step apart, as documented in fast.fly)
+    # model's derivative at t_n (one plant step apart, as documented in engine.fly)
     for cols in (slice(0, 12), slice(18, 21)):
         np.testing.assert_allclose(
             lf.signals["state"][:, cols], ld.signals["state"][:, cols], rtol=0, atol=1e-9

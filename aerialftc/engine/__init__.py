@@ -1,0 +1,54 @@
+"""The fast engine: a whole population of gain sets of one scenario flown at once, compiled.
+
+The Drake diagram of :mod:`aerialftc.diagrams.flight` flies one gain set at a time (about 3.7 s
+per 6 s flight of ``quad-tuning``). For a vehicle without an arm the same closed loop is a
+handful of kernels of the functional core, each the one implementation behind a LeafSystem's
+numpy function; the step loop (:func:`aerialftc.engine.step.fly_one`, numba) calls them per
+particle, and ``prange`` spreads the particles over the cores. Why numba: the vectorised-numpy
+version of this loop (the engine's first version) paid about 0.75 ms of fixed dispatch overhead
+per 1 ms plant step whatever the population size, which made a 6,000-evaluation MOPSO (60
+generations of 100) take 414 s; compiled, a particle-step costs 0.8-1.1 µs of wall time on this
+2-core machine (both cores) and nothing is fixed per step, so that tuning takes about 30 s
+(benchmarks/fast_engine.py). torch on the CPU has a larger per-operation overhead than numpy for
+arrays this small, so it was not a candidate for the step loop.
+
+* controller: :func:`aerialftc.systems.smc.smc_step` (the kernel of ``smc_update``) at the
+  control period, held output, the initial state of :func:`~aerialftc.systems.smc.initial_state`,
+  hover thrust held before the first update (as
+  :class:`~aerialftc.systems.controller.SlidingModeController`);
+* rotors: :func:`~aerialftc.systems.rotors.inverse_mix_into` (2.47, clipped), the lag
+  :func:`~aerialftc.systems.rotors.rotor_lag_step` (2.88) and the faults
+  :func:`~aerialftc.systems.rotors.effectiveness_at` (2.48);
+* airframe: :func:`aerialftc.systems.reference_model.newton_euler_into` (2.81-2.85, the
+  exact rigid body without an arm, rotor wrench of 2.32-2.46) with the controller's 21-element
+  ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_into`;
+* mission and uncertainty: :func:`aerialftc.schedules.mission_trajectory` and
+  :func:`aerialftc.systems.disturbances.disturbance_at`, sampled once per step for all particles.
+
+Timing follows the diagram's discrete events (measured against it: signals agree to 1e-13 over
+the 6 s flight). At plant step n (t_n = n·h, h = ``time_step``) the discrete MultibodyPlant
+steps first — the controller's update at t_n already sees its new state x_{n+1} — from the
+effective rotor speeds f_e(t_n)·ω_n and the disturbance at t_n; the rotor lag steps from the
+mixer of the U held at t_n; every ``control_period / time_step`` steps the controller updates
+from x_{n+1} and the reference at t_n. The airframe step is Drake's semi-implicit Euler in
+Drake's coordinates: world velocities v_{n+1} = v_n + h·a(x_n), ω_{n+1} = ω_n + h·α(x_n)
+(a, α from the body-frame V̇, ω̇ of 2.82/2.85), then p_{n+1} = p_n + h·v_{n+1} and the
+quaternion q_{n+1} = q_n + (h/2)·(0, ω_{n+1}) ⊗ q_n, read back as thesis angles through the
+rotation matrix as :class:`aerialftc.systems.plant.StateOutput` does (stepping the Euler angles
+and body velocities instead differs from Drake by O(h), up to 10 % in the chattering indices).
+Signals are kept at the control rate, as the diagram's loggers publish them: the values held at
+t_k, before that instant's updates.
+
+A particle whose state turns non-finite, whose Z goes below −0.2 m (crash) or whose tilt passes
+80° (:data:`aerialftc.schedules.CRASH_DEPTH`, :data:`~aerialftc.schedules.MAX_TILT`)
+is frozen at that step with the diagram's status and message; the others fly on.
+
+Tuning on it: :class:`aerialftc.tuning.fast.FastGainTuningProblem`. Modules:
+:mod:`~aerialftc.engine.population` (the Python side, :func:`simulate_population`, :func:`fly`),
+:mod:`~aerialftc.engine.step` (the compiled loop), :mod:`~aerialftc.engine.uncertainty` (faults,
+disturbances, noise as tables). The engine imports neither :mod:`aerialftc.tuning` nor the studies.
+"""
+
+from aerialftc.engine.population import BatchResult, check_supported, fly, simulate_population
+
+__all__ = ["BatchResult", "check_supported", "fly", "simulate_population"]

@@ -1,0 +1,324 @@
+"""The fast engine's Python side: a population of gain sets of one scenario flown at once.
+
+See :mod:`aerialftc.engine` for what it flies and how it steps.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+from types import SimpleNamespace
+
+import numpy as np
+
+from aerialftc.controllers import CONTROLLER_NAMES, gains_from_vector
+from aerialftc.engine.step import STATUS_MESSAGES, STATUS_NAMES, fly_population
+from aerialftc.engine.uncertainty import disturbance_table, effectiveness_table, sensor_noise
+from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
+from aerialftc.scenario import Scenario, load_scenario, resolve_gains
+from aerialftc.schedules import CRASH_DEPTH, MAX_TILT, mission_trajectory
+from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
+from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
+from aerialftc.systems.smc import (
+    DEFAULT_FILTER_OMEGA,
+    DEFAULT_MAX_TILT,
+    VehicleTerms,
+    initial_state,
+    pack_gains,
+    pack_state,
+    structure_codes,
+)
+from aerialftc.vehicles import GRAVITY
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Signals of B flights at the control rate (N samples), as the diagram logs them.
+
+    Attributes
+    ----------
+    t : (N,) sample times, s.
+    pose : (B, N, 6) X, Y, Z, φ, θ, ψ (thesis coordinates).
+    reference : (N, 12) the mission reference (shared).
+    attitude_reference : (B, N, 2) held φ_d, θ_d of 3.6-3.7.
+    sliding_surface : (B, N, 6) held s.
+    control : (B, N, 4) held desired U1..U4.
+    control_actual : (B, N, 4) U1..U4 of the effective rotor speeds (2.47-2.48).
+    status : (B,) "completed" | "crashed" | "diverged".
+    message : (B,) the diagram monitor's message ("" when completed).
+    sim_time_s : (B,) time at which each flight ended, s.
+    wall_time_s : float, for the whole batch.
+    detail : dict name → (B, N, k): ``state`` (21), ``rotor_speed``, ``rotor_command``,
+        ``saturated`` (4 each), when flown with ``detail=True``; else empty.
+    effectiveness : (N, 4) the fault schedule f_e(t) (shared).
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    reference: np.ndarray
+    attitude_reference: np.ndarray
+    sliding_surface: np.ndarray
+    control: np.ndarray
+    control_actual: np.ndarray
+    status: np.ndarray
+    message: np.ndarray
+    sim_time_s: np.ndarray
+    wall_time_s: float
+    detail: dict
+    effectiveness: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.status.shape[0])
+
+    def flight_log(self, i: int):
+        """Particle ``i`` as a :class:`aerialftc.diagrams.flight.FlightLog` (finite part)."""
+        return as_log(self, np.array([i]))
+
+
+def as_log(result: BatchResult, rows):
+    """Particles ``rows`` stacked sample after sample into one FlightLog ((len(rows)·N, ·))."""
+    from aerialftc.diagrams.flight import FlightLog
+
+    b, n = len(rows), result.t.size
+    state = np.zeros((b, n, STATE_SIZE))
+    state[..., POSE] = result.pose[rows]
+    signals = {
+        "state": state.reshape(b * n, STATE_SIZE),
+        "reference": np.broadcast_to(result.reference, (b, n, REFERENCE_SIZE)).reshape(b * n, -1),
+        "attitude_reference": result.attitude_reference[rows].reshape(b * n, 2),
+        "sliding_surface": result.sliding_surface[rows].reshape(b * n, 6),
+        "control": result.control[rows].reshape(b * n, 4),
+        "control_actual": result.control_actual[rows].reshape(b * n, 4),
+    }
+    if result.detail:
+        signals["state"] = result.detail["state"][rows].reshape(b * n, STATE_SIZE)
+        signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
+        for name in ("rotor_speed", "rotor_command", "saturated"):
+            signals[name] = result.detail[name][rows].reshape(b * n, 4)
+    t = np.tile(result.t, b)
+    if b == 1:
+        i = int(rows[0])
+        keep = result.t <= result.sim_time_s[i] + 1e-9
+        signals = {k: v[keep] for k, v in signals.items()}
+        t = t[keep]
+        return FlightLog(
+            t,
+            signals,
+            str(result.status[i]),
+            str(result.message[i]),
+            float(result.sim_time_s[i]),
+            result.wall_time_s,
+        )
+    return FlightLog(t, signals, "completed", "", float(result.t[-1]), result.wall_time_s)
+
+
+def check_supported(scenario: Scenario) -> None:
+    """Raise ValueError naming the first field of ``scenario`` the fast engine cannot fly."""
+    if scenario.vehicle.arm is not None:
+        raise ValueError(f"vehicle: the fast engine needs a vehicle without an arm, got "
+                         f"{scenario.vehicle.name}")  # fmt: skip
+    if scenario.controller not in CONTROLLER_NAMES:
+        raise ValueError(f"controller: the fast engine flies the SMC family, not "
+                         f"{scenario.controller!r}")  # fmt: skip
+    if scenario.fdd != "none":
+        raise ValueError(f"fdd: the fast engine flies passive FTC only, got {scenario.fdd!r}")
+    if scenario.mission.attitude is not None:
+        raise ValueError("mission: the fast engine does not fly attitude missions")
+    if not scenario.time_step > 0:
+        raise ValueError("plant.time_step: the fast engine needs a discrete plant (> 0)")
+    ratio = scenario.control_period / scenario.time_step
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(
+            f"controller.period must be a whole number of plant steps, got "
+            f"{scenario.control_period} / {scenario.time_step}"
+        )
+
+
+def _batched_gains(scenario: Scenario, gains_batch):
+    """A gains dataclass with (B, 6) fields from decision vectors (B, n) or batched gains."""
+    if hasattr(gains_batch, "controller"):
+        gains = gains_batch
+    else:
+        x = np.asarray(gains_batch, dtype=float)
+        if x.ndim != 2:
+            raise ValueError(f"gains_batch must be (B, n_var) vectors, got shape {x.shape}")
+        gains = gains_from_vector(
+            scenario.controller, x, scenario.vehicle.name, fixed=resolve_gains(scenario)
+        )
+    if gains.controller != scenario.controller:
+        raise ValueError(
+            f"gains_batch: gains for {gains.controller}, scenario flies {scenario.controller}"
+        )
+    values = {f.name: np.asarray(getattr(gains, f.name), dtype=float) for f in fields(gains)}
+    values = {k: (v[None] if v.ndim == 1 else v) for k, v in values.items() if v.ndim}
+    batch = np.broadcast_shapes(*(v.shape for v in values.values()))
+    if len(batch) != 2 or batch[1] != 6:
+        raise ValueError(f"gains_batch: fields must be (B, 6), got {batch}")
+    batched = {k: np.broadcast_to(v, batch).copy() for k, v in values.items()}
+    return SimpleNamespace(**batched), batch[0]
+
+
+_SCHEDULES: dict[str, tuple] = {}
+
+
+def _schedule(scenario: Scenario):
+    """Mission reference at the control instants, and f_e and the disturbance at the plant
+    instants, for ``scenario`` (shared by every particle; cached per scenario text)."""
+    key = scenario.to_toml()
+    if key in _SCHEDULES:
+        return _SCHEDULES[key]
+    h = float(scenario.time_step)
+    ratio = int(round(scenario.control_period / h))
+    n_steps = int(round(scenario.duration / h))
+    traj = mission_trajectory(scenario)
+    t_log = [n * h for n in range(n_steps + 1)]  # t_n, as the step loop forms it
+    t_next = [t + h for t in t_log[:-1]]  # t_n + h, where step n evaluates the derivative
+    ref = np.array([traj.reference_at(t) for t in t_log[::ratio]])
+    eff_log = effectiveness_table(scenario.faults, t_log)
+    eff_next = effectiveness_table(scenario.faults, t_next)
+    dist = disturbance_table(scenario.disturbances, [0.0] + t_next)
+    out = (ref, eff_log, eff_next, dist[0], dist[1:])
+    if len(_SCHEDULES) > 16:
+        _SCHEDULES.clear()
+    _SCHEDULES[key] = out
+    return out
+
+
+def simulate_population(
+    scenario: Scenario | str,
+    gains_batch,
+    *,
+    max_tilt: float = DEFAULT_MAX_TILT,
+    filter_omega: float = DEFAULT_FILTER_OMEGA,
+    detail: bool = False,
+    seeds=None,
+) -> BatchResult:
+    """Fly ``scenario`` once per gain set, all B at once (compiled, every core).
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A vehicle without an arm, an SMC controller, no FDD, no attitude mission.
+    gains_batch : (B, n_var) array or gains dataclass with (B, 6) fields
+        Decision vectors in :func:`aerialftc.controllers.tuning_labels` order (fixed gains from
+        the scenario), or the scenario controller's gains batched over the first axis.
+    max_tilt, filter_omega : float
+        Guards of :func:`aerialftc.systems.smc.smc_update`, as the controller block.
+    detail : bool
+        Also log the whole 21-element ``state``, the rotor speeds, commands and saturation flags
+        (``BatchResult.detail``) — for single flights (``fly --engine fast``); tuning needs
+        only the pose.
+    seeds : (B,) ints, optional
+        Sensor-noise seed of each particle (default the scenario's seed for all); used only
+        when the scenario has ``[noise]``.
+
+    Returns
+    -------
+    BatchResult
+
+    Example
+    -------
+    >>> p = GainTuningProblem("quad-tuning")
+    >>> r = simulate_population(p.scenario, np.tile(p.nominal, (10, 1)))
+    >>> r.pose.shape
+    (10, 3001, 6)
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    check_supported(scenario)
+    gains, B = _batched_gains(scenario, gains_batch)
+    wall0 = time.perf_counter()
+    v = scenario.vehicle
+    terms = VehicleTerms.from_vehicle(v)
+    h = float(scenario.time_step)
+    dt_c = float(scenario.control_period)
+    ratio = int(round(dt_c / h))
+    n_steps = int(round(scenario.duration / h))
+    n_samples = n_steps // ratio + 1
+    m, I_S = lumped_mass_properties(v)[0::2]
+    I_S = np.ascontiguousarray(I_S, dtype=float)
+    ref, eff_log, eff_next, dist0, dist_next = _schedule(scenario)
+
+    start = scenario.mission.waypoints[0]
+    x0 = np.ascontiguousarray(ReferenceModel.initial_state(start[1:4], yaw=start[4])[:12])
+    quat0 = np.array([np.cos(start[4] / 2.0), 0.0, 0.0, np.sin(start[4] / 2.0)])
+    omega0 = np.full(4, float(v.hover_omega))
+    U0 = np.array([terms.mass * GRAVITY, 0.0, 0.0, 0.0])  # held before the first update
+    seeds = np.full(B, scenario.seed) if seeds is None else np.asarray(seeds).reshape(-1)
+    if seeds.shape != (B,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
+        raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
+    noise, noise_of = sensor_noise(scenario, seeds, dt_c)
+    G = np.ascontiguousarray(pack_gains(gains))
+    cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
+
+    pose = np.zeros((B, n_samples, 6))
+    att_log = np.zeros((B, n_samples, 2))
+    s_log = np.zeros((B, n_samples, 6))
+    u_log = np.zeros((B, n_samples, 4))
+    ua_log = np.zeros((B, n_samples, 4))
+    code = np.zeros(B, dtype=np.int64)
+    bd = B if detail else 0
+    detail = tuple(np.zeros((bd, n_samples, k)) for k in (STATE_SIZE, 4, 4, 4))
+    sim_time = np.full(B, float(n_steps) * h)
+    params = np.array([
+        h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
+        max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT),
+    ], dtype=float)  # fmt: skip
+    fly_population(
+        B,
+        structure_codes(scenario.controller),
+        np.array(terms, dtype=float),
+        G,
+        cs0,
+        *(x0, quat0, omega0, U0),
+        *(eff_log, eff_next, dist0, dist_next, ref),
+        noise,
+        noise_of,
+        *(I_S, np.linalg.inv(I_S), mixer_matrix(v), _inverse_mixer_matrix(v)),
+        params,
+        ratio,
+        n_steps,
+        *(pose, att_log, s_log, u_log, ua_log),
+        *detail,
+        code,
+        sim_time,
+    )
+    status = np.array(STATUS_NAMES, dtype=object)[code]
+    message = np.array(STATUS_MESSAGES, dtype=object)[code]
+    return BatchResult(
+        np.arange(n_samples) * dt_c,
+        pose,
+        ref,
+        att_log,
+        s_log,
+        u_log,
+        ua_log,
+        status,
+        message,
+        sim_time,
+        time.perf_counter() - wall0,
+        dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
+        if bd
+        else {},
+        eff_log[::ratio],
+    )
+
+
+def fly(scenario: Scenario | str):
+    """Fly one scenario with its own gains through the fast engine (``fly --engine fast``).
+
+    Returns the :class:`aerialftc.diagrams.flight.FlightLog` the Drake path would write, with
+    the signals this engine has: ``state``, ``reference``, ``control``, ``control_actual``,
+    ``rotor_speed``, ``rotor_command``, ``saturated``, ``effectiveness``, ``sliding_surface``,
+    ``attitude_reference``. Raises ValueError (one line) for a scenario it cannot fly.
+
+    Pose, rates, body rates, controls and rotor signals equal the diagram's to rounding. The
+    accelerations in ``state`` (columns 12-17) are the model's derivative at t_n; the discrete
+    MultibodyPlant reports the last step's (v_n − v_{n−1})/h instead (zero at t = 0), so these
+    columns differ by one plant step (measured: up to 0.07 rad/s² on ``quad-tuning``).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    check_supported(scenario)
+    return simulate_population(scenario, resolve_gains(scenario), detail=True).flight_log(0)

@@ -1,0 +1,157 @@
+"""The fast engine's compiled step loop: one particle (:func:`fly_one`), all of them
+(:func:`fly_population`, ``prange`` over the cores).
+
+Timing, stepping and the monitor are described in :mod:`aerialftc.engine`; every equation is a
+kernel of the functional core, called here, not written again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from aerialftc.frames import quaternion_rotation_into, thesis_euler_of_rotation_into
+from aerialftc.jit import cross_into, njit, parallel_njit
+from aerialftc.systems.disturbances import noise_index
+from aerialftc.systems.reference_model import (
+    NEWTON_EULER_WORK,
+    REFERENCE_STATE_WORK,
+    newton_euler_into,
+    reference_state_into,
+)
+from aerialftc.systems.rotors import inverse_mix_into, mix_into, rotor_lag_step
+from aerialftc.systems.smc import SMC_WORK, smc_step
+
+STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
+STATUS_MESSAGES = (
+    "",
+    "diverged: non-finite plant state",
+    "crashed: below the ground",
+    "diverged: tilt beyond 80 degrees",
+)
+
+
+@njit
+def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
+             detail, status, sim_time):  # fmt: skip
+    """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
+    :func:`aerialftc.engine.population.simulate_population`).
+
+    ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
+    written only where their first axis is not empty. ``noise`` is this particle's sensor-noise
+    table (:func:`aerialftc.systems.disturbances.noise_table`), added to the state the
+    controller sees, as the diagram's SensorNoise block does.
+    """
+    x0, quat0, omega0, U0 = init
+    eff_log, eff_next, dist0, dist_next, ref = sched
+    I_S, I_S_inv, M, Minv = mats
+    h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
+    max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
+    pose, att_log, s_log, u_log, ua_log = logs
+    state_log, rotor_log, cmd_log, sat_log = detail
+    x, xdot = x0.copy(), np.empty(12)
+    p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
+    quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
+    quaternion_rotation_into(quat, R)
+    omega, omega_cmd, sat, we = omega0.copy(), np.empty(4), np.empty(4), np.empty(4)
+    U, s_held, att_held = U0.copy(), np.zeros(6), np.zeros(2)
+    cs, cs_new = cs0.copy(), np.empty(cs0.size)
+    state, a_B, wxV, ones, no_cmd = np.empty(21), np.empty(3), np.empty(3), np.ones(4), np.zeros(6)
+    w_ne, w_ref, w_smc = (
+        np.empty(NEWTON_EULER_WORK),
+        np.empty(REFERENCE_STATE_WORK),
+        np.empty(SMC_WORK),
+    )
+    for i in range(4):
+        we[i] = omega[i] * eff_log[0, i]
+    newton_euler_into(x, R, we, m, I_S, I_S_inv, dist0, M, I_r, xdot, w_ne)
+    k = 0
+    for n in range(n_steps + 1):
+        tick = n % ratio == 0
+        if tick:  # the loggers publish the values held at t_n, before its updates
+            k = n // ratio
+            pose[b, k] = x[0:6]
+            att_log[b, k] = att_held
+            s_log[b, k] = s_held
+            u_log[b, k] = U
+            for i in range(4):
+                we[i] = omega[i] * eff_log[n, i]
+            mix_into(M, we, ua_log[b, k])  # 2.47-2.48
+            if state_log.shape[0] > 0:
+                reference_state_into(x, R, xdot, state_log[b, k], w_ref)
+                rotor_log[b, k] = omega
+                inverse_mix_into(Minv, U, ones, lo, hi, cmd_log[b, k], sat_log[b, k])
+        if n == n_steps:
+            break
+        # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
+        # quaternion) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
+        cross_into(x[9:12], x[6:9], wxV)
+        for i in range(3):
+            a_B[i] = xdot[6 + i] + wxV[i]
+        for i in range(3):
+            v_W[i] += h * (R[i, 0] * a_B[0] + R[i, 1] * a_B[1] + R[i, 2] * a_B[2])
+            w_W[i] += h * (R[i, 0] * xdot[9] + R[i, 1] * xdot[10] + R[i, 2] * xdot[11])
+        for i in range(3):
+            p_W[i] += h * v_W[i]
+        dq[0] = -(w_W[0] * quat[1] + w_W[1] * quat[2] + w_W[2] * quat[3])  # (0, ω) ⊗ q
+        dq[1] = quat[0] * w_W[0] + (w_W[1] * quat[3] - w_W[2] * quat[2])
+        dq[2] = quat[0] * w_W[1] + (w_W[2] * quat[1] - w_W[0] * quat[3])
+        dq[3] = quat[0] * w_W[2] + (w_W[0] * quat[2] - w_W[1] * quat[1])
+        for i in range(4):
+            quat[i] += (0.5 * h) * dq[i]
+        quaternion_rotation_into(quat, R)
+        # the reference model's 12-state of the plant's, as StateOutput reads it
+        for i in range(3):
+            x[i] = p_W[i]
+            x[6 + i] = R[0, i] * v_W[0] + R[1, i] * v_W[1] + R[2, i] * v_W[2]
+            x[9 + i] = R[0, i] * w_W[0] + R[1, i] * w_W[1] + R[2, i] * w_W[2]
+        thesis_euler_of_rotation_into(R, x[3:6])
+        # rotors: the mixer of the U held at t_n (before this instant's controller update)
+        inverse_mix_into(Minv, U, ones, lo, hi, omega_cmd, sat)
+        for i in range(4):
+            omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
+            we[i] = omega[i] * eff_next[n, i]
+        newton_euler_into(x, R, we, m, I_S, I_S_inv, dist_next[n], M, I_r, xdot, w_ne)
+        if tick:  # the controller sees the airframe already stepped
+            reference_state_into(x, R, xdot, state, w_ref)
+            row = noise_index(n * h, dt_c, noise.shape[0])
+            for i in range(21):
+                state[i] += noise[row, i]
+            smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, False,
+                     no_cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
+            cs[:] = cs_new
+        # the diagram's monitor, after the step
+        finite = True
+        for i in range(12):
+            if not np.isfinite(x[i]):
+                finite = False
+        code = 0
+        if not finite:
+            code = 1
+        elif x[2] < -crash_depth:
+            code = 2
+        elif np.cos(x[3]) * np.cos(x[4]) < cos_max_tilt:
+            code = 3
+        if code:
+            status[b] = code
+            sim_time[b] = n * h + h
+            return
+
+
+@parallel_njit
+def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_log, eff_next,
+                    dist0, dist_next, ref, noise, noise_of, I_S, I_S_inv, M, Minv, params,
+                    ratio, n_steps,
+                    pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
+                    status, sim_time):  # fmt: skip
+    """All particles, spread over the cores (plain array arguments: numba's parfor lowering
+    does not take tuples)."""
+    for b in prange(n_particles):
+        fly_one(b, codes, vt, G[b], cs0[b], (x0, quat0, omega0, U0),
+                 (eff_log, eff_next, dist0, dist_next, ref), noise[noise_of[b]],
+                 (I_S, I_S_inv, M, Minv), params,
+                 ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
+                 (state_log, rotor_log, cmd_log, sat_log), status, sim_time)  # fmt: skip
+
+
+__all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -1,0 +1,52 @@
+"""Faults, disturbances and noise of a scenario as the fast engine's tables — one place.
+
+Everything here is a function of time (and of a seed) only, so it is sampled once per scenario
+and shared by every particle, with the same functions the diagram's blocks call per step:
+
+* :func:`effectiveness_table` — f_e(t) of the rotor faults (2.48,
+  :func:`aerialftc.systems.rotors.effectiveness_at`, the FaultInjector's function);
+* :func:`disturbance_table` — the body-frame wrench [F_D, τ_D] (2.18,
+  :func:`aerialftc.systems.disturbances.disturbance_at`, the DisturbanceSource's function);
+* :func:`sensor_noise` — the SensorNoise block's seeded tables, one per distinct seed.
+
+A new fault kind or disturbance model that is a function of time enters the engine here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aerialftc.frames import STATE_SIZE
+from aerialftc.systems.disturbances import disturbance_at, noise_table
+from aerialftc.systems.rotors import effectiveness_at
+
+
+def effectiveness_table(faults, times) -> np.ndarray:
+    """(len(times), 4) rotor effectiveness f_e(t) at each of ``times`` (floats, s)."""
+    faults = tuple(faults)
+    return np.array([effectiveness_at(float(t), faults) for t in times]).reshape(-1, 4)
+
+
+def disturbance_table(windows, times) -> np.ndarray:
+    """(len(times), 6) body-frame disturbance wrench at each of ``times`` (floats, s)."""
+    windows = tuple(windows)
+    return np.array([disturbance_at(float(t), windows) for t in times]).reshape(-1, 6)
+
+
+def sensor_noise(scenario, seeds, period: float):
+    """Sensor-noise tables (k, n, 21) of the distinct ``seeds`` and each particle's table index.
+
+    Without ``[noise]`` one table of zeros (it adds nothing) serves every particle.
+    """
+    seeds = np.asarray(seeds)
+    if not scenario.noise.active:
+        return np.zeros((1, 1, STATE_SIZE)), np.zeros(seeds.size, dtype=np.int64)
+    unique, noise_of = np.unique(seeds, return_inverse=True)
+    tables = np.stack([
+        noise_table(scenario.noise, seed=int(sd), period=period, duration=scenario.duration)
+        for sd in unique
+    ])  # fmt: skip
+    return tables, np.ascontiguousarray(noise_of, dtype=np.int64)
+
+
+__all__ = ["disturbance_table", "effectiveness_table", "sensor_noise"]
