@@ -275,8 +275,8 @@ def _direct_p_bar(u, s, settings):
 def test_frame_subset_equals_full_stft_definition(blocks, monkeypatch):
     """Only frames holding sign changes are transformed; P̄ must equal the all-frames eq 4.6."""
     if blocks is not None:
-        monkeypatch.setattr(ix, "_ROW_BLOCK", blocks[0])
-        monkeypatch.setattr(ix, "_FRAME_BLOCK", blocks[1])
+        monkeypatch.setattr(ix.stft, "_ROW_BLOCK", blocks[0])
+        monkeypatch.setattr(ix.stft, "_FRAME_BLOCK", blocks[1])
     n, rows = 900, 12
     t = _time(n)
     rng = np.random.default_rng(3)
@@ -301,7 +301,7 @@ def test_frame_subset_equals_full_stft_definition(blocks, monkeypatch):
 @pytest.mark.parametrize("block", [None, 1000])  # default; blocks of a few samples or rows
 def test_integral_indices_do_not_depend_on_memory_layout(block, monkeypatch):
     if block is not None:
-        monkeypatch.setattr(ix, "_BLOCK_ELEMENTS", block)
+        monkeypatch.setattr(ix.error, "_BLOCK_ELEMENTS", block)
     t, u, s = _chatter_signals(n=700)
     batch = np.stack([u, s, -2 * u, s**2])
     for span in (None, (0.013, 1.2051)):  # ends between samples
