@@ -234,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     from aerialftc.fdd.cli import add_fdd_parser
 
     add_fdd_parser(sub)
+    from aerialftc.studies.report import add_report_parser
+
+    add_report_parser(sub)
     return p
 
 

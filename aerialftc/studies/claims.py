@@ -1,0 +1,503 @@
+"""The thesis's claims, written once as data, and how each is decided from measured numbers.
+
+A :class:`Claim` names the thesis section, the thesis's own statement (and number where it gives
+one), what this tool measures to test it, the report part whose results decide it, and the test
+that checks the deciding rule (``tests/studies/test_claims.py``). ``aerialftc report`` reads
+:func:`all_claims`, the README's claims table is generated from it (``python -m
+aerialftc.studies.claims``; a test keeps the README in step), and the tests decide each claim on
+hand-made results that must hold and must not.
+
+Every rule is fixed here, before any result is seen: a claim that does not hold on the measured
+numbers is reported as not holding, with the numbers. Verdicts are :data:`HOLDS`,
+:data:`PARTLY`, :data:`FAILS` ("does not hold") and :data:`NOT_RUN` (its part has no results,
+e.g. ``report --only`` left it out).
+
+Results of a part are a JSON-able dict (see each part in :mod:`aerialftc.studies.report`); a
+decision function takes the results of every part, keyed by part name, and returns a
+:class:`Verdict`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+HOLDS, PARTLY, FAILS, NOT_RUN = "holds", "partly", "does not hold", "not run"
+VERDICTS = (HOLDS, PARTLY, FAILS, NOT_RUN)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What was measured (one line, with the numbers) and whether the claim holds."""
+
+    measured: str
+    status: str
+
+    def __post_init__(self):
+        if self.status not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.status!r}")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the thesis and the rule that decides it."""
+
+    id: str  # stable, e.g. "ch4-ifap-order"
+    section: str  # thesis section, e.g. "4.5.4"
+    statement: str  # what the thesis says
+    thesis: str  # the thesis's number or wording
+    measure: str  # how this tool measures it
+    part: str  # report part whose results decide it
+    test: str  # the test that checks the rule
+    decide: Callable[[dict], Verdict]
+
+    def verdict(self, results: dict) -> Verdict:
+        """Decide the claim on ``results`` (part name → results dict); NOT_RUN if absent."""
+        if self.part not in results or results[self.part] is None:
+            return Verdict("part not run", NOT_RUN)
+        return self.decide(results[self.part])
+
+
+def _share(flags) -> str:
+    """HOLDS if every flag is true, PARTLY if at least half are, else FAILS."""
+    flags = list(flags)
+    n = sum(bool(f) for f in flags)
+    if flags and n == len(flags):
+        return HOLDS
+    return PARTLY if flags and 2 * n >= len(flags) else FAILS
+
+
+def _rows(results: dict, key: str = "rows") -> dict:
+    return {r["controller"]: r for r in results[key]}
+
+
+# -- Chapter 2.6: system identification ----------------------------------------------------------
+REL_TOLERANCE = 0.05  # "partly": every estimate within 5 % of the truth, some outside their CI
+
+
+def decide_sysid(res: dict) -> Verdict:
+    """HOLDS when every true parameter lies in its 95 % interval, PARTLY when all are within
+    :data:`REL_TOLERANCE`, else FAILS."""
+    inside, close, worst = [], [], ("", 0.0)
+    for vehicle, params in res["parameters"].items():
+        for name, p in params.items():
+            rel = abs(p["estimate"] - p["true"]) / abs(p["true"])
+            inside.append(p["ci"][0] <= p["true"] <= p["ci"][1])
+            close.append(rel <= REL_TOLERANCE)
+            if rel >= worst[1]:
+                worst = (f"{vehicle} {name}", rel)
+    status = HOLDS if all(inside) else PARTLY if all(close) else FAILS
+    return Verdict(
+        f"{sum(inside)}/{len(inside)} true values inside their 95 % interval; largest error "
+        f"{100 * worst[1]:.2f} % ({worst[0]})",
+        status,
+    )
+
+
+# -- Chapter 3.4.5: the k1 = 0 pitch step --------------------------------------------------------
+NO_CHATTER_RATIO = 0.1  # "no chattering": IFAP at most a tenth of the chattering controller's
+
+
+def decide_k1_error(res: dict) -> Verdict:
+    r = _rows(res)
+    e0, e1 = r["CSMC_0"]["IAE"], r["CSMC_1"]["IAE"]
+    return Verdict(f"pitch IAE CSMC_0 {e0:.4g} vs CSMC_1 {e1:.4g}", HOLDS if e0 > e1 else FAILS)
+
+
+def decide_k1_chatter(res: dict) -> Verdict:
+    r = _rows(res)
+    c0, c1 = r["CSMC_0"]["IFAP"], r["CSMC_1"]["IFAP"]
+    ratio = c0 / c1 if c1 > 0 else float("inf")
+    status = HOLDS if ratio <= NO_CHATTER_RATIO else PARTLY if ratio < 1 else FAILS
+    return Verdict(f"IFAP CSMC_0 {c0:.4g} vs CSMC_1 {c1:.4g} (ratio {ratio:.3g})", status)
+
+
+def decide_noise_peaks(res: dict) -> Verdict:
+    peak = {f["controller"]: f["max_abs_u"] for f in res["flights"]}
+    a, b = peak["CSMC_1"], peak["CSMC_1 (no noise)"]
+    return Verdict(f"max |U3| with noise {a:.4g} vs without {b:.4g} N·m", HOLDS if a > b else FAILS)
+
+
+# -- Chapter 4.5: the chattering indices ---------------------------------------------------------
+THESIS_IFAP_ORDER = ("CSMC_1", "CSMC_3", "CSMC_2", "CSMC_4", "CSMC_0")  # 4.5.4, Hann 45 / 90 %
+HALF_BAND = (0.375, 0.625)  # "approximately half": 0.5 ± 25 %
+
+
+def decide_ifap_order(res: dict) -> Verdict:
+    """HOLDS for the thesis's whole order, PARTLY for its highest and lowest only."""
+    order = tuple(res["ranking_high_to_low"]["IFAP"])
+    if order == THESIS_IFAP_ORDER:
+        status = HOLDS
+    elif order[0] == THESIS_IFAP_ORDER[0] and order[-1] == THESIS_IFAP_ORDER[-1]:
+        status = PARTLY
+    else:
+        status = FAILS
+    return Verdict("IFAP high to low: " + " > ".join(order), status)
+
+
+def decide_ifap_halves(res: dict) -> Verdict:
+    r = _rows(res)
+    ratios = (r["CSMC_2"]["IFAP"] / r["CSMC_1"]["IFAP"], r["CSMC_4"]["IFAP"] / r["CSMC_3"]["IFAP"])
+    flags = [HALF_BAND[0] <= q <= HALF_BAND[1] for q in ratios]
+    status = HOLDS if all(flags) else PARTLY if any(flags) else FAILS
+    return Verdict(
+        f"IFAP ratios CSMC_2/CSMC_1 {ratios[0]:.3f}, CSMC_4/CSMC_3 {ratios[1]:.3f}", status
+    )
+
+
+def decide_lowest_error(res: dict) -> Verdict:
+    spans = {}
+    for row in res["error_rows"]:
+        spans.setdefault(row["span"], []).append(row)
+    best = {s: min(rows, key=lambda r: r["IAE"])["controller"] for s, rows in spans.items()}
+    flags = [b == "CSMC_1" for b in best.values()]
+    return Verdict(
+        "lowest pitch IAE: " + ", ".join(f"{s} {b}" for s, b in best.items()), _share(flags)
+    )
+
+
+def decide_control_effort(res: dict) -> Verdict:
+    order = tuple(res["ranking_high_to_low"]["IACI"])
+    status = (
+        HOLDS if order[:2] == ("CSMC_3", "CSMC_4") else PARTLY if order[0] == "CSMC_3" else FAILS
+    )
+    return Verdict("IACI high to low: " + " > ".join(order), status)
+
+
+def kendall_tau(order, reference) -> float:
+    """Kendall's rank correlation of two orderings of the same labels (1: identical)."""
+    pos = {c: i for i, c in enumerate(order)}
+    ref = [pos[c] for c in reference]
+    n, s = len(ref), 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            s += 1 if ref[i] < ref[j] else -1
+    return 2.0 * s / (n * (n - 1))
+
+
+def decide_window_choice(res: dict) -> Verdict:
+    """HOLDS when Hann / 45 / 90 % orders IFAP closest to the thesis's expected order (ties
+    allowed), PARTLY when it is within the best three settings, else FAILS."""
+    settings = {}
+    for row in res["window_rows"]:
+        settings.setdefault((row["window"], row["size"], row["overlap"]), []).append(row)
+    tau = {}
+    for key, rows in settings.items():
+        order = [r["controller"] for r in sorted(rows, key=lambda r: -r["IFAP"])]
+        tau[key] = kendall_tau(order, THESIS_IFAP_ORDER)
+    chosen = tau[("hann", 45, 0.9)]
+    better = sum(t > chosen for t in tau.values())
+    best = max(tau, key=tau.get)
+    status = HOLDS if better == 0 else PARTLY if better < 3 else FAILS
+    return Verdict(
+        f"Kendall tau of IFAP order vs the thesis's: Hann/45/90 % {chosen:.2f}; best "
+        f"{best[0]}/{best[1]}/{100 * best[2]:.0f} % {tau[best]:.2f}; {better} settings better",
+        status,
+    )
+
+
+# -- Chapter 5: MOPSO against NSGA-II (Table 5.4) ------------------------------------------------
+def _pairs(res: dict):
+    """(MOPSO run, NSGA-II run) of the same layout index and seed."""
+    runs = {(r["layout"], r["seed"]): r for r in res["runs"]}
+    for (layout, seed), r in runs.items():
+        if layout.startswith("MOPSO_"):
+            other = runs.get(("MOGA_" + layout.split("_")[1], seed))
+            if other is not None:
+                yield r, other
+
+
+def _pair_verdict(res: dict, key: str, smaller: bool, what: str) -> Verdict:
+    pairs = list(_pairs(res))
+    flags = [(a[key] < b[key]) if smaller else (a[key] > b[key]) for a, b in pairs]
+    detail = "; ".join(
+        f"{a['layout']}/{b['layout']} s{a['seed']}: {a[key]:.4g} vs {b[key]:.4g}" for a, b in pairs
+    )
+    return Verdict(f"{what} {sum(flags)}/{len(flags)} pairs ({detail})", _share(flags))
+
+
+def decide_front_size(res: dict) -> Verdict:
+    return _pair_verdict(res, "front_size", False, "MOPSO front larger in")
+
+
+def decide_wall_time(res: dict) -> Verdict:
+    return _pair_verdict(res, "wall_time_s", True, "MOPSO faster in")
+
+
+def decide_hypervolume(res: dict) -> Verdict:
+    return _pair_verdict(res, "hypervolume", False, "MOPSO hypervolume higher in")
+
+
+def decide_front_growth(res: dict) -> Verdict:
+    """Mean MOPSO front size must fall from MOPSO_1 to MOPSO_4 (6,000 → 2,000 evaluations)."""
+    sizes = {}
+    for r in res["runs"]:
+        if r["layout"].startswith("MOPSO_"):
+            sizes.setdefault(r["layout"], []).append(r["front_size"])
+    layouts = sorted(sizes)
+    means = [float(np.mean(sizes[k])) for k in layouts]
+    if len(means) < 2:
+        return Verdict("fewer than two MOPSO layouts flown", NOT_RUN)
+    falls = [means[i] > means[i + 1] for i in range(len(means) - 1)]
+    return Verdict(
+        "mean front size " + ", ".join(f"{k} {m:.0f}" for k, m in zip(layouts, means, strict=True)),
+        _share(falls),
+    )
+
+
+def decide_front_chatter(res: dict) -> Verdict:
+    """Lowest IFAP on the front, averaged over seeds, for X, Y, Z: MOPSO below NSGA-II."""
+    best = {"MOPSO": {}, "MOGA": {}}
+    for r in res["runs"]:
+        family = r["layout"].split("_")[0]
+        if family in best:
+            for dof, v in r["front_min_ifap"].items():
+                best[family].setdefault(dof, []).append(v)
+    flags, parts = [], []
+    for dof in ("X", "Y", "Z"):
+        if dof in best["MOPSO"] and dof in best["MOGA"]:
+            a, b = float(np.mean(best["MOPSO"][dof])), float(np.mean(best["MOGA"][dof]))
+            flags.append(a < b)
+            parts.append(f"{dof} {a:.3g} vs {b:.3g}")
+    if not flags:
+        return Verdict("no IFAP objectives on the fronts", NOT_RUN)
+    return Verdict("lowest front IFAP, MOPSO vs NSGA-II: " + ", ".join(parts), _share(flags))
+
+
+# -- Chapter 7.3.4 / 8.1: the neural FDD structures -----------------------------------------------
+def _best_by(rows, key):
+    best = {}
+    for r in rows:
+        k = r[key]
+        if k not in best or r["rmse"] < best[k]["rmse"]:
+            best[k] = r
+    return best
+
+
+def decide_fdd_structure(res: dict) -> Verdict:
+    best = _best_by(res["rows"], "structure")
+    winner = min(best, key=lambda s: best[s]["rmse"])
+    return Verdict(
+        "best held-out rmse per structure: "
+        + ", ".join(f"{s} {r['rmse']:.4f}" for s, r in best.items()),
+        HOLDS if winner == "bank" else FAILS,
+    )
+
+
+def decide_fdd_training(res: dict) -> Verdict:
+    """Bank structure: BR's rmse below LM's for each network type (mean when several)."""
+    rows = [r for r in res["rows"] if r["structure"] == "bank"]
+    flags, parts = [], []
+    for net in sorted({r["network"] for r in rows}):
+        by = {r["training"]: r["rmse"] for r in rows if r["network"] == net}
+        if "br" in by and "lm" in by:
+            flags.append(by["br"] < by["lm"])
+            parts.append(f"{net} BR {by['br']:.4f} vs LM {by['lm']:.4f}")
+    if not flags:
+        return Verdict("bank structure not trained with both algorithms", NOT_RUN)
+    return Verdict("; ".join(parts), _share(flags))
+
+
+# -- the table ------------------------------------------------------------------------------------
+_T = "tests/studies/test_claims.py::"
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "ch2-sysid-roundtrip",
+        "2.6",
+        "The rotor PWM map, rotor time constants, thrust and torque factors and the moments of "
+        "inertia are identified from step-test and flight logs (Tables 2.2, 2.3).",
+        "Tables 2.2-2.3 parameters",
+        "Simulated Crazyflie and Crazyflie AM logs (the shipped models, sensor noise) through "
+        "`sysid rotor` and `sysid flight`: the true value against each 95 % interval.",
+        "ch2-sysid",
+        _T + "test_sysid_rule",
+        decide_sysid,
+    ),
+    Claim(
+        "ch3-k1-error",
+        "3.4.5",
+        "CSMC_0 (k1 = 0) has a high pitch error: k1 matters for tracking and rejecting the "
+        "disturbance.",
+        "CSMC_0 error higher than CSMC_1 (Fig 3.9a)",
+        "Pitch IAE over the whole step of CSMC_0 against CSMC_1 (Table 3.1 gains, Drake).",
+        "ch3-pitch-step",
+        _T + "test_k1_rules",
+        decide_k1_error,
+    ),
+    Claim(
+        "ch3-k1-chatter",
+        "3.4.5",
+        "Since CSMC_0 has k1 = 0, no chattering is observed in its control input; CSMC_1 "
+        "chatters once it reaches the surface.",
+        "no chattering for CSMC_0 (Fig 3.9c)",
+        f"IFAP of the actual U3: CSMC_0 at most {NO_CHATTER_RATIO:g} x CSMC_1 (partly: below it).",
+        "ch3-pitch-step",
+        _T + "test_k1_rules",
+        decide_k1_chatter,
+    ),
+    Claim(
+        "ch3-noise-peaks",
+        "3.4.5",
+        "CSMC_1 has instances of higher control input than CSMC_1 without noise, due to the "
+        "sensor noise.",
+        "higher U3 peaks with noise (Fig 3.9c)",
+        "Largest |U3| (actual) of CSMC_1 with and without sensor noise.",
+        "ch3-pitch-step",
+        _T + "test_k1_rules",
+        decide_noise_peaks,
+    ),
+    Claim(
+        "ch4-ifap-order",
+        "4.5.4",
+        "With a Hann window of 45 samples and 90 % overlap, IFAP ranks CSMC_1 highest, then "
+        "CSMC_3, CSMC_2, CSMC_4 and CSMC_0.",
+        " > ".join(THESIS_IFAP_ORDER),
+        "IFAP of the actual U3 per controller (Table 4.1 gains, wind, noise); partly: the "
+        "highest and lowest agree.",
+        "ch4-chatter",
+        _T + "test_chatter_rules",
+        decide_ifap_order,
+    ),
+    Claim(
+        "ch4-ifap-halves",
+        "4.5.4",
+        "CSMC_2 has about half the chattering of CSMC_1, and CSMC_4 about half of CSMC_3.",
+        "ratios ~0.5",
+        f"IFAP ratios inside {HALF_BAND[0]}-{HALF_BAND[1]} (0.5 ± 25 %).",
+        "ch4-chatter",
+        _T + "test_chatter_rules",
+        decide_ifap_halves,
+    ),
+    Claim(
+        "ch4-window",
+        "4.5.4",
+        "The Hann window of 45 samples with 90 % overlap gives the best chattering results of "
+        "the windows, sizes and overlaps compared.",
+        "Hann, 45, 90 % (Figs 4.8-4.10)",
+        "Kendall tau of each setting's IFAP order against the thesis's expected order; holds "
+        "when no setting is closer, partly when fewer than three are.",
+        "ch4-chatter",
+        _T + "test_chatter_rules",
+        decide_window_choice,
+    ),
+    Claim(
+        "ch4-lowest-error",
+        "4.5.5",
+        "CSMC_1 has the lowest error indices in the trajectory part and in the disturbance part.",
+        "CSMC_1 lowest (Fig 4.14)",
+        "Pitch IAE per span (before / after the wind starts).",
+        "ch4-chatter",
+        _T + "test_chatter_rules",
+        decide_lowest_error,
+    ),
+    Claim(
+        "ch4-control-effort",
+        "4.5.6",
+        "CSMC_3 has the highest control effort and CSMC_4 the second highest.",
+        "CSMC_3 > CSMC_4 > others (Fig 4.15a)",
+        "IACI of the actual U3; partly: CSMC_3 highest only.",
+        "ch4-chatter",
+        _T + "test_chatter_rules",
+        decide_control_effort,
+    ),
+    Claim(
+        "ch5-front-size",
+        "5.5",
+        "MOPSO gives more particles on the Pareto front than NSGA-II for the same number of "
+        "evaluations.",
+        "2128/1381/1126/910 vs 131/154/86/100 (Table 5.4)",
+        "Front size of MOPSO_i against MOGA_i (same evaluations) per seed, quad-tuning, fast "
+        "engine.",
+        "ch5-tuning",
+        _T + "test_tuning_rules",
+        decide_front_size,
+    ),
+    Claim(
+        "ch5-wall-time",
+        "5.5",
+        "MOPSO has a much lower completion time than NSGA-II for the same number of evaluations.",
+        "5655.6 s vs 17908.6 s for 6,000 (Table 5.4)",
+        "Wall time of each run pair on this machine (flights dominate both).",
+        "ch5-tuning",
+        _T + "test_tuning_rules",
+        decide_wall_time,
+    ),
+    Claim(
+        "ch5-front-growth",
+        "5.5",
+        "For MOPSO, more evaluations (larger population or more generations) give a larger front.",
+        "2128 > 1381 > 1126 > 910 (Table 5.4)",
+        "Mean MOPSO front size over seeds, MOPSO_1 (6,000) to MOPSO_4 (2,000).",
+        "ch5-tuning",
+        _T + "test_tuning_rules",
+        decide_front_growth,
+    ),
+    Claim(
+        "ch5-front-chatter",
+        "5.5",
+        "The MOPSO front reaches lower chattering indices than NSGA-II's for X, Y and Z.",
+        "lower IFAP (Figs 5.6-5.8)",
+        "Lowest IFAP on each front per DoF, mean over the paired runs.",
+        "ch5-tuning",
+        _T + "test_tuning_rules",
+        decide_front_chatter,
+    ),
+    Claim(
+        "ch5-better-front",
+        "5.6",
+        "MOPSO produces better Pareto fronts than NSGA-II when tuning many gains and objectives.",
+        "MOPSO selected for Ch 6 and 7",
+        "Hypervolume of each front under one normalisation for all runs (per-DoF mean), pair by "
+        "pair; the thesis judged by front size and spread.",
+        "ch5-tuning",
+        _T + "test_tuning_rules",
+        decide_hypervolume,
+    ),
+    Claim(
+        "fdd-structure",
+        "7.3.4 / 8.1",
+        "The most effective FDD structure is the one with four neural networks, one per rotor.",
+        "four networks best (Fig 7.22)",
+        "Held-out rmse of the effectiveness estimates, best network and training per "
+        "structure (LARGE_AM sample-mission flights).",
+        "fdd",
+        _T + "test_fdd_rules",
+        decide_fdd_structure,
+    ),
+    Claim(
+        "fdd-training",
+        "7.3.4",
+        "For the four-network structure, Bayesian regularisation gives better results than "
+        "Levenberg-Marquardt on average.",
+        "BR better on average",
+        "Held-out rmse of the bank structure, BR against LM, per network type.",
+        "fdd",
+        _T + "test_fdd_rules",
+        decide_fdd_training,
+    ),
+)
+
+
+def all_claims() -> tuple[Claim, ...]:
+    """Every claim the report decides, in report order; ids are unique."""
+    claims = CLAIMS
+    ids = [c.id for c in claims]
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"duplicate claim ids: {sorted({i for i in ids if ids.count(i) > 1})}")
+    return claims
+
+
+def markdown_table(claims=None) -> str:
+    """The README's claims table: id, section, the thesis's statement, how it is measured."""
+    claims = all_claims() if claims is None else claims
+    lines = ["| claim | section | thesis | measured by |", "|---|---|---|---|"]
+    for c in claims:
+        lines.append(f"| `{c.id}` | {c.section} | {c.statement} | {c.measure} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(markdown_table())

@@ -1,0 +1,196 @@
+"""The claims table: every deciding rule on hand-made results that hold and that do not.
+
+Each rule is fixed before results are seen (aerialftc.studies.claims); these tests pin them, so a
+rule cannot be loosened quietly to make a measured claim pass.
+"""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from aerialftc.studies import claims as cl
+from aerialftc.studies.claims import FAILS, HOLDS, NOT_RUN, PARTLY, all_claims
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def by_id(claim_id):
+    return next(c for c in all_claims() if c.id == claim_id)
+
+
+def test_ids_unique_and_tests_exist():
+    claims = all_claims()
+    assert len({c.id for c in claims}) == len(claims)
+    here = Path(__file__).read_text()
+    for c in claims:
+        path, name = c.test.split("::")
+        assert Path(path).name == Path(__file__).name or (README.parent / path).is_file()
+        if Path(path).name == Path(__file__).name:
+            assert f"def {name}(" in here, c.test
+
+
+def test_missing_part_is_not_run():
+    assert by_id("ch4-ifap-order").verdict({}).status == NOT_RUN
+
+
+def test_readme_lists_every_claim():
+    """The README's claims table is the generated one (python -m aerialftc.studies.claims)."""
+    text = README.read_text()
+    m = re.search(r"<!-- claims:begin -->\n(.*?)\n<!-- claims:end -->", text, re.S)
+    assert m, "README has no generated claims table"
+    assert m.group(1).strip() == cl.markdown_table().strip()
+
+
+# -- Ch 2.6 ---------------------------------------------------------------------------------------
+def sysid_results(estimate, lo, hi):
+    return {"parameters": {"CF": {"k": {"true": 1.0, "estimate": estimate, "ci": [lo, hi]}}}}
+
+
+def test_sysid_rule():
+    assert cl.decide_sysid(sysid_results(1.01, 0.99, 1.03)).status == HOLDS
+    assert cl.decide_sysid(sysid_results(1.04, 1.035, 1.045)).status == PARTLY  # 4 %, CI misses
+    assert cl.decide_sysid(sysid_results(1.2, 1.19, 1.21)).status == FAILS
+
+
+# -- Ch 3.4.5 -------------------------------------------------------------------------------------
+def pitch_results(iae0, iae1, ifap0, ifap1, peak_noise, peak_clean):
+    rows = [
+        {"controller": "CSMC_0", "IAE": iae0, "IFAP": ifap0},
+        {"controller": "CSMC_1", "IAE": iae1, "IFAP": ifap1},
+    ]
+    flights = [
+        {"controller": "CSMC_1", "max_abs_u": peak_noise},
+        {"controller": "CSMC_1 (no noise)", "max_abs_u": peak_clean},
+    ]
+    return {"rows": rows, "flights": flights}
+
+
+def test_k1_rules():
+    good = pitch_results(2.0, 1.0, 0.05, 1.0, 3.0, 2.0)
+    assert cl.decide_k1_error(good).status == HOLDS
+    assert cl.decide_k1_chatter(good).status == HOLDS
+    assert cl.decide_noise_peaks(good).status == HOLDS
+    bad = pitch_results(1.0, 2.0, 2.0, 1.0, 1.0, 2.0)
+    assert cl.decide_k1_error(bad).status == FAILS
+    assert cl.decide_k1_chatter(bad).status == FAILS
+    assert cl.decide_noise_peaks(bad).status == FAILS
+    assert cl.decide_k1_chatter(pitch_results(2, 1, 0.5, 1.0, 3, 2)).status == PARTLY
+
+
+# -- Ch 4.5 ---------------------------------------------------------------------------------------
+def chatter_results(ifap: dict, iaci_order, iae_best="CSMC_1"):
+    rows = [{"controller": c, "IFAP": v} for c, v in ifap.items()]
+    order = [c for c in sorted(ifap, key=lambda c: -ifap[c])]
+    error_rows = [
+        {"controller": c, "span": s, "IAE": 0.5 if c == iae_best else 1.0}
+        for c in ifap
+        for s in ("trajectory", "disturbance")
+    ]
+    window_rows = []
+    for w, size, ov, scale in (("hann", 45, 0.9, 1.0), ("hann", 15, 0.5, -1.0)):
+        window_rows += [
+            {"controller": c, "window": w, "size": size, "overlap": ov, "IFAP": scale * v}
+            for c, v in ifap.items()
+        ]
+    return {
+        "rows": rows,
+        "error_rows": error_rows,
+        "window_rows": window_rows,
+        "ranking_high_to_low": {"IFAP": order, "IACI": list(iaci_order)},
+    }
+
+
+THESIS = {"CSMC_1": 10.0, "CSMC_3": 8.0, "CSMC_2": 5.0, "CSMC_4": 4.0, "CSMC_0": 0.1}
+
+
+def test_chatter_rules():
+    res = chatter_results(THESIS, ("CSMC_3", "CSMC_4", "CSMC_1", "CSMC_2", "CSMC_0"))
+    assert cl.decide_ifap_order(res).status == HOLDS
+    assert cl.decide_ifap_halves(res).status == HOLDS  # 0.5, 0.5
+    assert cl.decide_window_choice(res).status == HOLDS  # Hann/45/90 % has tau 1
+    assert cl.decide_lowest_error(res).status == HOLDS
+    assert cl.decide_control_effort(res).status == HOLDS
+    swapped = dict(THESIS, CSMC_3=4.5, CSMC_4=8.0)  # 1 > 4 > 2 > 3 > 0
+    res = chatter_results(swapped, ("CSMC_1", "CSMC_3"), iae_best="CSMC_2")
+    assert cl.decide_ifap_order(res).status == PARTLY
+    assert cl.decide_ifap_halves(res).status == PARTLY  # 0.5 holds, 8/4.5 does not
+    assert cl.decide_lowest_error(res).status == FAILS
+    assert cl.decide_control_effort(res).status == FAILS
+    reversed_ = {c: 20.0 - v for c, v in THESIS.items()}
+    assert cl.decide_ifap_order(chatter_results(reversed_, ("CSMC_3",))).status == FAILS
+
+
+def test_kendall_tau():
+    ref = ("a", "b", "c", "d")
+    assert cl.kendall_tau(ref, ref) == 1.0
+    assert cl.kendall_tau(ref[::-1], ref) == -1.0
+    # one discordant pair of six
+    assert cl.kendall_tau(("b", "a", "c", "d"), ref) == pytest.approx(1 - 2 * 1 / 6)
+
+
+# -- Ch 5 -----------------------------------------------------------------------------------------
+def run(layout, seed, size, wall, hv, ifap):
+    return {
+        "layout": layout,
+        "seed": seed,
+        "front_size": size,
+        "wall_time_s": wall,
+        "hypervolume": hv,
+        "front_min_ifap": {"X": ifap, "Y": ifap, "Z": ifap},
+    }
+
+
+def test_tuning_rules():
+    res = {
+        "runs": [
+            run("MOPSO_1", 0, 2000, 10.0, 0.6, 0.1),
+            run("MOGA_1", 0, 100, 30.0, 0.4, 0.2),
+            run("MOPSO_2", 0, 1000, 8.0, 0.5, 0.1),
+            run("MOGA_2", 0, 150, 20.0, 0.6, 0.3),
+        ]
+    }
+    assert cl.decide_front_size(res).status == HOLDS
+    assert cl.decide_wall_time(res).status == HOLDS
+    assert cl.decide_hypervolume(res).status == PARTLY  # one pair of two
+    assert cl.decide_front_growth(res).status == HOLDS
+    assert cl.decide_front_chatter(res).status == HOLDS
+    res = {
+        "runs": [
+            run("MOPSO_1", 0, 50, 40.0, 0.1, 0.5),
+            run("MOGA_1", 0, 100, 30.0, 0.4, 0.2),
+            run("MOPSO_2", 0, 80, 8.0, 0.05, 0.5),
+            run("MOGA_2", 0, 150, 20.0, 0.6, 0.3),
+        ]
+    }
+    assert cl.decide_front_size(res).status == FAILS
+    assert cl.decide_wall_time(res).status == PARTLY
+    assert cl.decide_hypervolume(res).status == FAILS
+    assert cl.decide_front_growth(res).status == FAILS  # 50 < 80
+    assert cl.decide_front_chatter(res).status == FAILS
+
+
+# -- FDD ------------------------------------------------------------------------------------------
+def fdd_row(structure, network, training, rmse):
+    return {"structure": structure, "network": network, "training": training, "rmse": rmse}
+
+
+def test_fdd_rules():
+    res = {
+        "rows": [
+            fdd_row("bank", "feedforward", "br", 0.02),
+            fdd_row("bank", "feedforward", "lm", 0.03),
+            fdd_row("one_net", "feedforward", "br", 0.04),
+        ]
+    }
+    assert cl.decide_fdd_structure(res).status == HOLDS
+    assert cl.decide_fdd_training(res).status == HOLDS
+    res = {
+        "rows": [
+            fdd_row("bank", "feedforward", "br", 0.05),
+            fdd_row("bank", "feedforward", "lm", 0.03),
+            fdd_row("one_net", "feedforward", "br", 0.025),
+        ]
+    }
+    assert cl.decide_fdd_structure(res).status == FAILS
+    assert cl.decide_fdd_training(res).status == FAILS

@@ -1,0 +1,145 @@
+"""``aerialftc report``: a real part run, reused on a rerun, redone when its inputs change; the
+page and the command line."""
+
+import json
+import shutil
+import subprocess
+
+import pytest
+
+from aerialftc.cli import main
+from aerialftc.studies import report as rp
+from aerialftc.studies.claims import HOLDS, NOT_RUN, all_claims
+
+
+@pytest.fixture(scope="module")
+def sysid_report(tmp_path_factory):
+    """The Ch 2.6 part of a quick report (simulated logs of two vehicles, both fits)."""
+    out = tmp_path_factory.mktemp("report")
+    lines = []
+    report = rp.run_report(out, quick=True, only=["ch2-sysid"], log=lines.append)
+    return out, report, lines
+
+
+def test_part_runs_and_decides_its_claim(sysid_report):
+    out, report, _ = sysid_report
+    assert report["parts"]["ch2-sysid"]["status"] == "done"
+    verdict = {c["id"]: c for c in report["claims"]}
+    sysid = verdict["ch2-sysid-roundtrip"]
+    assert sysid["verdict"] == HOLDS, sysid["measured"]  # the model's own logs: truth in every CI
+    others = [c for c in report["claims"] if c["part"] != "ch2-sysid"]
+    assert others and all(c["verdict"] == NOT_RUN for c in others)
+    assert len(report["claims"]) == len(all_claims())
+    rec = json.loads((out / "ch2-sysid" / "part.json").read_text())
+    params = rec["results"]["parameters"]
+    assert set(params) == {"CRAZYFLIE", "CRAZYFLIE_AM"}
+    k = params["CRAZYFLIE"]["k"]
+    assert k["estimate"] == pytest.approx(k["true"], rel=0.02)
+    json.loads((out / "report.json").read_text())  # strict JSON
+
+
+def test_page_and_markdown(sysid_report):
+    out, report, _ = sysid_report
+    page = (out / "report.html").read_text()
+    assert page.index('id="claims-table"') < page.index('id="ch2-sysid"')  # claims first
+    assert "Quick run" in page
+    assert "data:image/png;base64," in page  # figures embedded: one file
+    assert "ch2-sysid/" in page  # evidence link
+    md = (out / "report.md").read_text()
+    assert "| claim | section | thesis | measured | verdict | evidence |" in md
+    assert md.count("\n| ") >= len(all_claims())
+
+
+def test_rerun_reuses_and_changed_inputs_rerun(sysid_report, tmp_path):
+    out, _, _ = sysid_report
+    copy = tmp_path / "r"
+    shutil.copytree(out, copy)
+    lines = []
+    rp.run_report(copy, quick=True, only=["ch2-sysid"], log=lines.append)
+    assert lines[0] == "ch2-sysid: reused (inputs unchanged)"
+    # an interrupted part (record still "running", same digest) continues; changed inputs
+    # (the full budget's digest differs) empty the folder first
+    rec = json.loads((copy / "ch2-sysid" / "part.json").read_text())
+    rec["digest"] = "changed"
+    (copy / "ch2-sysid" / "part.json").write_text(json.dumps(rec))
+    (copy / "ch2-sysid" / "stale.txt").write_text("from an older run")
+    lines = []
+    rp.run_report(copy, quick=True, only=["ch2-sysid"], log=lines.append)
+    assert lines[0].startswith("ch2-sysid: System identification")
+    assert not (copy / "ch2-sysid" / "stale.txt").exists()
+
+
+def test_failed_part_is_recorded_and_others_go_on(tmp_path, monkeypatch):
+    def broken(folder, settings, budget):
+        raise RuntimeError("flight diverged at 1.2 s")
+
+    parts = tuple(
+        rp.Part(p.name, p.chapter, p.title, p.settings, broken) if p.name == "ch6-farm" else p
+        for p in rp.PARTS
+    )
+    monkeypatch.setattr(rp, "PARTS", parts)
+    report = rp.run_report(tmp_path, quick=True, only=["ch6-farm"], log=lambda s: None)
+    assert report["parts"]["ch6-farm"]["status"] == "failed"
+    assert report["parts"]["ch6-farm"]["error"] == "RuntimeError: flight diverged at 1.2 s"
+    assert (tmp_path / "ch6-farm" / "error.txt").is_file()
+    assert "flight diverged" in (tmp_path / "report.html").read_text()
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--only", "ch9"], "unknown part"),
+        (["--workers", "0"], "--workers"),
+    ],
+)
+def test_bad_arguments_exit_2(tmp_path, capsys, args, words):
+    assert main(["report", "--out", str(tmp_path / "r"), "--quick", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("aerialftc: error:") and words in err and "\n" not in err
+
+
+def test_out_that_is_a_file_exits_2(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["report", "--out", str(f), "--only", "ch2-sysid"]) == 2
+
+
+@pytest.mark.slow
+def test_quick_report_in_a_browser(tmp_path):
+    """The whole quick report, then headless Chromium shows the claims table and a figure."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("chromium is not installed (apt-get install -y chromium)")
+    out = tmp_path / "report"
+    assert main(["report", "--out", str(out), "--quick"]) in (0, 1)
+    report = json.loads((out / "report.json").read_text())
+    assert all(p["status"] == "done" for p in report["parts"].values()), report["parts"]
+    shot = tmp_path / "shot.png"
+    subprocess.run(
+        [
+            chromium,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            f"--screenshot={shot}",
+            "--window-size=1200,12000",
+            (out / "report.html").as_uri(),
+        ],
+        check=True,
+        timeout=120,
+        capture_output=True,
+    )
+    from matplotlib.image import imread
+
+    img = imread(shot)
+    assert img.shape[0] == 12000
+    rgb = (img[..., :3] * 255).round()
+
+    def count(colour, rows=slice(None)):
+        return int((abs(rgb[rows] - colour).max(axis=-1) <= 2).sum())
+
+    # the claims table comes first: its verdict cells are coloured (holds green, fails red)
+    top = slice(0, 3000)
+    assert count((204, 255, 204), top) + count((255, 204, 204), top) > 500
+    # at least one figure is drawn: matplotlib's first line colour (#1f77b4) on the page
+    assert count((31, 119, 180)) > 500
