@@ -10,9 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-
-class UsageError(Exception):
-    """A bad argument or input file: one line, exit status 2."""
+from aerialftc.errors import UsageError  # re-exported: ``aerialftc.cli.UsageError`` still works
 
 
 class _Parser(argparse.ArgumentParser):

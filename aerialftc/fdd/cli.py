@@ -19,7 +19,7 @@ from pathlib import Path
 
 
 def _usage(err) -> Exception:
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
 
     return UsageError(str(err).splitlines()[0])
 
@@ -101,7 +101,7 @@ def _base(args):
 
 
 def _generate(args, *, flights, fault_free, seed, base=None):
-    from aerialftc.fdd.data import generate_dataset
+    from aerialftc.fdd.generate import generate_dataset
 
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
     try:

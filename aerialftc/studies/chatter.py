@@ -442,7 +442,7 @@ def add_study_parser(subparsers):
 
 def cmd_study(args) -> int:
     """Run the study named by ``args.study``; 0 when every flight completed, else 1."""
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
 
     if args.study == "controllers":
         from aerialftc.studies.controllers import cmd_controllers

@@ -118,7 +118,7 @@ def cmd_controllers(args) -> int:
     """Run the comparison; 0 when every flight completed, else 1."""
     import time
 
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
     from aerialftc.scenario import load_scenario
 
     controllers = tuple(args.controllers or ALL_CONTROLLERS)

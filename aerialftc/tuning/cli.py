@@ -63,7 +63,7 @@ def cmd_tune(args) -> int:
     """Run or resume a tuning run; 0 when it finished."""
     import time
 
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
     from aerialftc.scenario import load_scenario
     from aerialftc.tuning.runner import tune
 
@@ -133,7 +133,7 @@ def add_pick_parser(subparsers):
 
 def cmd_pick(args) -> int:
     """Write the chosen gains as a scenario ``aerialftc fly`` accepts."""
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
     from aerialftc.tuning.pareto import pick
 
     try:

@@ -10,9 +10,8 @@ from aerialftc.fdd.data import (
     commanded_control,
     fdd_features,
     feature_names,
-    generate_dataset,
-    random_flight,
 )
+from aerialftc.fdd.generate import generate_dataset, random_flight
 from aerialftc.scenario import load_scenario
 from aerialftc.systems.rotors import mixer_matrix
 from aerialftc.vehicles import CRAZYFLIE, LARGE_AM

@@ -91,7 +91,7 @@ def test_training_the_structures_learns_the_pass_through(structure):
 def test_cli_refuses_bad_arguments(tmp_path):
     import argparse
 
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
     from aerialftc.fdd.cli import add_fdd_parser, cmd_fdd
 
     p = argparse.ArgumentParser()
