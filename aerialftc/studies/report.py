@@ -370,7 +370,8 @@ def _fdd_settings(quick: bool) -> dict:
 def _run_fdd(folder: Path, s: dict, budget: Budget) -> dict:
     from aerialftc.fdd import STRUCTURES
     from aerialftc.fdd import evaluate as ev
-    from aerialftc.fdd.data import FddDataset, generate_dataset
+    from aerialftc.fdd.data import FddDataset
+    from aerialftc.fdd.generate import generate_dataset
     from aerialftc.scenario import load_scenario
 
     base = load_scenario(s["scenario"])
@@ -799,7 +800,7 @@ def add_report_parser(subparsers) -> None:
 
 def cmd_report(args) -> int:
     """0 when every part that ran finished, 1 when one failed; bad arguments exit 2."""
-    from aerialftc.cli import UsageError
+    from aerialftc.errors import UsageError
 
     try:
         report = run_report(
