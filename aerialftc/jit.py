@@ -42,22 +42,37 @@ def cross_into(a, b, out):
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-def batch_rows(*arrays, widths=None, lead=()):
+def batch_rows(*arrays, widths, names=None, lead=()):
     """The batched side of a kernel: broadcast the leading (batch) axes of ``arrays`` (each
     (..., k_i)) and give each as C-contiguous float rows (n, k_i), with the leading shape.
 
-    ``widths`` (optional) are the required last axes k_i (a ValueError names a wrong one);
-    ``lead`` is a further leading shape to broadcast to (e.g. of a batched gain array).
+    A compiled kernel does not bounds-check: a row shorter than the kernel expects makes it read
+    neighbouring memory. So ``widths`` is required, one entry per array: the last axis k_i the
+    kernel reads (``None`` only where no kernel indexes the rows, e.g. a concatenation). A wrong
+    one, or batch axes that do not broadcast, is a one-line ValueError naming the argument
+    (``names``, default "argument 1", …). ``lead`` is a further leading shape to broadcast to
+    (e.g. of a batched gain array).
     """
+    if len(widths) != len(arrays):
+        raise TypeError(f"batch_rows: {len(arrays)} arrays but {len(widths)} widths")
     arrays = [np.asarray(a, dtype=float) for a in arrays]
-    for a, k in zip(arrays, widths or (), strict=False):
-        if a.shape[-1:] != (k,):
-            raise ValueError(f"expected a last axis of {k}, got shape {a.shape}")
+    for i, (a, k) in enumerate(zip(arrays, widths, strict=True)):
+        if a.ndim == 0 or (k is not None and a.shape[-1] != k):
+            name = names[i] if names else f"argument {i + 1}"
+            want = f"a last axis of {k}" if k is not None else "at least one axis"
+            raise ValueError(f"{name} must have {want}, got shape {a.shape}")
     leads = {a.shape[:-1] for a in arrays}
     if len(leads) == 1 and not lead:  # the per-step path: nothing to broadcast
         lead = leads.pop()
         return [np.ascontiguousarray(a.reshape(-1, a.shape[-1])) for a in arrays], lead
-    lead = np.broadcast_shapes(tuple(lead), *leads)
+    try:
+        lead = np.broadcast_shapes(tuple(lead), *leads)
+    except ValueError:
+        shapes = ", ".join(
+            f"{names[i] if names else f'argument {i + 1}'} {a.shape}" for i, a in enumerate(arrays)
+        )
+        extra = f" and a batch of {tuple(lead)}" if lead else ""
+        raise ValueError(f"batch axes do not broadcast: {shapes}{extra}") from None
     rows = []
     for a in arrays:
         if a.shape[:-1] != lead:

@@ -168,6 +168,9 @@ NEWTON_EULER_WORK = 15
 """Scratch floats :func:`newton_euler_into` needs."""
 
 
+_ZERO_WRENCH = np.zeros(6)
+
+
 @njit
 def _newton_euler_batch(x, omega, m, I_S, I_S_inv, d, M, I_r, xdot):
     work, R = np.empty(NEWTON_EULER_WORK), np.empty((3, 3))
@@ -190,8 +193,12 @@ def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, d
         mass_properties = lumped_mass_properties(vehicle)[0::2]
     m, I_S = mass_properties
     I_S = np.ascontiguousarray(I_S, dtype=float)
-    d = np.zeros(6) if disturbance is None else disturbance
-    rows, lead = batch_rows(x, omega, d)
+    if I_S.shape != (3, 3):
+        raise ValueError(f"inertia I_S must have shape (3, 3), got {I_S.shape}")
+    d = _ZERO_WRENCH if disturbance is None else disturbance
+    rows, lead = batch_rows(
+        x, omega, d, widths=(REFERENCE_STATE_SIZE, 4, 6), names=("x", "omega", "disturbance")
+    )
     xdot = np.empty_like(rows[0])
     _newton_euler_batch(
         rows[0], rows[1], float(m), I_S, np.linalg.inv(I_S), rows[2],
@@ -234,9 +241,10 @@ def _reference_state_batch(x, xdot, out):
 
 def reference_state_output(x, xdot):
     """The 21-element thesis ``state`` from the reference model's state and derivative."""
-    x = np.asarray(x, dtype=float)
-    xdot = np.asarray(xdot, dtype=float)
-    (xr, dr), lead = batch_rows(x[..., :12], xdot[..., :12])
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    xdot = np.atleast_1d(np.asarray(xdot, dtype=float))
+    k = REFERENCE_STATE_SIZE  # the arm's entries after the first 12 are not read
+    (xr, dr), lead = batch_rows(x[..., :k], xdot[..., :k], widths=(k, k), names=("x", "xdot"))
     out = np.empty((xr.shape[0], STATE_SIZE))
     _reference_state_batch(xr, dr, out)
     return out.reshape(lead + (STATE_SIZE,))
@@ -244,7 +252,7 @@ def reference_state_output(x, xdot):
 
 def _concat_batched(parts):
     """Concatenate on the last axis after broadcasting the leading (batch) axes only."""
-    rows, lead = batch_rows(*parts)
+    rows, lead = batch_rows(*parts, widths=(None,) * len(parts))  # no kernel reads these rows
     return np.concatenate(rows, axis=-1).reshape(lead + (-1,))
 
 

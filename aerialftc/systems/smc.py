@@ -47,7 +47,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from aerialftc.frames import wrap_angle
+from aerialftc.frames import STATE_SIZE, wrap_angle
 from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.vehicles import GRAVITY
 
@@ -142,9 +142,11 @@ def _reach(kind, s, lam):
 
 
 def reaching_function(kind: str, s, lam=None):
-    """σ for ``kind`` in {"sgn", "tanh", "sat"} (3.19, 3.22, 3.23)."""
+    """σ for ``kind`` in {"sgn", "tanh", "sat"} (3.19, 3.22, 3.23); tanh and sat need λ > 0."""
     if kind == "sgn":
         return sign_reaching(s)
+    if kind in ("tanh", "sat") and (lam is None or not np.all(np.asarray(lam, dtype=float) > 0)):
+        raise ValueError(f"reaching {kind!r} needs a boundary-layer width lam > 0, got {lam!r}")
     if kind == "tanh":
         return tanh_reaching(s, lam)
     if kind == "sat":
@@ -274,6 +276,17 @@ def _model_terms_batch(vt, pose, rate, f, b_inv):
         )  # fmt: skip
 
 
+def _terms_lead(vt: VehicleTerms):
+    """The batch shape of the vehicle terms (all five broadcast together)."""
+    shapes = [np.shape(v) for v in vt]
+    if not any(shapes):  # one vehicle: the per-step path
+        return ()
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError:
+        raise ValueError(f"vehicle terms do not broadcast: shapes {shapes}") from None
+
+
 def _terms_rows(vt: VehicleTerms, lead):
     """(n, 5) rows of mass, I_xx, I_yy, I_zz, g broadcast to the leading shape ``lead``."""
     if not lead:  # one vehicle: the per-step path
@@ -288,7 +301,9 @@ def model_terms(vt: VehicleTerms, pose, pose_rate):
     b⁻¹ maps the commanded accelerations to (U_x, U_y, U1, U2, U3, U4); a_2..a_4 carry the sign
     correction for the thesis pitch described in the module docstring (3.13, frames.py).
     """
-    rows, lead = batch_rows(pose, pose_rate, lead=np.shape(vt.mass))
+    rows, lead = batch_rows(
+        pose, pose_rate, widths=(6, 6), names=("pose", "pose_rate"), lead=_terms_lead(vt)
+    )
     f, b_inv = np.empty_like(rows[0]), np.empty_like(rows[0])
     _model_terms_batch(_terms_rows(vt, lead), rows[0], rows[1], f, b_inv)
     return f.reshape(lead + (6,)), b_inv.reshape(lead + (6,))
@@ -412,6 +427,7 @@ def structure_codes(name_or_structure) -> np.ndarray:
 def initial_state(name_or_structure, gains, batch_shape=()) -> SMCState:
     """Controller states at t = 0: zero integrals, α = α_i, r0 = r_0i, r1 = r_1i, filter idle."""
     st = structure_of(name_or_structure)
+    _require_gain_fields(st, gains, _INITIAL_FIELDS.get(st.adaptation, ()), "initial_state")
     shape = tuple(batch_shape) + (6,)
     zeros = np.zeros(shape)
     alpha = zeros
@@ -434,6 +450,7 @@ GAIN_FIELDS = (
 _G = {name: i for i, name in enumerate(GAIN_FIELDS)}
 CTRL_STATE_SIZE = 35
 """Packed :class:`SMCState`: ∫e, α, r0, r1, U_B (6 each), filter x_f, ẋ_f (2 each), started."""
+_STATE_WIDTHS = (6, 6, 6, 6, 6, 2, 2)  # SMCState fields but ``started`` (a scalar per vehicle)
 _CTRL_SLICES = {
     "integral": slice(0, 6), "alpha": slice(6, 12), "r0": slice(12, 18), "r1": slice(18, 24),
     "u_b": slice(24, 30), "att_filter": slice(30, 32), "att_filter_rate": slice(32, 34),
@@ -441,11 +458,81 @@ _CTRL_SLICES = {
 }  # fmt: skip
 
 
-def pack_gains(gains) -> np.ndarray:
+_INITIAL_FIELDS = {"plestan": ("alpha_i",), "shtessel": ("alpha_i",), "roy": ("r0_i", "r1_i")}
+
+
+def required_gain_fields(name_or_structure) -> tuple[str, ...]:
+    """The :data:`GAIN_FIELDS` the kernel reads for a structure (those a gains object must have).
+
+    c1 always; c2 for the integral surface; λ for tanh / sat; k2 for the first-order laws and
+    the fixed-gain super-twisting (its β); k1 for the fixed-gain laws; η_α, μ, α_m, η_D, α_max
+    for Plestan / Shtessel; ρ0, ρ1, r_0m, r_1m for Roy; η_β for Shtessel (3.77).
+    """
+    st = structure_of(name_or_structure)
+    need = ["c1"] + (["c2"] if st.surface == "integral" else [])
+    if not st.super_twisting:
+        need += ["lam"] if st.reaching in ("tanh", "sat") else []
+        need += ["k1", "k2"] if st.adaptation is None else ["k2"]
+    elif st.adaptation != "shtessel":
+        need += ["k1", "k2"]
+    if st.adaptation in ("plestan", "shtessel"):
+        need += ["eta_alpha", "mu", "alpha_m", "eta_D", "alpha_max"]
+    if st.adaptation == "roy":
+        need += ["rho0", "rho1", "r0_m", "r1_m"]
+    if st.adaptation == "shtessel":
+        need += ["eta_beta"]
+    return tuple(need)
+
+
+def _require_gain_fields(st: SMCStructure, gains, fields, where):
+    missing = [f for f in fields if getattr(gains, f, None) is None]
+    if missing:
+        name = next((n for n, v in STRUCTURES.items() if v == st), str(st))
+        raise ValueError(
+            f"{where}: {name} needs gain(s) {', '.join(missing)}, which "
+            f"{type(gains).__name__} lacks"
+        )
+
+
+_REQUIRED_ROWS: dict[tuple, np.ndarray] = {}
+
+
+@njit
+def _any_nan_in_rows(G, rows):
+    for p in range(G.shape[0]):
+        for r in rows:
+            for j in range(G.shape[2]):
+                if np.isnan(G[p, r, j]):
+                    return True
+    return False
+
+
+def _check_packed_gains(st: SMCStructure, G: np.ndarray) -> None:
+    """A packed gain array must be (..., 15, 6) with no NaN in the rows the structure reads."""
+    if G.ndim < 2 or G.shape[-2:] != (len(GAIN_FIELDS), 6):
+        raise ValueError(
+            f"packed gains must have shape (..., {len(GAIN_FIELDS)}, 6), got {G.shape}"
+        )
+    rows = _REQUIRED_ROWS.get(st)
+    if rows is None:
+        rows = _REQUIRED_ROWS[st] = np.array([_G[f] for f in required_gain_fields(st)])
+    if _any_nan_in_rows(G.reshape((-1,) + G.shape[-2:]), rows):
+        bad = np.isnan(G[..., rows, :])
+        missing = [GAIN_FIELDS[r] for r in rows[bad.reshape(-1, len(rows), 6).any(axis=(0, 2))]]
+        name = next((n for n, v in STRUCTURES.items() if v == st), str(st))
+        raise ValueError(f"{name} needs gain(s) {', '.join(missing)} (missing or NaN)")
+
+
+def pack_gains(gains, structure=None) -> np.ndarray:
     """(..., 15, 6) array of a gains object's fields in :data:`GAIN_FIELDS` order (NaN if absent).
 
-    Fields broadcast to (..., 6). A packed array passed to :func:`smc_update` is used as is.
+    Fields broadcast to (..., 6). With a ``structure`` (name or :class:`SMCStructure`), a field
+    it needs (:func:`required_gain_fields`) that the object lacks is a ValueError. A packed array
+    passed to :func:`smc_update` is checked for the same (no NaN there) and then used as is.
     """
+    if structure is not None:
+        st = structure_of(structure)
+        _require_gain_fields(st, gains, required_gain_fields(st), "gains")
     values = [getattr(gains, name, np.nan) for name in GAIN_FIELDS]
     values = [np.asarray(np.nan if v is None else v, dtype=float) for v in values]
     lead = np.broadcast_shapes(*(v.shape[:-1] if v.ndim else () for v in values))
@@ -456,6 +543,9 @@ def pack_state(ctrl_state: SMCState) -> np.ndarray:
     """(..., 35) packed form of an :class:`SMCState` (layout :data:`CTRL_STATE_SIZE`)."""
     parts = [np.asarray(getattr(ctrl_state, f), dtype=float) for f in SMCState._fields]
     parts[-1] = parts[-1][..., None]
+    for f, p, k in zip(SMCState._fields[:-1], parts, _STATE_WIDTHS, strict=False):
+        if p.shape[-1:] != (k,):
+            raise ValueError(f"ctrl_state.{f} must have a last axis of {k}, got shape {p.shape}")
     leads = {p.shape[:-1] for p in parts}
     if len(leads) > 1:  # the per-step path (one controller) has one leading shape already
         lead = np.broadcast_shapes(*leads)
@@ -584,6 +674,9 @@ def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, 
 
 SMC_WORK = 34
 """Scratch floats :func:`smc_step` needs."""
+_ZERO_CMD = np.zeros(6)
+_SMC_ARGS = ("state", "reference (X, Y, Z, ψ | rates | accelerations)", "ctrl_state (packed)",
+             "attitude_command")  # fmt: skip
 
 
 @njit
@@ -654,15 +747,21 @@ def smc_update(
     >>> st = initial_state("ISMC", gains, (1000,))
     >>> U, s, att, st = smc_update("ISMC", terms, gains, x, r, st, 0.002)
     """
-    codes = structure_codes(name_or_structure)
-    G = gains if isinstance(gains, np.ndarray) else pack_gains(gains)
+    st = structure_of(name_or_structure)
+    codes = structure_codes(st)
+    G = gains if isinstance(gains, np.ndarray) else pack_gains(gains, st)
+    _check_packed_gains(st, G)
+    if not dt > 0:
+        raise ValueError(f"dt must be a positive control period (s), got {dt!r}")
     cs = pack_state(ctrl_state)
     has_cmd = attitude_command is not None
-    cmd = np.zeros(6) if not has_cmd else np.asarray(attitude_command, dtype=float)
-    if cmd.shape[-1:] != (6,):
-        raise ValueError(f"attitude_command must have last axis 6, got shape {cmd.shape}")
-    gains_lead = np.broadcast_shapes(G.shape[:-2], np.shape(vehicle_terms.mass))
-    (state, reference, cs, cmd), lead = batch_rows(state, reference, cs, cmd, lead=gains_lead)
+    cmd = _ZERO_CMD if not has_cmd else attitude_command
+    terms_lead = _terms_lead(vehicle_terms)
+    gains_lead = G.shape[:-2] if not terms_lead else np.broadcast_shapes(G.shape[:-2], terms_lead)
+    (state, reference, cs, cmd), lead = batch_rows(
+        state, reference, cs, cmd, widths=(STATE_SIZE, 12, CTRL_STATE_SIZE, 6),
+        names=_SMC_ARGS, lead=gains_lead,
+    )  # fmt: skip
     if G.shape[:-2] != lead:
         G = np.broadcast_to(G, lead + G.shape[-2:])
     G = np.ascontiguousarray(G.reshape((-1,) + G.shape[-2:]))
@@ -684,6 +783,7 @@ __all__ = [
     "attitude_filter_step",
     "model_terms_into",
     "pack_gains",
+    "required_gain_fields",
     "pack_state",
     "roy_r0_rate",
     "roy_r1_rate",

@@ -156,6 +156,8 @@ def _prepare(F, CV) -> tuple[np.ndarray, np.ndarray]:
     """Objectives and violations as the kernels take them: invalid rows infinitely violating."""
     F = np.asarray(F, dtype=float)
     CV = np.asarray(CV, dtype=float).reshape(-1).copy()
+    if F.ndim != 2 or len(CV) != len(F):  # the kernels index CV by the rows of F
+        raise ValueError(f"F must be (n, m) and CV (n,): got F {F.shape}, CV of {len(CV)} entries")
     invalid = ~np.all(np.isfinite(F), axis=1) | np.isnan(CV)
     CV[invalid] = np.inf
     return np.where(np.isfinite(F), F, 0.0), CV
@@ -252,6 +254,11 @@ def update_personal_best(
         neither dominates the other and the coin says so.
     """
     n = len(F_new)
+    if np.shape(F_best) != np.shape(F_new) or np.shape(coin) != (n,):
+        raise ValueError(
+            f"F_new {np.shape(F_new)}, F_best {np.shape(F_best)} and coin {np.shape(coin)} "
+            "must describe the same particles"
+        )
     F = np.concatenate([np.asarray(F_new, float), np.asarray(F_best, float)])
     CV = np.concatenate([np.asarray(CV_new, float), np.asarray(CV_best, float)])
     D = constrained_dominance(F, CV)

@@ -329,3 +329,45 @@ def test_every_default_flies_the_x_step(name):
     log = _rigid_flight(name, g, reference_at, 12.0, x0, 1)
     assert np.all(np.abs(log[-500:, 0, 0] - 1.0) < 0.03)
     assert np.abs(log[:, 0, 2] - 1.0).max() < 0.05
+
+
+# -- shape and field checks before the kernel runs -----------------------------------------------
+def test_short_reference_inside_a_buffer_is_refused_not_read_past():
+    """A 4-wide reference sliced from a larger buffer: the kernel would read the neighbours
+    (U1 8.01 with zeros beside it, 57.85 with fives); the wrapper refuses it in one line."""
+    g = default_gains("ISMC")
+    buf = np.full(16, 5.0)
+    buf[:4] = [0.0, 0.0, 1.0, 0.0]
+    with pytest.raises(ValueError, match=r"^reference .* last axis of 12, got shape \(4,\)$"):
+        smc_update("ISMC", VT, g, _hover_state(), buf[:4], initial_state("ISMC", g), DT)
+    with pytest.raises(ValueError, match=r"^state must have a last axis of 21"):
+        smc_update("ISMC", VT, g, _hover_state()[:18], _reference(), initial_state("ISMC", g), DT)
+    with pytest.raises(ValueError, match="pose must have a last axis of 6"):
+        smc.model_terms(VT, np.zeros(5), np.zeros(6))
+    with pytest.raises(ValueError, match="packed gains must have shape"):
+        smc_update("ISMC", VT, smc.pack_gains(g)[:12], _hover_state(), _reference(),
+                   initial_state("ISMC", g), DT)  # fmt: skip
+    with pytest.raises(ValueError, match="batch axes do not broadcast"):
+        smc_update("ISMC", VT, g, np.zeros((3, 21)), np.zeros((2, 12)),
+                   initial_state("ISMC", g), DT)  # fmt: skip
+
+
+def test_gains_missing_a_field_the_structure_needs_is_an_error_not_nan():
+    cst = default_gains("CSTSMC")  # k1, k2, c1: no adaptive fields
+    with pytest.raises(ValueError, match=r"ACSTSMC_t needs gain\(s\) eta_alpha, .*eta_beta"):
+        smc_update("ACSTSMC_t", VT, cst, _hover_state(), _reference(),
+                   initial_state("CSTSMC", cst), DT)  # fmt: skip
+    with pytest.raises(ValueError, match=r"ISMC needs gain\(s\) c2 \(missing or NaN\)"):
+        smc_update("ISMC", VT, smc.pack_gains(default_gains("CSMC")), _hover_state(),
+                   _reference(), initial_state("ISMC", cst), DT)  # fmt: skip
+    with pytest.raises(ValueError, match=r"initial_state: ACSTSMC_t needs gain\(s\) alpha_i"):
+        initial_state("ACSTSMC_t", cst)
+    with pytest.raises(ValueError, match="needs a boundary-layer width lam > 0"):
+        smc.reaching_function("tanh", 1.0)
+    with pytest.raises(ValueError, match="needs a boundary-layer width lam > 0"):
+        smc.reaching_function("sat", 1.0, 0.0)
+    # every registry controller's own gains carry what its structure needs
+    for name in CONTROLLER_NAMES:
+        g = default_gains(name)
+        assert not np.isnan(smc.pack_gains(g, name)[[smc.GAIN_FIELDS.index(f) for f in
+                            smc.required_gain_fields(name)]]).any()  # fmt: skip
