@@ -67,11 +67,11 @@ SCRIPT = textwrap.dedent(
     mopso.non_dominated_unique(F, CV, n_front=10)
 
     from aerialftc.scenario import load_scenario, resolve_gains
-    from aerialftc.tuning import fast
+    from aerialftc.engine import simulate_population
     from aerialftc.controllers import gains_to_vector
     sc = load_scenario("quad-tuning").replace(duration=0.1)
     v = gains_to_vector(resolve_gains(sc))
-    fast.simulate_population(sc, np.tile(v, (3, 1)) * rng.uniform(1.0, 1.2, (3, v.size)))
+    simulate_population(sc, np.tile(v, (3, 1)) * rng.uniform(1.0, 1.2, (3, v.size)))
     print("ok")
     """
 )
