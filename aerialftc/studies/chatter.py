@@ -433,9 +433,11 @@ def add_study_parser(subparsers):
     ch.add_argument("--duration", type=float, help="shorten every flight (s)")
     ch.add_argument("--no-figures", action="store_true", help="tables only")
     ch.add_argument("--quiet", action="store_true", help="no progress output")
+    from aerialftc.studies.ch6 import add_ch6_arguments
     from aerialftc.studies.controllers import add_controllers_arguments
 
     add_controllers_arguments(kinds)
+    add_ch6_arguments(kinds)
     study.set_defaults(func=cmd_study)
     return study
 
@@ -448,8 +450,15 @@ def cmd_study(args) -> int:
         from aerialftc.studies.controllers import cmd_controllers
 
         return cmd_controllers(args)
+    if args.study == "ch6":
+        from aerialftc.studies.ch6 import cmd_ch6
+
+        try:
+            return cmd_ch6(args)
+        except ValueError as err:  # bad input: one line, exit 2
+            raise UsageError(str(err).splitlines()[0]) from None
     if args.study != "chatter":
-        raise UsageError(f"unknown study {args.study!r}; choose chatter or controllers")
+        raise UsageError(f"unknown study {args.study!r}; choose chatter, controllers or ch6")
     from aerialftc.scenario import load_scenario
 
     try:

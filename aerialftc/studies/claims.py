@@ -266,6 +266,100 @@ def decide_front_chatter(res: dict) -> Verdict:
     return Verdict("lowest front IFAP, MOPSO vs NSGA-II: " + ", ".join(parts), _share(flags))
 
 
+# -- Chapter 6.3-6.5: the ten SMCs tuned passive and active (aerialftc study ch6) ----------------
+CH6_MODES = ("passive", "active")  # no FDD (6.3), perfect FDD (6.4)
+CH6_DOFS = ("X", "Y", "Z", "roll", "pitch", "yaw")
+_INTEGRAL = ("ISMC", "ISMC_h", "ISMC_b", "AISMC_p", "AISMC_ph", "AISMC_r", "AISMC_rh")
+_SMCS = ("CSMC",) + _INTEGRAL + ("CSTSMC", "ACSTSMC_t")
+
+
+@dataclass(frozen=True)
+class Ch6Comparison:
+    """How a Chapter 6 claim is measured: ``index`` per DoF of ``dofs``, candidate against
+    reference, lower is better. ``pairs`` are (candidate, reference) controllers compared within
+    each mode; ``across_modes`` compares each of ``controllers`` active against passive."""
+
+    index: str
+    pairs: tuple[tuple[str, str], ...] = ()
+    dofs: tuple[str, ...] = CH6_DOFS
+    across_modes: bool = False
+    controllers: tuple[str, ...] = ()
+
+    def comparisons(self) -> list[tuple[tuple[str, str], tuple[str, str], str]]:
+        """[((candidate, mode), (reference, mode), dof), ...]."""
+        if self.across_modes:
+            return [((c, "active"), (c, "passive"), d) for c in self.controllers for d in self.dofs]
+        return [((a, m), (b, m), d) for m in CH6_MODES for a, b in self.pairs for d in self.dofs]
+
+
+def _finite(v) -> bool:
+    return v is not None and bool(np.isfinite(float(v)))
+
+
+def ch6_comparisons(spec: Ch6Comparison, rows) -> list[dict]:
+    """Every comparison of ``spec`` on ``rows`` (dicts with ``controller``, ``mode`` and
+    ``f"{index}_{dof}"`` values): candidate, reference, dof, both values, and ``holds`` (None
+    where a value is missing or not finite: a controller not flown, an empty front)."""
+    table = {(r["controller"], r["mode"]): r for r in rows}
+    out = []
+    for cand, ref, dof in spec.comparisons():
+        label = f"{spec.index}_{dof}"
+        a, b = table.get(cand, {}).get(label), table.get(ref, {}).get(label)
+        holds = float(a) < float(b) if _finite(a) and _finite(b) else None
+        out.append({"candidate": cand, "reference": ref, "dof": dof, "index": label,
+                    "candidate_value": a, "reference_value": b, "holds": holds})  # fmt: skip
+    return out
+
+
+def decide_ch6(spec: Ch6Comparison, res: dict) -> Verdict:
+    """:func:`_share` of the measured comparisons of ``res["rows"]`` (NOT_RUN if none), with
+    the count per pair (or per controller across modes)."""
+    comps = [c for c in ch6_comparisons(spec, res["rows"]) if c["holds"] is not None]
+    if not comps:
+        return Verdict("no comparison measured", NOT_RUN)
+    groups: dict[str, list[bool]] = {}
+    for c in comps:
+        key = (
+            c["candidate"][0]
+            if spec.across_modes
+            else (f"{c['candidate'][0]}<{c['reference'][0]} {c['candidate'][1]}")
+        )
+        groups.setdefault(key, []).append(c["holds"])
+    flags = [c["holds"] for c in comps]
+    detail = "; ".join(f"{k} {sum(v)}/{len(v)}" for k, v in groups.items())
+    return Verdict(f"{spec.index} lower in {sum(flags)}/{len(flags)} ({detail})", _share(flags))
+
+
+CH6_SPECS = {
+    "ch6-integral-iae-f": Ch6Comparison("IAE_f", pairs=tuple((c, "CSMC") for c in _INTEGRAL)),
+    "ch6-continuous-ifap": Ch6Comparison(
+        "IFAP",
+        pairs=(
+            ("ISMC_h", "ISMC"),
+            ("ISMC_b", "ISMC"),
+            ("AISMC_ph", "AISMC_p"),
+            ("AISMC_rh", "AISMC_r"),
+        ),
+    ),  # fmt: skip
+    "ch6-adaptive-iaci": Ch6Comparison(
+        "IACI",
+        pairs=(
+            ("AISMC_p", "ISMC"),
+            ("AISMC_r", "ISMC"),
+            ("AISMC_ph", "ISMC_h"),
+            ("AISMC_rh", "ISMC_h"),
+        ),
+        dofs=("Z", "roll", "pitch", "yaw"),
+    ),  # fmt: skip
+    "ch6-active-iae-f": Ch6Comparison("IAE_f", across_modes=True, controllers=_SMCS),
+}
+
+
+def _ch6_decider(claim_id: str):
+    spec = CH6_SPECS[claim_id]
+    return lambda res: decide_ch6(spec, res)
+
+
 # -- Chapter 7.3.4 / 8.1: the neural FDD structures -----------------------------------------------
 def _best_by(rows, key):
     best = {}
@@ -455,6 +549,56 @@ CLAIMS: tuple[Claim, ...] = (
         "ch5-tuning",
         _T + "test_tuning_rules",
         decide_hypervolume,
+    ),
+    Claim(
+        "ch6-integral-iae-f",
+        "6.3.1, 6.4.1",
+        "The ISMC results in lower IAE_f indices for all of the DoFs than the CSMC: it is better "
+        "at decreasing the tracking errors caused by rotor loss of effectiveness faults.",
+        "ISMC lower IAE_f, all DoFs (Figs 6.8, 6.14)",
+        "`study ch6`: IAE_f per DoF of each integral first-order SMC (ISMC, ISMC_h, ISMC_b, "
+        "AISMC_p, AISMC_ph, AISMC_r, AISMC_rh) against CSMC, passive and active.",
+        "ch6",
+        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        _ch6_decider("ch6-integral-iae-f"),
+    ),
+    Claim(
+        "ch6-continuous-ifap",
+        "6.3.1-6.3.2, 6.4.1-6.4.2",
+        "The continuous reaching laws (tanh, saturation) reduce the chattering of their sgn "
+        "counterparts: ISMC_h and ISMC_b that of the ISMC, AISMC_ph and AISMC_rh that of "
+        "AISMC_p and AISMC_r.",
+        "lower IFAP (Figs 6.9, 6.11, 6.12, 6.15, 6.17, 6.18)",
+        "`study ch6`: IFAP per DoF, ISMC_h and ISMC_b vs ISMC, AISMC_ph vs AISMC_p, AISMC_rh "
+        "vs AISMC_r, passive and active.",
+        "ch6",
+        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        _ch6_decider("ch6-continuous-ifap"),
+    ),
+    Claim(
+        "ch6-adaptive-iaci",
+        "6.3.2, 6.4.2",
+        "For the Z, roll, pitch and yaw DoFs the adaptive controllers significantly reduce the "
+        "control inputs of the ISMC (and AISMC_rh, AISMC_ph those of ISMC_h).",
+        "lower IACI for Z, roll, pitch, yaw (Figs 6.10-6.12, 6.16-6.18)",
+        "`study ch6`: IACI of Z, roll, pitch, yaw, AISMC_p and AISMC_r vs ISMC, AISMC_ph and "
+        "AISMC_rh vs ISMC_h, passive and active.",
+        "ch6",
+        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        _ch6_decider("ch6-adaptive-iaci"),
+    ),
+    Claim(
+        "ch6-active-iae-f",
+        "6.5, 6.7",
+        "With a perfect FDD the active FTCs reduce the error during the faulty portion of the "
+        "trajectory better than the passive ones (AISMC_rh, AISMC_ph); in most instances they "
+        "had better results.",
+        "active lower IAE_f (Figs 6.20, 6.21)",
+        "`study ch6`: IAE_f per DoF of each of the ten SMCs with the perfect FDD against the "
+        "same controller without FDD.",
+        "ch6",
+        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        _ch6_decider("ch6-active-iae-f"),
     ),
     Claim(
         "fdd-structure",

@@ -6,7 +6,7 @@
                    --pop N --gens N --seed N [--workers N | --scheduler ADDRESS]
                    --out DIR [--resume DIR]
     aerialftc pick RUN_DIR [--method knee|weighted|thesis] [--keep F] [--weight NAME=W ...]
-                   [--out gains.toml]
+                   [--order ch5|ch6] [--out gains.toml]
 
 Defaults for the controller, algorithm, pop, gens and seed come from the scenario's
 ``[tuning]`` table (``controller`` from ``[controller] name``). ``--resume DIR`` continues a run;
@@ -126,6 +126,11 @@ def add_pick_parser(subparsers):
     p.add_argument("--method", choices=METHODS, default="thesis")
     p.add_argument("--keep", type=float, default=0.25, help="thesis: fraction kept per stage")
     p.add_argument("--weight", action="append", metavar="NAME=W", help="weighted: objective weight")
+    p.add_argument(
+        "--order", choices=("ch5", "ch6"), default="ch5",
+        help="thesis: stage order, ch5 error → control → chattering (Ch 5.5), ch6 error → "
+        "chattering → control (Ch 6.6, 7.2.1)",
+    )  # fmt: skip
     p.add_argument("--out", help="scenario file written (default RUN_DIR/gains.toml)")
     p.set_defaults(func=cmd_pick)
     return p
@@ -134,7 +139,7 @@ def add_pick_parser(subparsers):
 def cmd_pick(args) -> int:
     """Write the chosen gains as a scenario ``aerialftc fly`` accepts."""
     from aerialftc.errors import UsageError
-    from aerialftc.tuning.pareto import pick
+    from aerialftc.tuning.pareto import ORDER_CH5, ORDER_CH6, pick
 
     try:
         weights = {}
@@ -146,8 +151,9 @@ def cmd_pick(args) -> int:
                 weights[name] = float(value)
             except ValueError:
                 raise ValueError(f"--weight {item!r}: W must be a number") from None
+        order = ORDER_CH6 if getattr(args, "order", "ch5") == "ch6" else ORDER_CH5
         row, _, path = pick(
-            args.run_dir, args.method, out=args.out, keep=args.keep, weights=weights
+            args.run_dir, args.method, out=args.out, keep=args.keep, weights=weights, order=order
         )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

@@ -4,14 +4,20 @@ Objectives are first normalised over the front to [0, 1] (min → 0, max → 1; 
 objective → 0). The methods:
 
 ``thesis``
-    The thesis's sequence of ranges. Ch 5.5: "a desired error range for each DoF could be
-    selected using the IAE indices. A desired range of the control input indices ... From this
-    range, the particle resulting in the low chattering". Ch 7.2.1: low ITAE_n / ITAE_f first,
-    then low IFAP and IFACO. Here: keep the fraction ``keep`` of the members with the smallest
-    worst normalised error index (IAE, ITAE, ISE, ITSE, any span, any DoF); of those keep the
-    fraction ``keep`` with the smallest worst normalised control-input index (IACI, ISCI, ...);
-    return the one with the smallest sum of normalised chattering and oscillation indices (IFAP,
-    IFACO, ...). A stage without objectives of its family is skipped.
+    The thesis's sequence of ranges over three families of indices: ``error`` (IAE, ITAE, ISE,
+    ITSE, any span), ``control`` (IACI, ITACI, ISCI, ITSCI) and ``chattering`` (every other
+    index: IFAP, IFACO, ...). Each stage but the last keeps the fraction ``keep`` of the
+    remaining members with the smallest worst normalised index of its family (any DoF); the
+    last returns the member with the smallest sum of its family's normalised indices. A stage
+    without objectives of its family is skipped. The order is ``order``:
+
+    * Ch 5.5 (the default, :data:`ORDER_CH5`): "a desired error range for each DoF could be
+      selected using the IAE indices. A desired range of the control input indices ... From
+      this range, the particle resulting in the low chattering": error, control, chattering.
+    * Ch 6.6 and 7.2.1 (:data:`ORDER_CH6`): "first selecting a small error range, based on the
+      IAE_n and IAE_f indices for each DoF and then choosing controller gains that result in
+      low chattering using the IFAP indices, and low control inputs using the IACI indices";
+      7.2.1: low ITAE_n / ITAE_f first, then low IFAP and IFACO: error, chattering, control.
 ``knee``
     The member closest (Euclidean) to the ideal point in normalised objectives.
 ``weighted``
@@ -28,8 +34,20 @@ import numpy as np
 from aerialftc.tuning.problem import parse_objective
 
 METHODS = ("thesis", "knee", "weighted")
+FAMILIES = ("error", "control", "chattering")
+ORDER_CH5 = ("error", "control", "chattering")  # Ch 5.5
+ORDER_CH6 = ("error", "chattering", "control")  # Ch 6.6, 7.2.1
 _ERROR = ("IAE", "ITAE", "ISE", "ITSE")
 _CONTROL = ("IACI", "ITACI", "ISCI", "ITSCI")
+
+
+def index_family(name: str) -> str:
+    """``"error"``, ``"control"`` or ``"chattering"`` for an index name (``"IAE"``)."""
+    if name in _ERROR:
+        return "error"
+    if name in _CONTROL:
+        return "control"
+    return "chattering"
 
 
 def read_front(path) -> tuple[list[str], np.ndarray, list[str], np.ndarray]:
@@ -67,7 +85,13 @@ def normalise(F: np.ndarray) -> np.ndarray:
 
 
 def select(
-    F: np.ndarray, labels, method: str = "thesis", *, keep: float = 0.25, weights=None
+    F: np.ndarray,
+    labels,
+    method: str = "thesis",
+    *,
+    keep: float = 0.25,
+    weights=None,
+    order=ORDER_CH5,
 ) -> int:
     """Row of the chosen member of a front.
 
@@ -82,6 +106,8 @@ def select(
         Fraction kept by each range stage of the thesis method (at least one member).
     weights : mapping, optional
         Weighted method: index name (``"IAE"``) or full label → weight; missing → 1.
+    order : sequence of {"error", "control", "chattering"}
+        Thesis method: the order of the stages (module docstring), each family once.
 
     Returns
     -------
@@ -94,6 +120,9 @@ def select(
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if not (0.0 < keep <= 1.0):
         raise ValueError(f"keep must lie in (0, 1], got {keep!r}")
+    order = tuple(order)
+    if sorted(order) != sorted(FAMILIES):
+        raise ValueError(f"order must name {', '.join(FAMILIES)} once each, got {order!r}")
     Fn = normalise(F)
     names = [_index_name(lab) for lab in labels]
     if method == "knee":
@@ -108,20 +137,21 @@ def select(
         )
         return int(np.argmin(Fn @ w))
     rows = np.arange(len(F))
-    for family in (_ERROR, _CONTROL):
-        cols = [j for j, n in enumerate(names) if n in family]
-        if not cols:
-            continue
+    families = [index_family(n) for n in names]
+    stages = [[j for j, f in enumerate(families) if f == family] for family in order]
+    stages = [cols for cols in stages if cols]  # a family without objectives is skipped
+    for cols in stages[:-1]:
         worst = Fn[np.ix_(rows, cols)].max(axis=1)
         n_keep = max(1, int(np.ceil(keep * len(rows))))
         rows = rows[np.argsort(worst, kind="stable")[:n_keep]]
-    cols = [j for j, n in enumerate(names) if n not in _ERROR + _CONTROL]
-    if not cols:
+    if not stages:
         return int(rows[0])
-    return int(rows[np.argmin(Fn[np.ix_(rows, cols)].sum(axis=1))])
+    return int(rows[np.argmin(Fn[np.ix_(rows, stages[-1])].sum(axis=1))])
 
 
-def pick(run_dir, method: str = "thesis", *, out=None, keep: float = 0.25, weights=None):
+def pick(
+    run_dir, method: str = "thesis", *, out=None, keep: float = 0.25, weights=None, order=ORDER_CH5
+):
     """Choose gains from ``run_dir/front.csv`` and write a scenario that ``aerialftc fly`` flies.
 
     The file is the run's scenario (``run_dir/scenario.toml``) with the chosen gains as
@@ -143,7 +173,7 @@ def pick(run_dir, method: str = "thesis", *, out=None, keep: float = 0.25, weigh
     var_labels, X, obj_labels, F = read_front(run / "front.csv")
     if len(X) == 0:
         raise ValueError(f"{run}/front.csv has no feasible members")
-    row = select(F, obj_labels, method, keep=keep, weights=weights)
+    row = select(F, obj_labels, method, keep=keep, weights=weights, order=order)
     base = load_scenario(run / "scenario.toml")
     problem = GainTuningProblem(base, settings["controller"])
     scenario = problem.scenario_for(X[row])
@@ -156,4 +186,14 @@ def pick(run_dir, method: str = "thesis", *, out=None, keep: float = 0.25, weigh
     return row, scenario, path
 
 
-__all__ = ["METHODS", "normalise", "pick", "read_front", "select"]
+__all__ = [
+    "FAMILIES",
+    "METHODS",
+    "ORDER_CH5",
+    "ORDER_CH6",
+    "index_family",
+    "normalise",
+    "pick",
+    "read_front",
+    "select",
+]

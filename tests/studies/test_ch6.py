@@ -1,0 +1,234 @@
+"""``study ch6``: Table 6.1 budgets, the am-tuning scenario, the claims, resume, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sqlite3
+
+import numpy as np
+import pytest
+
+from aerialftc.cli import main
+from aerialftc.controllers import CONTROLLER_NAMES
+from aerialftc.scenario import load_scenario
+from aerialftc.studies.ch6 import StudySettings, ch6_claims, run_study, table61_generations
+from aerialftc.studies.claims import (
+    CH6_DOFS,
+    CH6_SPECS,
+    FAILS,
+    HOLDS,
+    NOT_RUN,
+    PARTLY,
+    all_claims,
+    ch6_comparisons,
+)
+from aerialftc.tuning.problem import GainTuningProblem
+
+# a 0.8 s flight with everything the study needs: an arm cycle through CLIK, a fault at 0.4 s
+TINY = """
+name = "am-tiny"
+vehicle = "LARGE_AM"
+duration = 0.8
+[controller]
+name = "ISMC_h"
+[[faults]]
+rotor = 3
+loss = 0.10
+t = 0.4
+[tuning]
+objectives = ["IAE_n", "IAE_f", "IACI", "IFAP"]
+initial_spread = 3.0
+[mission]
+waypoints = [[0.0, 0.0, 0.0, 0.0, 0.0], [0.8, 0.0, 0.0, 0.3, 0.0]]
+ee_target = [%s]
+arm_cycles = [[0.1, 0.6]]
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    path = tmp_path / "am-tiny.toml"
+    path.write_text(TINY % "0.16, 0.0, 0.0")
+    return path
+
+
+def test_table_6_1_generations_by_gains_per_dof():
+    # Table 6.1: 3 gains per DoF → 80 generations, … 8 → 130
+    expected = {
+        "CSMC": 80, "ISMC": 90, "ISMC_h": 100, "ISMC_b": 100, "AISMC_p": 110, "AISMC_ph": 120,
+        "AISMC_r": 120, "AISMC_rh": 130, "CSTSMC": 80, "ACSTSMC_t": 100,
+    }  # fmt: skip
+    assert {c: table61_generations(c) for c in CONTROLLER_NAMES} == expected
+    assert StudySettings().budget("AISMC_rh") == (20, 130)
+    # 20 × Σ generations per mode: the ~40,000 evaluations of the issue for both modes
+    assert 2 * 20 * sum(expected.values()) == 41_200
+
+
+def test_am_tuning_scenario_is_the_ch6_2_flight():
+    s = load_scenario("am-tuning")
+    assert s.vehicle.name == "LARGE_AM" and s.vehicle.arm.n_dof == 2
+    assert [(f.rotor, f.loss, f.ramp) for f in s.faults] == [(3, 0.10, 0.0)]  # abrupt, Fig 6.7
+    assert s.faults[0].t > s.duration / 2  # in the second half
+    assert s.mission.ee_target and len(s.mission.arm_cycles) == 1  # CLIK in task space
+    wp = s.mission.waypoints
+    # the arm cycle lies in the hover above the sample (X leg done, yaw not started)
+    c = s.mission.arm_cycles[0]
+    hover = wp[(wp[:, 1] == 3.0) & (wp[:, 4] == 0.0)]
+    assert hover[0, 0] <= c.t_start and c.t_start + c.duration <= hover[-1, 0]
+    assert hover[-1, 0] - hover[0, 0] == pytest.approx(5.6)  # Ch 6.2: a 5.6 s hover
+    assert wp[-1, 3] == 0.0 and np.ptp(wp[:, 4]) == pytest.approx(math.pi / 2)  # lands; yaws
+    p = GainTuningProblem(s, "AISMC_rh")
+    assert p.n_obj == 24 and p.obj_labels[:4] == ["IAE_n_X", "IAE_f_X", "IACI_X", "IFAP_X"]
+    assert p.n_var == 8 * 6
+
+
+# -- the claims ----------------------------------------------------------------------------------
+def _rows(values: dict) -> list[dict]:
+    """Rows {controller, mode, "IAE_f_X": v, ...} from {(controller, mode): v}, every DoF/index."""
+    labels = [f"{i}_{d}" for i in ("IAE_f", "IFAP", "IACI") for d in CH6_DOFS]
+    return [{"controller": c, "mode": m} | dict.fromkeys(labels, v) for (c, m), v in values.items()]
+
+
+def _claim(claim_id):
+    return next(c for c in all_claims() if c.id == claim_id)
+
+
+def test_claim_rules_on_hand_made_tables():
+    integral = _claim("ch6-integral-iae-f")
+    assert integral.part == "ch6" and {c.id for c in ch6_claims()} == set(CH6_SPECS)
+    # every integral controller below CSMC in both modes: holds, 7 × 6 × 2 comparisons
+    values = {(c, m): 1.0 for c in CONTROLLER_NAMES for m in ("passive", "active")}
+    values |= {("CSMC", "passive"): 2.0, ("CSMC", "active"): 2.0}
+    v = integral.verdict({"ch6": {"rows": _rows(values)}})
+    assert v.status == HOLDS and v.measured.startswith("IAE_f lower in 84/84")
+    # CSMC lower in the active mode: half hold → partly
+    values[("CSMC", "active")] = 0.5
+    v = integral.verdict({"ch6": {"rows": _rows(values)}})
+    assert v.status == PARTLY and "84" in v.measured and "42/84" in v.measured
+    assert "ISMC<CSMC passive 6/6" in v.measured and "ISMC<CSMC active 0/6" in v.measured
+    # equal is not lower: fewer than half hold → does not hold
+    values[("CSMC", "passive")] = 1.0
+    assert integral.verdict({"ch6": {"rows": _rows(values)}}).status == FAILS
+    # the study not run, or nothing comparable: not run
+    assert integral.verdict({}).status == NOT_RUN
+    assert integral.verdict({"ch6": {"rows": []}}).status == NOT_RUN
+    # adaptive vs non-adaptive IACI on Z, roll, pitch, yaw only: X and Y do not count
+    adaptive = _claim("ch6-adaptive-iaci")
+    rows = _rows({(c, m): 1.0 for c in CONTROLLER_NAMES for m in ("passive", "active")})
+    for r in rows:
+        if r["controller"] in ("ISMC", "ISMC_h"):
+            r.update({"IACI_Z": 2.0, "IACI_roll": 2.0, "IACI_pitch": 2.0, "IACI_yaw": 2.0})
+    v = adaptive.verdict({"ch6": {"rows": rows}})
+    assert v.status == HOLDS and "32/32" in v.measured
+
+
+def test_claim_comparisons_skip_missing_and_non_finite_numbers():
+    spec = CH6_SPECS["ch6-active-iae-f"]
+    rows = [
+        {"controller": "ISMC", "mode": "active", "IAE_f_X": 1.0, "IAE_f_Y": float("nan"),
+         "IAE_f_Z": 3.0},
+        {"controller": "ISMC", "mode": "passive", "IAE_f_X": 2.0, "IAE_f_Y": 1.0, "IAE_f_Z": 1.0},
+    ]  # fmt: skip
+    comps = ch6_comparisons(spec, rows)
+    assert len(comps) == 10 * 6  # every controller and DoF is asked for
+    measured = {c["dof"]: c["holds"] for c in comps if c["holds"] is not None}
+    assert measured == {"X": True, "Z": False}  # Y not finite, roll.. missing, others not flown
+    v = _claim("ch6-active-iae-f").verdict({"ch6": {"rows": rows}})
+    assert v.status == PARTLY and v.measured == "IAE_f lower in 1/2 (ISMC 1/2)"
+
+
+# -- the study ---------------------------------------------------------------------------------
+def _count(db) -> int:
+    with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as con:
+        return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+
+
+def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
+    out = tmp_path / "study"
+    settings = StudySettings(
+        scenario=str(tiny), controllers=("CSMC", "ISMC"), modes=("passive",), pop=2, gens=2,
+        engine="drake", quick=True,  # quick: no plots of each flight
+    )  # fmt: skip
+
+    def interrupt_in_ismc(line):  # Ctrl-C once ISMC's first generation is checkpointed
+        if line.startswith("ISMC passive: gen 1/2"):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(settings, out, log=interrupt_in_ismc)
+    first, second = out / "tuning" / "CSMC-passive", out / "tuning" / "ISMC-passive"
+    assert (first / "history.csv").is_file() and not (second / "history.csv").exists()
+    assert _count(first / "evaluations.sqlite") == 4 and _count(second / "evaluations.sqlite") == 2
+    stamp = (first / "evaluations.sqlite").stat().st_mtime_ns, (first / "front.csv").read_text()
+
+    tables = run_study(settings, out)
+    states = {(r.controller, r.state, r.n_flown) for r in tables["records"]}
+    assert states == {("CSMC", "reused", 0), ("ISMC", "resumed", 2)}  # only generation 2 flown
+    assert (first / "evaluations.sqlite").stat().st_mtime_ns == stamp[0]
+    assert (first / "front.csv").read_text() == stamp[1]
+    assert _count(second / "evaluations.sqlite") == 4
+    rows = list(csv.DictReader(open(out / "comparison.csv")))
+    assert [(r["controller"], r["mode"]) for r in rows] == [
+        ("CSMC", "passive"),
+        ("ISMC", "passive"),
+    ]
+    for r in rows:  # the picked member flown through Drake reproduces its tuning objectives
+        assert r["status"] == "completed" and float(r["max_rel_diff_engine"]) < 1e-9
+        flight = out / "flights" / f"{r['controller']}-passive"
+        summary = json.loads((flight / "summary.json").read_text())
+        assert summary["controller"] == r["controller"] and summary["fdd"] == "none"
+        assert float(r["IAE_f_Z"]) == summary["objectives"]["IAE_f_Z"] > 0
+    claims = list(csv.DictReader(open(out / "claims.csv")))
+    assert [c["id"] for c in claims] == [c.id for c in ch6_claims()]
+    # ISMC against CSMC on the six DoFs: the verdict follows the flown numbers
+    held = sum(float(rows[1][f"IAE_f_{d}"]) < float(rows[0][f"IAE_f_{d}"]) for d in CH6_DOFS)
+    assert claims[0]["drake_measured"] == f"IAE_f lower in {held}/6 (ISMC<CSMC passive {held}/6)"
+    assert claims[0]["drake_verdict"] == (HOLDS if held == 6 else PARTLY if held >= 3 else FAILS)
+    assert claims[1]["drake_verdict"] == NOT_RUN  # no continuous controller in this study
+    gains = list(csv.DictReader(open(out / "gains.csv")))
+    assert {(g["controller"], g["gain"]) for g in gains} >= {("ISMC", "c2"), ("CSMC", "k1")}
+    for name in ("comparison.md", "gains.md", "claims.md", "fig6_IAE_f.png", "fig6_fronts.png"):
+        assert (out / name).stat().st_size > 0
+
+    # a third call flies nothing: every run and flight is reused
+    flight = out / "flights" / "ISMC-passive" / "summary.json"
+    mtime = flight.stat().st_mtime_ns
+    again = run_study(settings, out)
+    assert all(r.state == "reused" for r in again["records"]) and flight.stat().st_mtime_ns == mtime
+    # another budget in the same directory is refused, in one line, exit 2
+    argv = ["study", "ch6", "--scenario", str(tiny), "--controllers", "CSMC", "ISMC"]
+    argv += ["--modes", "passive", "--quick", "--pop", "3", "--gens", "2", "--out", str(out)]
+    assert main(argv) == 2
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--controllers", "CSMC", "SMC_X"], "unknown controller 'SMC_X'"),
+        (["--modes", "hybrid"], "unknown mode 'hybrid'"),
+        (["--workers", "0"], "--workers must be >= 1"),
+    ],
+)
+def test_bad_arguments_give_one_line_and_exit_2(extra, message, tmp_path, capsys):
+    assert main(["study", "ch6", "--out", str(tmp_path / "s"), *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "s").exists()
+
+
+def test_unreachable_end_effector_target_gives_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "far.toml"
+    path.write_text(TINY % "0.5, 0.0, 0.0")  # L1 + L2 = 0.18 m
+    assert main(["study", "ch6", "--scenario", str(path), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "out of reach" in err and err.count("\n") == 1
+
+
+def test_a_scenario_without_a_fault_cannot_be_tuned_on_iae_f(tmp_path, capsys):
+    path = tmp_path / "nofault.toml"
+    text = (TINY % "0.16, 0.0, 0.0").replace("[[faults]]\nrotor = 3\nloss = 0.10\nt = 0.4\n", "")
+    path.write_text(text)
+    assert main(["study", "ch6", "--scenario", str(path), "--out", str(tmp_path / "s")]) == 2
+    assert "_n / _f need a fault" in capsys.readouterr().err
