@@ -209,9 +209,9 @@ def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dic
     """
     from aerialftc.diagrams.flight import simulate
     from aerialftc.diagrams.missions import mission_metrics
-    from aerialftc.diagrams.report import actual_dof_inputs, write_plots, write_summary
+    from aerialftc.diagrams.report import write_plots, write_summary
     from aerialftc.scenario import load_scenario
-    from aerialftc.tuning.problem import objective_values
+    from aerialftc.tuning.problem import log_objectives
 
     out = Path(flight_dir)
     scenario = load_scenario(gains_path)
@@ -220,17 +220,8 @@ def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dic
     labels = [f"{o}_{d}" for d in DOF_NAMES for o in objectives]
     values = [None] * len(labels)
     if log.status == "completed":
-        t_fault = min((f.t for f in scenario.faults), default=None)
-        F = objective_values(
-            log.t,
-            log.tracking_error(),
-            actual_dof_inputs(log, scenario.vehicle.mass),
-            log.signals["sliding_surface"],
-            objectives,
-            list(range(len(DOF_NAMES))),
-            t_fault,
-        )
-        values = [float(v) for v in F]
+        F = log_objectives(log, scenario, objectives)
+        values = [float(v) if np.isfinite(v) else None for v in F]  # strict JSON
     tmp = out / "summary.json.tmp"
     summary = write_summary(
         tmp, log, scenario, objectives=dict(zip(labels, values, strict=True)),

@@ -145,6 +145,24 @@ def objective_values(
     return table.reshape(-1)  # (d, n_idx) → DoF-major
 
 
+def log_objectives(log, scenario: Scenario, objectives, dofs=DOF_NAMES) -> np.ndarray:
+    """:func:`objective_values` of a completed Drake flight (a ``FlightLog``) of ``scenario``:
+    the indices on its tracking error, actual control inputs and sliding surface, ``_n`` /
+    ``_f`` split at the first fault."""
+    from aerialftc.diagrams.report import actual_dof_inputs
+
+    t_fault = min((f.t for f in scenario.faults), default=None)
+    return objective_values(
+        log.t,
+        log.tracking_error(),
+        actual_dof_inputs(log, scenario.vehicle.mass),
+        log.signals["sliding_surface"],
+        objectives,
+        [DOF_NAMES.index(d) for d in dofs],
+        t_fault,
+    )
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """One finished evaluation."""
@@ -313,7 +331,6 @@ class GainTuningProblem(ElementwiseProblem):
 
     def _evaluate_seed(self, x, seed) -> Evaluation:
         from aerialftc.diagrams.flight import simulate
-        from aerialftc.diagrams.report import actual_dof_inputs
 
         wall0 = time.perf_counter()
         duration = self.scenario.duration
@@ -324,16 +341,7 @@ class GainTuningProblem(ElementwiseProblem):
             log = simulate(scenario)
             F = None
             if log.status == "completed":
-                t_fault = min((f.t for f in scenario.faults), default=None)
-                F = objective_values(
-                    log.t,
-                    log.tracking_error(),
-                    actual_dof_inputs(log, scenario.vehicle.mass),
-                    log.signals["sliding_surface"],
-                    self.objectives,
-                    [DOF_NAMES.index(d) for d in self.dofs],
-                    t_fault,
-                )
+                F = log_objectives(log, scenario, self.objectives, self.dofs)
         except (ScenarioError, ValueError, RuntimeError, FloatingPointError) as err:
             message = str(err).splitlines()[0] if str(err) else type(err).__name__
             F = np.full(self.n_obj, PENALTY)
@@ -361,6 +369,7 @@ __all__ = [
     "flight_evaluation",
     "GainTuningProblem",
     "PENALTY",
+    "log_objectives",
     "objective_values",
     "parse_objective",
 ]
