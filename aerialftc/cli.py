@@ -28,10 +28,14 @@ def cmd_fly(args) -> int:
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
     from aerialftc.diagrams.missions import mission_metrics
     from aerialftc.diagrams.report import write_plots, write_summary
-    from aerialftc.scenario import ScenarioError, load_scenario
+    from aerialftc.scenario import check_field, load_scenario
     from aerialftc.systems.rotors import RotorFault
 
     try:
+        for field, value in (("controller", args.controller), ("seed", args.seed),
+                             ("duration", args.duration)):  # fmt: skip
+            if value is not None:
+                check_field(field, value, f"--{field}")
         scenario = load_scenario(args.scenario)
         changes = {}
         if args.controller:
@@ -45,8 +49,6 @@ def cmd_fly(args) -> int:
         if args.fault:
             changes["faults"] = tuple(RotorFault.parse(f) for f in args.fault)
         if args.seed is not None:
-            if args.seed < 0:
-                raise ScenarioError(f"--seed must be >= 0, got {args.seed}")
             changes["seed"] = args.seed
         if args.duration is not None:
             changes["duration"] = args.duration

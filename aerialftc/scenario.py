@@ -1,7 +1,19 @@
 """Scenarios: TOML files naming the vehicle, mission, controller and gains, faults, FDD, duration.
 
 A scenario is loaded into a frozen :class:`Scenario` and validated on load; every error is a
-``ScenarioError`` (a ValueError) with one line naming the field. Shipped scenarios live in
+``ScenarioError`` (a ValueError) with one line naming the file, the table, the key, the bad value
+and what is allowed. Every table is checked against :data:`SCHEMA` (aerialftc.schema: types,
+ranges, units, defaults, choices; unknown keys refused with a "did you mean") before anything is
+built, and sizes are bounded (:data:`MAX_DURATION`, :data:`MAX_STEPS`, the field limits).
+
+Adding a key is one line in :data:`SCHEMA`, in its table, e.g. in ``"plant"``::
+
+    "gust": number(0.0, lo=0.0, hi=30.0, unit="m/s"),
+
+then read the checked value in :func:`scenario_from_mapping` (``plant["gust"]``: present, of
+its type and in range; the default when the file leaves it out) and write it in
+:meth:`Scenario.to_toml`. A new table is a new entry of :data:`SCHEMA` plus one ``table()`` line
+in its top level (``""``). Shipped scenarios live in
 ``aerialftc/scenarios/*.toml``; :func:`load_scenario` accepts a shipped name or a path.
 
 Layout (all sections but ``mission`` optional)::
@@ -52,7 +64,6 @@ Layout (all sections but ``mission`` optional)::
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -60,8 +71,30 @@ from pathlib import Path
 
 import numpy as np
 
-from aerialftc.controllers import CONTROLLER_NAMES, field_bounds, gains_from_mapping
+from aerialftc.controllers import (
+    CONTROLLER_NAMES,
+    controller_spec,
+    field_bounds,
+    gains_from_mapping,
+)
 from aerialftc.frames import DOF_NAMES
+from aerialftc.schema import (
+    ABSENT,
+    REQUIRED,
+    SchemaError,
+    check_table,
+    check_tables,
+    check_value,
+    integer,
+    number,
+    rows,
+    short,
+    table,
+    tables,
+    text,
+    texts,
+    vector,
+)
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
 from aerialftc.systems.rotors import RotorFault
 from aerialftc.vehicles import Vehicle, vehicle_by_name
@@ -70,7 +103,7 @@ BASELINE_NAMES = ("Mellinger", "PID")
 FDD_MODES = ("none", "perfect", "nn")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(SchemaError):
     """A scenario that cannot be flown; the message is one line naming the field."""
 
 
@@ -127,15 +160,15 @@ class Scenario:
     def to_toml(self) -> str:
         """The resolved scenario as TOML text (written beside every run)."""
         lines = [
-            f'name = "{self.name}"',
-            f'vehicle = "{self.vehicle.name}"',
+            f"name = {_toml_value(self.name)}",
+            f"vehicle = {_toml_value(self.vehicle.name)}",
             f"duration = {self.duration!r}",
             f"seed = {self.seed}",
             "",
             "[controller]",
-            f'name = "{self.controller}"',
+            f"name = {_toml_value(self.controller)}",
             f"period = {self.control_period!r}",
-            *([f'preset = "{self.gains_preset}"'] if self.gains_preset else []),
+            *([f"preset = {_toml_value(self.gains_preset)}"] if self.gains_preset else []),
         ]
         if self.gains:
             lines.append("[controller.gains]")
@@ -147,10 +180,10 @@ class Scenario:
             f"time_step = {self.time_step!r}",
             "",
             "[fdd]",
-            f'mode = "{self.fdd}"',
+            f"mode = {_toml_value(self.fdd)}",
             f"delay = {self.fdd_delay!r}",
             f"noise = {self.fdd_noise!r}",
-            *([f'model = "{self.fdd_model}"'] if self.fdd_model else []),
+            *([f"model = {_toml_value(self.fdd_model)}"] if self.fdd_model else []),
         ]
         for fault in self.faults:
             lines += ["", "[[faults]]"] + [f"{k} = {v!r}" for k, v in fault.as_dict().items()]
@@ -183,18 +216,37 @@ class Scenario:
             lines.append("attitude = [")
             lines += [f"  {_toml_list(row)}," for row in self.mission.attitude]
             lines.append("]")
-        if self.tuning:  # strings, integers, floats and lists of them: their JSON is TOML
-            import json
-
-            lines += ["", "[tuning]"] + [f"{k} = {json.dumps(v)}" for k, v in self.tuning.items()]
+        if self.tuning:  # strings, integers, floats and lists of them (SCHEMA["tuning"])
+            lines += ["", "[tuning]"] + [f"{k} = {_toml_value(v)}" for k, v in self.tuning.items()]
         return "\n".join(lines) + "\n"
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string that loads back as ``text`` (control characters escaped; a lone
+    surrogate, from an undecodable file name, becomes U+FFFD)."""
+    out = []
+    for ch in text:
+        code = ord(ch)
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif code < 0x20 or code == 0x7F:
+            out.append(f"\\u{code:04x}")
+        elif 0xD800 <= code <= 0xDFFF:
+            out.append("\\ufffd")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def _toml_value(value) -> str:
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _toml_string(value)
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, list | tuple) and any(isinstance(v, str) for v in value):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return _toml_list(value)
 
 
@@ -217,16 +269,29 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{source}: malformed TOML: {err}") from None
+        raise ScenarioError(f"{source}: malformed TOML: {str(err).splitlines()[0]}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: malformed TOML: nested too deeply") from None
     return scenario_from_mapping(data, source=source)
 
 
+MAX_FILE_BYTES = 10_000_000  # a scenario file larger than this is refused
+
+
 def _read(name_or_path) -> tuple[str, str]:
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        return path.read_text(), str(path)
+    try:
+        path = Path(name_or_path)
+        if path.suffix == ".toml" or path.exists():
+            if not path.is_file():
+                raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+            if path.stat().st_size > MAX_FILE_BYTES:
+                raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES} bytes")
+            return path.read_text(encoding="utf-8"), str(path)
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.reason if isinstance(err, UnicodeDecodeError) else err.strerror or err
+        raise ScenarioError(f"scenario file {str(name_or_path)!r}: cannot read: {reason}") from None
+    except ValueError as err:  # e.g. a NUL byte in the name
+        raise ScenarioError(f"scenario {str(name_or_path)!r}: {err}") from None
     folder = resources.files("aerialftc.scenarios")
     candidate = folder / f"{name_or_path}.toml"
     if not candidate.is_file():
@@ -236,106 +301,219 @@ def _read(name_or_path) -> tuple[str, str]:
     return candidate.read_text(), f"{name_or_path}"
 
 
-def _number(table, key, default=None, *, where):
-    value = table.get(key, default)
-    if value is None:
-        raise ScenarioError(f"{where}.{key} is required")
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{where}.{key} must be a finite number, got {value!r}")
-    return float(value)
+# -- the schema ------------------------------------------------------------------------------
+# Every key of every table, with its type, range, unit and default. To add a key: one line in
+# the right table below (e.g. ``"gust": number(0.0, lo=0.0, hi=30.0, unit="m/s")``), then read
+# it in scenario_from_mapping from the checked table (``plant["gust"]``). Unknown keys are
+# refused with a "did you mean"; see aerialftc.schema for the key kinds.
+MAX_DURATION = 3600.0  # s, longest flight
+MAX_STEPS = 4_000_000  # duration / controller.period and duration / plant.time_step
+MAX_FIELD = 5000.0  # m, largest field extent (circumradius, width, height, |vertex|)
+MIN_ARM_CYCLE = 0.05  # s, shortest extend + hold + retract
+
+SCHEMA: dict[str, dict] = {
+    "": {  # top level
+        "name": text(ABSENT),
+        "description": text(ABSENT),
+        "vehicle": text("LARGE_AM"),
+        "duration": number(ABSENT, gt=0.0, hi=MAX_DURATION, unit="s"),
+        "seed": integer(0, lo=0, hi=2**31 - 1),
+        "controller": table(),
+        "plant": table(),
+        "fdd": table(),
+        "faults": tables(),
+        "disturbances": tables(),
+        "noise": table(),
+        "mission": table(default=REQUIRED),
+        "tuning": table(),
+    },
+    "controller": {
+        "name": text("ISMC_h", choices=CONTROLLER_NAMES + BASELINE_NAMES),
+        "period": number(0.002, lo=1e-4, hi=0.1, unit="s"),
+        "preset": text(""),
+        "gains": table(),  # keys: the controller's fields (controllers.controller_spec)
+    },
+    "controller.gains": {},  # filled per controller: vector(n=6) of each field
+    "plant": {
+        "time_step": number(0.001, lo=1e-5, hi=0.05, also=(0.0,), unit="s"),  # 0 = continuous
+    },
+    "fdd": {
+        "mode": text("none", choices=FDD_MODES),
+        "delay": number(0.0, lo=0.0, hi=MAX_DURATION, unit="s"),
+        "noise": number(0.0, lo=0.0, hi=1.0),
+        "model": text(""),
+    },
+    "faults": {
+        "rotor": integer(REQUIRED, lo=1, hi=4),
+        "loss": number(REQUIRED, lo=0.0, lt=1.0),
+        "t": number(REQUIRED, lo=0.0, hi=1e9, unit="s"),
+        "ramp": number(0.0, lo=0.0, hi=1e9, unit="s"),
+    },
+    "disturbances": {
+        "t_start": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
+        "t_end": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
+        "force": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N"),
+        "torque": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N·m"),
+    },
+    "noise": {
+        k: number(0.0, lo=0.0, hi=1e3, unit=u)
+        for k, u in (("position", "m"), ("angle", "rad"), ("velocity", "m/s"),
+                     ("rate", "rad/s"), ("accel", "m/s²"), ("angular_accel", "rad/s²"))
+    },  # fmt: skip
+    "mission": {  # waypoint missions; type = "coverage" uses "mission.coverage"
+        "type": text("waypoints", choices=("waypoints", "coverage")),
+        "waypoints": rows(REQUIRED, width=5, lo=-1e6, hi=1e6, min_len=2),
+        "arm_target": vector(ABSENT, lo=-10.0, hi=10.0, unit="rad", min_len=1, max_len=12),
+        "arm_cycles": rows(ABSENT, width=2, lo=0.0, hi=1e6, unit="s", max_len=10_000),
+        "attitude": rows(ABSENT, width=5, lo=-1e6, hi=1e6, min_len=2),
+        "ee_target": vector(ABSENT, n=3, lo=-100.0, hi=100.0, unit="m"),
+    },
+    "mission.coverage": {  # aerialftc.diagrams.missions.coverage_mission
+        "type": text("coverage", choices=("coverage",)),
+        "field": text("hexagon", choices=("hexagon", "rectangle", "polygon")),  # polygon: vertices
+        "vertices": rows(ABSENT, width=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m", min_len=3,
+                         max_len=1000),  # fmt: skip
+        "circumradius": number(12.0, gt=0.0, hi=MAX_FIELD, unit="m"),
+        "width": number(30.0, gt=0.0, hi=MAX_FIELD, unit="m"),
+        "height": number(20.0, gt=0.0, hi=MAX_FIELD, unit="m"),
+        "rotation": number(0.0, lo=-100.0, hi=100.0, unit="rad"),
+        "center": vector([0.0, 0.0], n=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m"),
+        "pattern": text("back-and-forth", choices=("back-and-forth", "spiral")),
+        "altitude": number(3.0, gt=0.0, hi=1000.0, unit="m"),
+        "swath": number(4.0, gt=0.0, hi=MAX_FIELD, unit="m"),
+        "speed": number(1.5, gt=0.0, hi=50.0, unit="m/s"),
+        "yaw_rate": number(0.8, gt=0.0, hi=20.0, unit="rad/s"),
+        "samples": rows([], width=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m", max_len=1000),
+        "hover_time": number(5.6, gt=0.0, hi=MAX_DURATION, unit="s"),
+        "arm_cycle_time": number(ABSENT, gt=0.0, hi=MAX_DURATION, unit="s"),
+        "ee_target": vector([0.16, 0.0, 0.0], n=3, lo=-100.0, hi=100.0, unit="m"),
+        "sample_tolerance": number(0.02, gt=0.0, hi=100.0, unit="m"),
+    },
+    "tuning": {  # read by aerialftc.tuning.problem (its TUNING_KEYS)
+        "objectives": texts(ABSENT, min_len=1),
+        "dofs": texts(ABSENT, choices=DOF_NAMES, min_len=1, max_len=len(DOF_NAMES)),
+        "algorithm": text(ABSENT),
+        "pop": integer(ABSENT, lo=1, hi=100_000),
+        "gens": integer(ABSENT, lo=1, hi=1_000_000),
+        "seed": integer(ABSENT, lo=0, hi=2**31 - 1),
+        "initial_spread": number(ABSENT, lo=1.0, hi=1e6),
+        "seeds": integer(ABSENT, lo=1, hi=1000),
+    },
+}
+GAIN_KEY = vector(n=len(DOF_NAMES), lo=-1e9, hi=1e9, doc="per DoF: X, Y, Z, roll, pitch, yaw")
+
+
+def _table(data: dict, name: str, source: str, schema_name: str | None = None) -> dict:
+    return check_table(data.get(name, {}), SCHEMA[schema_name or name], f"{source}: [{name}]")
+
+
+def _gains(ctrl: dict, source: str) -> dict:
+    """[controller.gains] checked against the controller's gain fields."""
+    gains = ctrl.get("gains", {})
+    where = f"{source}: [controller.gains]"
+    name = ctrl["name"]
+    if name in BASELINE_NAMES:
+        if gains:
+            raise ScenarioError(
+                f"{where} given for {name}, which takes no gains (its firmware gains are fixed; "
+                f"the thesis controllers {', '.join(CONTROLLER_NAMES)} take [controller.gains])"
+            )
+        return {}
+    fields = controller_spec(name).fields
+    return check_table(gains, {f: GAIN_KEY for f in fields}, where)
+
+
+def _check_limits(s) -> None:
+    """Cross-key bounds: the number of steps a flight may take."""
+    for what, step in (("controller.period", s.control_period), ("plant.time_step", s.time_step)):
+        if step > 0 and s.duration / step > MAX_STEPS:
+            raise ScenarioError(
+                f"{s.source or s.name}: duration {s.duration:g} s / {what} {step:g} s = "
+                f"{s.duration / step:.3g} steps; allowed: at most {MAX_STEPS:g} steps"
+            )
 
 
 def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
-    """Build a Scenario from a parsed TOML mapping; ScenarioError on anything wrong."""
-    known = {
-        "name",
-        "vehicle",
-        "duration",
-        "seed",
-        "controller",
-        "plant",
-        "fdd",
-        "faults",
-        "mission",
-        "description",
-        "disturbances",
-        "noise",
-        "tuning",
-    }
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ScenarioError(f"{source}: unknown top-level key(s) {', '.join(unknown)}")
+    """Build a Scenario from a parsed TOML mapping; ScenarioError on anything wrong.
+
+    Every table is checked against :data:`SCHEMA` first (types, ranges, unknown keys), so that
+    nothing is built from a value of the wrong kind.
+    """
     try:
-        vehicle = vehicle_by_name(str(data.get("vehicle", "LARGE_AM")))
-        ctrl = data.get("controller", {})
-        plant = data.get("plant", {})
-        fdd = data.get("fdd", {})
-        mission = _mission(data.get("mission"), vehicle)
-        faults = tuple(
-            RotorFault(
-                rotor=int(f.get("rotor", 0)),
-                loss=_number(f, "loss", where="faults"),
-                t=_number(f, "t", where="faults"),
-                ramp=_number(f, "ramp", 0.0, where="faults"),
-            )
-            for f in data.get("faults", [])
+        top = check_table(data, SCHEMA[""], f"{source}:")
+        ctrl = _table(data, "controller", source)
+        plant = _table(data, "plant", source)
+        fdd = _table(data, "fdd", source)
+        noise_table = _table(data, "noise", source)
+        tuning = _table(data, "tuning", source)
+        faults = check_tables(data.get("faults", []), SCHEMA["faults"], f"{source}: [[faults]]")
+        windows = check_tables(
+            data.get("disturbances", []), SCHEMA["disturbances"], f"{source}: [[disturbances]]"
         )
-        disturbances = tuple(
-            DisturbanceWindow(
-                t_start=_number(d, "t_start", where="disturbances"),
-                t_end=_number(d, "t_end", where="disturbances"),
-                force=tuple(float(x) for x in d.get("force", (0.0, 0.0, 0.0))),
-                torque=tuple(float(x) for x in d.get("torque", (0.0, 0.0, 0.0))),
+        mission_raw = data["mission"]
+        kind = mission_raw.get("type", "waypoints")
+        if kind == "coverage":
+            mission_table = _table(data, "mission", source, "mission.coverage")
+        else:
+            mission_table = _table(data, "mission", source)
+        gains = _gains(ctrl, source)
+        try:
+            vehicle = vehicle_by_name(top["vehicle"])
+        except ValueError as err:
+            raise ScenarioError(f"{source}: vehicle: {err}") from None
+        mission = _mission(mission_table, vehicle, source)
+        if "duration" not in top:  # the mission's last waypoint
+            top["duration"] = check_value(
+                SCHEMA[""]["duration"],
+                float(mission.waypoints[-1, 0]),
+                f"{source}: duration (not given: the mission's last waypoint time)",
             )
-            for d in data.get("disturbances", [])
-        )
-        noise_table = data.get("noise", {})
-        unknown_noise = sorted(set(noise_table) - set(NoiseBounds.__dataclass_fields__))
-        if unknown_noise:
-            raise ScenarioError(f"unknown noise key(s) {', '.join(unknown_noise)}")
-        noise = NoiseBounds(**{k: _number(noise_table, k, where="noise") for k in noise_table})
-        seed = data.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ScenarioError(f"seed must be a non-negative integer, got {seed!r}")
         scenario = Scenario(
-            name=str(data.get("name", Path(source).stem)),
+            name=top.get("name", Path(source).stem),
             vehicle=vehicle,
             mission=mission,
-            duration=_number(data, "duration", float(mission.waypoints[-1, 0]), where="scenario"),
-            controller=str(ctrl.get("name", "ISMC_h")),
-            gains={k: list(np.asarray(v, float)) for k, v in ctrl.get("gains", {}).items()},
-            gains_preset=str(ctrl.get("preset", "")),
-            control_period=_number(ctrl, "period", 0.002, where="controller"),
-            time_step=_number(plant, "time_step", 0.001, where="plant"),
-            fdd=str(fdd.get("mode", "none")),
-            fdd_delay=_number(fdd, "delay", 0.0, where="fdd"),
-            fdd_noise=_number(fdd, "noise", 0.0, where="fdd"),
-            fdd_model=str(fdd.get("model", "")),
-            tuning=dict(data.get("tuning", {})),
-            faults=faults,
-            disturbances=disturbances,
-            noise=noise,
-            seed=seed,
+            duration=top["duration"],
+            controller=ctrl["name"],
+            gains=gains,
+            gains_preset=ctrl["preset"],
+            control_period=ctrl["period"],
+            time_step=plant["time_step"],
+            fdd=fdd["mode"],
+            fdd_delay=fdd["delay"],
+            fdd_noise=fdd["noise"],
+            fdd_model=fdd["model"],
+            tuning=tuning,
+            faults=tuple(RotorFault(**f) for f in faults),
+            disturbances=tuple(
+                DisturbanceWindow(
+                    t_start=d["t_start"], t_end=d["t_end"],
+                    force=tuple(d["force"]), torque=tuple(d["torque"]),
+                )  # fmt: skip
+                for d in windows
+            ),
+            noise=NoiseBounds(**noise_table),
+            seed=top["seed"],
             source=source,
         )
     except ScenarioError:
         raise
+    except SchemaError as err:
+        raise ScenarioError(str(err)) from None
     except (ValueError, TypeError) as err:
-        raise ScenarioError(f"{source}: {err}") from None
+        raise ScenarioError(f"{source}: {(str(err).splitlines() or [repr(err)])[0]}") from None
     validate(scenario)
     return scenario
 
 
-def _mission(table, vehicle: Vehicle) -> Mission:
-    if not table:
-        raise ScenarioError("mission.waypoints is required")
-    if table.get("type") == "coverage":
+def _mission(table: dict, vehicle: Vehicle, source: str) -> Mission:
+    where = f"{source}: [mission]"
+    if table["type"] == "coverage":
         from aerialftc.diagrams.missions import coverage_mission
 
         try:
             wp, cycles, spec = coverage_mission(table, vehicle)
         except ValueError as err:
-            raise ScenarioError(f"mission: {str(err).splitlines()[0]}") from None
+            raise ScenarioError(f"{where} {str(err).splitlines()[0]}") from None
         return Mission(
             waypoints=wp,
             arm_cycles=tuple(ArmCycle(t, d) for t, d in cycles),
@@ -343,79 +521,85 @@ def _mission(table, vehicle: Vehicle) -> Mission:
             coverage=spec,
             table=dict(table),
         )
-    try:
-        wp = np.asarray(table.get("waypoints", []), dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError("mission.waypoints must be rows of [t, X, Y, Z, yaw]") from None
-    if wp.ndim != 2 or wp.shape[1] != 5 or len(wp) < 2:
-        raise ScenarioError("mission.waypoints must be at least two rows of [t, X, Y, Z, yaw]")
-    if not np.all(np.isfinite(wp)):
-        raise ScenarioError("mission.waypoints must be finite")
+    wp = np.asarray(table["waypoints"], dtype=float)
     if np.any(np.diff(wp[:, 0]) <= 0):
-        raise ScenarioError("mission.waypoints times must be strictly increasing")
-    target = tuple(float(q) for q in table.get("arm_target", ()))
-    ee_target = tuple(float(x) for x in table.get("ee_target", ()))
-    cycles = tuple(ArmCycle(float(c[0]), float(c[1])) for c in table.get("arm_cycles", ()))
-    if cycles and vehicle.arm is None:
-        raise ScenarioError(f"mission.arm_cycles given but {vehicle.name} has no arm")
+        raise ScenarioError(f"{where} waypoints: times (column 0) must be strictly increasing")
+    target = tuple(table.get("arm_target", ()))
+    ee_target = tuple(table.get("ee_target", ()))
+    cycles = tuple(ArmCycle(c[0], c[1]) for c in table.get("arm_cycles", ()))
+    if (cycles or target or ee_target) and vehicle.arm is None:
+        given = "arm_cycles" if cycles else ("arm_target" if target else "ee_target")
+        raise ScenarioError(f"{where} {given} given but {vehicle.name} has no arm")
+    for i, c in enumerate(cycles):
+        if not c.duration >= MIN_ARM_CYCLE:
+            raise ScenarioError(
+                f"{where} arm_cycles[{i}] duration = {c.duration!r}; allowed: >= {MIN_ARM_CYCLE} s"
+            )
     if ee_target:
         from aerialftc.systems.clik import check_reachable
 
-        if vehicle.arm is None:
-            raise ScenarioError(f"mission.ee_target given but {vehicle.name} has no arm")
         try:
             check_reachable(vehicle.arm, ee_target)
         except ValueError as err:
-            raise ScenarioError(f"mission.ee_target: {str(err).splitlines()[0]}") from None
+            raise ScenarioError(f"{where} ee_target: {str(err).splitlines()[0]}") from None
     elif vehicle.arm is not None and cycles:
         arm = vehicle.arm
         if len(target) != arm.n_dof:
-            raise ScenarioError(f"mission.arm_target must have {arm.n_dof} joint angles")
+            raise ScenarioError(
+                f"{where} arm_target = {short(list(target))}; allowed: {arm.n_dof} joint angles "
+                "(rad), needed with arm_cycles"
+            )
         for i, q in enumerate(target):
             if not (arm.joint_lower[i] <= q <= arm.joint_upper[i]):
                 raise ScenarioError(
-                    f"mission.arm_target[{i}] = {q} is outside the joint limits "
-                    f"[{arm.joint_lower[i]}, {arm.joint_upper[i]}]"
+                    f"{where} arm_target[{i}] = {q!r} is outside the joint limits; allowed: "
+                    f"[{arm.joint_lower[i]}, {arm.joint_upper[i]}] rad"
                 )
-        for c in cycles:
-            if not (c.duration > 0 and c.t_start >= 0):
-                raise ScenarioError("mission.arm_cycles need t_start >= 0 and duration > 0")
     attitude = None
     if "attitude" in table:
-        try:
-            attitude = np.asarray(table["attitude"], dtype=float)
-        except (TypeError, ValueError):
-            raise ScenarioError(
-                "mission.attitude must be rows of [t, Z, roll, pitch, yaw]"
-            ) from None
-        if attitude.ndim != 2 or attitude.shape[1] != 5 or len(attitude) < 2:
-            raise ScenarioError(
-                "mission.attitude must be at least two rows of [t, Z, roll, pitch, yaw]"
-            )
-        if not np.all(np.isfinite(attitude)) or np.any(np.diff(attitude[:, 0]) <= 0):
-            raise ScenarioError("mission.attitude must be finite with strictly increasing times")
+        attitude = np.asarray(table["attitude"], dtype=float)
+        if np.any(np.diff(attitude[:, 0]) <= 0):
+            raise ScenarioError(f"{where} attitude: times (column 0) must be strictly increasing")
     return Mission(
         waypoints=wp, arm_target=target, arm_cycles=cycles, attitude=attitude, ee_target=ee_target
     )
 
 
+# Scenario field → (table, key) of SCHEMA: validate() checks a built (or replaced) scenario
+# with the same keys that checked the file
+FIELD_KEYS = {
+    "duration": ("", "duration"),
+    "seed": ("", "seed"),
+    "controller": ("controller", "name"),
+    "control_period": ("controller", "period"),
+    "time_step": ("plant", "time_step"),
+    "fdd": ("fdd", "mode"),
+    "fdd_delay": ("fdd", "delay"),
+    "fdd_noise": ("fdd", "noise"),
+}
+
+
+def check_field(field_name: str, value, where: str = ""):
+    """``value`` for the Scenario field ``field_name`` checked against its SCHEMA key.
+
+    ``where`` names the value in the error (e.g. ``"--duration"``); by default the table and key.
+    """
+    tbl, key = FIELD_KEYS[field_name]
+    try:
+        return check_value(SCHEMA[tbl][key], value, where or (f"[{tbl}] {key}" if tbl else key))
+    except SchemaError as err:
+        raise ScenarioError(str(err)) from None
+
+
 def validate(s: Scenario) -> None:
     """Raise ScenarioError naming the first field of ``s`` that cannot be flown."""
-    if not s.duration > 0:
-        raise ScenarioError(f"duration must be positive, got {s.duration!r}")
-    if s.controller not in CONTROLLER_NAMES and s.controller not in BASELINE_NAMES:
-        raise ScenarioError(
-            f"unknown controller {s.controller!r}; choose one of "
-            f"{', '.join(CONTROLLER_NAMES + BASELINE_NAMES)}"
-        )
-    if not s.control_period > 0:
-        raise ScenarioError(f"controller.period must be positive, got {s.control_period!r}")
-    if not s.time_step >= 0:
-        raise ScenarioError(f"plant.time_step must be >= 0, got {s.time_step!r}")
-    if s.fdd not in FDD_MODES:
-        raise ScenarioError(f"unknown fdd mode {s.fdd!r}; choose one of {', '.join(FDD_MODES)}")
-    if s.fdd_delay < 0 or s.fdd_noise < 0:
-        raise ScenarioError("fdd.delay and fdd.noise must be >= 0")
+    prefix = f"{s.source}: " if s.source else ""
+    for name in FIELD_KEYS:
+        tbl, key = FIELD_KEYS[name]
+        check_field(name, getattr(s, name), f"{prefix}[{tbl}] {key}" if tbl else prefix + key)
+    _check_limits(s)
+    if s.controller in BASELINE_NAMES and s.gains:
+        raise ScenarioError(f"{prefix}[controller.gains] given, but {s.controller} takes none")
     if s.controller in CONTROLLER_NAMES:
         resolve_gains(s)
 

@@ -42,6 +42,11 @@ from aerialftc.diagrams.coverage import (
 from aerialftc.frames import POSE, rotation_body_to_world
 from aerialftc.vehicles import Vehicle
 
+# field extent / swath: the number of sweep lines, and so the plan and the coverage metric's
+# grid, stay bounded (a 12 m hexagon at a 4 m swath is 6)
+MAX_COVERAGE_LINES = 300
+METRIC_MAX_CELLS = 1000  # grid cells along the field's extent in the coverage metric
+
 
 @dataclass(frozen=True)
 class CoverageSpec:
@@ -71,6 +76,8 @@ def _field(table) -> Field:
         return Field.rectangle(
             float(table.get("width", 30.0)), float(table.get("height", 20.0)), center, rotation
         )
+    if kind == "polygon":
+        raise ValueError("field = 'polygon' needs vertices = [[x, y], ...]")
     raise ValueError(f"mission.field must be 'hexagon', 'rectangle' or vertices, got {kind!r}")
 
 
@@ -80,6 +87,11 @@ def coverage_mission(table: dict, vehicle: Vehicle):
     pattern = str(table.get("pattern", "back-and-forth"))
     altitude = float(table.get("altitude", 3.0))
     swath = float(table.get("swath", 4.0))
+    if not field.scale / swath <= MAX_COVERAGE_LINES:
+        raise ValueError(
+            f"swath = {swath:g} m over a field {field.scale:g} m across gives "
+            f"{field.scale / swath:.3g} sweep lines; allowed: at most {MAX_COVERAGE_LINES}"
+        )
     if pattern == "back-and-forth":
         plan = back_and_forth(field, altitude, swath)
     elif pattern == "spiral":
@@ -165,7 +177,10 @@ def mission_metrics(log, scenario) -> dict:
     if spec is None:
         return {}
     track = thin_track(log.signals["state"][:, 0:2], spec.swath / 40.0)
-    fraction = coverage_fraction(spec.field, track, spec.swath) if len(track) > 1 else 0.0
+    # the default grid pitch is swath/20; coarser on a field many swaths across (the grid is
+    # then at most METRIC_MAX_CELLS² points)
+    pitch = max(spec.swath / 20.0, spec.field.scale / METRIC_MAX_CELLS)
+    fraction = coverage_fraction(spec.field, track, spec.swath, pitch) if len(track) > 1 else 0.0
     misses = []
     for h in spec.hovers:
         window = np.flatnonzero((log.t >= h.arm_start) & (log.t <= h.arm_end))

@@ -123,7 +123,7 @@ def test_fly_writes_the_run_directory(tmp_path):
 
 
 BAD_TOML = {
-    "unknown controller": ('[controller]\nname = "SMC_X"\n', "unknown controller"),
+    "unknown controller": ('[controller]\nname = "SMC_X"\n', "[controller] name = 'SMC_X'"),
     "negative mass": None,  # via the dataclass, below
     "gain outside bounds": (
         '[controller]\nname = "ISMC_h"\n[controller.gains]\nk1 = [1e9, 1, 1, 1, 1, 1]\n',
@@ -151,7 +151,8 @@ def test_bad_scenarios_exit_2_with_one_line(case, tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, needle",
     [
-        (["--controller", "NOPE"], "unknown controller"),
+        (["--controller", "NOPE"], "--controller = 'NOPE' is not allowed"),
+        (["--duration", "inf"], "--duration = inf is not finite"),
         (["--fault", "5:0.1@2"], "rotor"),
         (["--fault", "3:1.5@2"], "loss"),
         (["--fault", "garbage"], "ROTOR:LOSS@T"),
