@@ -46,6 +46,10 @@ Layout (all sections but ``mission`` optional)::
     t_end = 12.0
     force = [0.0, 0.0, 0.0]    # N
     torque = [0.0, 1e-4, 0.0]  # N·m
+    [wind]                     # mean wind + Dryden turbulence through body drag (systems.wind)
+    w20 = 5.0                  # m/s at 20 ft: MIL-F-8785C low altitude (also height, direction)
+                               # or mean = [..] (m/s, world), sigma = [..] (m/s), scale = [..] (m)
+                               # also airspeed (m/s), drag_area = [..] (m², C_d A), density, seed
     [noise]                    # uniform bounded sensor noise on the state the controller sees
     position = 0.0             # m; also angle (rad), velocity (m/s), rate (rad/s),
                                # accel (m/s²), angular_accel (rad/s²)
@@ -97,6 +101,7 @@ from aerialftc.schema import (
 )
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
 from aerialftc.systems.rotors import RotorFault
+from aerialftc.systems.wind import AIR_DENSITY, WindSpec, wind_as_mapping, wind_from_mapping
 from aerialftc.vehicles import Vehicle, vehicle_by_name
 
 BASELINE_NAMES = ("Mellinger", "PID")
@@ -146,6 +151,7 @@ class Scenario:
     faults: tuple[RotorFault, ...] = ()
     disturbances: tuple[DisturbanceWindow, ...] = ()
     noise: NoiseBounds = NoiseBounds()
+    wind: WindSpec = WindSpec()
     seed: int = 0
     source: str = ""
     # raw [tuning] table (objectives, algorithm settings), read by aerialftc.tuning
@@ -195,6 +201,11 @@ class Scenario:
                 f"t_end = {d.t_end!r}",
                 f"force = {_toml_list(d.force)}",
                 f"torque = {_toml_list(d.torque)}",
+            ]
+        if self.wind.active:
+            lines += ["", "[wind]"] + [
+                f"{k} = {_toml_list(v)}" if isinstance(v, list | float) else f"{k} = {v!r}"
+                for k, v in wind_as_mapping(self.wind).items()
             ]
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
@@ -324,6 +335,7 @@ SCHEMA: dict[str, dict] = {
         "faults": tables(),
         "disturbances": tables(),
         "noise": table(),
+        "wind": table(),
         "mission": table(default=REQUIRED),
         "tuning": table(),
     },
@@ -360,6 +372,18 @@ SCHEMA: dict[str, dict] = {
         for k, u in (("position", "m"), ("angle", "rad"), ("velocity", "m/s"),
                      ("rate", "rad/s"), ("accel", "m/s²"), ("angular_accel", "rad/s²"))
     },  # fmt: skip
+    "wind": {  # aerialftc.systems.wind.WindSpec: w20 (+ height, direction) or mean/sigma/scale
+        "mean": vector(ABSENT, n=3, lo=-100.0, hi=100.0, unit="m/s"),
+        "sigma": vector(ABSENT, n=3, lo=0.0, hi=50.0, unit="m/s"),
+        "scale": vector(ABSENT, n=3, gt=0.0, hi=1e5, unit="m"),
+        "airspeed": number(0.0, lo=0.0, hi=200.0, unit="m/s"),  # 0 = the mean wind speed
+        "drag_area": vector(ABSENT, n=3, lo=0.0, hi=100.0, unit="m²"),
+        "density": number(AIR_DENSITY, gt=0.0, hi=10.0, unit="kg/m³"),
+        "seed": integer(ABSENT, lo=0, hi=2**31 - 1),
+        "w20": number(ABSENT, lo=0.0, hi=100.0, unit="m/s"),
+        "height": number(ABSENT, gt=0.0, hi=1e4, unit="m"),
+        "direction": number(ABSENT, lo=-100.0, hi=100.0, unit="rad"),
+    },
     "mission": {  # waypoint missions; type = "coverage" uses "mission.coverage"
         "type": text("waypoints", choices=("waypoints", "coverage")),
         "waypoints": rows(REQUIRED, width=5, lo=-1e6, hi=1e6, min_len=2),
@@ -445,6 +469,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         plant = _table(data, "plant", source)
         fdd = _table(data, "fdd", source)
         noise_table = _table(data, "noise", source)
+        wind_table = _table(data, "wind", source)
         tuning = _table(data, "tuning", source)
         faults = check_tables(data.get("faults", []), SCHEMA["faults"], f"{source}: [[faults]]")
         windows = check_tables(
@@ -492,6 +517,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
                 for d in windows
             ),
             noise=NoiseBounds(**noise_table),
+            wind=wind_from_mapping(wind_table),
             seed=top["seed"],
             source=source,
         )

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import Adder, VectorLogSink
 
 from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
@@ -35,6 +35,7 @@ from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
 from aerialftc.systems.trajectory import TrajectorySource
+from aerialftc.systems.wind import WindDrag
 
 
 @dataclass
@@ -100,9 +101,25 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         b.Connect(measured, noise.GetInputPort("state"))
         measured = noise.GetOutputPort("state")
     b.Connect(measured, ctrl.GetInputPort("state"))
+    disturbances = []  # body-frame wrenches summed into the rotor forces' disturbance input
     if scenario.disturbances:
         dist = b.AddNamedSystem("disturbance", DisturbanceSource(scenario.disturbances))
-        b.Connect(dist.GetOutputPort("disturbance"), h.rotor_forces.GetInputPort("disturbance"))
+        disturbances.append(dist.GetOutputPort("disturbance"))
+    if scenario.wind.active:
+        wind = b.AddNamedSystem(
+            "wind",
+            WindDrag(v, scenario.wind, h.layout.nq, h.layout.nx, seed=scenario.seed,
+                     period=scenario.time_step or 1e-3, duration=scenario.duration),
+        )  # fmt: skip
+        b.Connect(h.plant.get_state_output_port(), wind.GetInputPort("plant_state"))
+        disturbances.append(wind.GetOutputPort("disturbance"))
+    if len(disturbances) == 1:
+        b.Connect(disturbances[0], h.rotor_forces.GetInputPort("disturbance"))
+    elif disturbances:
+        total = b.AddNamedSystem("disturbance_sum", Adder(len(disturbances), 6))
+        for i, port in enumerate(disturbances):
+            b.Connect(port, total.get_input_port(i))
+        b.Connect(total.get_output_port(), h.rotor_forces.GetInputPort("disturbance"))
     b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
     b.Connect(
         mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
@@ -124,6 +141,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     }
     if scenario.noise.active:
         signals["measured_state"] = measured
+    if scenario.wind.active:
+        signals["wind"] = wind.GetOutputPort("wind")
     if scenario.fdd == "perfect":
         fdd = b.AddNamedSystem(
             "fdd",

@@ -125,6 +125,8 @@ def check_supported(scenario: Scenario) -> None:
         raise ValueError(f"fdd: the fast engine flies passive FTC only, got {scenario.fdd!r}")
     if scenario.mission.attitude is not None:
         raise ValueError("mission: the fast engine does not fly attitude missions")
+    if scenario.wind.active:
+        raise ValueError("wind: the fast engine does not fly wind yet (use --engine drake)")
     if not scenario.time_step > 0:
         raise ValueError("plant.time_step: the fast engine needs a discrete plant (> 0)")
     ratio = scenario.control_period / scenario.time_step

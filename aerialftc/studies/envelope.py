@@ -120,7 +120,7 @@ def cmd_limit(args) -> int:
     yaw_modes = YAW_MODES if args.yaw == "both" else (args.yaw,)
     load_factor = 1.0 if args.load_factor is None else args.load_factor
     if args.scenario:
-        from aerialftc.diagrams.flight import mission_trajectory
+        from aerialftc.schedules import mission_trajectory
         from aerialftc.scenario import load_scenario
         from aerialftc.systems.feasibility import peak_load_factor
 
