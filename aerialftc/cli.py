@@ -244,11 +244,6 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command == "limit":  # its errors are ValueErrors (the study module is below)
-            try:
-                return args.func(args)
-            except ValueError as err:
-                raise UsageError(str(err).splitlines()[0]) from None
         return args.func(args)
     except UsageError as err:
         print(f"aerialftc: error: {err}", file=sys.stderr)

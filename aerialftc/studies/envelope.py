@@ -116,12 +116,21 @@ def add_limit_parser(subparsers):
 
 
 def cmd_limit(args) -> int:
-    """Print the limit table; a bad argument raises ValueError (the CLI: one line, exit 2)."""
+    """Print the limit table; a bad argument is a UsageError (one line, exit status 2)."""
+    from aerialftc.errors import UsageError
+
+    try:
+        return _limit(args)
+    except ValueError as err:
+        raise UsageError(str(err).splitlines()[0]) from None
+
+
+def _limit(args) -> int:
     yaw_modes = YAW_MODES if args.yaw == "both" else (args.yaw,)
     load_factor = 1.0 if args.load_factor is None else args.load_factor
     if args.scenario:
-        from aerialftc.schedules import mission_trajectory
         from aerialftc.scenario import load_scenario
+        from aerialftc.schedules import mission_trajectory
         from aerialftc.systems.feasibility import peak_load_factor
 
         scenario = load_scenario(args.scenario)
