@@ -10,7 +10,8 @@
 
 Defaults for the controller, algorithm, pop, gens and seed come from the scenario's
 ``[tuning]`` table (``controller`` from ``[controller] name``). ``--resume DIR`` continues a run;
-the settings are the run's own.
+the settings are the run's own. A run that finds no feasible gains (every evaluation crashed,
+diverged or failed) writes its directory, says so in one line with the failure counts and exits 1.
 """
 
 from __future__ import annotations
@@ -61,11 +62,12 @@ def _checkpoint(args) -> dict:
 
 def cmd_tune(args) -> int:
     """Run or resume a tuning run; 0 when it finished."""
+    import sys
     import time
 
     from aerialftc.errors import UsageError
     from aerialftc.scenario import load_scenario
-    from aerialftc.tuning.runner import tune
+    from aerialftc.tuning.runner import EmptyFrontError, tune
 
     log = None if args.quiet else print
     try:
@@ -85,33 +87,32 @@ def cmd_tune(args) -> int:
             if not args.scenario:
                 raise ValueError("tune needs a SCENARIO (or --resume DIR)")
             scenario = load_scenario(args.scenario)
-            table = scenario.tuning
             out = (
                 args.out or Path("runs") / f"tune-{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
             )
-            result = tune(
+            result = tune(  # settings not given come from the scenario's [tuning] table
                 scenario,
                 args.controller,
-                algorithm=args.algorithm or table.get("algorithm", "mopso"),
-                pop=args.pop if args.pop is not None else table.get("pop", 25),
-                gens=args.gens if args.gens is not None else table.get("gens", 80),
-                seed=args.seed if args.seed is not None else table.get("seed", 0),
+                algorithm=args.algorithm,
+                pop=args.pop,
+                gens=args.gens,
+                seed=args.seed,
                 out_dir=out,
                 workers=args.workers,
                 scheduler=args.scheduler,
                 log=log,
-                initial_spread=(
-                    args.initial_spread
-                    if args.initial_spread is not None
-                    else table.get("initial_spread")
-                ),
+                initial_spread=args.initial_spread,
                 engine=getattr(args, "engine", None),
                 **_checkpoint(args),
             )
+    except EmptyFrontError as err:  # the run finished and is written, but found nothing
+        print(f"aerialftc: error: {err}", file=sys.stderr)
+        return 1
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
     print(
-        f"tune: {result.n_eval} evaluations ({result.n_flown} flown now) in "
+        f"tune: {result.n_eval} evaluations ({result.n_flown} flown now, "
+        f"{result.record['infeasible']} infeasible in the run) in "
         f"{result.wall_time_s:.1f} s; front of {len(result.F)}; written to {result.out_dir}"
     )
     return 0

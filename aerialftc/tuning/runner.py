@@ -3,6 +3,9 @@
 A run directory holds::
 
     run.json              settings (scenario, controller, algorithm, pop, gens, seed, objectives)
+                          and, once a call ends, ``record``: the run's account (evaluations
+                          asked for, flown, read from the store, infeasible and per status,
+                          wall time, front size, hypervolume; Table 5.4)
     scenario.toml         the scenario tuned (with its [tuning] table)
     evaluations.sqlite    every finished evaluation, stored as it arrives (the fast engine's
                           batch in one commit): decision vector, objectives, constraint,
@@ -23,6 +26,12 @@ Evaluations run in the calling process (``workers=1``), in a local process pool 
 or on a Dask cluster (``scheduler=ADDRESS``, needs ``dask[distributed]``); results are gathered
 as they complete and put back in population order, so the front does not depend on where they
 ran.
+
+Settings not given to :func:`tune` come from the scenario's ``[tuning]`` table (``algorithm``,
+``pop``, ``gens``, ``seed``, ``initial_spread``), else from :data:`TUNE_DEFAULTS` — as on the
+command line. A run whose evaluations are all infeasible (every flight crashed, diverged or
+failed) has no front: its directory is written whole, then :class:`EmptyFrontError` is raised
+(``aerialftc tune`` exits 1), naming the failure statuses.
 
 Hypervolume (history.csv): objectives are normalised with the ideal and nadir of the first
 generation's feasible evaluations (kept in the run so a resumed run uses the same), the reference
@@ -57,6 +66,17 @@ ALGORITHMS = ("mopso", "nsga2", "nsga3", "mopso-cd")
 REF_POINT = 1.1  # normalised reference point of the hypervolume
 EXACT_HV_MAX_OBJ = 6
 CHECKPOINT_EVERY_S = 10.0  # s, default least wall time between two checkpoints
+TUNE_DEFAULTS = {"algorithm": "mopso", "pop": 25, "gens": 80, "seed": 0, "initial_spread": None}
+"""Settings of a run that neither the call nor the scenario's ``[tuning]`` table gives."""
+
+
+class EmptyFrontError(RuntimeError):
+    """A finished run with no feasible evaluation, so no front; ``result`` is its TuneResult
+    (the run directory, its record and history are written)."""
+
+    def __init__(self, message: str, result):
+        super().__init__(message)
+        self.result = result
 
 
 # =================================================================================================
@@ -390,6 +410,7 @@ class TuneResult:
     n_flown: int  # flown in this call (not read from SQLite)
     wall_time_s: float
     history: list
+    record: dict | None = None  # the run's account, as in run.json's "record"
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -441,10 +462,10 @@ def tune(
     scenario,
     controller: str | None = None,
     *,
-    algorithm: str = "mopso",
-    pop: int = 25,
-    gens: int = 80,
-    seed: int = 0,
+    algorithm: str | None = None,
+    pop: int | None = None,
+    gens: int | None = None,
+    seed: int | None = None,
     out_dir,
     workers: int = 1,
     scheduler: str | None = None,
@@ -462,10 +483,11 @@ def tune(
         Ignored when resuming (the run directory's scenario.toml is used).
     controller : str, optional
         Default the scenario's.
-    algorithm : {"mopso", "nsga2", "nsga3", "mopso-cd"}
-    pop, gens, seed : int
+    algorithm : {"mopso", "nsga2", "nsga3", "mopso-cd"}, optional
+    pop, gens, seed : int, optional
         Population, generations (``n_gen``, the first included: ``pop × gens`` evaluations),
-        seed of the algorithm's generator.
+        seed of the algorithm's generator. Each of these and ``initial_spread`` left None comes
+        from the scenario's ``[tuning]`` table, else :data:`TUNE_DEFAULTS` (mopso, 25, 80, 0).
     workers : int
         Local processes (1: this process).
     scheduler : str, optional
@@ -476,7 +498,7 @@ def tune(
         Called with one progress line per generation.
     initial_spread : float, optional
         Seed the initial population around the scenario's gains (:class:`AroundNominalSampling`)
-        instead of uniformly in the bounds.
+        instead of uniformly in the bounds (default the ``[tuning]`` table's, else uniform).
     engine : {"fast", "drake"}, optional
         Evaluation engine: "fast" (:class:`aerialftc.tuning.fast.FastGainTuningProblem`, the
         whole population at once, compiled; vehicles without an arm, no FDD) or "drake"
@@ -486,6 +508,16 @@ def tune(
         Least wall time between two checkpoints (0: every generation). The first generation of
         a call and the last of the run are always checkpointed; a resume replays the
         generations after the checkpoint from SQLite (deterministic, nothing flown again).
+
+    Returns
+    -------
+    TuneResult
+        The front, counts and the run's ``record`` (also written to run.json).
+
+    Raises
+    ------
+    EmptyFrontError
+        When no evaluation of the run was feasible (the directory is written first).
     """
     from pymoo.termination import get_termination
 
@@ -507,6 +539,15 @@ def tune(
     else:
         if settings_path.exists():
             raise ValueError(f"--out: {out} already holds a run; use --resume {out}")
+        if not hasattr(scenario, "tuning"):
+            scenario = load_scenario(scenario)
+        given = {"algorithm": algorithm, "pop": pop, "gens": gens, "seed": seed}
+        given["initial_spread"] = initial_spread
+        for key, value in given.items():
+            if value is None:
+                given[key] = scenario.tuning.get(key, TUNE_DEFAULTS[key])
+        algorithm, pop, gens, seed = (given[k] for k in ("algorithm", "pop", "gens", "seed"))
+        initial_spread = given["initial_spread"]
         for name, value, low in (("pop", pop, 1), ("gens", gens, 1), ("workers", workers, 1)):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -514,8 +555,6 @@ def tune(
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
-        if not hasattr(scenario, "tuning"):
-            scenario = load_scenario(scenario)
     if resume:
         engine = settings.get("engine", "drake")
     problem = _make_problem(scenario, settings["controller"] if resume else controller, engine)
@@ -563,6 +602,7 @@ def tune(
             for k in range(len(problem.dofs))
         ]
         last_checkpoint = None  # perf_counter of this call's last checkpoint
+        generations_s = 0.0  # this call's time inside generations (added to the run's as it goes)
         while algo.has_next():
             runner.generation = (algo.n_gen or 1) - 1  # 0: the initial population
             t_gen = time.perf_counter()
@@ -576,7 +616,10 @@ def tune(
                 store.set_meta("normalisation", norm)
             hv = normalised_hypervolume(F, *norm, groups=groups) if norm and len(F) else 0.0
             done = algo.n_gen - 1  # pymoo's counter already points at the next generation
-            store.add_history(done, algo.evaluator.n_eval, hv, len(F), time.perf_counter() - t_gen)
+            t_gen = time.perf_counter() - t_gen
+            store.add_history(done, algo.evaluator.n_eval, hv, len(F), t_gen)
+            store.set_meta("wall_time_s", store.get_meta("wall_time_s", 0.0) + t_gen)
+            generations_s += t_gen
             if (
                 last_checkpoint is None
                 or time.perf_counter() - last_checkpoint >= checkpoint_every_s
@@ -598,10 +641,52 @@ def tune(
     X, F = feasible_front(algo.opt, non_dominated=isinstance(algo, MOPSO))
     history = store.history()
     write_outputs(out, problem, X, F, history)
+    wall = time.perf_counter() - wall0
+    store.set_meta("wall_time_s", store.get_meta("wall_time_s", 0.0) + wall - generations_s)
+    record = run_record(store, algo.evaluator.n_eval, runner, wall, len(F))
     store.close()
-    return TuneResult(
-        out, X, F, algo.evaluator.n_eval, runner.n_flown, time.perf_counter() - wall0, history
-    )
+    settings["record"] = record
+    _write_atomic(settings_path, (json.dumps(settings, indent=2) + "\n").encode())
+    result = TuneResult(out, X, F, algo.evaluator.n_eval, runner.n_flown, wall, history, record)
+    if len(F) == 0:
+        failed = ", ".join(f"{n} {status}" for status, n in record["statuses"].items())
+        raise EmptyFrontError(
+            f"tune: no feasible gains in {record['evaluations_stored']} distinct evaluations "
+            f"({failed}); the front is empty (written to {out}). Seed the first population "
+            "near working gains ([tuning] initial_spread) or check the scenario",
+            result,
+        )
+    return result
+
+
+def run_record(store: RunStore, n_eval: int, runner: PersistentRunner, wall_s: float, front_size):
+    """The run's account written to run.json (``record``), from its store and this call.
+
+    ``evaluations``: asked for by the algorithm over the run (pop × generations so far);
+    ``evaluations_stored``: distinct decision vectors flown over the run (the store's rows);
+    ``flown`` / ``from_store``: of this call's evaluations, flown now and read back (repeated
+    vectors and the replay of a resume); ``infeasible`` and ``statuses``: over the stored
+    evaluations; ``wall_time_s``: this call; ``wall_time_total_s``: every call of the run
+    (of a call cut off by a kill, its finished generations); ``front_size`` and
+    ``hypervolume`` (history.csv's normalisation) of the final front.
+    """
+    evaluations = store.evaluations()
+    statuses: dict[str, int] = {}
+    for ev in evaluations:
+        statuses[ev.status] = statuses.get(ev.status, 0) + 1
+    history = store.history()
+    return {
+        "evaluations": int(n_eval),
+        "evaluations_stored": len(evaluations),
+        "flown": int(runner.n_flown),
+        "from_store": int(runner.n_cached),
+        "infeasible": sum(not ev.feasible for ev in evaluations),
+        "statuses": dict(sorted(statuses.items())),
+        "wall_time_s": round(float(wall_s), 3),
+        "wall_time_total_s": round(float(store.get_meta("wall_time_s", 0.0)), 3),
+        "front_size": int(front_size),
+        "hypervolume": float(history[-1][2]) if history else 0.0,
+    }
 
 
 def write_outputs(out: Path, problem: GainTuningProblem, X, F, history) -> None:
@@ -655,14 +740,17 @@ def plot_front(path: Path, F, labels, dofs, objectives, max_objectives: int = 4)
 __all__ = [
     "ALGORITHMS",
     "CHECKPOINT_EVERY_S",
+    "EmptyFrontError",
     "PersistentRunner",
     "RunStore",
+    "TUNE_DEFAULTS",
     "TuneResult",
     "feasible_front",
     "make_algorithm",
     "normalised_hypervolume",
     "plot_front",
     "reference_directions",
+    "run_record",
     "tune",
     "vector_key",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import sqlite3
@@ -16,8 +17,9 @@ import pytest
 
 from aerialftc.cli import main
 from aerialftc.scenario import load_scenario
+from aerialftc.systems.rotors import RotorFault
 from aerialftc.tuning.pareto import read_front, select
-from aerialftc.tuning.runner import normalised_hypervolume, tune
+from aerialftc.tuning.runner import EmptyFrontError, normalised_hypervolume, tune
 
 POP, GENS, SEED = 4, 2, 3
 
@@ -233,3 +235,45 @@ def test_resume_replays_the_generations_after_a_sparse_checkpoint(scenario_file,
     assert [h[0] for h in run.history] == [1, 2, 3]
     with pytest.raises(ValueError, match="checkpoint_every_s"):
         tune(str(scenario_file), out_dir=tmp_path / "x", checkpoint_every_s=-1.0)
+
+
+def _all_failing(tmp_path, tuning):
+    """quad-tuning, 0.5 s, rotor 1 gone from t = 0: every flight diverges."""
+    s = load_scenario("quad-tuning")
+    path = tmp_path / "failing.toml"
+    s = s.replace(duration=0.5, faults=(RotorFault(rotor=1, loss=0.99, t=0.0),), tuning=tuning)
+    path.write_text(s.to_toml())
+    return path
+
+
+def test_tune_applies_the_tuning_table_and_an_all_failing_run_raises(tmp_path):
+    table = {"objectives": ["IAE", "IFAP"], "pop": 3, "gens": 2, "seed": 5, "initial_spread": 2.0}
+    out = tmp_path / "run"
+    with pytest.raises(EmptyFrontError, match=r"no feasible gains in \d+ distinct .*diverged"):
+        tune(str(_all_failing(tmp_path, table)), out_dir=out, engine="fast")
+    settings = json.loads((out / "run.json").read_text())
+    for key in ("pop", "gens", "seed", "initial_spread"):  # from [tuning], not the defaults
+        assert settings[key] == table[key]
+    assert settings["objectives"] == ["IAE", "IFAP"]
+    rec = settings["record"]
+    assert rec["evaluations"] == 3 * 2  # pop × gens
+    assert rec["front_size"] == 0 and rec["hypervolume"] == 0.0
+    assert rec["infeasible"] == rec["evaluations_stored"] == rec["statuses"]["diverged"]
+    assert rec["flown"] == rec["evaluations_stored"]  # one call: every distinct vector flown
+    assert (out / "front.csv").read_text().count("\n") == 1  # the header only
+    # the command line: one line, exit 1
+    code = main(["tune", str(_all_failing(tmp_path, table)), "--pop", "2", "--gens", "1",
+                 "--out", str(tmp_path / "cli"), "--quiet"])  # fmt: skip
+    assert code == 1
+
+
+def test_run_json_carries_the_record(reference):
+    rec = json.loads((reference.out_dir / "run.json").read_text())["record"]
+    assert rec == reference.record
+    assert rec["evaluations"] == POP * GENS and rec["front_size"] == len(reference.F)
+    assert rec["flown"] + rec["from_store"] >= rec["evaluations_stored"]
+    assert rec["evaluations_stored"] == _count(reference.out_dir / "evaluations.sqlite")
+    assert rec["infeasible"] == sum(v for k, v in rec["statuses"].items() if k != "completed")
+    last = list(csv.reader(open(reference.out_dir / "history.csv")))[-1]
+    assert rec["hypervolume"] == float(last[2])
+    assert 0 < rec["wall_time_s"] <= rec["wall_time_total_s"] + 1e-3
