@@ -10,6 +10,7 @@ import pytest
 from aerialftc.cli import main
 from aerialftc.studies import report as rp
 from aerialftc.studies.claims import HOLDS, NOT_RUN, all_claims
+from aerialftc.studies.report_parts import Part
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +75,7 @@ def test_failed_part_is_recorded_and_others_go_on(tmp_path, monkeypatch):
         raise RuntimeError("flight diverged at 1.2 s")
 
     parts = tuple(
-        rp.Part(p.name, p.chapter, p.title, p.settings, broken) if p.name == "ch6-farm" else p
+        Part(p.name, p.chapter, p.title, p.settings, broken) if p.name == "ch6-farm" else p
         for p in rp.PARTS
     )
     monkeypatch.setattr(rp, "PARTS", parts)

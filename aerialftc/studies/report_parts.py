@@ -1,0 +1,425 @@
+"""The experiments of ``aerialftc report`` (:mod:`aerialftc.studies.report`), one :class:`Part`
+each: its settings (what decides reuse) and the function that runs it into its folder.
+
+Each part flies or tunes through the project's own studies and commands (sysid, ``study
+chatter``, ``tune``, ``fdd eval``, ``fly``) and returns the results its claims
+(:mod:`aerialftc.studies.claims`) are decided on, with the tables and figures of its section of
+the page. ``quick`` settings are the smoke-run budgets.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How a report runs: quick or full, and where its tuning evaluations go."""
+
+    quick: bool = False
+    workers: int = 1
+    scheduler: str | None = None
+    log: Callable[[str], None] = print
+
+
+@dataclass(frozen=True)
+class Part:
+    """One experiment of the report.
+
+    ``settings(quick)`` returns the JSON-able inputs that decide reuse; ``run(folder, settings,
+    budget)`` writes the part's study folder and returns its results: a JSON-able dict read by
+    the claims, with optional ``tables`` (``[{"title", "columns", "rows"}]``) and ``figures``
+    (paths relative to the folder) for the page.
+    """
+
+    name: str
+    chapter: str
+    title: str
+    settings: Callable[[bool], dict]
+    run: Callable[[Path, dict, Budget], dict]
+
+
+# -- helpers -------------------------------------------------------------------------------------
+def _jsonable(x):
+    """Numbers as plain floats (non-finite ones as None), arrays as lists, tuples as lists."""
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, bool | np.bool_):
+        return bool(x)
+    if isinstance(x, int | np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        return float(x) if np.isfinite(x) else None
+    return x
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _table(title: str, rows: list[dict], columns) -> dict:
+    return {
+        "title": title,
+        "columns": list(columns),
+        "rows": [[r.get(c) for c in columns] for r in rows],
+    }
+
+
+# -- Ch 2.6: system identification round trip ------------------------------------------------------
+def _sysid_settings(quick: bool) -> dict:
+    return {
+        "vehicles": ["CRAZYFLIE", "CRAZYFLIE_AM"],
+        "flight_s": 3.0 if quick else 8.0,
+        "rotor_seed": 7,
+        "flight_seed": 11,
+    }
+
+
+def _run_sysid(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.sysid.flight import fit_flight, plot_flight_fit, read_flight_log
+    from aerialftc.sysid.generate import generate_flight_log, generate_rotor_log
+    from aerialftc.sysid.rotor import fit_rotor, plot_rotor_fit, read_rotor_log
+    from aerialftc.systems.reference_model import lumped_mass_properties
+    from aerialftc.vehicles import vehicle_by_name
+
+    params, rows, figures = {}, [], []
+    for name in s["vehicles"]:
+        v = vehicle_by_name(name)
+        d = folder / name
+        d.mkdir(parents=True, exist_ok=True)
+        rlog = read_rotor_log(generate_rotor_log(v, d / "rotor.csv", seed=s["rotor_seed"]))
+        rotor = fit_rotor(rlog)
+        flog_path = generate_flight_log(v, d / "flight.csv", s["flight_seed"], s["flight_s"])
+        flog = read_flight_log(flog_path)
+        fit = fit_flight(flog, v.mass, v.l_f, rotor)
+        (d / "rotor.json").write_text(json.dumps(rotor.to_json_dict(), indent=2) + "\n")
+        (d / "flight.json").write_text(json.dumps(fit.to_json_dict(), indent=2) + "\n")
+        plots = plot_rotor_fit(rotor, rlog, d) + plot_flight_fit(fit, flog, d)
+        figures += [str(p.relative_to(folder)) for p in plots[:1]]
+        _, _, I_S = lumped_mass_properties(v)  # the truth of an AM: the arm at rest (2.19-2.27)
+        truth = {
+            "T_c_up": v.T_c_up,
+            "T_c_down": v.T_c_down,
+            "k": v.k,
+            "c_Q": v.c_Q,
+            "I_xx": I_S[0, 0],
+            "I_yy": I_S[1, 1],
+            "I_zz": I_S[2, 2],
+        }
+        est = {
+            "T_c_up": (rotor.T_c_up, rotor.T_c_up_ci),
+            "T_c_down": (rotor.T_c_down, rotor.T_c_down_ci),
+        }
+        for j, (c, ci) in enumerate(zip(rotor.pwm_coeffs, rotor.pwm_coeffs_ci, strict=True)):
+            key = f"pwm_a{len(rotor.pwm_coeffs) - 1 - j}"
+            truth[key] = v.pwm_map.coeffs[j]
+            est[key] = (c, ci)
+        for key in ("k", "c_Q", "I_xx", "I_yy", "I_zz"):
+            est[key] = (getattr(fit, key), getattr(fit, key + "_ci"))
+        params[name] = {}
+        for key, (value, ci) in est.items():
+            p = {"true": float(truth[key]), "estimate": float(value), "ci": [float(c) for c in ci]}
+            params[name][key] = p
+            rows.append(
+                {
+                    "vehicle": name,
+                    "parameter": key,
+                    **p,
+                    "error_%": 100 * abs(p["estimate"] - p["true"]) / abs(p["true"]),
+                    "inside_ci": p["ci"][0] <= p["true"] <= p["ci"][1],
+                }
+            )
+    for r in rows:
+        r["ci"] = f"[{r['ci'][0]:.5g}, {r['ci'][1]:.5g}]"
+    columns = ("vehicle", "parameter", "true", "estimate", "ci", "error_%", "inside_ci")
+    return {
+        "parameters": params,
+        "tables": [_table("Identified against true parameters", rows, columns)],
+        "figures": figures,
+    }
+
+
+# -- Ch 3.4.5 and Ch 4.5: the chattering studies ------------------------------------------------
+def _chatter_settings(scenario: str, window_study: bool):
+    def settings(quick: bool) -> dict:
+        return {"scenario": scenario, "window_study": window_study}
+
+    return settings
+
+
+def _run_chatter(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.chatter import INDEX_COLUMNS, fly_study, pitch_signals, write_study
+
+    flights = fly_study(load_scenario(s["scenario"]))
+    out = write_study(folder, flights, window_study=s["window_study"])
+    info = out["summary"]["flights"]
+    for entry, fl in zip(info, flights, strict=True):
+        entry["max_abs_u"] = float(np.abs(pitch_signals(fl.log, fl.scenario)["u"]).max())
+    bad = [f"{f['controller']}: {f['status']}" for f in info if f["status"] != "completed"]
+    if bad:
+        raise RuntimeError("flights did not complete: " + ", ".join(bad))
+    shown = ("controller", "IAE", "ITAE", "IACI", "IFAP", "IAP", "IFAFA", "IAFA")
+    figures = sorted(p.name for p in folder.glob("fig*.png"))
+    return {
+        "rows": out["rows"],
+        "error_rows": out["error_rows"],
+        "window_rows": out["window_rows"] or [],
+        "flights": info,
+        "ranking_high_to_low": out["summary"]["ranking_high_to_low"],
+        "tables": [
+            _table("Pitch-DoF indices (actual U3)", out["rows"], shown),
+            _table(
+                "Error indices per span",
+                out["error_rows"],
+                ("controller", "span", "IAE", "ITAE", "ISE", "ITSE"),
+            ),
+            _table(
+                "Flights",
+                info,
+                ("controller", "status", "wall_time_s", "max_abs_pitch_error", "max_abs_u"),
+            ),
+        ],
+        "figures": figures,
+        "all_columns": list(INDEX_COLUMNS),
+    }
+
+
+# -- Ch 5: MOPSO against NSGA-II (Table 5.4) -----------------------------------------------------
+TABLE_5_4 = (  # label, algorithm, population, generations (Table 5.4)
+    ("MOPSO_1", "mopso", 50, 120),
+    ("MOPSO_2", "mopso", 50, 80),
+    ("MOPSO_3", "mopso", 25, 120),
+    ("MOPSO_4", "mopso", 25, 80),
+    ("MOGA_1", "nsga2", 400, 15),
+    ("MOGA_2", "nsga2", 400, 10),
+    ("MOGA_3", "nsga2", 200, 15),
+    ("MOGA_4", "nsga2", 200, 10),
+)
+QUICK_LAYOUTS = (("MOPSO_q", "mopso", 20, 10), ("MOGA_q", "nsga2", 40, 5))
+
+
+def _tuning_settings(quick: bool) -> dict:
+    return {
+        "scenario": "quad-tuning",
+        "engine": "fast",
+        "layouts": [list(x) for x in (QUICK_LAYOUTS if quick else TABLE_5_4)],
+        "seeds": [0] if quick else [0, 1, 2],
+    }
+
+
+def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.scenario import load_scenario
+    from aerialftc.tuning.runner import normalised_hypervolume, tune
+
+    scenario = load_scenario(s["scenario"])
+    spread = scenario.tuning.get("initial_spread")
+    runs, fronts = [], []
+    for label, algorithm, pop, gens in s["layouts"]:
+        for seed in s["seeds"]:
+            d = folder / f"{label}-seed{seed}"
+            record = d / "record.json"
+            if not record.is_file():
+                resume = (d / "run.json").is_file()
+                if not resume and d.exists():
+                    shutil.rmtree(d)  # a run that never wrote its settings: start again
+                budget.log(f"  {label} seed {seed}: {algorithm} {pop} x {gens}")
+                r = tune(
+                    scenario,
+                    algorithm=algorithm,
+                    pop=pop,
+                    gens=gens,
+                    seed=seed,
+                    out_dir=d,
+                    resume=resume,
+                    initial_spread=spread,
+                    engine=s["engine"],
+                    workers=budget.workers,
+                    scheduler=budget.scheduler,
+                )
+                labels = json.loads((d / "run.json").read_text())["obj_labels"]
+                _write_json(
+                    record,
+                    {
+                        "wall_time_s": r.wall_time_s if not resume else None,
+                        "evaluations": r.n_eval,
+                        "F": r.F,
+                        "labels": labels,
+                    },
+                )
+            rec = json.loads(record.read_text())
+            F = np.asarray(rec["F"], float).reshape(-1, len(rec["labels"]))
+            fronts.append(F)
+            ifap = {
+                lab.split("_", 1)[1]: float(F[:, j].min()) if len(F) else None
+                for j, lab in enumerate(rec["labels"])
+                if lab.startswith("IFAP_")
+            }
+            runs.append(
+                {
+                    "layout": label,
+                    "algorithm": algorithm,
+                    "pop": pop,
+                    "gens": gens,
+                    "seed": seed,
+                    "evaluations": rec["evaluations"],
+                    "wall_time_s": rec["wall_time_s"],
+                    "front_size": len(F),
+                    "front_min_ifap": ifap,
+                    "labels": rec["labels"],
+                }
+            )
+    # one normalisation for every front, so that hypervolumes compare across runs
+    labels = runs[0]["labels"]
+    allF = np.vstack([F for F in fronts if len(F)]) if any(len(F) for F in fronts) else None
+    n_obj_per_dof = len(scenario.tuning.get("objectives", ("IAE", "ISCI", "IFAP")))
+    groups = [np.arange(k, k + n_obj_per_dof) for k in range(0, len(labels), n_obj_per_dof)]
+    for r, F in zip(runs, fronts, strict=True):
+        r["hypervolume"] = (
+            normalised_hypervolume(F, allF.min(axis=0), allF.max(axis=0), groups=groups)
+            if allF is not None and len(F)
+            else 0.0
+        )
+        del r["labels"]
+    columns = (
+        "layout",
+        "algorithm",
+        "pop",
+        "gens",
+        "seed",
+        "evaluations",
+        "wall_time_s",
+        "front_size",
+        "hypervolume",
+    )
+    return {
+        "runs": runs,
+        "tables": [_table("Table 5.4 on this machine", runs, columns)],
+        "figures": [],
+    }
+
+
+# -- Ch 7.3.4: the neural FDD structures ---------------------------------------------------------
+def _fdd_settings(quick: bool) -> dict:
+    return {
+        "scenario": "sample-mission",
+        "train_flights": 6 if quick else 16,
+        "test_flights": 4 if quick else 10,
+        "duration": 4.0,
+        "epochs": 20 if quick else 60,
+        "networks": ["feedforward"] if quick else ["feedforward", "cascade"],
+        "algorithms": ["lm", "br"],
+    }
+
+
+def _run_fdd(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.fdd import STRUCTURES
+    from aerialftc.fdd import evaluate as ev
+    from aerialftc.fdd.data import FddDataset
+    from aerialftc.fdd.generate import generate_dataset
+    from aerialftc.scenario import load_scenario
+
+    base = load_scenario(s["scenario"])
+    data = {}
+    for which, n, seed in (("train", s["train_flights"], 1), ("test", s["test_flights"], 2)):
+        path = folder / f"{which}.npz"
+        if path.is_file():
+            data[which] = FddDataset.load(path)
+        else:
+            data[which] = generate_dataset(
+                base, n, seed=seed, duration=s["duration"], fault_free=max(1, n // 4)
+            )
+            data[which].save(path)
+    cfg = ev.TrainConfig(epochs=s["epochs"])
+    rows, _ = ev.compare(
+        data["train"],
+        data["test"],
+        structures=STRUCTURES,
+        networks=tuple(s["networks"]),
+        algorithms=tuple(s["algorithms"]),
+        config=cfg,
+    )
+    ev.write_csv(rows, folder / "fdd_eval.csv")
+    columns = ("structure", "network", "training", "rmse", "delay_s", "false_alarm_rate")
+    return {"rows": rows, "tables": [_table("Held-out FDD scores", rows, columns)], "figures": []}
+
+
+# -- Ch 6.6: the farm survey -----------------------------------------------------------------------
+def _farm_settings(quick: bool) -> dict:
+    return {"scenario": "farm-coverage"}
+
+
+def _run_farm(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.diagrams.flight import simulate
+    from aerialftc.diagrams.missions import mission_metrics
+    from aerialftc.diagrams.report import write_plots, write_summary
+    from aerialftc.scenario import load_scenario
+
+    scenario = load_scenario(s["scenario"])
+    log = simulate(scenario)
+    (folder / "scenario.toml").write_text(scenario.to_toml())
+    log.save(folder / "log.npz")
+    summary = write_summary(
+        folder / "summary.json", log, scenario, **mission_metrics(log, scenario)
+    )
+    plots = write_plots(folder, log, scenario)
+    keys = (
+        "status",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "coverage_fraction",
+        "samples_collected",
+        "samples_planned",
+        "saturation_fraction",
+    )
+    row = {k: summary.get(k) for k in keys}
+    return {
+        "summary": {k: summary.get(k) for k in summary if k != "all_indices"},
+        "tables": [
+            _table(
+                "farm-coverage (Table 6.4 gains, AISMC_ph, perfect FDD)",
+                [row],
+                [k for k in keys if k in summary],
+            )
+        ],
+        "figures": [p.name for p in plots if "field" in p.name or "path" in p.name][:2],
+    }
+
+
+PARTS: tuple[Part, ...] = (
+    Part("ch2-sysid", "2.6", "System identification round trip", _sysid_settings, _run_sysid),
+    Part(
+        "ch3-pitch-step",
+        "3.4.5",
+        "Pitch step with k1 = 0 (Table 3.1)",
+        _chatter_settings("pitch-step", False),
+        _run_chatter,
+    ),
+    Part(
+        "ch4-chatter",
+        "4.5",
+        "Chattering indices and the window study (Table 4.1)",
+        _chatter_settings("pitch-chatter", True),
+        _run_chatter,
+    ),
+    Part(
+        "ch5-tuning", "5.4-5.5", "MOPSO against NSGA-II (Table 5.4)", _tuning_settings, _run_tuning
+    ),
+    Part("fdd", "7.3.4", "Neural FDD structures, networks and training", _fdd_settings, _run_fdd),
+    Part("ch6-farm", "6.6", "Farm coverage and plant samples", _farm_settings, _run_farm),
+)
+PART_NAMES = tuple(p.name for p in PARTS)
