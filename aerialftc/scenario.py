@@ -24,6 +24,10 @@ Layout (all sections but ``mission`` optional)::
     seed = 0
     [controller]
     name = "ISMC_h"
+    structure = "six_dof"      # or "crazyflie": the firmware structure of Ch 7 (Figs 7.2, 7.3):
+                               # SMC on X, Y, Z, yaw + Mellinger roll/pitch, commands → PWM
+                               # (7.1) → speed (2.86); gain lists then have 4 entries
+                               # (X, Y, Z, yaw) and faults scale a rotor's desired PWM
     period = 0.002             # s
     preset = ""                # optional thesis gain set (controllers.PRESETS), e.g.
                                # "table4.1/CSMC_1": the base instead of the defaults, taken as
@@ -106,6 +110,8 @@ from aerialftc.vehicles import Vehicle, vehicle_by_name
 
 BASELINE_NAMES = ("Mellinger", "PID")
 FDD_MODES = ("none", "perfect", "nn")
+STRUCTURES = ("six_dof", "crazyflie")  # Ch 3's six-DoF SMC, or the Ch 7 firmware structure
+FOUR_DOF_NAMES = ("X", "Y", "Z", "yaw")  # the DoFs the SMC controls in the crazyflie structure
 
 
 class ScenarioError(SchemaError):
@@ -140,6 +146,7 @@ class Scenario:
     mission: Mission
     duration: float
     controller: str = "ISMC_h"
+    structure: str = "six_dof"  # or "crazyflie" (STRUCTURES)
     gains: dict = field(default_factory=dict)
     gains_preset: str = ""  # key of controllers.PRESETS used as the base of the gains
     control_period: float = 0.002
@@ -173,6 +180,7 @@ class Scenario:
             "",
             "[controller]",
             f"name = {_toml_value(self.controller)}",
+            f"structure = {_toml_value(self.structure)}",
             f"period = {self.control_period!r}",
             *([f"preset = {_toml_value(self.gains_preset)}"] if self.gains_preset else []),
         ]
@@ -341,6 +349,7 @@ SCHEMA: dict[str, dict] = {
     },
     "controller": {
         "name": text("ISMC_h", choices=CONTROLLER_NAMES + BASELINE_NAMES),
+        "structure": text("six_dof", choices=STRUCTURES),
         "period": number(0.002, lo=1e-4, hi=0.1, unit="s"),
         "preset": text(""),
         "gains": table(),  # keys: the controller's fields (controllers.controller_spec)
@@ -425,6 +434,12 @@ SCHEMA: dict[str, dict] = {
     },
 }
 GAIN_KEY = vector(n=len(DOF_NAMES), lo=-1e9, hi=1e9, doc="per DoF: X, Y, Z, roll, pitch, yaw")
+GAIN_KEY_4DOF = vector(
+    n=len(FOUR_DOF_NAMES),
+    lo=-1e9,
+    hi=1e9,
+    doc="per DoF: X, Y, Z, yaw (structure 'crazyflie': roll and pitch are the Mellinger's)",
+)
 
 
 def _table(data: dict, name: str, source: str, schema_name: str | None = None) -> dict:
@@ -444,6 +459,15 @@ def _gains(ctrl: dict, source: str) -> dict:
             )
         return {}
     fields = controller_spec(name).fields
+    if ctrl.get("structure") == "crazyflie":  # the SMC controls X, Y, Z, ψ only (Ch 7.1)
+        for key, value in gains.items():
+            if key in fields and isinstance(value, list) and len(value) == len(DOF_NAMES):
+                raise ScenarioError(
+                    f"{where} {key} has 6 entries: the crazyflie structure's SMC controls "
+                    f"{', '.join(FOUR_DOF_NAMES)} only (roll and pitch are the firmware's "
+                    f"Mellinger); give 4"
+                )
+        return check_table(gains, {f: GAIN_KEY_4DOF for f in fields}, where)
     return check_table(gains, {f: GAIN_KEY for f in fields}, where)
 
 
@@ -499,6 +523,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             mission=mission,
             duration=top["duration"],
             controller=ctrl["name"],
+            structure=ctrl["structure"],
             gains=gains,
             gains_preset=ctrl["preset"],
             control_period=ctrl["period"],
@@ -597,6 +622,7 @@ FIELD_KEYS = {
     "duration": ("", "duration"),
     "seed": ("", "seed"),
     "controller": ("controller", "name"),
+    "structure": ("controller", "structure"),
     "control_period": ("controller", "period"),
     "time_step": ("plant", "time_step"),
     "fdd": ("fdd", "mode"),
@@ -626,6 +652,22 @@ def validate(s: Scenario) -> None:
     _check_limits(s)
     if s.controller in BASELINE_NAMES and s.gains:
         raise ScenarioError(f"{prefix}[controller.gains] given, but {s.controller} takes none")
+    if s.structure == "crazyflie":
+        if len(s.vehicle.pwm_map.coeffs) != 3:
+            raise ScenarioError(
+                f"{prefix}[controller] structure 'crazyflie' needs a Crazyflie vehicle (the PWM "
+                f"map 2.86), not {s.vehicle.name}"
+            )
+        if s.controller == "PID" or s.mission.attitude is not None:
+            raise ScenarioError(
+                f"{prefix}[controller] structure 'crazyflie' flies an SMC or Mellinger on a "
+                "position mission (no PID, no mission.attitude)"
+            )
+        if s.fdd == "nn":
+            raise ScenarioError(f"{prefix}[fdd] mode 'nn' is not available in the crazyflie "
+                                "structure yet")  # fmt: skip
+        if s.wind.active:
+            raise ScenarioError(f"{prefix}[wind] is not wired into the crazyflie structure yet")
     if s.controller in CONTROLLER_NAMES:
         resolve_gains(s)
 
@@ -653,17 +695,24 @@ def resolve_gains(s: Scenario):
                     f"controller.preset {s.gains_preset!r} is for {base.controller}, "
                     f"not {s.controller}"
                 )
-            mapping = {**base.gains.as_dict(), **s.gains}
+            mapping = {**base.gains.as_dict(), **_six_dof_gains(s, base.gains)}
             gains = gains_from_mapping(s.controller, mapping, s.vehicle.name)
         else:
-            gains = gains_from_mapping(s.controller, s.gains, s.vehicle.name)
+            base = None
+            if s.structure == "crazyflie" and s.gains:
+                from aerialftc.controllers import default_gains
+
+                base = default_gains(s.controller, s.vehicle.name)
+            gains = gains_from_mapping(s.controller, _six_dof_gains(s, base), s.vehicle.name)
         bounds = field_bounds(s.controller, s.vehicle.name)
+        checked = (0, 1, 2, 5) if s.structure == "crazyflie" else range(len(DOF_NAMES))
         for key in s.gains:
             if key not in bounds:
                 continue
             lo, hi = bounds[key]
             value = np.asarray(getattr(gains, key), dtype=float)
-            for i, dof in enumerate(DOF_NAMES):
+            for i in checked:
+                dof = DOF_NAMES[i]
                 if not (lo[i] <= value[i] <= hi[i]):
                     raise ScenarioError(
                         f"{s.controller}: gain {key}_{dof} = {value[i]:g} outside its bounds "
@@ -674,3 +723,25 @@ def resolve_gains(s: Scenario):
         raise
     except ValueError as err:
         raise ScenarioError(str(err).splitlines()[0]) from None
+
+
+def _six_dof_gains(s: Scenario, base) -> dict:
+    """The scenario's gain lists as six per-DoF values.
+
+    In the crazyflie structure the SMC controls X, Y, Z and ψ only (Ch 7.1: roll and pitch are
+    the firmware's Mellinger), so each list has four entries (X, Y, Z, yaw); the roll and pitch
+    columns, which the controller does not read, are taken from ``base``.
+    """
+    if s.structure != "crazyflie":
+        return s.gains
+    out = {}
+    for key, value in s.gains.items():
+        if len(value) != len(FOUR_DOF_NAMES):
+            raise ScenarioError(
+                f"controller.gains.{key} has {len(value)} entries: the crazyflie structure's SMC "
+                f"controls {', '.join(FOUR_DOF_NAMES)} only (roll and pitch are the "
+                f"Mellinger's); give 4"
+            )
+        rp = np.asarray(getattr(base, key), dtype=float)[3:5] if base is not None else (0.0, 0.0)
+        out[key] = [value[0], value[1], value[2], float(rp[0]), float(rp[1]), value[3]]
+    return out

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aerialftc.jit import vectorize
+
 GRAVITY = 9.81  # m/s², as used throughout the thesis
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 PWM_MAX_16BIT = 65535  # Crazyflie 16-bit PWM duty-cycle register (Ch 2.6.1)
@@ -40,6 +42,22 @@ def _positive(obj, *names):
             raise ValueError(
                 f"{type(obj).__name__}.{name} must be positive and finite, got {value!r}"
             )
+
+
+@vectorize
+def speed_to_pwm(omega, a2, a1, a0):
+    """PWM = a2·ω² + a1·ω + a0 for a rotor speed ω (RPM), eq 2.86 (a2 = 0: the linear 2.87)."""
+    return (a2 * omega + a1) * omega + a0
+
+
+@vectorize
+def pwm_to_speed(pwm, a2, a1, a0):
+    """Rotor speed (RPM) of a PWM duty cycle: the increasing branch of the inverse of 2.86
+    (a2 = 0: of 2.87). Below the map's vertex the discriminant is floored at 0."""
+    if a2 == 0.0:
+        return (pwm - a0) / a1
+    disc = max(a1 * a1 - 4.0 * a2 * (a0 - pwm), 0.0)
+    return (-a1 + np.sqrt(disc)) / (2.0 * a2)
 
 
 @dataclass(frozen=True)
@@ -63,19 +81,19 @@ class PwmMap:
         if not (np.isfinite(w) and w > 0):
             raise ValueError(f"PwmMap.coeffs {self.coeffs!r} never reach pwm_max {self.pwm_max}")
 
+    @property
+    def quadratic(self) -> tuple[float, float, float]:
+        """(a2, a1, a0) with a2 = 0 for the linear map: the arguments of the kernels."""
+        c = tuple(float(x) for x in self.coeffs)
+        return c if len(c) == 3 else (0.0, *c)
+
     def pwm(self, omega):
         """PWM duty cycle for rotor speeds ``omega`` (RPM), eq 2.86 / 2.87."""
-        return np.polyval(self.coeffs, omega)
+        return speed_to_pwm(omega, *self.quadratic)
 
     def omega(self, pwm):
         """Rotor speed (RPM) for a PWM duty cycle: the increasing branch of the inverse map."""
-        pwm = np.asarray(pwm, dtype=float)
-        if len(self.coeffs) == 2:
-            a1, a0 = self.coeffs
-            return (pwm - a0) / a1
-        a2, a1, a0 = self.coeffs
-        disc = np.maximum(a1 * a1 - 4.0 * a2 * (a0 - pwm), 0.0)
-        return (-a1 + np.sqrt(disc)) / (2.0 * a2)
+        return pwm_to_speed(pwm, *self.quadratic)
 
     @property
     def omega_max(self) -> float:

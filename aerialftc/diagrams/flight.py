@@ -18,9 +18,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import Adder, VectorLogSink
 
-from aerialftc.fdd.perfect import PerfectFdd
+from aerialftc.diagrams.wiring import (
+    FtcDiagram,
+    add_arm_reference,
+    add_loggers,
+    add_perfect_fdd,
+    add_sensing,
+)
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
 from aerialftc.scenario import Scenario, resolve_gains
 from aerialftc.schedules import (
@@ -31,24 +36,9 @@ from aerialftc.schedules import (
     mission_trajectory,
 )
 from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
-from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
 from aerialftc.systems.trajectory import TrajectorySource
-from aerialftc.systems.wind import WindDrag
-
-
-@dataclass
-class FtcDiagram:
-    """A built diagram and the handles ``simulate`` needs."""
-
-    diagram: object
-    plant: object
-    scene_graph: object
-    loggers: dict
-    controller: object
-    scenario: Scenario
-    meshcat_visualizer: object = None
 
 
 def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
@@ -60,6 +50,12 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     meshcat : pydrake.geometry.Meshcat, optional
         When given, a MeshcatVisualizer is added (the caller starts and records it).
     """
+    if scenario.structure == "crazyflie":  # the firmware structure of Ch 7 (Figs 7.2, 7.3)
+        from aerialftc.diagrams.crazyflie import make_crazyflie_diagram
+
+        return make_crazyflie_diagram(
+            scenario, mission_trajectory(scenario), arm_windows(scenario), meshcat=meshcat
+        )
     v = scenario.vehicle
     period = scenario.control_period
     b = DiagramBuilder()
@@ -90,36 +86,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         if not ctrl.HasInputPort("attitude_command"):
             raise ValueError(f"{scenario.controller} has no altitude-and-attitude mode")
         b.Connect(traj.GetOutputPort("attitude_command"), ctrl.GetInputPort("attitude_command"))
-    measured = h.state_output.GetOutputPort("state")
-    if scenario.noise.active:
-        noise = b.AddNamedSystem(
-            "sensor_noise",
-            SensorNoise(
-                scenario.noise, seed=scenario.seed, period=period, duration=scenario.duration
-            ),
-        )
-        b.Connect(measured, noise.GetInputPort("state"))
-        measured = noise.GetOutputPort("state")
+    measured, sensed = add_sensing(b, h, scenario)
     b.Connect(measured, ctrl.GetInputPort("state"))
-    disturbances = []  # body-frame wrenches summed into the rotor forces' disturbance input
-    if scenario.disturbances:
-        dist = b.AddNamedSystem("disturbance", DisturbanceSource(scenario.disturbances))
-        disturbances.append(dist.GetOutputPort("disturbance"))
-    if scenario.wind.active:
-        wind = b.AddNamedSystem(
-            "wind",
-            WindDrag(v, scenario.wind, h.layout.nq, h.layout.nx, seed=scenario.seed,
-                     period=scenario.time_step or 1e-3, duration=scenario.duration),
-        )  # fmt: skip
-        b.Connect(h.plant.get_state_output_port(), wind.GetInputPort("plant_state"))
-        disturbances.append(wind.GetOutputPort("disturbance"))
-    if len(disturbances) == 1:
-        b.Connect(disturbances[0], h.rotor_forces.GetInputPort("disturbance"))
-    elif disturbances:
-        total = b.AddNamedSystem("disturbance_sum", Adder(len(disturbances), 6))
-        for i, port in enumerate(disturbances):
-            b.Connect(port, total.get_input_port(i))
-        b.Connect(total.get_output_port(), h.rotor_forces.GetInputPort("disturbance"))
     b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
     b.Connect(
         mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
@@ -139,27 +107,9 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
     }
-    if scenario.noise.active:
-        signals["measured_state"] = measured
-    if scenario.wind.active:
-        signals["wind"] = wind.GetOutputPort("wind")
+    signals.update(sensed)
     if scenario.fdd == "perfect":
-        fdd = b.AddNamedSystem(
-            "fdd",
-            PerfectFdd(
-                scenario.faults,
-                delay=scenario.fdd_delay,
-                noise=scenario.fdd_noise,
-                seed=scenario.seed,
-                period=period,
-                duration=scenario.duration,
-            ),
-        )
-        b.Connect(
-            fdd.GetOutputPort("effectiveness_estimate"),
-            mixer.GetInputPort("effectiveness_estimate"),
-        )
-        signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
+        add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
     elif scenario.fdd == "nn":
         from aerialftc.fdd.system import NeuralFdd
 
@@ -173,31 +123,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
             mixer.GetInputPort("effectiveness_estimate"),
         )
         signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
-    if h.servo is not None:
-        from aerialftc.systems.clik import (
-            ClikController,
-            EndEffectorPathSource,
-            JointScheduleSource,
-        )
-
-        windows = arm_windows(scenario)
-        if scenario.mission.ee_target:
-            path = b.AddNamedSystem("ee_path", EndEffectorPathSource(windows, vehicle=v))
-            arm_ref = b.AddNamedSystem("clik", ClikController(v, period=period))
-            b.Connect(path.GetOutputPort("ee_reference"), arm_ref.GetInputPort("ee_reference"))
-            b.Connect(h.state_output.GetOutputPort("arm_state"), arm_ref.GetInputPort("arm_state"))
-            signals["ee_reference"] = path.GetOutputPort("ee_reference")
-            signals["ee_position"] = arm_ref.GetOutputPort("ee_position")
-        else:
-            arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
-        b.Connect(arm_ref.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
-        signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
-        signals["joint_reference"] = arm_ref.GetOutputPort("joint_reference")
-    loggers = {}
-    for name, port in signals.items():
-        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
-        b.Connect(port, sink.get_input_port())
-        loggers[name] = sink
+    add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
+    loggers = add_loggers(b, signals, period)
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer

@@ -125,6 +125,8 @@ def check_supported(scenario: Scenario) -> None:
         raise ValueError(f"fdd: the fast engine flies passive FTC only, got {scenario.fdd!r}")
     if scenario.mission.attitude is not None:
         raise ValueError("mission: the fast engine does not fly attitude missions")
+    if scenario.structure != "six_dof":
+        raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
     if scenario.wind.active:
         raise ValueError("wind: the fast engine does not fly wind yet (use --engine drake)")
     if not scenario.time_step > 0:

@@ -491,18 +491,58 @@ def mellinger_update(
     """
     g = gains
     state, reference, R, w, mass = _unpack(vehicle_terms, state, reference)
+    r_pos, r_vel = reference[..., REF_POS], reference[..., REF_VEL]
+    force, pos_int = mellinger_force(
+        g, mass, vehicle_terms.gravity, state, reference, ctrl_state.pos_integral, dt
+    )
+    thrust, tau, att_d, new = mellinger_attitude(
+        g, R, w, force, r_pos[..., 3], r_vel[..., 3], ctrl_state, dt
+    )
+    new = new._replace(pos_integral=pos_int)
+    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+
+
+def mellinger_force(gains: MellingerGains, mass, gravity, state, reference, pos_integral, dt):
+    """The position half of the Mellinger law: the desired force vector (N, world frame).
+
+    F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p, the integral advanced first and clamped
+    to ±i_range. ``mass`` broadcasts against (..., 1). Returns (F_des (..., 3), new ∫e_p).
+    """
+    g = gains
     r_pos, r_vel, r_acc = reference[..., REF_POS], reference[..., REF_VEL], reference[..., REF_ACC]
     e_p = state[..., 0:3] - r_pos[..., 0:3]
     e_v = state[..., 6:9] - r_vel[..., 0:3]
-    pos_int = _clamp(ctrl_state.pos_integral + dt * e_p, g.i_range)
-    force = mass * (r_acc[..., 0:3] + vehicle_terms.gravity * _E_Z)  # feed-forward m(a + g ẑ)
-    force = force - g.kp * e_p - g.kd * e_v - g.ki * pos_int
-    thrust = np.maximum(np.sum(force * R[..., :, 2], axis=-1), 0.0)  # F_des · z_B
+    pos_int = _clamp(pos_integral + dt * e_p, g.i_range)
+    force = mass * (r_acc[..., 0:3] + gravity * _E_Z)  # feed-forward m(a + g ẑ)
+    return force - g.kp * e_p - g.kd * e_v - g.ki * pos_int, pos_int
 
-    R_d = desired_rotation(force, r_pos[..., 3])
+
+def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_state, dt):
+    """The attitude half of the Mellinger law: thrust and moments for a desired force vector.
+
+    U1 = max(F·z_B, 0); R_d from z_d = F/|F| and ψ_d; e_R = ½ vee(R_dᵀR − RᵀR_d);
+    e_ω = ω − (0, 0, ψ̇_d); τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω (ė_ω filtered),
+    τ = 0 while U1 = 0. It is what the Crazyflie structure of Fig 7.2 keeps of the firmware's
+    Mellinger controller, fed there by the SMC's force (U_TX, U_TY, U_TZ) and ψ_d.
+
+    Parameters
+    ----------
+    gains : MellingerGains (only kR, kw, ki_m, i_range_m, kd_omega, d_filter_hz are read)
+    R : (..., 3, 3) ^E R_B;  w : (..., 3) right-handed body rates (rad/s)
+    force : (..., 3) desired force F (N, world frame);  yaw, yaw_rate : ψ_d (rad), ψ̇_d (rad/s)
+    ctrl_state : MellingerState (its attitude fields are read; pos_integral is passed through)
+
+    Returns
+    -------
+    thrust (...,) N, tau (..., 3) right-handed N·m, att_d (..., 2) φ_d, θ_d of R_d (thesis
+    signs), new MellingerState.
+    """
+    g = gains
+    thrust = np.maximum(np.sum(force * R[..., :, 2], axis=-1), 0.0)  # F_des · z_B
+    R_d = desired_rotation(force, yaw)
     e_R = attitude_error(R_d, R)
-    w_d = np.zeros(np.broadcast_shapes(w.shape, r_vel.shape[:-1] + (3,)))
-    w_d[..., 2] = r_vel[..., 3]  # firmware: roll/pitch rate setpoints zero, yaw rate from ψ̇_ref
+    w_d = np.zeros(np.broadcast_shapes(w.shape, np.shape(yaw_rate) + (3,)))
+    w_d[..., 2] = yaw_rate  # firmware: roll/pitch rate setpoints zero, yaw rate from ψ̇_ref
     e_w = w - w_d
     att_int = _clamp(ctrl_state.att_integral + dt * e_R, g.i_range_m)
     d_e_w = filtered_difference(
@@ -515,10 +555,11 @@ def mellinger_update(
     )
     tau = -g.kR * e_R - g.kw * e_w - g.ki_m * att_int - g.kd_omega * d_e_w
     tau = np.where((thrust > 0.0)[..., None], tau, 0.0)
-
     att_d = thesis_roll_pitch(R_d)
-    new = MellingerState(pos_int, att_int, e_w, d_e_w, np.ones(np.shape(ctrl_state.started)))
-    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+    new = MellingerState(
+        ctrl_state.pos_integral, att_int, e_w, d_e_w, np.ones(np.shape(ctrl_state.started))
+    )
+    return thrust, tau, att_d, new
 
 
 def pid_update(
@@ -710,6 +751,8 @@ __all__ = [
     "filtered_difference",
     "initial_mellinger_state",
     "initial_pid_state",
+    "mellinger_attitude",
+    "mellinger_force",
     "mellinger_gains_cf2",
     "mellinger_update",
     "pid_gains_cf2",

@@ -561,7 +561,7 @@ def unpack_state(packed) -> SMCState:
 
 
 @njit
-def _dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
+def dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
     """(s, b·U) of DoF ``i``: surface 3.15/3.30, reaching law 3.18/3.35/3.44/3.60/3.74, and
     the equivalent control 3.25/3.31 (kernel)."""
     c1 = G[2, i]
@@ -587,6 +587,46 @@ def _dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
 
 
 @njit
+def tracking_errors_into(state, ref, e, e_dot, acc_d):
+    """e = x − x_d, ė and ẍ_d (3.17) of the directly commanded DoFs X, Y, Z, ψ (ψ wrapped)
+    into the (6,) ``e``, ``e_dot``, ``acc_d``; the roll and pitch entries are set to 0 (kernel)."""
+    e[:] = 0.0
+    e_dot[:] = 0.0
+    acc_d[:] = 0.0
+    for i in range(3):
+        e[i] = state[i] - ref[i]
+        e_dot[i] = state[6 + i] - ref[4 + i]
+        acc_d[i] = ref[8 + i]
+    e[5] = wrap_angle(state[5] - ref[3])
+    e_dot[5] = state[11] - ref[7]
+    acc_d[5] = ref[11]
+
+
+@njit
+def advance_dof_state(codes, i, s, e_i, G, cs, cs_out, dt):
+    """Advance DoF ``i``'s controller states (∫e, α, r0, r1, U_B in the packed ``cs``) by one
+    forward-Euler step into ``cs_out`` from its surface ``s`` and error ``e_i`` (kernel)."""
+    adaptation = codes[2]
+    cs_out[i] = cs[i] + dt * e_i if codes[0] == 1 else cs[i]
+    alpha, r0, r1, u_b = cs[6 + i], cs[12 + i], cs[18 + i], cs[24 + i]
+    if adaptation == 1 or adaptation == 3:
+        if adaptation == 1:
+            rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
+        else:
+            rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
+        alpha = _projected_euler_step(alpha, rate, dt, G[7, i], G[9, i])
+    elif adaptation == 2:
+        d0 = roy_r0_rate(r0, s, G[10, i])  # 3.45
+        d1 = roy_r1_rate(r1, s, e_i, G[11, i])  # 3.46
+        r0 = _projected_euler_step(r0, d0, dt, G[12, i], np.inf)
+        r1 = _projected_euler_step(r1, d1, dt, G[13, i], np.inf)
+    if codes[3] == 1:
+        beta = shtessel_beta(cs[6 + i], G[14, i]) if adaptation == 3 else G[1, i]
+        u_b = u_b + dt * super_twisting_integral_rate(s, beta)  # 3.60 / 3.74
+    cs_out[6 + i], cs_out[12 + i], cs_out[18 + i], cs_out[24 + i] = alpha, r0, r1, u_b
+
+
+@njit
 def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, cmd,
              U_out, s_out, att_out, cs_out, work):  # fmt: skip
     """One control period of the cascaded 6-DoF sliding-mode controller for one vehicle (kernel).
@@ -602,22 +642,13 @@ def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, 
                      state[11], f, b_inv)  # fmt: skip
     # errors of the directly commanded DoFs X, Y, Z, ψ (3.17); φ, θ filled after 3.6–3.7
     e, e_dot, acc_d = work[12:18], work[18:24], work[24:30]
-    e[:] = 0.0
-    e_dot[:] = 0.0
-    acc_d[:] = 0.0
-    for i in range(3):
-        e[i] = state[i] - ref[i]
-        e_dot[i] = state[6 + i] - ref[4 + i]
-        acc_d[i] = ref[8 + i]
-    e[5] = wrap_angle(state[5] - ref[3])
-    e_dot[5] = state[11] - ref[7]
-    acc_d[5] = ref[11]
+    tracking_errors_into(state, ref, e, e_dot, acc_d)
     att_rate, att_acc = work[30:32], work[32:34]
     if not has_cmd:
         # pass 1: X, Y, Z → U_x, U_y, U1 → φ_d, θ_d (3.4–3.7)
-        _, vx = _dof_law(codes, 0, e, e_dot, acc_d, f, G, cs)
-        _, vy = _dof_law(codes, 1, e, e_dot, acc_d, f, G, cs)
-        _, vz = _dof_law(codes, 2, e, e_dot, acc_d, f, G, cs)
+        _, vx = dof_law(codes, 0, e, e_dot, acc_d, f, G, cs)
+        _, vy = dof_law(codes, 1, e, e_dot, acc_d, f, G, cs)
+        _, vz = dof_law(codes, 2, e, e_dot, acc_d, f, G, cs)
         att_out[0], att_out[1] = virtual_to_attitude_pair(
             vx, vy, b_inv[2] * vz, ref[3], vt[0], max_tilt
         )
@@ -642,33 +673,15 @@ def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, 
         acc_d[3 + j] = att_acc[j]
     # pass 2: all six DoFs with the attitude errors in place
     for i in range(6):
-        s_out[i], v = _dof_law(codes, i, e, e_dot, acc_d, f, G, cs)
+        s_out[i], v = dof_law(codes, i, e, e_dot, acc_d, f, G, cs)
         if i >= 2:
             U_out[i - 2] = b_inv[i] * v
     if has_cmd:
         s_out[0] = 0.0  # X, Y uncontrolled (a ∫e held from before would otherwise show)
         s_out[1] = 0.0
     # advance the controller states by forward Euler
-    adaptation = codes[2]
     for i in range(6):
-        s = s_out[i]
-        cs_out[i] = cs[i] + dt * e[i] if codes[0] == 1 else cs[i]
-        alpha, r0, r1, u_b = cs[6 + i], cs[12 + i], cs[18 + i], cs[24 + i]
-        if adaptation == 1 or adaptation == 3:
-            if adaptation == 1:
-                rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
-            else:
-                rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
-            alpha = _projected_euler_step(alpha, rate, dt, G[7, i], G[9, i])
-        elif adaptation == 2:
-            d0 = roy_r0_rate(r0, s, G[10, i])  # 3.45
-            d1 = roy_r1_rate(r1, s, e[i], G[11, i])  # 3.46
-            r0 = _projected_euler_step(r0, d0, dt, G[12, i], np.inf)
-            r1 = _projected_euler_step(r1, d1, dt, G[13, i], np.inf)
-        if codes[3] == 1:
-            beta = shtessel_beta(cs[6 + i], G[14, i]) if adaptation == 3 else G[1, i]
-            u_b = u_b + dt * super_twisting_integral_rate(s, beta)  # 3.60 / 3.74
-        cs_out[6 + i], cs_out[12 + i], cs_out[18 + i], cs_out[24 + i] = alpha, r0, r1, u_b
+        advance_dof_state(codes, i, s_out[i], e[i], G, cs, cs_out, dt)
     cs_out[34] = 1.0
 
 
@@ -778,6 +791,9 @@ def smc_update(
 
 __all__ = [
     "SMC_WORK",
+    "advance_dof_state",
+    "dof_law",
+    "tracking_errors_into",
     "CTRL_STATE_SIZE",
     "GAIN_FIELDS",
     "attitude_filter_step",

@@ -1,0 +1,120 @@
+"""The Crazyflie firmware-structure FTC diagrams of Chapter 7 (Fig 7.2 passive, Fig 7.3 active).
+
+``make_crazyflie_diagram(scenario)`` wires::
+
+    trajectory ─> CrazyflieController ─> power distribution (7.1) [← FDD f̂: PWM / f̂]
+        ─> PWM fault (desired PWM scaled, 7.3) ─> PWM → speed (2.86) ─> rotors (2.88) ─> plant
+    arm schedule ─> servo ─> plant arm joints;  plant.state ─> controller
+
+:func:`aerialftc.diagrams.flight.make_ftc_diagram` builds it for a scenario with
+``controller.structure = "crazyflie"``, and :func:`aerialftc.diagrams.flight.simulate` flies it
+like the six-DoF diagram. The logged signals are those of the six-DoF diagram (``control`` is
+the U1..U4 the commands give with healthy rotors, ``rotor_command`` the speeds the faulty PWM
+asks for, ``effectiveness`` the PWM fault factor f(t)) plus ``command`` (cmd_Z, cmd_φ, cmd_θ,
+cmd_ψ) and ``pwm`` (the desired PWM of 7.1 before the fault).
+
+The active structure's FDD estimates the PWM factor f (what the firmware fault sets) and the
+power distribution divides each PWM by it: the thesis's "FDD outputs converted into control
+commands using 2.47, 2.86 and 7.1" ends at the same PWM, PWM_i/f̂_i.
+"""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import DiagramBuilder
+
+from aerialftc.diagrams.wiring import (
+    FtcDiagram,
+    add_arm_reference,
+    add_loggers,
+    add_perfect_fdd,
+    add_sensing,
+)
+from aerialftc.scenario import Scenario, resolve_gains
+from aerialftc.systems.crazyflie import (
+    CrazyflieController,
+    PowerDistribution,
+    PwmFault,
+    PwmToSpeed,
+)
+from aerialftc.systems.plant import add_plant
+from aerialftc.systems.rotors import RotorLag
+from aerialftc.systems.trajectory import TrajectorySource
+
+
+def make_crazyflie_diagram(
+    scenario: Scenario, trajectory, arm_windows=(), *, meshcat=None
+) -> FtcDiagram:
+    """Build the passive (``fdd = "none"``) or active (``"perfect"``) diagram of Fig 7.2 / 7.3.
+
+    Call it through :func:`aerialftc.diagrams.flight.make_ftc_diagram`, which passes the
+    scenario's references.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With ``structure = "crazyflie"``; its controller a thesis SMC or ``"Mellinger"``.
+    trajectory : aerialftc.systems.trajectory.Trajectory
+        The X, Y, Z, ψ reference (:func:`aerialftc.diagrams.flight.mission_trajectory`).
+    arm_windows : list
+        The arm cycles (:func:`aerialftc.diagrams.flight.arm_windows`).
+    meshcat : pydrake.geometry.Meshcat, optional
+        When given, a MeshcatVisualizer is added (the caller starts and records it).
+    """
+    v = scenario.vehicle
+    period = scenario.control_period
+    b = DiagramBuilder()
+    h = add_plant(b, v, time_step=scenario.time_step)
+    traj = b.AddNamedSystem("trajectory", TrajectorySource(trajectory))
+    gains = None if scenario.controller == "Mellinger" else resolve_gains(scenario)
+    ctrl = b.AddNamedSystem(
+        "controller", CrazyflieController(v, scenario.controller, gains, period=period)
+    )
+    power = b.AddNamedSystem("power_distribution", PowerDistribution())
+    fault = b.AddNamedSystem("pwm_fault", PwmFault(scenario.faults))
+    to_speed = b.AddNamedSystem("pwm_to_speed", PwmToSpeed(v))
+    rotors = b.AddNamedSystem(
+        "rotors", RotorLag(v, period=scenario.time_step if scenario.time_step > 0 else 1e-3)
+    )
+    b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
+    measured, sensed = add_sensing(b, h, scenario)
+    b.Connect(measured, ctrl.GetInputPort("state"))
+    b.Connect(ctrl.GetOutputPort("command"), power.GetInputPort("command"))
+    b.Connect(power.GetOutputPort("pwm"), fault.GetInputPort("pwm"))
+    b.Connect(fault.GetOutputPort("pwm"), to_speed.GetInputPort("pwm"))
+    b.Connect(
+        to_speed.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
+    )
+    b.Connect(rotors.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
+    signals = {
+        "state": h.state_output.GetOutputPort("state"),
+        "reference": traj.GetOutputPort("reference"),
+        "control": ctrl.GetOutputPort("control"),
+        "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
+        "rotor_speed": rotors.GetOutputPort("rotor_speed"),
+        "rotor_command": to_speed.GetOutputPort("rotor_speed_command"),
+        "saturated": power.GetOutputPort("saturated"),
+        "effectiveness": fault.GetOutputPort("effectiveness"),
+        "sliding_surface": ctrl.GetOutputPort("sliding_surface"),
+        "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
+        "controller_state": ctrl.GetOutputPort("controller_state"),
+        "command": ctrl.GetOutputPort("command"),
+        "pwm": power.GetOutputPort("pwm"),
+    }
+    signals.update(sensed)
+    if scenario.fdd == "perfect":
+        add_perfect_fdd(b, scenario, power.GetInputPort("effectiveness_estimate"), signals)
+    elif scenario.fdd != "none":
+        raise ValueError(f"fdd mode {scenario.fdd!r} is not available in the crazyflie structure")
+    add_arm_reference(b, h, scenario, arm_windows, signals)
+    loggers = add_loggers(b, signals, period)
+    visualizer = None
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        visualizer = MeshcatVisualizer.AddToBuilder(b, h.scene_graph, meshcat)
+    diagram = b.Build()
+    diagram.set_name("aerialftc_crazyflie")
+    return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer)
+
+
+__all__ = ["make_crazyflie_diagram"]

@@ -1,0 +1,134 @@
+"""Pieces of wiring shared by the FTC diagram builders (:mod:`aerialftc.diagrams.flight`, the
+six-DoF structure, and :mod:`aerialftc.diagrams.crazyflie`, the Crazyflie firmware structure):
+the :class:`FtcDiagram` handles, sensor noise and disturbances, the arm reference, the loggers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.systems.primitives import Adder, VectorLogSink
+
+from aerialftc.fdd.perfect import PerfectFdd
+from aerialftc.scenario import Scenario
+from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
+from aerialftc.systems.wind import WindDrag
+
+
+@dataclass
+class FtcDiagram:
+    """A built diagram and the handles ``simulate`` needs."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    loggers: dict
+    controller: object
+    scenario: Scenario
+    meshcat_visualizer: object = None
+
+
+def add_sensing(builder, handles, scenario: Scenario):
+    """Add the scenario's sensor noise, disturbance windows and wind.
+
+    Returns the port of the state the controller measures (the plant's, or the noisy one) and
+    the signals to log (``measured_state``, ``wind``) that these blocks add.
+    """
+    b, h, v = builder, handles, scenario.vehicle
+    measured = h.state_output.GetOutputPort("state")
+    extra = {}
+    if scenario.noise.active:
+        noise = b.AddNamedSystem(
+            "sensor_noise",
+            SensorNoise(
+                scenario.noise,
+                seed=scenario.seed,
+                period=scenario.control_period,
+                duration=scenario.duration,
+            ),
+        )
+        b.Connect(measured, noise.GetInputPort("state"))
+        measured = noise.GetOutputPort("state")
+        extra["measured_state"] = measured
+    disturbances = []  # body-frame wrenches summed into the rotor forces' disturbance input
+    if scenario.disturbances:
+        dist = b.AddNamedSystem("disturbance", DisturbanceSource(scenario.disturbances))
+        disturbances.append(dist.GetOutputPort("disturbance"))
+    if scenario.wind.active:
+        wind = b.AddNamedSystem(
+            "wind",
+            WindDrag(v, scenario.wind, h.layout.nq, h.layout.nx, seed=scenario.seed,
+                     period=scenario.time_step or 1e-3, duration=scenario.duration),
+        )  # fmt: skip
+        b.Connect(h.plant.get_state_output_port(), wind.GetInputPort("plant_state"))
+        disturbances.append(wind.GetOutputPort("disturbance"))
+        extra["wind"] = wind.GetOutputPort("wind")
+    if len(disturbances) == 1:
+        b.Connect(disturbances[0], h.rotor_forces.GetInputPort("disturbance"))
+    elif disturbances:
+        total = b.AddNamedSystem("disturbance_sum", Adder(len(disturbances), 6))
+        for i, port in enumerate(disturbances):
+            b.Connect(port, total.get_input_port(i))
+        b.Connect(total.get_output_port(), h.rotor_forces.GetInputPort("disturbance"))
+    return measured, extra
+
+
+def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: dict) -> None:
+    """Wire the arm's reference (CLIK on an end-effector path, or a joint schedule through the
+    arm ``windows`` of :func:`aerialftc.diagrams.flight.arm_windows`) into the plant's joint
+    servo, adding its signals to ``signals``; nothing for a vehicle without an arm."""
+    b, h = builder, handles
+    if h.servo is None:
+        return
+    from aerialftc.systems.clik import ClikController, EndEffectorPathSource, JointScheduleSource
+
+    v, period = scenario.vehicle, scenario.control_period
+    if scenario.mission.ee_target:
+        path = b.AddNamedSystem("ee_path", EndEffectorPathSource(windows, vehicle=v))
+        arm_ref = b.AddNamedSystem("clik", ClikController(v, period=period))
+        b.Connect(path.GetOutputPort("ee_reference"), arm_ref.GetInputPort("ee_reference"))
+        b.Connect(h.state_output.GetOutputPort("arm_state"), arm_ref.GetInputPort("arm_state"))
+        signals["ee_reference"] = path.GetOutputPort("ee_reference")
+        signals["ee_position"] = arm_ref.GetOutputPort("ee_position")
+    else:
+        arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
+    b.Connect(arm_ref.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
+    signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
+    signals["joint_reference"] = arm_ref.GetOutputPort("joint_reference")
+
+
+def add_perfect_fdd(builder, scenario: Scenario, estimate_input, signals: dict) -> None:
+    """Add the perfect FDD of the scenario's faults (its delay and noise) and connect its
+    ``effectiveness_estimate`` to ``estimate_input`` (the compensator's input port)."""
+    fdd = builder.AddNamedSystem(
+        "fdd",
+        PerfectFdd(
+            scenario.faults,
+            delay=scenario.fdd_delay,
+            noise=scenario.fdd_noise,
+            seed=scenario.seed,
+            period=scenario.control_period,
+            duration=scenario.duration,
+        ),
+    )
+    builder.Connect(fdd.GetOutputPort("effectiveness_estimate"), estimate_input)
+    signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
+
+
+def add_loggers(builder, signals: dict, period: float) -> dict:
+    """A VectorLogSink at ``period`` per named output port; returns name → sink."""
+    loggers = {}
+    for name, port in signals.items():
+        sink = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
+        builder.Connect(port, sink.get_input_port())
+        loggers[name] = sink
+    return loggers
+
+
+__all__ = [
+    "FtcDiagram",
+    "add_arm_reference",
+    "add_loggers",
+    "add_perfect_fdd",
+    "add_sensing",
+]

@@ -1,0 +1,565 @@
+"""The Crazyflie firmware control structure of Chapter 7 (Figs 7.2, 7.3) as Drake blocks.
+
+On the Crazyflie the controllers do not output U1..U4: the firmware takes dimensionless
+commands cmd_Z, cmd_φ, cmd_θ, cmd_ψ, its "power distribution" (7.1) turns them into 16-bit PWM
+duty cycles, and the motors turn PWM into speed (2.86). So the sliding-mode controllers run on
+X, Y, Z and ψ only, and roll and pitch are held by the firmware's Mellinger attitude PD with its
+angular-velocity term, fed by U_TX = m·U_X, U_TY = m·U_Y, U_TZ and ψ_d (7.1, Fig 7.2).
+
+Blocks
+------
+* :class:`CrazyflieController` — ``state`` (21), ``reference`` (12) → ``command`` (4: cmd_Z,
+  cmd_φ, cmd_θ, cmd_ψ), ``control`` (4: the U1..U4 those commands give with healthy rotors at
+  steady state, 7.1 → 2.86 → 2.47), ``sliding_surface`` (6: s of X, Y, Z, ψ; the roll and pitch
+  entries are the Mellinger's errors φ − φ_d, θ − θ_d), ``attitude_reference`` (2: φ_d, θ_d of
+  the Mellinger's R_d) and ``controller_state``. The law is an SMC of the family on X, Y, Z, ψ
+  (:func:`crazyflie_smc_step`, built of :mod:`aerialftc.systems.smc`'s kernels) plus
+  :func:`aerialftc.systems.baselines.mellinger_attitude`, or with ``name = "Mellinger"`` the
+  whole firmware Mellinger (position PID + attitude) in the same command units.
+* :class:`PowerDistribution` — ``command`` (4) [+ ``effectiveness_estimate`` (4)] → ``pwm``
+  (4, eq 7.1, each PWM divided by f̂_i when the estimate is connected: active FTC, Fig 7.3),
+  ``saturated`` (4).
+* :class:`PwmFault` — ``pwm`` (4) → ``pwm`` (4, f_i(t)·PWM_i: the firmware modification of 7.3,
+  a rotor's desired PWM scaled; schedule :func:`aerialftc.systems.rotors.effectiveness_at`) and
+  ``effectiveness`` (4, f(t)).
+* :class:`PwmToSpeed` — ``pwm`` (4) → ``rotor_speed_command`` (4, RPM, the inverse of 2.86/2.87).
+
+Units and limits (the firmware's)
+---------------------------------
+cmd_Z = massThrust·U_T with massThrust = 132000 PWM per newton of total thrust
+(``controller_mellinger.c``; the 2.86 map and k of Tables 2.2/2.3 give 132,700 at hover for
+both vehicles, so the firmware's value is kept). The Mellinger roll/pitch PD keeps the firmware's
+own gains: they are :func:`aerialftc.systems.baselines.mellinger_gains_cf2` (the firmware gains
+in N·m of the firmware's CF 2.x) divided by the N·m per command unit they were converted with,
+i.e. the firmware's numbers; they are not rescaled for the vehicle (the thesis flew them
+untuned). cmd_ψ = yawThrust·U4, with yawThrust the commands per N·m at hover from 7.1, 2.86 and
+2.47: yawThrust = PWM'(ω_h)/(8 c_Q ω_h) (:meth:`FirmwareUnits.for_vehicle`). cmd_φ, cmd_θ, cmd_ψ
+are clamped to ±32000 as the firmware clamps the Mellinger's outputs; each PWM to [0, 65535].
+
+U_TZ (a reading, the thesis does not write it out): the world-z component of the SMC's desired
+force, m·v_Z with v_Z = U_eq + U_D of the Z DoF (the SMC's U1 of 3.31 times cos θ cos φ). With
+U_TX, U_TY it is the desired force vector whose direction the Mellinger law aligns z_B with; the
+thrust is then F·z_B, as in the firmware, and the vertical acceleration is v_Z − g at alignment.
+
+Signs: with the rotor layout of :mod:`aerialftc.vehicles`, positive cmd_φ, cmd_θ, cmd_ψ of 7.1
+give positive U2, U3, U4 of 2.47 (thesis signs: U3 is the moment about −y), so
+cmd_θ = −τ_y/unit for the Mellinger's right-handed τ_y.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from aerialftc.controllers import controller_spec, default_gains
+from aerialftc.frames import (
+    BODY_RATE,
+    DOF_NAMES,
+    PITCH_SIGN,
+    REF_POS,
+    REF_VEL,
+    rotation_body_to_world,
+    wrap_angle,
+)
+from aerialftc.jit import batch_rows, njit
+from aerialftc.systems.baselines import (
+    CF2_MASS_THRUST,
+    ROLL_PITCH_UNIT,
+    YAW_UNIT,
+    MellingerGains,
+    MellingerState,
+    mellinger_attitude,
+    mellinger_force,
+    mellinger_gains_cf2,
+)
+from aerialftc.systems.controller import HeldStateController
+from aerialftc.systems.rotors import (
+    _inverse_mixer_matrix,
+    effectiveness_at,
+    mix_into,
+    mixer_matrix,
+)
+from aerialftc.systems.smc import (
+    CTRL_STATE_SIZE,
+    SMCState,
+    VehicleTerms,
+    _terms_rows,
+    advance_dof_state,
+    dof_law,
+    initial_state,
+    model_terms_into,
+    pack_gains,
+    pack_state,
+    structure_codes,
+    structure_of,
+    tracking_errors_into,
+    unpack_state,
+)
+from aerialftc.vehicles import GRAVITY, PWM_MAX_16BIT, pwm_to_speed, speed_to_pwm
+
+COMMAND_LIMIT = 32000.0  # controller_mellinger.c: clamp(M, -32000, 32000) on roll, pitch, yaw
+
+# eq 7.1: PWM_ri = row_i · (cmd_Z, cmd_φ, cmd_θ, cmd_ψ)
+POWER_DISTRIBUTION = np.array(
+    [
+        [1.0, -0.5, 0.5, -1.0],
+        [1.0, -0.5, -0.5, 1.0],
+        [1.0, 0.5, -0.5, -1.0],
+        [1.0, 0.5, 0.5, 1.0],
+    ]
+)
+POWER_DISTRIBUTION.flags.writeable = False
+# The columns of 7.1 are orthogonal (norms² 4, 1, 1, 4): its inverse is diag(¼, 1, 1, ¼)·Pᵀ.
+POWER_DISTRIBUTION_INVERSE = np.diag([0.25, 1.0, 1.0, 0.25]) @ POWER_DISTRIBUTION.T
+POWER_DISTRIBUTION_INVERSE.flags.writeable = False
+_MIN_EFFECTIVENESS = 1e-3
+
+
+@dataclass(frozen=True)
+class FirmwareUnits:
+    """The firmware's conversion factors and limits for one vehicle (module docstring)."""
+
+    yaw_thrust: float  # yaw commands per N·m (yawThrust), SMC ψ → cmd_ψ
+    mass_thrust: float = CF2_MASS_THRUST  # PWM per N of total thrust (massThrust)
+    roll_pitch_unit: float = ROLL_PITCH_UNIT  # N·m (firmware CF 2.x) per roll/pitch command
+    yaw_unit: float = YAW_UNIT  # N·m (firmware CF 2.x) per yaw command: the Mellinger's own ψ
+    command_limit: float = COMMAND_LIMIT  # |cmd_φ|, |cmd_θ|, |cmd_ψ| limit
+    pwm_max: float = PWM_MAX_16BIT  # 16-bit PWM register
+
+    def __post_init__(self):
+        for name in ("yaw_thrust", "mass_thrust", "roll_pitch_unit", "yaw_unit",
+                     "command_limit", "pwm_max"):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"FirmwareUnits.{name} must be positive and finite, got {value!r}")
+
+    @classmethod
+    def for_vehicle(cls, vehicle) -> FirmwareUnits:
+        """yawThrust from the vehicle's PWM map and c_Q at hover: PWM'(ω_h)/(8 c_Q ω_h).
+
+        A yaw command c adds ±c to each PWM (7.1), so each speed moves by ±c/PWM'(ω_h) (2.86)
+        and U4 = c_Q Σ ±ω_i² (2.47) by 8 c_Q ω_h c / PWM'(ω_h).
+        """
+        a2, a1, _ = vehicle.pwm_map.quadratic
+        w = vehicle.hover_omega
+        return cls(yaw_thrust=(2.0 * a2 * w + a1) / (8.0 * vehicle.c_Q * w))
+
+    def as_array(self) -> np.ndarray:
+        """(mass_thrust, roll_pitch_unit, command_limit, pwm_max): what the kernels read."""
+        return np.array([self.mass_thrust, self.roll_pitch_unit, self.command_limit, self.pwm_max])
+
+
+# --------------------------------------------------------------------------------------------
+# Functional core
+# --------------------------------------------------------------------------------------------
+@njit
+def power_distribution_into(cmd, f_hat, pwm_max, pwm_out, saturated_out):
+    """PWM_i of eq 7.1 from the commands, divided by the estimated effectiveness f̂_i (clipped
+    to [1e-3, 1]; ones for passive FTC) and clipped to [0, pwm_max]; ``saturated_out`` is 1.0
+    where the unclipped PWM left that range (kernel)."""
+    for r in range(4):
+        p = 0.0
+        for c in range(4):
+            p += POWER_DISTRIBUTION[r, c] * cmd[c]
+        p = p / min(max(f_hat[r], _MIN_EFFECTIVENESS), 1.0)
+        saturated_out[r] = 1.0 if (p < 0.0 or p > pwm_max) else 0.0
+        pwm_out[r] = min(max(p, 0.0), pwm_max)
+
+
+@njit
+def _power_distribution_batch(cmd, f_hat, pwm_max, pwm, sat):
+    for i in range(cmd.shape[0]):
+        power_distribution_into(cmd[i], f_hat[i], pwm_max, pwm[i], sat[i])
+
+
+def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT):
+    """PWM duty cycles of the commands, eq 7.1 (with the active-FTC division by f̂).
+
+    Parameters
+    ----------
+    command : (..., 4) cmd_Z, cmd_φ, cmd_θ, cmd_ψ
+    effectiveness : (..., 4), optional, estimated remaining effectiveness f̂_i
+    pwm_max : float, the PWM ceiling (16-bit)
+
+    Returns
+    -------
+    pwm : (..., 4) in [0, pwm_max];  saturated : (..., 4) bool
+    """
+    eff = np.ones(4) if effectiveness is None else effectiveness
+    (c, e), lead = batch_rows(command, eff, widths=(4, 4))
+    pwm, sat = np.empty_like(c), np.empty_like(c)
+    _power_distribution_batch(c, e, float(pwm_max), pwm, sat)
+    return pwm.reshape(lead + (4,)), sat.reshape(lead + (4,)) > 0.5
+
+
+@njit
+def command_to_control_into(cmd, a2, a1, a0, M, pwm_max, out):
+    """U1..U4 that the commands give with healthy rotors at steady state: PWM by 7.1 (clipped),
+    rotor speeds by the inverse of 2.86, U by 2.47 (``M`` from :func:`mixer_matrix`) (kernel).
+    This is the conversion the active structure of Fig 7.3 feeds the FDD with."""
+    pwm = np.empty(4)
+    sat = np.empty(4)
+    power_distribution_into(cmd, np.ones(4), pwm_max, pwm, sat)
+    w = np.empty(4)
+    for r in range(4):
+        w[r] = pwm_to_speed(pwm[r], a2, a1, a0)
+    mix_into(M, w, out)
+
+
+@njit
+def control_to_command_into(U, a2, a1, a0, Minv, out):
+    """The commands that give U1..U4 (the inverse path of Fig 7.3): rotor speeds by the inverse
+    of 2.47 (ω² floored at 0), PWM by 2.86, commands by the inverse of 7.1 (kernel)."""
+    pwm = np.empty(4)
+    for r in range(4):
+        w2 = 0.0
+        for c in range(4):
+            w2 += Minv[r, c] * U[c]
+        pwm[r] = speed_to_pwm(np.sqrt(max(w2, 0.0)), a2, a1, a0)
+    for r in range(4):
+        acc = 0.0
+        for c in range(4):
+            acc += POWER_DISTRIBUTION_INVERSE[r, c] * pwm[c]
+        out[r] = acc
+
+
+@njit
+def _command_to_control_batch(cmd, a2, a1, a0, M, pwm_max, out):
+    for i in range(cmd.shape[0]):
+        command_to_control_into(cmd[i], a2, a1, a0, M, pwm_max, out[i])
+
+
+@njit
+def _control_to_command_batch(U, a2, a1, a0, Minv, out):
+    for i in range(U.shape[0]):
+        control_to_command_into(U[i], a2, a1, a0, Minv, out[i])
+
+
+def command_to_control(command, vehicle, pwm_max=PWM_MAX_16BIT):
+    """U1..U4 (N, N·m, thesis signs) the commands (..., 4) give: 7.1 → 2.86 → 2.47."""
+    (c,), lead = batch_rows(command, widths=(4,))
+    out = np.empty_like(c)
+    a2, a1, a0 = vehicle.pwm_map.quadratic
+    _command_to_control_batch(c, a2, a1, a0, mixer_matrix(vehicle), float(pwm_max), out)
+    return out.reshape(lead + (4,))
+
+
+def control_to_command(control, vehicle):
+    """The commands (..., 4) giving U1..U4: 2.47⁻¹ → 2.86 → 7.1⁻¹ (unclipped)."""
+    (u,), lead = batch_rows(control, widths=(4,))
+    out = np.empty_like(u)
+    a2, a1, a0 = vehicle.pwm_map.quadratic
+    _control_to_command_batch(u, a2, a1, a0, _inverse_mixer_matrix(vehicle), out)
+    return out.reshape(lead + (4,))
+
+
+@njit
+def firmware_commands_into(thrust, tau_x, tau_y, yaw_moment, yaw_per_nm, units, out):
+    """cmd_Z = massThrust·thrust (within [0, pwm_max]); cmd_φ = τ_x/unit, cmd_θ = −τ_y/unit
+    (U3 = −τ_y); cmd_ψ = yaw_per_nm·U4; the last three clamped to ±limit (kernel). ``units``
+    from :meth:`FirmwareUnits.as_array`."""
+    limit = units[2]
+    out[0] = min(max(units[0] * thrust, 0.0), units[3])
+    out[1] = min(max(tau_x / units[1], -limit), limit)
+    out[2] = min(max(-tau_y / units[1], -limit), limit)
+    out[3] = min(max(yaw_per_nm * yaw_moment, -limit), limit)
+
+
+@njit
+def crazyflie_smc_step(codes, vt, G, state, ref, cs, dt, force_out, s_out, cs_out, work):
+    """One control period of the SMC of Fig 7.2 on X, Y, Z and ψ for one vehicle (kernel).
+
+    The surfaces, reaching laws, adaptation and equivalent controls are those of
+    :func:`aerialftc.systems.smc.smc_step` (``dof_law``, ``advance_dof_state``), for the four
+    DoFs only. Writes the desired force ``force_out`` (3: U_TX = m·U_X, U_TY = m·U_Y,
+    U_TZ = m·v_Z, N, world frame), the surfaces ``s_out`` (6; roll and pitch 0) and the next
+    packed controller state ``cs_out`` (35; the roll and pitch entries are carried unchanged);
+    returns U4 (N·m, thesis sign). Arguments as :func:`smc_step`; ``work`` ≥ 30 floats.
+    """
+    f, b_inv = work[0:6], work[6:12]
+    model_terms_into(vt[0], vt[1], vt[2], vt[3], vt[4], state[3], state[4], state[9], state[10],
+                     state[11], f, b_inv)  # fmt: skip
+    e, e_dot, acc_d = work[12:18], work[18:24], work[24:30]
+    tracking_errors_into(state, ref, e, e_dot, acc_d)  # 3.17
+    cs_out[:] = cs
+    u4 = 0.0
+    for i in range(6):
+        if i == 3 or i == 4:
+            s_out[i] = 0.0
+            continue
+        s, v = dof_law(codes, i, e, e_dot, acc_d, f, G, cs)
+        s_out[i] = s
+        if i < 3:
+            force_out[i] = vt[0] * v  # U_X, U_Y are accelerations (b = 1); v_Z includes g
+        else:
+            u4 = b_inv[5] * v  # U4 = I_zz·v_ψ (3.31)
+        advance_dof_state(codes, i, s, e[i], G, cs, cs_out, dt)
+    cs_out[CTRL_STATE_SIZE - 1] = 1.0
+    return u4
+
+
+@njit
+def _crazyflie_smc_batch(codes, vt, G, state, ref, cs, dt, force, s, cs_new, u4):
+    work = np.empty(30)
+    for i in range(state.shape[0]):
+        u4[i] = crazyflie_smc_step(codes, vt[i], G[i], state[i], ref[i], cs[i], dt, force[i],
+                                   s[i], cs_new[i], work)  # fmt: skip
+
+
+def crazyflie_smc_update(name_or_structure, vehicle_terms, gains, state, reference, ctrl_state,
+                         dt):  # fmt: skip
+    """One period of the four-DoF SMC of Fig 7.2 (:func:`crazyflie_smc_step`), batched.
+
+    Parameters as :func:`aerialftc.systems.smc.smc_update` (the gains' roll and pitch columns
+    are not read; the structure may be given as its :func:`structure_codes`). Returns the
+    desired force (..., 3) N, U4 (...,) N·m, the surfaces (..., 6) and the new
+    :class:`SMCState`.
+    """
+    codes = (name_or_structure if isinstance(name_or_structure, np.ndarray)
+             else structure_codes(name_or_structure))  # fmt: skip
+    G = gains if isinstance(gains, np.ndarray) else pack_gains(gains)
+    (state, reference, cs), lead = batch_rows(
+        state, reference, pack_state(ctrl_state), widths=(21, 12, CTRL_STATE_SIZE),
+        lead=G.shape[:-2],
+    )  # fmt: skip
+    G = np.ascontiguousarray(np.broadcast_to(G, lead + G.shape[-2:]).reshape((-1, 15, 6)))
+    n = state.shape[0]
+    force, s, cs_new, u4 = np.empty((n, 3)), np.empty((n, 6)), np.empty_like(cs), np.empty(n)
+    _crazyflie_smc_batch(codes, _terms_rows(vehicle_terms, lead), G, state, reference, cs,
+                         float(dt), force, s, cs_new, u4)  # fmt: skip
+    return (force.reshape(lead + (3,)), u4.reshape(lead), s.reshape(lead + (6,)),
+            unpack_state(cs_new.reshape(lead + (CTRL_STATE_SIZE,))))  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# LeafSystems
+# --------------------------------------------------------------------------------------------
+_MELLINGER_FIELDS = MellingerState._fields[:-1]  # pos_integral … rate_error_derivative
+_SMC_BLOCKS = (
+    ("integral", DOF_NAMES),
+    ("alpha", DOF_NAMES),
+    ("r0", DOF_NAMES),
+    ("r1", DOF_NAMES),
+    ("u_b", DOF_NAMES),
+    ("att_filter", ("roll", "pitch")),
+    ("att_filter_rate", ("roll", "pitch")),
+    ("smc_started", ("",)),
+)  # fmt: skip  (the packed SMCState order of aerialftc.systems.smc)
+
+
+class CrazyflieController(HeldStateController):
+    """``CrazyflieController(vehicle, name, gains=None, *, period=1/500, units=None)``.
+
+    The firmware-structure controller of Fig 7.2 (module docstring). ``name`` is a thesis SMC
+    (``ISMC``, ``ISMC_h``, ``AISMC_p`` … : SMC on X, Y, Z, ψ + the Mellinger roll/pitch PD) or
+    ``"Mellinger"`` (the whole firmware Mellinger: position gains
+    :meth:`MellingerGains.for_vehicle`, attitude gains the firmware's). ``gains`` are the SMC's
+    (its roll and pitch columns are not used); ``units`` a :class:`FirmwareUnits` (default
+    :meth:`FirmwareUnits.for_vehicle`).
+
+    Outputs as :class:`aerialftc.systems.controller.SlidingModeController` plus ``command``
+    (4); one held discrete state, a periodic update at ``period``, no direct feedthrough.
+    """
+
+    def __init__(self, vehicle, name, gains=None, *, period=1.0 / 500.0, units=None):
+        LeafSystem.__init__(self)
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"period must be positive and finite, got {period!r}")
+        self._name = name
+        self._label = f"CrazyflieController({name})"
+        self._vehicle = vehicle
+        self._units = FirmwareUnits.for_vehicle(vehicle) if units is None else units
+        self._units_array = self._units.as_array()
+        self._terms = VehicleTerms.from_vehicle(vehicle)
+        self._dt = float(period)
+        self._attitude_gains = mellinger_gains_cf2()  # the firmware's, in its CF 2.x N·m
+        self._smc = name != "Mellinger"
+        blocks = [
+            ("U", ("U1", "U2", "U3", "U4")),
+            ("command", ("cmd_Z", "cmd_roll", "cmd_pitch", "cmd_yaw")),
+            ("s", DOF_NAMES),
+            ("att_d", ("roll", "pitch")),
+        ]
+        if self._smc:
+            spec = controller_spec(name)
+            if gains is None:
+                gains = default_gains(name, vehicle.name)
+            if type(gains) is not spec.gains_type:
+                raise ValueError(f"gains for {name} must be {spec.gains_type.__name__}, "
+                                 f"got {type(gains).__name__}")  # fmt: skip
+            self._structure = structure_of(name)
+            self._codes = structure_codes(name)
+            self._packed_gains = pack_gains(gains)
+            blocks += list(_SMC_BLOCKS)
+        else:
+            gains = MellingerGains.for_vehicle(vehicle) if gains is None else gains
+            if type(gains) is not MellingerGains:
+                raise ValueError(f"Mellinger gains must be MellingerGains, got {type(gains)}")
+        self._gains = gains
+        blocks += [(f, ("x", "y", "z")) for f in _MELLINGER_FIELDS] + [("started", ("",))]
+        self._lay_out_state(blocks)
+        x0 = np.zeros(self._size)
+        hover = self._terms.mass * GRAVITY
+        x0[self._slices["U"]] = [hover, 0.0, 0.0, 0.0]
+        x0[self._slices["command"]] = [self._units.mass_thrust * hover, 0.0, 0.0, 0.0]
+        if self._smc:
+            init = pack_state(initial_state(self._structure, gains))
+            x0[self._slices["integral"].start : self._slices["smc_started"].stop] = init
+        self._xd_index = self.DeclareDiscreteState(x0)
+        self._declare_ports(surface_block="s")
+        sl = self._slices["command"]
+        self.DeclareVectorOutputPort("command", 4, self._copier(sl),
+                                     prerequisites_of_calc={self.xd_ticket()})  # fmt: skip
+        self._packed_slice = (
+            slice(self._slices["integral"].start, self._slices["smc_started"].stop)
+            if self._smc else None
+        )  # fmt: skip
+        a2, a1, a0 = vehicle.pwm_map.quadratic
+        self._map = (a2, a1, a0)
+        self._M = mixer_matrix(vehicle)
+
+    @property
+    def controller_name(self) -> str:
+        return self._name
+
+    @property
+    def units(self) -> FirmwareUnits:
+        return self._units
+
+    def _update(self, context, discrete_state):
+        xd = context.get_discrete_state(self._xd_index).value()
+        sl = self._slices
+        state = self._state_port.Eval(context)
+        ref = self._reference_port.Eval(context)
+        out = xd.copy()
+        mel = MellingerState(*(xd[sl[f]] for f in _MELLINGER_FIELDS), xd[sl["started"]][0])
+        if self._smc:
+            cs = unpack_state(xd[self._packed_slice])
+            force, u4, s, new_cs = crazyflie_smc_update(
+                self._codes, self._terms, self._packed_gains, state, ref, cs, self._dt
+            )
+            out[self._packed_slice] = pack_state(new_cs)
+        else:
+            force, pos_int = mellinger_force(self._gains, self._terms.mass, GRAVITY, state, ref,
+                                             mel.pos_integral, self._dt)  # fmt: skip
+            mel = mel._replace(pos_integral=pos_int)
+        R = rotation_body_to_world(state[3:6])
+        w = state[BODY_RATE] * PITCH_SIGN  # right-handed body rates
+        yaw_ref, yaw_rate_ref = ref[REF_POS][3], ref[REF_VEL][3]
+        thrust, tau, att_d, mel = mellinger_attitude(self._attitude_gains, R, w, force, yaw_ref,
+                                                     yaw_rate_ref, mel, self._dt)  # fmt: skip
+        cmd = np.empty(4)
+        if self._smc:
+            firmware_commands_into(float(thrust), tau[0], tau[1], float(u4),
+                                   self._units.yaw_thrust, self._units_array, cmd)  # fmt: skip
+        else:
+            firmware_commands_into(float(thrust), tau[0], tau[1], tau[2],
+                                   1.0 / self._units.yaw_unit, self._units_array, cmd)  # fmt: skip
+            s = np.empty(6)
+            s[0:3] = state[0:3] - ref[REF_POS][0:3]
+            s[5] = wrap_angle(state[5] - yaw_ref)
+        s = np.array(s, dtype=float)
+        s[3:5] = state[3:5] - att_d  # the Mellinger's roll and pitch errors
+        U = np.empty(4)
+        command_to_control_into(cmd, *self._map, self._M, self._units.pwm_max, U)
+        out[sl["U"]] = U
+        out[sl["command"]] = cmd
+        out[sl["s"]] = s
+        out[sl["att_d"]] = att_d
+        for f in _MELLINGER_FIELDS:
+            out[sl[f]] = getattr(mel, f)
+        out[sl["started"]] = 1.0
+        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
+
+
+class PowerDistribution(LeafSystem):
+    """``command`` (4) [+ ``effectiveness_estimate`` (4)] → ``pwm`` (4) and ``saturated`` (4):
+    eq 7.1, each PWM divided by f̂_i when the estimate is connected (active FTC, Fig 7.3)."""
+
+    def __init__(self, pwm_max=PWM_MAX_16BIT):
+        super().__init__()
+        self._pwm_max = float(pwm_max)
+        self._command = self.DeclareVectorInputPort("command", 4)
+        self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
+        self.DeclareVectorOutputPort("pwm", 4, self._calc_pwm)
+        self.DeclareVectorOutputPort("saturated", 4, self._calc_saturated)
+
+    def _distribute(self, context):
+        f_hat = self._estimate.Eval(context) if self._estimate.HasValue(context) else None
+        return power_distribution(self._command.Eval(context), f_hat, self._pwm_max)
+
+    def _calc_pwm(self, context, output):
+        output.SetFromVector(self._distribute(context)[0])
+
+    def _calc_saturated(self, context, output):
+        output.SetFromVector(self._distribute(context)[1].astype(float))
+
+
+class PwmFault(LeafSystem):
+    """``pwm`` (4) → ``pwm`` (4, f_i(t)·PWM_i) and ``effectiveness`` (4, f(t)).
+
+    The fault of the thesis's experiments (7.3): the firmware sets a rotor's desired PWM to a
+    fraction of its value. ``faults`` are :class:`aerialftc.systems.rotors.RotorFault` (their
+    ``loss`` is the PWM fraction removed); the schedule is
+    :func:`aerialftc.systems.rotors.effectiveness_at`, the one the speed faults use.
+    """
+
+    def __init__(self, faults=()):
+        super().__init__()
+        self._faults = tuple(faults)
+        self._pwm = self.DeclareVectorInputPort("pwm", 4)
+        self.DeclareVectorOutputPort("pwm", 4, self._calc_pwm)
+        self.DeclareVectorOutputPort("effectiveness", 4, self._calc_effectiveness,
+                                     prerequisites_of_calc={self.time_ticket()})  # fmt: skip
+
+    @property
+    def faults(self):
+        return self._faults
+
+    def _calc_pwm(self, context, output):
+        f = effectiveness_at(context.get_time(), self._faults)
+        output.SetFromVector(f * self._pwm.Eval(context))
+
+    def _calc_effectiveness(self, context, output):
+        output.SetFromVector(effectiveness_at(context.get_time(), self._faults))
+
+
+class PwmToSpeed(LeafSystem):
+    """``pwm`` (4) → ``rotor_speed_command`` (4, RPM): the inverse of 2.86 / 2.87, at least
+    ``vehicle.omega_min``."""
+
+    def __init__(self, vehicle):
+        super().__init__()
+        self._map = vehicle.pwm_map.quadratic
+        self._floor = float(vehicle.omega_min)
+        self._pwm = self.DeclareVectorInputPort("pwm", 4)
+        self.DeclareVectorOutputPort("rotor_speed_command", 4, self._calc)
+
+    def _calc(self, context, output):
+        w = pwm_to_speed(self._pwm.Eval(context), *self._map)
+        output.SetFromVector(np.maximum(w, self._floor))
+
+
+__all__ = [
+    "COMMAND_LIMIT",
+    "POWER_DISTRIBUTION",
+    "POWER_DISTRIBUTION_INVERSE",
+    "CrazyflieController",
+    "FirmwareUnits",
+    "PowerDistribution",
+    "PwmFault",
+    "PwmToSpeed",
+    "SMCState",
+    "command_to_control",
+    "command_to_control_into",
+    "control_to_command",
+    "control_to_command_into",
+    "crazyflie_smc_step",
+    "crazyflie_smc_update",
+    "firmware_commands_into",
+    "power_distribution",
+    "power_distribution_into",
+]
