@@ -66,9 +66,9 @@ def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie"):
     "kwargs, needle",
     [
         ({"gains_line": "k2 = [5, 5, 7, 3, 3, 16.8]"}, "crazyflie structure's SMC controls"),
-        ({"fault_loss": 1.0}, "fault loss must be in [0, 1)"),
-        ({"fault_loss": -0.1}, "fault loss must be in [0, 1)"),
-        ({"structure": "hexa"}, "unknown controller.structure"),
+        ({"fault_loss": 1.0}, "loss = 1.0 is out of range"),
+        ({"fault_loss": -0.1}, "loss = -0.1 is out of range"),
+        ({"structure": "hexa"}, "hexa"),
     ],
 )
 def test_bad_input_one_line_exit_2(kwargs, needle, tmp_path, capsys):
