@@ -20,6 +20,19 @@ Why damping matters for the weighting: for the non-redundant 2-DoF arm with λ =
 pseudo-inverse of the square J is J⁻¹ whatever W is. With λ > 0 a large W_i shrinks joint i's
 column of J W^(-1/2), so its rate goes to zero near its limit and the other joint does what it can.
 
+Joint-limit rule at "no change" (3.102): as printed, Δ|∂H/∂q_i| ≥ 0 turns the weight on, so a
+joint that stands still — and one clipped onto its limit, where |∂H/∂q_i| ≈ 1e20 — is weighted,
+cannot move, its Δ stays 0, and it never leaves the limit (from the stowed pose with one joint
+on a limit the EE then stayed 3-14 cm off a target well inside the limits). Here Δ = 0 is
+decided by the direction of the unweighted step: weighted only while it pushes the joint toward
+the nearer limit (:func:`joint_limit_weights`).
+
+What CLIK cannot do: it is a local (Jacobian) method, so it stays on the elbow branch it starts
+on. A start with q_2 > 0 (elbow-positive) and a target whose only in-limit solution is
+elbow-negative would have to pass the straight arm q_2 = 0, where the task error first grows;
+the loop stops at the nearest point of its branch inside the limits instead (e.g. 3.4 cm off).
+The stowed pose and the sampling motions are elbow-negative.
+
 Floating base: the quadrotor is the arm's base (Ch 3.2, 3.8). Targets are given in the arm base
 frame O_0 (the sampling motion: the plants lie below the hovering vehicle), or in the world frame
 and converted with the quadrotor pose and rates from the ``state`` port (:func:`world_to_arm_base`).
@@ -224,24 +237,40 @@ def joint_limit_gradient(q, q_min, q_max) -> np.ndarray:
     return 0.25 * (hi - lo) ** 2 * (2.0 * q - hi - lo) / (d_hi**2 * d_lo**2)  # eq 3.100
 
 
-def joint_limit_weights(q, q_min, q_max, prev_grad) -> tuple[np.ndarray, np.ndarray]:
+def joint_limit_weights(
+    q, q_min, q_max, prev_grad, qdot_free=None
+) -> tuple[np.ndarray, np.ndarray]:
     """Diagonal of the joint-limit weighting W_JL (eqs 3.101-3.102) and the new |∂H/∂q|.
 
-    W_i = 1 + |∂H/∂q_i| while |∂H/∂q_i| is not decreasing (the joint moves toward a limit, or
-    stands), else 1 (moving away: no penalty) — Chan & Dubey's weighted least-norm rule.
+    W_i = 1 + |∂H/∂q_i| while |∂H/∂q_i| increases (the joint moves toward a limit), else 1
+    (moving away: no penalty) — Chan & Dubey's weighted least-norm rule.
+
+    "No change" (Δ|∂H/∂q_i| = 0: the joint stood still, was clipped onto a limit, or this is
+    the first step) is where 3.102 as printed (Δ ≥ 0 → weighted) goes wrong: a joint resting on
+    its limit has |∂H/∂q_i| ≈ 1e20, so it is weighted, cannot move, and its Δ stays 0 — it never
+    leaves the limit, whatever the target. For Δ = 0 the direction is taken from ``qdot_free``,
+    the rate the unweighted step (W = 1) would give: weighted only if it points toward the
+    nearer limit (q̇_i·∂H/∂q_i > 0). Without ``qdot_free`` Δ = 0 counts as toward (as printed).
 
     Parameters
     ----------
     q, q_min, q_max : array_like, shape (..., n), rad
     prev_grad : array_like, shape (..., n)
         |∂H/∂q| at the previous step (the value this function returned then).
+    qdot_free : array_like, shape (..., n), optional
+        Joint rates of the unweighted step, deciding the joints with Δ = 0.
 
     Returns
     -------
     (W, grad) : the diagonal of W_JL, and |∂H/∂q| at q to pass as ``prev_grad`` next step.
     """
-    grad = np.abs(joint_limit_gradient(q, q_min, q_max))
-    toward = grad - np.asarray(prev_grad, dtype=float) >= 0.0  # Δ|∂H/∂q_i| ≥ 0, eq 3.102
+    signed = joint_limit_gradient(q, q_min, q_max)
+    grad = np.abs(signed)
+    change = grad - np.asarray(prev_grad, dtype=float)  # Δ|∂H/∂q_i|, eq 3.102
+    if qdot_free is None:
+        toward = change >= 0.0
+    else:
+        toward = (change > 0.0) | ((change == 0.0) & (np.asarray(qdot_free) * signed > 0.0))
     return np.where(toward, 1.0 + grad, 1.0), grad
 
 
@@ -273,7 +302,8 @@ def clik_step(
     q_min, q_max : array_like, shape (n,)
         Joint limits (rad).
     prev_grad : array_like or None
-        |∂H/∂q| of the previous step (None: taken equal to the current one, so the weight is on).
+        |∂H/∂q| of the previous step (None: taken equal to the current one: no change, so the
+        direction of the unweighted step decides, see :func:`joint_limit_weights`).
     clip : bool
         Clip the new q to [q_min, q_max] (the final safeguard). Off only to test the weighting.
     """
@@ -285,7 +315,10 @@ def clik_step(
     if gains.joint_limit_weighting:
         grad_now = np.abs(joint_limit_gradient(q, q_min, q_max))
         prev = grad_now if prev_grad is None else prev_grad
-        W, grad = joint_limit_weights(q, q_min, q_max, prev)
+        free = None  # the unweighted rates decide the joints whose |∂H/∂q| did not change
+        if np.any(grad_now == prev):
+            free = (weighted_dls_pinv(J, np.ones_like(q), gains.damping) @ v[..., None])[..., 0]
+        W, grad = joint_limit_weights(q, q_min, q_max, prev, free)
     else:
         W, grad = np.ones_like(q), np.abs(joint_limit_gradient(q, q_min, q_max))
     qdot = (weighted_dls_pinv(J, W, gains.damping) @ v[..., None])[..., 0]  # eq 3.96

@@ -142,6 +142,46 @@ def test_joint_limit_weight_only_while_moving_toward_a_limit():
     np.testing.assert_allclose(W, [1.0 + g[0], 1.0])  # eq 3.102
 
 
+def test_no_change_is_decided_by_the_direction_of_the_unweighted_step():
+    """Δ|∂H/∂q| = 0 (standing, clipped onto a limit, first step): as printed (3.102, Δ ≥ 0) a
+    joint resting on its limit gets W ≈ 1e20 and never leaves it; with the unweighted rates it
+    is weighted only while they push it further into the limit."""
+    q = np.array([Q_MAX[0], -1.0])  # joint 1 exactly on its upper limit
+    _, g = joint_limit_weights(q, Q_MIN, Q_MAX, np.zeros(2))
+    assert g[0] > 1e18  # the 1e-12 rad distance floor
+    W_printed, _ = joint_limit_weights(q, Q_MIN, Q_MAX, g)
+    assert W_printed[0] == 1.0 + g[0]  # Δ = 0 counted as toward: stuck
+    W_off, _ = joint_limit_weights(q, Q_MIN, Q_MAX, g, qdot_free=np.array([-0.5, 0.1]))
+    W_in, _ = joint_limit_weights(q, Q_MIN, Q_MAX, g, qdot_free=np.array([0.5, 0.1]))
+    assert W_off[0] == 1.0 and W_in[0] == 1.0 + g[0]  # off the limit: free; into it: weighted
+    # joint 2 (q2 = -1 is above its mid-range -1.35, ∂H/∂q2 > 0): +rate is toward q_max
+    assert W_off[1] == 1.0 + g[1] and W_in[1] == 1.0 + g[1]
+    W_still, _ = joint_limit_weights(q, Q_MIN, Q_MAX, g, qdot_free=np.zeros(2))
+    np.testing.assert_array_equal(W_still, [1.0, 1.0])  # nothing asked: no penalty
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_a_joint_starting_exactly_on_its_limit_moves_off_it(kin, joint, side):
+    """From the stowed pose with one joint exactly on a limit, a target well inside the limits
+    (the mid-range pose's EE) is reached; before, the joint stayed on the limit and the EE
+    3-14 cm off (6.0 cm from joint 1 on its upper limit)."""
+    q0 = np.asarray(ARM.stowed, float).copy()
+    q0[joint] = (Q_MIN if side == "lower" else Q_MAX)[joint]
+    q_goal = (Q_MIN + Q_MAX) / 2  # elbow-negative; its elbow-positive twin is beyond q2 = 0.3
+    if joint == 1 and side == "upper":
+        # q2 = +0.3 is on the elbow-positive branch: a local (Jacobian) method cannot cross
+        # the straight arm q2 = 0 to the other branch (see the module docstring), so the
+        # target is one of this branch
+        q_goal = np.array([1.0, 0.15])
+    target = kin.position(q_goal)[:2]
+    qs, _, _ = run_clik(kin, target, q0, seconds=2.0)
+    assert np.linalg.norm(kin.position(qs[-1])[:2] - target) < 1e-6
+    np.testing.assert_allclose(qs[-1], q_goal, atol=1e-3)  # slow near q2 = 0 (J nearly singular)
+    assert np.all(qs >= Q_MIN) and np.all(qs <= Q_MAX)
+    assert not np.isclose(qs[-1, joint], q0[joint])  # it left the limit
+
+
 # -- the closed loop -----------------------------------------------------------------------------
 
 
