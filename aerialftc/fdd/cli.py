@@ -8,6 +8,9 @@
                         [--network feedforward] [--algorithm br] [--hidden 10] [--epochs 60]
     aerialftc fdd eval --out DIR [--train train.npz --test test.npz]
 
+``train`` and ``eval`` need PyTorch (``pip install 'aerialftc[train]'``); without it they say
+so in one line (exit 2) and ``generate`` still works.
+
 ``eval`` without datasets generates small ones (training seed 1, held-out seed 2), prints the
 comparison table, writes DIR/fdd_eval.csv (and the datasets it generated).
 """
@@ -146,7 +149,7 @@ def _load_data(path):
 
 def cmd_fdd(args) -> int:
     """Run ``aerialftc fdd ...``; UsageError (exit 2) for bad arguments or files."""
-    from aerialftc.fdd import evaluate as ev
+    from aerialftc.fdd import require_torch
 
     cmd = args.fdd_command
     if cmd == "generate":
@@ -155,6 +158,12 @@ def cmd_fdd(args) -> int:
         print(f"{data.n_flights} flights, {len(data.X)} samples of {data.X.shape[1]} features; "
               f"written to {args.out}")  # fmt: skip
         return 0
+    try:  # train and eval train networks: torch is an optional extra
+        require_torch(f"'aerialftc fdd {cmd}'")
+    except ImportError as err:
+        raise _usage(err) from None
+    from aerialftc.fdd import evaluate as ev
+
     cfg = _config(args)
     if cmd == "train":
         data = _load_data(args.data)

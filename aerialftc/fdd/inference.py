@@ -4,9 +4,9 @@
 :class:`NumpyNet`: the weights, biases and min-max scaling as read-only float64 arrays, with the
 architecture, feature and output names and the vehicle the net was trained for. ``forward`` runs
 a single sample (n_in,) or a batch (B, n_in) without torch, so the FDD LeafSystem needs no torch
-at run time. For speed the input scaling is folded into the weights that act on ``x`` and the
-output scaling into the output layer, once, at construction; the result equals the torch model to
-rounding (checked to 1e-10).
+at run time (this module imports torch only inside :func:`export_weights`). For speed the input
+scaling is folded into the weights that act on ``x`` and the output scaling into the output layer,
+once, at construction; the result equals the torch model to rounding (checked to 1e-10).
 
 A bundle is saved as an ``.npz`` holding only arrays and a JSON metadata string (no pickles);
 :meth:`NumpyNet.load` refuses a missing, corrupt or truncated file, an unknown format version, or
@@ -22,11 +22,16 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
-from .networks import Network, NetworkSpec
+from aerialftc.fdd.spec import NetworkSpec
+
+if TYPE_CHECKING:  # torch (the ``train`` extra) only where a trained net is exported
+    import torch
+
+    from aerialftc.fdd.networks import Network
 
 FORMAT = "aerialftc-fdd-weights"
 FORMAT_VERSION = 1
@@ -252,8 +257,12 @@ def export_weights(
 ) -> NumpyNet:
     """Freeze a trained torch :class:`Network` into a :class:`NumpyNet` (float64).
 
-    ``vehicle`` may be a name or a :class:`~aerialftc.vehicles.Vehicle`.
+    ``vehicle`` may be a name or a :class:`~aerialftc.vehicles.Vehicle`. Needs torch.
     """
+    import torch
+
+    from aerialftc.fdd.networks import Network
+
     if not isinstance(model, Network):
         raise ValueError(f"model must be an aerialftc Network, got {type(model).__name__}")
 

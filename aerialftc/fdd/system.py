@@ -41,7 +41,7 @@ from aerialftc.fdd.data import (
     fdd_features,
 )
 from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR, NumpyNet, clip_effectiveness
-from aerialftc.fdd.networks import NetworkSpec
+from aerialftc.fdd.spec import NetworkSpec
 from aerialftc.frames import STATE_SIZE
 from aerialftc.vehicles import GRAVITY
 

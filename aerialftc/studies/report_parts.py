@@ -326,7 +326,9 @@ def _fdd_settings(quick: bool) -> dict:
 
 
 def _run_fdd(folder: Path, s: dict, budget: Budget) -> dict:
-    from aerialftc.fdd import STRUCTURES
+    from aerialftc.fdd import STRUCTURES, require_torch
+
+    require_torch("the FDD part")
     from aerialftc.fdd import evaluate as ev
     from aerialftc.fdd.data import FddDataset
     from aerialftc.fdd.generate import generate_dataset

@@ -1,7 +1,11 @@
 """Tests of the FDD scores (closed forms on synthetic flights) and of training the structures."""
 
+# ruff: noqa: E402 (the package imports follow the torch skip: they need torch)
+
 import numpy as np
 import pytest
+
+pytest.importorskip("torch", reason="needs PyTorch, the train extra: pip install -e '.[train]'")
 
 from aerialftc.fdd.data import FddDataset, feature_names
 from aerialftc.fdd.evaluate import TrainConfig, evaluate_model, longest_run, train_model

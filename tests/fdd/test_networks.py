@@ -1,8 +1,13 @@
 """Tests of the FDD networks (Figs 3.6-3.7) and their numpy inference path."""
 
+# ruff: noqa: E402 (the package imports follow the torch skip: they need torch)
+
 import numpy as np
 import pytest
-import torch
+
+torch = pytest.importorskip(
+    "torch", reason="needs PyTorch, the train extra: pip install -e '.[train]'"
+)
 
 from aerialftc.fdd.inference import (
     NumpyNet,

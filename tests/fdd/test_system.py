@@ -1,9 +1,14 @@
 """Tests of the FDD model bundles and the NeuralFdd LeafSystem."""
 
+# ruff: noqa: E402 (the package imports follow the torch skip: they need torch)
+
 import numpy as np
 import pytest
-import torch
 from pydrake.systems.analysis import Simulator
+
+torch = pytest.importorskip(
+    "torch", reason="needs PyTorch, the train extra: pip install -e '.[train]'"
+)
 
 from aerialftc.diagrams.flight import simulate
 from aerialftc.fdd.data import commanded_control, feature_names, log_features

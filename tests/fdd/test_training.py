@@ -1,8 +1,13 @@
 """Tests of LM, Bayesian-regularisation and Adam training on problems with known answers."""
 
+# ruff: noqa: E402 (the package imports follow the torch skip: they need torch)
+
 import numpy as np
 import pytest
-import torch
+
+torch = pytest.importorskip(
+    "torch", reason="needs PyTorch, the train extra: pip install -e '.[train]'"
+)
 
 from aerialftc.fdd.networks import NetworkSpec, build_network
 from aerialftc.fdd.training import train
