@@ -1,5 +1,10 @@
 """IGD of the thesis MOPSO beside pymoo's NSGA-II and MOPSO-CD at equal evaluations.
 
+MOPSO runs twice: with this package's default boundary rule (``boundary="clip"``: an escaping
+coordinate is put on the bound, its velocity kept) and with the rule of the thesis's
+implementation [171] and Coello & Lechuga (``boundary="reflect"``: the velocity is also
+reversed) — the measured reason the default departs from the thesis.
+
 Problems: ZDT1, ZDT2, ZDT3 (30 variables, 10 000 evaluations) and DTLZ2 with 3 objectives
 (12 variables, 20 000 evaluations). Every algorithm runs with 100 individuals / particles, an
 ``("n_eval", budget)`` termination and the same seeds. IGD is measured against pymoo's reference
@@ -8,6 +13,9 @@ front (for DTLZ2 the sphere sampled at Das-Dennis directions, 30 partitions, 496
 Run from the repository root (one process, a few minutes on one core)::
 
     python benchmarks/mopso_igd.py --seeds 5 --out benchmarks/results/mopso_igd.md
+
+``--algorithms`` picks a subset (by the column names' first word: MOPSO, MOPSO-literal,
+NSGA-II, MOPSO-CD).
 """
 
 from __future__ import annotations
@@ -39,7 +47,10 @@ CASES = {
     ),
 }
 ALGORITHMS = {
-    "MOPSO (thesis, Table 5.1)": lambda: MOPSO(pop_size=POP_SIZE),
+    "MOPSO (Table 5.1, clip: default)": lambda: MOPSO(pop_size=POP_SIZE),
+    "MOPSO-literal (Table 5.1, reflect: [171])": lambda: MOPSO(
+        pop_size=POP_SIZE, boundary="reflect"
+    ),
     "NSGA-II": lambda: NSGA2(pop_size=POP_SIZE),
     "MOPSO-CD (pymoo)": lambda: MOPSO_CD(pop_size=POP_SIZE),
 }
@@ -51,6 +62,8 @@ def run_case(case: str, n_seeds: int) -> dict[str, list[float]]:
     igd = IGD(front)
     scores: dict[str, list[float]] = {}
     for name, make in ALGORITHMS.items():
+        if SELECTED and name.split()[0] not in SELECTED:
+            continue
         values = []
         for seed in range(1, n_seeds + 1):
             res = minimize(problem, make(), ("n_eval", budget), seed=seed)
@@ -59,8 +72,11 @@ def run_case(case: str, n_seeds: int) -> dict[str, list[float]]:
     return scores
 
 
+SELECTED: set[str] = set()
+
+
 def markdown_table(results: dict[str, dict[str, list[float]]], n_seeds: int) -> str:
-    names = list(ALGORITHMS)
+    names = [n for n in ALGORITHMS if n in next(iter(results.values()))]
     lines = [
         f"IGD (mean ± std over {n_seeds} seeds, lower is better); {POP_SIZE} individuals; "
         "ZDT: 10 000 evaluations, DTLZ2: 20 000 evaluations.",
@@ -83,7 +99,11 @@ def main(argv: list[str] | None = None) -> None:
         default=pathlib.Path("benchmarks/results/mopso_igd.md"),
         help="Markdown file to write",
     )
+    parser.add_argument(
+        "--algorithms", nargs="+", metavar="NAME", help="subset of the columns (first word)"
+    )
     args = parser.parse_args(argv)
+    SELECTED.update(args.algorithms or ())
     if args.seeds < 1:
         parser.error("--seeds must be >= 1")
     start = time.perf_counter()

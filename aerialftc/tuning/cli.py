@@ -2,7 +2,7 @@
 
 ::
 
-    aerialftc tune SCENARIO --controller NAME --algorithm mopso|nsga2|nsga3|mopso-cd
+    aerialftc tune SCENARIO --controller NAME --algorithm mopso|mopso-literal|nsga2|nsga3|mopso-cd
                    --pop N --gens N --seed N [--workers N | --scheduler ADDRESS]
                    --out DIR [--resume DIR]
     aerialftc pick RUN_DIR [--method knee|weighted|thesis] [--keep F] [--weight NAME=W ...]

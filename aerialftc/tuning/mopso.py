@@ -10,11 +10,29 @@ exploring early on. Constraints (pymoo ``G``, feasible when ``<= 0``) are handle
 feasibility-first dominance: feasible beats infeasible, two infeasible solutions are compared by
 total constraint violation.
 
-Flight (see :func:`mopso_equation`): by default the particle moves by the full eq-5.1 velocity and
-the 5 % cap of Table 5.1 limits the velocity it carries to the next generation, and a coordinate
-leaving the bounds is clipped, as in the implementation the thesis used (Martinez-Cagigal [171]
-caps after the move). Capping the move itself, or Coello's reversal of the velocity at a bound,
-are options; both keep the swarm off optima on the bounds (ZDT1-3).
+Flight (see :func:`mopso_equation`): the particle moves by the full eq-5.1 velocity and the 5 %
+cap of Table 5.1 limits the velocity it carries to the next generation, as in the implementation
+the thesis used (Martínez-Cagigal [171] caps after the move).
+
+Departure at the bounds (the default): a coordinate leaving the bounds is put on the bound and
+keeps its velocity (``boundary="clip"``). The thesis's implementation [171], like Coello &
+Lechuga, also reverses that velocity (``boundary="reflect"``, the literal rule, one option away:
+``MOPSO(boundary="reflect")``, ``aerialftc tune --algorithm mopso-literal``). Measured with
+``benchmarks/mopso_igd.py`` at equal evaluations, the reversal throws the swarm off optima that
+lie on a bound — all of ZDT1-3's (x_2..x_n = 0) — and the default is far better there
+(ZDT1, 10 000 evaluations: IGD ≈ 0.11 literal against ≈ 0.007 default); see
+``benchmarks/results/mopso_igd.md`` for ZDT1-3 and DTLZ2. Capping the move itself
+(``velocity_cap="step"``) is a further option (ZDT1 IGD ≈ 1.7).
+
+Mutation, a reading: Table 5.1's "uniform mutation percentage 0.5" is the name of [171]'s
+parameter ``u_mut``. In [171] (after Sierra & Coello 2005) the swarm is split into thirds: the
+first is not mutated, a fraction ``u_mut`` of the second is redrawn uniformly over the whole box
+every generation, and the third is redrawn at the rate (1 − g/G)^(5·n_var). This package reads
+the 0.5 instead as the mutation rate of Coello, Toscano & Lechuga 2004 (the operator the
+thesis's own reference [50] describes): every particle may mutate, one variable at a time,
+with a probability and a range that shrink as (1 − t/(0.5·T))^1.5 and vanish after half the run
+(:func:`coello_mutation`). Both readings give 0.5 the same role — how much of the search keeps
+exploring — but they are different operators.
 
 The pure numpy functions below (one implementation of each step) serve the :class:`MOPSO` shell and
 the tests; :class:`MOPSO` only keeps the swarm state and fills pymoo's template methods.
@@ -444,8 +462,10 @@ def mopso_equation(
     ``U`` and the velocity it carries to the next generation is ``clip(U, -V_max, V_max)``.
     ``velocity_cap="step"``: ``U`` is clipped first and the particle moves by the clipped value.
 
-    ``boundary="clip"`` (default): a coordinate that leaves ``[xl, xu]`` is set on the bound.
-    ``boundary="reflect"`` (Coello 2004): it is set on the bound and its velocity is reversed.
+    ``boundary="clip"`` (default, a departure from the thesis, see the module docstring): a
+    coordinate that leaves ``[xl, xu]`` is set on the bound. ``boundary="reflect"`` (the rule of
+    the thesis's implementation [171] and of Coello 2004): it is set on the bound and its
+    velocity (after the cap) is reversed.
 
     Parameters
     ----------
@@ -567,15 +587,16 @@ class MOPSO(Algorithm):
     max_velocity_rate : float
         Velocity cap as a fraction of each variable's range (Table 5.1: 5 % -> 0.05).
     mutation_rate : float
-        Fraction of the run during which the mutation acts (Table 5.1: 0.5).
+        Fraction of the run during which the mutation acts (Table 5.1's "uniform mutation
+        percentage" 0.5, read as Coello 2004's mutation rate; see the module docstring).
     repository_size : int
         Maximum number of repository members (Table 6.1 uses 3000 for the aerial manipulator).
     velocity_cap : {"memory", "step"}
         Where the cap acts, see :func:`mopso_equation`. "memory" (the thesis's implementation
         [171]) caps the velocity carried over; "step" caps the move itself.
     boundary : {"clip", "reflect"}
-        "clip" puts an escaping coordinate on the bound; "reflect" (Coello 2004) also reverses
-        its velocity.
+        "clip" (default, a measured departure) puts an escaping coordinate on the bound;
+        "reflect" (the thesis's implementation [171], Coello 2004) also reverses its velocity.
     sampling : pymoo Sampling
         Initial positions (uniform in the bounds by default).
     **kwargs
@@ -583,9 +604,10 @@ class MOPSO(Algorithm):
 
     Notes
     -----
-    Defaults: Table 5.1 values with ``velocity_cap="memory"``, ``boundary="clip"``. Capping the
-    step to 5 % of the range or reversing the velocity at the bounds keeps the swarm off optima on
-    the bounds (ZDT1 IGD about 1.7 and 0.11 instead of 0.007 at 10 000 evaluations).
+    Defaults: Table 5.1 values with ``velocity_cap="memory"`` (as [171]) and ``boundary="clip"``
+    (not as [171], which reverses the velocity: ``boundary="reflect"``). Capping the step to 5 %
+    of the range or reversing the velocity at the bounds keeps the swarm off optima on the
+    bounds (ZDT1 IGD about 1.7 and 0.11 instead of 0.007 at 10 000 evaluations).
 
     The mutation schedule needs the elapsed fraction of the run, taken from the termination's
     progress (``termination.perc``): exact for ``("n_gen", N)`` and ``("n_eval", N)``.

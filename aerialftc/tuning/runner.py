@@ -62,7 +62,7 @@ from pymoo.core.sampling import Sampling
 from aerialftc.tuning.mopso import MOPSO, non_dominated_unique
 from aerialftc.tuning.problem import Evaluation, GainTuningProblem, evaluation_row
 
-ALGORITHMS = ("mopso", "nsga2", "nsga3", "mopso-cd")
+ALGORITHMS = ("mopso", "mopso-literal", "nsga2", "nsga3", "mopso-cd")
 REF_POINT = 1.1  # normalised reference point of the hypervolume
 EXACT_HV_MAX_OBJ = 6
 CHECKPOINT_EVERY_S = 10.0  # s, default least wall time between two checkpoints
@@ -313,12 +313,16 @@ class AroundNominalSampling(Sampling):
 def make_algorithm(name: str, pop: int, n_obj: int, sampling=None):
     """A pymoo algorithm by CLI name (Table 5.1 defaults for MOPSO, Table 5.2 spirit for NSGA-II).
 
+    "mopso" clips an escaping coordinate onto the bound (a measured departure); "mopso-literal"
+    also reverses its velocity, as the thesis's implementation [171] (see :mod:`.mopso`).
+
     MOPSO's repository is unbounded in practice (Table 6.1 uses 3000). ``sampling`` replaces
     the uniform initial population (e.g. :class:`AroundNominalSampling`).
     """
     extra = {} if sampling is None else {"sampling": sampling}
-    if name == "mopso":
-        return MOPSO(pop_size=pop, repository_size=3000, **extra)
+    if name in ("mopso", "mopso-literal"):  # literal: the thesis's boundary rule (mopso.py)
+        boundary = "reflect" if name == "mopso-literal" else "clip"
+        return MOPSO(pop_size=pop, repository_size=3000, boundary=boundary, **extra)
     if name == "nsga2":
         from pymoo.algorithms.moo.nsga2 import NSGA2
 

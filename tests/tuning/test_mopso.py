@@ -5,6 +5,7 @@ import pickle
 
 import numpy as np
 import pytest
+from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.indicators.igd import IGD
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
@@ -76,11 +77,19 @@ def test_constrained_problem_returns_feasible_front():
     assert np.all(res.CV == 0.0)
 
 
-def test_zdt1_igd_at_10000_evaluations():
-    # measured (seeds 1-5): MOPSO 0.006-0.008, NSGA-II 0.015-0.019 at 100 x 100 evaluations
+def test_zdt1_igd_at_10000_evaluations_beats_nsga2_and_the_literal_boundary_rule():
+    """ZDT1 (30 variables), 100 × 100 evaluations, seed 1. Measured over seeds 1-5 (pymoo 0.6):
+    MOPSO 0.006-0.008, NSGA-II 0.015-0.019, MOPSO with the thesis's literal boundary rule
+    (velocity reversed at a bound, [171]) about 0.11. The threshold 0.011 separates MOPSO from
+    NSGA-II, and both comparisons are checked in the same run, so the test fails if MOPSO is
+    no better than NSGA-II — and shows the measured reason for the default's departure."""
     problem = get_problem("zdt1")
-    res = _run(problem, MOPSO(pop_size=100), 100, seed=1)
-    assert IGD(problem.pareto_front())(res.F) < 0.03
+    igd = IGD(problem.pareto_front())
+    mopso = igd(_run(problem, MOPSO(pop_size=100), 100, seed=1).F)
+    nsga2 = igd(_run(problem, NSGA2(pop_size=100), 100, seed=1).F)
+    literal = igd(_run(problem, MOPSO(pop_size=100, boundary="reflect"), 100, seed=1).F)
+    assert mopso < 0.011 < nsga2
+    assert literal > 5 * mopso
 
 
 @pytest.mark.parametrize("clone", ["pickle", "deepcopy"])
@@ -348,3 +357,23 @@ def test_failed_evaluation_is_dominated():
     D = constrained_dominance(F, np.array([0.0, 3.0, 0.0]))
     assert D[1, 0] and D[1, 2] and not D[0, 1] and not D[2, 1]
     np.testing.assert_array_equal(non_dominated_unique(F, np.array([0.0, 3.0, 0.0])), [1])
+
+
+def test_mismatched_objectives_and_violations_are_refused_before_the_kernel():
+    # the compiled dominance kernels index CV by the rows of F: a short CV would be read past
+    with pytest.raises(ValueError, match=r"F must be \(n, m\) and CV \(n,\)"):
+        constrained_dominance(np.zeros((5, 2)), np.zeros(3))
+    with pytest.raises(ValueError, match=r"F must be \(n, m\)"):
+        non_dominated_unique(np.zeros(5), np.zeros(5))
+    with pytest.raises(ValueError, match="same particles"):
+        update_personal_best(np.zeros((4, 2)), np.zeros(4), np.zeros((3, 2)), np.zeros(3),
+                             np.zeros(4))  # fmt: skip
+
+
+def test_literal_boundary_rule_is_one_option_away():
+    from aerialftc.tuning.runner import ALGORITHMS, make_algorithm
+
+    assert MOPSO().boundary == "clip" and MOPSO(boundary="reflect").boundary == "reflect"
+    assert "mopso-literal" in ALGORITHMS
+    assert make_algorithm("mopso-literal", 4, 2).boundary == "reflect"
+    assert make_algorithm("mopso", 4, 2).boundary == "clip"
