@@ -26,8 +26,7 @@ def _default_out(kind: str, name: str) -> Path:
 
 def cmd_fly(args) -> int:
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
-    from aerialftc.diagrams.missions import mission_metrics
-    from aerialftc.diagrams.report import write_plots, write_summary
+    from aerialftc.outputs import staged_dir
     from aerialftc.scenario import check_field, load_scenario
     from aerialftc.systems.rotors import RotorFault
 
@@ -63,41 +62,97 @@ def cmd_fly(args) -> int:
             engine.check_supported(scenario)
         else:
             built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named
+        out = _out_dir(args.out, "fly", scenario.name)
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
-    out = Path(args.out) if args.out else _default_out("fly", scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.toml").write_text(scenario.to_toml())
-    if args.engine == "fast":
-        log = engine.fly(scenario)
-    else:
-        log = simulate(built, progress=not args.quiet)
-    log.save(out / "log.npz")
-    summary = write_summary(out / "summary.json", log, scenario, **mission_metrics(log, scenario))
-    write_plots(out, log, scenario)
-    if args.meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        from aerialftc.diagrams.visual import draw_mission, record_replay
-
-        meshcat = StartMeshcat()
-        draw_mission(meshcat, scenario, log)
-        record_replay(meshcat, scenario, log)
-        (out / "replay.html").write_text(meshcat.StaticHtml())
-    err = summary["max_abs_error"]
+    with staged_dir(out) as tmp:  # moved to ``out`` whole, also if a later step fails
+        (tmp / "scenario.toml").write_text(scenario.to_toml(), encoding="utf-8")
+        if args.engine == "fast":
+            try:
+                log = engine.fly(scenario)
+            except KeyboardInterrupt:
+                raise UsageError("interrupted before the fast engine finished") from None
+        else:
+            log = simulate(built, progress=not args.quiet, stop_on_interrupt=True)
+        summary, failures = _write_flight(tmp, log, scenario, meshcat=args.meshcat)
+    err = summary.get("max_abs_error") or {}
     print(
         f"{scenario.name} ({args.engine}): {log.status} after {log.sim_time_s:.2f} s sim in "
-        f"{log.wall_time_s:.1f} s wall ({summary['real_time_factor'] or 0:.2f}x real time); "
+        f"{log.wall_time_s:.1f} s wall ({summary.get('real_time_factor') or 0:.2f}x real time); "
         "max |e| "
         + ", ".join(f"{k} {v:.4f}" for k, v in err.items() if v is not None)
         + f"; written to {out}"
     )
-    if summary.get("samples_planned"):
+    if summary.get("samples_planned") and summary.get("coverage_fraction") is not None:
         print(
             f"coverage {summary['coverage_fraction']:.3f}, samples collected "
             f"{summary['samples_collected']}/{summary['samples_planned']}"
         )
-    return 0 if log.status == "completed" else 1
+    if log.status == "error":
+        print(f"aerialftc: error: the flight failed: {log.message}", file=sys.stderr)
+    for step, message in failures.items():
+        print(f"aerialftc: error: {step} failed after the flight ({message}); the log and "
+              f"summary.json are in {out}", file=sys.stderr)  # fmt: skip
+    if log.status == "interrupted" or "interrupted" in failures.values():
+        return 130
+    return 0 if log.status == "completed" and not failures else 1
+
+
+def _out_dir(given, kind: str, name: str) -> Path:
+    """The checked ``--out`` (ValueError naming the problem), or runs/KIND-NAME-TIME."""
+    from aerialftc.outputs import check_out_dir, safe_name
+
+    if given is None:
+        given = _default_out(kind, safe_name(name))
+    return check_out_dir(given)
+
+
+def _write_flight(out: Path, log, scenario, *, meshcat: bool = False) -> tuple[dict, dict]:
+    """log.npz, the plots, replay.html and summary.json of a flight; (summary, failures).
+
+    Each step after the flight runs on its own: one that fails is recorded in summary.json's
+    ``"failures"`` ({step: message}) and the others are still written.
+    """
+    from aerialftc.diagrams.missions import mission_metrics
+    from aerialftc.diagrams.report import write_plots, write_summary
+    from aerialftc.outputs import write_json
+
+    failures: dict[str, str] = {}
+
+    def attempt(step, fn, default=None):
+        try:
+            return fn()
+        except KeyboardInterrupt:
+            failures[step] = "interrupted"
+        except Exception as err:  # noqa: BLE001 - recorded, the other outputs still written
+            failures[step] = f"{type(err).__name__}: {(str(err).splitlines() or [''])[0]}"
+        return default
+
+    attempt("log", lambda: log.save(out / "log.npz"))
+    metrics = attempt("mission metrics", lambda: mission_metrics(log, scenario), {})
+    attempt("plots", lambda: write_plots(out, log, scenario))
+    if meshcat:
+        attempt("replay", lambda: _write_replay(out, log, scenario))
+    extra = {**metrics, "failures": failures}
+    path = out / "summary.json"
+    summary = attempt("summary", lambda: write_summary(path, log, scenario, **extra))
+    if summary is None:  # the indices could not be computed: the record of what happened
+        summary = {"scenario": scenario.name, "status": log.status, "message": log.message,
+                   "sim_time_s": log.sim_time_s, "wall_time_s": log.wall_time_s,
+                   "failures": failures}  # fmt: skip
+        write_json(out / "summary.json", summary)
+    return summary, failures
+
+
+def _write_replay(out: Path, log, scenario) -> None:
+    from pydrake.geometry import StartMeshcat
+
+    from aerialftc.diagrams.visual import draw_mission, record_replay
+
+    meshcat = StartMeshcat()
+    draw_mission(meshcat, scenario, log)
+    record_replay(meshcat, scenario, log)
+    (out / "replay.html").write_text(meshcat.StaticHtml())
 
 
 def cmd_replay(args) -> int:

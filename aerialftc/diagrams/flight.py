@@ -141,7 +141,7 @@ class FlightLog:
 
     t: np.ndarray
     signals: dict
-    status: str  # "completed" | "crashed" | "diverged"
+    status: str  # "completed" | "crashed" | "diverged" | "error" | "interrupted"
     message: str
     sim_time_s: float
     wall_time_s: float
@@ -217,8 +217,13 @@ def simulate(
     *,
     progress: bool = False,
     chunk: float = 0.5,
+    stop_on_interrupt: bool = False,
 ) -> FlightLog:
     """Fly a scenario and return its :class:`FlightLog`; never raises on divergence.
+
+    A RuntimeError from Drake (e.g. a failed integrator) ends the flight ``diverged``; any other
+    exception raised inside the simulation (a Drake assertion surfacing as another type, a
+    numerical error in a block) ends it ``error`` with the exception named in the message.
 
     Parameters
     ----------
@@ -226,6 +231,9 @@ def simulate(
         A diagram from :func:`make_ftc_diagram`, or a scenario (the diagram is built).
     progress : bool
         Show a tqdm progress bar in simulated seconds.
+    stop_on_interrupt : bool
+        Ctrl-C (KeyboardInterrupt) ends the flight with status ``interrupted`` and returns what
+        was flown, instead of propagating (the command line's ``fly``).
     """
     if isinstance(built, Scenario):
         built = make_ftc_diagram(built)
@@ -256,7 +264,13 @@ def simulate(
             if t < t_next - 1e-9:  # the monitor stopped the run
                 break
     except RuntimeError as err:
-        status, message = "diverged", str(err).splitlines()[0]
+        status, message = "diverged", (str(err).splitlines() or ["RuntimeError"])[0]
+    except KeyboardInterrupt:
+        if not stop_on_interrupt:
+            raise
+        status, message = "interrupted", "interrupted (Ctrl-C)"
+    except Exception as err:  # noqa: BLE001 - a failure inside the flight is its status
+        status, message = "error", f"{type(err).__name__}: {(str(err).splitlines() or [''])[0]}"
     finally:
         if bar is not None:
             bar.close()
@@ -276,6 +290,9 @@ def simulate(
     if hasattr(built.controller, "controller_state_names"):
         names = list(built.controller.controller_state_names())
     if status != "completed":
+        # an exception or Ctrl-C between two loggers' publishes leaves one a sample short
+        n = min(len(times), *(len(v) for v in signals.values()))
+        times, signals = times[:n], {k: v[:n] for k, v in signals.items()}
         # keep the finite part of the record
         finite = np.all(np.isfinite(signals["state"]), axis=1)
         keep = np.cumprod(finite).astype(bool)

@@ -9,13 +9,13 @@ the controller's sliding surface.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from aerialftc.diagrams.flight import FlightLog
 from aerialftc.frames import DOF_NAMES, POSE
+from aerialftc.outputs import write_json
 from aerialftc.scenario import Scenario
 from aerialftc.systems.smc import attitude_to_virtual
 from aerialftc.tuning import indices as ix
@@ -93,7 +93,7 @@ def write_summary(path: Path, log: FlightLog, scenario: Scenario, **extra) -> di
         "coverage_fraction": extra.pop("coverage_fraction", None),
     }
     summary.update(extra)
-    Path(path).write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(path, summary)  # strict JSON: a non-finite index is null, listed in "nonfinite"
     return summary
 
 
