@@ -42,6 +42,15 @@ def is_run_dir(path: Path) -> bool:
     return any((path / m).exists() for m in RUN_MARKERS)
 
 
+def _given_path(out, flag: str, what: str) -> Path:
+    text = str(os.fspath(out))
+    if not text.strip():
+        raise ValueError(f"{flag} is empty; give {what}")
+    if "\x00" in text:
+        raise ValueError(f"{flag} {text!r} contains a NUL byte")
+    return Path(text)
+
+
 def check_out_dir(out, flag: str = "--out", *, replace: bool = True) -> Path:
     """``out`` as a Path, or ValueError (one line) if a run directory cannot be written there.
 
@@ -49,12 +58,7 @@ def check_out_dir(out, flag: str = "--out", *, replace: bool = True) -> Path:
     an empty directory is accepted (the new run replaces it); any other existing directory is
     refused, so that a typo in ``--out`` never deletes a user's files.
     """
-    text = os.fspath(out) if not isinstance(out, str) else out
-    if not str(text).strip():
-        raise ValueError(f"{flag} is empty; give a directory")
-    if "\x00" in str(text):
-        raise ValueError(f"{flag} {str(text)!r} contains a NUL byte")
-    path = Path(text)
+    path = _given_path(out, flag, "a directory")
     if path.exists() or path.is_symlink():
         if not path.is_dir():
             raise ValueError(f"{flag} {str(path)!r} is a file, not a directory")
@@ -82,12 +86,7 @@ def check_out_dir(out, flag: str = "--out", *, replace: bool = True) -> Path:
 
 def check_out_file(out, flag: str = "--out") -> Path:
     """``out`` as a Path, or ValueError (one line) if a file cannot be written there."""
-    text = os.fspath(out) if not isinstance(out, str) else out
-    if not str(text).strip():
-        raise ValueError(f"{flag} is empty; give a file name")
-    if "\x00" in str(text):
-        raise ValueError(f"{flag} {str(text)!r} contains a NUL byte")
-    path = Path(text)
+    path = _given_path(out, flag, "a file name")
     if path.is_dir():
         raise ValueError(f"{flag} {str(path)!r} is a directory, not a file")
     parent = path.absolute().parent
