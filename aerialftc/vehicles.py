@@ -188,6 +188,7 @@ class Vehicle:
     arm: ArmParams | None = None
     omega_min: float = 0.0  # RPM, lowest commanded rotor speed
     source: str = ""
+    family: str = ""  # the thesis vehicle whose gain tables apply to a variant ("" = itself)
 
     def __post_init__(self):
         if not self.name:
@@ -208,6 +209,11 @@ class Vehicle:
         )
         if not (0.0 <= self.omega_min < self.omega_max):
             raise ValueError(f"Vehicle.omega_min must be in [0, omega_max), got {self.omega_min}")
+
+    @property
+    def gains_vehicle(self) -> str:
+        """The name the gain registry knows this vehicle by (its ``family``, else its name)."""
+        return self.family or self.name
 
     @property
     def mass(self) -> float:
@@ -327,7 +333,32 @@ LARGE_AM = Vehicle(
     source="Table 2.4",
 )
 
-VEHICLES = {v.name: v for v in (CRAZYFLIE, CRAZYFLIE_AM, LARGE_AM)}
+# The inertia question (issue 17). Tables 2.2–2.3 give I_zz > I_xx + I_yy, which no rigid body
+# has (and I_zz 12–16× the published Crazyflie 2.x values). These variants keep everything else
+# of the tables and take a physically consistent inertia; the gain tables of their family apply.
+CRAZYFLIE_F2015 = dataclasses.replace(
+    CRAZYFLIE,
+    name="CRAZYFLIE_F2015",
+    I_xx=1.66e-5,  # kg·m², Förster 2015 (ETH, Crazyflie 2.0 system identification)
+    I_yy=1.67e-5,  # kg·m², Förster 2015
+    I_zz=2.93e-5,  # kg·m², Förster 2015
+    family="CRAZYFLIE",
+    source="Table 2.3 with the inertia of Förster (2015)",
+)
+CRAZYFLIE_AM_F2015 = dataclasses.replace(
+    CRAZYFLIE_AM,
+    name="CRAZYFLIE_AM_F2015",
+    # I_xx, I_yy of Table 2.2 (identified from the roll and pitch fits, Ch 2.6.3); I_zz from
+    # Förster's flat-body ratio I_zz / (I_xx + I_yy) = 2.93 / 3.33 = 0.880: 0.880 × 7.3e-5
+    I_zz=6.42e-5,  # kg·m²
+    family="CRAZYFLIE_AM",
+    source="Table 2.2 with I_zz from the flat-body ratio of Förster (2015)",
+)
+
+VEHICLES = {
+    v.name: v
+    for v in (CRAZYFLIE, CRAZYFLIE_AM, LARGE_AM, CRAZYFLIE_F2015, CRAZYFLIE_AM_F2015)
+}
 
 
 def vehicle_by_name(name: str) -> Vehicle:
@@ -342,6 +373,8 @@ __all__ = [
     "ArmParams",
     "CRAZYFLIE",
     "CRAZYFLIE_AM",
+    "CRAZYFLIE_AM_F2015",
+    "CRAZYFLIE_F2015",
     "GRAVITY",
     "LARGE_AM",
     "PwmMap",

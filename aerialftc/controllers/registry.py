@@ -18,6 +18,7 @@ from aerialftc.controllers.gains import (
     ISMChGains,
 )
 from aerialftc.systems.smc import STRUCTURES, SMCStructure
+from aerialftc.vehicles import VEHICLES
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,8 @@ _LARGE_NAMES = ("LARGE_AM",)
 
 def _vehicle_key(vehicle_name: str) -> str:
     name = str(vehicle_name).upper()
+    if name in VEHICLES:  # a variant (e.g. CRAZYFLIE_F2015) takes its family's gain tables
+        name = VEHICLES[name].gains_vehicle
     if name not in _CRAZYFLIE_NAMES + _LARGE_NAMES:
         raise ValueError(
             f"unknown vehicle {vehicle_name!r}; choose one of "

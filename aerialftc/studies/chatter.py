@@ -434,10 +434,12 @@ def add_study_parser(subparsers):
     ch.add_argument("--no-figures", action="store_true", help="tables only")
     ch.add_argument("--quiet", action="store_true", help="no progress output")
     from aerialftc.studies.ch6 import add_ch6_arguments
+    from aerialftc.studies.ch7 import add_ch7_arguments
     from aerialftc.studies.controllers import add_controllers_arguments
 
     add_controllers_arguments(kinds)
     add_ch6_arguments(kinds)
+    add_ch7_arguments(kinds)
     study.set_defaults(func=cmd_study)
     return study
 
@@ -457,8 +459,12 @@ def cmd_study(args) -> int:
             return cmd_ch6(args)
         except ValueError as err:  # bad input: one line, exit 2
             raise UsageError(str(err).splitlines()[0]) from None
+    if args.study == "ch7":
+        from aerialftc.studies.ch7 import cmd_ch7
+
+        return cmd_ch7(args)
     if args.study != "chatter":
-        raise UsageError(f"unknown study {args.study!r}; choose chatter, controllers or ch6")
+        raise UsageError(f"unknown study {args.study!r}; choose chatter, controllers, ch6 or ch7")
     from aerialftc.scenario import load_scenario
 
     try:

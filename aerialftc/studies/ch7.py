@@ -1,0 +1,392 @@
+"""Chapter 7 in simulation: the Crazyflie and the Crazyflie aerial manipulator hovering with a
+rotor fault, in the firmware control structure of Figs 7.2/7.3.
+
+``aerialftc study ch7 --out DIR [--set thesis|hover120|inertia|six-dof] [--duration S]
+[--workers N]`` flies the experiments of the set and writes:
+
+* ``DIR/flights.jsonl`` — one row per flight as it finishes (a rerun with the same ``--out``
+  skips the flights already there): status, maximum |e| per DoF before and after the fault, the
+  Chapter 4 indices IAE_n, IAE_f, IFAP per DoF;
+* ``DIR/flights.csv`` and ``DIR/ch7.md`` — the same as tables;
+* ``DIR/<experiment>_errors.png`` and ``DIR/<experiment>_inputs.png`` — tracking errors of
+  X, Y, Z, roll, pitch, yaw and control inputs of Z, roll, pitch, yaw per controller, like
+  Figs 7.8–7.17 and 7.33–7.36;
+* ``DIR/claims.json`` — the claims of 7.3.6 and 7.4.5 as data (id, section, statement, how it
+  is measured here, the numbers, holds or not), for a report to read.
+
+Sets
+----
+``thesis`` (default): the experiments of 7.3.1–7.3.3 and 7.4.1–7.4.2 with the thesis's rotors
+(R3 in 7.3.1, R2 in 7.3.2–7.3.3, R4 in 7.4.1, R1 in 7.4.2), on the shipped ``cf-hover-fault``
+(CRAZYFLIE, Table 7.2) and ``cfam-hover-fault`` (CRAZYFLIE_AM, Table 7.3, arm cycling)
+scenarios. The neural-FDD experiments (7.3.4–7.3.5, 7.4.3–7.4.4) are listed in ``claims.json``
+as not flown: the crazyflie structure has no neural FDD yet.
+``hover120``: every controller of 7.3 and Mellinger on CRAZYFLIE, and the three of 7.4 on
+CRAZYFLIE_AM with the arm moving, 120 s with the fault (issue 17's "must show").
+``inertia``: the same controllers on the Förster-inertia variants CRAZYFLIE_F2015 and
+CRAZYFLIE_AM_F2015 (:mod:`aerialftc.vehicles`).
+``six-dof``: the thesis's future work (8.2): the six-DoF SMC structure of Chapter 3 flown on the
+same hover-with-fault experiment, on both inertias.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aerialftc.frames import DOF_NAMES
+
+SMC_73 = ("ISMC", "ISMC_h", "AISMC_p", "AISMC_ph", "AISMC_r", "AISMC_rh")
+SMC_74 = ("AISMC_p", "AISMC_r")
+BASE = {"CRAZYFLIE": "cf-hover-fault", "CRAZYFLIE_AM": "cfam-hover-fault"}
+PRESET_TABLE = {"CRAZYFLIE": "table7.2", "CRAZYFLIE_AM": "table7.3"}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment: a vehicle, the controllers flown, the faulty rotor, the FDD."""
+
+    id: str
+    section: str
+    vehicle: str
+    controllers: tuple[str, ...]
+    rotor: int
+    fdd: str = "none"
+    duration: float | None = None  # None: the base scenario's
+    structure: str = "crazyflie"
+
+
+def _sets() -> dict[str, tuple[Experiment, ...]]:
+    cf, am = "CRAZYFLIE", "CRAZYFLIE_AM"
+    thesis = (
+        Experiment("7.3.1", "7.3.1 passive, ISMC vs ISMC_h, AISMC_p/ph, AISMC_r/rh", cf, SMC_73, 3),
+        Experiment("7.3.2", "7.3.2 passive FTC, quadrotor", cf, ("ISMC", "AISMC_r", "AISMC_p",
+                   "Mellinger"), 2),  # fmt: skip
+        Experiment("7.3.3", "7.3.3 active FTC (perfect FDD), quadrotor", cf, ("ISMC", "AISMC_r",
+                   "AISMC_p", "Mellinger"), 2, "perfect"),  # fmt: skip
+        Experiment("7.4.1", "7.4.1 passive FTC, aerial manipulator", am, SMC_74 + ("Mellinger",),
+                   4),  # fmt: skip
+        Experiment("7.4.2", "7.4.2 active FTC (perfect FDD), aerial manipulator", am,
+                   SMC_74 + ("Mellinger",), 1, "perfect"),  # fmt: skip
+    )
+    hover = (
+        Experiment("hover120-cf", "120 s hover, R3 fault, Table 7.2", cf, SMC_73 + ("Mellinger",),
+                   3, duration=120.0),  # fmt: skip
+        Experiment("hover120-am", "120 s hover, arm cycling, R4 fault, Table 7.3", am,
+                   SMC_74 + ("Mellinger",), 4, duration=120.0),  # fmt: skip
+    )
+    inertia = tuple(
+        Experiment(f"{e.id}-f2015", e.section + ", Förster inertia", e.vehicle + "_F2015",
+                   e.controllers, e.rotor, e.fdd, e.duration)  # fmt: skip
+        for e in hover
+    )
+    six = tuple(
+        Experiment(f"six-dof-{v.lower()}", f"six-DoF SMC structure (8.2), {v}", v,
+                   ("ISMC_h", "AISMC_p", "AISMC_r"), 3, structure="six_dof")  # fmt: skip
+        for v in ("CRAZYFLIE", "CRAZYFLIE_F2015")
+    )
+    return {"thesis": thesis, "hover120": hover, "inertia": inertia, "six-dof": six}
+
+
+SETS = _sets()
+
+
+def experiment_scenario(exp: Experiment, controller: str):
+    """The scenario of one flight: the base hover scenario of the vehicle's family with the
+    experiment's controller (Table 7.2 / 7.3 preset), faulty rotor, FDD, structure, duration."""
+    from aerialftc.scenario import load_scenario
+    from aerialftc.systems.rotors import RotorFault
+    from aerialftc.vehicles import vehicle_by_name
+
+    vehicle = vehicle_by_name(exp.vehicle)
+    family = vehicle.gains_vehicle
+    base = load_scenario(BASE[family])
+    fault = base.faults[0]
+    preset = "" if controller == "Mellinger" else f"{PRESET_TABLE[family]}/{controller}"
+    changes = dict(
+        vehicle=vehicle,
+        controller=controller,
+        gains={},
+        gains_preset=preset,
+        fdd=exp.fdd,
+        structure=exp.structure,
+        faults=(RotorFault(rotor=exp.rotor, loss=fault.loss, t=fault.t, ramp=fault.ramp),),
+        name=f"{exp.id}-{controller}",
+    )
+    if exp.duration:
+        changes["duration"] = exp.duration
+    return base.replace(**changes)
+
+
+def fly_one(exp: Experiment, controller: str, out: str) -> dict:
+    """Fly one controller of an experiment; save its short log; return its row."""
+    from aerialftc.diagrams.flight import simulate
+    from aerialftc.diagrams.report import flight_indices
+
+    s = experiment_scenario(exp, controller)
+    log = simulate(s)
+    t = log.t
+    e = log.tracking_error()
+    t_f = s.faults[0].t
+    before, after = t < t_f, t >= t_f
+    indices, _, _ = flight_indices(log, s)
+    row = {
+        "experiment": exp.id,
+        "vehicle": exp.vehicle,
+        "structure": exp.structure,
+        "controller": controller,
+        "fdd": exp.fdd,
+        "rotor": exp.rotor,
+        "loss": s.faults[0].loss,
+        "t_fault": t_f,
+        "duration": s.duration,
+        "status": log.status,
+        "message": log.message,
+        "sim_time_s": round(log.sim_time_s, 3),
+        "wall_time_s": round(log.wall_time_s, 1),
+    }
+    for i, dof in enumerate(DOF_NAMES):
+        row[f"max_e_n_{dof}"] = float(np.abs(e[before, i]).max()) if before.any() else None
+        row[f"max_e_f_{dof}"] = float(np.abs(e[after, i]).max()) if after.any() else None
+        for k in ("IAE_n", "IAE_f", "IFAP"):
+            row[f"{k}_{dof}"] = indices[dof][k]
+    keep = {"control": log.signals["control"]}
+    if "command" in log.signals:
+        keep["command"] = log.signals["command"]
+    np.savez_compressed(Path(out) / f"{exp.id}_{controller}.npz", t=t, error=e, **keep,
+                        effectiveness=log.signals["effectiveness"])  # fmt: skip
+    return row
+
+
+def _done(path: Path) -> dict:
+    rows = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                rows[(r["experiment"], r["controller"])] = r
+    return rows
+
+
+def run_ch7(out, sets=("thesis",), *, workers: int = 1, duration: float | None = None,
+            progress: bool = True) -> list[dict]:  # fmt: skip
+    """Fly the experiments of ``sets`` (names of :data:`SETS`) into ``out``; resumable."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    exps = [e for name in sets for e in SETS[name]]
+    if duration:
+        exps = [Experiment(**{**e.__dict__, "duration": duration}) for e in exps]
+    jsonl = out / "flights.jsonl"
+    rows = _done(jsonl)
+    todo = [(e, c) for e in exps for c in e.controllers if (e.id, c) not in rows]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(fly_one, e, c, str(out)): (e, c) for e, c in todo}
+        for fut in futures:
+            row = fut.result()
+            rows[(row["experiment"], row["controller"])] = row
+            with jsonl.open("a") as fh:
+                fh.write(json.dumps(row) + "\n")
+            if progress:
+                print(f"{row['experiment']} {row['controller']}: {row['status']} "
+                      f"({row['wall_time_s']} s wall)", flush=True)  # fmt: skip
+    ordered = [rows[(e.id, c)] for e in exps for c in e.controllers]
+    write_tables(out, ordered)
+    write_figures(out, exps)
+    claims = evaluate_claims(ordered)
+    (out / "claims.json").write_text(json.dumps(claims, indent=2) + "\n")
+    return ordered
+
+
+def write_tables(out: Path, rows: list[dict]) -> None:
+    """flights.csv (every column) and ch7.md (status and error bounds per flight)."""
+    if not rows:
+        return
+    keys = list(rows[0])
+    with (out / "flights.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    lines = [
+        "| experiment | vehicle | controller | FDD | rotor | status | max |e| after the fault: "
+        "X, Y, Z (m) | roll, pitch, yaw (rad) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        pos = ", ".join(_fmt(r[f"max_e_f_{d}"]) for d in ("X", "Y", "Z"))
+        ang = ", ".join(_fmt(r[f"max_e_f_{d}"]) for d in ("roll", "pitch", "yaw"))
+        lines.append(f"| {r['experiment']} | {r['vehicle']} | {r['controller']} | {r['fdd']} | "
+                     f"R{r['rotor']} | {r['status']} | {pos} | {ang} |")  # fmt: skip
+    (out / "ch7.md").write_text("\n".join(lines) + "\n")
+
+
+def _fmt(v) -> str:
+    return "—" if v is None else f"{v:.4f}"
+
+
+def write_figures(out: Path, exps) -> None:
+    """Per experiment: tracking errors (6 DoFs) and control inputs (Z, roll, pitch, yaw)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for exp in exps:
+        logs = {}
+        for c in exp.controllers:
+            path = out / f"{exp.id}_{c}.npz"
+            if path.is_file():
+                with np.load(path) as d:
+                    logs[c] = {k: d[k] for k in d.files}
+        if not logs:
+            continue
+        fig, axes = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
+        for c, d in logs.items():
+            for i, ax in enumerate(axes):
+                ax.plot(d["t"], d["error"][:, i], lw=0.7, label=c)
+        for i, ax in enumerate(axes):
+            ax.set_ylabel(f"e {DOF_NAMES[i]}")
+        axes[0].legend(fontsize=7, ncol=4)
+        axes[0].set_title(f"{exp.section}: tracking errors (R{exp.rotor}, FDD {exp.fdd})")
+        axes[-1].set_xlabel("t (s)")
+        fig.tight_layout()
+        fig.savefig(out / f"{exp.id}_errors.png", dpi=90)
+        plt.close(fig)
+        fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+        names = ("U1 (N)", "U2 (N·m)", "U3 (N·m)", "U4 (N·m)")
+        for c, d in logs.items():
+            for i, ax in enumerate(axes):
+                ax.plot(d["t"], d["control"][:, i], lw=0.7, label=c)
+        for i, ax in enumerate(axes):
+            ax.set_ylabel(names[i])
+        axes[0].legend(fontsize=7, ncol=4)
+        axes[0].set_title(f"{exp.section}: control inputs")
+        axes[-1].set_xlabel("t (s)")
+        fig.tight_layout()
+        fig.savefig(out / f"{exp.id}_inputs.png", dpi=90)
+        plt.close(fig)
+
+
+# -- the claims of 7.3.6 and 7.4.5 as data ---------------------------------------------------
+CLAIMS = (
+    {
+        "id": "7.3.6-active-beats-passive",
+        "section": "7.3.6",
+        "statement": "The active FTC versions with a perfect FDD have better results than the "
+        "passive versions, for every controller (quadrotor).",
+        "measured": "per controller of 7.3.2/7.3.3 (R2): largest position error after the fault, "
+        "max over X, Y, Z of max |e|; holds when active < passive for every controller",
+        "passive": "7.3.2",
+        "active": "7.3.3",
+    },
+    {
+        "id": "7.4.5-active-beats-passive",
+        "section": "7.4.5",
+        "statement": "The active controllers with a perfect FDD have the best results, the "
+        "passive the worst, for every controller (aerial manipulator; magnitudes compared, the "
+        "faulty rotors differ: R4 passive, R1 active).",
+        "measured": "per controller of 7.4.1/7.4.2: max over X, Y, Z of max |e| after the fault",
+        "passive": "7.4.1",
+        "active": "7.4.2",
+    },
+    {
+        "id": "7.3.2-aismc-beat-mellinger",
+        "section": "7.3.2",
+        "statement": "The AISMCs are better able to recover from the fault than the on-board "
+        "Mellinger controller (quadrotor, passive).",
+        "measured": "IAE_f summed over X, Y, Z: AISMC_r and AISMC_p below Mellinger",
+        "experiment": "7.3.2",
+    },
+    {
+        "id": "7.3.1-ismc-h-less-chattering",
+        "section": "7.3.1",
+        "statement": "The ISMC_h reduces the chattering of the ISMC.",
+        "measured": "IFAP summed over Z and yaw (the SMC-controlled inputs): ISMC_h below ISMC",
+        "experiment": "7.3.1",
+    },
+    {
+        "id": "7.3.5-neural-fdd",
+        "section": "7.3.4-7.3.5, 7.4.3-7.4.4",
+        "statement": "Active FTC with the neural-network FDD improves on passive FTC.",
+        "measured": "not flown: the crazyflie structure has no neural FDD yet",
+    },
+)
+
+
+def _pos_err(r) -> float:
+    return max(r[f"max_e_f_{d}"] or np.inf for d in ("X", "Y", "Z"))
+
+
+def evaluate_claims(rows: list[dict]) -> list[dict]:
+    """Each claim of :data:`CLAIMS` with ``ours`` (the numbers) and ``holds`` (or None)."""
+    by = {(r["experiment"], r["controller"]): r for r in rows}
+    out = []
+    for claim in CLAIMS:
+        c = dict(claim)
+        c["ours"], c["holds"] = None, None
+        if "passive" in claim:
+            pairs = {}
+            for (exp, ctrl), r in by.items():
+                if exp == claim["passive"] and (claim["active"], ctrl) in by:
+                    a = by[(claim["active"], ctrl)]
+                    pairs[ctrl] = {"passive": _pos_err(r), "active": _pos_err(a)}
+            if pairs:
+                c["ours"] = pairs
+                c["holds"] = all(p["active"] < p["passive"] for p in pairs.values())
+        elif claim.get("experiment") == "7.3.2":
+            vals = {}
+            for ctrl in ("AISMC_r", "AISMC_p", "Mellinger"):
+                r = by.get(("7.3.2", ctrl))
+                if r is not None:
+                    vals[ctrl] = sum(r[f"IAE_f_{d}"] or 0.0 for d in ("X", "Y", "Z"))
+            if len(vals) == 3:
+                c["ours"] = vals
+                c["holds"] = max(vals["AISMC_r"], vals["AISMC_p"]) < vals["Mellinger"]
+        elif claim.get("experiment") == "7.3.1":
+            vals = {}
+            for ctrl in ("ISMC", "ISMC_h"):
+                r = by.get(("7.3.1", ctrl))
+                if r is not None:
+                    vals[ctrl] = sum(r[f"IFAP_{d}"] or 0.0 for d in ("Z", "yaw"))
+            if len(vals) == 2:
+                c["ours"] = vals
+                c["holds"] = vals["ISMC_h"] < vals["ISMC"]
+        out.append(c)
+    return out
+
+
+def add_ch7_arguments(kinds) -> None:
+    """Declare ``aerialftc study ch7``."""
+    p = kinds.add_parser("ch7", help="Ch 7 hover-with-fault experiments (Crazyflie structure)")
+    p.add_argument("--out", help="output directory (default runs/study-ch7-TIME); resumable")
+    p.add_argument("--set", action="append", choices=tuple(SETS), dest="sets",
+                   help="experiment set (repeatable; default thesis)")  # fmt: skip
+    p.add_argument("--duration", type=float, help="override every flight's duration (s)")
+    p.add_argument("--workers", type=int, default=1, help="flights in parallel (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def cmd_ch7(args) -> int:
+    """Run ``study ch7``; 0 when every flight completed, else 1."""
+    from aerialftc.errors import UsageError
+
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.duration is not None and not (args.duration > 0 and np.isfinite(args.duration)):
+        raise UsageError(f"--duration must be positive, got {args.duration}")
+    out = Path(args.out or f"runs/study-ch7-{time.strftime('%Y%m%d-%H%M%S')}")
+    rows = run_ch7(out, tuple(args.sets or ("thesis",)), workers=args.workers,
+                   duration=args.duration, progress=not args.quiet)  # fmt: skip
+    if not args.quiet:
+        print((out / "ch7.md").read_text(), end="")
+        print(f"written to {out}")
+    return 0 if all(r["status"] == "completed" for r in rows) else 1
+
+
+__all__ = ["CLAIMS", "Experiment", "SETS", "add_ch7_arguments", "cmd_ch7",
+           "evaluate_claims", "experiment_scenario", "fly_one", "run_ch7"]  # fmt: skip
