@@ -60,6 +60,9 @@ QUICK_POP, QUICK_GENS = 8, 3
 INDICES = ("IAE_n", "IAE_f", "IACI", "IFAP")  # Ch 6.2
 TABLE_6_4 = {"AISMC_ph": "table6.4/AISMC_ph", "AISMC_rh": "table6.4/AISMC_rh"}  # active FTC
 DEFAULT_SCENARIO = "am-tuning"
+# floor of the denominator of the engine-agreement column: objectives that vanish (IAE of a DoF
+# the mission never moves, ~1e-18) compare absolutely
+ENGINE_ATOL = 1e-9
 
 
 def table61_generations(controller: str) -> int:
@@ -369,7 +372,7 @@ def collect(out: Path, records, picks, objectives) -> dict:
             )
             if summary["status"] == "completed":
                 diffs = [
-                    abs(values[k] - v) / max(abs(v), 1e-12) for k, v in p["F"].items()
+                    abs(values[k] - v) / max(abs(v), ENGINE_ATOL) for k, v in p["F"].items()
                     if values.get(k) is not None
                 ]  # fmt: skip
                 row["max_rel_diff_engine"] = max(diffs) if diffs else None

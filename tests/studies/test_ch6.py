@@ -232,3 +232,25 @@ def test_a_scenario_without_a_fault_cannot_be_tuned_on_iae_f(tmp_path, capsys):
     path.write_text(text)
     assert main(["study", "ch6", "--scenario", str(path), "--out", str(tmp_path / "s")]) == 2
     assert "_n / _f need a fault" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_quick_study_end_to_end(tmp_path):
+    """``study ch6 --quick``: all ten SMCs, passive and active, tuned, picked, flown, decided."""
+    out = tmp_path / "ch6"
+    code = main(["study", "ch6", "--quick", "--workers", "2", "--out", str(out), "--quiet"])
+    rows = list(csv.DictReader(open(out / "comparison.csv")))
+    assert len(rows) == 20 and {r["controller"] for r in rows} == set(CONTROLLER_NAMES)
+    assert code == (0 if all(r["status"] == "completed" for r in rows) else 1)
+    for r in rows:
+        run = out / "tuning" / f"{r['controller']}-{r['mode']}"
+        assert json.loads((run / "run.json").read_text())["pop"] == 8
+        history = list(csv.DictReader(open(run / "history.csv")))
+        assert int(history[-1]["n_eval"]) == 8 * 3
+        if r["status"] == "completed":  # the Drake flight reproduces the tuning engine's numbers
+            assert float(r["max_rel_diff_engine"]) < 1e-3
+    claims = {c["id"]: c for c in csv.DictReader(open(out / "claims.csv"))}
+    assert set(claims) == set(CH6_SPECS)
+    assert all(c["front_verdict"] != NOT_RUN for c in claims.values())
+    gains = list(csv.DictReader(open(out / "gains.csv")))
+    assert {g["mode"] for g in gains if g["controller"] == "AISMC_ph"} >= {"Table 6.4"}
