@@ -41,6 +41,7 @@ run resumes from its checkpoint and stored evaluations.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -678,7 +679,7 @@ def cmd_ch6(args) -> int:
     wall0 = time.perf_counter()
     tables = run_study(
         settings, out, workers=args.workers, scheduler=args.scheduler,
-        log=None if args.quiet else print,
+        log=None if args.quiet else functools.partial(print, flush=True),
     )  # fmt: skip
     rows = claim_rows(tables["verdicts"])
     for r in rows:
