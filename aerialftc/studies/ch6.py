@@ -16,7 +16,8 @@ writes, in ``DIR``::
 
     study.json            the study's settings (a rerun with other settings is refused)
     scenario.toml         the scenario tuned
-    progress.json         per run: state (tuned / resumed / reused), evaluations flown, wall time
+    progress.json         per run: state (tuned / resumed / reused), evaluations flown by the
+                          last call, the run's wall time (all its calls)
     tuning/NAME-MODE/     the tuning run directories (MODE: passive, active)
     flights/NAME-MODE/    the picked gains (scenario.toml) flown through Drake: summary.json, log
     comparison.csv / .md  IAE_n, IAE_f, IACI, IFAP per DoF per controller, passive beside active
@@ -32,8 +33,9 @@ writes, in ``DIR``::
     fig6_fronts.png       the Pareto fronts (IAE_f against IFAP and IACI, Z), as Figs 6.8–6.21
 
 An interrupted study resumes where it stopped when run again with the same ``--out``: finished
-tuning runs (``history.csv`` written) and flights (``summary.json``) are reused, an unfinished
-run resumes from its checkpoint and stored evaluations.
+tuning runs (``run.json`` has its record) and flights (``summary.json``) are reused, an
+unfinished run resumes from its checkpoint and stored evaluations. A run whose flights all
+failed is finished with an empty front; its row says "no front".
 
 ``--quick`` uses population 8 and 3 generations for every controller (a smoke check).
 """
@@ -108,7 +110,7 @@ class RunRecord:
     pop: int
     gens: int
     n_flown: int  # evaluations flown by this call
-    wall_time_s: float  # of this call (reused: of the call that finished it)
+    wall_time_s: float  # of the run, every call (run.json's record)
     front_size: int
 
     @property
@@ -159,49 +161,60 @@ def run_scenario(base, controller: str, mode: str):
     return base.replace(controller=controller, gains={}, gains_preset="", fdd=MODES[mode])
 
 
-def _finished(run: Path) -> bool:
-    return (run / "history.csv").is_file()  # written after front.csv, once the run has ended
-
-
-def _front_size(run: Path) -> int:
-    with open(run / "front.csv", newline="") as fh:
-        return max(0, sum(1 for _ in fh) - 1)
+def _record(run: Path) -> dict | None:
+    """The run's record in run.json, written when the run has ended (None before)."""
+    path = run / "run.json"
+    return json.loads(path.read_text()).get("record") if path.is_file() else None
 
 
 def tune_one(settings, base, controller, mode, out: Path, *, workers=1, scheduler=None, log=None):
-    """Tune (or resume, or reuse) the run of ``controller`` in ``mode``; a :class:`RunRecord`."""
-    from aerialftc.tuning.runner import tune
+    """Tune (or resume, or reuse) the run of ``controller`` in ``mode``; a :class:`RunRecord`.
+
+    A run whose evaluations all failed has an empty front (:class:`EmptyFrontError`); it is
+    finished all the same, and the study goes on (its row says "no front").
+    """
+    from aerialftc.tuning.runner import EmptyFrontError, tune
 
     run = out / "tuning" / f"{controller}-{mode}"
     pop, gens = settings.budget(controller)
-    if _finished(run):
-        return RunRecord(controller, mode, "reused", pop, gens, 0, 0.0, _front_size(run))
+    record = _record(run)
+    if record is not None:
+        return RunRecord(
+            controller, mode, "reused", pop, gens, 0, record["wall_time_total_s"],
+            record["front_size"],
+        )  # fmt: skip
     prefix = f"{controller} {mode}: "
     line = None if log is None else (lambda s: log(prefix + s))
-    wall0 = time.perf_counter()
-    if (run / "run.json").is_file():
-        state = "resumed"
-        result = tune(
-            None, out_dir=run, resume=True, workers=workers, scheduler=scheduler, log=line
-        )
-    else:
-        state = "tuned"
-        result = tune(
-            run_scenario(base, controller, mode),
-            controller,
-            algorithm="mopso",
-            pop=pop,
-            gens=gens,
-            seed=settings.seed,
-            out_dir=run,
-            workers=workers,
-            scheduler=scheduler,
-            log=line,
-            initial_spread=base.tuning.get("initial_spread"),
-            engine=settings.engine,
-        )
-    wall = time.perf_counter() - wall0
-    return RunRecord(controller, mode, state, pop, gens, result.n_flown, wall, len(result.F))
+    try:
+        if (run / "run.json").is_file():
+            state = "resumed"
+            result = tune(
+                None, out_dir=run, resume=True, workers=workers, scheduler=scheduler, log=line
+            )
+        else:
+            state = "tuned"
+            result = tune(
+                run_scenario(base, controller, mode),
+                controller,
+                algorithm="mopso",
+                pop=pop,
+                gens=gens,
+                seed=settings.seed,
+                out_dir=run,
+                workers=workers,
+                scheduler=scheduler,
+                log=line,
+                initial_spread=base.tuning.get("initial_spread"),
+                engine=settings.engine,
+            )
+    except EmptyFrontError as err:
+        if log is not None:
+            log(prefix + str(err).splitlines()[0])
+        result = err.result
+    return RunRecord(
+        controller, mode, state, pop, gens, result.n_flown,
+        result.record["wall_time_total_s"], len(result.F),
+    )  # fmt: skip
 
 
 def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dict:
@@ -280,10 +293,6 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
                 settings, base, controller, mode, out, workers=workers, scheduler=scheduler,
                 log=log,
             )  # fmt: skip
-            if rec.state == "reused" and rec.key in progress:
-                rec.wall_time_s = progress[rec.key]["wall_time_s"]
-            elif rec.state == "resumed" and rec.key in progress:
-                rec.wall_time_s += progress[rec.key].get("wall_time_s", 0.0)
             progress[rec.key] = {**asdict(rec), "key": rec.key}
             _write_json(progress_path, progress)
             records.append(rec)
