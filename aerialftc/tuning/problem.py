@@ -19,6 +19,11 @@ The indices are computed on the signals of :mod:`aerialftc.diagrams.report` (tra
 the actual control inputs, the sliding surface), once per flight; indices of one family (the
 FFT, STFT-chattering and STFT-oscillation groups) come from one spectral computation.
 
+Chattering objectives (IFAP, IAP, ISP, IFSP) of a DoF whose sliding surface never changes sign
+(never reached) are not the thesis's 0.0 but the same sums over the mean spectrum of all frames
+(``unreached="all-frames"`` of :func:`aerialftc.tuning.indices.stft_chattering_indices`): 0.0
+would give such gains the best chattering score of the population.
+
 Feasibility: a flight that crashes, diverges, or raises is infeasible, ``G = 1 + (1 − t_end /
 duration) > 0`` (a longer flight is less infeasible), its objectives are :data:`PENALTY`, and
 its status is kept; a completed flight has ``G = 0``. Nothing an evaluation does aborts a run.
@@ -136,7 +141,8 @@ def objective_values(
             if base in _FFT:
                 group = ix.fft_indices(t, u, span=span)
             elif base in _STFT:
-                group = ix.stft_chattering_indices(t, u, s, span=span)
+                # a surface never reached is scored on all frames, not as chattering-free
+                group = ix.stft_chattering_indices(t, u, s, span=span, unreached="all-frames")
             else:
                 group = ix.oscillation_indices(t, u, span=span)
             for k, v in group.items():

@@ -413,3 +413,35 @@ def test_bad_input_raises():
 def test_stft_settings_validation(kwargs, field):
     with pytest.raises(ValueError, match=field):
         StftSettings(**kwargs)
+
+
+def test_surface_never_reached_is_not_a_free_chattering_score():
+    """A surface that never changes sign: IFAP etc. are 0.0 as reported (P̄ undefined), but as
+    tuning objectives (``unreached="all-frames"``) they are the same sums over O[k] (eq 4.13,
+    all frames) of the same control input, so such gains do not score as chattering-free."""
+    from aerialftc.frames import DOF_NAMES
+    from aerialftc.tuning.problem import objective_values
+
+    t = _time(1500)
+    u = 0.3 * np.sin(2 * np.pi * 120.0 * t) + 0.1 * np.sin(2 * np.pi * 40.0 * t)
+    never = 1.0 + 0.5 * np.sin(2 * np.pi * 1.0 * t)  # ≥ 0.5: no sign change
+    crossing = np.sin(2 * np.pi * 3.0 * t + 0.3)
+    s = np.stack([never, crossing])
+    zero = ix.stft_chattering_indices(t, u, s)
+    scored = ix.stft_chattering_indices(t, u, s, unreached="all-frames")
+    f, o, fs = ix.oscillation_spectrum(t, u)
+    band = (f >= 0.1 * fs / 2 - 1e-9) & (f <= fs / 2 + 1e-9)  # the thesis band (0.1, 1)
+    expected = {"IFAP": np.sum(f[band] * o[band]), "IAP": np.sum(o[band]),
+                "ISP": np.sum(o[band] ** 2), "IFSP": np.sum(f[band] * o[band] ** 2)}  # fmt: skip
+    for name, value in expected.items():
+        assert zero[name][0] == 0.0  # the thesis's definition, as reported
+        np.testing.assert_allclose(scored[name][0], value, rtol=1e-12)
+        assert value > 0.0
+        assert scored[name][1] == zero[name][1]  # a reached surface is unchanged
+    # the tuning objective uses the all-frames score
+    e = np.zeros((t.size, 6))
+    U, S = np.tile(u[:, None], (1, 6)), np.tile(never[:, None], (1, 6))
+    F = objective_values(t, e, U, S, ["IFAP"], range(len(DOF_NAMES)))
+    np.testing.assert_allclose(F, expected["IFAP"], rtol=1e-12)
+    with pytest.raises(ValueError, match="unreached"):
+        ix.stft_chattering_indices(t, u, s, unreached="ignore")

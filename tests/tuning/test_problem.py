@@ -40,10 +40,17 @@ def test_objective_values_closed_forms():
     c = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     e = np.tile(c, (len(t), 1))  # constant errors
     u = np.tile(2 * c, (len(t), 1))  # constant inputs
-    s = np.ones_like(e)  # s never changes sign: IFAP = 0 by definition
+    s = np.ones_like(e)  # s never changes sign: IFAP over all frames (not the reported 0)
     F = objective_values(t, e, u, s, ["IAE", "ISCI", "IFAP"], [2, 5])
+    # a constant input a in every frame: |Y[m, k]| = a |W[k]|, W the DFT of the symmetric
+    # 45-point Hann window (its leakage above 10 % of Nyquist), so IFAP = a Σ f_k |W[k]|
+    M = 45
+    W = np.abs(np.fft.rfft(0.5 - 0.5 * np.cos(2 * np.pi * np.arange(M) / (M - 1))))
+    f = np.arange(W.size) * fs / M
+    ifap_one = np.sum((f * W)[f >= 0.1 * fs / 2])
     # DoF-major: Z then yaw; IAE = |c| T, ISCI = (2c)² T
-    np.testing.assert_allclose(F, [0.3 * T, 0.36 * T, 0.0, 0.6 * T, 1.44 * T, 0.0], rtol=1e-12)
+    expected = [0.3 * T, 0.36 * T, 0.6 * ifap_one, 0.6 * T, 1.44 * T, 1.2 * ifap_one]
+    np.testing.assert_allclose(F, expected, rtol=1e-12)
     # fault-free and faulty spans add up to the whole record (eq 4.1 over adjacent spans)
     G = objective_values(t, e, u, s, ["IAE_n", "IAE_f", "IAE"], [0], t_fault=0.7)
     np.testing.assert_allclose(G, [0.1 * 0.7, 0.1 * 1.3, 0.1 * T], rtol=1e-12)

@@ -51,7 +51,9 @@ Readings of the thesis (where it is silent or ambiguous)
   after the last centre take the first/last frame), and P̄ is the mean of |Y[m, k]| over the
   instants, so r is the number of instants and a frame holding several instants weighs more.
   If s never changes sign the sliding surface is never reached, P̄ is undefined, and IFAP, IAP,
-  ISP and IFSP are defined as 0.0 (no chattering measured). Frames holding no instant weigh
+  ISP and IFSP are defined as 0.0 (no chattering measured); as tuning objectives they are
+  taken over all frames instead (``unreached="all-frames"``), so that gains which never reach
+  the surface do not get the best chattering score. Frames holding no instant weigh
   zero in P̄, so only the frames holding one are transformed (a few % of them in a tuning
   flight), in blocks of bounded size: thousands of flights cost milliseconds each, not GBs.
 * Frames of O (eq 4.13): m is unspecified; O[k] is read as the mean of |Y[m, k]| over all frames,

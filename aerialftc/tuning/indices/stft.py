@@ -195,9 +195,14 @@ def _surface_frame_sum(x, s, nearest, settings: StftSettings) -> tuple[np.ndarra
     return total, np.bincount(row, minlength=x.shape[0])
 
 
+UNREACHED = ("zero", "all-frames")
+"""What P̄ is where s never changes sign, see :func:`stft_chattering_indices`."""
+
+
 def stft_chattering_indices(
-    t, u, s, *, band=THESIS_BAND, settings: StftSettings = _DEFAULT_STFT, span=None
-) -> dict[str, np.ndarray]:
+    t, u, s, *, band=THESIS_BAND, settings: StftSettings = _DEFAULT_STFT, span=None,
+    unreached: str = "zero",
+) -> dict[str, np.ndarray]:  # fmt: skip
     """IFAP, IAP, ISP, IFSP of eq 4.10 from P̄ (eq 4.11).
 
     Parameters
@@ -206,14 +211,29 @@ def stft_chattering_indices(
         As :func:`mean_surface_spectrum`.
     band : (float, float)
         Fractions (a, b) of [0, F_s/2]; thesis (0.1, 1.0).
+    unreached : {"zero", "all-frames"}
+        Where s never changes sign (the surface is never reached) P̄ of eq 4.11 is undefined.
+        "zero" (default, the indices as reported): all four are 0.0, no chattering measured.
+        "all-frames" (what tuning uses): P̄ is replaced by the mean spectrum over all frames,
+        O[k] of eq 4.13, so the control input is scored as it is — as a tuning objective "zero"
+        would give gains that never reach the surface the best chattering score there is.
 
     Returns
     -------
     dict
-        ``{"IFAP", "IAP", "ISP", "IFSP"}`` → arrays of shape (...). All four are 0.0 where s never
-        changes sign: the sliding surface is never reached, so no chattering is measured.
+        ``{"IFAP", "IAP", "ISP", "IFSP"}`` → arrays of shape (...).
     """
-    f, p_bar, _, fs = mean_surface_spectrum(t, u, s, settings=settings, span=span)
+    if unreached not in UNREACHED:
+        raise ValueError(f"unreached must be one of {UNREACHED}, got {unreached!r}")
+    f, p_bar, r, fs = mean_surface_spectrum(t, u, s, settings=settings, span=span)
+    never = np.flatnonzero(np.reshape(r, -1) == 0)
+    if unreached == "all-frames" and never.size:
+        t = _check_time(t)
+        rows = np.broadcast_arrays(_check_signal(u, t, "u"), _check_signal(s, t, "s"))[0]
+        rows = rows.reshape(-1, rows.shape[-1])[never]
+        p_bar = p_bar.reshape(-1, f.size).copy()
+        p_bar[never] = oscillation_spectrum(t, rows, settings=settings, span=span)[1]
+        p_bar = p_bar.reshape(np.shape(r) + f.shape)
     sums = _band_sums(f, p_bar, fs, band)
     return {"IFAP": sums["fa"], "IAP": sums["a"], "ISP": sums["s"], "IFSP": sums["fs"]}
 
@@ -222,7 +242,7 @@ def ifap(t, u, s, *, band=THESIS_BAND, settings=_DEFAULT_STFT, span=None) -> np.
     """Integral frequency-weighted absolute chattering power spectrum, Σ f P̄[k] (eq 4.10).
 
     The thesis's chosen chattering index (Hann, 45 samples, 90 % overlap, from 10 %); 0.0 where s
-    never changes sign. Arguments as :func:`stft_chattering_indices`.
+    never changes sign (see ``unreached`` of :func:`stft_chattering_indices`, which tuning sets).
     """
     return stft_chattering_indices(t, u, s, band=band, settings=settings, span=span)["IFAP"]
 
