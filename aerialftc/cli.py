@@ -147,12 +147,12 @@ def _write_flight(out: Path, log, scenario, *, meshcat: bool = False) -> tuple[d
 def _write_replay(out: Path, log, scenario) -> None:
     from pydrake.geometry import StartMeshcat
 
-    from aerialftc.diagrams.visual import draw_mission, record_replay
+    from aerialftc.diagrams.visual import draw_mission, record_replay, replay_html
 
     meshcat = StartMeshcat()
     draw_mission(meshcat, scenario, log)
     record_replay(meshcat, scenario, log)
-    (out / "replay.html").write_text(meshcat.StaticHtml())
+    (out / "replay.html").write_text(replay_html(meshcat))
 
 
 def cmd_replay(args) -> int:
@@ -171,13 +171,13 @@ def cmd_replay(args) -> int:
         raise UsageError(f"{run}: {str(err).splitlines()[0]}") from None
     from pydrake.geometry import StartMeshcat
 
-    from aerialftc.diagrams.visual import draw_mission, record_replay
+    from aerialftc.diagrams.visual import draw_mission, record_replay, replay_html
 
     meshcat = StartMeshcat()
     draw_mission(meshcat, scenario, log)
     record_replay(meshcat, scenario, log)
     if args.html:
-        Path(args.html).write_text(meshcat.StaticHtml())
+        Path(args.html).write_text(replay_html(meshcat))
     print(f"replaying {run} at {meshcat.web_url()} (use the animation controls)")
     if args.no_wait:
         return 0

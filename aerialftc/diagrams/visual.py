@@ -5,12 +5,21 @@ A replay is recorded from a saved :class:`~aerialftc.diagrams.flight.FlightLog`:
 diagram (the same MultibodyPlant geometry: body, rotors, arm links) is posed at the logged
 states and published into a Meshcat recording, so ``fly --meshcat`` and ``aerialftc replay``
 share one implementation and the flight itself runs without visualisation cost.
+
+So that a viewer can follow the vehicle over a whole field, the replay adds a **marker** (a
+magenta ball on a thin stem above the vehicle, sized to the mission so that it stays visible
+when zoomed out to the field) and :func:`replay_html` adds a **chase view** to the standalone
+page: each frame the orbit target and the camera move with the marker, so the vehicle stays in
+the centre of the view while the viewer can still orbit and zoom (the "follow vehicle" box in
+the controls panel turns it off). The camera starts behind and above the vehicle's first pose.
 """
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Sphere
+from pydrake.geometry import Cylinder, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
@@ -38,11 +47,45 @@ def draw_mission(meshcat, scenario, log=None) -> None:
     if log is not None and len(log.t):
         flown = log.signals["state"][:, 0:3].T
         meshcat.SetLine("/mission/flown_path", flown, 1.5, Rgba(0.9, 0.5, 0.1, 1.0))
-    # look at the whole mission from behind and above its start
+    # look at the whole mission from behind and above its start (a replay then moves in close)
     lo, hi = path.min(axis=1), path.max(axis=1)
     center = 0.5 * (lo + hi)
     size = max(float(np.max(hi - lo)), 1.0)
     meshcat.SetCameraPose(center + np.array([-0.9, -0.9, 0.8]) * size, center)
+
+
+MARKER_PATH = "/replay/vehicle_marker"
+MARKER_RGBA = (1.0, 0.0, 1.0, 1.0)  # magenta: no other object of the scene has it
+CHASE_DIRECTION = np.array([-0.6, -0.6, 0.5])  # behind-left and above the start, unit-ish
+
+
+def _mission_extent(scenario, log) -> float:
+    """Largest side (m) of the box holding the planned and the flown path."""
+    pts = [np.asarray(scenario.mission.waypoints, dtype=float)[:, 1:4]]
+    if len(log.t):
+        pts.append(np.asarray(log.signals["state"][:, 0:3], dtype=float))
+    pts = np.vstack(pts)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    return float(np.max(pts.max(axis=0) - pts.min(axis=0))) if len(pts) else 0.0
+
+
+def _vehicle_span(vehicle) -> float:
+    """Rotor-to-rotor diagonal plus the arm's reach (m): the size of the vehicle."""
+    reach = sum(vehicle.arm.link_lengths) if vehicle.arm is not None else 0.0
+    return 2.0 * float(np.hypot(vehicle.l_s, vehicle.l_f)) + reach
+
+
+def marker_geometry(scenario, log) -> tuple[float, float, float]:
+    """(ball radius, ball height above the vehicle, chase distance), all in m.
+
+    The ball is 1 % of the mission's extent (at least 0.12 of the vehicle's span), so that from a
+    view of the whole field it is still several pixels wide; it floats above the vehicle so that
+    it does not hide it. The chase camera starts 8 spans away (at least 10 % of the extent).
+    """
+    span = _vehicle_span(scenario.vehicle)
+    extent = _mission_extent(scenario, log)
+    radius = max(0.01 * extent, 0.12 * span)
+    return radius, span + 2.0 * radius, max(8.0 * span, 0.1 * extent)
 
 
 def record_replay(meshcat, scenario, log, *, rate_hz: float = 30.0):
@@ -66,8 +109,19 @@ def record_replay(meshcat, scenario, log, *, rate_hz: float = 30.0):
     arm = log.signals.get("arm_state")
     if len(log.t) == 0:
         return vis
+    radius, height, chase = marker_geometry(scenario, log)
+    colour = Rgba(*MARKER_RGBA)
+    meshcat.SetObject(f"{MARKER_PATH}/ball", Sphere(radius), colour)
+    meshcat.SetTransform(f"{MARKER_PATH}/ball", RigidTransform([0.0, 0.0, height]))
+    stem = height - radius
+    meshcat.SetObject(f"{MARKER_PATH}/stem", Cylinder(0.15 * radius, stem), colour)
+    meshcat.SetTransform(f"{MARKER_PATH}/stem", RigidTransform([0.0, 0.0, 0.5 * stem]))
+    start = np.asarray(pose[0, 0:3], dtype=float)
+    meshcat.SetTransform(MARKER_PATH, RigidTransform(start))
+    meshcat.SetCameraPose(start + chase * CHASE_DIRECTION, start)  # the chase view's start
     step = max(1, int(round((1.0 / rate_hz) / np.median(np.diff(log.t))))) if len(log.t) > 1 else 1
     vis.StartRecording(set_transforms_while_recording=False)
+    animation = vis.get_mutable_recording()
     for k in range(0, len(log.t), step):
         ctx.SetTime(float(log.t[k]))
         X = RigidTransform(RollPitchYaw(rh_euler(pose[k, 3:6])), pose[k, 0:3])
@@ -75,6 +129,53 @@ def record_replay(meshcat, scenario, log, *, rate_hz: float = 30.0):
         for i, joint in enumerate(joints):
             joint.set_angle(plant_ctx, float(arm[k, i]))
         vis.ForcedPublish(vis_ctx)
+        if np.all(np.isfinite(pose[k, 0:3])):  # the marker stays upright, on the vehicle
+            frame = animation.frame(float(log.t[k]))
+            animation.SetTransform(frame, MARKER_PATH, RigidTransform(pose[k, 0:3]))
     vis.StopRecording()
     vis.PublishRecording()
     return vis
+
+
+# Each frame: move the orbit target and the camera by the marker's displacement (in the camera's
+# parent frame, the one OrbitControls works in), so the view follows the vehicle and the viewer
+# can still orbit and zoom around it.
+_CHASE_SCRIPT = """
+<script>
+(function () {
+  const path = %(path)s;
+  const state = {"follow vehicle": true};
+  let last = null;
+  function follow() {
+    requestAnimationFrame(follow);
+    if (typeof viewer === "undefined" || !viewer.camera || !viewer.controls) { return; }
+    if (!state.added && viewer.gui) { viewer.gui.add(state, "follow vehicle"); state.added = true; }
+    const node = viewer.scene_tree.find(path);
+    const camera = viewer.camera;
+    if (!node || !node.object || !camera.parent) { return; }
+    node.object.updateMatrixWorld(true);
+    const p = node.object.getWorldPosition(camera.position.clone());
+    camera.parent.worldToLocal(p);
+    if (last !== null && state["follow vehicle"]) {
+      const d = p.clone().sub(last);
+      if (d.lengthSq() > 0) {
+        viewer.controls.target.add(d);
+        camera.position.add(d);
+        viewer.set_dirty();
+      }
+    }
+    last = p;
+  }
+  requestAnimationFrame(follow);
+})();
+</script>
+"""
+
+
+def replay_html(meshcat) -> str:
+    """The standalone replay page (``meshcat.StaticHtml()``) with the chase view added."""
+    html = meshcat.StaticHtml()
+    path = json.dumps([p for p in MARKER_PATH.split("/") if p])
+    script = _CHASE_SCRIPT % {"path": path}
+    i = html.rfind("</body>")
+    return html[:i] + script + html[i:] if i >= 0 else html + script

@@ -1,4 +1,5 @@
-"""The Meshcat replay file renders in a real browser (slow; needs Debian's chromium)."""
+"""The Meshcat replay file renders in a real browser and follows the vehicle (needs Debian's
+chromium, which ``.ci/run`` installs; skipped where it is missing)."""
 
 import shutil
 import subprocess
@@ -9,34 +10,53 @@ import pytest
 from aerialftc.cli import main
 
 CHROMIUM = shutil.which("chromium")
+WIDTH, HEIGHT = 1024, 768
+BUDGETS_MS = (1000, 1800, 3000)  # virtual time after load: early climb, mid climb, end (3 s flight)
 
 
-@pytest.mark.slow
+def _magenta(img):
+    """Pixels of the vehicle marker (MARKER_RGBA, lit): red and blue high, green low."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 150) & (b > 150) & (g < 100)
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
-def test_replay_html_renders_the_scene(tmp_path):
+def test_replay_html_renders_and_keeps_the_vehicle_in_view(tmp_path):
     from PIL import Image
 
     out = tmp_path / "run"
-    assert (
-        main(
-            ["fly", "sample-mission", "--duration", "3", "--meshcat", "--out", str(out), "--quiet"]
-        )
-        == 0
-    )
+    argv = ["fly", "sample-mission", "--duration", "3", "--meshcat", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
     html = out / "replay.html"
     assert html.stat().st_size > 100_000
-    shot = tmp_path / "shot.png"
-    subprocess.run(
-        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768",
-         "--virtual-time-budget=15000", f"--screenshot={shot}", html.as_uri()],
-        check=True, capture_output=True, timeout=180,
-    )  # fmt: skip
-    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
-    assert img.shape[:2] == (768, 1024)
-    # not blank: the grid, the sky gradient, the vehicle and the path give many distinct colours
-    assert img.std() > 10.0
-    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 200
-    # the vehicle's dark rotor discs are drawn somewhere (no dark pixels in an empty scene)
-    assert (img.max(axis=2) < 60).sum() > 50
+    shots = []
+    for budget in BUDGETS_MS:
+        shot = tmp_path / f"shot_{budget}.png"
+        subprocess.run(
+            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",
+             f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={budget}",
+             f"--screenshot={shot}", html.as_uri()],
+            check=True, capture_output=True, timeout=300,
+        )  # fmt: skip
+        img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+        assert img.shape[:2] == (HEIGHT, WIDTH)
+        shots.append(img)
+    for budget, img in zip(BUDGETS_MS, shots, strict=True):
+        # not blank: the grid, the sky gradient, the vehicle and the paths give many colours
+        assert img.std() > 10.0
+        assert len(np.unique(img.reshape(-1, 3), axis=0)) > 200
+        # the vehicle's dark rotor discs are drawn (no dark pixels in an empty scene)
+        assert (img.max(axis=2) < 60).sum() > 50
+        # the marker is drawn, and its stem's foot (the vehicle) sits at the image centre: the
+        # chase view keeps the vehicle in the middle while it climbs ~1.4 m in a view ~2.4 m tall
+        ys, xs = np.nonzero(_magenta(img))
+        assert len(ys) > 100, f"no vehicle marker in the frame at {budget} ms"
+        foot_y = ys.max()
+        foot_x = xs[ys == foot_y].mean()
+        assert abs(foot_x - WIDTH / 2) < 0.06 * WIDTH, (budget, foot_x, foot_y)
+        assert abs(foot_y - HEIGHT / 2) < 0.06 * HEIGHT, (budget, foot_x, foot_y)
+    # ... and the replay did play: the scene around the centred vehicle moved between the shots
+    moved = np.abs(shots[0] - shots[-1]).max(axis=2) > 30
+    assert moved.mean() > 0.005
