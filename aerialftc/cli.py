@@ -28,7 +28,7 @@ def cmd_fly(args) -> int:
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
     from aerialftc.outputs import staged_dir
     from aerialftc.scenario import check_field, load_scenario
-    from aerialftc.systems.rotors import RotorFault
+    from aerialftc.systems.faults import parse_faults
 
     try:
         for field, value in (("controller", args.controller), ("seed", args.seed),
@@ -46,7 +46,7 @@ def cmd_fly(args) -> int:
         if args.fdd_model:
             changes["fdd_model"] = args.fdd_model
         if args.fault:
-            changes["faults"] = tuple(RotorFault.parse(f) for f in args.fault)
+            changes["faults"] = tuple(x for f in args.fault for x in parse_faults(f))
         if args.seed is not None:
             changes["seed"] = args.seed
         if args.duration is not None:
@@ -252,8 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument(
         "--fault",
         action="append",
-        metavar="ROTOR:LOSS@T",
-        help="rotor fault (repeatable); replaces the scenario's faults",
+        metavar="ROTORS:WHAT@T",
+        help="rotor fault (repeatable), replacing the scenario's: WHAT a speed loss or a kind "
+        "(total, float, lock, hardover); options ,ramp=S ,until=S ,on=S,off=S; ROTORS e.g. 2 "
+        "or 1+3. E.g. 3:0.1@12, 2:lock@12,until=20, 4:total@5,on=0.5,off=1.5",
     )
     fly.add_argument(
         "--engine",

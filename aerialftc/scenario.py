@@ -45,6 +45,10 @@ Layout (all sections but ``mission`` optional)::
     loss = 0.1
     t = 14.0
     ramp = 0.0                 # s, 0 = abrupt
+    kind = "loe"               # loe | total | float | lock | hardover (systems.faults)
+    until = 20.0               # s, optional end (default: permanent)
+    on = 0.5                   # s, optional: intermittent, on for `on` s of every on + off
+    off = 1.0                  # s
     [[disturbances]]           # constant body-frame wrench windows (eq 2.18 F_D, τ_D)
     t_start = 6.0
     t_end = 12.0
@@ -104,7 +108,7 @@ from aerialftc.schema import (
     vector,
 )
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
-from aerialftc.systems.rotors import RotorFault
+from aerialftc.systems.faults import FAULT_KINDS, RotorFault
 from aerialftc.systems.wind import AIR_DENSITY, WindSpec, wind_as_mapping, wind_from_mapping
 from aerialftc.vehicles import Vehicle, vehicle_by_name
 
@@ -366,9 +370,13 @@ SCHEMA: dict[str, dict] = {
     },
     "faults": {
         "rotor": integer(REQUIRED, lo=1, hi=4),
-        "loss": number(REQUIRED, lo=0.0, lt=1.0),
+        "loss": number(ABSENT, lo=0.0, lt=1.0),  # required for kind = "loe"
         "t": number(REQUIRED, lo=0.0, hi=1e9, unit="s"),
         "ramp": number(0.0, lo=0.0, hi=1e9, unit="s"),
+        "kind": text("loe", choices=FAULT_KINDS),
+        "until": number(ABSENT, lo=0.0, hi=1e9, unit="s"),
+        "on": number(0.0, lo=0.0, hi=1e9, unit="s"),
+        "off": number(0.0, lo=0.0, hi=1e9, unit="s"),
     },
     "disturbances": {
         "t_start": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
@@ -533,7 +541,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             fdd_noise=fdd["noise"],
             fdd_model=fdd["model"],
             tuning=tuning,
-            faults=tuple(RotorFault(**f) for f in faults),
+            faults=tuple(_fault(f, i, source) for i, f in enumerate(faults)),
             disturbances=tuple(
                 DisturbanceWindow(
                     t_start=d["t_start"], t_end=d["t_end"],
@@ -554,6 +562,19 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         raise ScenarioError(f"{source}: {(str(err).splitlines() or [repr(err)])[0]}") from None
     validate(scenario)
     return scenario
+
+
+def _fault(table: dict, i: int, source: str) -> RotorFault:
+    if table["kind"] == "loe" and "loss" not in table:
+        raise ScenarioError(f"{source}: [[faults]] {i}: loss is required for kind 'loe'; "
+                            "allowed: a finite number in [0, 1)")  # fmt: skip
+    if table["kind"] != "loe" and table.get("loss"):
+        raise ScenarioError(f"{source}: [[faults]] {i}: loss is for kind 'loe' only, not "
+                            f"{table['kind']!r}")  # fmt: skip
+    try:
+        return RotorFault(**table)
+    except ValueError as err:
+        raise ScenarioError(f"{source}: [[faults]] {i}: {err}") from None
 
 
 def _mission(table: dict, vehicle: Vehicle, source: str) -> Mission:

@@ -80,7 +80,9 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     rotors = b.AddNamedSystem(
         "rotors", RotorLag(v, period=scenario.time_step if scenario.time_step > 0 else 1e-3)
     )
-    faults = b.AddNamedSystem("faults", FaultInjector(scenario.faults))
+    faults = b.AddNamedSystem(
+        "faults", FaultInjector(scenario.faults, vehicle=v, period=scenario.time_step or 1e-3)
+    )
     b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
     if att_traj is not None:
         if not ctrl.HasInputPort("attitude_command"):

@@ -69,6 +69,14 @@ def flight_indices(log: FlightLog, scenario: Scenario) -> tuple[dict, dict, dict
     return out, extra, max_err
 
 
+def _fault_summary(fault) -> dict:
+    """rotor, loss, t (DESIGN's summary), and kind, ramp, until, on, off where not default."""
+    d = fault.as_dict()
+    if not d["ramp"]:
+        del d["ramp"]
+    return d
+
+
 def write_summary(path: Path, log: FlightLog, scenario: Scenario, **extra) -> dict:
     """Write ``summary.json``; returns the dict."""
     indices, all_ix, max_err = flight_indices(log, scenario)
@@ -83,7 +91,7 @@ def write_summary(path: Path, log: FlightLog, scenario: Scenario, **extra) -> di
         "sim_time_s": log.sim_time_s,
         "wall_time_s": log.wall_time_s,
         "real_time_factor": log.sim_time_s / log.wall_time_s if log.wall_time_s > 0 else None,
-        "faults": [{"rotor": f.rotor, "loss": f.loss, "t": f.t} for f in scenario.faults],
+        "faults": [_fault_summary(f) for f in scenario.faults],
         "indices": indices,
         "all_indices": all_ix,
         "max_abs_error": max_err,

@@ -17,6 +17,7 @@ from aerialftc.engine.uncertainty import disturbance_table, effectiveness_table,
 from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
 from aerialftc.schedules import CRASH_DEPTH, MAX_TILT, mission_trajectory
+from aerialftc.systems.faults import STATE_KINDS, needs_state
 from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
 from aerialftc.systems.smc import (
@@ -127,6 +128,10 @@ def check_supported(scenario: Scenario) -> None:
         raise ValueError("mission: the fast engine does not fly attitude missions")
     if scenario.structure != "six_dof":
         raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
+    if needs_state(scenario.faults):
+        kinds = sorted({f.kind for f in scenario.faults if f.kind in STATE_KINDS})
+        raise ValueError(f"faults: the fast engine flies loe and total faults, not "
+                         f"{', '.join(kinds)} (use --engine drake)")  # fmt: skip
     if scenario.wind.active:
         raise ValueError("wind: the fast engine does not fly wind yet (use --engine drake)")
     if not scenario.time_step > 0:

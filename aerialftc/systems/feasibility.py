@@ -248,6 +248,51 @@ def feasibility_limit(
     return result(good)
 
 
+def weak_rotor_share(vehicle: Vehicle, rotors, arm_q, *, load_factor: float = 1.0) -> float:
+    """The largest yaw-held hover thrust (N) of the rotors in ``rotors`` at posture ``arm_q``:
+    what the weak rotors must give (the fault-free solution of 2.47)."""
+    U = required_wrench(vehicle, load_factor=load_factor, arm_q=arm_q)
+    T = np.linalg.solve(_thrust_rows(vehicle), np.array([U[0], U[1], U[2], 0.0]))
+    return float(max(T[r - 1] for r in rotors))
+
+
+def recovery_posture(vehicle: Vehicle, rotors, *, load_factor: float = 1.0, grid: int = 41):
+    """The arm posture (joint angles within the limits) that moves the centre of mass so that
+    the faulted ``rotors`` carry the least thrust in yaw-held steady flight (8.2).
+
+    With yaw held every rotor's thrust is fixed by the wrench: T_i = (U1/4)(1 + y_i c_y / l_f²
+    + x_i c_x / l_s²) for the cross frame, so the best posture minimises the largest x_i c_x +
+    y_i c_y of the weak rotors over the joint box. A grid of ``grid`` points per joint, then a
+    bounded local refinement (L-BFGS-B) from the best grid point.
+
+    Returns
+    -------
+    q : ndarray (n_dof,)
+        The posture.
+    limit : FeasibilityLimit
+        The yaw-held limit of ``rotors`` at that posture (compare the stowed one).
+    """
+    from scipy.optimize import minimize
+
+    arm = vehicle.arm
+    if arm is None:
+        raise ValueError(f"{vehicle.name} has no arm to move")
+    rotors = _check_rotors(rotors)
+    if not (isinstance(grid, int) and grid >= 2):
+        raise ValueError(f"grid must be an integer >= 2, got {grid!r}")
+    lo, hi = np.asarray(arm.joint_lower, float), np.asarray(arm.joint_upper, float)
+    axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi, strict=True)]
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, arm.n_dof)
+
+    def share(q):
+        return weak_rotor_share(vehicle, rotors, np.clip(q, lo, hi), load_factor=load_factor)
+
+    best = min(mesh, key=share)
+    res = minimize(share, best, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))
+    q = np.clip(res.x, lo, hi) if res.fun <= share(best) else best
+    return q, feasibility_limit(vehicle, rotors, load_factor=load_factor, arm_q=q)
+
+
 __all__ = [
     "FeasibilityLimit",
     "YAW_MODES",
@@ -255,7 +300,9 @@ __all__ = [
     "feasibility_limit",
     "is_feasible",
     "peak_load_factor",
+    "recovery_posture",
     "required_wrench",
     "thrust_bounds",
     "thrust_solution",
+    "weak_rotor_share",
 ]

@@ -10,20 +10,29 @@ Pure functions first (batched over a leading axis), then the LeafSystems that wr
   what eq 3.1 means (its printed rows 2-3 carry other signs than 2.47; the mixer is 2.47).
 * :class:`RotorLag` — discrete first-order lag, exact for a command held over each step (2.88),
   separate rise and fall time constants.
-* :class:`FaultInjector` — per-rotor effectiveness schedule (steps and ramps); outputs the
-  ``effectiveness`` f_e(t) and the ``rotor_speed`` f_e·ω seen by the airframe (2.48).
+* :class:`FaultInjector` — actuator faults of every kind (loss of effectiveness 2.48, total
+  loss, float, lock-in-place, hard-over; abrupt, ramped, intermittent) through the one fault
+  kernel of :mod:`aerialftc.systems.faults`; outputs the ``rotor_speed`` the airframe sees and
+  the ``effectiveness`` (effective / lagged speed).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from aerialftc.jit import batch_rows, njit, vectorize
+from aerialftc.systems.faults import (  # noqa: F401  (RotorFault, effectiveness_at re-exported)
+    LATCHING_KINDS,
+    RotorFault,
+    apply_faults_into,
+    effectiveness_at,
+    fault_schedule,
+    needs_state,
+)
 from aerialftc.vehicles import ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
 
@@ -190,69 +199,8 @@ def rotor_wrench(omega, body_rate_rh, vehicle: Vehicle):
 
 
 # --------------------------------------------------------------------------------------------
-# Fault schedule
+# Fault schedule: aerialftc.systems.faults (every kind), re-exported here
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class RotorFault:
-    """Loss of effectiveness of one rotor: f_e drops by ``loss`` from time ``t``.
-
-    ``ramp`` = 0 is an abrupt step; ``ramp`` > 0 reaches the full loss linearly over that many
-    seconds. Rotors are numbered 1..4 as in the thesis.
-    """
-
-    rotor: int
-    loss: float
-    t: float
-    ramp: float = 0.0
-
-    def __post_init__(self):
-        if self.rotor not in (1, 2, 3, 4):
-            raise ValueError(f"fault rotor must be 1, 2, 3 or 4, got {self.rotor!r}")
-        if not (0.0 <= self.loss < 1.0):
-            raise ValueError(f"fault loss must be in [0, 1), got {self.loss!r}")
-        if not (math.isfinite(self.t) and self.t >= 0.0):
-            raise ValueError(f"fault time must be a finite t >= 0, got {self.t!r}")
-        if not (math.isfinite(self.ramp) and self.ramp >= 0.0):
-            raise ValueError(f"fault ramp must be a finite duration >= 0, got {self.ramp!r}")
-
-    @classmethod
-    def parse(cls, text: str) -> RotorFault:
-        """Parse the command-line form ``ROTOR:LOSS@T`` (e.g. ``3:0.1@12``)."""
-        try:
-            rotor, rest = text.split(":")
-            loss, t = rest.split("@")
-            return cls(rotor=int(rotor), loss=float(loss), t=float(t))
-        except ValueError as err:
-            if "fault" in str(err):
-                raise
-            raise ValueError(f"fault {text!r} is not of the form ROTOR:LOSS@T") from None
-
-    def as_dict(self) -> dict:
-        return {"rotor": self.rotor, "loss": self.loss, "t": self.t, "ramp": self.ramp}
-
-
-def effectiveness_at(t, faults) -> np.ndarray:
-    """f_e(t) for each rotor (shape (..., 4) for an array of times): faults multiply."""
-    if isinstance(t, float | int):  # the per-step path: plain floats, no array temporaries
-        f = [1.0, 1.0, 1.0, 1.0]
-        for fault in faults:
-            if fault.ramp > 0.0:
-                frac = min(max((t - fault.t) / fault.ramp, 0.0), 1.0)
-            else:
-                frac = 1.0 if t >= fault.t else 0.0
-            f[fault.rotor - 1] *= 1.0 - fault.loss * frac
-        return np.array(f)
-    t = np.asarray(t, dtype=float)
-    f = np.ones(t.shape + (4,))
-    for fault in faults:
-        if fault.ramp > 0.0:
-            frac = np.clip((t - fault.t) / fault.ramp, 0.0, 1.0)
-        else:
-            frac = (t >= fault.t).astype(float)
-        f[..., fault.rotor - 1] *= 1.0 - fault.loss * frac
-    return f
-
-
 # --------------------------------------------------------------------------------------------
 # LeafSystems
 # --------------------------------------------------------------------------------------------
@@ -311,31 +259,63 @@ class RotorLag(LeafSystem):
 
 
 class FaultInjector(LeafSystem):
-    """Loss-of-effectiveness faults (2.48).
+    """Actuator faults of every kind (2.48 and :mod:`aerialftc.systems.faults`).
 
     Input port ``rotor_speed`` (4, RPM, after the lag). Output ports ``rotor_speed`` (4, the
-    effective f_e·ω) and ``effectiveness`` (4, f_e(t)).
+    effective speeds the airframe sees) and ``effectiveness`` (4, effective / lagged speed; 1
+    for a stopped rotor). Lock-in-place and float faults keep the speed at each onset as
+    discrete state, latched every ``period`` (the plant step); the other kinds are stateless.
+    ``vehicle`` gives ω_max (hard-over) and T_c,down (float); it is needed for those kinds.
     """
 
-    def __init__(self, faults=()):
+    def __init__(self, faults=(), *, vehicle: Vehicle | None = None, period: float = 1e-3):
         super().__init__()
         self._faults = tuple(faults)
+        self._sched = fault_schedule(self._faults)
+        if needs_state(self._faults) and vehicle is None:
+            raise ValueError("FaultInjector: lock, float and hard-over faults need the vehicle")
+        self._omega_max = float(vehicle.omega_max) if vehicle is not None else math.inf
+        self._T_down = float(vehicle.T_c_down) if vehicle is not None else 1.0
+        n = len(self._faults)
+        self._n = n
+        self._no_latch = (np.zeros(n), np.full(n, -1.0))
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
+        self._latch = None
+        if any(f.kind in LATCHING_KINDS for f in self._faults):
+            if not period > 0:
+                raise ValueError(f"FaultInjector period must be positive, got {period!r}")
+            x0 = np.concatenate([np.zeros(n), np.full(n, -1.0)])  # latched speeds, windows
+            self._latch = self.DeclareDiscreteState(BasicVector(x0))
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort("rotor_speed", 4, self._calc_speed)
-        self.DeclareVectorOutputPort(
-            "effectiveness",
-            4,
-            self._calc_effectiveness,
-            prerequisites_of_calc={self.time_ticket()},
-        )
+        self.DeclareVectorOutputPort("effectiveness", 4, self._calc_effectiveness)
 
     @property
     def faults(self):
         return self._faults
 
+    def _effective(self, context, *, update=False):
+        omega = np.asarray(self._speed.Eval(context), dtype=float)
+        if self._latch is None:
+            latch, window = self._no_latch
+        else:
+            x = context.get_discrete_state(self._latch).get_value()
+            latch, window = x[: self._n].copy(), x[self._n :].copy()
+        out = np.empty(4)
+        apply_faults_into(self._sched, context.get_time(), omega, self._omega_max,
+                          self._T_down, latch, window, out, update)  # fmt: skip
+        return omega, out, latch, window
+
+    def _update(self, context, discrete_state):
+        _, _, latch, window = self._effective(context, update=True)
+        discrete_state.get_mutable_vector(self._latch).set_value(np.concatenate([latch, window]))
+
     def _calc_speed(self, context, output):
-        f = effectiveness_at(context.get_time(), self._faults)
-        output.SetFromVector(f * self._speed.Eval(context))
+        output.SetFromVector(self._effective(context)[1])
 
     def _calc_effectiveness(self, context, output):
-        output.SetFromVector(effectiveness_at(context.get_time(), self._faults))
+        omega, out = self._effective(context)[:2]
+        ratio = np.ones(4)
+        moving = omega > 0.0
+        ratio[moving] = out[moving] / omega[moving]
+        output.SetFromVector(ratio)

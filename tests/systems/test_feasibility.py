@@ -112,3 +112,30 @@ def test_bad_input_is_named():
         centre_of_mass(LARGE_AM, [5.0, 0.0])
     with pytest.raises(ValueError, match="no arm"):
         centre_of_mass(CRAZYFLIE, [0.1])
+
+
+def test_recovery_posture_moves_the_centre_of_mass_away_from_the_weak_rotor():
+    """LARGE_AM, front rotor 1 (x = +l_s) weak: the best posture lays the arm straight back
+    (q = (π/2, 0): link 1 along −x_B, link 2 continuing it), the largest backward shift of the
+    centre of mass, c_x = −(m1 L1/2 + m2 (L1 + L2/2)) / m."""
+    from aerialftc.systems.feasibility import recovery_posture, weak_rotor_share
+
+    v, arm = LARGE_AM, LARGE_AM.arm
+    q, lim = recovery_posture(v, [1])
+    assert np.all(q >= np.array(arm.joint_lower)) and np.all(q <= np.array(arm.joint_upper))
+    m1, m2 = arm.link_masses
+    L1, L2 = arm.link_lengths
+    c_x = -(m1 * L1 / 2 + m2 * (L1 + L2 / 2)) / v.mass
+    assert centre_of_mass(v, q)[0] == pytest.approx(c_x, abs=1e-6)
+    T1 = weak_rotor_share(v, [1], q)
+    assert T1 < weak_rotor_share(v, [1], None)  # lower than with the arm stowed
+    assert T1 == pytest.approx(v.mass * 9.81 / 4 * (1 + v.l_s * c_x / v.l_s**2), rel=1e-6)
+    assert lim.loss == pytest.approx(1 - math.sqrt(T1 / (v.k * v.omega_max**2)), abs=1e-9)
+    assert lim.loss > feasibility_limit(v, [1]).loss + 0.04  # 31.6 % → 36.2 %
+    # no posture of a finer grid does better
+    grid = np.stack(np.meshgrid(np.linspace(arm.joint_lower[0], arm.joint_upper[0], 61),
+                                np.linspace(arm.joint_lower[1], arm.joint_upper[1], 61),
+                                indexing="ij"), axis=-1).reshape(-1, 2)  # fmt: skip
+    assert min(weak_rotor_share(v, [1], g) for g in grid) >= T1 * (1 - 1e-9)
+    with pytest.raises(ValueError, match="no arm"):
+        recovery_posture(CRAZYFLIE, [1])
