@@ -436,10 +436,12 @@ def add_study_parser(subparsers):
     from aerialftc.studies.ch6 import add_ch6_arguments
     from aerialftc.studies.ch7 import add_ch7_arguments
     from aerialftc.studies.controllers import add_controllers_arguments
+    from aerialftc.studies.envelope import add_envelope_arguments
 
     add_controllers_arguments(kinds)
     add_ch6_arguments(kinds)
     add_ch7_arguments(kinds)
+    add_envelope_arguments(kinds)
     study.set_defaults(func=cmd_study)
     return study
 
@@ -463,8 +465,14 @@ def cmd_study(args) -> int:
         from aerialftc.studies.ch7 import cmd_ch7
 
         return cmd_ch7(args)
+    if args.study == "envelope":
+        from aerialftc.studies.envelope import cmd_envelope
+
+        return cmd_envelope(args)
     if args.study != "chatter":
-        raise UsageError(f"unknown study {args.study!r}; choose chatter, controllers, ch6 or ch7")
+        raise UsageError(
+            f"unknown study {args.study!r}; choose chatter, controllers, ch6, ch7 or envelope"
+        )
     from aerialftc.scenario import load_scenario
 
     try:
