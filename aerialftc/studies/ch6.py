@@ -231,8 +231,13 @@ def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dic
     from aerialftc.tuning.problem import log_objectives
 
     out = Path(flight_dir)
-    scenario = load_scenario(gains_path)
-    log = simulate(scenario)
+    try:
+        scenario = load_scenario(gains_path)
+        log = simulate(scenario)
+    except (ValueError, RuntimeError) as err:  # recorded; the study goes on
+        summary = {"status": "error", "message": str(err).splitlines()[0], "wall_time_s": 0.0}
+        _write_json(out / "summary.json", summary)
+        return summary
     log.save(out / "log.npz")
     labels = [f"{o}_{d}" for d in DOF_NAMES for o in objectives]
     values = [None] * len(labels)
@@ -374,7 +379,7 @@ def collect(out: Path, records, picks, objectives) -> dict:
         summary_path = out / "flights" / rec.key / "summary.json"
         if p is not None and summary_path.is_file():
             summary = json.loads(summary_path.read_text())
-            values = summary["objectives"]
+            values = summary.get("objectives", {})
             row.update(
                 status=summary["status"],
                 pick_row=p["row"],

@@ -161,7 +161,7 @@ def pick(
     -------
     (row, scenario, path)
     """
-    from aerialftc.scenario import load_scenario
+    from aerialftc.scenario import load_scenario, resolve_gains
     from aerialftc.tuning.problem import GainTuningProblem
 
     run = Path(run_dir)
@@ -177,12 +177,20 @@ def pick(
     base = load_scenario(run / "scenario.toml")
     problem = GainTuningProblem(base, settings["controller"])
     scenario = problem.scenario_for(X[row])
+    # A scenario file holds finite numbers only: a fixed gain at +inf (α_max, "no ceiling") is
+    # left out and resolves to the default again; the round trip is checked below.
+    finite = {k: v for k, v in scenario.gains.items() if np.all(np.isfinite(v))}
+    written = scenario.replace(gains=finite)
     path = Path(out) if out else run / "gains.toml"
     summary = ", ".join(f"{lab} {v:.4g}" for lab, v in zip(obj_labels, F[row], strict=True))
     header = (
         f"# gains chosen from {run / 'front.csv'} row {row} by the {method!r} method\n# {summary}\n"
     )
-    path.write_text(header + scenario.to_toml())
+    path.write_text(header + written.to_toml())
+    again, chosen = resolve_gains(load_scenario(path)).as_dict(), problem.gains(X[row]).as_dict()
+    for key, value in chosen.items():
+        if not np.array_equal(np.asarray(again[key], float), np.asarray(value, float)):
+            raise ValueError(f"pick: {path} does not reproduce gain {key} of row {row}")
     return row, scenario, path
 
 

@@ -41,3 +41,29 @@ def test_a_family_without_objectives_is_skipped_and_a_bad_order_refused():
                   order=ORDER_CH6) == 2  # fmt: skip
     with pytest.raises(ValueError, match="order must name"):
         select(FRONT, LABELS, "thesis", order=("error", "control"))
+
+
+def test_pick_writes_a_scenario_that_loads_with_alpha_max_at_infinity(tmp_path):
+    """Plestan gains carry α_max = +inf ("no ceiling"), which a scenario file cannot hold: the
+    picked file leaves it out and still resolves to the chosen gains."""
+    import csv
+    import json
+
+    from aerialftc.scenario import load_scenario, resolve_gains
+    from aerialftc.tuning.pareto import pick
+    from aerialftc.tuning.problem import GainTuningProblem
+
+    base = load_scenario("am-tuning").replace(controller="AISMC_p", gains={})
+    problem = GainTuningProblem(base, "AISMC_p")
+    x = problem.nominal
+    (tmp_path / "scenario.toml").write_text(base.to_toml())
+    (tmp_path / "run.json").write_text(json.dumps({"controller": "AISMC_p"}))
+    with open(tmp_path / "front.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(problem.var_labels + problem.obj_labels)
+        w.writerow([repr(float(v)) for v in (*x, *np.arange(problem.n_obj, dtype=float))])
+    row, scenario, path = pick(tmp_path, out=tmp_path / "gains.toml", order=ORDER_CH6)
+    assert row == 0 and np.all(np.isinf(scenario.gains["alpha_max"]))
+    gains = resolve_gains(load_scenario(path))
+    assert np.all(np.isinf(gains.alpha_max))
+    np.testing.assert_array_equal(gains.alpha_i, x[-6:])  # α_i is the last tuned field
