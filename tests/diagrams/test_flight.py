@@ -51,8 +51,19 @@ def test_sample_mission_fault_lands_on_time(sample_mission_short):
     k = np.argmax(f3 < 1.0)
     assert log.t[k] == pytest.approx(23.0, abs=s.control_period)
     assert f3[k:].min() == pytest.approx(0.9) and f3[:k].min() == 1.0
-    # the airframe sees the loss: rotor 3's effective thrust share drops, the controller answers
     assert np.all(log.signals["effectiveness"][:, [0, 1, 3]] == 1.0)
+    # the airframe sees the loss: at the fault sample the speeds are continuous, so rotor 3's
+    # thrust k(f ω)² drops to 0.81 of itself and the actual U1 by 0.19 of rotor 3's share
+    w, U = log.signals["rotor_speed"], log.signals["control_actual"]
+    share3 = w[k - 1, 2] ** 2 / np.sum(w[k - 1] ** 2)
+    assert U[k, 0] == pytest.approx(U[k - 1, 0] * (1 - 0.19 * share3), rel=2e-3)
+    # the controller answers: once settled in hover again (before the Y leg at 24.5 s) the
+    # airframe needs the pre-fault effective speeds, so rotor 3 spins 1/0.9 faster and the
+    # others return to where they were (measured: within 0.4 %)
+    before = w[(log.t >= 22.0) & (log.t < 22.9)].mean(axis=0)
+    after = w[(log.t >= 24.0) & (log.t < 24.45)].mean(axis=0)
+    np.testing.assert_allclose(after[2], before[2] / 0.9, rtol=0.01)
+    np.testing.assert_allclose(after[[0, 1, 3]], before[[0, 1, 3]], rtol=0.01)
 
 
 def test_sample_mission_tracks_the_reference(sample_mission_short):

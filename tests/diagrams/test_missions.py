@@ -8,6 +8,7 @@ import pytest
 from aerialftc.cli import main
 from aerialftc.diagrams.flight import simulate
 from aerialftc.diagrams.missions import end_effector_world, mission_metrics
+from aerialftc.frames import rotation_body_to_world
 from aerialftc.scenario import ScenarioError, load_scenario, scenario_from_mapping
 
 SMALL = {
@@ -61,11 +62,20 @@ def test_small_coverage_flight_collects_its_sample():
     assert m["samples_collected"] == 1, m
     assert m["sample_miss_distance_m"][0] < 0.02
     assert m["coverage_fraction"] >= 0.99
-    # the end effector's world position from the log matches the CLIK's own in O_0 at rest
+    # the end effector's world position from the log, at rest (arm stowed) when the hover
+    # starts, is the stowed pose's: DH forward kinematics (L1 c1 + L2 c12, L1 s1 + L2 s12, 0)
+    # in O_0 at the stowed angles, through the arm base and the logged body pose
     k = int(np.argmin(np.abs(log.t - s.mission.coverage.hovers[0].t_start)))
     ee = end_effector_world(log, s.vehicle, slice(k, k + 1))[0]
-    body = log.signals["state"][k, :3]
-    assert np.linalg.norm(ee - body) < 0.2  # stowed arm tucked under the body
+    arm = s.vehicle.arm
+    (L1, L2), (q1, q2) = arm.link_lengths, arm.stowed
+    p0 = np.array(
+        [L1 * np.cos(q1) + L2 * np.cos(q1 + q2), L1 * np.sin(q1) + L2 * np.sin(q1 + q2), 0]
+    )
+    pose = log.signals["state"][k, :6]
+    R = rotation_body_to_world(pose[3:6])
+    expected = pose[:3] + R @ (np.asarray(arm.base_offset) + np.asarray(arm.R_B0) @ p0)
+    np.testing.assert_allclose(ee, expected, atol=1e-3)  # the servo holds the stowed pose
 
 
 @pytest.mark.parametrize(

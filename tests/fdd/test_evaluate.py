@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("torch", reason="needs PyTorch, the train extra: pip install -e '.[train]'")
 
-from aerialftc.fdd.data import FddDataset, feature_names
+from aerialftc.fdd.data import ACCEL_COLUMNS, FddDataset, feature_names
 from aerialftc.fdd.evaluate import TrainConfig, evaluate_model, longest_run, train_model
 from aerialftc.fdd.inference import NumpyNet
 from aerialftc.fdd.networks import NetworkSpec
@@ -20,7 +20,8 @@ DT = 0.02
 
 
 def _dataset(flights, seed=0):
-    """Synthetic flights: (rotor, loss, t_f); feature column 14 + r carries rotor r's f_e."""
+    """Synthetic flights: (rotor, loss, t_f); feature column 14 + r carries rotor r's f_e, and
+    the acceleration columns carry f_e − 1 (0 when healthy: what Fig 3.3's residuals see)."""
     X, Y, fl, t = [], [], [], []
     rng = np.random.default_rng(seed)
     for i, (rotor, loss, t_f) in enumerate(flights):
@@ -30,6 +31,7 @@ def _dataset(flights, seed=0):
             y[tt >= t_f, rotor - 1] = 1.0 - loss
         x = rng.normal(size=(len(tt), N_F))
         x[:, 14:18] = y
+        x[:, list(ACCEL_COLUMNS)] = y - 1.0  # the accelerations a fault leaves unexplained
         X.append(x), Y.append(y), fl.append(np.full(len(tt), i)), t.append(tt)
     n = len(flights)
     return FddDataset(
@@ -86,8 +88,9 @@ def test_training_the_structures_learns_the_pass_through(structure):
     assert model.structure == structure and model.vehicle == "LARGE_AM"
     raw = model.raw_estimate(data.X)
     assert raw.shape == (len(data.X), 4)
-    if structure != "two_net":  # two_net sees only residuals and U, not the truth columns
-        assert np.sqrt(np.mean((raw - data.Y) ** 2)) < 0.02
+    # one_net and bank see the truth columns; two_net sees only the residuals (acceleration −
+    # the healthy model's estimate, here f_e − 1) and U: each learns f̂_e within 0.02 RMS
+    assert np.sqrt(np.mean((raw - data.Y) ** 2)) < 0.02
     with pytest.raises(ValueError, match="structure"):
         train_model(data, "three_net", "feedforward", "lm", cfg)
 

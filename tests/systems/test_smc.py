@@ -371,3 +371,93 @@ def test_gains_missing_a_field_the_structure_needs_is_an_error_not_nan():
         g = default_gains(name)
         assert not np.isnan(smc.pack_gains(g, name)[[smc.GAIN_FIELDS.index(f) for f in
                             smc.required_gain_fields(name)]]).any()  # fmt: skip
+
+
+# -- closed forms of U for the super-twisting and adaptive laws ----------------------------------
+def _z_yaw_case():
+    """Level vehicle, X and Y on their reference (so φ_d = θ_d = 0): Z 5 cm low and rising,
+    yaw 0.1 rad off and turning, with a desired Z acceleration."""
+    x = _hover_state(0.95)
+    x[5], x[8], x[11] = 0.1, 0.2, -0.3  # ψ, Ż, ψ̇
+    r = _reference(1.0)
+    r[10] = 0.4  # Z̈_d
+    e = np.array([-0.05, 0.1])  # Z, ψ errors (3.17)
+    e_dot = np.array([0.2, -0.3])
+    acc_d = np.array([0.4, 0.0])
+    f = np.array([-GRAVITY, 0.0])  # a_1; a_4 = 0 at zero roll and pitch rates (3.13)
+    b_inv = np.array([LARGE_AM.mass, LARGE_AM.I_zz])  # 1/b_1 at φ = θ = 0, 1/b_4
+    return x, r, e, e_dot, acc_d, f, b_inv
+
+
+ZY = [2, 5]  # Z, yaw among the six DoFs; U1 and U4 among the four inputs
+UZY = [0, 3]
+
+
+@pytest.mark.parametrize("name", ["CSTSMC", "ACSTSMC_t"])
+def test_super_twisting_U_closed_form_over_two_steps(name):
+    """U = b⁻¹(−c1 ė + ẍ_d − f − k √|s| sgn s + U_B), U̇_B = −β sgn s (3.60–3.61, 3.74–3.77);
+    CSTSMC: k = k1, β = k2; ACSTSMC_t: k = α, β = η_β α, α̇ = η_α sgn(|s| − μ) above α_m."""
+    x, r, e, e_dot, acc_d, f, b_inv = _z_yaw_case()
+    g = default_gains(name)
+    cs = initial_state(name, g)
+    c1 = np.asarray(g.c1)[ZY]
+    s = c1 * e + e_dot  # 3.15
+    u_b = np.zeros(2)
+    alpha = np.asarray(g.alpha_i)[ZY].astype(float) if name == "ACSTSMC_t" else None
+    for _ in range(2):
+        U, s_got, _, cs = smc_update(name, VT, g, x, r, cs, DT)
+        np.testing.assert_allclose(s_got[ZY], s, rtol=1e-14)
+        k = np.asarray(g.k1)[ZY] if alpha is None else alpha
+        beta = np.asarray(g.k2)[ZY] if alpha is None else np.asarray(g.eta_beta)[ZY] * alpha
+        expected = b_inv * (-c1 * e_dot + acc_d - f - k * np.sqrt(np.abs(s)) * np.sign(s) + u_b)
+        np.testing.assert_allclose(U[UZY], expected, rtol=1e-12)
+        u_b = u_b - DT * beta * np.sign(s)
+        np.testing.assert_allclose(cs.u_b[ZY], u_b, rtol=1e-12, atol=1e-15)
+        if alpha is not None:
+            rate = np.where(
+                alpha > np.asarray(g.alpha_m)[ZY],
+                np.asarray(g.eta_alpha)[ZY] * np.sign(np.abs(s) - np.asarray(g.mu)[ZY]),
+                np.asarray(g.eta_D)[ZY],
+            )  # 3.76
+            alpha = np.clip(alpha + DT * rate, np.asarray(g.alpha_m)[ZY], None)
+            np.testing.assert_allclose(cs.alpha[ZY], alpha, rtol=1e-12)
+
+
+def test_plestan_and_roy_adaptive_U_closed_form_over_two_steps():
+    """AISMC_p: U = b⁻¹(U_eq − α sgn s − k2 s), α̇ = η_α |s| sgn(|s| − μ) above α_m (3.36–3.37);
+    AISMC_r: α = r0 + r1 |e|, ṙ0 = |s| − ρ0 r0, ṙ1 = |s||e| − ρ1 r1 (3.44–3.46); s of 3.30."""
+    x, r, e, e_dot, acc_d, f, b_inv = _z_yaw_case()
+    for name in ("AISMC_p", "AISMC_r"):
+        g = default_gains(name)
+        cs = initial_state(name, g)
+        c1, c2, k2 = (np.asarray(getattr(g, a))[ZY] for a in ("c1", "c2", "k2"))
+        integral = np.zeros(2)
+        if name == "AISMC_p":
+            alpha = np.asarray(g.alpha_i)[ZY].astype(float)
+        else:
+            r0, r1 = (np.asarray(getattr(g, a))[ZY].astype(float) for a in ("r0_i", "r1_i"))
+        for _ in range(2):
+            U, _, _, cs = smc_update(name, VT, g, x, r, cs, DT)
+            s = c1 * e + e_dot + c2 * integral  # 3.30
+            gain = alpha if name == "AISMC_p" else r0 + r1 * np.abs(e)  # 3.44
+            u_eq = -c1 * e_dot - c2 * e + acc_d - f  # 3.31
+            np.testing.assert_allclose(
+                U[UZY], b_inv * (u_eq - gain * np.sign(s) - k2 * s), rtol=1e-12
+            )
+            integral = integral + DT * e
+            if name == "AISMC_p":
+                m = np.asarray(g.alpha_m)[ZY]
+                rate = np.where(
+                    alpha > m,
+                    np.asarray(g.eta_alpha)[ZY] * np.abs(s) * np.sign(np.abs(s) - g.mu[ZY]),
+                    np.asarray(g.eta_D)[ZY],
+                )  # 3.37
+                alpha = np.clip(alpha + DT * rate, m, np.asarray(g.alpha_max)[ZY])
+                np.testing.assert_allclose(cs.alpha[ZY], alpha, rtol=1e-12)
+            else:
+                r0 = np.maximum(r0 + DT * (np.abs(s) - g.rho0[ZY] * r0), g.r0_m[ZY])  # 3.45
+                r1 = np.maximum(
+                    r1 + DT * (np.abs(s) * np.abs(e) - g.rho1[ZY] * r1), g.r1_m[ZY]
+                )  # 3.46
+                np.testing.assert_allclose(cs.r0[ZY], r0, rtol=1e-12)
+                np.testing.assert_allclose(cs.r1[ZY], r1, rtol=1e-12)
