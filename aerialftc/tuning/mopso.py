@@ -20,9 +20,10 @@ Lechuga, also reverses that velocity (``boundary="reflect"``, the literal rule, 
 ``MOPSO(boundary="reflect")``, ``aerialftc tune --algorithm mopso-literal``). Measured with
 ``benchmarks/mopso_igd.py`` at equal evaluations, the reversal throws the swarm off optima that
 lie on a bound — all of ZDT1-3's (x_2..x_n = 0) — and the default is far better there
-(ZDT1, 10 000 evaluations: IGD ≈ 0.11 literal against ≈ 0.007 default); see
-``benchmarks/results/mopso_igd.md`` for ZDT1-3 and DTLZ2. Capping the move itself
-(``velocity_cap="step"``) is a further option (ZDT1 IGD ≈ 1.7).
+(10 000 evaluations, 3 seeds: ZDT1 IGD 0.111 literal against 0.007 default, ZDT2 0.306 / 0.007,
+ZDT3 0.112 / 0.009); where the optimum lies inside the box the two are alike (DTLZ2, 3
+objectives, 20 000 evaluations: 0.118 / 0.124). Table: ``benchmarks/results/mopso_igd.md``.
+Capping the move itself (``velocity_cap="step"``) is a further option (ZDT1 IGD ≈ 1.7).
 
 Mutation, a reading: Table 5.1's "uniform mutation percentage 0.5" is the name of [171]'s
 parameter ``u_mut``. In [171] (after Sierra & Coello 2005) the swarm is split into thirds: the
