@@ -427,6 +427,10 @@ def add_envelope_arguments(kinds):
     p.add_argument("--engine", choices=("auto", "fast", "drake"), default="auto",
                    help="auto: the fast engine where it can fly the scenario, else the diagram")
     p.add_argument("--duration", type=float, help="shorten every flight (s)")
+    p.add_argument("--wind", type=float, metavar="W20",
+                   help="wind level: MIL-F-8785C low-altitude Dryden turbulence and a mean "
+                   "wind of W20 m/s along X at the mission's start height (replaces [wind])",
+                   )  # fmt: skip
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", type=int, default=1, help="local processes")
     group.add_argument("--scheduler", help="Dask scheduler address (e.g. tcp://host:8786)")
@@ -458,6 +462,13 @@ def _envelope(args) -> int:
         changes.update(controller=args.controller, gains={}, gains_preset="")
     if args.duration is not None:
         changes["duration"] = args.duration
+    if args.wind is not None:
+        from aerialftc.systems.wind import WindSpec
+
+        if not (math.isfinite(args.wind) and 0.0 <= args.wind <= 100.0):
+            raise ValueError(f"--wind must be a wind speed in [0, 100] m/s, got {args.wind}")
+        height = max(float(scenario.mission.waypoints[0, 3]), 0.1)
+        changes["wind"] = WindSpec.low_altitude(args.wind, height) if args.wind else WindSpec()
     if changes:
         scenario = scenario.replace(**changes)
     fdds = tuple(f.strip() for f in args.fdd.split(","))
@@ -501,6 +512,9 @@ def _envelope(args) -> int:
                         scheduler=args.scheduler, progress=progress)  # fmt: skip
     summary = write_envelope(out, scenario, rows, limits=limits,
                              wall_time_s=time.perf_counter() - w0)  # fmt: skip
+    if args.wind is not None:
+        summary["wind_w20_m_s"] = args.wind
+        (out / "envelope.json").write_text(__import__("json").dumps(summary, indent=2))
     print(f"{len(rows)} flights in {summary['wall_time_s']:.1f} s "
           f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])}); "
           f"mission peak load factor {n_load:.3f}")  # fmt: skip

@@ -79,3 +79,5 @@ def test_envelope_study_against_the_limit(tmp_path, capsys):
     assert (out / "envelope_onset_1.png").is_file()
     assert main(["study", "envelope", str(scenario), "--fdd", "psychic"]) == 2
     assert "--fdd" in capsys.readouterr().err
+    assert main(["study", "envelope", str(scenario), "--wind", "-3"]) == 2
+    assert "--wind" in capsys.readouterr().err
