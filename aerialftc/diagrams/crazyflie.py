@@ -117,4 +117,43 @@ def make_crazyflie_diagram(
     return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer)
 
 
-__all__ = ["make_crazyflie_diagram"]
+def write_cfclient_log(log, scenario: Scenario, path):
+    """Write a flown log in the cfclient CSV columns ``aerialftc sysid flight`` reads.
+
+    Columns and signs as :mod:`aerialftc.sysid.common` documents them: position (m), roll and
+    pitch (deg, the thesis's pitch sign), yaw (deg, wrapped), right-handed body rates (deg/s),
+    ``acc.z`` the body-z specific force of the rotors (U1 of the effective speeds over the mass,
+    in g) and ``motor.m1..4`` the integer PWM the power distribution (7.1) commanded (after a
+    PWM fault, what the motors received). Exact values, no sensor noise.
+    """
+    import numpy as np
+
+    from aerialftc.frames import BODY_RATE, PITCH_SIGN, wrap_angle
+    from aerialftc.sysid.common import write_csv
+    from aerialftc.sysid.flight import FLIGHT_COLUMNS
+    from aerialftc.vehicles import GRAVITY
+
+    if "pwm" not in log.signals:
+        raise ValueError("write_cfclient_log needs a flight of the crazyflie structure")
+    x = log.signals["state"]
+    period_ms = round(1000.0 * scenario.control_period)
+    cols = {"timestamp": np.round(log.t * 1000.0 / period_ms) * period_ms}
+    for j, c in enumerate(("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")):
+        cols[c] = x[:, j]
+    cols["stabilizer.roll"] = np.degrees(x[:, 3])
+    cols["stabilizer.pitch"] = np.degrees(x[:, 4])
+    cols["stabilizer.yaw"] = np.degrees(wrap_angle(x[:, 5]))
+    rates = x[:, BODY_RATE] * PITCH_SIGN
+    for j, c in enumerate(("gyro.x", "gyro.y", "gyro.z")):
+        cols[c] = np.degrees(rates[:, j])
+    cols["acc.z"] = log.signals["control_actual"][:, 0] / (scenario.vehicle.mass * GRAVITY)
+    pwm = np.round(log.signals["pwm"] * log.signals["effectiveness"])
+    for j in range(4):
+        cols[f"motor.m{j + 1}"] = pwm[:, j]
+    cols = {c: cols[c] for c in FLIGHT_COLUMNS}
+    fmt = {c: "%.7f" for c in FLIGHT_COLUMNS}
+    fmt.update({"timestamp": "%d", **{f"motor.m{j}": "%d" for j in range(1, 5)}})
+    return write_csv(path, cols, fmt)
+
+
+__all__ = ["make_crazyflie_diagram", "write_cfclient_log"]

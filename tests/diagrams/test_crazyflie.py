@@ -95,3 +95,42 @@ def load_scenario_from_text(text, tmp_path):
     path = tmp_path / "again.toml"
     path.write_text(text)
     return load_scenario(path)
+
+
+def test_cfclient_log_of_a_flight(short_flight, tmp_path):
+    from aerialftc.diagrams.crazyflie import write_cfclient_log
+    from aerialftc.frames import BODY_RATE, PITCH_SIGN
+    from aerialftc.sysid.flight import read_flight_log
+
+    s, log = short_flight
+    flight = read_flight_log(write_cfclient_log(log, s, tmp_path / "cf.csv"))
+    assert len(flight.t) == len(log.t)
+    # the PWM the motors received: 7.1 of the commands, scaled by the PWM fault, as integers
+    np.testing.assert_array_equal(
+        flight.pwm, np.round(log.signals["pwm"] * log.signals["effectiveness"])
+    )
+    np.testing.assert_allclose(flight.acc_z[:10], 1.0, rtol=0.01)  # hover: ≈ 1 g
+    x = log.signals["state"]
+    np.testing.assert_allclose(flight.euler[:, :2], x[:, 3:5], atol=1e-6)  # thesis angles
+    np.testing.assert_allclose(flight.gyro, x[:, BODY_RATE] * PITCH_SIGN, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_sysid_round_trip_of_the_crazyflie_structure(tmp_path):
+    """Ch 2.6.3: the cf-sysid flight of the firmware structure, logged in the cfclient columns
+    with the PWM of the power distribution, gives back k, c_Q and the inertias of Table 2.3."""
+    from aerialftc.diagrams.crazyflie import write_cfclient_log
+
+    s = load_scenario("cf-sysid")
+    log = simulate(s)
+    assert log.status == "completed"
+    path = write_cfclient_log(log, s, tmp_path / "cf.csv")
+    out = tmp_path / "fit.json"
+    assert main(["sysid", "flight", str(path), "--mass", str(s.vehicle.mass), "--out",
+                 str(out)]) == 0  # fmt: skip
+    import json
+
+    fit = json.loads(out.read_text())
+    v = s.vehicle
+    for name in ("k", "c_Q", "I_xx", "I_yy", "I_zz"):
+        assert fit[name] == pytest.approx(getattr(v, name), rel=0.01), name
