@@ -689,6 +689,14 @@ def validate(s: Scenario) -> None:
                                 "structure yet")  # fmt: skip
         if s.wind.active:
             raise ScenarioError(f"{prefix}[wind] is not wired into the crazyflie structure yet")
+        from aerialftc.systems.faults import STATE_KINDS
+
+        for f in s.faults:
+            if f.kind in STATE_KINDS:
+                raise ScenarioError(
+                    f"{prefix}[[faults]] kind {f.kind!r}: the crazyflie structure's faults scale "
+                    f"a rotor's desired PWM (kinds loe, total)"
+                )
     if s.controller in CONTROLLER_NAMES:
         resolve_gains(s)
 

@@ -76,12 +76,8 @@ from aerialftc.systems.baselines import (
     mellinger_gains_cf2,
 )
 from aerialftc.systems.controller import HeldStateController
-from aerialftc.systems.rotors import (
-    _inverse_mixer_matrix,
-    effectiveness_at,
-    mix_into,
-    mixer_matrix,
-)
+from aerialftc.systems.faults import STATE_KINDS, effectiveness_at
+from aerialftc.systems.rotors import _inverse_mixer_matrix, mix_into, mixer_matrix
 from aerialftc.systems.smc import (
     CTRL_STATE_SIZE,
     SMCState,
@@ -503,13 +499,21 @@ class PwmFault(LeafSystem):
 
     The fault of the thesis's experiments (7.3): the firmware sets a rotor's desired PWM to a
     fraction of its value. ``faults`` are :class:`aerialftc.systems.rotors.RotorFault` (their
-    ``loss`` is the PWM fraction removed); the schedule is
-    :func:`aerialftc.systems.rotors.effectiveness_at`, the one the speed faults use.
+    ``loss`` is the PWM fraction removed; kinds ``loe`` and ``total``, abrupt, ramped or
+    intermittent); the schedule is :func:`aerialftc.systems.faults.effectiveness_at`, the one
+    the speed faults use. The kinds that hold a state (lock, float, hard-over) act on a rotor's
+    speed, not its PWM, and are refused.
     """
 
     def __init__(self, faults=()):
         super().__init__()
         self._faults = tuple(faults)
+        for f in self._faults:
+            if f.kind in STATE_KINDS:
+                raise ValueError(
+                    f"PWM fault kind {f.kind!r} (rotor {f.rotor}) is not available: a PWM fault "
+                    f"scales the desired PWM (loe, total; abrupt, ramped, intermittent)"
+                )
         self._pwm = self.DeclareVectorInputPort("pwm", 4)
         self.DeclareVectorOutputPort("pwm", 4, self._calc_pwm)
         self.DeclareVectorOutputPort("effectiveness", 4, self._calc_effectiveness,

@@ -51,8 +51,10 @@ def test_perfect_fdd_divides_the_pwm():
     np.testing.assert_allclose(log.signals["pwm"][late], pwm, rtol=1e-12)
 
 
-def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie"):
+def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie", kind="loe"):
     text = load_scenario("cf-hover-fault").to_toml()
+    if kind != "loe":  # a loss belongs to kind loe only
+        text = text.replace("loss = 0.2\n", f'kind = "{kind}"\n')
     text = text.replace('structure = "crazyflie"', f'structure = "{structure}"')
     text = text.replace("loss = 0.2", f"loss = {fault_loss}")
     if gains_line:
@@ -69,6 +71,7 @@ def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie"):
         ({"fault_loss": 1.0}, "loss = 1.0 is out of range"),
         ({"fault_loss": -0.1}, "loss = -0.1 is out of range"),
         ({"structure": "hexa"}, "hexa"),
+        ({"kind": "lock"}, "kind 'lock'"),
     ],
 )
 def test_bad_input_one_line_exit_2(kwargs, needle, tmp_path, capsys):
