@@ -10,14 +10,17 @@ import pytest
 from aerialftc.cli import main
 
 CHROMIUM = shutil.which("chromium")
-WIDTH, HEIGHT = 1024, 768
-BUDGETS_MS = (1000, 1800, 3000)  # virtual time after load: early climb, mid climb, end (3 s flight)
+WIDTH, HEIGHT = 800, 600  # small: headless chromium renders every frame in software
+# virtual time from opening the page (the replay starts once loaded, well under 1 s here):
+# early in the climb, later in it, and near the 3 s flight's end
+BUDGETS_MS = (1200, 2000, 3000)
 
 
 def _magenta(img):
-    """Pixels of the vehicle marker (MARKER_RGBA, lit): red and blue high, green low."""
+    """Pixels of the vehicle marker (magenta, shaded by the lights): red and blue alike and well
+    above green. No other object of the scene is magenta."""
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    return (r > 150) & (b > 150) & (g < 100)
+    return (r > 2.0 * g + 40.0) & (b > 2.0 * g + 40.0) & (np.abs(r - b) < 60.0)
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
