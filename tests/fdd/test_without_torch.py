@@ -31,8 +31,9 @@ failed = []
 for m in pkgutil.walk_packages(aerialftc.__path__, "aerialftc."):
     try:
         importlib.import_module(m.name)
-    except ImportError:
-        failed.append(m.name)
+    except ImportError as err:  # only torch counts (optional extras such as dask do not)
+        if (err.name or "").split(".")[0] == "torch":
+            failed.append(m.name)
 runs = []
 for argv in json.loads(sys.argv[1]):
     err = io.StringIO()
