@@ -208,8 +208,13 @@ TABLE_5_4 = (  # label, algorithm, population, generations (Table 5.4)
     ("MOGA_2", "nsga2", 400, 10),
     ("MOGA_3", "nsga2", 200, 15),
     ("MOGA_4", "nsga2", 200, 10),
+    ("MOPSO-literal_1", "mopso-literal", 50, 120),  # [171]'s boundary rule beside the default
 )
-QUICK_LAYOUTS = (("MOPSO_q", "mopso", 20, 10), ("MOGA_q", "nsga2", 40, 5))
+QUICK_LAYOUTS = (
+    ("MOPSO_q", "mopso", 20, 10),
+    ("MOGA_q", "nsga2", 40, 5),
+    ("MOPSO-literal_q", "mopso-literal", 20, 10),
+)
 
 
 def _tuning_settings(quick: bool) -> dict:
@@ -221,53 +226,49 @@ def _tuning_settings(quick: bool) -> dict:
     }
 
 
+def _tuned_run(d: Path, scenario, algorithm, pop, gens, seed, engine, budget: Budget) -> dict:
+    """The run directory ``d`` finished (tuned, resumed, or as found); its run.json record."""
+    from aerialftc.tuning.runner import EmptyFrontError, tune
+
+    settings = d / "run.json"
+    if settings.is_file() and "record" in json.loads(settings.read_text()):
+        return json.loads(settings.read_text())
+    resume = settings.is_file()
+    if not resume and d.exists():
+        shutil.rmtree(d)  # a run that never wrote its settings: start again
+    try:
+        tune(
+            scenario,
+            algorithm=algorithm,
+            pop=pop,
+            gens=gens,
+            seed=seed,
+            out_dir=d,
+            resume=resume,
+            engine=engine,
+            workers=budget.workers,
+            scheduler=budget.scheduler,
+        )
+    except EmptyFrontError:
+        pass  # a finished run with no feasible gains: its front is empty, the record says why
+    return json.loads(settings.read_text())
+
+
 def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
     from aerialftc.scenario import load_scenario
-    from aerialftc.tuning.runner import normalised_hypervolume, tune
+    from aerialftc.tuning.pareto import read_front
+    from aerialftc.tuning.runner import normalised_hypervolume
 
     scenario = load_scenario(s["scenario"])
-    spread = scenario.tuning.get("initial_spread")
     runs, fronts = [], []
     for label, algorithm, pop, gens in s["layouts"]:
         for seed in s["seeds"]:
             d = folder / f"{label}-seed{seed}"
-            record = d / "record.json"
-            if not record.is_file():
-                resume = (d / "run.json").is_file()
-                if not resume and d.exists():
-                    shutil.rmtree(d)  # a run that never wrote its settings: start again
-                budget.log(f"  {label} seed {seed}: {algorithm} {pop} x {gens}")
-                r = tune(
-                    scenario,
-                    algorithm=algorithm,
-                    pop=pop,
-                    gens=gens,
-                    seed=seed,
-                    out_dir=d,
-                    resume=resume,
-                    initial_spread=spread,
-                    engine=s["engine"],
-                    workers=budget.workers,
-                    scheduler=budget.scheduler,
-                )
-                labels = json.loads((d / "run.json").read_text())["obj_labels"]
-                _write_json(
-                    record,
-                    {
-                        "wall_time_s": r.wall_time_s if not resume else None,
-                        "evaluations": r.n_eval,
-                        "F": r.F,
-                        "labels": labels,
-                    },
-                )
-            rec = json.loads(record.read_text())
-            F = np.asarray(rec["F"], float).reshape(-1, len(rec["labels"]))
+            budget.log(f"  {label} seed {seed}: {algorithm} {pop} x {gens}")
+            info = _tuned_run(d, scenario, algorithm, pop, gens, seed, s["engine"], budget)
+            _, _, labels, F = read_front(d / "front.csv")
             fronts.append(F)
-            ifap = {
-                lab.split("_", 1)[1]: float(F[:, j].min()) if len(F) else None
-                for j, lab in enumerate(rec["labels"])
-                if lab.startswith("IFAP_")
-            }
+            rec = info["record"]
             runs.append(
                 {
                     "layout": label,
@@ -276,24 +277,27 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
                     "gens": gens,
                     "seed": seed,
                     "evaluations": rec["evaluations"],
-                    "wall_time_s": rec["wall_time_s"],
+                    "infeasible": rec["infeasible"],
+                    "wall_time_s": rec["wall_time_total_s"],
                     "front_size": len(F),
-                    "front_min_ifap": ifap,
-                    "labels": rec["labels"],
+                    "front_min_ifap": {
+                        lab.split("_", 1)[1]: float(F[:, j].min()) if len(F) else None
+                        for j, lab in enumerate(labels)
+                        if lab.startswith("IFAP_")
+                    },
                 }
             )
     # one normalisation for every front, so that hypervolumes compare across runs
-    labels = runs[0]["labels"]
-    allF = np.vstack([F for F in fronts if len(F)]) if any(len(F) for F in fronts) else None
-    n_obj_per_dof = len(scenario.tuning.get("objectives", ("IAE", "ISCI", "IFAP")))
-    groups = [np.arange(k, k + n_obj_per_dof) for k in range(0, len(labels), n_obj_per_dof)]
+    n_obj = fronts[0].shape[1]
+    allF = np.vstack(fronts)
+    per_dof = len(scenario.tuning.get("objectives", ("IAE", "ISCI", "IFAP")))
+    groups = [np.arange(k, k + per_dof) for k in range(0, n_obj, per_dof)]
     for r, F in zip(runs, fronts, strict=True):
         r["hypervolume"] = (
             normalised_hypervolume(F, allF.min(axis=0), allF.max(axis=0), groups=groups)
-            if allF is not None and len(F)
+            if len(F)
             else 0.0
         )
-        del r["labels"]
     columns = (
         "layout",
         "algorithm",
@@ -301,6 +305,7 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
         "gens",
         "seed",
         "evaluations",
+        "infeasible",
         "wall_time_s",
         "front_size",
         "hypervolume",

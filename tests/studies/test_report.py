@@ -144,3 +144,27 @@ def test_quick_report_in_a_browser(tmp_path):
     assert count((204, 255, 204), top) + count((255, 204, 204), top) > 500
     # at least one figure is drawn: matplotlib's first line colour (#1f77b4) on the page
     assert count((31, 119, 180)) > 500
+
+
+def test_tuning_part_small_budget(tmp_path):
+    """The Table 5.4 part with tiny layouts: fronts read back, one hypervolume normalisation
+    for all runs, and a second call reuses the finished runs (nothing flown again)."""
+    from aerialftc.studies.report_parts import Budget, _run_tuning
+
+    s = {
+        "scenario": "quad-tuning",
+        "engine": "fast",
+        "layouts": [["MOPSO_t", "mopso", 6, 3], ["MOGA_t", "nsga2", 6, 3]],
+        "seeds": [0],
+    }
+    res = rp._jsonable(_run_tuning(tmp_path, s, Budget(log=lambda line: None)))
+    assert [r["layout"] for r in res["runs"]] == ["MOPSO_t", "MOGA_t"]
+    for r in res["runs"]:
+        assert r["evaluations"] == 18
+        front = (tmp_path / f"{r['layout']}-seed0" / "front.csv").read_text().splitlines()
+        assert r["front_size"] == len(front) - 1
+        assert 0.0 <= r["hypervolume"] <= 1.0
+    mtime = (tmp_path / "MOPSO_t-seed0" / "run.json").stat().st_mtime_ns
+    again = rp._jsonable(_run_tuning(tmp_path, s, Budget(log=lambda line: None)))
+    assert again["runs"] == res["runs"]
+    assert (tmp_path / "MOPSO_t-seed0" / "run.json").stat().st_mtime_ns == mtime
