@@ -7,7 +7,9 @@ landing, an abrupt 10 % loss on rotor 3; objectives IAE_n, IAE_f, IACI and IFAP 
 DoFs), once passively (no FDD) and once actively (perfect FDD, Ch 6.4), with MOPSO at the
 budgets of Table 6.1: population 20, repository 3,000 and 80–130 generations by the number of
 gains tuned per DoF (3 → 80, 4 → 90, … 8 → 130, :func:`table61_generations`). Every run is a
-normal tuning run directory (:func:`aerialftc.tuning.runner.tune`), resumable on its own.
+normal tuning run directory (:func:`aerialftc.tuning.runner.tune`), resumable on its own,
+evaluated by tune's default engine (the fast engine where it flies the scenario, else the
+Drake diagram; ``--engine`` chooses).
 
 From each Pareto front the study picks one member by the thesis's rule (Ch 6.6, 7.2.1: a small
 error range by IAE_n and IAE_f first, then low chattering by IFAP, then low control input by
@@ -35,7 +37,8 @@ writes, in ``DIR``::
 An interrupted study resumes where it stopped when run again with the same ``--out``: finished
 tuning runs (``run.json`` has its record) and flights (``summary.json``) are reused, an
 unfinished run resumes from its checkpoint and stored evaluations. A run whose flights all
-failed is finished with an empty front; its row says "no front".
+failed is finished with an empty front; its row says "no front". A confirmation flight that
+cannot load or fly is recorded with status "error".
 
 ``--quick`` uses population 8 and 3 generations for every controller (a smoke check).
 """
