@@ -188,11 +188,25 @@ def cmd_replay(args) -> int:
         return 0
 
 
+MAX_SYSID_LOG_S = 3600.0  # s, longest simulated flight log of `sysid generate`
+
+
 def cmd_sysid(args) -> int:
+    from aerialftc.outputs import check_out_dir, check_out_file
     from aerialftc.sysid.flight import run_flight
     from aerialftc.sysid.rotor import run_rotor
 
-    try:
+    try:  # outputs and bounds before anything is read, fitted or written
+        check_out_file(args.out)
+        if getattr(args, "plot", None) is not None:
+            check_out_dir(args.plot, "--plot")
+        if args.sysid_command == "generate":
+            if args.seed < 0:
+                raise ValueError(f"--seed must be >= 0, got {args.seed}")
+            if not 1.0 <= args.duration <= MAX_SYSID_LOG_S:  # NaN fails too
+                raise ValueError(
+                    f"--duration = {args.duration!r}; allowed: 1 to {MAX_SYSID_LOG_S:g} s"
+                )
         if args.sysid_command == "rotor":
             fit = run_rotor(args.log, args.out, args.plot, degree=args.degree)
         elif args.sysid_command == "flight":

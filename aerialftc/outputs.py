@@ -118,11 +118,13 @@ def publish(tmp: Path, out: Path) -> Path:
 
 
 @contextlib.contextmanager
-def staged_dir(out):
+def staged_dir(out, *, discard=()):
     """Context manager: a fresh temporary directory beside ``out``, moved to ``out`` on exit.
 
     It is moved also when the body raises (what was written is kept, and the exception goes
-    on); call :func:`check_out_dir` first.
+    on), except for an exception of the types ``discard`` (a rejected input found late): then
+    the temporary directory is removed and ``out`` is left as it was. Call
+    :func:`check_out_dir` first.
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -131,8 +133,13 @@ def staged_dir(out):
     tmp.mkdir()
     try:
         yield tmp
-    finally:
-        publish(tmp, out)
+    except BaseException as err:
+        if discard and isinstance(err, discard):
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            publish(tmp, out)
+        raise
+    publish(tmp, out)
 
 
 def strict_json(obj, _path: str = "", _bad: dict | None = None):

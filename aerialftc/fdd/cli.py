@@ -150,8 +150,16 @@ def _load_data(path):
 def cmd_fdd(args) -> int:
     """Run ``aerialftc fdd ...``; UsageError (exit 2) for bad arguments or files."""
     from aerialftc.fdd import require_torch
+    from aerialftc.outputs import check_out_dir, check_out_file
 
     cmd = args.fdd_command
+    try:  # before anything is flown, trained or written
+        if cmd == "eval":
+            check_out_dir(args.out)
+        else:
+            check_out_file(args.out)
+    except ValueError as err:
+        raise _usage(err) from None
     if cmd == "generate":
         data = _generate(args, flights=args.flights, fault_free=args.fault_free, seed=args.seed)
         data.save(args.out)
@@ -188,33 +196,34 @@ def cmd_fdd(args) -> int:
     structures = _choices(args.structures, STRUCTURES, "--structures")
     networks = _choices(args.networks, KINDS, "--networks")
     algorithms = _choices(args.algorithms, ("lm", "br", "adam"), "--algorithms")
+    from aerialftc.errors import UsageError
+    from aerialftc.outputs import staged_dir
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.train:
-        train_data = _load_data(args.train)
-    else:
-        defaults = _DefaultData()
-        train_data = _generate(defaults, flights=16, fault_free=3, seed=1)
-        train_data.save(out / "train.npz")
-    if args.test:
-        test_data = _load_data(args.test)
-    else:
-        defaults = _DefaultData()
-        test_data = _generate(defaults, flights=10, fault_free=4, seed=2)
-        test_data.save(out / "test.npz")
-    try:
-        rows, models = ev.compare(train_data, test_data, structures=structures,
-                                  networks=networks, algorithms=algorithms, config=cfg,
-                                  progress=True)  # fmt: skip
-    except ValueError as err:
-        raise _usage(err) from None
-    print(ev.format_table(rows))
-    ev.write_csv(rows, out / "fdd_eval.csv")
-    best = ev.best_row(rows)
+    train_data = _load_data(args.train) if args.train else None  # bad files named first
+    test_data = _load_data(args.test) if args.test else None
+    # written whole into out at the end; a rejection found late leaves nothing behind
+    with staged_dir(out, discard=(UsageError,)) as tmp:
+        if train_data is None:
+            train_data = _generate(_DefaultData(), flights=16, fault_free=3, seed=1)
+            train_data.save(tmp / "train.npz")
+        if test_data is None:
+            test_data = _generate(_DefaultData(), flights=10, fault_free=4, seed=2)
+            test_data.save(tmp / "test.npz")
+        try:
+            rows, models = ev.compare(train_data, test_data, structures=structures,
+                                      networks=networks, algorithms=algorithms, config=cfg,
+                                      progress=True)  # fmt: skip
+        except ValueError as err:
+            raise _usage(err) from None
+        print(ev.format_table(rows))
+        ev.write_csv(rows, tmp / "fdd_eval.csv")
+        best = ev.best_row(rows)
+        if args.save_best:
+            key = (best["structure"], best["network"], best["training"])
+            models[key].save(tmp / "best_model.npz")
     print(f"best (lowest rmse): {best['structure']} {best['network']} {best['training']}; "
           f"written to {out / 'fdd_eval.csv'}")  # fmt: skip
-    if args.save_best:
-        models[(best["structure"], best["network"], best["training"])].save(out / "best_model.npz")
     return 0
 
 

@@ -473,26 +473,30 @@ def cmd_study(args) -> int:
         raise UsageError(
             f"unknown study {args.study!r}; choose chatter, controllers, ch6, ch7 or envelope"
         )
-    from aerialftc.scenario import load_scenario
+    from aerialftc.outputs import check_out_dir, staged_dir
+    from aerialftc.scenario import check_field, load_scenario
 
     try:
         scenario = load_scenario(args.scenario)
-        if args.duration is not None and not args.duration > 0:
-            raise ValueError(f"--duration must be positive, got {args.duration}")
+        if args.duration is not None:
+            check_field("duration", args.duration, "--duration")
         if scenario.mission.attitude is None:
             raise ValueError(f"scenario {scenario.name!r} has no mission.attitude")
         if scenario.name not in STUDIES:
             raise ValueError(f"--scenario must be one of {', '.join(STUDIES)} (by its name)")
+        out = check_out_dir(
+            args.out
+            if args.out is not None
+            else Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}"
+        )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}"
-    )
     wall0 = time.perf_counter()
     flights = fly_study(scenario, duration=args.duration, progress=not args.quiet)
-    result = write_study(out, flights, window_study=args.window_study, figures=not args.no_figures)
+    with staged_dir(out) as tmp:  # moved into place whole
+        result = write_study(
+            tmp, flights, window_study=args.window_study, figures=not args.no_figures
+        )
     if not args.quiet:
         for fl in flights:
             print(f"{fl.case.label}: {fl.log.status} ({fl.log.wall_time_s:.1f} s wall)")

@@ -119,7 +119,8 @@ def cmd_controllers(args) -> int:
     import time
 
     from aerialftc.errors import UsageError
-    from aerialftc.scenario import load_scenario
+    from aerialftc.outputs import check_out_dir, staged_dir
+    from aerialftc.scenario import check_field, load_scenario
 
     controllers = tuple(args.controllers or ALL_CONTROLLERS)
     unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
@@ -129,16 +130,21 @@ def cmd_controllers(args) -> int:
         )
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError(f"--duration must be positive, got {args.duration}")
     try:
+        if args.duration is not None:
+            check_field("duration", args.duration, "--duration")
         load_scenario(args.scenario)
+        out = check_out_dir(
+            args.out if args.out is not None
+            else f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}"
+        )  # fmt: skip
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
-    out = Path(args.out or f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}")
-    rows = run_study(
-        args.scenario, out, controllers=controllers, workers=args.workers, duration=args.duration
-    )
+    with staged_dir(out) as tmp:  # moved into place whole
+        rows = run_study(
+            args.scenario, tmp, controllers=controllers, workers=args.workers,
+            duration=args.duration,
+        )  # fmt: skip
     print(markdown_table(rows))
     print(f"written to {out}")
     return 0 if all(r["status"] == "completed" for r in rows) else 1

@@ -49,6 +49,9 @@ import numpy as np
 from scipy import stats
 from scipy.signal import savgol_filter
 
+MAX_LOG_VALUE = 1e9  # largest magnitude of any logged value
+MAX_LOG_BYTES = 500_000_000  # a log file larger than this is refused
+
 
 def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[str, np.ndarray]:
     """Read the ``required`` columns of a CSV log as float arrays (validated; see module doc).
@@ -59,7 +62,18 @@ def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[st
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{kind} log {str(path)!r} does not exist")
-    with path.open(newline="") as fh:
+    if path.stat().st_size > MAX_LOG_BYTES:
+        raise ValueError(f"{kind} log {str(path)!r} is larger than {MAX_LOG_BYTES} bytes")
+    try:
+        return _read_csv_columns(path, required, kind=kind, min_rows=min_rows)
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{kind} log {str(path)!r} is not UTF-8 text ({err.reason})") from None
+    except csv.Error as err:
+        raise ValueError(f"{kind} log {str(path)!r} is not CSV ({err})") from None
+
+
+def _read_csv_columns(path: Path, required, *, kind: str, min_rows: int):
+    with path.open(newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         try:
             header = [h.strip() for h in next(reader)]
@@ -89,6 +103,14 @@ def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[st
     if bad.any():
         col = required[int(np.nonzero(bad.any(axis=0))[0][0])]
         raise ValueError(f"{kind} log {str(path)!r}: column {col} has non-finite values")
+    # a bound far above any logged quantity (ms, PWM, RPM, deg/s, g) that keeps every square
+    # and product of the fits finite and well scaled (rpm near 1e304 stalled LAPACK)
+    huge = np.abs(data) > MAX_LOG_VALUE
+    if huge.any():
+        col = required[int(np.nonzero(huge.any(axis=0))[0][0])]
+        raise ValueError(
+            f"{kind} log {str(path)!r}: column {col} has values beyond ±{MAX_LOG_VALUE:g}"
+        )
     out = {c: data[:, j] for j, c in enumerate(required)}
     check_timestamps(out["timestamp"], kind=kind)
     return out

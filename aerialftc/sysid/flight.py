@@ -42,7 +42,6 @@ the residuals' autocorrelation over the smoothing window (the smoothed residuals
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +50,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
+from aerialftc.outputs import write_json
 from aerialftc.sysid.common import (
     check_timestamps,
     confidence_interval,
@@ -478,7 +478,7 @@ def run_flight(
     if out_json is not None:
         out_json = Path(out_json)
         out_json.parent.mkdir(parents=True, exist_ok=True)
-        out_json.write_text(json.dumps(fit.to_json_dict(), indent=2) + "\n")
+        write_json(out_json, fit.to_json_dict())  # strict JSON
     if plot_dir is not None:
         plot_flight_fit(fit, log, plot_dir)
     return fit

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from aerialftc.outputs import write_json
 from aerialftc.sysid.common import (
     confidence_interval,
     covariance_from_jacobian,
@@ -43,11 +44,16 @@ class RotorLog:
     rpm: np.ndarray
 
 
+MAX_RPM = 200_000.0  # RPM, far above any rotor (the Crazyflie's run near 25,000)
+
+
 def read_rotor_log(path) -> RotorLog:
     """Read and validate a rotor step-test CSV (columns ``timestamp`` ms, ``pwm``, ``rpm``)."""
     cols = read_csv_columns(path, ROTOR_COLUMNS, kind="rotor", min_rows=10)
     if np.any(cols["pwm"] < 0) or np.any(cols["pwm"] > 65535):
         raise ValueError("rotor log: pwm must lie in 0..65535 (16-bit duty cycle)")
+    if np.any(cols["rpm"] < 0) or np.any(cols["rpm"] > MAX_RPM):
+        raise ValueError(f"rotor log: rpm must lie in 0..{MAX_RPM:g} (a rotor speed)")
     return RotorLog(t=cols["timestamp"] / 1000.0, pwm=cols["pwm"], rpm=cols["rpm"])
 
 
@@ -318,7 +324,7 @@ def run_rotor(log_path, out_json, plot_dir=None, *, degree: int = 2) -> RotorFit
     fit = fit_rotor(log, degree=degree)
     out_json = Path(out_json)
     out_json.parent.mkdir(parents=True, exist_ok=True)
-    out_json.write_text(json.dumps(fit.to_json_dict(), indent=2) + "\n")
+    write_json(out_json, fit.to_json_dict())  # strict JSON
     if plot_dir is not None:
         plot_rotor_fit(fit, log, plot_dir)
     return fit
@@ -328,7 +334,12 @@ def load_rotor_fit(path) -> RotorFit:
     """A :class:`RotorFit` from a JSON file written by :func:`run_rotor`."""
     path = Path(path)
     try:
-        d = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ValueError(f"rotor fit {str(path)!r} cannot be read as JSON ({err})") from None
-    return RotorFit.from_json_dict(d)
+    if not isinstance(d, dict):
+        raise ValueError(f"rotor fit {str(path)!r}: expected a JSON object, got {type(d).__name__}")
+    try:
+        return RotorFit.from_json_dict(d)
+    except (TypeError, KeyError, IndexError) as err:
+        raise ValueError(f"rotor fit {str(path)!r} is malformed ({type(err).__name__})") from None

@@ -16,6 +16,12 @@ diverged or failed) writes its directory, says so in one line with the failure c
 
 from __future__ import annotations
 
+import csv
+import json
+import math
+import pickle
+import shutil
+import sqlite3
 from pathlib import Path
 
 
@@ -66,10 +72,12 @@ def cmd_tune(args) -> int:
     import time
 
     from aerialftc.errors import UsageError
+    from aerialftc.outputs import check_out_dir, safe_name
     from aerialftc.scenario import load_scenario
     from aerialftc.tuning.runner import EmptyFrontError, tune
 
     log = None if args.quiet else print
+    out, fresh, existed = None, False, False
     try:
         if args.resume:
             if args.out and Path(args.out) != Path(args.resume):
@@ -87,9 +95,12 @@ def cmd_tune(args) -> int:
             if not args.scenario:
                 raise ValueError("tune needs a SCENARIO (or --resume DIR)")
             scenario = load_scenario(args.scenario)
-            out = (
-                args.out or Path("runs") / f"tune-{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-            )
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            default = Path("runs") / f"tune-{safe_name(scenario.name)}-{stamp}"
+            out = check_out_dir(args.out if args.out is not None else default)
+            # a new run here: what a rejected call wrote is removed again (see _discard_unstarted)
+            fresh = not (out / "run.json").exists()
+            existed = out.exists()
             result = tune(  # settings not given come from the scenario's [tuning] table
                 scenario,
                 args.controller,
@@ -108,14 +119,51 @@ def cmd_tune(args) -> int:
     except EmptyFrontError as err:  # the run finished and is written, but found nothing
         print(f"aerialftc: error: {err}", file=sys.stderr)
         return 1
-    except ValueError as err:
-        raise UsageError(str(err).splitlines()[0]) from None
+    except json.JSONDecodeError as err:
+        where = f"--resume {args.resume}: run.json" if args.resume else "a JSON file"
+        raise UsageError(f"{where} is not valid JSON ({err})") from None
+    except (ValueError, OSError) as err:
+        if fresh:
+            _discard_unstarted(out, existed)
+        raise UsageError(str(err).splitlines()[0] if str(err) else repr(err)) from None
+    except (sqlite3.DatabaseError, pickle.UnpicklingError, EOFError, KeyError, TypeError,
+            AttributeError, ImportError, IndexError) as err:  # fmt: skip
+        if not args.resume:
+            raise
+        first = (str(err).splitlines() or [""])[0]
+        raise UsageError(
+            f"--resume {args.resume}: the run's files are corrupt or not this version's "
+            f"({type(err).__name__}: {first})"
+        ) from None
     print(
         f"tune: {result.n_eval} evaluations ({result.n_flown} flown now, "
         f"{result.record['infeasible']} infeasible in the run) in "
         f"{result.wall_time_s:.1f} s; front of {len(result.F)}; written to {result.out_dir}"
     )
     return 0
+
+
+def _discard_unstarted(out: Path, existed: bool) -> None:
+    """Remove what a rejected new run wrote (run.json, scenario.toml, an empty store), so that
+    the corrected command is not refused as "already holds a run". Kept when anything was
+    evaluated."""
+    store = out / "evaluations.sqlite"
+    if store.exists():
+        try:
+            db = sqlite3.connect(store)
+            try:
+                n = db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+            finally:
+                db.close()
+        except sqlite3.Error:
+            n = 0
+        if n:
+            return
+    if not existed:
+        shutil.rmtree(out, ignore_errors=True)
+        return
+    for name in ("run.json", "scenario.toml", "evaluations.sqlite", "checkpoint.pkl"):
+        (out / name).unlink(missing_ok=True)
 
 
 def add_pick_parser(subparsers):
@@ -152,12 +200,25 @@ def cmd_pick(args) -> int:
                 weights[name] = float(value)
             except ValueError:
                 raise ValueError(f"--weight {item!r}: W must be a number") from None
+            if not (math.isfinite(weights[name]) and weights[name] >= 0.0):
+                raise ValueError(f"--weight {item!r}: W must be a finite number >= 0")
+        if weights and not any(weights.values()):
+            raise ValueError("--weight: at least one weight must be > 0")
         order = ORDER_CH6 if getattr(args, "order", "ch5") == "ch6" else ORDER_CH5
+        if args.out is not None:
+            from aerialftc.outputs import check_out_file
+
+            check_out_file(args.out)
         row, _, path = pick(
             args.run_dir, args.method, out=args.out, keep=args.keep, weights=weights, order=order
         )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
+    except (OSError, KeyError, IndexError, TypeError, csv.Error) as err:
+        first = (str(err).splitlines() or [""])[0]
+        raise UsageError(
+            f"{args.run_dir}: cannot read the run ({type(err).__name__}: {first})"
+        ) from None
     print(
         f"pick: front row {row} ({args.method}) written to {path}; fly it with aerialftc fly {path}"
     )
