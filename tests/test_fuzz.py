@@ -245,14 +245,17 @@ def run_case(cls: str, argv: list[str], case: Path, inputs: set[str]) -> tuple[i
         for line in lines:
             assert line.startswith("aerialftc: error:") or "%" in line or "it/s" in line, text
         COUNTS[cls, "ran (exit 0)" if rc == 0 else "ran, failed (exit 1)"] += 1
-    check_outputs(case)
+    check_outputs(case, inputs)
     return rc, text
 
 
-def check_outputs(case: Path) -> None:
-    """Every output under ``case`` loads again; no partial or old directory is left."""
+def check_outputs(case: Path, inputs=()) -> None:
+    """Every output under ``case`` loads again; no partial or old directory is left (the inputs,
+    which a case may have damaged on purpose, are not checked)."""
     for p in case.rglob("*"):
         assert ".partial-" not in p.name and ".old-" not in p.name, p
+        if p.relative_to(case).parts[0] in inputs:
+            continue
         if p.name == "summary.json":
             summary = _strict(p)
             assert summary["status"] in STATUSES | {"interrupted"}, summary["status"]

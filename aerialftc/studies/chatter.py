@@ -493,10 +493,13 @@ def cmd_study(args) -> int:
         raise UsageError(str(err).splitlines()[0]) from None
     wall0 = time.perf_counter()
     flights = fly_study(scenario, duration=args.duration, progress=not args.quiet)
-    with staged_dir(out) as tmp:  # moved into place whole
-        result = write_study(
-            tmp, flights, window_study=args.window_study, figures=not args.no_figures
-        )
+    with staged_dir(out, discard=(UsageError,)) as tmp:  # moved into place whole
+        try:
+            result = write_study(
+                tmp, flights, window_study=args.window_study, figures=not args.no_figures
+            )
+        except ValueError as err:  # e.g. a --duration too short for the STFT window
+            raise UsageError(str(err).splitlines()[0]) from None
     if not args.quiet:
         for fl in flights:
             print(f"{fl.case.label}: {fl.log.status} ({fl.log.wall_time_s:.1f} s wall)")
