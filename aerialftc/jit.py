@@ -42,6 +42,35 @@ def cross_into(a, b, out):
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
+@njit
+def cholesky_solve_into(A, b):
+    """Solve A x = b in place for a symmetric positive-definite A (n, n) (kernel): A is
+    overwritten by its Cholesky factor (lower triangle), b by x. No allocation; a matrix that is
+    not positive definite gives NaN (a diverging flight then ends with a status)."""
+    n = A.shape[0]
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        d = np.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            v = A[i, j]
+            for k in range(j):
+                v -= A[i, k] * A[j, k]
+            A[i, j] = v / d
+    for i in range(n):  # L y = b
+        v = b[i]
+        for k in range(i):
+            v -= A[i, k] * b[k]
+        b[i] = v / A[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        v = b[i]
+        for k in range(i + 1, n):
+            v -= A[k, i] * b[k]
+        b[i] = v / A[i, i]
+
+
 def batch_rows(*arrays, widths, names=None, lead=()):
     """The batched side of a kernel: broadcast the leading (batch) axes of ``arrays`` (each
     (..., k_i)) and give each as C-contiguous float rows (n, k_i), with the leading shape.
@@ -81,4 +110,4 @@ def batch_rows(*arrays, widths, names=None, lead=()):
     return rows, lead
 
 
-__all__ = ["batch_rows", "cross_into", "njit", "parallel_njit", "vectorize"]
+__all__ = ["batch_rows", "cholesky_solve_into", "cross_into", "njit", "parallel_njit", "vectorize"]

@@ -74,8 +74,13 @@ from aerialftc.frames import (
     rotation_body_to_world,
     rotation_into,
 )
-from aerialftc.jit import batch_rows, cross_into, njit
-from aerialftc.systems.rne import _cross, floating_base_terms
+from aerialftc.jit import batch_rows, cholesky_solve_into, cross_into, njit
+from aerialftc.systems.rne import (
+    ArmArrays,
+    _cross,
+    floating_base_terms,
+    floating_base_terms_into,
+)
 from aerialftc.systems.rotors import mixer_matrix, rotor_wrench, rotor_wrench_into
 from aerialftc.vehicles import GRAVITY, Vehicle
 
@@ -250,6 +255,59 @@ def reference_state_output(x, xdot):
     return out.reshape(lead + (STATE_SIZE,))
 
 
+@njit
+def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc, A, h, work, vec):
+    """Body and joint accelerations of the coupled floating base + arm (kernel).
+
+    The quadrotor's own Newton-Euler (mass ``m_Q``, inertia ``I_Q`` (3, 3) about its centre of
+    mass at the body origin) with the arm's wrench from RNE at the unknown accelerations, which
+    is linear in them (:func:`aerialftc.systems.rne.floating_base_terms_into`):
+    (H + diag(m_Q 1, I_Q)) [a_B; ω̇; q̈] = [f_B; t_B − ω × I_Q ω; τ] − h, one Cholesky solve.
+
+    ``arm``: :class:`aerialftc.systems.rne.ArmArrays`; ``q``, ``qd`` (n,); body rate ``w``;
+    ``f_B`` the body-frame force on the quadrotor body (rotors, m_Q g_B, disturbance), ``t_B``
+    its torque (rotors, disturbance), ``g_B`` gravity in the body frame, ``tau`` the joint
+    torques. Writes ``acc`` (6 + n: a_B = V̇ + ω × V, ω̇, q̈); ``A`` (6+n, 6+n), ``h`` (6+n) and
+    ``work``, ``vec`` (:func:`aerialftc.systems.rne.floating_base_work`) are scratch.
+    """
+    n = q.shape[0]
+    floating_base_terms_into(arm, q, qd, w, g_B, A, h, vec[0:0], work, vec)
+    Iw0 = I_Q[0, 0] * w[0] + I_Q[0, 1] * w[1] + I_Q[0, 2] * w[2]
+    Iw1 = I_Q[1, 0] * w[0] + I_Q[1, 1] * w[1] + I_Q[1, 2] * w[2]
+    Iw2 = I_Q[2, 0] * w[0] + I_Q[2, 1] * w[1] + I_Q[2, 2] * w[2]
+    wIw = (w[1] * Iw2 - w[2] * Iw1, w[2] * Iw0 - w[0] * Iw2, w[0] * Iw1 - w[1] * Iw0)
+    for i in range(3):
+        A[i, i] += m_Q
+        for j in range(3):
+            A[3 + i, 3 + j] += I_Q[i, j]
+        acc[i] = f_B[i] - h[i]
+        acc[3 + i] = t_B[i] - wIw[i] - h[3 + i]
+    for i in range(n):
+        acc[6 + i] = tau[i] - h[6 + i]
+    cholesky_solve_into(A, acc)
+
+
+@njit
+def _exact_batch(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc):
+    n = q.shape[1]
+    A, h = np.empty((6 + n, 6 + n)), np.empty(6 + n)
+    work, vec = np.empty((3 * n + 12, 3)), np.empty(3 * n + 18)
+    for b in range(q.shape[0]):
+        exact_arm_accelerations_into(arm, m_Q, I_Q, q[b], qd[b], w[b], f_B[b], t_B[b], g_B[b],
+                                     tau[b], acc[b], A, h, work, vec)  # fmt: skip
+
+
+def exact_arm_accelerations(q, qd, w, f_B, t_B, g_B, tau, vehicle: Vehicle) -> np.ndarray:
+    """(..., 6 + n) a_B, ω̇, q̈ of the coupled floating base + arm, batched
+    (:func:`exact_arm_accelerations_into`)."""
+    n = vehicle.arm.n_dof
+    rows, lead = batch_rows(q, qd, w, f_B, t_B, g_B, tau, widths=(n, n, 3, 3, 3, 3, n))
+    acc = np.empty((rows[0].shape[0], 6 + n))
+    _exact_batch(ArmArrays.of(vehicle.arm), float(vehicle.m_Q),
+                 np.ascontiguousarray(vehicle.inertia, dtype=float), *rows, acc)  # fmt: skip
+    return acc.reshape(lead + (6 + n,))
+
+
 def _concat_batched(parts):
     """Concatenate on the last axis after broadcasting the leading (batch) axes only."""
     rows, lead = batch_rows(*parts, widths=(None,) * len(parts))  # no kernel reads these rows
@@ -321,12 +379,7 @@ def arm_model_derivatives(
         torque = t_B - _cross_inertia(w, I_S) + mu1
         wdot = np.linalg.solve(I_S, torque[..., None])[..., 0]  # 2.85
     else:
-        H, h = floating_base_terms(q, qd, arm, w, g_B)
-        A = H.copy()
-        A[..., 0:3, 0:3] += vehicle.m_Q * np.eye(3)
-        A[..., 3:6, 3:6] += vehicle.inertia
-        rhs = _concat_batched([f_B, t_B - _cross_inertia(w, vehicle.inertia), tau])
-        acc = np.linalg.solve(A, (rhs - h)[..., None])[..., 0]
+        acc = exact_arm_accelerations(q, qd, w, f_B, t_B, g_B, tau, vehicle)
         Vdot = acc[..., 0:3] - _cross(w, V)  # a_B = V̇ + ω × V
         wdot, qdd = acc[..., 3:6], acc[..., 6:]
     parts = [

@@ -40,9 +40,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from aerialftc.jit import batch_rows, cross_into, njit
 from aerialftc.vehicles import ArmParams
-
-_Z = np.array([0.0, 0.0, 1.0])
 
 
 class RneResult(NamedTuple):
@@ -65,31 +64,6 @@ def _cross(a, b):
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _cross_x(v, length):
-    """v × (length, 0, 0)."""
-    z = np.zeros_like(v[..., 0])
-    return np.stack([z, v[..., 2] * length, -v[..., 1] * length], axis=-1)
-
-
-def _cross_z(v):
-    """v × z_0."""
-    return np.stack([v[..., 1], -v[..., 0], np.zeros_like(v[..., 0])], axis=-1)
-
-
-def _rz_transpose_apply(c, s, v):
-    """R_z(q)^T v for batched cos/sin (...,) and vectors (..., 3)."""
-    return np.stack(
-        [c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1
-    )
-
-
-def _rz_apply(c, s, v):
-    """R_z(q) v for batched cos/sin (...,) and vectors (..., 3)."""
-    return np.stack(
-        [c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1
-    )
-
-
 def _check_joints(name, value, n):
     a = np.asarray(value, dtype=float)
     if a.shape[-1:] != (n,):
@@ -97,10 +71,158 @@ def _check_joints(name, value, n):
     return a
 
 
+class ArmArrays(NamedTuple):
+    """An arm's parameters as the kernels take them (float arrays).
+
+    lengths, masses : (n,); inertia : (n, 3) principal moments of each link about its centre of
+    mass in link frame i (:meth:`aerialftc.vehicles.ArmParams.link_inertia`); R_B0 : (3, 3)
+    ^B R_0; p0 : (3,) ^B p_0.
+    """
+
+    lengths: np.ndarray
+    masses: np.ndarray
+    inertia: np.ndarray
+    R_B0: np.ndarray
+    p0: np.ndarray
+
+    @classmethod
+    def of(cls, arm: ArmParams) -> ArmArrays:
+        n = arm.n_dof
+        return cls(
+            np.asarray(arm.link_lengths, dtype=float),
+            np.asarray(arm.link_masses, dtype=float),
+            np.ascontiguousarray([np.diag(arm.link_inertia(i)) for i in range(n)], dtype=float),
+            np.ascontiguousarray(arm.R_B0, dtype=float),
+            np.asarray(arm.base_offset, dtype=float),
+        )
+
+
+def rne_work(n: int) -> np.ndarray:
+    """Scratch of the RNE kernels for an n-link arm ((3n + 12, 3) floats)."""
+    return np.empty((3 * n + 12, 3))
+
+
+@njit
+def _rz_t_into(c, s, v, out):
+    """out = R_z(q)^T v (out may alias v)."""
+    a, b = c * v[0] + s * v[1], -s * v[0] + c * v[1]
+    out[0], out[1], out[2] = a, b, v[2]
+
+
+@njit
+def _rz_into(c, s, v, out):
+    """out = R_z(q) v (out may alias v)."""
+    a, b = c * v[0] - s * v[1], s * v[0] + c * v[1]
+    out[0], out[1], out[2] = a, b, v[2]
+
+
+@njit
+def rne_into(lengths, masses, inertia, q, qd, qdd, w0, wd0, a0, tau, f0, mu0, work):
+    """Recursive Newton-Euler on one arm (kernel, 2.59-2.77): joint torques ``tau`` (n,) and the
+    wrench by the base on link 1, ``f0`` and ``mu0`` (about O_0), in frame 0.
+
+    Base motion in O_0: ``w0`` = ω_0, ``wd0`` = ω̇_0, ``a0`` = ^0p̈_0 (acceleration of O_0 minus
+    gravity, 2.71). ``work``: :func:`rne_work` scratch. See :func:`recursive_newton_euler`.
+    """
+    n = lengths.shape[0]
+    ws, wds, acs = work[0:n], work[n : 2 * n], work[2 * n : 3 * n]
+    w, wd, a, t = work[3 * n], work[3 * n + 1], work[3 * n + 2], work[3 * n + 3]
+    f, mu, fn, mun = work[3 * n + 4], work[3 * n + 5], work[3 * n + 6], work[3 * n + 7]
+    for j in range(3):
+        w[j], wd[j], a[j] = w0[j], wd0[j], a0[j]
+    # forward recursion (2.59-2.62), all in frame i; ^i r_{i-1,i} = (L, 0, 0),
+    # ^i r_{i,ci} = (−L/2, 0, 0); v × (l, 0, 0) = (0, v_z l, −v_y l)
+    for i in range(n):
+        c, s = np.cos(q[i]), np.sin(q[i])
+        L = lengths[i]
+        t[0] = wd[0] + qd[i] * w[1]  # ω̇_{i-1} + q̈ z + q̇ ω_{i-1} × z (2.60)
+        t[1] = wd[1] - qd[i] * w[0]
+        t[2] = wd[2] + qdd[i]
+        _rz_t_into(c, s, t, wd)
+        w[2] += qd[i]  # 2.59
+        _rz_t_into(c, s, w, w)
+        _rz_t_into(c, s, a, a)
+        # 2.61: a += ω̇ × r + ω × (ω × r), r = (L, 0, 0); ω × r = (0, ω_z L, −ω_y L)
+        wr1, wr2 = w[2] * L, -w[1] * L
+        a[0] += w[1] * wr2 - w[2] * wr1
+        a[1] += wd[2] * L - w[0] * wr2
+        a[2] += -wd[1] * L + w[0] * wr1
+        # 2.62 with r = (−L/2, 0, 0)
+        h = -0.5 * L
+        wr1, wr2 = w[2] * h, -w[1] * h
+        acs[i, 0] = a[0] + (w[1] * wr2 - w[2] * wr1)
+        acs[i, 1] = a[1] + (wd[2] * h - w[0] * wr2)
+        acs[i, 2] = a[2] + (-wd[1] * h + w[0] * wr1)
+        for j in range(3):
+            ws[i, j], wds[i, j] = w[j], wd[j]
+    # backward recursion (2.63-2.65) from the free tip (2.76-2.77)
+    for j in range(3):
+        fn[j], mun[j] = 0.0, 0.0  # ^i R_{i+1} ^{i+1}f_{i+1}, already in frame i
+    for i in range(n - 1, -1, -1):
+        L = lengths[i]
+        for j in range(3):
+            f[j] = fn[j] + masses[i] * acs[i, j]  # 2.63
+        wi, wdi, I = ws[i], wds[i], inertia[i]
+        Iw0, Iw1, Iw2 = wi[0] * I[0], wi[1] * I[1], wi[2] * I[2]
+        hl = 0.5 * L
+        # 2.64 about O_{i-1}: −f × (L/2, 0, 0) + μ_{i+1} + f_{i+1} × (−L/2, 0, 0) + I ω̇ + ω × Iω
+        mu[0] = mun[0] + wdi[0] * I[0] + (wi[1] * Iw2 - wi[2] * Iw1)
+        mu[1] = -f[2] * hl + mun[1] - fn[2] * hl + wdi[1] * I[1] + (wi[2] * Iw0 - wi[0] * Iw2)
+        mu[2] = f[1] * hl + mun[2] + fn[1] * hl + wdi[2] * I[2] + (wi[0] * Iw1 - wi[1] * Iw0)
+        tau[i] = mu[2]  # 2.65: ^{i-1}R_i^T z_0 = z_0 for R_z
+        c, s = np.cos(q[i]), np.sin(q[i])
+        _rz_into(c, s, f, fn)
+        _rz_into(c, s, mu, mun)
+    for j in range(3):
+        f0[j], mu0[j] = fn[j], mun[j]
+
+
+@njit
+def base_motion_into(arm, w_B, wd_B, a_B, w0, wd0, a0, s1, s2):
+    """ω_0, ω̇_0, ^0p̈_0 of the arm base (2.70-2.75) from the body's motion (kernel; see
+    :func:`base_motion_in_arm_frame`); ``s1``, ``s2``: 3-float scratch."""
+    R, p0 = arm.R_B0, arm.p0
+    cross_into(w_B, p0, s1)
+    cross_into(w_B, s1, s2)
+    cross_into(wd_B, p0, s1)
+    for j in range(3):
+        s1[j] = a_B[j] + s1[j] + s2[j]  # a_O0 = a_B + ω̇ × p_0 + ω × (ω × p_0), body frame
+    for j in range(3):  # v @ R = R^T v: 2.74, 2.75, 2.71
+        w0[j] = w_B[0] * R[0, j] + w_B[1] * R[1, j] + w_B[2] * R[2, j]
+        wd0[j] = wd_B[0] * R[0, j] + wd_B[1] * R[1, j] + wd_B[2] * R[2, j]
+        a0[j] = s1[0] * R[0, j] + s1[1] * R[1, j] + s1[2] * R[2, j]
+
+
+@njit
+def arm_wrench_on_body_into(arm, q, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, work):
+    """Joint torques and the arm's wrench ON the body (body frame, about its origin), kernel.
+
+    ``arm`` is an :class:`ArmArrays`; body motion ``w_B``, ``wd_B`` and ``a_B`` (acceleration of
+    the body origin minus gravity), body frame. Base-point kinematics 2.70-2.75 with
+    a_O0 = a_B + ω̇ × ^B p_0 + ω × (ω × ^B p_0); 2.78-2.79 with Newton's third law (see the module
+    docstring). ``work``: :func:`rne_work` scratch.
+    """
+    n = arm.lengths.shape[0]
+    R, p0 = arm.R_B0, arm.p0
+    w0, wd0, a0, wxp = work[3 * n + 8], work[3 * n + 9], work[3 * n + 10], work[3 * n + 11]
+    base_motion_into(arm, w_B, wd_B, a_B, w0, wd0, a0, f_B, mu_B)  # f_B, mu_B: scratch here
+    f1, m1 = wxp, w0  # rne_into reads w0 only before it writes its outputs
+    rne_into(arm.lengths, arm.masses, arm.inertia, q, qd, qdd, w0, wd0, a0, tau, f1, m1, work)
+    for j in range(3):  # 2.78 ^B R_0 ^0 f_1, 2.79 then about the body origin
+        f_B[j] = R[j, 0] * f1[0] + R[j, 1] * f1[1] + R[j, 2] * f1[2]
+        wd0[j] = R[j, 0] * m1[0] + R[j, 1] * m1[1] + R[j, 2] * m1[2]
+    cross_into(p0, f_B, mu_B)
+    for j in range(3):
+        mu_B[j] = -(wd0[j] + mu_B[j])
+        f_B[j] = -f_B[j]
+
+
 def recursive_newton_euler(
     q, qd, qdd, arm: ArmParams, base_rate=None, base_angular_accel=None, base_accel=None
 ) -> RneResult:
     """Joint torques and the base-on-link-1 wrench by recursive Newton-Euler (2.59-2.77).
+
+    The batched side of :func:`rne_into`.
 
     Parameters
     ----------
@@ -125,60 +247,21 @@ def recursive_newton_euler(
     0.0
     """
     n = arm.n_dof
-    q = _check_joints("q", q, n)
-    qd = _check_joints("qd", qd, n)
-    qdd = _check_joints("qdd", qdd, n)
-    batch = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1], qdd.shape[:-1])
+    joints = [_check_joints(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd))]
+    base = [np.zeros(3) if v is None else v for v in (base_rate, base_angular_accel, base_accel)]
+    rows, lead = batch_rows(*joints, *base, widths=(n, n, n, 3, 3, 3))
+    a = ArmArrays.of(arm)
+    tau, f, mu = np.empty((rows[0].shape[0], n)), np.empty_like(rows[3]), np.empty_like(rows[3])
+    _rne_batch(a.lengths, a.masses, a.inertia, *rows, tau, f, mu)
+    return RneResult(tau.reshape(lead + (n,)), f.reshape(lead + (3,)), mu.reshape(lead + (3,)))
 
-    def vec3(name, v):
-        if v is None:
-            return np.zeros(batch + (3,))
-        v = np.asarray(v, dtype=float)
-        if v.shape[-1:] != (3,):
-            raise ValueError(f"{name} must have 3 entries on its last axis, got shape {v.shape}")
-        return v
 
-    w = vec3("base_rate", base_rate)
-    wd = vec3("base_angular_accel", base_angular_accel)
-    a = vec3("base_accel", base_accel)
-    batch = np.broadcast_shapes(batch, w.shape[:-1], wd.shape[:-1], a.shape[:-1])
-    w, wd, a = (np.broadcast_to(v, batch + (3,)) for v in (w, wd, a))
-    c = np.cos(q)
-    s = np.sin(q)
-    # forward recursion (2.59-2.62), all in frame i
-    ws, wds, acs = [], [], []
-    for i in range(n):
-        ci, si = c[..., i], s[..., i]
-        L = arm.link_lengths[i]  # ^i r_{i-1,i} = (L, 0, 0), ^i r_{i,ci} = (−L/2, 0, 0)
-        wd = _rz_transpose_apply(
-            ci, si, wd + qdd[..., i, None] * _Z + qd[..., i, None] * _cross_z(w)
-        )  # 2.60 (uses ω_{i-1})
-        w = _rz_transpose_apply(ci, si, w + qd[..., i, None] * _Z)  # 2.59
-        a = _rz_transpose_apply(ci, si, a) + _cross_x(wd, L) + _cross(w, _cross_x(w, L))  # 2.61
-        ac = a + _cross_x(wd, -0.5 * L) + _cross(w, _cross_x(w, -0.5 * L))  # 2.62
-        ws.append(w)
-        wds.append(wd)
-        acs.append(ac)
-    # backward recursion (2.63-2.65) from the free tip (2.76-2.77)
-    f_next = np.zeros(batch + (3,))  # ^i R_{i+1} ^{i+1}f_{i+1}, already in frame i
-    mu_next = np.zeros(batch + (3,))
-    tau = np.empty(batch + (n,))
-    for i in reversed(range(n)):
-        L = arm.link_lengths[i]
-        inertia_diag = np.diag(arm.link_inertia(i))  # principal axes are the link frame's
-        f = f_next + arm.link_masses[i] * acs[i]  # 2.63
-        mu = (
-            -_cross_x(f, 0.5 * L)  # −f × (r_{i-1,i} + r_{i,ci}), r_{i-1,i} + r_{i,ci} = (L/2, 0, 0)
-            + mu_next
-            + _cross_x(f_next, -0.5 * L)
-            + wds[i] * inertia_diag
-            + _cross(ws[i], ws[i] * inertia_diag)
-        )  # 2.64, about O_{i-1}
-        tau[..., i] = mu[..., 2]  # 2.65: ^{i-1}R_i^T z_0 = z_0 for R_z
-        # into frame i-1 for the next step down: ^{i-1}R_i (·)
-        f_next = _rz_apply(c[..., i], s[..., i], f)
-        mu_next = _rz_apply(c[..., i], s[..., i], mu)
-    return RneResult(tau, f_next, mu_next)
+@njit
+def _rne_batch(lengths, masses, inertia, q, qd, qdd, w, wd, a, tau, f, mu):
+    work = np.empty((3 * lengths.shape[0] + 12, 3))
+    for i in range(q.shape[0]):
+        rne_into(lengths, masses, inertia, q[i], qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i],
+                 mu[i], work)  # fmt: skip
 
 
 def base_motion_in_arm_frame(arm: ArmParams, body_rate, body_angular_accel, body_accel):
@@ -195,20 +278,24 @@ def base_motion_in_arm_frame(arm: ArmParams, body_rate, body_angular_accel, body
     (ω_0, ω̇_0, ^0p̈_0), each (..., 3), in frame O_0; the base point's acceleration includes
     ω̇ × ^B p_0 + ω × (ω × ^B p_0).
     """
-    R = np.asarray(arm.R_B0, dtype=float)
-    p0 = np.asarray(arm.base_offset, dtype=float)
-    w = np.asarray(body_rate, dtype=float)
-    wd = np.asarray(body_angular_accel, dtype=float)
-    a = np.asarray(body_accel, dtype=float)
-    p0 = np.broadcast_to(p0, a.shape)
-    a0 = a + _cross(wd, p0) + _cross(w, _cross(w, p0))
-    return w @ R, wd @ R, a0 @ R  # v @ R = R^T v: 2.74, 2.75, 2.71
+    rows, lead = batch_rows(body_rate, body_angular_accel, body_accel, widths=(3, 3, 3))
+    out = [np.empty_like(rows[0]) for _ in range(3)]
+    _base_motion_batch(ArmArrays.of(arm), *rows, *out)
+    return tuple(o.reshape(lead + (3,)) for o in out)
+
+
+@njit
+def _base_motion_batch(arm, w, wd, a, w0, wd0, a0):
+    s1, s2 = np.empty(3), np.empty(3)
+    for i in range(w.shape[0]):
+        base_motion_into(arm, w[i], wd[i], a[i], w0[i], wd0[i], a0[i], s1, s2)
 
 
 def arm_wrench_on_body(q, qd, qdd, arm: ArmParams, body_rate, body_angular_accel, body_accel):
     """Joint torques and the wrench the arm exerts ON the quadrotor, body frame, about its origin.
 
-    Parameters are those of :func:`base_motion_in_arm_frame` plus the joint motion (..., n).
+    Parameters are those of :func:`base_motion_in_arm_frame` plus the joint motion (..., n); the
+    batched side of :func:`arm_wrench_on_body_into`.
 
     Returns
     -------
@@ -216,15 +303,21 @@ def arm_wrench_on_body(q, qd, qdd, arm: ArmParams, body_rate, body_angular_accel
     force_B, torque_B : (..., 3) −^B f_1 and −(^B μ_1 + ^B p_0 × ^B f_1) (2.78-2.79, with the
         sign of Newton's third law, see the module docstring).
     """
-    w0, wd0, a0 = base_motion_in_arm_frame(arm, body_rate, body_angular_accel, body_accel)
-    r = recursive_newton_euler(q, qd, qdd, arm, w0, wd0, a0)
-    R = np.asarray(arm.R_B0, dtype=float)
-    p0 = np.asarray(arm.base_offset, dtype=float)
-    f_B = r.force @ R.T  # 2.78: ^B R_0 ^0 f_1
-    mu_B = r.moment @ R.T + _cross(
-        np.broadcast_to(p0, f_B.shape), f_B
-    )  # 2.79, then about the body origin
-    return r.tau, -f_B, -mu_B
+    n = arm.n_dof
+    joints = [_check_joints(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd))]
+    rows, lead = batch_rows(*joints, body_rate, body_angular_accel, body_accel,
+                            widths=(n, n, n, 3, 3, 3))  # fmt: skip
+    tau, f, mu = np.empty((rows[0].shape[0], n)), np.empty_like(rows[3]), np.empty_like(rows[3])
+    _wrench_batch(ArmArrays.of(arm), *rows, tau, f, mu)
+    return tau.reshape(lead + (n,)), f.reshape(lead + (3,)), mu.reshape(lead + (3,))
+
+
+@njit
+def _wrench_batch(arm, q, qd, qdd, w, wd, a, tau, f, mu):
+    work = np.empty((3 * arm.lengths.shape[0] + 12, 3))
+    for i in range(q.shape[0]):
+        arm_wrench_on_body_into(arm, q[i], qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i], mu[i],
+                                work)  # fmt: skip
 
 
 def arm_mass_matrix(q, arm: ArmParams):
@@ -288,44 +381,73 @@ def floating_base_terms(
     return (H, h, rigid) if rigid_velocity_product else (H, h)
 
 
+def floating_base_work(n: int):
+    """Scratch of :func:`floating_base_terms_into` for an n-link arm: (rne work, vector work)."""
+    return rne_work(n), np.empty(3 * n + 18)
+
+
+@njit
+def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
+    """H (6+n, 6+n), h (6+n) and, where ``rigid`` has 6 entries, the frozen arm's velocity
+    product, of :func:`floating_base_terms` (kernel): 6 + n RNE calls with unit accelerations,
+    zero velocity and zero gravity, one with the velocities and gravity, one rigid.
+    ``work``, ``vec``: :func:`floating_base_work`."""
+    n = q.shape[0]
+    k = 6 + n
+    zn, un, tau = vec[0:n], vec[n : 2 * n], vec[2 * n : 3 * n]
+    o = 3 * n
+    z3, ua, uw = vec[o : o + 3], vec[o + 3 : o + 6], vec[o + 6 : o + 9]
+    f, mu, mg = vec[o + 9 : o + 12], vec[o + 12 : o + 15], vec[o + 15 : o + 18]
+    for j in range(n):
+        zn[j] = 0.0
+    for j in range(3):
+        z3[j], mg[j] = 0.0, -g_B[j]
+    for j in range(k):
+        for i in range(n):
+            un[i] = 1.0 if j == 6 + i else 0.0
+        for i in range(3):
+            ua[i] = 1.0 if j == i else 0.0
+            uw[i] = 1.0 if j == 3 + i else 0.0
+        arm_wrench_on_body_into(arm, q, zn, un, z3, uw, ua, tau, f, mu, work)
+        for i in range(3):
+            H[i, j], H[3 + i, j] = -f[i], -mu[i]
+        for i in range(n):
+            H[6 + i, j] = tau[i]
+    arm_wrench_on_body_into(arm, q, qd, zn, w, z3, mg, tau, f, mu, work)
+    for i in range(3):
+        h[i], h[3 + i] = -f[i], -mu[i]
+    for i in range(n):
+        h[6 + i] = tau[i]
+    if rigid.shape[0] == 6:
+        arm_wrench_on_body_into(arm, q, zn, zn, w, z3, z3, tau, f, mu, work)
+        for i in range(3):
+            rigid[i], rigid[3 + i] = -f[i], -mu[i]
+
+
+@njit
+def _floating_base_batch(arm, q, qd, w, g, H, h, rigid):
+    n = q.shape[1]
+    work, vec = np.empty((3 * n + 12, 3)), np.empty(3 * n + 18)
+    for b in range(q.shape[0]):
+        floating_base_terms_into(arm, q[b], qd[b], w[b], g[b], H[b], h[b], rigid[b], work, vec)
+
+
 def _stacked_terms(q, qd, arm: ArmParams, body_rate, gravity_B, rigid: bool):
     """H, h of :func:`floating_base_terms` and, with ``rigid``, the wrench part of the frozen
-    arm's velocity product (q̇ = 0, no gravity, no acceleration), all from one batched RNE call
-    whose extra axis holds the 6 + n unit-acceleration columns, the bias and the rigid case."""
+    arm's velocity product (q̇ = 0, no gravity, no acceleration): the batched side of
+    :func:`floating_base_terms_into`."""
     n = arm.n_dof
     q = _check_joints("q", q, n)
     qd = _check_joints("qd", qd, n)
-    w = np.asarray(body_rate, dtype=float)
-    g = np.asarray(gravity_B, dtype=float)
-    batch = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1], w.shape[:-1], g.shape[:-1])
-    k = 6 + n
-    cols = k + 1 + int(rigid)
-    eye = np.zeros((cols, k))
-    eye[:k] = np.eye(k)
-
-    def stack(unit, bias, rigid_value):
-        width = unit.shape[-1]
-        out = np.zeros(batch + (cols, width))
-        out[..., :k, :] = unit
-        out[..., k, :] = bias
-        if rigid:
-            out[..., k + 1, :] = rigid_value
-        return out
-
-    zn, z3 = np.zeros(n), np.zeros(3)
-    tau, f, mu = arm_wrench_on_body(
-        np.broadcast_to(q[..., None, :], batch + (cols, n)),
-        stack(np.zeros((k, n)), qd, zn),
-        eye[:, 6:],
-        arm,
-        stack(np.zeros((k, 3)), w, w),
-        eye[:, 3:6],
-        stack(eye[:k, 0:3], -g, z3),
+    rows, lead = batch_rows(q, qd, body_rate, gravity_B, widths=(n, n, 3, 3))
+    b, k = rows[0].shape[0], 6 + n
+    H, h, w_rigid = np.empty((b, k, k)), np.empty((b, k)), np.empty((b, 6 if rigid else 0))
+    _floating_base_batch(ArmArrays.of(arm), *rows, H, h, w_rigid)
+    return (
+        H.reshape(lead + (k, k)),
+        h.reshape(lead + (k,)),
+        w_rigid.reshape(lead + (6,)) if rigid else None,
     )
-    out = np.concatenate([-f, -mu, tau], axis=-1)  # (..., column j, row i)
-    H = np.swapaxes(out[..., :k, :], -1, -2)
-    h = out[..., k, :]
-    return H, h, (out[..., k + 1, :6] if rigid else None)
 
 
 __all__ = [
