@@ -13,12 +13,26 @@ import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES, gains_from_vector
 from aerialftc.engine.step import STATUS_MESSAGES, STATUS_NAMES, fly_population
-from aerialftc.engine.uncertainty import disturbance_table, effectiveness_table, sensor_noise
+from aerialftc.engine.uncertainty import (
+    disturbance_table,
+    effectiveness_table,
+    fdd_estimate,
+    sensor_noise,
+)
 from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
-from aerialftc.schedules import CRASH_DEPTH, MAX_TILT, mission_trajectory
+from aerialftc.schedules import (
+    CRASH_DEPTH,
+    MAX_TILT,
+    arm_windows,
+    attitude_trajectory,
+    mission_trajectory,
+)
+from aerialftc.systems.clik import JointScheduleSource
 from aerialftc.systems.faults import STATE_KINDS, needs_state
+from aerialftc.systems.controller import attitude_mission_signals
 from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
+from aerialftc.systems.rne import ArmArrays
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
 from aerialftc.systems.smc import (
     DEFAULT_FILTER_OMEGA,
@@ -97,6 +111,10 @@ def as_log(result: BatchResult, rows):
         signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
         for name in ("rotor_speed", "rotor_command", "saturated"):
             signals[name] = result.detail[name][rows].reshape(b * n, 4)
+        for name in ("arm_state", "joint_reference", "effectiveness_estimate"):
+            if name in result.detail:
+                a = result.detail[name][rows]
+                signals[name] = a.reshape(b * n, a.shape[-1])
     t = np.tile(result.t, b)
     if b == 1:
         i = int(rows[0])
@@ -116,16 +134,14 @@ def as_log(result: BatchResult, rows):
 
 def check_supported(scenario: Scenario) -> None:
     """Raise ValueError naming the first field of ``scenario`` the fast engine cannot fly."""
-    if scenario.vehicle.arm is not None:
-        raise ValueError(f"vehicle: the fast engine needs a vehicle without an arm, got "
-                         f"{scenario.vehicle.name}")  # fmt: skip
+    if scenario.vehicle.arm is not None and scenario.mission.ee_target:
+        raise ValueError("mission.ee_target: the fast engine does not fly CLIK (task-space arm "
+                         "motion) yet; fly it with --engine drake")  # fmt: skip
     if scenario.controller not in CONTROLLER_NAMES:
         raise ValueError(f"controller: the fast engine flies the SMC family, not "
                          f"{scenario.controller!r}")  # fmt: skip
-    if scenario.fdd != "none":
-        raise ValueError(f"fdd: the fast engine flies passive FTC only, got {scenario.fdd!r}")
-    if scenario.mission.attitude is not None:
-        raise ValueError("mission: the fast engine does not fly attitude missions")
+    if scenario.fdd not in ("none", "perfect"):
+        raise ValueError(f"fdd: the fast engine flies none or perfect, not {scenario.fdd!r}")
     if scenario.structure != "six_dof":
         raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
     if needs_state(scenario.faults):
@@ -180,14 +196,28 @@ def _schedule(scenario: Scenario):
     h = float(scenario.time_step)
     ratio = int(round(scenario.control_period / h))
     n_steps = int(round(scenario.duration / h))
-    traj = mission_trajectory(scenario)
     t_log = [n * h for n in range(n_steps + 1)]  # t_n, as the step loop forms it
     t_next = [t + h for t in t_log[:-1]]  # t_n + h, where step n evaluates the derivative
-    ref = np.array([traj.reference_at(t) for t in t_log[::ratio]])
+    att = attitude_trajectory(scenario)
+    if att is None:
+        traj = mission_trajectory(scenario)
+        ref = np.array([traj.reference_at(t) for t in t_log[::ratio]])
+        att_cmd = np.zeros((0, 6))
+    else:  # X, Y held at the start (not tracked), Z, ψ and φ_d, θ_d from the attitude rows
+        hold = scenario.mission.waypoints[0, 1:3]
+        pairs = [attitude_mission_signals(att, hold, t) for t in t_log[::ratio]]
+        ref = np.array([r for r, _ in pairs])
+        att_cmd = np.array([c for _, c in pairs])
     eff_log = effectiveness_table(scenario.faults, t_log)
     eff_next = effectiveness_table(scenario.faults, t_next)
     dist = disturbance_table(scenario.disturbances, [0.0] + t_next)
-    out = (ref, eff_log, eff_next, dist[0], dist[1:])
+    v = scenario.vehicle
+    if v.arm is not None:  # the joint schedule at t = 0 and at each t_n + h
+        source = JointScheduleSource(v, arm_windows(scenario))
+        jref = np.array([source.reference_at(t) for t in [0.0] + t_next])
+    else:
+        jref = np.zeros((n_steps + 1, 0))
+    out = (ref, eff_log, eff_next, dist[0], dist[1:], att_cmd, jref[0], jref[1:])
     if len(_SCHEDULES) > 16:
         _SCHEDULES.clear()
     _SCHEDULES[key] = out
@@ -247,7 +277,7 @@ def simulate_population(
     n_samples = n_steps // ratio + 1
     m, I_S = lumped_mass_properties(v)[0::2]
     I_S = np.ascontiguousarray(I_S, dtype=float)
-    ref, eff_log, eff_next, dist0, dist_next = _schedule(scenario)
+    ref, eff_log, eff_next, dist0, dist_next, att_cmd, jref0, jref_next = _schedule(scenario)
 
     start = scenario.mission.waypoints[0]
     x0 = np.ascontiguousarray(ReferenceModel.initial_state(start[1:4], yaw=start[4])[:12])
@@ -258,6 +288,7 @@ def simulate_population(
     if seeds.shape != (B,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
         raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
+    fdd, fdd_of = fdd_estimate(scenario, seeds, [n * h for n in range(n_steps + 1)])
     G = np.ascontiguousarray(pack_gains(gains))
     cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
 
@@ -272,8 +303,17 @@ def simulate_population(
     sim_time = np.full(B, float(n_steps) * h)
     params = np.array([
         h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
-        max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT),
+        max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT), v.m_Q, GRAVITY,
     ], dtype=float)  # fmt: skip
+    if v.arm is not None:
+        arm = ArmArrays.of(v.arm)
+        q_init = np.asarray(v.arm.stowed, dtype=float)
+        kp, kd = (np.asarray(g, dtype=float) for g in (v.arm.servo_kp, v.arm.servo_kd))
+    else:
+        arm = ArmArrays(np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.eye(3), np.zeros(3))
+        q_init, kp, kd = np.zeros(0), np.zeros(0), np.zeros(0)
+    n2 = 2 * q_init.size
+    arm_logs = tuple(np.zeros((bd if n2 else 0, n_samples, n2)) for _ in range(2))
     fly_population(
         B,
         structure_codes(scenario.controller),
@@ -285,6 +325,7 @@ def simulate_population(
         noise,
         noise_of,
         *(I_S, np.linalg.inv(I_S), mixer_matrix(v), _inverse_mixer_matrix(v)),
+        np.ascontiguousarray(v.inertia, dtype=float),
         params,
         ratio,
         n_steps,
@@ -292,6 +333,12 @@ def simulate_population(
         *detail,
         code,
         sim_time,
+        *arm,
+        *(q_init, kp, kd, np.ascontiguousarray(jref0), np.ascontiguousarray(jref_next)),
+        fdd,
+        fdd_of,
+        att_cmd,
+        *arm_logs,
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -307,11 +354,21 @@ def simulate_population(
         message,
         sim_time,
         time.perf_counter() - wall0,
-        dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
-        if bd
-        else {},
+        _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario),
         eff_log[::ratio],
     )
+
+
+def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario) -> dict:
+    """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
+    if not bd:
+        return {}
+    out = dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
+    if arm_logs[0].shape[0]:
+        out["arm_state"], out["joint_reference"] = arm_logs
+    if scenario.fdd != "none":
+        out["effectiveness_estimate"] = fdd[fdd_of][:, ::ratio]
+    return out
 
 
 def fly(scenario: Scenario | str):

@@ -10,16 +10,22 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from aerialftc.frames import quaternion_rotation_into, thesis_euler_of_rotation_into
+from aerialftc.frames import (
+    euler_rates_into,
+    quaternion_rotation_into,
+    thesis_euler_of_rotation_into,
+)
 from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
+    exact_arm_accelerations_into,
     newton_euler_into,
     reference_state_into,
 )
-from aerialftc.systems.rotors import inverse_mix_into, mix_into, rotor_lag_step
+from aerialftc.systems.rne import ArmArrays
+from aerialftc.systems.rotors import inverse_mix_into, mix_into, rotor_lag_step, rotor_wrench_into
 from aerialftc.systems.smc import SMC_WORK, smc_step
 
 STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
@@ -32,23 +38,72 @@ STATUS_MESSAGES = (
 
 
 @njit
+def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, kd, tau, acc,
+                   xdot, work, fb):  # fmt: skip
+    """The airframe's derivative at the plant state (kernel): the 12-state ``xdot`` of the
+    reference model's layout (as StateOutput reads it) and, with an arm, ``acc`` (6 + n: a_B,
+    ω̇, q̈) from the exact coupled base + arm equations with the servo torque of ``jref``.
+
+    Without an arm: 2.81-2.85 (:func:`newton_euler_into`). With one: the rotor wrench
+    (:func:`rotor_wrench_into`), the quadrotor's gravity and the disturbance on the body, the
+    joint servo τ = kp (q_ref − q) + kd (q̇_ref − q̇) (:class:`aerialftc.systems.plant.JointServo`)
+    and :func:`exact_arm_accelerations_into` (the MultibodyPlant's mechanics).
+    """
+    I_S, I_S_inv, M, Minv, I_Q = mats
+    m, I_r, m_Q, g = params[2], params[3], params[12], params[13]
+    n = arm_q.shape[0]
+    if n == 0:
+        newton_euler_into(x, R, we, m, I_S, I_S_inv, dist, M, I_r, xdot, work)
+        return
+    w, V = x[9:12], x[6:9]
+    f_B, t_B, g_B = work[0:3], work[3:6], work[6:9]
+    rotor_wrench_into(M, I_r, we, w, f_B, t_B)
+    for i in range(3):
+        g_B[i] = -g * R[2, i]  # ^E R_B^T (0, 0, −g)
+        f_B[i] += m_Q * g_B[i] + dist[i]
+        t_B[i] += dist[3 + i]
+    for j in range(n):
+        tau[j] = kp[j] * (jref[j] - arm_q[j]) + kd[j] * (jref[n + j] - arm_qd[j])
+    A, hv, rne_w, vec = fb
+    exact_arm_accelerations_into(arm, m_Q, I_Q, arm_q, arm_qd, w, f_B, t_B, g_B, tau, acc, A, hv,
+                                 rne_w, vec)  # fmt: skip
+    for i in range(3):
+        xdot[i] = R[i, 0] * V[0] + R[i, 1] * V[1] + R[i, 2] * V[2]  # 2.12
+    euler_rates_into(x[3], x[4], w[0], w[1], w[2], xdot[3:6])  # 2.17
+    wxV = work[9:12]
+    cross_into(w, V, wxV)
+    for i in range(3):
+        xdot[6 + i] = acc[i] - wxV[i]  # V̇ = a_B − ω × V
+        xdot[9 + i] = acc[3 + i]
+
+
+@njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
-             detail, status, sim_time):  # fmt: skip
+            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
     ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
     written only where their first axis is not empty. ``noise`` is this particle's sensor-noise
     table (:func:`aerialftc.systems.disturbances.noise_table`), added to the state the
-    controller sees, as the diagram's SensorNoise block does.
+    controller sees, as the diagram's SensorNoise block does. ``arm`` (ArmArrays, n links; n = 0
+    without an arm) and ``arm_tabs`` (initial joint angles, servo gains, the joint reference at
+    t = 0 and at each t_n + h) fly the arm; ``fdd`` (n_steps + 1, 4) is the effectiveness
+    estimate the mixer divides by (ones for passive FTC); ``att_cmd`` (n_samples, 6) the
+    attitude command of an altitude-and-attitude mission (no rows: none); ``arm_logs`` the
+    arm's logs (q, q̇ and the joint reference, where their first axis is not empty).
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
-    I_S, I_S_inv, M, Minv = mats
     h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
     max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
+    M, Minv = mats[2], mats[3]
     pose, att_log, s_log, u_log, ua_log = logs
     state_log, rotor_log, cmd_log, sat_log = detail
+    q_init, kp, kd, jref0, jref_next = arm_tabs
+    arm_log, jref_log = arm_logs
+    n_arm = q_init.shape[0]
+    has_cmd = att_cmd.shape[0] > 0
     x, xdot = x0.copy(), np.empty(12)
     p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
     quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
@@ -56,15 +111,20 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     omega, omega_cmd, sat, we = omega0.copy(), np.empty(4), np.empty(4), np.empty(4)
     U, s_held, att_held = U0.copy(), np.zeros(6), np.zeros(2)
     cs, cs_new = cs0.copy(), np.empty(cs0.size)
-    state, a_B, wxV, ones, no_cmd = np.empty(21), np.empty(3), np.empty(3), np.ones(4), np.zeros(6)
+    state, a_B, wxV, no_cmd = np.empty(21), np.empty(3), np.empty(3), np.zeros(6)
     w_ne, w_ref, w_smc = (
-        np.empty(NEWTON_EULER_WORK),
+        np.empty(max(NEWTON_EULER_WORK, 12)),
         np.empty(REFERENCE_STATE_WORK),
         np.empty(SMC_WORK),
     )
+    arm_q, arm_qd, tau = q_init.copy(), np.zeros(n_arm), np.empty(n_arm)
+    acc = np.zeros(6 + n_arm)
+    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm),
+          np.empty((3 * n_arm + 12, 3)), np.empty(3 * n_arm + 18))  # fmt: skip
     for i in range(4):
         we[i] = omega[i] * eff_log[0, i]
-    newton_euler_into(x, R, we, m, I_S, I_S_inv, dist0, M, I_r, xdot, w_ne)
+    _accelerations(x, R, we, dist0, mats, params, arm, arm_q, arm_qd, jref0, kp, kd, tau, acc,
+                   xdot, w_ne, fb)  # fmt: skip
     k = 0
     for n in range(n_steps + 1):
         tick = n % ratio == 0
@@ -80,14 +140,25 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             if state_log.shape[0] > 0:
                 reference_state_into(x, R, xdot, state_log[b, k], w_ref)
                 rotor_log[b, k] = omega
-                inverse_mix_into(Minv, U, ones, lo, hi, cmd_log[b, k], sat_log[b, k])
+                inverse_mix_into(Minv, U, fdd[n], lo, hi, cmd_log[b, k], sat_log[b, k])
+            if arm_log.shape[0] > 0:
+                for j in range(n_arm):
+                    arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
+                jref_log[b, k] = jref0 if n == 0 else jref_next[n - 1]
         if n == n_steps:
             break
         # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
-        # quaternion) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
-        cross_into(x[9:12], x[6:9], wxV)
-        for i in range(3):
-            a_B[i] = xdot[6 + i] + wxV[i]
+        # quaternion, joint angles) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
+        if n_arm == 0:
+            cross_into(x[9:12], x[6:9], wxV)
+            for i in range(3):
+                a_B[i] = xdot[6 + i] + wxV[i]
+        else:
+            for i in range(3):
+                a_B[i] = acc[i]
+            for j in range(n_arm):
+                arm_qd[j] += h * acc[6 + j]
+                arm_q[j] += h * arm_qd[j]
         for i in range(3):
             v_W[i] += h * (R[i, 0] * a_B[0] + R[i, 1] * a_B[1] + R[i, 2] * a_B[2])
             w_W[i] += h * (R[i, 0] * xdot[9] + R[i, 1] * xdot[10] + R[i, 2] * xdot[11])
@@ -107,23 +178,28 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             x[9 + i] = R[0, i] * w_W[0] + R[1, i] * w_W[1] + R[2, i] * w_W[2]
         thesis_euler_of_rotation_into(R, x[3:6])
         # rotors: the mixer of the U held at t_n (before this instant's controller update)
-        inverse_mix_into(Minv, U, ones, lo, hi, omega_cmd, sat)
+        inverse_mix_into(Minv, U, fdd[n], lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
             we[i] = omega[i] * eff_next[n, i]
-        newton_euler_into(x, R, we, m, I_S, I_S_inv, dist_next[n], M, I_r, xdot, w_ne)
+        _accelerations(x, R, we, dist_next[n], mats, params, arm, arm_q, arm_qd, jref_next[n],
+                       kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
             reference_state_into(x, R, xdot, state, w_ref)
             row = noise_index(n * h, dt_c, noise.shape[0])
             for i in range(21):
                 state[i] += noise[row, i]
-            smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, False,
-                     no_cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
+            cmd = att_cmd[k] if has_cmd else no_cmd
+            smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, has_cmd,
+                     cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
             cs[:] = cs_new
         # the diagram's monitor, after the step
         finite = True
         for i in range(12):
             if not np.isfinite(x[i]):
+                finite = False
+        for j in range(n_arm):
+            if not (np.isfinite(arm_q[j]) and np.isfinite(arm_qd[j])):
                 finite = False
         code = 0
         if not finite:
@@ -140,18 +216,22 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
 
 @parallel_njit
 def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_log, eff_next,
-                    dist0, dist_next, ref, noise, noise_of, I_S, I_S_inv, M, Minv, params,
-                    ratio, n_steps,
-                    pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
-                    status, sim_time):  # fmt: skip
+                   dist0, dist_next, ref, noise, noise_of, I_S, I_S_inv, M, Minv, I_Q, params,
+                   ratio, n_steps,
+                   pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
+                   status, sim_time,
+                   arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
+                   fdd, fdd_of, att_cmd, arm_log, jref_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
         fly_one(b, codes, vt, G[b], cs0[b], (x0, quat0, omega0, U0),
-                 (eff_log, eff_next, dist0, dist_next, ref), noise[noise_of[b]],
-                 (I_S, I_S_inv, M, Minv), params,
-                 ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
-                 (state_log, rotor_log, cmd_log, sat_log), status, sim_time)  # fmt: skip
+                (eff_log, eff_next, dist0, dist_next, ref), noise[noise_of[b]],
+                (I_S, I_S_inv, M, Minv, I_Q), params,
+                ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
+                (state_log, rotor_log, cmd_log, sat_log), status, sim_time,
+                ArmArrays(arm_L, arm_m, arm_I, arm_R, arm_p0), (q_init, kp, kd, jref0, jref_next),
+                fdd[fdd_of[b]], att_cmd, (arm_log, jref_log))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -7,7 +7,9 @@ and shared by every particle, with the same functions the diagram's blocks call 
   :func:`aerialftc.systems.rotors.effectiveness_at`, the FaultInjector's function);
 * :func:`disturbance_table` — the body-frame wrench [F_D, τ_D] (2.18,
   :func:`aerialftc.systems.disturbances.disturbance_at`, the DisturbanceSource's function);
-* :func:`sensor_noise` — the SensorNoise block's seeded tables, one per distinct seed.
+* :func:`sensor_noise` — the SensorNoise block's seeded tables, one per distinct seed;
+* :func:`fdd_estimate` — the perfect FDD's estimate (delay, noise;
+  :class:`aerialftc.fdd.perfect.PerfectFdd`), ones for passive FTC.
 
 A new fault kind or disturbance model that is a function of time enters the engine here.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import STATE_SIZE
 from aerialftc.systems.disturbances import disturbance_at, noise_table
 from aerialftc.systems.rotors import effectiveness_at
@@ -49,4 +52,23 @@ def sensor_noise(scenario, seeds, period: float):
     return tables, np.ascontiguousarray(noise_of, dtype=np.int64)
 
 
-__all__ = ["disturbance_table", "effectiveness_table", "sensor_noise"]
+def fdd_estimate(scenario, seeds, times):
+    """Effectiveness estimates (k, len(times), 4) of the distinct ``seeds`` at ``times`` (the
+    mixer's instants) and each particle's table index: :meth:`aerialftc.fdd.perfect.PerfectFdd.
+    estimate_at` for ``fdd = "perfect"``, ones (no compensation) for passive FTC."""
+    seeds = np.asarray(seeds)
+    if scenario.fdd == "none":
+        return np.ones((1, len(times), 4)), np.zeros(seeds.size, dtype=np.int64)
+    if scenario.fdd != "perfect":
+        raise ValueError(f"fdd: the fast engine flies none or perfect, got {scenario.fdd!r}")
+    unique, fdd_of = np.unique(seeds, return_inverse=True)
+    tables = []
+    for sd in unique:
+        fdd = PerfectFdd(scenario.faults, delay=scenario.fdd_delay, noise=scenario.fdd_noise,
+                         seed=int(sd), period=scenario.control_period,
+                         duration=scenario.duration)  # fmt: skip
+        tables.append(np.array([fdd.estimate_at(float(t)) for t in times]))
+    return np.stack(tables), np.ascontiguousarray(fdd_of, dtype=np.int64)
+
+
+__all__ = ["disturbance_table", "effectiveness_table", "fdd_estimate", "sensor_noise"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from aerialftc.systems.faults import fault_schedule, loe_effectiveness_into
+from aerialftc.systems.faults import _loe_batch, fault_schedule
 
 
 class PerfectFdd(LeafSystem):
@@ -33,11 +33,18 @@ class PerfectFdd(LeafSystem):
             "effectiveness_estimate", 4, self._calc, prerequisites_of_calc={self.time_ticket()}
         )
 
-    def _calc(self, context, output):
-        t = context.get_time()
-        f = np.empty(4)
-        loe_effectiveness_into(self._sched, t - self._delay, f)
+    def estimate_at(self, t) -> np.ndarray:
+        """The estimate at time ``t`` (a float, or an array of times: (..., 4)):
+        clip(f_e(t − delay) + noise, 1e-3, 1), f_e by the fault kernel."""
+        times = np.asarray(t, dtype=float)
+        flat = times.reshape(-1)
+        f = np.empty((flat.size, 4))
+        _loe_batch(self._sched, np.ascontiguousarray(flat - self._delay), f)
         if self._noise is not None:
-            k = min(int(t / self._period), len(self._noise) - 1)
+            k = np.minimum(flat / self._period, len(self._noise) - 1).astype(np.int64)
             f = f + self._noise[k]
-        output.SetFromVector(np.clip(f, 1e-3, 1.0))
+        f = np.clip(f, 1e-3, 1.0)
+        return f[0] if times.ndim == 0 else f.reshape(times.shape + (4,))
+
+    def _calc(self, context, output):
+        output.SetFromVector(self.estimate_at(context.get_time()))

@@ -250,6 +250,20 @@ class SlidingModeController(HeldStateController):
         discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
 
 
+def attitude_mission_signals(trajectory, hold_xy, t: float):
+    """``reference`` (12) and ``attitude_command`` (6) of an altitude-and-attitude mission at t.
+
+    ``trajectory``'s four channels are read as (Z, φ, θ, ψ); X, Y are ``hold_xy`` (not tracked).
+    """
+    r = trajectory.reference_at(t)
+    out = np.zeros(REFERENCE_SIZE)
+    pos, vel, acc = r[REF_POS], r[REF_VEL], r[REF_ACC]
+    out[REF_POS] = (hold_xy[0], hold_xy[1], pos[0], pos[3])
+    out[REF_VEL] = (0.0, 0.0, vel[0], vel[3])
+    out[REF_ACC] = (0.0, 0.0, acc[0], acc[3])
+    return out, np.concatenate([pos[1:3], vel[1:3], acc[1:3]])
+
+
 class AttitudeMissionSource(LeafSystem):
     """``AttitudeMissionSource(trajectory, hold_xy)``: references for altitude-and-attitude control.
 
@@ -286,17 +300,12 @@ class AttitudeMissionSource(LeafSystem):
         return self._trajectory
 
     def _calc_reference(self, context, output: BasicVector):
-        r = self._trajectory.reference_at(context.get_time())  # channels Z, φ, θ, ψ
-        out = np.zeros(REFERENCE_SIZE)
-        pos, vel, acc = r[REF_POS], r[REF_VEL], r[REF_ACC]
-        out[REF_POS] = (self._hold[0], self._hold[1], pos[0], pos[3])
-        out[REF_VEL] = (0.0, 0.0, vel[0], vel[3])
-        out[REF_ACC] = (0.0, 0.0, acc[0], acc[3])
-        output.SetFromVector(out)
+        t = context.get_time()
+        output.SetFromVector(attitude_mission_signals(self._trajectory, self._hold, t)[0])
 
     def _calc_attitude(self, context, output: BasicVector):
-        r = self._trajectory.reference_at(context.get_time())
-        output.SetFromVector(np.concatenate([r[REF_POS][1:3], r[REF_VEL][1:3], r[REF_ACC][1:3]]))
+        t = context.get_time()
+        output.SetFromVector(attitude_mission_signals(self._trajectory, self._hold, t)[1])
 
 
-__all__ = ["AttitudeMissionSource", "SlidingModeController"]
+__all__ = ["AttitudeMissionSource", "SlidingModeController", "attitude_mission_signals"]
