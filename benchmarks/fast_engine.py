@@ -7,6 +7,9 @@ Run::
     python benchmarks/fast_engine.py scaling                # wall time vs population and length
     python benchmarks/fast_engine.py agreement --n 50       # fast vs Drake on n gain vectors
     python benchmarks/fast_engine.py compile                # first call with an empty numba cache
+    python benchmarks/fast_engine.py agreement --scenario sample-mission --n 60 \
+        --duration 4 --arm-cycle 0.5 2.0 --fault 3:0.1@1.5   # the aerial manipulator
+    python benchmarks/fast_engine.py am-speed               # one AM evaluation, fast vs Drake
 
 ``mopso`` is ``aerialftc tune quad-tuning --engine fast --initial-spread 3`` in a temporary
 directory (the thesis's 6,000-evaluation MOPSO took 5,655.6 s, Table 5.4); then, in the same
@@ -23,6 +26,10 @@ the nominal gains (most crash), 30 % ×[1/1.3, 1.3] (most complete), 20 % a swee
 attitude c1 from nominal to its upper bound (across the stability limit). It reports the worst
 relative objective difference where both complete, the status agreement and the share of pairs
 whose Pareto relation (i ≺ j, j ≺ i, neither) agrees.
+``--duration`` cuts the scenario, ``--arm-cycle T0 D`` replaces its arm cycles by one from T0
+lasting D (so a short flight moves the arm), ``--fault`` replaces its faults.
+``am-speed`` flies the whole ``sample-mission`` (48 s, an arm cycle in each of two hovers, a
+rotor fault) once through each engine, after one warm-up fast call: wall times and ratio.
 ``compile`` times the first population call in a fresh process with an empty numba cache (what
 a fresh checkout pays once; later processes load the cache).
 """
@@ -226,9 +233,62 @@ def mopso(args):
     print(msg)
 
 
+def am_speed(args):
+    from aerialftc import engine
+    from aerialftc.diagrams.flight import simulate
+    from aerialftc.scenario import resolve_gains
+
+    s = args.scenario
+    engine.fly(s.replace(duration=0.1))  # compile / load the cache outside the timing
+    t0 = time.perf_counter()
+    lf = engine.fly(s)
+    wall_f = time.perf_counter() - t0
+    gains = resolve_gains(s)
+    t0 = time.perf_counter()
+    r = engine.simulate_population(s, _batch_of(gains, args.n))
+    wall_pop = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ld = simulate(s)
+    wall_d = time.perf_counter() - t0
+    err = np.abs(lf.signals["state"][:, :6] - ld.signals["state"][:, :6]).max()
+    print(
+        f"{s.name} ({s.duration:.0f} s): fast {wall_f:.2f} s for one flight "
+        f"({s.duration / wall_f:.0f}x real time), {wall_pop / args.n:.2f} s per flight in a "
+        f"population of {args.n}; Drake {wall_d:.1f} s ({s.duration / wall_d:.1f}x real time); "
+        f"ratio {wall_d / wall_f:.0f}x (one flight), {wall_d * args.n / wall_pop:.0f}x "
+        f"(population); status {lf.status} / {ld.status}, max |Δpose| {err:.1e}, "
+        f"completed in the population {np.sum(r.status == 'completed')}/{args.n}"
+    )
+
+
+def _batch_of(gains, n):
+    from dataclasses import fields
+
+    values = {f.name: getattr(gains, f.name) for f in fields(gains)}
+    batched = {k: np.tile(np.asarray(v, dtype=float), (n, 1)) if np.ndim(v) else v
+               for k, v in values.items()}  # fmt: skip
+    return replace(gains, **batched)
+
+
+def _adjust(args):
+    """--duration, --arm-cycle, --fault applied to the scenario."""
+    from aerialftc.scenario import ArmCycle
+    from aerialftc.systems.rotors import RotorFault
+
+    s = args.scenario
+    changes = {}
+    if args.duration:
+        changes["duration"] = args.duration
+    if args.arm_cycle:
+        changes["mission"] = replace(s.mission, arm_cycles=(ArmCycle(*args.arm_cycle),))
+    if args.fault:
+        changes["faults"] = tuple(RotorFault.parse(f) for f in args.fault)
+    return s.replace(**changes) if changes else s
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=("scaling", "agreement", "mopso", "compile"))
+    ap.add_argument("part", choices=("scaling", "agreement", "mopso", "compile", "am-speed"))
     ap.add_argument("--scenario", default="quad-tuning")
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100, 300, 1000])
     ap.add_argument("--durations", type=float, nargs="+", default=[3.0, 6.0, 12.0, 24.0])
@@ -237,9 +297,16 @@ def main(argv=None):
     ap.add_argument("--pop", type=int, default=50)
     ap.add_argument("--gens", type=int, default=120)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--arm-cycle", type=float, nargs=2, default=None, metavar=("T0", "D"))
+    ap.add_argument("--fault", action="append", default=None, metavar="ROTOR:LOSS@T")
     args = ap.parse_args(argv)
-    args.scenario = load_scenario(args.scenario)
-    parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time}
+    if args.part == "am-speed" and args.scenario == "quad-tuning":
+        args.scenario, args.n = "sample-mission", min(args.n, 20)
+    args.scenario = _adjust(argparse.Namespace(**{**vars(args),
+                                                  "scenario": load_scenario(args.scenario)}))
+    parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time,
+             "am-speed": am_speed}
     parts[args.part](args)
 
 
