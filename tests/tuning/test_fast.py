@@ -104,7 +104,7 @@ def test_identical_particles_fly_identically(problems):
 def test_unsupported_scenarios_are_refused():
     s = load_scenario("quad-tuning")
     with pytest.raises(ValueError, match="fdd"):
-        check_supported(s.replace(fdd="perfect"))
+        check_supported(s.replace(fdd="nn"))
     with pytest.raises(ValueError, match="gains_batch"):
         simulate_population(s, np.zeros(30))
 
@@ -141,10 +141,10 @@ def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
         np.testing.assert_allclose(lf.signals[name], ld.signals[name], rtol=1e-12)
     for name in ("saturated", "effectiveness", "reference"):
         np.testing.assert_array_equal(lf.signals[name], ld.signals[name])
-    # the command line: a vehicle with an arm is refused with one line and exit status 2
-    assert main(["fly", "sample-mission", "--engine", "fast", "--out", str(tmp_path)]) == 2
+    # the command line: CLIK (farm-coverage) is refused with one line and exit status 2
+    assert main(["fly", "farm-coverage", "--engine", "fast", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "without an arm" in err
+    assert err.count("\n") == 0 and "CLIK" in err
 
 
 def test_sensor_noise_and_noise_seeds_match_drake():
