@@ -28,9 +28,14 @@ from aerialftc.schedules import (
     attitude_trajectory,
     mission_trajectory,
 )
-from aerialftc.systems.clik import JointScheduleSource
-from aerialftc.systems.faults import STATE_KINDS, needs_state
+from aerialftc.systems.clik import (
+    ClikGains,
+    EndEffectorPathSource,
+    JointScheduleSource,
+    joint_limit_gradient,
+)
 from aerialftc.systems.controller import attitude_mission_signals
+from aerialftc.systems.faults import STATE_KINDS, needs_state
 from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
 from aerialftc.systems.rne import ArmArrays
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
@@ -111,7 +116,8 @@ def as_log(result: BatchResult, rows):
         signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
         for name in ("rotor_speed", "rotor_command", "saturated"):
             signals[name] = result.detail[name][rows].reshape(b * n, 4)
-        for name in ("arm_state", "joint_reference", "effectiveness_estimate"):
+        for name in ("arm_state", "joint_reference", "effectiveness_estimate", "ee_reference",
+                     "ee_position"):  # fmt: skip
             if name in result.detail:
                 a = result.detail[name][rows]
                 signals[name] = a.reshape(b * n, a.shape[-1])
@@ -134,9 +140,6 @@ def as_log(result: BatchResult, rows):
 
 def check_supported(scenario: Scenario) -> None:
     """Raise ValueError naming the first field of ``scenario`` the fast engine cannot fly."""
-    if scenario.vehicle.arm is not None and scenario.mission.ee_target:
-        raise ValueError("mission.ee_target: the fast engine does not fly CLIK (task-space arm "
-                         "motion) yet; fly it with --engine drake")  # fmt: skip
     if scenario.controller not in CONTROLLER_NAMES:
         raise ValueError(f"controller: the fast engine flies the SMC family, not "
                          f"{scenario.controller!r}")  # fmt: skip
@@ -212,12 +215,15 @@ def _schedule(scenario: Scenario):
     eff_next = effectiveness_table(scenario.faults, t_next)
     dist = disturbance_table(scenario.disturbances, [0.0] + t_next)
     v = scenario.vehicle
-    if v.arm is not None:  # the joint schedule at t = 0 and at each t_n + h
+    n2 = 2 * v.arm.n_dof if v.arm is not None else 0
+    jref, ee_ref = np.zeros((n_steps + 1, n2)), np.zeros((0, 6))
+    if v.arm is not None and scenario.mission.ee_target:  # CLIK: the EE path at the ticks
+        path = EndEffectorPathSource(arm_windows(scenario), vehicle=v)
+        ee_ref = np.array([path.reference_at(t) for t in t_log[::ratio]])
+    elif v.arm is not None:  # the joint schedule at t = 0 and at each t_n + h
         source = JointScheduleSource(v, arm_windows(scenario))
         jref = np.array([source.reference_at(t) for t in [0.0] + t_next])
-    else:
-        jref = np.zeros((n_steps + 1, 0))
-    out = (ref, eff_log, eff_next, dist[0], dist[1:], att_cmd, jref[0], jref[1:])
+    out = (ref, eff_log, eff_next, dist[0], dist[1:], att_cmd, jref[0], jref[1:], ee_ref)
     if len(_SCHEDULES) > 16:
         _SCHEDULES.clear()
     _SCHEDULES[key] = out
@@ -277,7 +283,8 @@ def simulate_population(
     n_samples = n_steps // ratio + 1
     m, I_S = lumped_mass_properties(v)[0::2]
     I_S = np.ascontiguousarray(I_S, dtype=float)
-    ref, eff_log, eff_next, dist0, dist_next, att_cmd, jref0, jref_next = _schedule(scenario)
+    sched = _schedule(scenario)
+    ref, eff_log, eff_next, dist0, dist_next, att_cmd, jref0, jref_next, ee_ref = sched
 
     start = scenario.mission.waypoints[0]
     x0 = np.ascontiguousarray(ReferenceModel.initial_state(start[1:4], yaw=start[4])[:12])
@@ -314,6 +321,18 @@ def simulate_population(
         q_init, kp, kd = np.zeros(0), np.zeros(0), np.zeros(0)
     n2 = 2 * q_init.size
     arm_logs = tuple(np.zeros((bd if n2 else 0, n_samples, n2)) for _ in range(2))
+    clik_on = bd if ee_ref.shape[0] else 0
+    arm_logs += (np.zeros((clik_on, n_samples, 6)), np.zeros((clik_on, n_samples, 3)))
+    gains_clik = ClikGains()  # ClikController's defaults, as the diagram builds it
+    q_min = np.asarray(v.arm.joint_lower if v.arm else (), dtype=float)
+    q_max = np.asarray(v.arm.joint_upper if v.arm else (), dtype=float)
+    clik = (
+        ee_ref,
+        np.array([gains_clik.K, gains_clik.damping, float(gains_clik.joint_limit_weighting)]),
+        q_min,
+        q_max,
+        np.abs(joint_limit_gradient(q_init, q_min, q_max)) if v.arm else np.zeros(0),
+    )
     fly_population(
         B,
         structure_codes(scenario.controller),
@@ -339,6 +358,7 @@ def simulate_population(
         fdd_of,
         att_cmd,
         *arm_logs,
+        *clik,
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -365,7 +385,9 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario) -> dict:
         return {}
     out = dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
     if arm_logs[0].shape[0]:
-        out["arm_state"], out["joint_reference"] = arm_logs
+        out["arm_state"], out["joint_reference"] = arm_logs[0:2]
+    if arm_logs[2].shape[0]:
+        out["ee_reference"], out["ee_position"] = arm_logs[2:4]
     if scenario.fdd != "none":
         out["effectiveness_estimate"] = fdd[fdd_of][:, ::ratio]
     return out

@@ -16,6 +16,7 @@ from aerialftc.frames import (
     thesis_euler_of_rotation_into,
 )
 from aerialftc.jit import cross_into, njit, parallel_njit
+from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
@@ -79,7 +80,7 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
 
 @njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
-            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs):  # fmt: skip
+            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -91,7 +92,11 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     t = 0 and at each t_n + h) fly the arm; ``fdd`` (n_steps + 1, 4) is the effectiveness
     estimate the mixer divides by (ones for passive FTC); ``att_cmd`` (n_samples, 6) the
     attitude command of an altitude-and-attitude mission (no rows: none); ``arm_logs`` the
-    arm's logs (q, q̇ and the joint reference, where their first axis is not empty).
+    arm's logs (q, q̇, the joint reference, the EE reference and position, where their first
+    axis is not empty); ``clik`` the CLIK of a task-space arm mission (the EE reference at the
+    control instants — no rows: the joint schedule of ``arm_tabs`` instead —, K, λ, the
+    weighting flag, the joint limits and the initial |∂H/∂q|), updated at the control instants
+    from the stepped arm as :class:`aerialftc.systems.clik.ClikController`.
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -101,7 +106,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     pose, att_log, s_log, u_log, ua_log = logs
     state_log, rotor_log, cmd_log, sat_log = detail
     q_init, kp, kd, jref0, jref_next = arm_tabs
-    arm_log, jref_log = arm_logs
+    arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
+    ee_ref, clik_par, q_min, q_max, grad0 = clik
+    use_clik = ee_ref.shape[0] > 0
+    K_clik, lam_clik, weighting = clik_par[0], clik_par[1], clik_par[2] > 0.5
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
     x, xdot = x0.copy(), np.empty(12)
@@ -121,10 +129,15 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     acc = np.zeros(6 + n_arm)
     fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm),
           np.empty((3 * n_arm + 12, 3)), np.empty(3 * n_arm + 18))  # fmt: skip
+    jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
+    cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
+    p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)
+    for j in range(n_arm):
+        jcur[j], jcur[n_arm + j] = q_init[j], 0.0
     for i in range(4):
         we[i] = omega[i] * eff_log[0, i]
-    _accelerations(x, R, we, dist0, mats, params, arm, arm_q, arm_qd, jref0, kp, kd, tau, acc,
-                   xdot, w_ne, fb)  # fmt: skip
+    _accelerations(x, R, we, dist0, mats, params, arm, arm_q, arm_qd,
+                   jcur if use_clik else jref0, kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
     k = 0
     for n in range(n_steps + 1):
         tick = n % ratio == 0
@@ -144,7 +157,12 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             if arm_log.shape[0] > 0:
                 for j in range(n_arm):
                     arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
-                jref_log[b, k] = jref0 if n == 0 else jref_next[n - 1]
+                if use_clik:
+                    jref_log[b, k] = jcur
+                    ee_ref_log[b, k] = ee_ref[k]
+                    planar_kinematics_into(arm.lengths, arm_q, ee_pos_log[b, k], J_ee)
+                else:
+                    jref_log[b, k] = jref0 if n == 0 else jref_next[n - 1]
         if n == n_steps:
             break
         # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
@@ -182,8 +200,16 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
             we[i] = omega[i] * eff_next[n, i]
-        _accelerations(x, R, we, dist_next[n], mats, params, arm, arm_q, arm_qd, jref_next[n],
-                       kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
+        if tick and use_clik:  # CLIK sees the arm already stepped (3.93-3.102)
+            planar_kinematics_into(arm.lengths, arm_q, p_ee, J_ee)
+            clik_step_into(jcur[:n_arm], ee_ref[k, 0:2], ee_ref[k, 3:5], p_ee[0:2], J_ee[0:2],
+                           K_clik, lam_clik, weighting, dt_c, q_min, q_max, cgrad, True, cq,
+                           cqd, cgrad_new, w_clik)  # fmt: skip
+            for j in range(n_arm):
+                jcur[j], jcur[n_arm + j], cgrad[j] = cq[j], cqd[j], cgrad_new[j]
+        _accelerations(x, R, we, dist_next[n], mats, params, arm, arm_q, arm_qd,
+                       jcur if use_clik else jref_next[n], kp, kd, tau, acc, xdot, w_ne,
+                       fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
             reference_state_into(x, R, xdot, state, w_ref)
             row = noise_index(n * h, dt_c, noise.shape[0])
@@ -221,7 +247,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
                    status, sim_time,
                    arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
-                   fdd, fdd_of, att_cmd, arm_log, jref_log):  # fmt: skip
+                   fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
+                   ee_ref, clik_par, q_min, q_max, grad0):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -231,7 +258,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
                 (state_log, rotor_log, cmd_log, sat_log), status, sim_time,
                 ArmArrays(arm_L, arm_m, arm_I, arm_R, arm_p0), (q_init, kp, kd, jref0, jref_next),
-                fdd[fdd_of[b]], att_cmd, (arm_log, jref_log))  # fmt: skip
+                fdd[fdd_of[b]], att_cmd, (arm_log, jref_log, ee_ref_log, ee_pos_log),
+                (ee_ref, clik_par, q_min, q_max, grad0))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -67,6 +67,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from aerialftc.frames import BODY_RATE, PITCH_SIGN, STATE_SIZE, rotation_body_to_world
+from aerialftc.jit import batch_rows, cholesky_solve_into, njit
 from aerialftc.systems.plant import build_multibody
 from aerialftc.systems.trajectory import eval_poly, minsnap_segment
 from aerialftc.vehicles import ArmParams, Vehicle
@@ -231,10 +232,19 @@ def joint_limit_gradient(q, q_min, q_max) -> np.ndarray:
     joint clipped onto its limit gives a huge, finite value.
     """
     q = np.asarray(q, dtype=float)
-    lo, hi = np.asarray(q_min, dtype=float), np.asarray(q_max, dtype=float)
-    d_hi = np.maximum(hi - q, _DIST_FLOOR)
-    d_lo = np.maximum(q - lo, _DIST_FLOOR)
-    return 0.25 * (hi - lo) ** 2 * (2.0 * q - hi - lo) / (d_hi**2 * d_lo**2)  # eq 3.100
+    n = q.shape[-1]
+    lo, hi = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (n,)))
+              for v in (q_min, q_max))  # fmt: skip
+    (rows,), lead = batch_rows(q, widths=(n,), names=("q",))
+    out = np.empty_like(rows)
+    _gradient_batch(rows, lo, hi, out)
+    return out.reshape(lead + (n,))
+
+
+@njit
+def _gradient_batch(q, lo, hi, out):
+    for b in range(q.shape[0]):
+        joint_limit_gradient_into(q[b], lo, hi, out[b])
 
 
 def joint_limit_weights(
@@ -264,14 +274,150 @@ def joint_limit_weights(
     -------
     (W, grad) : the diagonal of W_JL, and |∂H/∂q| at q to pass as ``prev_grad`` next step.
     """
-    signed = joint_limit_gradient(q, q_min, q_max)
-    grad = np.abs(signed)
-    change = grad - np.asarray(prev_grad, dtype=float)  # Δ|∂H/∂q_i|, eq 3.102
-    if qdot_free is None:
-        toward = change >= 0.0
+    q = np.asarray(q, dtype=float)
+    n = q.shape[-1]
+    lo, hi = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (n,)))
+              for v in (q_min, q_max))  # fmt: skip
+    free = np.zeros(n) if qdot_free is None else qdot_free
+    rows, lead = batch_rows(q, prev_grad, free, widths=(n, n, n),
+                            names=("q", "prev_grad", "qdot_free"))  # fmt: skip
+    W, grad = np.empty_like(rows[0]), np.empty_like(rows[0])
+    _weights_batch(rows[0], lo, hi, rows[1], rows[2], qdot_free is not None, W, grad)
+    return W.reshape(lead + (n,)), grad.reshape(lead + (n,))
+
+
+@njit
+def joint_limit_weights_into(q, q_min, q_max, prev_grad, qdot_free, has_free, W_out, grad_out):
+    """W_JL's diagonal and |∂H/∂q| (3.101-3.102) into ``W_out``, ``grad_out`` (kernel; see
+    :func:`joint_limit_weights`): weighted where |∂H/∂q_i| increased, or did not change and
+    ``qdot_free`` (when ``has_free``) points toward the nearer limit."""
+    joint_limit_gradient_into(q, q_min, q_max, grad_out)
+    for i in range(q.shape[0]):
+        signed = grad_out[i]
+        grad_out[i] = abs(signed)
+        change = grad_out[i] - prev_grad[i]  # Δ|∂H/∂q_i|, eq 3.102
+        if has_free:
+            toward = change > 0.0 or (change == 0.0 and qdot_free[i] * signed > 0.0)
+        else:
+            toward = change >= 0.0
+        W_out[i] = 1.0 + grad_out[i] if toward else 1.0
+
+
+@njit
+def _weights_batch(q, lo, hi, prev, free, has_free, W, grad):
+    for b in range(q.shape[0]):
+        joint_limit_weights_into(q[b], lo, hi, prev[b], free[b], has_free, W[b], grad[b])
+
+
+@njit
+def _dls_rates_into(J, w_inv, lam, v, A, y, out):
+    """out = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² 1)⁻¹ v for a diagonal W (``w_inv`` = its inverse), eq 3.95-3.96
+    (kernel); ``A`` (m, m) and ``y`` (m,) are scratch."""
+    m, n = J.shape[0], J.shape[1]
+    for r in range(m):
+        y[r] = v[r]
+        for c in range(m):
+            a = lam * lam if r == c else 0.0
+            for i in range(n):
+                a += J[r, i] * w_inv[i] * J[c, i]
+            A[r, c] = a
+    cholesky_solve_into(A, y)  # y ← (J W⁻¹ Jᵀ + λ² 1)⁻¹ v
+    for i in range(n):
+        qd = 0.0
+        for r in range(m):
+            qd += J[r, i] * y[r]
+        out[i] = qd * w_inv[i]
+
+
+@njit
+def planar_kinematics_into(lengths, q, p_out, J_out):
+    """EE position ``p_out`` (3,) in O_0 and its translational Jacobian ``J_out`` (3, n) of the
+    planar arm (DH Table 2.1: every joint axis z_0, so θ_i = q_1 + … + q_i and
+    p = Σ L_i (cos θ_i, sin θ_i, 0), 2.51-2.56), kernel. The MultibodyPlant's
+    :class:`ArmKinematics` gives the same to rounding (tests: 1e-12)."""
+    n = q.shape[0]
+    theta = 0.0
+    p_out[0], p_out[1], p_out[2] = 0.0, 0.0, 0.0
+    for i in range(n):
+        theta += q[i]
+        J_out[0, i] = -lengths[i] * np.sin(theta)  # this link's term, summed below
+        J_out[1, i] = lengths[i] * np.cos(theta)
+        J_out[2, i] = 0.0
+        p_out[0] += J_out[1, i]
+        p_out[1] -= J_out[0, i]
+    for i in range(n - 2, -1, -1):  # ∂p/∂q_j = Σ_{i ≥ j} ∂(link i)/∂θ_i
+        J_out[0, i] += J_out[0, i + 1]
+        J_out[1, i] += J_out[1, i + 1]
+
+
+@njit
+def joint_limit_gradient_into(q, q_min, q_max, out):
+    """∂H/∂q_i of eq 3.100 into ``out`` (kernel; see :func:`joint_limit_gradient`)."""
+    for i in range(q.shape[0]):
+        lo, hi = q_min[i], q_max[i]
+        d_hi = max(hi - q[i], _DIST_FLOOR)
+        d_lo = max(q[i] - lo, _DIST_FLOOR)
+        out[i] = 0.25 * (hi - lo) ** 2 * (2.0 * q[i] - hi - lo) / (d_hi**2 * d_lo**2)
+
+
+@njit
+def clik_step_into(q, x_d, xdot_d, x_act, J, K, lam, weighting, dt, q_min, q_max, prev_grad,
+                   clip, q_out, qdot_out, grad_out, work):  # fmt: skip
+    """One CLIK step (3.93-3.102) on one arm (kernel; see :func:`clik_step`).
+
+    ``q`` (n,) integrated joint reference; ``x_d``, ``xdot_d``, ``x_act`` (m,); ``J`` (m, n);
+    ``prev_grad`` (n,) |∂H/∂q| of the previous step. q̇ = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² 1)⁻¹ v with
+    v = ẋ_d + K (x_d − x) and W = W_JL (3.101-3.102) when ``weighting``, else 1. Writes the new
+    q, q̇ (consistent with the clipping) and |∂H/∂q| at ``q``; ``work``: m² + 2m + 2n floats.
+    """
+    m, n = x_d.shape[0], q.shape[0]
+    A, v, y = (
+        work[0 : m * m].reshape((m, m)),
+        work[m * m : m * m + m],
+        work[m * m + m : m * m + 2 * m],
+    )
+    w_inv, free = (
+        work[m * m + 2 * m : m * m + 2 * m + n],
+        work[m * m + 2 * m + n : m * m + 2 * m + 2 * n],
+    )
+    for r in range(m):
+        v[r] = xdot_d[r] + K * (x_d[r] - x_act[r])  # closed-loop task velocity
+    if weighting:
+        # the unweighted rates decide the joints whose |∂H/∂q| did not change (3.102's Δ = 0)
+        joint_limit_gradient_into(q, q_min, q_max, grad_out)
+        same = False
+        for i in range(n):
+            w_inv[i] = 1.0
+            if abs(grad_out[i]) == prev_grad[i]:
+                same = True
+        if same:
+            _dls_rates_into(J, w_inv, lam, v, A, y, free)
+        joint_limit_weights_into(q, q_min, q_max, prev_grad, free, same, w_inv, grad_out)
+        for i in range(n):
+            w_inv[i] = 1.0 / w_inv[i]
     else:
-        toward = (change > 0.0) | ((change == 0.0) & (np.asarray(qdot_free) * signed > 0.0))
-    return np.where(toward, 1.0 + grad, 1.0), grad
+        joint_limit_gradient_into(q, q_min, q_max, grad_out)
+        for i in range(n):
+            grad_out[i] = abs(grad_out[i])
+            w_inv[i] = 1.0
+    _dls_rates_into(J, w_inv, lam, v, A, y, qdot_out)  # eq 3.96
+    for i in range(n):
+        q_new = q[i] + qdot_out[i] * dt  # eq 3.94
+        if clip:
+            q_new = min(max(q_new, q_min[i]), q_max[i])
+            qdot_out[i] = (q_new - q[i]) / dt
+        q_out[i] = q_new
+
+
+@njit
+def _clik_batch(q, x_d, xdot_d, x_act, J, K, lam, weighting, dt, q_min, q_max, prev, clip,
+                q_out, qdot_out, grad_out):  # fmt: skip
+    m, n = x_d.shape[1], q.shape[1]
+    work = np.empty(m * m + 2 * m + 2 * n)
+    for b in range(q.shape[0]):
+        clik_step_into(q[b], x_d[b], xdot_d[b], x_act[b], J[b].reshape((m, n)), K, lam,
+                       weighting, dt, q_min, q_max, prev[b], clip, q_out[b], qdot_out[b],
+                       grad_out[b], work)  # fmt: skip
 
 
 class ClikStep(NamedTuple):
@@ -310,23 +456,22 @@ def clik_step(
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
     q = np.asarray(q, dtype=float)
-    e = np.asarray(x_d, dtype=float) - np.asarray(x_actual, dtype=float)
-    v = np.asarray(xdot_d, dtype=float) + gains.K * e  # closed-loop task velocity
-    if gains.joint_limit_weighting:
-        grad_now = np.abs(joint_limit_gradient(q, q_min, q_max))
-        prev = grad_now if prev_grad is None else prev_grad
-        free = None  # the unweighted rates decide the joints whose |∂H/∂q| did not change
-        if np.any(grad_now == prev):
-            free = (weighted_dls_pinv(J, np.ones_like(q), gains.damping) @ v[..., None])[..., 0]
-        W, grad = joint_limit_weights(q, q_min, q_max, prev, free)
-    else:
-        W, grad = np.ones_like(q), np.abs(joint_limit_gradient(q, q_min, q_max))
-    qdot = (weighted_dls_pinv(J, W, gains.damping) @ v[..., None])[..., 0]  # eq 3.96
-    q_new = q + qdot * dt  # eq 3.94
-    if clip:
-        q_new = np.clip(q_new, q_min, q_max)
-        qdot = (q_new - q) / dt
-    return ClikStep(q_new, qdot, grad)
+    n, m = q.shape[-1], np.shape(x_d)[-1]
+    lo, hi = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (n,)))
+              for v in (q_min, q_max))  # fmt: skip
+    if prev_grad is None:  # taken equal to the current one: no change, the free step decides
+        prev_grad = np.abs(joint_limit_gradient(q, lo, hi))
+    J = np.asarray(J, dtype=float)
+    if J.shape[-2:] != (m, n):
+        raise ValueError(f"J must have shape (..., {m}, {n}), got {J.shape}")
+    rows, lead = batch_rows(
+        q, x_d, xdot_d, x_actual, J.reshape(J.shape[:-2] + (m * n,)), prev_grad,
+        widths=(n, m, m, m, m * n, n), names=("q", "x_d", "xdot_d", "x_actual", "J", "prev_grad"),
+    )  # fmt: skip
+    out = [np.empty_like(rows[0]) for _ in range(3)]
+    _clik_batch(*rows[:5], float(gains.K), float(gains.damping), bool(gains.joint_limit_weighting),
+                float(dt), lo, hi, rows[5], bool(clip), *out)  # fmt: skip
+    return ClikStep(*(o.reshape(lead + (n,)) for o in out))
 
 
 def world_to_arm_base(p_W, v_W, state, arm: ArmParams) -> tuple[np.ndarray, np.ndarray]:
