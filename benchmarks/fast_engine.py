@@ -8,8 +8,11 @@ Run::
     python benchmarks/fast_engine.py agreement --n 50       # fast vs Drake on n gain vectors
     python benchmarks/fast_engine.py compile                # first call with an empty numba cache
     python benchmarks/fast_engine.py agreement --scenario sample-mission --n 60 \
-        --duration 4 --arm-cycle 0.5 2.0 --fault 3:0.1@1.5   # the aerial manipulator
+        --duration 4 --arm-cycle 0.5 2.0 --fault 3:0.1@1.5   # the arm, joint schedule
+    python benchmarks/fast_engine.py agreement --scenario am-tuning --n 60 \
+        --duration 10 --fault 3:0.1@8.5                      # the arm through CLIK (Ch 6.2)
     python benchmarks/fast_engine.py am-speed               # one AM evaluation, fast vs Drake
+    python benchmarks/fast_engine.py coverage               # fly farm-coverage with both engines
 
 ``mopso`` is ``aerialftc tune quad-tuning --engine fast --initial-spread 3`` in a temporary
 directory (the thesis's 6,000-evaluation MOPSO took 5,655.6 s, Table 5.4); then, in the same
@@ -30,6 +33,10 @@ whose Pareto relation (i ≺ j, j ≺ i, neither) agrees.
 lasting D (so a short flight moves the arm), ``--fault`` replaces its faults.
 ``am-speed`` flies the whole ``sample-mission`` (48 s, an arm cycle in each of two hovers, a
 rotor fault) once through each engine, after one warm-up fast call: wall times and ratio.
+``coverage`` runs ``aerialftc fly farm-coverage --engine fast`` (after a short warm-up call,
+so the one-off compile is not timed) and ``--engine drake`` into temporary run directories and
+compares their ``summary.json``: status, coverage fraction, samples collected, the sample miss
+distances and every index of every DoF (worst relative difference), and the real-time factors.
 ``compile`` times the first population call in a fresh process with an empty numba cache (what
 a fresh checkout pays once; later processes load the cache).
 """
@@ -175,8 +182,16 @@ def agreement(args):
     if both.any():
         print(
             f"objectives where both complete ({both.sum()}): max relative difference "
-            f"{rel.max():.2e}, median {np.median(rel):.2e}"
+            f"{rel.max():.2e}, median {np.median(rel):.2e}; within 1e-6: "
+            f"{np.mean(rel <= 1e-6) * 100:.2f} % of {rel.size}"
         )
+        labels = np.array(fast.obj_labels)
+        for j in np.argsort(rel.max(axis=0))[::-1][:3]:
+            i = int(np.argmax(rel[:, j]))
+            print(
+                f"  worst {labels[j]}: relative {rel[i, j]:.2e} (fast {Ff[i, j]:.6g}, Drake "
+                f"{Fd[i, j]:.6g}); that objective's max |Δ| {np.abs(Ff - Fd)[:, j].max():.2e}"
+            )
     print(f"Pareto relation agrees on {pairs * 100:.1f} % of {len(iu[0])} pairs")
 
 
@@ -261,6 +276,49 @@ def am_speed(args):
     )
 
 
+def coverage(args):
+    import json
+
+    from aerialftc import engine
+    from aerialftc.cli import main as cli
+
+    name = args.scenario.name if args.scenario.name != "quad-tuning" else "farm-coverage"
+    with tempfile.TemporaryDirectory() as tmp:
+        engine.fly(load_scenario(name).replace(duration=0.1))  # compile / load the cache
+        summaries, walls = {}, {}
+        for eng in ("fast", "drake"):
+            out = Path(tmp) / eng
+            t0 = time.perf_counter()
+            cli(["fly", name, "--engine", eng, "--out", str(out), "--quiet"])
+            walls[eng] = time.perf_counter() - t0
+            summaries[eng] = json.loads((out / "summary.json").read_text())
+    f, d = summaries["fast"], summaries["drake"]
+    worst, where = 0.0, ""
+    for dof, idx in d["indices"].items():
+        for k, vd in idx.items():
+            vf = f["indices"][dof][k]
+            if vd is None or vf is None:
+                if vd != vf:
+                    worst, where = float("inf"), f"{dof} {k}: {vf} vs {vd}"
+                continue
+            r = abs(vf - vd) / max(abs(vd), 1e-300)
+            if r > worst:
+                worst, where = r, f"{dof} {k} ({vf:.6g} vs {vd:.6g})"
+    miss = np.nanmax(np.abs(np.array(f.get("sample_miss_distance_m") or [np.nan], dtype=float)
+                            - np.array(d.get("sample_miss_distance_m") or [np.nan], dtype=float)))
+    print(
+        f"{name}: status {f['status']} / {d['status']}; coverage {f['coverage_fraction']:.9f} / "
+        f"{d['coverage_fraction']:.9f}; samples {f['samples_collected']}/{f['samples_planned']} "
+        f"/ {d['samples_collected']}/{d['samples_planned']}; max |Δ miss| {miss:.1e} m; worst "
+        f"index relative difference {worst:.2e} at {where}"
+    )
+    print(
+        f"real-time factor: fast {f['real_time_factor']:.0f}x (flight), "
+        f"{f['sim_time_s'] / walls['fast']:.0f}x (whole command); Drake "
+        f"{d['real_time_factor']:.2f}x; ratio {d['wall_time_s'] / f['wall_time_s']:.0f}x"
+    )
+
+
 def _batch_of(gains, n):
     from dataclasses import fields
 
@@ -288,7 +346,9 @@ def _adjust(args):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=("scaling", "agreement", "mopso", "compile", "am-speed"))
+    ap.add_argument(
+        "part", choices=("scaling", "agreement", "mopso", "compile", "am-speed", "coverage")
+    )
     ap.add_argument("--scenario", default="quad-tuning")
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100, 300, 1000])
     ap.add_argument("--durations", type=float, nargs="+", default=[3.0, 6.0, 12.0, 24.0])
@@ -306,7 +366,7 @@ def main(argv=None):
     args.scenario = _adjust(argparse.Namespace(**{**vars(args),
                                                   "scenario": load_scenario(args.scenario)}))
     parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time,
-             "am-speed": am_speed}
+             "am-speed": am_speed, "coverage": coverage}
     parts[args.part](args)
 
 

@@ -22,8 +22,26 @@ arrays this small, so it was not a candidate for the step loop.
 * airframe: :func:`aerialftc.systems.reference_model.newton_euler_into` (2.81-2.85, the
   exact rigid body without an arm, rotor wrench of 2.32-2.46) with the controller's 21-element
   ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_into`;
-* mission and uncertainty: :func:`aerialftc.schedules.mission_trajectory` and
-  :func:`aerialftc.systems.disturbances.disturbance_at`, sampled once per step for all particles.
+* the arm (a vehicle with one): the exact coupled floating base + arm,
+  :func:`aerialftc.systems.reference_model.exact_arm_accelerations_into` (the quadrotor's
+  Newton-Euler with the arm's wrench by the RNE kernels of :mod:`aerialftc.systems.rne`,
+  2.59-2.79, linear in the accelerations: one Cholesky solve), driven by the joint servo
+  τ = kp (q_ref − q) + kd (q̇_ref − q̇) of :class:`~aerialftc.systems.plant.JointServo`; the
+  joint reference from the joint schedule (``arm_target``) or from CLIK
+  (:func:`aerialftc.systems.clik.clik_step_into` with the closed-form
+  :func:`~aerialftc.systems.clik.planar_kinematics_into`, 3.93-3.102, at the control instants
+  from the stepped arm, as :class:`~aerialftc.systems.clik.ClikController`);
+* active FTC with the perfect FDD: the mixer divides by
+  :meth:`aerialftc.fdd.perfect.PerfectFdd.estimate_at` (delay, noise) at each plant instant;
+* mission and uncertainty: :func:`aerialftc.schedules.mission_trajectory` (or an attitude
+  mission's :func:`~aerialftc.systems.controller.attitude_mission_signals`), the arm paths, and
+  the faults, disturbances, sensor noise and FDD estimate of
+  :mod:`aerialftc.engine.uncertainty` (one place), sampled once per scenario for all particles
+  with the diagram blocks' own functions.
+
+What it refuses (one line, :func:`check_supported`): a controller outside the SMC family
+(Mellinger, PID), the neural FDD, wind, a continuous plant, a control period that is not a whole
+number of plant steps.
 
 Timing follows the diagram's discrete events (measured against it: signals agree to 1e-13 over
 the 6 s flight). At plant step n (t_n = n·h, h = ``time_step``) the discrete MultibodyPlant
@@ -36,6 +54,12 @@ Drake's coordinates: world velocities v_{n+1} = v_n + h·a(x_n), ω_{n+1} = ω_n
 quaternion q_{n+1} = q_n + (h/2)·(0, ω_{n+1}) ⊗ q_n, read back as thesis angles through the
 rotation matrix as :class:`aerialftc.systems.plant.StateOutput` does (stepping the Euler angles
 and body velocities instead differs from Drake by O(h), up to 10 % in the chattering indices).
+With an arm the step is the same (measured on one step of the discrete MultibodyPlant, SAP
+solver, no contact: v_{n+1} = v_n + h·M(q_n)⁻¹(τ − C v + g) exactly, 1e-12), the joint rates
+and angles stepped as q̇_{n+1} = q̇_n + h·q̈(x_n), q_{n+1} = q_n + h·q̇_{n+1}; the servo torque is
+that of x_n and the joint reference held at t_n; CLIK updates at t_n from the arm of x_{n+1}
+(the MultibodyPlant's step is an unrestricted update, before the other blocks' discrete
+updates). Arm flights agree with the diagram to 1e-13 in every logged signal.
 Signals are kept at the control rate, as the diagram's loggers publish them: the values held at
 t_k, before that instant's updates.
 

@@ -199,30 +199,30 @@ def _schedule(scenario: Scenario):
     h = float(scenario.time_step)
     ratio = int(round(scenario.control_period / h))
     n_steps = int(round(scenario.duration / h))
-    t_log = [n * h for n in range(n_steps + 1)]  # t_n, as the step loop forms it
-    t_next = [t + h for t in t_log[:-1]]  # t_n + h, where step n evaluates the derivative
+    t_log = np.arange(n_steps + 1) * h  # t_n = n·h, as the step loop forms it
+    t_next = t_log[:-1] + h  # t_n + h, where step n evaluates the derivative
     att = attitude_trajectory(scenario)
     if att is None:
         traj = mission_trajectory(scenario)
-        ref = np.array([traj.reference_at(t) for t in t_log[::ratio]])
+        ref = traj.reference_table(t_log[::ratio])
         att_cmd = np.zeros((0, 6))
     else:  # X, Y held at the start (not tracked), Z, ψ and φ_d, θ_d from the attitude rows
         hold = scenario.mission.waypoints[0, 1:3]
-        pairs = [attitude_mission_signals(att, hold, t) for t in t_log[::ratio]]
+        pairs = [attitude_mission_signals(att, hold, float(t)) for t in t_log[::ratio]]
         ref = np.array([r for r, _ in pairs])
         att_cmd = np.array([c for _, c in pairs])
     eff_log = effectiveness_table(scenario.faults, t_log)
     eff_next = effectiveness_table(scenario.faults, t_next)
-    dist = disturbance_table(scenario.disturbances, [0.0] + t_next)
+    dist = disturbance_table(scenario.disturbances, np.r_[0.0, t_next])
     v = scenario.vehicle
     n2 = 2 * v.arm.n_dof if v.arm is not None else 0
     jref, ee_ref = np.zeros((n_steps + 1, n2)), np.zeros((0, 6))
     if v.arm is not None and scenario.mission.ee_target:  # CLIK: the EE path at the ticks
         path = EndEffectorPathSource(arm_windows(scenario), vehicle=v)
-        ee_ref = np.array([path.reference_at(t) for t in t_log[::ratio]])
+        ee_ref = path.reference_table(t_log[::ratio])
     elif v.arm is not None:  # the joint schedule at t = 0 and at each t_n + h
         source = JointScheduleSource(v, arm_windows(scenario))
-        jref = np.array([source.reference_at(t) for t in [0.0] + t_next])
+        jref = source.reference_table(np.r_[0.0, t_next])
     out = (ref, eff_log, eff_next, dist[0], dist[1:], att_cmd, jref[0], jref[1:], ee_ref)
     if len(_SCHEDULES) > 16:
         _SCHEDULES.clear()
@@ -295,7 +295,7 @@ def simulate_population(
     if seeds.shape != (B,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
         raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
-    fdd, fdd_of = fdd_estimate(scenario, seeds, [n * h for n in range(n_steps + 1)])
+    fdd, fdd_of = fdd_estimate(scenario, seeds, np.arange(n_steps + 1) * h)
     G = np.ascontiguousarray(pack_gains(gains))
     cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
 

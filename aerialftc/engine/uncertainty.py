@@ -26,14 +26,12 @@ from aerialftc.systems.rotors import effectiveness_at
 
 def effectiveness_table(faults, times) -> np.ndarray:
     """(len(times), 4) rotor effectiveness f_e(t) at each of ``times`` (floats, s)."""
-    faults = tuple(faults)
-    return np.array([effectiveness_at(float(t), faults) for t in times]).reshape(-1, 4)
+    return effectiveness_at(np.asarray(times, dtype=float), tuple(faults)).reshape(-1, 4)
 
 
 def disturbance_table(windows, times) -> np.ndarray:
     """(len(times), 6) body-frame disturbance wrench at each of ``times`` (floats, s)."""
-    windows = tuple(windows)
-    return np.array([disturbance_at(float(t), windows) for t in times]).reshape(-1, 6)
+    return disturbance_at(np.asarray(times, dtype=float), tuple(windows)).reshape(-1, 6)
 
 
 def sensor_noise(scenario, seeds, period: float):
@@ -67,7 +65,7 @@ def fdd_estimate(scenario, seeds, times):
         fdd = PerfectFdd(scenario.faults, delay=scenario.fdd_delay, noise=scenario.fdd_noise,
                          seed=int(sd), period=scenario.control_period,
                          duration=scenario.duration)  # fmt: skip
-        tables.append(np.array([fdd.estimate_at(float(t)) for t in times]))
+        tables.append(fdd.estimate_at(np.asarray(times, dtype=float)))
     return np.stack(tables), np.ascontiguousarray(fdd_of, dtype=np.int64)
 
 

@@ -683,6 +683,20 @@ def _check_windows(windows, space: str, rest) -> tuple[list[float], list[ArmMoti
     return [t for t, _ in pairs], [m for _, m in pairs]
 
 
+def _motion_table(starts, motions, rest, times) -> np.ndarray:
+    """(len(times), 2·k) [p | ṗ] of :func:`_motion_at` at each of ``times``: the rest pose with
+    zero rate outside the windows, each window's motion evaluated only at its own times."""
+    times = np.asarray(times, dtype=float)
+    out = np.zeros((times.size, 2 * rest.size))
+    out[:, : rest.size] = rest
+    for t0, motion in zip(starts, motions, strict=True):
+        inside = np.flatnonzero((times > t0) & (times < t0 + motion.duration))
+        for i in inside:
+            p, v = _motion_at(starts, motions, rest, float(times[i]))
+            out[i, : rest.size], out[i, rest.size :] = p, v
+    return out
+
+
 def _motion_at(starts, motions, rest, t):
     k = bisect.bisect_right(starts, t) - 1
     if k < 0:
@@ -823,6 +837,10 @@ class EndEffectorPathSource(LeafSystem):
         p, v = _motion_at(self._starts, self._motions, self._rest, float(t))
         return np.concatenate([p, v])
 
+    def reference_table(self, times) -> np.ndarray:
+        """(len(times), 6) :meth:`reference_at` at each of ``times``."""
+        return _motion_table(self._starts, self._motions, self._rest, times)
+
     def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.reference_at(context.get_time()))
 
@@ -851,6 +869,10 @@ class JointScheduleSource(LeafSystem):
     def reference_at(self, t: float) -> np.ndarray:
         q, qd = _motion_at(self._starts, self._motions, self._rest, float(t))
         return np.concatenate([q, qd])
+
+    def reference_table(self, times) -> np.ndarray:
+        """(len(times), 2n) :meth:`reference_at` at each of ``times``."""
+        return _motion_table(self._starts, self._motions, self._rest, times)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.reference_at(context.get_time()))

@@ -39,13 +39,21 @@ class DisturbanceWindow:
                 raise ValueError(f"disturbance {name} must be three finite numbers, got {v!r}")
 
 
-def disturbance_at(t: float, windows) -> np.ndarray:
-    """The 6-vector [F_D, τ_D] at time t (sum of the active windows)."""
-    d = np.zeros(6)
+def disturbance_at(t, windows) -> np.ndarray:
+    """The 6-vector [F_D, τ_D] at time t (sum of the active windows); (..., 6) for an array."""
+    if isinstance(t, float | int):  # the per-step path
+        d = np.zeros(6)
+        for w in windows:
+            if w.t_start <= t < w.t_end:
+                d[:3] += w.force
+                d[3:] += w.torque
+        return d
+    t = np.asarray(t, dtype=float)
+    d = np.zeros(t.shape + (6,))
     for w in windows:
-        if w.t_start <= t < w.t_end:
-            d[:3] += w.force
-            d[3:] += w.torque
+        on = (w.t_start <= t) & (t < w.t_end)
+        d[on, :3] += w.force
+        d[on, 3:] += w.torque
     return d
 
 

@@ -19,7 +19,6 @@ Before the first and after the last knot the reference holds the end point with 
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from aerialftc.frames import REF_ACC, REF_POS, REF_VEL, REFERENCE_SIZE
+from aerialftc.jit import njit
 
 N_COEFFS = 8  # 7th-order polynomial, eq 3.3
 N_CHANNELS = 4  # X, Y, Z, ψ
@@ -231,6 +231,7 @@ class Trajectory:
     coeffs: np.ndarray
     _table: np.ndarray = field(init=False, repr=False)  # (m, 12, 8): reference rows per segment
     _knots: tuple = field(init=False, repr=False)
+    _knot_array: np.ndarray = field(init=False, repr=False)
     _start_ref: np.ndarray = field(init=False, repr=False)
     _end_ref: np.ndarray = field(init=False, repr=False)
 
@@ -260,6 +261,7 @@ class Trajectory:
             ("coeffs", coeffs),
             ("_table", table),
             ("_knots", tuple(knots.tolist())),
+            ("_knot_array", np.ascontiguousarray(knots, dtype=float)),
             ("_start_ref", start_ref),
             ("_end_ref", end_ref),
         ):
@@ -415,21 +417,51 @@ class Trajectory:
         return self.derivative(t, 4)
 
     def reference_at(self, t: float) -> np.ndarray:
-        """:meth:`reference` for one scalar time, the per-control-step fast path (12,)."""
-        t = float(t)
-        knots = self._knots
-        if t < knots[0]:
-            return self._start_ref.copy()
-        if t > knots[-1]:
-            return self._end_ref.copy()
-        k = min(bisect.bisect_right(knots, t) - 1, len(knots) - 2)
-        tau = t - knots[k]
-        tau2 = tau * tau
-        tau4 = tau2 * tau2
-        powers = np.array(
-            (1.0, tau, tau2, tau2 * tau, tau4, tau4 * tau, tau4 * tau2, tau4 * tau2 * tau)
-        )
-        return self._table[k] @ powers
+        """:meth:`reference` for one scalar time, the per-control-step fast path (12,)
+        (:func:`reference_into`; the fast engine samples the same kernel,
+        :meth:`reference_table`)."""
+        out = np.empty(REFERENCE_SIZE)
+        reference_into(self._table, self._knot_array, self._start_ref, self._end_ref,
+                       float(t), out)  # fmt: skip
+        return out
+
+    def reference_table(self, times) -> np.ndarray:
+        """(len(times), 12) :meth:`reference_at` at each of ``times`` (one compiled loop)."""
+        times = np.ascontiguousarray(times, dtype=float).reshape(-1)
+        out = np.empty((times.size, REFERENCE_SIZE))
+        _reference_rows(self._table, self._knot_array, self._start_ref, self._end_ref, times, out)
+        return out
+
+
+@njit
+def reference_into(table, knots, start_ref, end_ref, t, out):
+    """The 12-element reference at time ``t`` (kernel): segment k's rows ``table[k]`` (12, 8)
+    times the powers (1, τ, …, τ⁷) of the local time τ = t − knots[k] (eq 3.3 and its
+    derivatives); before the first knot ``start_ref``, after the last ``end_ref``."""
+    n = knots.shape[0]
+    if t < knots[0]:
+        out[:] = start_ref
+        return
+    if t > knots[n - 1]:
+        out[:] = end_ref
+        return
+    k = np.searchsorted(knots, t, side="right") - 1
+    k = min(k, n - 2)
+    tau = t - knots[k]
+    tau2 = tau * tau
+    tau4 = tau2 * tau2
+    p = (1.0, tau, tau2, tau2 * tau, tau4, tau4 * tau, tau4 * tau2, tau4 * tau2 * tau)
+    for r in range(out.shape[0]):
+        v = 0.0
+        for c in range(8):
+            v += table[k, r, c] * p[c]
+        out[r] = v
+
+
+@njit
+def _reference_rows(table, knots, start_ref, end_ref, times, out):
+    for i in range(times.shape[0]):
+        reference_into(table, knots, start_ref, end_ref, times[i], out[i])
 
 
 # -- Drake system --------------------------------------------------------------------------------

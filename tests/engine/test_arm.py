@@ -23,8 +23,11 @@ from aerialftc.diagrams.flight import simulate
 from aerialftc.frames import quaternion_rotation
 from aerialftc.scenario import load_scenario, scenario_from_mapping
 from aerialftc.scenarios import __file__ as _scenarios_init
+from aerialftc.systems.clik import ArmKinematics, planar_kinematics_into
 from aerialftc.systems.plant import build_multibody
 from aerialftc.systems.reference_model import exact_arm_accelerations
+from aerialftc.tuning.fast import FastGainTuningProblem
+from aerialftc.tuning.problem import GainTuningProblem
 from aerialftc.vehicles import CRAZYFLIE_AM, GRAVITY, LARGE_AM
 
 
@@ -120,8 +123,90 @@ def test_attitude_mission_agrees_with_the_diagram():
 
 def test_the_engine_refuses_what_it_cannot_fly_in_one_line():
     s = load_scenario("farm-coverage")
-    with pytest.raises(ValueError, match="^mission.ee_target") as err:
-        engine.check_supported(s)
-    assert "\n" not in str(err.value)
-    with pytest.raises(ValueError, match="^fdd"):
+    engine.check_supported(s)  # CLIK, coverage and the perfect FDD: flown
+    with pytest.raises(ValueError, match="^fdd") as err:
         engine.check_supported(load_scenario("sample-mission").replace(fdd="nn"))
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("vehicle", [LARGE_AM, CRAZYFLIE_AM], ids=lambda v: v.name)
+def test_planar_kinematics_kernel_matches_the_multibody_plant(vehicle):
+    """The CLIK kernel's closed-form EE position and Jacobian (2.51-2.56) against the
+    MultibodyPlant's (ArmKinematics), random joint angles: 1e-12."""
+    kin = ArmKinematics(vehicle)
+    arm = vehicle.arm
+    rng = np.random.default_rng(5)
+    p, J = np.empty(3), np.empty((3, arm.n_dof))
+    for q in rng.uniform(arm.joint_lower, arm.joint_upper, (5, arm.n_dof)):
+        planar_kinematics_into(np.asarray(arm.link_lengths, dtype=float), q, p, J)
+        np.testing.assert_allclose(p, kin.position(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J, kin.jacobian(q), rtol=0, atol=1e-12)
+
+
+def _short_am_tuning():
+    """am-tuning (CLIK) cut to 3 s: an EE cycle from 0.5 s to 2.5 s, rotor 3 at 90 % from 1.5 s."""
+    path = _scenarios_init.replace("__init__.py", "am-tuning.toml")
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    data["duration"] = 3.0
+    data["mission"]["arm_cycles"] = [[0.5, 2.0]]
+    data["mission"]["waypoints"] = [[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.2, 0.0, 1.0, 0.3]]
+    data["faults"] = [{"rotor": 3, "loss": 0.1, "t": 1.5}]
+    data["tuning"]["objectives"] = ["IAE", "IACI"]
+    return scenario_from_mapping(data)
+
+
+def test_clik_flight_agrees_with_the_diagram():
+    """Task-space arm motion through CLIK (3.93-3.102) on LARGE_AM: arm state, joint reference,
+    EE reference and position as the diagram's ClikController gives them, to rounding."""
+    s = _short_am_tuning()
+    lf, ld = engine.fly(s), simulate(s)
+    _compare(lf, ld, ("arm_state", "joint_reference", "ee_reference", "ee_position", "control",
+                      "rotor_speed"), 1e-9)  # fmt: skip
+    reach = lf.signals["ee_position"][:, 0]
+    assert reach.max() - reach.min() > 0.05  # the end effector did travel
+
+
+def test_fast_tuning_problem_on_the_arm_matches_the_drake_problem():
+    """The same decision vectors through both tuning problems on the CLIK scenario: status and
+    objectives (1e-6 relative) agree."""
+    s = _short_am_tuning()
+    fast, drake = FastGainTuningProblem(s), GainTuningProblem(s)
+    rng = np.random.default_rng(2)
+    X = np.vstack([fast.nominal, fast.nominal * rng.uniform(0.8, 1.25, fast.n_var)])
+    X = np.clip(X, fast.xl, fast.xu)
+    for x, ev in zip(X, fast.evaluate_population(X), strict=True):
+        ref = drake.evaluate_gains(x)
+        assert ev.status == ref.status
+        np.testing.assert_allclose(ev.F, ref.F, rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_farm_coverage_summary_agrees_between_the_engines(tmp_path):
+    """fly farm-coverage for 115 s (the first sample stop and the rotor fault at 100 s) with
+    each engine: the same run directory, and coverage, samples and every index within 1e-6."""
+    import json
+
+    from aerialftc.cli import main
+
+    out = {}
+    for eng in ("fast", "drake"):
+        d = tmp_path / eng
+        main(["fly", "farm-coverage", "--engine", eng, "--duration", "115", "--out", str(d),
+              "--quiet"])  # fmt: skip
+        out[eng] = json.loads((d / "summary.json").read_text())
+    assert sorted(p.name for p in (tmp_path / "fast").iterdir()) == sorted(
+        p.name for p in (tmp_path / "drake").iterdir()
+    )
+    f, d = out["fast"], out["drake"]
+    assert f["status"] == d["status"] == "completed"
+    assert f["samples_collected"] == d["samples_collected"] >= 1
+    assert f["coverage_fraction"] == pytest.approx(d["coverage_fraction"], rel=1e-6)
+    np.testing.assert_allclose(
+        np.array(f["sample_miss_distance_m"][:1], float),
+        np.array(d["sample_miss_distance_m"][:1], float), rtol=1e-6,
+    )  # fmt: skip
+    for dof, idx in d["indices"].items():
+        for k, v in idx.items():
+            if v is not None:
+                assert f["indices"][dof][k] == pytest.approx(v, rel=1e-6, abs=1e-12), (dof, k)

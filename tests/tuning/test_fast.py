@@ -141,10 +141,11 @@ def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
         np.testing.assert_allclose(lf.signals[name], ld.signals[name], rtol=1e-12)
     for name in ("saturated", "effectiveness", "reference"):
         np.testing.assert_array_equal(lf.signals[name], ld.signals[name])
-    # the command line: CLIK (farm-coverage) is refused with one line and exit status 2
-    assert main(["fly", "farm-coverage", "--engine", "fast", "--out", str(tmp_path)]) == 2
+    # the command line: the neural FDD is refused with one line and exit status 2
+    argv = ["fly", "sample-mission", "--engine", "fast", "--fdd", "nn", "--out", str(tmp_path)]
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "CLIK" in err
+    assert err.count("\n") == 0 and "fdd" in err
 
 
 def test_sensor_noise_and_noise_seeds_match_drake():
