@@ -128,7 +128,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     arm_q, arm_qd, tau = q_init.copy(), np.zeros(n_arm), np.empty(n_arm)
     acc = np.zeros(6 + n_arm)
     fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm),
-          np.empty((3 * n_arm + 12, 3)), np.empty(3 * n_arm + 18))  # fmt: skip
+          np.empty((3 * n_arm + 12, 3)), np.empty(5 * n_arm + 18))  # fmt: skip
     jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
     cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
     p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)

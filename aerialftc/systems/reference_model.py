@@ -291,7 +291,7 @@ def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, ac
 def _exact_batch(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc):
     n = q.shape[1]
     A, h = np.empty((6 + n, 6 + n)), np.empty(6 + n)
-    work, vec = np.empty((3 * n + 12, 3)), np.empty(3 * n + 18)
+    work, vec = np.empty((3 * n + 12, 3)), np.empty(5 * n + 18)
     for b in range(q.shape[0]):
         exact_arm_accelerations_into(arm, m_Q, I_Q, q[b], qd[b], w[b], f_B[b], t_B[b], g_B[b],
                                      tau[b], acc[b], A, h, work, vec)  # fmt: skip

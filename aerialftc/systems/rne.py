@@ -117,12 +117,21 @@ def _rz_into(c, s, v, out):
 
 
 @njit
-def rne_into(lengths, masses, inertia, q, qd, qdd, w0, wd0, a0, tau, f0, mu0, work):
+def joint_cos_sin_into(q, cs):
+    """cs[i] = (cos q_i, sin q_i) (kernel)."""
+    for i in range(q.shape[0]):
+        cs[i, 0], cs[i, 1] = np.cos(q[i]), np.sin(q[i])
+
+
+@njit
+def rne_into(lengths, masses, inertia, cs, qd, qdd, w0, wd0, a0, tau, f0, mu0, work):
     """Recursive Newton-Euler on one arm (kernel, 2.59-2.77): joint torques ``tau`` (n,) and the
     wrench by the base on link 1, ``f0`` and ``mu0`` (about O_0), in frame 0.
 
-    Base motion in O_0: ``w0`` = ω_0, ``wd0`` = ω̇_0, ``a0`` = ^0p̈_0 (acceleration of O_0 minus
-    gravity, 2.71). ``work``: :func:`rne_work` scratch. See :func:`recursive_newton_euler`.
+    ``cs`` (n, 2): cos q_i, sin q_i of the joint angles (:func:`joint_cos_sin_into`; one call
+    per configuration serves every RNE call at it). Base motion in O_0: ``w0`` = ω_0,
+    ``wd0`` = ω̇_0, ``a0`` = ^0p̈_0 (acceleration of O_0 minus gravity, 2.71). ``work``:
+    :func:`rne_work` scratch. See :func:`recursive_newton_euler`.
     """
     n = lengths.shape[0]
     ws, wds, acs = work[0:n], work[n : 2 * n], work[2 * n : 3 * n]
@@ -133,7 +142,7 @@ def rne_into(lengths, masses, inertia, q, qd, qdd, w0, wd0, a0, tau, f0, mu0, wo
     # forward recursion (2.59-2.62), all in frame i; ^i r_{i-1,i} = (L, 0, 0),
     # ^i r_{i,ci} = (−L/2, 0, 0); v × (l, 0, 0) = (0, v_z l, −v_y l)
     for i in range(n):
-        c, s = np.cos(q[i]), np.sin(q[i])
+        c, s = cs[i, 0], cs[i, 1]
         L = lengths[i]
         t[0] = wd[0] + qd[i] * w[1]  # ω̇_{i-1} + q̈ z + q̇ ω_{i-1} × z (2.60)
         t[1] = wd[1] - qd[i] * w[0]
@@ -170,7 +179,7 @@ def rne_into(lengths, masses, inertia, q, qd, qdd, w0, wd0, a0, tau, f0, mu0, wo
         mu[1] = -f[2] * hl + mun[1] - fn[2] * hl + wdi[1] * I[1] + (wi[2] * Iw0 - wi[0] * Iw2)
         mu[2] = f[1] * hl + mun[2] + fn[1] * hl + wdi[2] * I[2] + (wi[0] * Iw1 - wi[1] * Iw0)
         tau[i] = mu[2]  # 2.65: ^{i-1}R_i^T z_0 = z_0 for R_z
-        c, s = np.cos(q[i]), np.sin(q[i])
+        c, s = cs[i, 0], cs[i, 1]
         _rz_into(c, s, f, fn)
         _rz_into(c, s, mu, mun)
     for j in range(3):
@@ -194,10 +203,11 @@ def base_motion_into(arm, w_B, wd_B, a_B, w0, wd0, a0, s1, s2):
 
 
 @njit
-def arm_wrench_on_body_into(arm, q, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, work):
+def arm_wrench_on_body_into(arm, cs, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, work):
     """Joint torques and the arm's wrench ON the body (body frame, about its origin), kernel.
 
-    ``arm`` is an :class:`ArmArrays`; body motion ``w_B``, ``wd_B`` and ``a_B`` (acceleration of
+    ``arm`` is an :class:`ArmArrays`; ``cs`` the joints' (cos, sin) (:func:`joint_cos_sin_into`);
+    body motion ``w_B``, ``wd_B`` and ``a_B`` (acceleration of
     the body origin minus gravity), body frame. Base-point kinematics 2.70-2.75 with
     a_O0 = a_B + ω̇ × ^B p_0 + ω × (ω × ^B p_0); 2.78-2.79 with Newton's third law (see the module
     docstring). ``work``: :func:`rne_work` scratch.
@@ -207,7 +217,7 @@ def arm_wrench_on_body_into(arm, q, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, wor
     w0, wd0, a0, wxp = work[3 * n + 8], work[3 * n + 9], work[3 * n + 10], work[3 * n + 11]
     base_motion_into(arm, w_B, wd_B, a_B, w0, wd0, a0, f_B, mu_B)  # f_B, mu_B: scratch here
     f1, m1 = wxp, w0  # rne_into reads w0 only before it writes its outputs
-    rne_into(arm.lengths, arm.masses, arm.inertia, q, qd, qdd, w0, wd0, a0, tau, f1, m1, work)
+    rne_into(arm.lengths, arm.masses, arm.inertia, cs, qd, qdd, w0, wd0, a0, tau, f1, m1, work)
     for j in range(3):  # 2.78 ^B R_0 ^0 f_1, 2.79 then about the body origin
         f_B[j] = R[j, 0] * f1[0] + R[j, 1] * f1[1] + R[j, 2] * f1[2]
         wd0[j] = R[j, 0] * m1[0] + R[j, 1] * m1[1] + R[j, 2] * m1[2]
@@ -258,9 +268,10 @@ def recursive_newton_euler(
 
 @njit
 def _rne_batch(lengths, masses, inertia, q, qd, qdd, w, wd, a, tau, f, mu):
-    work = np.empty((3 * lengths.shape[0] + 12, 3))
+    work, cs = np.empty((3 * lengths.shape[0] + 12, 3)), np.empty((lengths.shape[0], 2))
     for i in range(q.shape[0]):
-        rne_into(lengths, masses, inertia, q[i], qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i],
+        joint_cos_sin_into(q[i], cs)
+        rne_into(lengths, masses, inertia, cs, qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i],
                  mu[i], work)  # fmt: skip
 
 
@@ -314,9 +325,10 @@ def arm_wrench_on_body(q, qd, qdd, arm: ArmParams, body_rate, body_angular_accel
 
 @njit
 def _wrench_batch(arm, q, qd, qdd, w, wd, a, tau, f, mu):
-    work = np.empty((3 * arm.lengths.shape[0] + 12, 3))
+    work, cs = np.empty((3 * arm.lengths.shape[0] + 12, 3)), np.empty((arm.lengths.shape[0], 2))
     for i in range(q.shape[0]):
-        arm_wrench_on_body_into(arm, q[i], qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i], mu[i],
+        joint_cos_sin_into(q[i], cs)
+        arm_wrench_on_body_into(arm, cs, qd[i], qdd[i], w[i], wd[i], a[i], tau[i], f[i], mu[i],
                                 work)  # fmt: skip
 
 
@@ -383,7 +395,7 @@ def floating_base_terms(
 
 def floating_base_work(n: int):
     """Scratch of :func:`floating_base_terms_into` for an n-link arm: (rne work, vector work)."""
-    return rne_work(n), np.empty(3 * n + 18)
+    return rne_work(n), np.empty(5 * n + 18)
 
 
 @njit
@@ -398,6 +410,8 @@ def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
     o = 3 * n
     z3, ua, uw = vec[o : o + 3], vec[o + 3 : o + 6], vec[o + 6 : o + 9]
     f, mu, mg = vec[o + 9 : o + 12], vec[o + 12 : o + 15], vec[o + 15 : o + 18]
+    cs = vec[o + 18 : o + 18 + 2 * n].reshape((n, 2))
+    joint_cos_sin_into(q, cs)  # once for the 7 + n RNE calls at this configuration
     for j in range(n):
         zn[j] = 0.0
     for j in range(3):
@@ -408,18 +422,18 @@ def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
         for i in range(3):
             ua[i] = 1.0 if j == i else 0.0
             uw[i] = 1.0 if j == 3 + i else 0.0
-        arm_wrench_on_body_into(arm, q, zn, un, z3, uw, ua, tau, f, mu, work)
+        arm_wrench_on_body_into(arm, cs, zn, un, z3, uw, ua, tau, f, mu, work)
         for i in range(3):
             H[i, j], H[3 + i, j] = -f[i], -mu[i]
         for i in range(n):
             H[6 + i, j] = tau[i]
-    arm_wrench_on_body_into(arm, q, qd, zn, w, z3, mg, tau, f, mu, work)
+    arm_wrench_on_body_into(arm, cs, qd, zn, w, z3, mg, tau, f, mu, work)
     for i in range(3):
         h[i], h[3 + i] = -f[i], -mu[i]
     for i in range(n):
         h[6 + i] = tau[i]
     if rigid.shape[0] == 6:
-        arm_wrench_on_body_into(arm, q, zn, zn, w, z3, z3, tau, f, mu, work)
+        arm_wrench_on_body_into(arm, cs, zn, zn, w, z3, z3, tau, f, mu, work)
         for i in range(3):
             rigid[i], rigid[3 + i] = -f[i], -mu[i]
 
@@ -427,7 +441,7 @@ def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
 @njit
 def _floating_base_batch(arm, q, qd, w, g, H, h, rigid):
     n = q.shape[1]
-    work, vec = np.empty((3 * n + 12, 3)), np.empty(3 * n + 18)
+    work, vec = np.empty((3 * n + 12, 3)), np.empty(5 * n + 18)
     for b in range(q.shape[0]):
         floating_base_terms_into(arm, q[b], qd[b], w[b], g[b], H[b], h[b], rigid[b], work, vec)
 
