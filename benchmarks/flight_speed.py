@@ -1,45 +1,370 @@
-"""Wall time and real-time factor of a full-diagram flight (default: sample-mission).
+"""Real-time factor of the Drake FTC diagram, its cost per block per step, and the bare-plant floor.
 
-Run: ``python benchmarks/flight_speed.py [SCENARIO] [--duration S] [--profile]``. Prints the
-wall time, the real-time factor and, with --profile, the ten most expensive callbacks.
+For each scenario (default: ``farm-coverage``, ``sample-mission`` and ``quad-tuning``, their full
+durations) this reports, all measured in one process one after the other:
+
+* the real-time factor of ``simulate(make_ftc_diagram(scenario))`` (simulated s per wall s,
+  the flight loop only, after a short warm-up flight that compiles and caches the kernels);
+* the floor: the bare MultibodyPlant of the same vehicle (``build_multibody``), the same
+  discrete time step, constant hover inputs from C++ sources, no Python block, alone and with as
+  many C++ log sinks at the control rate as the diagram's logging publishes; and the ratio of the
+  diagram's real-time factor to the bare floor (the number that load on the machine moves least);
+* the cost of every Python callback (output calc, discrete update, publish, the simulator
+  monitor) in µs per plant step, exclusive of the callbacks it evaluates in turn, from a second,
+  instrumented flight (each callback wrapped in a timer at declaration; the wrapper adds about
+  0.3 µs per call, so these run slightly high). "C++ and framework" is the rest of the wall time.
+
+``--baseline REF`` also measures the library as it was at git ref REF (``git archive`` into a
+temporary directory, run in a subprocess with that directory on ``PYTHONPATH``), one after the
+other in the same invocation, and prints the two side by side: the before/after table.
+
+Run::
+
+    python benchmarks/flight_speed.py                          # after only, full flights
+    python benchmarks/flight_speed.py --baseline c4e6239       # before and after
+    python benchmarks/flight_speed.py --duration 20 sample-mission --baseline main
+    python benchmarks/flight_speed.py --profile farm-coverage --duration 10   # cProfile top 25
+
+``--duration`` caps every flight (the real-time factor of a flight is roughly stationary; the
+goals of issue 14 are for the full flights). ``--blocks-duration`` caps the instrumented flight.
 """
 
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
-from aerialftc.diagrams.flight import make_ftc_diagram, simulate
-from aerialftc.scenario import load_scenario
+DEFAULT_SCENARIOS = ("farm-coverage", "sample-mission", "quad-tuning")
+GOALS = {"farm-coverage": 20.0, "sample-mission": 25.0, "quad-tuning": 30.0}  # issue 14
+REPO = Path(__file__).resolve().parents[1]
+
+
+# -- instrumentation of Python callbacks ---------------------------------------------------------
+
+_CALLBACK_DECLS = (
+    "DeclareVectorOutputPort",
+    "DeclareAbstractOutputPort",
+    "DeclarePeriodicDiscreteUpdateEvent",
+    "DeclarePeriodicPublishEvent",
+    "DeclarePeriodicUnrestrictedUpdateEvent",
+    "DeclarePerStepDiscreteUpdateEvent",
+    "DeclarePerStepPublishEvent",
+    "DeclarePerStepUnrestrictedUpdateEvent",
+    "DeclareForcedPublishEvent",
+    "DeclareForcedDiscreteUpdateEvent",
+    "DeclareInitializationDiscreteUpdateEvent",
+    "DeclareInitializationPublishEvent",
+)
+
+
+class CallbackTimer:
+    """Wraps every Python callback a LeafSystem declares (and the simulator monitor) in a timer.
+
+    ``install()`` patches pydrake's ``LeafSystem.Declare*`` methods, so only systems built after
+    it are timed. Times are exclusive: a callback that evaluates another block's output does not
+    count that block's time.
+    """
+
+    def __init__(self):
+        self.records = {}  # (system or None, label) -> [calls, seconds]
+        self._stack = [0.0]
+        self._saved = {}
+
+    def _wrap(self, fn, key):
+        rec = self.records.setdefault(key, [0, 0.0])
+        stack = self._stack
+        clock = time.perf_counter
+
+        def timed(*args):
+            t0 = clock()
+            stack.append(0.0)
+            try:
+                return fn(*args)
+            finally:
+                dt = clock() - t0
+                rec[0] += 1
+                rec[1] += dt - stack.pop()
+                stack[-1] += dt
+
+        return timed
+
+    def install(self):
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import LeafSystem
+
+        for decl in _CALLBACK_DECLS:
+            orig = getattr(LeafSystem, decl, None)
+            if orig is None:
+                continue
+            self._saved[(LeafSystem, decl)] = orig
+            setattr(LeafSystem, decl, self._patched(orig, decl))
+        orig_monitor = Simulator.set_monitor
+        self._saved[(Simulator, "set_monitor")] = orig_monitor
+        timer = self
+
+        def set_monitor(sim, monitor):
+            return orig_monitor(sim, timer._wrap(monitor, (None, "simulator monitor")))
+
+        Simulator.set_monitor = set_monitor
+
+    def uninstall(self):
+        for (cls, name), orig in self._saved.items():
+            setattr(cls, name, orig)
+        self._saved.clear()
+
+    def _patched(self, orig, decl):
+        timer = self
+        kind = decl.removeprefix("Declare")
+
+        def declare(system, *args, **kwargs):
+            args = list(args)
+            label = str(args[0]) if "OutputPort" in decl and args else kind
+            if "Periodic" in decl and len(args) >= 2:
+                label = f"{kind} every {float(args[0]) * 1e3:g} ms"
+            for i, a in enumerate(args):
+                if callable(a) and not isinstance(a, type):
+                    args[i] = timer._wrap(a, (system, label))
+                    break
+            else:
+                for k in ("calc", "update", "publish"):
+                    if k in kwargs:
+                        kwargs[k] = timer._wrap(kwargs[k], (system, label))
+                        break
+            return orig(system, *args, **kwargs)
+
+        return declare
+
+    def table(self, steps: int):
+        """Rows (block, callback, calls per step, µs per step, µs per call), costliest first."""
+        rows = []
+        for (system, label), (calls, secs) in self.records.items():
+            if not calls:
+                continue
+            name = "simulate" if system is None else system.get_name()
+            rows.append((name, label, calls / steps, secs / steps * 1e6, secs / calls * 1e6))
+        rows.sort(key=lambda r: -r[3])
+        return rows
+
+
+# -- measurements (run in a worker process, against whatever `aerialftc` it imports) --------------
+
+
+def _fly(scenario):
+    from aerialftc.diagrams.flight import make_ftc_diagram, simulate
+
+    built = make_ftc_diagram(scenario)
+    log = simulate(built)
+    n_sinks = len(getattr(built, "loggers", {}) or {})
+    return log, n_sinks
+
+
+def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002):
+    """Real-time factor of the bare MultibodyPlant of ``vehicle``: hover generalized force and
+    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state."""
+    import numpy as np
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+    from aerialftc.systems.plant import build_multibody, set_plant_state
+
+    b = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), b)
+    layout = build_multibody(plant, vehicle, scene_graph)
+    force = np.zeros(layout.nv)
+    force[5] = vehicle.mass * 9.81  # world-z force on the floating joint
+    src = b.AddSystem(ConstantVectorSource(force))
+    b.Connect(src.get_output_port(), plant.get_applied_generalized_force_input_port())
+    if layout.n_arm:
+        zero = b.AddSystem(ConstantVectorSource(np.zeros(layout.n_arm)))
+        b.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    for _ in range(n_sinks):
+        sink = b.AddSystem(VectorLogSink(layout.nx, sink_period))
+        b.Connect(plant.get_state_output_port(), sink.get_input_port())
+    diagram = b.Build()
+    sim = Simulator(diagram)
+    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    set_plant_state(plant, ctx, vehicle, [0.0, 0.0, 2.0])
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return duration / (time.perf_counter() - t0)
+
+
+def measure(name, duration=None, blocks_duration=None):
+    """All numbers for one scenario in this process (see the module docstring)."""
+    from aerialftc.scenario import load_scenario
+
+    s = load_scenario(name)
+    if duration:
+        s = s.replace(duration=min(duration, s.duration))
+    _fly(s.replace(duration=min(0.2, s.duration)))  # warm-up: kernels compiled, caches loaded
+    t0 = time.perf_counter()
+    log, n_sinks = _fly(s)
+    total_wall = time.perf_counter() - t0
+    out = {
+        "scenario": name,
+        "status": log.status,
+        "sim_time_s": log.sim_time_s,
+        "flight_wall_s": log.wall_time_s,
+        "build_and_flight_wall_s": total_wall,
+        "rtf": log.sim_time_s / log.wall_time_s,
+        "time_step": s.time_step,
+        "control_period": s.control_period,
+        "n_sinks": n_sinks,
+    }
+    out["floor_rtf"] = plant_floor(s.vehicle, s.time_step, s.duration)
+    out["floor_sinks_rtf"] = plant_floor(
+        s.vehicle, s.time_step, s.duration, n_sinks, s.control_period
+    )
+    out["ratio_to_floor"] = out["rtf"] / out["floor_rtf"]
+    # instrumented flight: cost per block per step
+    bd = min(blocks_duration or s.duration, s.duration)
+    sb = s.replace(duration=bd)
+    timer = CallbackTimer()
+    timer.install()
+    try:
+        from aerialftc.diagrams.flight import make_ftc_diagram, simulate
+
+        blog = simulate(make_ftc_diagram(sb))
+    finally:
+        timer.uninstall()
+    steps = max(1, round(blog.sim_time_s / s.time_step))
+    rows = timer.table(steps)
+    python_us = sum(r[3] for r in rows)
+    out["blocks"] = rows
+    out["blocks_sim_time_s"] = blog.sim_time_s
+    out["blocks_wall_us_per_step"] = blog.wall_time_s / steps * 1e6
+    out["python_us_per_step"] = python_us
+    return out
+
+
+def worker(args):
+    results = [measure(n, args.duration, args.blocks_duration) for n in args.scenarios]
+    Path(args.worker_json).write_text(json.dumps(results))
+
+
+# -- driver --------------------------------------------------------------------------------------
+
+
+def _run_worker(pythonpath, scenarios, args, label):
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
+        path = f.name
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker-json", path, *scenarios]
+    if args.duration:
+        cmd += ["--duration", str(args.duration)]
+    if args.blocks_duration:
+        cmd += ["--blocks-duration", str(args.blocks_duration)]
+    env = dict(os.environ, PYTHONPATH=str(pythonpath))
+    print(f"[{label}] measuring {', '.join(scenarios)} with aerialftc from {pythonpath} ...",
+          flush=True)  # fmt: skip
+    subprocess.run(cmd, env=env, check=True)
+    results = json.loads(Path(path).read_text())
+    os.unlink(path)
+    return results
+
+
+def _checkout(ref, into):
+    rev = subprocess.run(
+        ["git", "-C", str(REPO), "rev-parse", "--short", ref],
+        check=True, capture_output=True, text=True,
+    ).stdout.strip()  # fmt: skip
+    archive = subprocess.Popen(["git", "-C", str(REPO), "archive", rev], stdout=subprocess.PIPE)
+    subprocess.run(["tar", "-x", "-C", str(into)], stdin=archive.stdout, check=True)
+    archive.wait()
+    return rev
+
+
+def _print(results_by_label, blocks=True):
+    labels = list(results_by_label)
+    print()
+    head = (f"{'scenario':16} {'version':10} {'sim s':>7} {'wall s':>7} {'RTF':>7} {'goal':>5} "
+            f"{'floor':>7} {'floor+sinks':>11} {'sinks':>5} {'RTF/floor':>9}")  # fmt: skip
+    print(head)
+    print("-" * len(head))
+    names = [r["scenario"] for r in results_by_label[labels[0]]]
+    for i, name in enumerate(names):
+        for label in labels:
+            r = results_by_label[label][i]
+            print(
+                f"{name:16} {label:10} {r['sim_time_s']:7.1f} {r['flight_wall_s']:7.2f} "
+                f"{r['rtf']:6.1f}x {GOALS.get(name, 0):4.0f}x {r['floor_rtf']:6.1f}x "
+                f"{r['floor_sinks_rtf']:10.1f}x {r['n_sinks']:5d} {r['ratio_to_floor']:9.3f}"
+                + ("" if r["status"] == "completed" else f"  ({r['status']})")
+            )
+    if not blocks:
+        return
+    for i, name in enumerate(names):
+        for label in labels:
+            r = results_by_label[label][i]
+            print(
+                f"\n{name} [{label}]: cost per plant step over {r['blocks_sim_time_s']:.1f} s "
+                f"(instrumented: {r['blocks_wall_us_per_step']:.1f} µs/step wall, "
+                f"{r['python_us_per_step']:.1f} µs/step in Python callbacks)"
+            )
+            print(f"  {'block':22} {'callback':34} {'calls/step':>10} {'µs/step':>8} "
+                  f"{'µs/call':>8}")  # fmt: skip
+            for block, cb, calls, us_step, us_call in r["blocks"]:
+                print(f"  {block:22} {cb[:34]:34} {calls:10.3f} {us_step:8.2f} {us_call:8.2f}")
+            rest = r["blocks_wall_us_per_step"] - r["python_us_per_step"]
+            print(f"  {'C++ and framework':57} {'':10} {rest:8.2f}")
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("scenario", nargs="?", default="sample-mission")
-    p.add_argument("--duration", type=float)
-    p.add_argument("--time-step", type=float, help="plant time step (0 = continuous)")
-    p.add_argument("--profile", action="store_true")
-    a = p.parse_args()
-    s = load_scenario(a.scenario)
-    if a.duration:
-        s = s.replace(duration=a.duration)
-    if a.time_step is not None:
-        s = s.replace(time_step=a.time_step)
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scenarios", nargs="*", default=list(DEFAULT_SCENARIOS))
+    p.add_argument("--duration", type=float, help="cap on every flight (s)")
+    p.add_argument("--blocks-duration", type=float, default=20.0,
+                   help="cap on the instrumented flight (s, default 20)")  # fmt: skip
+    p.add_argument("--baseline", metavar="REF", help="also measure git ref REF (before/after)")
+    p.add_argument("--json", metavar="FILE", help="write all results as JSON")
+    p.add_argument("--no-blocks", action="store_true", help="omit the per-block tables")
+    p.add_argument("--profile", action="store_true",
+                   help="cProfile one flight of the first scenario instead")  # fmt: skip
+    p.add_argument("--worker-json", help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.worker_json:
+        return worker(args)
+    if args.profile:
+        return profile(args.scenarios[0], args.duration)
+    results = {}
+    results["after"] = _run_worker(REPO, args.scenarios, args, "after")
+    if args.baseline:
+        with tempfile.TemporaryDirectory(prefix="flight-speed-") as tmp:
+            rev = _checkout(args.baseline, tmp)
+            results[rev] = _run_worker(tmp, args.scenarios, args, rev)
+    print(f"\nmachine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at the end")
+    _print(results, blocks=not args.no_blocks)
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+
+
+def profile(name, duration):
+    import cProfile
+    import pstats
+
+    from aerialftc.scenario import load_scenario
+
+    s = load_scenario(name)
+    if duration:
+        s = s.replace(duration=min(duration, s.duration))
+    _fly(s.replace(duration=min(0.2, s.duration)))
+    from aerialftc.diagrams.flight import make_ftc_diagram, simulate
+
     built = make_ftc_diagram(s)
-    if a.profile:
-        prof = cProfile.Profile()
-        log = prof.runcall(simulate, built)
-    else:
-        log = simulate(built)
-    print(
-        f"{s.name}: {log.status}, {log.sim_time_s:.1f} s simulated in {log.wall_time_s:.2f} s "
-        f"wall: {log.sim_time_s / log.wall_time_s:.2f}x real time "
-        f"(plant time step {s.time_step}, control period {s.control_period})"
-    )
-    if a.profile:
-        pstats.Stats(prof).sort_stats("tottime").print_stats(10)
+    prof = cProfile.Profile()
+    log = prof.runcall(simulate, built)
+    print(f"{name}: {log.status}, {log.sim_time_s:.1f} s in {log.wall_time_s:.2f} s wall "
+          f"under cProfile")  # fmt: skip
+    pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

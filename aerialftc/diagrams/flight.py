@@ -22,11 +22,12 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from aerialftc.diagrams.wiring import (
     FtcDiagram,
     add_arm_reference,
-    add_loggers,
+    add_log,
     add_perfect_fdd,
     add_sensing,
 )
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
+from aerialftc.jit import njit
 from aerialftc.scenario import Scenario, resolve_gains
 from aerialftc.schedules import (
     CRASH_DEPTH,
@@ -37,7 +38,14 @@ from aerialftc.schedules import (
 )
 from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
 from aerialftc.systems.plant import add_plant, set_plant_state
-from aerialftc.systems.rotors import FaultInjector, Mixer, RotorLag
+from aerialftc.systems.rotors import (
+    FaultInjector,
+    Mixer,
+    RotorLag,
+    effectiveness_at,
+    inverse_mix,
+    mix,
+)
 from aerialftc.systems.trajectory import TrajectorySource
 
 
@@ -96,19 +104,18 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     )
     b.Connect(rotors.GetOutputPort("rotor_speed"), faults.GetInputPort("rotor_speed"))
     b.Connect(faults.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
+    # logged as ports; effectiveness, control_actual, rotor_command and saturated (functions of
+    # logged signals at the same instant) and the controller's held outputs (columns of
+    # controller_state) come from the record after the flight: see add_log
     signals = {
         "state": h.state_output.GetOutputPort("state"),
         "reference": traj.GetOutputPort("reference"),
-        "control": ctrl.GetOutputPort("control"),
-        "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
         "rotor_speed": rotors.GetOutputPort("rotor_speed"),
-        "rotor_command": mixer.GetOutputPort("rotor_speed_command"),
-        "saturated": mixer.GetOutputPort("saturated"),
-        "effectiveness": faults.GetOutputPort("effectiveness"),
-        "sliding_surface": ctrl.GetOutputPort("sliding_surface"),
-        "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
     }
+    if not hasattr(ctrl, "held_outputs"):
+        for name in ("control", "sliding_surface", "attitude_reference"):
+            signals[name] = ctrl.GetOutputPort(name)
     signals.update(sensed)
     if scenario.fdd == "perfect":
         add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
@@ -126,7 +133,7 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         )
         signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
-    loggers = add_loggers(b, signals, period)
+    loggers, layout = add_log(b, signals, ctrl, period)
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
@@ -134,7 +141,27 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         visualizer = MeshcatVisualizer.AddToBuilder(b, h.scene_graph, meshcat)
     diagram = b.Build()
     diagram.set_name("aerialftc")
-    return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer)
+    return FtcDiagram(
+        diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer, layout,
+        derived_signals(v, faults.faults),
+    )  # fmt: skip
+
+
+def derived_signals(vehicle, faults) -> dict:
+    """Logged signals that are functions of other logged ones at the same instant, computed
+    from the record after the flight by the blocks' own functions, with the arithmetic of the
+    ports ``faults.effectiveness``, ``rotor_forces.control_actual`` (U of f_e·ω, 2.48),
+    ``mixer.rotor_speed_command`` and ``mixer.saturated``: they cost nothing per step."""
+
+    def mixer(t, sig):
+        return inverse_mix(sig["control"], vehicle, sig.get("effectiveness_estimate"))
+
+    return {
+        "effectiveness": lambda t, sig: effectiveness_at(t, faults),
+        "control_actual": lambda t, sig: mix(sig["effectiveness"] * sig["rotor_speed"], vehicle),
+        "rotor_command": lambda t, sig: mixer(t, sig)[0],
+        "saturated": lambda t, sig: mixer(t, sig)[1].astype(float),
+    }
 
 
 @dataclass
@@ -189,26 +216,54 @@ class FlightLog:
         return e
 
 
+@njit
+def plant_state_status(x, crash_depth, cos_max_tilt):
+    """0 for a healthy MultibodyPlant state ``x`` (quaternion, position, …), else 1 non-finite,
+    2 below the ground (crash), 3 tilted beyond the limit (kernel of the divergence monitor)."""
+    total = 0.0
+    for i in range(x.shape[0]):
+        total += x[i]
+    if not np.isfinite(total):
+        return 1
+    if x[6] < -crash_depth:
+        return 2
+    qx, qy = x[1], x[2]
+    # tilt of body z from vertical: cos(tilt) = 1 − 2(qx² + qy²) for a unit quaternion
+    qq = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3]
+    if 1.0 - 2.0 * (qx * qx + qy * qy) / max(qq, 1e-12) < cos_max_tilt:
+        return 3
+    return 0
+
+
+_MONITOR_MESSAGES = (
+    "",
+    "diverged: non-finite plant state",
+    "crashed: below the ground",
+    "diverged: tilt beyond 80 degrees",
+)
+
+
 def _monitor(plant, plant_context, time_step):
-    """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt."""
+    """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt.
+
+    Called after every plant step (a flight ends at the step that fails, as in the fast engine,
+    whose penalty uses that time); the per-step path is one compiled check on a view of the
+    plant state.
+    """
     state = (
         plant_context.get_discrete_state_vector()
         if time_step > 0
         else plant_context.get_continuous_state_vector()
     )
+    nothing = EventStatus.DidNothing()
+    cos_max_tilt = float(np.cos(MAX_TILT))
+    view = state.get_value if hasattr(state, "get_value") else state.CopyToVector
 
     def check(root_context):
-        x = state.CopyToVector()
-        if not np.isfinite(x.sum()):
-            return EventStatus.ReachedTermination(plant, "diverged: non-finite plant state")
-        if x[6] < -CRASH_DEPTH:
-            return EventStatus.ReachedTermination(plant, "crashed: below the ground")
-        qx, qy = x[1], x[2]
-        # tilt of body z from vertical: cos(tilt) = 1 − 2(qx² + qy²) for a unit quaternion
-        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy) / max(x[:4] @ x[:4], 1e-12)
-        if cos_tilt < np.cos(MAX_TILT):
-            return EventStatus.ReachedTermination(plant, "diverged: tilt beyond 80 degrees")
-        return EventStatus.DidNothing()
+        code = plant_state_status(view(), CRASH_DEPTH, cos_max_tilt)
+        if code:
+            return EventStatus.ReachedTermination(plant, _MONITOR_MESSAGES[code])
+        return nothing
 
     return check
 
@@ -283,11 +338,18 @@ def simulate(
         message = status_msg.message() or "stopped early"
         status = "crashed" if message.startswith("crashed") else "diverged"
     signals, times = {}, None
-    for name, sink in built.loggers.items():
-        log = sink.FindLog(root)
-        signals[name] = log.data().T.copy()
-        if times is None:
-            times = log.sample_times().copy()
+    if built.log_layout:  # one multiplexed record (add_log)
+        record = built.loggers["signals"].FindLog(root)
+        data, times = record.data(), record.sample_times().copy()
+        signals = {name: data[sl].T.copy() for name, sl in built.log_layout.items()}
+    else:  # one sink per signal (add_loggers)
+        for name, sink in built.loggers.items():
+            log = sink.FindLog(root)
+            signals[name] = log.data().T.copy()
+            if times is None:
+                times = log.sample_times().copy()
+    for name, f in built.derived.items():
+        signals[name] = f(times, signals)
     names = []
     if hasattr(built.controller, "controller_state_names"):
         names = list(built.controller.controller_state_names())

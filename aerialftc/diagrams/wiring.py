@@ -5,9 +5,9 @@ the :class:`FtcDiagram` handles, sensor noise and disturbances, the arm referenc
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from pydrake.systems.primitives import Adder, VectorLogSink
+from pydrake.systems.primitives import Adder, Multiplexer, VectorLogSink
 
 from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.scenario import Scenario
@@ -26,6 +26,8 @@ class FtcDiagram:
     controller: object
     scenario: Scenario
     meshcat_visualizer: object = None
+    log_layout: dict = field(default_factory=dict)  # with add_log: name → columns of the record
+    derived: dict = field(default_factory=dict)  # name → f(times, signals), after the flight
 
 
 def add_sensing(builder, handles, scenario: Scenario):
@@ -125,9 +127,32 @@ def add_loggers(builder, signals: dict, period: float) -> dict:
     return loggers
 
 
+def add_log(builder, signals: dict, controller, period: float):
+    """One C++ VectorLogSink at ``period`` behind one C++ Multiplexer of every named output port
+    (measured: cheaper per step than a sink per signal). Returns ``({"signals": sink},
+    layout)``, ``layout[name]`` the columns of the record holding signal ``name``; with a
+    controller that has ``held_outputs()`` (its ``control``, ``sliding_surface`` and
+    ``attitude_reference`` are columns of ``controller_state``) those are laid out too."""
+    sizes = [port.size() for port in signals.values()]
+    mux = builder.AddNamedSystem("log_mux", Multiplexer(sizes))
+    layout, start = {}, 0
+    for i, (name, port) in enumerate(signals.items()):
+        builder.Connect(port, mux.get_input_port(i))
+        layout[name] = slice(start, start + sizes[i])
+        start += sizes[i]
+    if hasattr(controller, "held_outputs") and "controller_state" in layout:
+        base = layout["controller_state"].start
+        for name, sl in controller.held_outputs().items():
+            layout[name] = slice(base + sl.start, base + sl.stop)
+    sink = builder.AddNamedSystem("log", VectorLogSink(start, period))
+    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    return {"signals": sink}, layout
+
+
 __all__ = [
     "FtcDiagram",
     "add_arm_reference",
+    "add_log",
     "add_loggers",
     "add_perfect_fdd",
     "add_sensing",

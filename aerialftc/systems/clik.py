@@ -173,6 +173,23 @@ class ArmKinematics:
 
         return self._one(fn, q, (3,))
 
+    def position_at(self, q) -> np.ndarray:
+        """:meth:`position` (3,) at one configuration ``q`` (n,), without batching."""
+        self._set(q)
+        p = self._plant.CalcPointsPositions(self._context, self._tip_frame, self._tip, self._base)
+        return p[:, 0]
+
+    def position_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`position` (3,) and :meth:`jacobian` (3, n) at one configuration ``q`` (n,),
+        the plant's positions set once (the per-step path of the CLIK)."""
+        self._set(q)
+        p = self._plant.CalcPointsPositions(self._context, self._tip_frame, self._tip, self._base)
+        J = self._plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kV, self._tip_frame, self._tip,
+            self._base, self._base,
+        )  # fmt: skip
+        return p[:, 0], J[:, self._arm_v]
+
     def jacobian(self, q) -> np.ndarray:
         """∂p_EE/∂q in O_0 (the J_P of 2.55-2.56): (..., n) → (..., 3, n), m/rad."""
 
@@ -744,6 +761,7 @@ class ClikController(LeafSystem):
         q0 = np.asarray(arm.stowed, dtype=float)
         grad0 = np.abs(joint_limit_gradient(q0, self._q_min, self._q_max))
         self._xd = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(n), grad0]))
+        self._rows = np.array(TASK_ROWS)
         self._ee_ref = self.DeclareVectorInputPort("ee_reference", 6)
         self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._state = self.DeclareVectorInputPort("state", STATE_SIZE) if frame == "world" else None
@@ -783,27 +801,23 @@ class ClikController(LeafSystem):
         return r[:3], r[3:]
 
     def _update(self, context: Context, discrete_state) -> None:
-        n = self._n
-        xd = context.get_discrete_state(self._xd).value()
-        q_act = self._actual_q(context, xd)
-        rows = list(TASK_ROWS)
-        x_act = self._kin.position(q_act)[rows]
-        J = self._kin.jacobian(q_act)[rows]
+        n, rows = self._n, self._rows
+        xd = context.get_discrete_state(self._xd).get_value()
+        p, J = self._kin.position_and_jacobian(self._actual_q(context, xd))  # one plant update
         x_d, xdot_d = self._desired(context)
         step = clik_step(
-            xd[:n], x_d[rows], xdot_d[rows], x_act, J, self._gains, self._dt,
+            xd[:n], x_d[rows], xdot_d[rows], p[rows], J[rows], self._gains, self._dt,
             q_min=self._q_min, q_max=self._q_max, prev_grad=xd[2 * n :],
         )  # fmt: skip
-        discrete_state.get_mutable_vector(self._xd).SetFromVector(
-            np.concatenate([step.q, step.qdot, step.grad])
-        )
+        out = discrete_state.get_mutable_vector(self._xd).get_mutable_value()
+        out[:n], out[n : 2 * n], out[2 * n :] = step.q, step.qdot, step.grad
 
     def _calc_joint_reference(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._xd).value()[: 2 * self._n])
 
     def _calc_ee_position(self, context: Context, output: BasicVector) -> None:
         xd = context.get_discrete_state(self._xd).value()
-        output.SetFromVector(self._kin.position(self._actual_q(context, xd)))
+        output.SetFromVector(self._kin.position_at(self._actual_q(context, xd)))
 
 
 class EndEffectorPathSource(LeafSystem):

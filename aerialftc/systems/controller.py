@@ -33,13 +33,17 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from aerialftc.controllers import controller_spec, default_gains
 from aerialftc.frames import DOF_NAMES, REF_ACC, REF_POS, REF_VEL, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.systems.smc import (
+    CTRL_STATE_SIZE,
     DEFAULT_FILTER_OMEGA,
     DEFAULT_MAX_TILT,
+    SMC_WORK,
     SMCState,
     VehicleTerms,
     initial_state,
     pack_gains,
-    smc_update,
+    smc_step,
+    structure_codes,
+    unpack_state,
 )
 from aerialftc.vehicles import GRAVITY
 
@@ -111,21 +115,24 @@ class HeldStateController(LeafSystem):
         self._reference_port = self.DeclareVectorInputPort("reference", REFERENCE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         held = {self.xd_ticket()}
+        self._held_outputs = {}
         for port, block in (
             ("control", "U"),
             ("sliding_surface", surface_block),
             ("attitude_reference", "att_d"),
         ):
             sl = self._slices[block]
+            self._held_outputs[port] = sl
             self.DeclareVectorOutputPort(
                 port, sl.stop - sl.start, self._copier(sl), prerequisites_of_calc=held
             )
-        self.DeclareVectorOutputPort(
-            "controller_state",
-            self._size,
-            self._copier(slice(0, self._size)),
-            prerequisites_of_calc=held,
-        )
+        # the whole held state: Drake's own (C++) state output, no Python call per sample
+        self.DeclareStateOutputPort("controller_state", self._xd_index)
+
+    def held_outputs(self) -> dict[str, slice]:
+        """Where each held output (``control``, ``sliding_surface``, ``attitude_reference``) sits
+        in ``controller_state``: a log of that one port holds all of them."""
+        return dict(self._held_outputs)
 
     def _copier(self, sl):
         """An output calc copying ``sl`` of the held discrete state (zero-order hold)."""
@@ -200,6 +207,16 @@ class SlidingModeController(HeldStateController):
             if field in self._slices:
                 x0[self._slices[field]] = np.reshape(getattr(init, field), -1)
         self._xd_index = self.DeclareDiscreteState(x0)
+        # the kernel's packed controller state (smc.pack_state) ↔ the blocks of this layout
+        where = unpack_state(np.arange(CTRL_STATE_SIZE, dtype=float))  # field → packed indices
+        held, packed = [], []
+        for field in SMCState._fields:
+            if field in self._slices:
+                held.extend(range(self._slices[field].start, self._slices[field].stop))
+                packed.extend(np.atleast_1d(getattr(where, field)).astype(int).tolist())
+        self._held_index, self._packed_index = np.array(held), np.array(packed)
+        self._codes = structure_codes(self._structure)
+        self._vt = np.array(self._terms, dtype=float)
 
         self._declare_ports(surface_block="s")
         self._attitude_port = self.DeclareVectorInputPort("attitude_command", 6)
@@ -211,43 +228,23 @@ class SlidingModeController(HeldStateController):
 
     # -- Drake callbacks -------------------------------------------------------------------------
     def _update(self, context, discrete_state):
-        xd = context.get_discrete_state(self._xd_index).value()
+        # smc_update's kernel called directly on this step's arrays: the held blocks of the
+        # discrete state in and out through precomputed index maps, no batching
+        xd = context.get_discrete_state(self._xd_index).get_value()
+        cs = np.zeros(CTRL_STATE_SIZE)
+        cs[self._packed_index] = xd[self._held_index]
+        has_cmd = self._attitude_port.HasValue(context)
+        cmd = self._attitude_port.Eval(context) if has_cmd else self._zero6
+        out = discrete_state.get_mutable_vector(self._xd_index).get_mutable_value()
         sl = self._slices
-        z = self._zero6
-        ctrl = SMCState(
-            xd[sl["integral"]] if "integral" in sl else z,
-            xd[sl["alpha"]] if "alpha" in sl else z,
-            xd[sl["r0"]] if "r0" in sl else z,
-            xd[sl["r1"]] if "r1" in sl else z,
-            xd[sl["u_b"]] if "u_b" in sl else z,
-            xd[sl["att_filter"]],
-            xd[sl["att_filter_rate"]],
-            xd[sl["started"]][0],
-        )
-        attitude = None
-        if self._attitude_port.HasValue(context):
-            attitude = self._attitude_port.Eval(context)
-        U, s, att_d, new = smc_update(
-            self._structure,
-            self._terms,
-            self._packed_gains,
-            self._state_port.Eval(context),
-            self._reference_port.Eval(context),
-            ctrl,
-            self._dt,
-            max_tilt=self._max_tilt,
-            filter_omega=self._filter_omega,
-            attitude_command=attitude,
-        )
-        out = np.empty(self._size)
-        out[sl["U"]] = U
-        out[sl["s"]] = s
-        out[sl["att_d"]] = att_d
-        for field in ("integral", "alpha", "r0", "r1", "u_b", "att_filter", "att_filter_rate"):
-            if field in sl:
-                out[sl[field]] = getattr(new, field)
-        out[sl["started"]] = new.started
-        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
+        cs_new = np.empty(CTRL_STATE_SIZE)
+        smc_step(
+            self._codes, self._vt, self._packed_gains, self._state_port.Eval(context),
+            self._reference_port.Eval(context), cs, self._dt, self._max_tilt,
+            self._filter_omega, has_cmd, cmd, out[sl["U"]], out[sl["s"]], out[sl["att_d"]],
+            cs_new, np.empty(SMC_WORK),
+        )  # fmt: skip
+        out[self._held_index] = cs_new[self._packed_index]
 
 
 def attitude_mission_signals(trajectory, hold_xy, t: float):

@@ -31,10 +31,17 @@ from pydrake.multibody.tree import (
     SpatialInertia,
     UnitInertia,
 )
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    Demultiplexer,
+    Gain,
+    MatrixGain,
+)
 
-from aerialftc.frames import STATE_SIZE, quaternion_rotation, thesis_from_drake
-from aerialftc.systems.rotors import mix, rotor_wrench
+from aerialftc.frames import STATE_SIZE, quaternion_rotation_into, thesis_from_drake
+from aerialftc.systems.rotors import mix_into, mixer_matrix, rotor_wrench_into
 from aerialftc.vehicles import Vehicle
 
 
@@ -168,59 +175,79 @@ class RotorForces(LeafSystem):
         super().__init__()
         self._vehicle = vehicle
         self._nv = layout.nv
+        self._nq = layout.nq
+        # the kernels' constant arguments, once (the per-step path calls the kernels directly)
+        self._M = np.ascontiguousarray(mixer_matrix(vehicle))
+        self._I_r = float(vehicle.I_r)
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
         self._dist = self.DeclareVectorInputPort("disturbance", 6)
-        self._nq = layout.nq
-        self.DeclareVectorOutputPort("generalized_force", layout.nv, self._calc_force)
-        self.DeclareVectorOutputPort("control_actual", 4, self._calc_control)
+        inputs = {self.input_port_ticket(p.get_index()) for p in (self._speed, self._x, self._dist)}
+        self.DeclareVectorOutputPort(
+            "generalized_force", layout.nv, self._calc_force, prerequisites_of_calc=inputs
+        )
+        self.DeclareVectorOutputPort(
+            "control_actual",
+            4,
+            self._calc_control,
+            prerequisites_of_calc={self.input_port_ticket(self._speed.get_index())},
+        )
 
     def _calc_force(self, context, output):
+        # Every plant step: the kernels on this step's arrays, no batching (rotor_wrench's maths).
         x = self._x.Eval(context)
-        R = quaternion_rotation(x[:4])
-        w_B = R.T @ x[self._nq : self._nq + 3]
-        f_B, t_B = rotor_wrench(self._speed.Eval(context), w_B, self._vehicle)
+        speed = self._speed.Eval(context)
+        nq = self._nq
+        R = np.empty((3, 3))
+        quaternion_rotation_into(x[:4], R)
+        w_B = R.T @ x[nq : nq + 3]
+        f_B, t_B = np.empty(3), np.empty(3)
+        rotor_wrench_into(self._M, self._I_r, speed, w_B, f_B, t_B)
         if self._dist.HasValue(context):
             d = self._dist.Eval(context)
-            f_B, t_B = f_B + d[:3], t_B + d[3:]
-        tau = np.zeros(self._nv)
+            f_B += d[:3]
+            t_B += d[3:]
+        tau = output.get_mutable_value()
+        tau[:] = 0.0
         tau[:3] = R @ t_B
         tau[3:6] = R @ f_B
-        output.SetFromVector(tau)
 
     def _calc_control(self, context, output):
-        output.SetFromVector(mix(self._speed.Eval(context), self._vehicle))
+        mix_into(self._M, self._speed.Eval(context), output.get_mutable_value())
 
 
-class StateOutput(LeafSystem):
-    """MultibodyPlant state → thesis coordinates (the only place angles change convention).
+class ThesisState(LeafSystem):
+    """MultibodyPlant state and acceleration → the thesis ``state`` (21, :mod:`aerialftc.frames`).
 
-    Input ports: ``plant_state``, ``generalized_acceleration``.
-    Output ports: ``state`` (21: pose, rates, accelerations, body rates; aerialftc.frames),
-    ``arm_state`` (2·n_arm: joint angles then joint rates).
+    Input ports: ``plant_state``, ``generalized_acceleration``. Output port: ``state``. Drake's
+    RollPitchYaw gives the right-handed angles and their rates from the quaternion's rotation
+    matrix; :func:`aerialftc.frames.thesis_from_drake` converts them.
     """
 
     def __init__(self, layout: PlantLayout):
         super().__init__()
-        self._layout = layout
+        self._nq = layout.nq
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
         self._vdot = self.DeclareVectorInputPort("generalized_acceleration", layout.nv)
-        self.DeclareVectorOutputPort("state", STATE_SIZE, self._calc_state)
+        # a function of the two inputs only: Drake's cache serves every consumer of one plant
+        # state (the default prerequisites, "all sources", would recompute it on every event)
         self.DeclareVectorOutputPort(
-            "arm_state",
-            2 * layout.n_arm,
-            self._calc_arm,
-            prerequisites_of_calc={self.input_port_ticket(self._x.get_index())},
+            "state",
+            STATE_SIZE,
+            self._calc_state,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._x.get_index()),
+                self.input_port_ticket(self._vdot.get_index()),
+            },
         )
-        self._arm_q = np.asarray(layout.arm_q, dtype=int)
-        self._arm_v = np.asarray(layout.arm_v, dtype=int) + layout.nq
 
     def _calc_state(self, context, output):
         x = self._x.Eval(context)
         vdot = self._vdot.Eval(context)
-        nq = self._layout.nq
-        q = x[:4]
-        rpy = RollPitchYaw(quaternion_rotation(q))
+        nq = self._nq
+        R_q = np.empty((3, 3))
+        quaternion_rotation_into(x[:4], R_q)
+        rpy = RollPitchYaw(R_q)
         R = rpy.ToRotationMatrix().matrix()
         w_W, v_W = x[nq : nq + 3], x[nq + 3 : nq + 6]
         rpy_dot = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)
@@ -229,33 +256,71 @@ class StateOutput(LeafSystem):
             thesis_from_drake(x[4:7], rpy.vector(), v_W, rpy_dot, vdot[3:6], rpy_ddot, R.T @ w_W)
         )
 
-    def _calc_arm(self, context, output):
-        x = self._x.Eval(context)
-        output.SetFromVector(np.concatenate([x[self._arm_q], x[self._arm_v]]))
+
+class StateOutput(Diagram):
+    """MultibodyPlant state → thesis coordinates (the only place angles change convention).
+
+    Input ports: ``plant_state``, ``generalized_acceleration``.
+    Output ports: ``state`` (21: pose, rates, accelerations, body rates; aerialftc.frames) from
+    the :class:`ThesisState` block ``thesis_state``, and ``arm_state`` (2·n_arm: joint angles
+    then joint rates) from a C++ selection (``MatrixGain``) ``arm_selector`` of the plant state —
+    the servo reads it every plant step.
+    """
+
+    def __init__(self, layout: PlantLayout):
+        super().__init__()
+        self._layout = layout
+        b = DiagramBuilder()
+        thesis = b.AddNamedSystem("thesis_state", ThesisState(layout))
+        b.ExportInput(thesis.GetInputPort("plant_state"), "plant_state")
+        if layout.n_arm:
+            select = np.zeros((2 * layout.n_arm, layout.nx))
+            cols = list(layout.arm_q) + [layout.nq + i for i in layout.arm_v]
+            select[np.arange(len(cols)), cols] = 1.0
+            arm = b.AddNamedSystem("arm_selector", MatrixGain(select))
+            b.ConnectInput("plant_state", arm.get_input_port())
+        else:  # no joints: an empty arm_state
+            arm = b.AddNamedSystem("arm_selector", ConstantVectorSource(np.zeros(0)))
+        b.ExportInput(thesis.GetInputPort("generalized_acceleration"), "generalized_acceleration")
+        b.ExportOutput(thesis.GetOutputPort("state"), "state")
+        b.ExportOutput(arm.get_output_port(), "arm_state")
+        b.BuildInto(self)
 
 
-class JointServo(LeafSystem):
+class JointServo(Diagram):
     """PD joint servo: τ = kp (q_ref − q) + kd (q̇_ref − q̇), per joint.
 
     Input ports: ``joint_reference`` (2n: q_ref then q̇_ref), ``arm_state`` (2n).
-    Output port: ``joint_torque`` (n, N·m).
+    Output port: ``joint_torque`` (n, N·m). It runs every plant step, so it is Drake's C++
+    systems, elementwise so that the arithmetic is that of the formula: ``negate`` (−x),
+    ``error`` (x_ref − x), ``split``, ``kp`` and ``kd`` (elementwise gains) and ``torque``.
     """
 
     def __init__(self, kp, kd):
         super().__init__()
-        self._kp = np.asarray(kp, dtype=float)
-        self._kd = np.asarray(kd, dtype=float)
-        n = self._kp.size
-        self._n = n
-        self._ref = self.DeclareVectorInputPort("joint_reference", 2 * n)
-        self._arm = self.DeclareVectorInputPort("arm_state", 2 * n)
-        self.DeclareVectorOutputPort("joint_torque", n, self._calc)
-
-    def _calc(self, context, output):
-        r = self._ref.Eval(context)
-        a = self._arm.Eval(context)
-        n = self._n
-        output.SetFromVector(self._kp * (r[:n] - a[:n]) + self._kd * (r[n:] - a[n:]))
+        kp = np.asarray(kp, dtype=float)
+        kd = np.asarray(kd, dtype=float)
+        n = kp.size
+        if kd.shape != kp.shape or kp.ndim != 1:
+            raise ValueError(f"servo kp and kd must be equal-length vectors, got {kp!r}, {kd!r}")
+        self._kp, self._kd = kp, kd
+        b = DiagramBuilder()
+        negate = b.AddNamedSystem("negate", Gain(-1.0, 2 * n))
+        error = b.AddNamedSystem("error", Adder(2, 2 * n))
+        split = b.AddNamedSystem("split", Demultiplexer([n, n]))
+        gain_p = b.AddNamedSystem("kp", Gain(kp))
+        gain_d = b.AddNamedSystem("kd", Gain(kd))
+        torque = b.AddNamedSystem("torque", Adder(2, n))
+        b.ExportInput(error.get_input_port(0), "joint_reference")
+        b.ExportInput(negate.get_input_port(), "arm_state")
+        b.Connect(negate.get_output_port(), error.get_input_port(1))
+        b.Connect(error.get_output_port(), split.get_input_port())
+        b.Connect(split.get_output_port(0), gain_p.get_input_port())
+        b.Connect(split.get_output_port(1), gain_d.get_input_port())
+        b.Connect(gain_p.get_output_port(), torque.get_input_port(0))
+        b.Connect(gain_d.get_output_port(), torque.get_input_port(1))
+        b.ExportOutput(torque.get_output_port(), "joint_torque")
+        b.BuildInto(self)
 
 
 @dataclass

@@ -9,7 +9,8 @@ Pure functions first (batched over a leading axis), then the LeafSystems that wr
   from the inverse mixer is divided by the estimated effectiveness f̂_i before clipping, which is
   what eq 3.1 means (its printed rows 2-3 carry other signs than 2.47; the mixer is 2.47).
 * :class:`RotorLag` — discrete first-order lag, exact for a command held over each step (2.88),
-  separate rise and fall time constants.
+  separate rise and fall time constants (a small diagram of Drake's C++ systems: it runs every
+  plant step).
 * :class:`FaultInjector` — actuator faults of every kind (loss of effectiveness 2.48, total
   loss, float, lock-in-place, hard-over; abrupt, ramped, intermittent) through the one fault
   kernel of :mod:`aerialftc.systems.faults`; outputs the ``rotor_speed`` the airframe sees and
@@ -22,7 +23,8 @@ import functools
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder, Gain, LinearSystem, Saturation
 
 from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.systems.faults import (  # noqa: F401  (RotorFault, effectiveness_at re-exported)
@@ -214,26 +216,45 @@ class Mixer(LeafSystem):
     def __init__(self, vehicle: Vehicle):
         super().__init__()
         self._vehicle = vehicle
+        self._Minv = _inverse_mixer_matrix(vehicle)
+        self._lo, self._hi = float(vehicle.omega_min), float(vehicle.omega_max)
         self._control = self.DeclareVectorInputPort("control", 4)
         self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
-        self.DeclareVectorOutputPort("rotor_speed_command", 4, self._calc_command)
-        self.DeclareVectorOutputPort("saturated", 4, self._calc_saturated)
+        inputs = {self.input_port_ticket(p.get_index()) for p in (self._control, self._estimate)}
+        # functions of the inputs only: recomputed when U (held at the control rate) or f̂ change
+        self.DeclareVectorOutputPort(
+            "rotor_speed_command", 4, self._calc_command, prerequisites_of_calc=inputs
+        )
+        self.DeclareVectorOutputPort(
+            "saturated", 4, self._calc_saturated, prerequisites_of_calc=inputs
+        )
 
-    def _mix(self, context):
-        f_hat = self._estimate.Eval(context) if self._estimate.HasValue(context) else None
-        return inverse_mix(self._control.Eval(context), self._vehicle, f_hat)
+    def _mix_into(self, context, omega_out, saturated_out):
+        # inverse_mix's kernel on this step's arrays (no batching on the per-step path)
+        f_hat = self._estimate.Eval(context) if self._estimate.HasValue(context) else _ONES4
+        inverse_mix_into(
+            self._Minv, self._control.Eval(context), f_hat, self._lo, self._hi,
+            omega_out, saturated_out,
+        )  # fmt: skip
 
     def _calc_command(self, context, output):
-        output.SetFromVector(self._mix(context)[0])
+        self._mix_into(context, output.get_mutable_value(), np.empty(4))
 
     def _calc_saturated(self, context, output):
-        output.SetFromVector(self._mix(context)[1].astype(float))
+        self._mix_into(context, np.empty(4), output.get_mutable_value())
 
 
-class RotorLag(LeafSystem):
+class RotorLag(Diagram):
     """Discrete rotor lag (2.88) at ``period``; state and output ``rotor_speed`` (RPM).
 
     Input port ``rotor_speed_command`` (4). The initial speed is ``initial`` (e.g. hover).
+
+    It runs every plant step, so it is built of Drake's C++ systems rather than a Python update:
+    with d = ω_des − ω, the step ω ← ω + d·(1 − exp(−Δt/T_c)) is ω + a_up·max(d, 0) +
+    a_down·min(d, 0) (one of the two terms is exactly zero, so the arithmetic is that of the
+    formula), held in a discrete ``LinearSystem`` (x ← x + u, y = x). Subsystems: ``speed``
+    (the state), ``negate``, ``error`` (d), ``rising`` / ``falling`` (the two saturations),
+    ``gain_up`` / ``gain_down`` and ``step``.
     """
 
     def __init__(self, vehicle: Vehicle, *, period: float = 1e-3, initial=None):
@@ -242,20 +263,35 @@ class RotorLag(LeafSystem):
             raise ValueError(f"RotorLag period must be positive, got {period!r}")
         self._vehicle = vehicle
         self._period = period
-        self._decay_up = 1.0 - math.exp(-period / vehicle.T_c_up)
-        self._decay_down = 1.0 - math.exp(-period / vehicle.T_c_down)
-        self._command = self.DeclareVectorInputPort("rotor_speed_command", 4)
+        # 2.88 with the two time constants; the exponentials are precomputed for the period
+        decay_up = 1.0 - math.exp(-period / vehicle.T_c_up)
+        decay_down = 1.0 - math.exp(-period / vehicle.T_c_down)
         x0 = np.full(4, vehicle.hover_omega) if initial is None else np.asarray(initial, float)
-        self._state = self.DeclareDiscreteState(BasicVector(x0))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareStateOutputPort("rotor_speed", self._state)
-
-    def _update(self, context, discrete_state):
-        w = context.get_discrete_state(self._state).get_value()
-        cmd = self._command.Eval(context)
-        # 2.88 with the two time constants; the exponentials are precomputed for the period.
-        gain = np.where(cmd >= w, self._decay_up, self._decay_down)
-        discrete_state.get_mutable_vector(self._state).set_value(w + (cmd - w) * gain)
+        if x0.shape != (4,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"RotorLag initial must be 4 finite speeds, got {initial!r}")
+        b = DiagramBuilder()
+        eye, zero = np.eye(4), np.zeros((4, 4))
+        speed = b.AddNamedSystem("speed", LinearSystem(eye, eye, eye, zero, period))
+        speed.configure_default_state(x0)
+        negate = b.AddNamedSystem("negate", Gain(-1.0, 4))
+        error = b.AddNamedSystem("error", Adder(2, 4))
+        rising = b.AddNamedSystem("rising", Saturation(np.zeros(4), np.full(4, np.inf)))
+        falling = b.AddNamedSystem("falling", Saturation(np.full(4, -np.inf), np.zeros(4)))
+        gain_up = b.AddNamedSystem("gain_up", Gain(decay_up, 4))
+        gain_down = b.AddNamedSystem("gain_down", Gain(decay_down, 4))
+        step = b.AddNamedSystem("step", Adder(2, 4))
+        b.ExportInput(error.get_input_port(0), "rotor_speed_command")
+        b.Connect(speed.get_output_port(), negate.get_input_port())
+        b.Connect(negate.get_output_port(), error.get_input_port(1))
+        b.Connect(error.get_output_port(), rising.get_input_port())
+        b.Connect(error.get_output_port(), falling.get_input_port())
+        b.Connect(rising.get_output_port(), gain_up.get_input_port())
+        b.Connect(falling.get_output_port(), gain_down.get_input_port())
+        b.Connect(gain_up.get_output_port(), step.get_input_port(0))
+        b.Connect(gain_down.get_output_port(), step.get_input_port(1))
+        b.Connect(step.get_output_port(), speed.get_input_port())
+        b.ExportOutput(speed.get_output_port(), "rotor_speed")
+        b.BuildInto(self)
 
 
 class FaultInjector(LeafSystem):
