@@ -42,9 +42,7 @@ from aerialftc.systems.rotors import (
     FaultInjector,
     Mixer,
     RotorLag,
-    effectiveness_at,
     inverse_mix,
-    mix,
 )
 from aerialftc.systems.trajectory import TrajectorySource
 
@@ -104,13 +102,15 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     )
     b.Connect(rotors.GetOutputPort("rotor_speed"), faults.GetInputPort("rotor_speed"))
     b.Connect(faults.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
-    # logged as ports; effectiveness, control_actual, rotor_command and saturated (functions of
-    # logged signals at the same instant) and the controller's held outputs (columns of
-    # controller_state) come from the record after the flight: see add_log
+    # logged as ports; rotor_command and saturated (functions of logged signals at the same
+    # instant) and the controller's held outputs (columns of controller_state) come from the
+    # record after the flight: see add_log and derived_signals
     signals = {
         "state": h.state_output.GetOutputPort("state"),
         "reference": traj.GetOutputPort("reference"),
+        "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
         "rotor_speed": rotors.GetOutputPort("rotor_speed"),
+        "effectiveness": faults.GetOutputPort("effectiveness"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
     }
     if not hasattr(ctrl, "held_outputs"):
@@ -143,22 +143,20 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     diagram.set_name("aerialftc")
     return FtcDiagram(
         diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer, layout,
-        derived_signals(v, faults.faults),
+        derived_signals(v),
     )  # fmt: skip
 
 
-def derived_signals(vehicle, faults) -> dict:
+def derived_signals(vehicle) -> dict:
     """Logged signals that are functions of other logged ones at the same instant, computed
-    from the record after the flight by the blocks' own functions, with the arithmetic of the
-    ports ``faults.effectiveness``, ``rotor_forces.control_actual`` (U of f_e·ω, 2.48),
-    ``mixer.rotor_speed_command`` and ``mixer.saturated``: they cost nothing per step."""
+    from the record after the flight by the block's own function, with the arithmetic of the
+    ports ``mixer.rotor_speed_command`` and ``mixer.saturated`` (inverse mixer and fault
+    compensation of ``control`` and ``effectiveness_estimate``): they cost nothing per step."""
 
     def mixer(t, sig):
         return inverse_mix(sig["control"], vehicle, sig.get("effectiveness_estimate"))
 
     return {
-        "effectiveness": lambda t, sig: effectiveness_at(t, faults),
-        "control_actual": lambda t, sig: mix(sig["effectiveness"] * sig["rotor_speed"], vehicle),
         "rotor_command": lambda t, sig: mixer(t, sig)[0],
         "saturated": lambda t, sig: mixer(t, sig)[1].astype(float),
     }
