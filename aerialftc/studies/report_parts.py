@@ -10,13 +10,14 @@ the page. ``quick`` settings are the smoke-run budgets.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from aerialftc.outputs import strict_json, write_json
 
 
 @dataclass(frozen=True)
@@ -48,26 +49,12 @@ class Part:
 
 # -- helpers -------------------------------------------------------------------------------------
 def _jsonable(x):
-    """Numbers as plain floats (non-finite ones as None), arrays as lists, tuples as lists."""
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, bool | np.bool_):
-        return bool(x)
-    if isinstance(x, int | np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        return float(x) if np.isfinite(x) else None
-    return x
+    """``x`` as strict JSON data: numpy as Python, non-finite numbers as None."""
+    return strict_json(x)[0]
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    write_json(path, _jsonable(data))
 
 
 def _table(title: str, rows: list[dict], columns) -> dict:
