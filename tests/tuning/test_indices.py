@@ -322,6 +322,31 @@ def test_surface_that_never_changes_sign_gives_zero(s_value):
     assert ix.ifap(t, u, s) == 0.0
 
 
+def test_rounding_noise_on_the_surface_is_not_a_sign_change():
+    """A surface held at an exact equilibrium is rounding noise of random sign: read literally
+    (tolerance 0) it "changes sign" at about half the samples, with the default tolerance
+    (1e-9) it never does, and a real crossing inside the record is still found at its two
+    samples, whatever noise lies on top of it."""
+    t, u, _ = _chatter_signals()
+    rng = np.random.default_rng(11)
+    noise = 1e-14 * rng.standard_normal(t.size)
+    literal = ix.surface_instants(noise, 0.0)
+    assert literal.mean() > 0.5  # P(sign_j ≠ sign_j+1) = 1/2, each change marks 2 samples
+    assert not ix.surface_instants(noise).any()
+    assert ix.stft_chattering_indices(t, u, noise)["IFAP"] == 0.0  # never reached
+    crossing = np.where(t < t[t.size // 2], -1e-3, 1e-3) + noise
+    hit = np.flatnonzero(ix.surface_instants(crossing))
+    np.testing.assert_array_equal(hit, [t.size // 2 - 1, t.size // 2])
+    # the indices of a flight do not move when its rounding noise does (IFAP at 1e-12)
+    s = np.sin(2 * np.pi * 3.0 * t) * (t < 0.5)  # reached, then held at equilibrium
+    a = ix.ifap(t, u, s + 1e-14 * rng.standard_normal(t.size))
+    b = ix.ifap(t, u, s + 1e-14 * rng.standard_normal(t.size))
+    assert a > 0.0 and abs(a - b) <= 1e-12 * a
+    literal_settings = StftSettings(surface_tolerance=0.0)
+    a0 = ix.ifap(t, u, s + 1e-14 * rng.standard_normal(t.size), settings=literal_settings)
+    assert abs(a0 - a) > 1e-3 * a  # what the tolerance removes: the noise's frames in P̄
+
+
 # -- batches and all_indices ----------------------------------------------------------------------
 def test_all_indices_names_and_finite():
     t, u, s = _chatter_signals()
@@ -408,6 +433,9 @@ def test_bad_input_raises():
         ({"overlap": 1.0}, "overlap"),
         ({"overlap": -0.1}, "overlap"),
         ({"overlap": float("nan")}, "overlap"),
+        ({"surface_tolerance": -1e-9}, "surface_tolerance"),
+        ({"surface_tolerance": float("inf")}, "surface_tolerance"),
+        ({"surface_tolerance": "1e-9"}, "surface_tolerance"),
     ],
 )
 def test_stft_settings_validation(kwargs, field):

@@ -45,7 +45,12 @@ Readings of the thesis (where it is silent or ambiguous)
   mR … mR + M − 1; overlap length L = round-half-up(overlap·M) (90 % of 45 → 41 as in the thesis),
   hop R = M − L.
 * Frames of P̄ (eq 4.11): a sign change of s happens between samples j and j + 1 when
-  sign(s_j) ≠ sign(s_{j+1}) (np.sign, so touching zero counts). The instants used are j + 1 (the
+  sign(s_j) ≠ sign(s_{j+1}), where |s| ≤ ``StftSettings.surface_tolerance`` (1e-9) counts as
+  zero, so touching zero counts and rounding noise does not: a surface held at an exact
+  equilibrium (the Y DoF of a flight along X, a continuous law in a still hover) is 1e-16 to
+  1e-13 with a random sign, and read literally it "changes sign" at most samples, which made
+  IFAP depend on the last bit of the arithmetic (2× between two engines whose signals agree
+  to 1e-13). The instants used are j + 1 (the
   change) and j (the instant prior), each counted once. Each instant takes the STFT frame whose
   centre (mR + (M − 1)/2) is nearest to it (ties to the later frame; instants before the first or
   after the last centre take the first/last frame), and P̄ is the mean of |Y[m, k]| over the

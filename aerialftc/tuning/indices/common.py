@@ -25,11 +25,19 @@ class StftSettings:
         Window length M in samples, at least 4.
     overlap : float
         Overlap as a fraction of M in [0, 1); L = round-half-up(overlap·M), capped at M − 1.
+    surface_tolerance : float
+        |s| at or below this counts as zero when the surface instants of eq 4.11 are found
+        (:func:`aerialftc.tuning.indices.surface_instants`), in the surface's own units; ≥ 0.
+        The default 1e-9 is far above rounding (a surface held at an exact equilibrium — the
+        Y DoF of a flight along X, a continuous reaching law in a still hover — sits at 1e-16
+        to 1e-13 with a random sign) and far below any motion (1 nm/s, 1 nrad/s); 0.0 is the
+        literal np.sign reading.
     """
 
     window: str = "hann"
     size: int = 45  # samples, M
     overlap: float = 0.9  # fraction of M, L/M
+    surface_tolerance: float = 1e-9  # |s| counted as zero for the sign changes of eq 4.11
 
     def __post_init__(self) -> None:
         if self.window not in _WINDOWS:
@@ -40,6 +48,11 @@ class StftSettings:
             raise ValueError(f"size must be at least 4 samples, got {self.size}")
         if not (np.isfinite(self.overlap) and 0.0 <= self.overlap < 1.0):
             raise ValueError(f"overlap must lie in [0, 1), got {self.overlap!r}")
+        tol = self.surface_tolerance
+        if isinstance(tol, bool) or not (isinstance(tol, int | float) and np.isfinite(tol)):
+            raise ValueError(f"surface_tolerance must be a finite number, got {tol!r}")
+        if tol < 0.0:
+            raise ValueError(f"surface_tolerance must be >= 0, got {tol!r}")
 
     @property
     def overlap_samples(self) -> int:

@@ -107,21 +107,29 @@ def stft_magnitude(
     return f, ts[0] + centres / fs, mag
 
 
-def surface_instants(s) -> np.ndarray:
+def surface_instants(s, tolerance: float = _DEFAULT_STFT.surface_tolerance) -> np.ndarray:
     """Samples where the sliding surface is reached (Section 4.3.2, text after eq 4.11).
 
     Parameters
     ----------
     s : array_like, shape (..., N)
         Sliding-surface samples.
+    tolerance : float
+        |s| ≤ tolerance counts as zero (:attr:`StftSettings.surface_tolerance`, default 1e-9).
+        Without it (0.0, np.sign literally) a surface held at an exact equilibrium, whose value
+        is rounding noise of random sign, "changes sign" at most samples, and those frames
+        swamp P̄: measured on ``am-tuning``, the Y IFAP of the same gains flown by the two
+        engines (every signal equal to 1e-13) differed by up to 2× with 0.0 and by 4e-12 with
+        1e-12 or 1e-9.
 
     Returns
     -------
     numpy.ndarray of bool, shape (..., N)
-        True at j and j + 1 wherever sign(s_j) ≠ sign(s_{j+1}): the instant of the sign change and
-        the instant prior to it.
+        True at j and j + 1 wherever sign_tol(s_j) ≠ sign_tol(s_{j+1}), sign_tol(x) = sign(x) for
+        |x| > tolerance else 0: the instant of the sign change and the instant prior to it.
     """
-    sign = np.sign(np.asarray(s, dtype=float))
+    s = np.asarray(s, dtype=float)
+    sign = np.where(np.abs(s) > tolerance, np.sign(s), 0.0)
     change = sign[..., 1:] != sign[..., :-1]
     hit = np.zeros_like(sign, dtype=bool)  # same memory layout as s: the ORs run in order
     hit[..., :-1] |= change
@@ -180,7 +188,7 @@ def mean_surface_spectrum(
 
 def _surface_frame_sum(x, s, nearest, settings: StftSettings) -> tuple[np.ndarray, np.ndarray]:
     """Σ over the instants of |y_stft| of their nearest frame, and the instant count, per row."""
-    hit = surface_instants(s)
+    hit = surface_instants(s, settings.surface_tolerance)
     if hit.flags.f_contiguous and not hit.flags.c_contiguous:  # columns side by side: read so
         sample, row = np.nonzero(hit.T)
     else:
