@@ -58,6 +58,7 @@ import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES, PRESETS, controller_spec
 from aerialftc.frames import DOF_NAMES
+from aerialftc.outputs import write_json
 from aerialftc.studies.claims import CH6_SPECS, all_claims, ch6_comparisons
 
 MODES = {"passive": "none", "active": "perfect"}  # mode → fdd (Ch 6.3 passive, 6.4 active)
@@ -239,7 +240,7 @@ def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dic
         log = simulate(scenario)
     except (ValueError, RuntimeError) as err:  # recorded; the study goes on
         summary = {"status": "error", "message": str(err).splitlines()[0], "wall_time_s": 0.0}
-        _write_json(out / "summary.json", summary)
+        write_json(out / "summary.json", summary)
         return summary
     log.save(out / "log.npz")
     labels = [f"{o}_{d}" for d in DOF_NAMES for o in objectives]
@@ -258,12 +259,6 @@ def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dic
     return summary
 
 
-def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    os.replace(tmp, path)
-
-
 def _open_study(settings: StudySettings, out: Path, base):
     """Create ``out`` or check that it holds this study; returns the scenario to tune."""
     from aerialftc.scenario import load_scenario
@@ -279,7 +274,7 @@ def _open_study(settings: StudySettings, out: Path, base):
             )
         return load_scenario(out / "scenario.toml")
     (out / "scenario.toml").write_text(base.to_toml())
-    _write_json(path, settings.as_json())
+    write_json(path, settings.as_json())
     return base
 
 
@@ -302,7 +297,7 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
                 log=log,
             )  # fmt: skip
             progress[rec.key] = {**asdict(rec), "key": rec.key}
-            _write_json(progress_path, progress)
+            write_json(progress_path, progress)
             records.append(rec)
             say(
                 f"{rec.key}: {rec.state}, {rec.n_flown} evaluations flown, front of "

@@ -394,6 +394,55 @@ def _run_farm(folder: Path, s: dict, budget: Budget) -> dict:
     }
 
 
+# -- Ch 6.3-6.5: the ten SMCs tuned, passive and active (study ch6) ------------------------------
+QUICK_CH6_CONTROLLERS = ("CSMC", "ISMC", "ISMC_h", "AISMC_p", "AISMC_ph")
+
+
+def _ch6_settings(quick: bool) -> dict:
+    from aerialftc.controllers import CONTROLLER_NAMES
+    from aerialftc.studies.ch6 import DEFAULT_SCENARIO
+
+    return {
+        "scenario": DEFAULT_SCENARIO,
+        "controllers": list(QUICK_CH6_CONTROLLERS if quick else CONTROLLER_NAMES),
+        "quick": quick,
+        "seed": 0,
+    }
+
+
+def _run_ch6(folder: Path, s: dict, budget: Budget) -> dict:
+    """``study ch6`` into ``folder/study`` (resumable on its own: an interrupted report resumes
+    its tuning runs); the claims of part "ch6" are decided on the Drake flights of the picked
+    gains (``rows``), as the study's own claims table is."""
+    from aerialftc.frames import DOF_NAMES
+    from aerialftc.studies.ch6 import StudySettings, run_study
+
+    settings = StudySettings(
+        scenario=s["scenario"], controllers=tuple(s["controllers"]), quick=s["quick"],
+        seed=s["seed"],
+    )  # fmt: skip
+    study = folder / "study"
+    tables = run_study(
+        settings, study, workers=budget.workers, scheduler=budget.scheduler, log=budget.log
+    )
+    comparison = tables["comparison"]
+    runs = ("controller", "mode", "status", "front_size", "evaluations", "tune_wall_s")
+    runs += ("max_rel_diff_engine",)
+    result_tables = [_table("Tuning runs and the Drake flight of each picked member", comparison,
+                            [c for c in runs if any(c in r for r in comparison)])]  # fmt: skip
+    for index in tables["objectives"]:
+        cols = ["controller", "mode"] + [f"{index}_{d}" for d in DOF_NAMES]
+        result_tables.append(_table(f"{index} per DoF (Drake flights of the picked gains)",
+                                    comparison, cols))  # fmt: skip
+    figures = [f"study/{p.name}" for p in sorted(study.glob("fig6_*.png"))]
+    return {
+        "rows": tables["verdicts"]["drake"]["rows"],
+        "front_rows": tables["verdicts"]["front"]["rows"],
+        "tables": result_tables,
+        "figures": figures,
+    }
+
+
 PARTS: tuple[Part, ...] = (
     Part("ch2-sysid", "2.6", "System identification round trip", _sysid_settings, _run_sysid),
     Part(
@@ -414,6 +463,9 @@ PARTS: tuple[Part, ...] = (
         "ch5-tuning", "5.4-5.5", "MOPSO against NSGA-II (Table 5.4)", _tuning_settings, _run_tuning
     ),
     Part("fdd", "7.3.4", "Neural FDD structures, networks and training", _fdd_settings, _run_fdd),
+    Part(
+        "ch6", "6.3-6.5", "The ten SMCs tuned by MOPSO, passive and active", _ch6_settings, _run_ch6
+    ),
     Part("ch6-farm", "6.6", "Farm coverage and plant samples", _farm_settings, _run_farm),
 )
 PART_NAMES = tuple(p.name for p in PARTS)
