@@ -13,7 +13,8 @@ moment U3 = l_s·k(ω1² − ω2² − ω3² + ω4²) (2.47) is the moment about
 
 With these, rows 1 and 3 of the Euler-rate map 2.17 hold as printed for right-handed body rates
 and row 2 needs its sign flipped; the Coriolis terms of 2.91/3.13 change sign for θ. Drake keeps
-its RollPitchYaw inside; :func:`thesis_from_drake` is the only conversion.
+its RollPitchYaw inside; :func:`thesis_from_drake` (right-handed quantities) and
+:func:`thesis_state_of_plant_into` (the plant state itself, compiled) are the conversions.
 
 Signal layouts (port sizes)
 ---------------------------
@@ -190,6 +191,38 @@ def quaternion_rotation_into(q, R):
     R[2, 0] = 2 * (x * z - w * y)
     R[2, 1] = 2 * (y * z + w * x)
     R[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit
+def thesis_state_of_plant_into(x, vdot, nq, out, R):
+    """Write the 21-element thesis ``state`` of a MultibodyPlant's floating body into ``out``
+    (kernel): ``x`` the plant state (quaternion w, x, y, z, position, then at ``nq`` world
+    angular and linear velocity), ``vdot`` its generalized acceleration (world α then a);
+    ``R`` (3, 3) scratch, left holding ^W R_B.
+
+    The arithmetic of the fast engine's state (:mod:`aerialftc.engine.step`): ^W R_B from the
+    quaternion (:func:`quaternion_rotation_into`), the angles from it
+    (:func:`thesis_euler_of_rotation_into`), body rates ω_B = ^W R_Bᵀ ω_W and ω̇_B = ^W R_Bᵀ α_W
+    (exact: d/dt(Rᵀ ω_W) = Rᵀ α_W − ω_B × ω_B), Θ̇ and Θ̈ by :func:`euler_rates_into` and
+    :func:`euler_accelerations_into` (2.17 and its derivative), world velocity and acceleration
+    as they are. The same quantities Drake's RollPitchYaw gives, to rounding (1e-13).
+    """
+    quaternion_rotation_into(x[0:4], R)
+    thesis_euler_of_rotation_into(R, out[3:6])
+    w0, w1, w2 = x[nq], x[nq + 1], x[nq + 2]
+    a0, a1, a2 = vdot[0], vdot[1], vdot[2]
+    wb = (R[0, 0] * w0 + R[1, 0] * w1 + R[2, 0] * w2, R[0, 1] * w0 + R[1, 1] * w1 + R[2, 1] * w2,
+          R[0, 2] * w0 + R[1, 2] * w1 + R[2, 2] * w2)  # fmt: skip
+    wd = (R[0, 0] * a0 + R[1, 0] * a1 + R[2, 0] * a2, R[0, 1] * a0 + R[1, 1] * a1 + R[2, 1] * a2,
+          R[0, 2] * a0 + R[1, 2] * a1 + R[2, 2] * a2)  # fmt: skip
+    for i in range(3):
+        out[i] = x[4 + i]
+        out[6 + i] = x[nq + 3 + i]
+        out[12 + i] = vdot[3 + i]
+        out[18 + i] = wb[i] * PITCH_SIGN[i]
+    euler_rates_into(out[3], out[4], wb[0], wb[1], wb[2], out[9:12])
+    euler_accelerations_into(out[3], out[4], wb[0], wb[1], wb[2], wd[0], wd[1], wd[2],
+                             out[15:18])  # fmt: skip
 
 
 @njit

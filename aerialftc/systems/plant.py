@@ -40,7 +40,7 @@ from pydrake.systems.primitives import (
     MatrixGain,
 )
 
-from aerialftc.frames import STATE_SIZE, quaternion_rotation_into, thesis_from_drake
+from aerialftc.frames import STATE_SIZE, quaternion_rotation_into, thesis_state_of_plant_into
 from aerialftc.systems.rotors import mix_into, mixer_matrix, rotor_wrench_into
 from aerialftc.vehicles import Vehicle
 
@@ -220,13 +220,14 @@ class ThesisState(LeafSystem):
     """MultibodyPlant state and acceleration → the thesis ``state`` (21, :mod:`aerialftc.frames`).
 
     Input ports: ``plant_state``, ``generalized_acceleration``. Output port: ``state``. Drake's
-    RollPitchYaw gives the right-handed angles and their rates from the quaternion's rotation
-    matrix; :func:`aerialftc.frames.thesis_from_drake` converts them.
+    :func:`aerialftc.frames.thesis_state_of_plant_into` (one compiled kernel, the fast engine's
+    arithmetic) converts them; it agrees with Drake's RollPitchYaw to rounding.
     """
 
     def __init__(self, layout: PlantLayout):
         super().__init__()
         self._nq = layout.nq
+        self._R = np.empty((3, 3))
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
         self._vdot = self.DeclareVectorInputPort("generalized_acceleration", layout.nv)
         # a function of the two inputs only: Drake's cache serves every consumer of one plant
@@ -242,19 +243,11 @@ class ThesisState(LeafSystem):
         )
 
     def _calc_state(self, context, output):
-        x = self._x.Eval(context)
-        vdot = self._vdot.Eval(context)
-        nq = self._nq
-        R_q = np.empty((3, 3))
-        quaternion_rotation_into(x[:4], R_q)
-        rpy = RollPitchYaw(R_q)
-        R = rpy.ToRotationMatrix().matrix()
-        w_W, v_W = x[nq : nq + 3], x[nq + 3 : nq + 6]
-        rpy_dot = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)
-        rpy_ddot = rpy.CalcRpyDDtFromRpyDtAndAngularAccelInParent(rpy_dot, vdot[:3])
-        output.SetFromVector(
-            thesis_from_drake(x[4:7], rpy.vector(), v_W, rpy_dot, vdot[3:6], rpy_ddot, R.T @ w_W)
-        )
+        # one compiled kernel, the fast engine's arithmetic (aerialftc.frames)
+        thesis_state_of_plant_into(
+            self._x.Eval(context), self._vdot.Eval(context), self._nq,
+            output.get_mutable_value(), self._R,
+        )  # fmt: skip
 
 
 class StateOutput(Diagram):
