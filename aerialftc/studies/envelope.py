@@ -8,6 +8,7 @@ speed loss (eq 2.48) and the thrust loss it means, with yaw held and with yaw fr
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -178,44 +179,149 @@ __all__ = [
 # aerialftc study envelope: the flown survival boundary against the computed limit
 # ----------------------------------------------------------------------------------------------
 ENVELOPE_COLUMNS = (
-    "fdd", "rotors", "kind", "loss", "onset", "engine", "status", "sim_time_s", "survived",
-    "IAE_f_position", "max_position_error", "saturation_fraction", "samples_collected",
-    "samples_planned", "wall_time_s", "message",
+    "fdd", "posture", "rotors", "kind", "loss", "onset", "engine", "status", "sim_time_s",
+    "survived", "IAE_f_position", "max_position_error", "saturation_fraction",
+    "samples_collected", "samples_planned", "wall_time_s", "message",
 )  # fmt: skip
 DEFAULT_LOSSES = tuple(round(0.05 * i, 2) for i in range(13))  # 0 … 60 %
 POSITION_ERROR_LIMIT = 0.2  # m: a flight that completes farther than this from its path failed
+POSTURES = ("scenario", "stowed", "recovery")  # or joint angles "q1;q2"
 
 
 @dataclass(frozen=True)
 class EnvelopeCase:
-    """One flight of the study: the same speed loss (eq 2.48) on ``rotors`` from ``onset``."""
+    """One flight of the study: the same speed loss (eq 2.48) on ``rotors`` from ``onset``,
+    with the arm as the scenario moves it (``posture = "scenario"``) or held at a posture from
+    before the onset: ``"stowed"``, ``"recovery"`` (:func:`recovery_posture` of ``rotors``) or
+    joint angles ``"q1;q2"`` (rad)."""
 
     fdd: str
     rotors: tuple[int, ...]
     loss: float
     onset: float
+    posture: str = "scenario"
 
 
-def envelope_cases(fdds, rotors, losses, onsets, *, pairs=True) -> list[EnvelopeCase]:
+def envelope_cases(fdds, rotors, losses, onsets, *, pairs=True, postures=("scenario",)):
     """Every single rotor × loss × onset, and (``pairs``) every pair × loss at the first
-    onset, for each FDD mode."""
+    onset, for each FDD mode and arm posture."""
     cases = []
     for fdd in fdds:
-        for r in rotors:
-            for onset in onsets:
-                cases += [EnvelopeCase(fdd, (r,), float(L), float(onset)) for L in losses]
-        if pairs:
-            for pair in itertools.combinations((1, 2, 3, 4), 2):
-                cases += [EnvelopeCase(fdd, pair, float(L), float(onsets[0])) for L in losses]
+        for posture in postures:
+            for r in rotors:
+                for onset in onsets:
+                    cases += [EnvelopeCase(fdd, (r,), float(L), float(onset), posture)
+                              for L in losses]  # fmt: skip
+            if pairs:
+                for pair in itertools.combinations((1, 2, 3, 4), 2):
+                    cases += [EnvelopeCase(fdd, pair, float(L), float(onsets[0]), posture)
+                              for L in losses]  # fmt: skip
     return cases
 
 
+def posture_angles(scenario, rotors, posture: str):
+    """Joint angles (ndarray) of a held ``posture`` for faults on ``rotors``."""
+    import numpy as np
+
+    from aerialftc.systems.feasibility import recovery_posture
+
+    arm = scenario.vehicle.arm
+    if arm is None:
+        raise ValueError(f"an arm posture needs a vehicle with an arm, not {scenario.vehicle.name}")
+    if posture == "stowed":
+        return np.asarray(arm.stowed, dtype=float)
+    if posture == "recovery":
+        return recovery_posture(scenario.vehicle, rotors)[0]
+    try:
+        q = np.array([float(x) for x in posture.split(";")])
+    except ValueError:
+        raise ValueError(f"arm posture {posture!r}: give {', '.join(POSTURES)} or joint angles "
+                         "q1;q2 (rad)") from None  # fmt: skip
+    centre_of_mass(scenario.vehicle, q)  # checks the count, finiteness and joint limits
+    return q
+
+
+def hold_posture(scenario, q):
+    """``scenario`` with its arm cycles replaced by one that extends to ``q`` over the first
+    two thirds of the flight (min snap) and holds it to the end: the flight's last third sees
+    the posture held. Every fault must start after the extension (checked by the caller)."""
+    from aerialftc.scenario import ArmCycle
+
+    d = scenario.duration / 0.6  # extend 40 % of d = 2/3 of the flight, hold 20 % = the rest
+    mission = dataclasses.replace(scenario.mission, arm_target=tuple(float(x) for x in q),
+                                  arm_cycles=(ArmCycle(0.0, d),), ee_target=())  # fmt: skip
+    return scenario.replace(mission=mission)
+
+
+def held_from(scenario) -> float:
+    """The time from which :func:`hold_posture` holds the posture (s)."""
+    return 0.4 * scenario.duration / 0.6
+
+
 def case_scenario(scenario, case: EnvelopeCase):
-    """The scenario flown for ``case`` (its faults replaced)."""
+    """The scenario flown for ``case`` (its faults replaced; its arm held at the posture)."""
     from aerialftc.systems.faults import RotorFault
 
     faults = tuple(RotorFault(r, case.loss, case.onset) for r in case.rotors if case.loss > 0)
-    return scenario.replace(faults=faults, fdd=case.fdd)
+    s = scenario.replace(faults=faults, fdd=case.fdd)
+    if case.posture != "scenario":
+        if case.onset < held_from(scenario) - 1e-9:
+            raise ValueError(f"a held arm posture needs onsets after {held_from(scenario):g} s "
+                             f"(two thirds of the flight), got {case.onset:g} s")  # fmt: skip
+        s = hold_posture(s, posture_angles(scenario, case.rotors, case.posture))
+    return s
+
+
+def arm_posture_at(scenario, t: float):
+    """The arm's joint-space reference at time ``t`` (stowed outside its cycles); None when
+    the vehicle has no arm or the mission moves it in task space (CLIK) at ``t``."""
+    import numpy as np
+
+    from aerialftc.schedules import arm_windows
+
+    arm = scenario.vehicle.arm
+    if arm is None:
+        return None
+    for t0, motion in arm_windows(scenario):
+        if t0 <= t < t0 + motion.duration:
+            return None if motion.space != "joint" else np.asarray(motion.evaluate(t - t0)[0])
+    return np.asarray(arm.stowed, dtype=float)
+
+
+def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict:
+    """The computed limits of a fault on ``rotors`` from ``onset`` in ``scenario``.
+
+    ``hover_{yaw}``: hover (load factor 1) with the arm where it is at the onset — the limit
+    of a fault in hover. ``flight_{yaw}``: the smallest limit over the rest of the flight —
+    what the post-fault flight allows in steady state: at every ``step`` s from the onset the
+    reference's load factor and arm posture; the instants are grouped by posture (to 0.01 rad)
+    and each group is decided at its largest load factor (the limit falls as the load rises).
+    ``load_factor``: the largest load factor after the onset.
+    """
+    import numpy as np
+
+    from aerialftc.schedules import mission_trajectory
+    from aerialftc.systems.feasibility import load_factors
+
+    v = scenario.vehicle
+    q0 = arm_posture_at(scenario, onset)
+    times = np.append(np.arange(onset, scenario.duration, step), scenario.duration)
+    n = load_factors(mission_trajectory(scenario), times)
+    worst_at = {}  # posture key → (load factor, posture)
+    for t, n_t in zip(times, n, strict=True):
+        q = arm_posture_at(scenario, float(t))
+        key = None if q is None else tuple(np.round(q, 2))
+        if key not in worst_at or n_t > worst_at[key][0]:
+            worst_at[key] = (float(n_t), q)
+    out = {"load_factor": float(n.max()), "posture": None if q0 is None else q0.tolist()}
+    for yaw in YAW_MODES:
+        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0).loss
+        out[f"flight_{yaw}"] = min(
+            feasibility_limit(v, rotors, yaw=yaw, load_factor=n_t, arm_q=q, scan=50,
+                              tol=1e-7).loss
+            for n_t, q in worst_at.values()
+        )  # fmt: skip
+    return out
 
 
 def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
@@ -258,6 +364,7 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
     sat = log.signals.get("saturated")
     return {
         "fdd": case.fdd,
+        "posture": case.posture,
         "rotors": "+".join(map(str, case.rotors)),
         "kind": pair_kind(case.rotors),
         "loss": case.loss,
@@ -303,16 +410,97 @@ def run_envelope(scenario, cases, *, engine="auto", workers=1, scheduler=None, p
     return rows
 
 
-def survival_boundary(rows, fdd, rotors, onset=None) -> float | None:
-    """The largest loss below which every flown loss of (fdd, rotors[, onset]) survived."""
-    sel = sorted((r for r in rows if r["fdd"] == fdd and r["rotors"] == rotors
-                  and (onset is None or r["onset"] == onset)), key=lambda r: r["loss"])  # fmt: skip
+def read_rows(path) -> list[dict]:
+    """The rows of an ``envelope.csv`` with their types back (numbers, booleans, None)."""
+    import csv
+
+    def value(key, text):
+        if key in ("fdd", "posture", "rotors", "kind", "engine", "status", "message"):
+            return text
+        if key == "survived":
+            return text == "True"
+        if text == "":
+            return None
+        return int(text) if key.startswith("samples_") else float(text)
+
+    with open(path, newline="") as fh:
+        rows = [{k: value(k, v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    for r in rows:
+        r.setdefault("posture", "scenario")
+    return rows
+
+
+def _selection(rows, fdd, rotors, onset=None, posture=None):
+    return sorted((r for r in rows if r["fdd"] == fdd and r["rotors"] == rotors
+                   and (onset is None or r["onset"] == onset)
+                   and (posture is None or r.get("posture", "scenario") == posture)),
+                  key=lambda r: r["loss"])  # fmt: skip
+
+
+def survival_boundary(rows, fdd, rotors, onset=None, posture=None) -> float | None:
+    """The largest loss below which every flown loss of (fdd, rotors[, onset, posture])
+    survived; None when even the smallest flown loss failed."""
     best = None
-    for r in sel:
+    for r in _selection(rows, fdd, rotors, onset, posture):
         if not r["survived"]:
             break
         best = r["loss"]
     return best
+
+
+def first_failure(rows, fdd, rotors, onset=None, posture=None) -> float | None:
+    """The smallest flown loss of (fdd, rotors[, onset, posture]) that did not survive."""
+    return next((r["loss"] for r in _selection(rows, fdd, rotors, onset, posture)
+                 if not r["survived"]), None)  # fmt: skip
+
+
+def _pp(limit, survived):
+    if limit is None or survived is None or not math.isfinite(limit):
+        return None
+    return 100.0 * (limit - survived)
+
+
+def envelope_groups(rows):
+    """(fdd, posture, rotors, onset) of every fault set flown, in table order (pairs at the
+    first onset only)."""
+    fdds = sorted({r["fdd"] for r in rows})
+    postures = sorted({r.get("posture", "scenario") for r in rows}, key=_posture_order)
+    onsets = sorted({r["onset"] for r in rows if r["kind"] == "single"})
+    sets = sorted({r["rotors"] for r in rows}, key=lambda s: (len(s), s))
+    out = []
+    for fdd in fdds:
+        for posture in postures:
+            for rs in sets:
+                for onset in onsets if "+" not in rs else onsets[:1]:
+                    if _selection(rows, fdd, rs, onset, posture):
+                        out.append((fdd, posture, rs, onset))
+    return out
+
+
+def _posture_order(p):
+    return (POSTURES.index(p) if p in POSTURES else len(POSTURES), p)
+
+
+def boundary_rows(rows, limits) -> list[dict]:
+    """Per fault set: the largest loss survived, the first that failed, and the computed
+    limits (``limits[(posture, rotors, onset)]`` of :func:`flight_limits`) with the gaps in
+    percentage points (limit − survived)."""
+    out = []
+    for fdd, posture, rs, onset in envelope_groups(rows):
+        b = survival_boundary(rows, fdd, rs, onset, posture)
+        lim = limits.get((posture, rs, onset), {})
+        out.append({
+            "fdd": fdd, "posture": posture, "rotors": rs, "kind": pair_kind(rs.split("+")),
+            "onset": onset, "survived_up_to": b,
+            "first_failed": first_failure(rows, fdd, rs, onset, posture),
+            "limit_hover_yaw_held": lim.get("hover_held"),
+            "limit_hover_yaw_free": lim.get("hover_free"),
+            "limit_yaw_held": lim.get("flight_held"), "limit_yaw_free": lim.get("flight_free"),
+            "load_factor": lim.get("load_factor"),
+            "gap_hover_pp": _pp(lim.get("hover_held"), b),
+            "gap_pp": _pp(lim.get("flight_held"), b),
+        })  # fmt: skip
+    return out
 
 
 def write_envelope(out, scenario, rows, *, limits, wall_time_s) -> dict:
@@ -327,76 +515,110 @@ def write_envelope(out, scenario, rows, *, limits, wall_time_s) -> dict:
         w = csv.DictWriter(fh, fieldnames=list(ENVELOPE_COLUMNS))
         w.writeheader()
         w.writerows(rows)
-    fdds = sorted({r["fdd"] for r in rows})
-    onsets = sorted({r["onset"] for r in rows if r["kind"] == "single"})
-    sets = sorted({r["rotors"] for r in rows}, key=lambda s: (len(s), s))
-    boundaries = []
-    for fdd in fdds:
-        for rs in sets:
-            for onset in onsets if "+" not in rs else onsets[:1]:
-                b = survival_boundary(rows, fdd, rs, onset)
-                lim = limits.get(rs, {})
-                boundaries.append({
-                    "fdd": fdd, "rotors": rs, "onset": onset, "survived_up_to": b,
-                    "limit_yaw_held": lim.get("held"), "limit_yaw_free": lim.get("free"),
-                    "gap_pp": None if b is None or lim.get("held") is None
-                    else 100 * (lim["held"] - b),
-                })  # fmt: skip
+    boundaries = boundary_rows(rows, limits)
+    flight_time = sum(r["wall_time_s"] for r in rows)
     summary = {
         "scenario": scenario.name,
         "vehicle": scenario.vehicle.name,
         "controller": scenario.controller,
+        "gains_preset": scenario.gains_preset,
         "flights": len(rows),
         "engines": sorted({r["engine"] for r in rows}),
         "wall_time_s": wall_time_s,
         "wall_time_per_flight_s": wall_time_s / max(len(rows), 1),
+        "flight_wall_time_per_flight_s": flight_time / max(len(rows), 1),
+        "simulated_s": sum(r["sim_time_s"] for r in rows),
         "boundaries": boundaries,
     }
     (out / "envelope.json").write_text(json.dumps(summary, indent=2))
-    _heatmaps(out, rows, fdds, onsets, sets, limits)
+    (out / "boundaries.md").write_text(format_boundaries(boundaries) + "\n")
+    summary["figures"] = [p.name for p in _heatmaps(out, rows, limits)]
     return summary
 
 
-def _heatmaps(out, rows, fdds, onsets, sets, limits) -> None:
+def format_boundaries(boundaries) -> str:
+    """A Markdown table of :func:`boundary_rows`."""
+
+    def pct(x):
+        return "–" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
+
+    def pp(x):
+        return "–" if x is None else f"{x:+.1f}"
+
+    head = ["fdd", "arm", "rotors", "onset (s)", "survived to", "failed at",
+            "limit hover (held / free)", "limit flight (held)", "gap hover (pp)",
+            "gap flight (pp)"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for b in boundaries:
+        rs = b["rotors"] if b["kind"] == "single" else f"{b['rotors']} ({b['kind']})"
+        lines.append("| " + " | ".join([
+            b["fdd"], b["posture"], rs, f"{b['onset']:g}", pct(b["survived_up_to"]),
+            pct(b["first_failed"]),
+            f"{pct(b['limit_hover_yaw_held'])} / {pct(b['limit_hover_yaw_free'])}",
+            pct(b["limit_yaw_held"]), pp(b["gap_hover_pp"]), pp(b["gap_pp"]),
+        ]) + " |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _heatmaps(out, rows, limits) -> list:
+    """One figure per onset: a panel per (fdd, posture), a row per fault set, the outcome per
+    loss; the computed limits drawn on each row (solid: hover, dashed: the rest of the flight,
+    yaw held)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
+    groups = envelope_groups(rows)
+    panels = sorted({(f, p) for f, p, _, _ in groups}, key=lambda k: (k[0], _posture_order(k[1])))
+    onsets = sorted({o for _, _, rs, o in groups if "+" not in rs})
+    sets = sorted({rs for _, _, rs, _ in groups}, key=lambda s: (len(s), s))
     losses = sorted({r["loss"] for r in rows})
     code = {"completed": 0, "crashed": 2, "diverged": 3}
+    cmap = matplotlib.colors.ListedColormap(["#4caf50", "#ffc107", "#e53935", "#8e24aa"])
+    x = np.asarray(losses)  # cell edges halfway between the flown losses
+    pad = 0.5 * (np.diff(x).min() if x.size > 1 else 0.05)
+    edges = np.concatenate([[x[0] - pad], 0.5 * (x[1:] + x[:-1]), [x[-1] + pad]])
+    paths = []
     for onset in onsets:
-        fig, axes = plt.subplots(1, len(fdds), figsize=(4.5 * len(fdds), 0.45 * len(sets) + 2.0),
-                                 squeeze=False)  # fmt: skip
-        for ax, fdd in zip(axes[0], fdds, strict=True):
+        fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels),
+                                 0.45 * len(sets) + 2.0), squeeze=False)  # fmt: skip
+        for ax, (fdd, posture) in zip(axes[0], panels, strict=True):
             grid = np.full((len(sets), len(losses)), np.nan)
             for r in rows:
-                if r["fdd"] != fdd or ("+" not in r["rotors"] and r["onset"] != onset):
+                if r["fdd"] != fdd or r.get("posture", "scenario") != posture:
+                    continue
+                if "+" not in r["rotors"] and r["onset"] != onset:
                     continue
                 value = code.get(r["status"], 3)
                 if value == 0 and not r["survived"]:
                     value = 1  # completed but off the path or missed samples
                 grid[sets.index(r["rotors"]), losses.index(r["loss"])] = value
-            cmap = matplotlib.colors.ListedColormap(["#4caf50", "#ffc107", "#e53935", "#8e24aa"])
-            x = np.asarray(losses)  # cell edges halfway between the flown losses
-            pad = 0.5 * (np.diff(x).min() if x.size > 1 else 0.05)
-            edges = np.concatenate([[x[0] - pad], 0.5 * (x[1:] + x[:-1]), [x[-1] + pad]])
             ax.pcolormesh(edges, np.arange(len(sets) + 1) - 0.5, np.ma.masked_invalid(grid),
                           cmap=cmap, vmin=-0.5, vmax=3.5)  # fmt: skip
             ax.invert_yaxis()
-            for i, rs in enumerate(sets):  # the computed limit (yaw held), a black tick per row
-                lim = limits.get(rs, {}).get("held")
-                if lim is not None:
-                    ax.plot([lim, lim], [i - 0.45, i + 0.45], color="k", lw=2.5)
+            for i, rs in enumerate(sets):
+                o = onset if "+" not in rs else onsets[0]
+                lim = limits.get((posture, rs, o), {})
+                for key, style in (("hover_held", "-"), ("flight_held", "--")):
+                    value = lim.get(key)
+                    if value is not None and math.isfinite(value):
+                        ax.plot([value, value], [i - 0.45, i + 0.45], color="k", lw=2.0,
+                                ls=style)  # fmt: skip
             ax.set_yticks(range(len(sets)), sets)
             ax.set_xlabel("speed loss (eq 2.48)")
-            ax.set_title(f"fdd = {fdd}, onset {onset:g} s")
+            arm = "" if posture == "scenario" else f", arm {posture}"
+            ax.set_title(f"fdd = {fdd}{arm}, onset {onset:g} s", fontsize=9)
         legend = "green survived · amber completed off the task · red crashed · purple diverged"
-        fig.suptitle(legend + "\nblack: the computed limit (yaw held)", fontsize=8)
+        fig.suptitle(legend + "\nblack: the computed limit, yaw held (solid: hover at the onset's "
+                     "arm posture; dashed: the rest of the flight)", fontsize=8)  # fmt: skip
         fig.tight_layout()
-        fig.savefig(out / f"envelope_onset_{onset:g}.png", dpi=110)
+        path = out / f"envelope_onset_{onset:g}.png"
+        fig.savefig(path, dpi=110)
         plt.close(fig)
+        paths.append(path)
+    return paths
 
 
 def _floats(text: str, name: str) -> tuple[float, ...]:
@@ -417,6 +639,8 @@ def add_envelope_arguments(kinds):
     )  # fmt: skip
     p.add_argument("scenario", help="a shipped scenario or a TOML file")
     p.add_argument("--controller", help="thesis controller name (default: the scenario's)")
+    p.add_argument("--preset", help="gains preset (e.g. table6.4/AISMC_ph; default: the "
+                   "scenario's, or the controller's default gains with --controller)")
     p.add_argument("--fdd", default="none",
                    help="none, perfect, nn, or several comma-separated (side by side)")  # fmt: skip
     p.add_argument("--rotors", default="1,2,3,4", help="rotors faulted one at a time")
@@ -424,6 +648,11 @@ def add_envelope_arguments(kinds):
     p.add_argument("--onsets", help="comma-separated fault times, s (default: the scenario's "
                    "first fault time, else a third of the flight)")  # fmt: skip
     p.add_argument("--no-pairs", action="store_true", help="skip the two-rotor faults")
+    p.add_argument("--arm-posture", default="scenario", metavar="P[,P...]",
+                   help="scenario (the arm as the mission moves it), stowed, recovery (the "
+                   "posture that unloads the faulted rotors, 8.2) or joint angles q1;q2 (rad), "
+                   "several side by side; a held posture is reached over the first two thirds "
+                   "of the flight and held to its end (onsets must come after)")  # fmt: skip
     p.add_argument("--engine", choices=("auto", "fast", "drake"), default="auto",
                    help="auto: the fast engine where it can fly the scenario, else the diagram")
     p.add_argument("--duration", type=float, help="shorten every flight (s)")
@@ -448,29 +677,71 @@ def cmd_envelope(args) -> int:
         raise UsageError(str(err).splitlines()[0]) from None
 
 
+def study_scenario(scenario, *, controller=None, preset=None, duration=None, wind=None):
+    """``scenario`` with the study's changes: another controller (its default gains), a gains
+    preset, a shorter flight, a wind level W20 (m/s: MIL-F-8785C low-altitude turbulence and a
+    mean wind along X at the mission's start height; 0 removes the wind)."""
+    changes = {}
+    if controller and controller != scenario.controller:
+        changes.update(controller=controller, gains={}, gains_preset="")
+    if preset:
+        from aerialftc.controllers import PRESETS
+
+        if preset not in PRESETS:
+            raise ValueError(f"--preset {preset!r}: choose from {', '.join(PRESETS)}")
+        changes.update(gains={}, gains_preset=preset)
+    if duration is not None:
+        changes["duration"] = duration
+    if wind is not None:
+        from aerialftc.systems.wind import WindSpec
+
+        if not (math.isfinite(wind) and 0.0 <= wind <= 100.0):
+            raise ValueError(f"--wind must be a wind speed in [0, 100] m/s, got {wind}")
+        height = max(float(scenario.mission.waypoints[0, 3]), 0.1)
+        changes["wind"] = WindSpec.low_altitude(wind, height) if wind else WindSpec()
+    return scenario.replace(**changes) if changes else scenario
+
+
+def study_limits(scenario, cases) -> dict:
+    """:func:`flight_limits` of every (posture, fault set, onset) among ``cases``."""
+    limits = {}
+    for key in sorted({(c.posture, c.rotors, c.onset) for c in cases}):
+        posture, rs, onset = key
+        s = scenario
+        if posture != "scenario":
+            s = hold_posture(scenario, posture_angles(scenario, rs, posture))
+        limits[(posture, "+".join(map(str, rs)), onset)] = flight_limits(s, rs, onset)
+    return limits
+
+
+def run_study(scenario, cases, out, *, engine="auto", workers=1, scheduler=None,
+              progress=None, extra=None) -> dict:
+    """Fly ``cases``, write the study into ``out`` (:func:`write_envelope`) and return its
+    summary (``extra`` is added to it)."""
+    import json
+    import time
+
+    limits = study_limits(scenario, cases)
+    w0 = time.perf_counter()
+    rows = run_envelope(scenario, cases, engine=engine, workers=workers, scheduler=scheduler,
+                        progress=progress)  # fmt: skip
+    summary = write_envelope(out, scenario, rows, limits=limits,
+                             wall_time_s=time.perf_counter() - w0)  # fmt: skip
+    if extra:
+        summary.update(extra)
+        (out / "envelope.json").write_text(json.dumps(summary, indent=2))
+    summary["rows"] = rows
+    return summary
+
+
 def _envelope(args) -> int:
     import time
     from pathlib import Path
 
     from aerialftc.scenario import FDD_MODES, load_scenario
-    from aerialftc.schedules import mission_trajectory
-    from aerialftc.systems.feasibility import peak_load_factor
 
-    scenario = load_scenario(args.scenario)
-    changes = {}
-    if args.controller and args.controller != scenario.controller:
-        changes.update(controller=args.controller, gains={}, gains_preset="")
-    if args.duration is not None:
-        changes["duration"] = args.duration
-    if args.wind is not None:
-        from aerialftc.systems.wind import WindSpec
-
-        if not (math.isfinite(args.wind) and 0.0 <= args.wind <= 100.0):
-            raise ValueError(f"--wind must be a wind speed in [0, 100] m/s, got {args.wind}")
-        height = max(float(scenario.mission.waypoints[0, 3]), 0.1)
-        changes["wind"] = WindSpec.low_altitude(args.wind, height) if args.wind else WindSpec()
-    if changes:
-        scenario = scenario.replace(**changes)
+    scenario = study_scenario(load_scenario(args.scenario), controller=args.controller,
+                              preset=args.preset, duration=args.duration, wind=args.wind)
     fdds = tuple(f.strip() for f in args.fdd.split(","))
     bad = [f for f in fdds if f not in FDD_MODES]
     if bad:
@@ -488,41 +759,32 @@ def _envelope(args) -> int:
         onsets = (first,)
     if any(not 0.0 <= t < scenario.duration for t in onsets):
         raise ValueError(f"--onsets must lie in [0, {scenario.duration:g}) s")
+    postures = tuple(p.strip() for p in args.arm_posture.split(","))
+    for p in postures:
+        if p != "scenario":
+            posture_angles(scenario, (1,), p)  # a bad posture: one line now, not mid-study
+            if min(onsets) < held_from(scenario) - 1e-9:
+                raise ValueError(f"--arm-posture {p}: the arm holds its posture from "
+                                 f"{held_from(scenario):g} s (two thirds of the flight); "
+                                 "give --onsets after it")  # fmt: skip
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     out = Path(args.out or time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"))
-    cases = envelope_cases(fdds, rotors, losses, onsets, pairs=not args.no_pairs)
-    n_load = peak_load_factor(mission_trajectory(scenario))
-    limits = {}
-    for rs in sorted({c.rotors for c in cases}):
-        key = "+".join(map(str, rs))
-        limits[key] = {
-            yaw: feasibility_limit(scenario.vehicle, rs, yaw=yaw, load_factor=n_load).loss
-            for yaw in YAW_MODES
-        }
+    cases = envelope_cases(fdds, rotors, losses, onsets, pairs=not args.no_pairs,
+                           postures=postures)  # fmt: skip
 
     def progress(i, n, row):
         if not args.quiet:
-            print(f"[{i}/{n}] fdd {row['fdd']} rotors {row['rotors']} loss {row['loss']:.2f} "
-                  f"@ {row['onset']:g} s: {row['status']}"
+            print(f"[{i}/{n}] fdd {row['fdd']} arm {row['posture']} rotors {row['rotors']} "
+                  f"loss {row['loss']:.2f} @ {row['onset']:g} s: {row['status']}"
                   f"{'' if row['survived'] else ' (failed)'}", flush=True)  # fmt: skip
 
-    w0 = time.perf_counter()
-    rows = run_envelope(scenario, cases, engine=args.engine, workers=args.workers,
-                        scheduler=args.scheduler, progress=progress)  # fmt: skip
-    summary = write_envelope(out, scenario, rows, limits=limits,
-                             wall_time_s=time.perf_counter() - w0)  # fmt: skip
-    if args.wind is not None:
-        summary["wind_w20_m_s"] = args.wind
-        (out / "envelope.json").write_text(__import__("json").dumps(summary, indent=2))
-    print(f"{len(rows)} flights in {summary['wall_time_s']:.1f} s "
-          f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])}); "
-          f"mission peak load factor {n_load:.3f}")  # fmt: skip
-    for b in summary["boundaries"]:
-        lim, up_to = b["limit_yaw_held"], b["survived_up_to"]
-        flown = "none" if up_to is None else f"{100 * up_to:.0f} %"
-        print(f"  fdd {b['fdd']:<7} rotors {b['rotors']:<4} onset {b['onset']:g} s: survived up "
-              f"to {flown}; limit (yaw held) {100 * lim:.1f} %")  # fmt: skip
+    extra = None if args.wind is None else {"wind_w20_m_s": args.wind}
+    summary = run_study(scenario, cases, out, engine=args.engine, workers=args.workers,
+                        scheduler=args.scheduler, progress=progress, extra=extra)  # fmt: skip
+    print(f"{len(summary['rows'])} flights in {summary['wall_time_s']:.1f} s "
+          f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])})")
+    print(format_boundaries(summary["boundaries"]))
     print(f"written to {out}")
     return 0
 
@@ -530,11 +792,22 @@ def _envelope(args) -> int:
 __all__ += [
     "EnvelopeCase",
     "add_envelope_arguments",
+    "arm_posture_at",
+    "boundary_rows",
     "case_scenario",
     "cmd_envelope",
     "envelope_cases",
+    "first_failure",
+    "flight_limits",
     "fly_case",
+    "format_boundaries",
+    "hold_posture",
+    "posture_angles",
+    "read_rows",
     "run_envelope",
+    "run_study",
+    "study_limits",
+    "study_scenario",
     "survival_boundary",
     "write_envelope",
 ]

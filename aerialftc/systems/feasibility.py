@@ -81,17 +81,25 @@ def required_wrench(vehicle: Vehicle, *, load_factor: float = 1.0, arm_q=None) -
     return np.array([thrust, c[1] * thrust, c[0] * thrust, 0.0])
 
 
-def peak_load_factor(trajectory, *, step: float = 0.01) -> float:
-    """The largest load factor n = |a + g ẑ| / g along a reference trajectory
-    (:class:`aerialftc.systems.trajectory.Trajectory`), sampled every ``step`` seconds."""
+def load_factors(trajectory, t) -> np.ndarray:
+    """The load factor n = |a + g ẑ| / g of a reference trajectory
+    (:class:`aerialftc.systems.trajectory.Trajectory`) at times ``t``."""
     from aerialftc.frames import REF_ACC
 
+    a = trajectory.reference(np.atleast_1d(np.asarray(t, dtype=float)))[:, REF_ACC][:, :3]
+    a[:, 2] += GRAVITY
+    return np.linalg.norm(a, axis=1) / GRAVITY
+
+
+def peak_load_factor(trajectory, *, step: float = 0.01, start: float | None = None,
+                     end: float | None = None) -> float:
+    """The largest load factor n = |a + g ẑ| / g along a reference trajectory, sampled every
+    ``step`` seconds from ``start`` (default its start) to ``end`` (default its end)."""
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
-    t = np.arange(trajectory.start_time, trajectory.end_time + step, step)
-    a = trajectory.reference(t)[:, REF_ACC][:, :3]
-    a[:, 2] += GRAVITY
-    return float(np.max(np.linalg.norm(a, axis=1)) / GRAVITY)
+    t0 = trajectory.start_time if start is None else max(float(start), trajectory.start_time)
+    t1 = trajectory.end_time if end is None else float(end)
+    return float(np.max(load_factors(trajectory, np.arange(t0, max(t1, t0) + step, step))))
 
 
 def _thrust_rows(vehicle: Vehicle) -> np.ndarray:
@@ -299,6 +307,7 @@ __all__ = [
     "centre_of_mass",
     "feasibility_limit",
     "is_feasible",
+    "load_factors",
     "peak_load_factor",
     "recovery_posture",
     "required_wrench",

@@ -81,3 +81,94 @@ def test_envelope_study_against_the_limit(tmp_path, capsys):
     assert "--fdd" in capsys.readouterr().err
     assert main(["study", "envelope", str(scenario), "--wind", "-3"]) == 2
     assert "--wind" in capsys.readouterr().err
+
+
+def test_flight_limits_of_a_hover_are_the_closed_form_and_a_mission_bounds_them():
+    """In hover the post-fault limit is the hover one, 1 − ω_hover/ω_max for the Crazyflie;
+    on sample-mission the rest of the flight (legs, arm cycles) can only lower it: no higher
+    than the limit at any of its instants (load factor and arm posture there)."""
+    import numpy as np
+
+    from aerialftc.scenario import load_scenario
+    from aerialftc.schedules import mission_trajectory
+    from aerialftc.studies.envelope import arm_posture_at, flight_limits
+    from aerialftc.systems.feasibility import feasibility_limit, load_factors
+    from aerialftc.vehicles import LARGE_AM
+
+    cf = load_scenario("cf-hover-fault").replace(structure="six_dof", gains={}, gains_preset="")
+    lim = flight_limits(cf, (2,), 15.0)
+    rho = CRAZYFLIE.hover_omega / CRAZYFLIE.omega_max
+    assert lim["hover_held"] == pytest.approx(1 - rho, abs=1e-9)
+    assert lim["flight_held"] == pytest.approx(1 - rho, abs=1e-5)
+    assert lim["load_factor"] == pytest.approx(1.0, abs=1e-9)
+
+    s = load_scenario("sample-mission")
+    lim = flight_limits(s, (1,), 23.0)
+    assert lim["hover_held"] == pytest.approx(feasibility_limit(LARGE_AM, [1]).loss, abs=1e-9)
+    t = np.arange(23.0, s.duration, 0.01)
+    n = load_factors(mission_trajectory(s), t)
+    assert lim["load_factor"] == pytest.approx(n.max(), rel=1e-9)
+    assert lim["flight_held"] < lim["hover_held"]
+    for i in (int(np.argmax(n)), 700, 1500):  # the peak, a leg, the second arm cycle
+        q = arm_posture_at(s, float(t[i]))
+        bound = feasibility_limit(LARGE_AM, [1], load_factor=float(n[i]), arm_q=q).loss
+        assert lim["flight_held"] <= bound + 1e-6
+
+
+def test_held_posture_and_its_limit():
+    """--arm-posture recovery: the arm reaches the posture that unloads the faulted rotor by two
+    thirds of the flight and holds it; the limit there is recovery_posture's."""
+    import numpy as np
+
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.envelope import (
+        EnvelopeCase,
+        arm_posture_at,
+        case_scenario,
+        held_from,
+        study_limits,
+    )
+    from aerialftc.systems.feasibility import recovery_posture
+    from aerialftc.vehicles import LARGE_AM
+
+    s = load_scenario("am-hover-fault")
+    assert held_from(s) == pytest.approx(8.0)
+    case = EnvelopeCase("perfect", (1,), 0.3, 9.0, "recovery")
+    flown = case_scenario(s, case)
+    q, lim = recovery_posture(LARGE_AM, (1,))
+    for t in (8.0, 9.0, 12.0):
+        np.testing.assert_allclose(arm_posture_at(flown, t), q, atol=1e-12)
+    np.testing.assert_allclose(arm_posture_at(flown, 0.0), LARGE_AM.arm.stowed)
+    limits = study_limits(s, [case, EnvelopeCase("perfect", (1,), 0.3, 9.0)])
+    assert limits[("recovery", "1", 9.0)]["hover_held"] == pytest.approx(lim.loss, abs=1e-9)
+    assert limits[("scenario", "1", 9.0)]["hover_held"] < lim.loss
+    with pytest.raises(ValueError, match="onsets after 8"):
+        case_scenario(s, EnvelopeCase("none", (1,), 0.3, 5.0, "recovery"))
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [["--arm-posture", "sideways"], ["--arm-posture", "9;0"], ["--arm-posture", "recovery",
+     "--onsets", "3"], ["--preset", "table6.4/AISMC_rh"], ["--preset", "nope"]],
+)  # fmt: skip
+def test_envelope_bad_postures_and_presets_exit_2(extra, capsys):
+    assert main(["study", "envelope", "am-hover-fault", "--no-pairs", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aerialftc: error:")
+
+
+@pytest.mark.slow
+def test_the_recovery_posture_flies_past_the_stowed_limit(tmp_path):
+    """AISMC_ph with the perfect FDD, rotor 1 at 34 % speed loss in hover: beyond the stowed
+    arm's yaw-held limit (31.6 %), inside the recovery posture's (36.2 %). Flown: the stowed
+    vehicle does not survive it, the posed one does (fast engine)."""
+    from aerialftc.studies.envelope import read_rows
+
+    out = tmp_path / "env"
+    argv = ["study", "envelope", "am-hover-fault", "--fdd", "perfect", "--rotors", "1",
+            "--losses", "0.34", "--no-pairs", "--arm-posture", "stowed,recovery",
+            "--engine", "fast", "--out", str(out), "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    rows = {r["posture"]: r for r in read_rows(out / "envelope.csv")}
+    assert not rows["stowed"]["survived"]
+    assert rows["recovery"]["survived"]
