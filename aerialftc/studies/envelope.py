@@ -2,8 +2,12 @@
 :mod:`aerialftc.systems.feasibility` as a table).
 
 ``aerialftc limit [VEHICLE|all] [--rotor N ...] [--pairs] [--yaw held|free|both]
-[--load-factor N | --scenario S] [--posture Q ...]`` prints, for every fault set, the largest
-speed loss (eq 2.48) and the thrust loss it means, with yaw held and with yaw free.
+[--load-factor N | --scenario S] [--posture Q ...] [--pwm]`` prints, for every fault set, the
+largest speed loss (eq 2.48; with ``--pwm`` the largest loss of the desired PWM, the Ch 7.3
+firmware fault) and the thrust loss it means, with yaw held and with yaw free.
+
+``aerialftc study envelope SCENARIO`` flies a grid of faults and compares the flown survival
+boundary with the limit (:func:`run_study`; the report's "envelope" part runs it).
 """
 
 from __future__ import annotations
@@ -40,8 +44,10 @@ def pair_kind(rotors) -> str:
     return f"{len(rotors)} rotors"
 
 
-def limit_rows(vehicles, sets, *, yaw_modes=YAW_MODES, load_factor=1.0, arm_q=None) -> list:
-    """One dict per (vehicle, fault set): the limit for each yaw mode (speed and thrust loss)."""
+def limit_rows(vehicles, sets, *, yaw_modes=YAW_MODES, load_factor=1.0, arm_q=None,
+               level="speed") -> list:
+    """One dict per (vehicle, fault set): the limit for each yaw mode (the loss of ``level``,
+    speed or PWM, and the top-thrust loss it means)."""
     rows = []
     for v in vehicles:
         q = arm_q if v.arm is not None else None
@@ -57,14 +63,15 @@ def limit_rows(vehicles, sets, *, yaw_modes=YAW_MODES, load_factor=1.0, arm_q=No
                 "hover_speed_fraction": math.sqrt(load_factor) * v.hover_omega / v.omega_max,
             }
             for yaw in yaw_modes:
-                lim = feasibility_limit(v, rotors, yaw=yaw, load_factor=load_factor, arm_q=q)
-                row[f"speed_loss_yaw_{yaw}"] = lim.loss
+                lim = feasibility_limit(v, rotors, yaw=yaw, load_factor=load_factor, arm_q=q,
+                                        level=level)  # fmt: skip
+                row[f"{level}_loss_yaw_{yaw}"] = lim.loss
                 row[f"thrust_loss_yaw_{yaw}"] = lim.thrust_loss
             rows.append(row)
     return rows
 
 
-def format_limit_table(rows, yaw_modes=YAW_MODES) -> str:
+def format_limit_table(rows, yaw_modes=YAW_MODES, level="speed") -> str:
     """A Markdown table of :func:`limit_rows`."""
 
     def pct(x):
@@ -72,7 +79,7 @@ def format_limit_table(rows, yaw_modes=YAW_MODES) -> str:
 
     head = ["vehicle", "rotors", "CoM x, y (mm)", "ω_hover/ω_max"]
     for yaw in yaw_modes:
-        head += [f"L* yaw {yaw} (speed)", "(thrust)"]
+        head += [f"L* yaw {yaw} ({level})", "(thrust)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [
@@ -82,7 +89,7 @@ def format_limit_table(rows, yaw_modes=YAW_MODES) -> str:
             f"{r['hover_speed_fraction']:.3f}",
         ]
         for yaw in yaw_modes:
-            cells += [pct(r[f"speed_loss_yaw_{yaw}"]), pct(r[f"thrust_loss_yaw_{yaw}"])]
+            cells += [pct(r[f"{level}_loss_yaw_{yaw}"]), pct(r[f"thrust_loss_yaw_{yaw}"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -112,6 +119,8 @@ def add_limit_parser(subparsers):
     p.add_argument("--scenario", help="take the vehicle and the mission's peak load factor")
     p.add_argument("--posture", type=float, nargs="+", metavar="Q",
                    help="arm joint angles (rad); default the stowed posture")  # fmt: skip
+    p.add_argument("--pwm", action="store_true",
+                   help="the loss scales the desired PWM (the Ch 7.3 firmware fault), not speed")
     p.add_argument("--csv", help="also write the table as CSV here")
     p.set_defaults(func=cmd_limit)
     return p
@@ -129,6 +138,7 @@ def cmd_limit(args) -> int:
 
 def _limit(args) -> int:
     yaw_modes = YAW_MODES if args.yaw == "both" else (args.yaw,)
+    level = "pwm" if args.pwm else "speed"
     load_factor = 1.0 if args.load_factor is None else args.load_factor
     if args.scenario:
         from aerialftc.scenario import load_scenario
@@ -151,10 +161,12 @@ def _limit(args) -> int:
         yaw_modes=yaw_modes,
         load_factor=load_factor,
         arm_q=args.posture,
+        level=level,
     )
-    print(f"load factor {load_factor:.4g} (1 = hover); L*: largest loss of rotor speed (eq 2.48) "
-          "for which the rotors still give the wrench; thrust loss = 1 − (1 − L*)²")  # fmt: skip
-    print(format_limit_table(rows, yaw_modes))
+    what = ("of the desired PWM (the Ch 7.3 fault)" if args.pwm else "of rotor speed (eq 2.48)")
+    print(f"load factor {load_factor:.4g} (1 = hover); L*: largest loss {what} for which the "
+          "rotors still give the wrench; thrust: the loss of the rotor's top thrust")  # fmt: skip
+    print(format_limit_table(rows, yaw_modes, level))
     if args.csv:
         import csv
 
@@ -288,6 +300,12 @@ def arm_posture_at(scenario, t: float):
     return np.asarray(arm.stowed, dtype=float)
 
 
+def fault_level(scenario) -> str:
+    """What a scenario's fault loss removes: the desired PWM in the Crazyflie firmware
+    structure (Ch 7.3), else rotor speed (eq 2.48)."""
+    return "pwm" if scenario.structure == "crazyflie" else "speed"
+
+
 def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict:
     """The computed limits of a fault on ``rotors`` from ``onset`` in ``scenario``.
 
@@ -296,7 +314,8 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
     what the post-fault flight allows in steady state: at every ``step`` s from the onset the
     reference's load factor and arm posture; the instants are grouped by posture (to 0.01 rad)
     and each group is decided at its largest load factor (the limit falls as the load rises).
-    ``load_factor``: the largest load factor after the onset.
+    ``load_factor``: the largest load factor after the onset. ``level``: the loss is of
+    speed or of PWM (:func:`fault_level`).
     """
     import numpy as np
 
@@ -304,6 +323,7 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
     from aerialftc.systems.feasibility import load_factors
 
     v = scenario.vehicle
+    level = fault_level(scenario)
     q0 = arm_posture_at(scenario, onset)
     times = np.append(np.arange(onset, scenario.duration, step), scenario.duration)
     n = load_factors(mission_trajectory(scenario), times)
@@ -313,12 +333,13 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
         key = None if q is None else tuple(np.round(q, 2))
         if key not in worst_at or n_t > worst_at[key][0]:
             worst_at[key] = (float(n_t), q)
-    out = {"load_factor": float(n.max()), "posture": None if q0 is None else q0.tolist()}
+    out = {"load_factor": float(n.max()), "posture": None if q0 is None else q0.tolist(),
+           "level": level}  # fmt: skip
     for yaw in YAW_MODES:
-        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0).loss
+        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0, level=level).loss
         out[f"flight_{yaw}"] = min(
             feasibility_limit(v, rotors, yaw=yaw, load_factor=n_t, arm_q=q, scan=50,
-                              tol=1e-7).loss
+                              tol=1e-7, level=level).loss
             for n_t, q in worst_at.values()
         )  # fmt: skip
     return out
@@ -798,6 +819,7 @@ __all__ += [
     "cmd_envelope",
     "envelope_cases",
     "first_failure",
+    "fault_level",
     "flight_limits",
     "fly_case",
     "format_boundaries",

@@ -31,6 +31,13 @@ Closed form (symmetric quadrotor, C at the centre, one rotor with loss L, ρ = �
 * yaw free: T_1 = T_3 = t, T_2 = T_4 = m·g/2 − t; the weak rotor can drop to t = 0 while its
   neighbours carry m·g/2 ≤ k·ω_max², so L* = 1 when 2ρ² ≤ 1, else **L* = 1 − √(2ρ² − 1)**.
 
+**PWM faults** (``level="pwm"``, the firmware fault of Ch 7.3: a rotor's desired PWM scaled by
+1 − L): the rotor can then reach at most ω((1 − L)·PWM_max) through the PWM map (2.86/2.87), so
+the PWM loss L acts as the speed effectiveness f = ω((1 − L)·PWM_max)/ω_max on the rotor's
+upper bound (:func:`pwm_loss_effectiveness`). With the Crazyflie's quadratic map (hover at 62 %
+of PWM_max) the yaw-held hover limit is 1 − PWM(ω_hover)/PWM_max = 37.5 % of PWM, where a speed
+loss allows 20.4 %: a 20 % PWM cut takes only 10.2 % off the top speed.
+
 This is a static limit: it says nothing of the transient after the fault, of the attitude
 excursion a controller needs to get there, or (yaw free) of the dynamics of a spinning vehicle.
 """
@@ -148,10 +155,26 @@ def thrust_solution(vehicle: Vehicle, U, effectiveness, *, yaw: str = "held"):
     return T_p + 0.5 * (s_lo + s_hi) * n
 
 
-def _effectiveness(rotors, loss) -> np.ndarray:
+LEVELS = ("speed", "pwm")
+
+
+def pwm_loss_effectiveness(vehicle: Vehicle, loss: float) -> float:
+    """The speed effectiveness a PWM loss leaves a rotor: ω((1 − L)·PWM_max)/ω_max through the
+    vehicle's PWM map (2.86/2.87), in [0, 1]."""
+    from aerialftc.vehicles import pwm_to_speed
+
+    pwm_max = vehicle.pwm_map.pwm_max
+    w = pwm_to_speed((1.0 - loss) * pwm_max, *vehicle.pwm_map.quadratic)
+    return float(np.clip(w / vehicle.omega_max, 0.0, 1.0))
+
+
+def _effectiveness(rotors, loss, vehicle=None, level="speed") -> np.ndarray:
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {', '.join(LEVELS)}, got {level!r}")
+    f_fault = 1.0 - loss if level == "speed" else pwm_loss_effectiveness(vehicle, loss)
     f = np.ones(4)
     for r in rotors:
-        f[r - 1] *= 1.0 - loss
+        f[r - 1] *= f_fault
     return f
 
 
@@ -162,13 +185,14 @@ def _check_rotors(rotors) -> tuple[int, ...]:
     return rotors
 
 
-def is_feasible(vehicle, rotors, loss, *, yaw="held", load_factor=1.0, arm_q=None) -> bool:
+def is_feasible(vehicle, rotors, loss, *, yaw="held", load_factor=1.0, arm_q=None,
+                level="speed") -> bool:
     """Whether the rotors can give the flight's wrench with ``loss`` on every rotor in
-    ``rotors`` (speed loss, eq 2.48)."""
+    ``rotors`` (a speed loss, eq 2.48, or with ``level="pwm"`` a PWM loss)."""
     if not (0.0 <= loss <= 1.0):
         raise ValueError(f"loss must be in [0, 1], got {loss!r}")
     U = required_wrench(vehicle, load_factor=load_factor, arm_q=arm_q)
-    f = _effectiveness(_check_rotors(rotors), loss)
+    f = _effectiveness(_check_rotors(rotors), loss, vehicle, level)
     return thrust_solution(vehicle, U, f, yaw=yaw) is not None
 
 
@@ -181,11 +205,18 @@ class FeasibilityLimit:
     rotors: tuple[int, ...]
     yaw: str
     load_factor: float
-    loss: float  # largest feasible speed loss on each faulted rotor, in [0, 1]; NaN: none
+    loss: float  # largest feasible loss (speed, or PWM) on each faulted rotor, in [0, 1]; NaN: none
     centre_of_mass: tuple[float, float, float]  # m, body frame
+    level: str = "speed"  # what ``loss`` removes: rotor speed (eq 2.48) or the desired PWM
 
     @property
     def thrust_loss(self) -> float:
+        """The loss of the rotor's top thrust (1 − f² of its speed effectiveness f)."""
+        if self.level == "pwm":
+            from aerialftc.vehicles import vehicle_by_name
+
+            f = pwm_loss_effectiveness(vehicle_by_name(self.vehicle), self.loss)
+            return 1.0 - f * f
         return 1.0 - (1.0 - self.loss) ** 2
 
 
@@ -198,6 +229,7 @@ def feasibility_limit(
     arm_q=None,
     tol: float = 1e-10,
     scan: int = 200,
+    level: str = "speed",
 ) -> FeasibilityLimit:
     """The largest loss L (the same on each rotor of ``rotors``) such that every loss in
     [0, L] leaves a rotor-speed solution in [ω_min, ω_max] for the flight's wrench.
@@ -218,6 +250,8 @@ def feasibility_limit(
     scan : int
         Grid points in [0, 1] scanned for the first infeasible loss before bisecting (the
         feasible set need not shrink monotonically when ω_min > 0).
+    level : "speed" | "pwm"
+        What the loss removes: rotor speed (eq 2.48) or the desired PWM (the Ch 7.3 fault).
 
     Returns
     -------
@@ -234,10 +268,12 @@ def feasibility_limit(
     c = tuple(float(x) for x in centre_of_mass(vehicle, arm_q))
 
     def ok(L):
-        return is_feasible(vehicle, rotors, L, yaw=yaw, load_factor=load_factor, arm_q=arm_q)
+        return is_feasible(vehicle, rotors, L, yaw=yaw, load_factor=load_factor, arm_q=arm_q,
+                           level=level)  # fmt: skip
 
     def result(L):
-        return FeasibilityLimit(vehicle.name, rotors, yaw, float(load_factor), float(L), c)
+        return FeasibilityLimit(vehicle.name, rotors, yaw, float(load_factor), float(L), c,
+                                level)  # fmt: skip
 
     if not ok(0.0):
         return result(math.nan)
@@ -303,12 +339,14 @@ def recovery_posture(vehicle: Vehicle, rotors, *, load_factor: float = 1.0, grid
 
 __all__ = [
     "FeasibilityLimit",
+    "LEVELS",
     "YAW_MODES",
     "centre_of_mass",
     "feasibility_limit",
     "is_feasible",
     "load_factors",
     "peak_load_factor",
+    "pwm_loss_effectiveness",
     "recovery_posture",
     "required_wrench",
     "thrust_bounds",

@@ -139,3 +139,25 @@ def test_recovery_posture_moves_the_centre_of_mass_away_from_the_weak_rotor():
     assert min(weak_rotor_share(v, [1], g) for g in grid) >= T1 * (1 - 1e-9)
     with pytest.raises(ValueError, match="no arm"):
         recovery_posture(CRAZYFLIE, [1])
+
+
+def test_pwm_fault_limit_is_the_closed_form_of_the_pwm_map():
+    """A PWM fault (Ch 7.3) on a symmetric quadrotor, yaw held: each rotor must still reach the
+    hover speed, i.e. PWM_desired = PWM(ω_hover)/(1 − L) ≤ PWM_max, so L* = 1 − PWM(ω_h)/PWM_max
+    (2.86 at hover); and a PWM loss L leaves the speed ω((1 − L)·PWM_max)."""
+    from aerialftc.systems.feasibility import pwm_loss_effectiveness
+    from aerialftc.vehicles import pwm_to_speed, speed_to_pwm
+
+    v = CRAZYFLIE
+    a2, a1, a0 = v.pwm_map.quadratic
+    expected = 1.0 - speed_to_pwm(v.hover_omega, a2, a1, a0) / v.pwm_map.pwm_max
+    lim = feasibility_limit(v, [3], level="pwm")
+    assert lim.loss == pytest.approx(expected, abs=1e-9)
+    assert lim.level == "pwm"
+    # at the limit the faulted rotor's top speed is the hover speed: thrust loss 1 − ρ²
+    assert lim.thrust_loss == pytest.approx(1 - _rho(v) ** 2, abs=1e-8)
+    f = pwm_loss_effectiveness(v, 0.2)
+    assert f * v.omega_max == pytest.approx(pwm_to_speed(0.8 * v.pwm_map.pwm_max, a2, a1, a0))
+    assert pwm_loss_effectiveness(v, 0.0) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="level"):
+        feasibility_limit(v, [3], level="volts")
