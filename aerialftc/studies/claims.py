@@ -625,9 +625,83 @@ CLAIMS: tuple[Claim, ...] = (
 )
 
 
+# -- issue 18: the fault envelope -----------------------------------------------------------------
+ENVELOPE_GAP_PP = 2.0  # the goal: the active controller survives to within 2 pp of the limit
+
+
+def _envelope_boundaries(res: dict, fdd: str, posture: str) -> list[dict]:
+    return [b for b in res["hover"]["boundaries"]
+            if b["fdd"] == fdd and b["posture"] == posture and b["kind"] == "single"]  # fmt: skip
+
+
+def decide_envelope_gap(res: dict) -> Verdict:
+    """HOLDS when, with the perfect FDD and the arm as the scenario holds it, every single-rotor
+    hover fault survives to within :data:`ENVELOPE_GAP_PP` of its yaw-held limit (a boundary
+    beyond the limit counts as within), PARTLY when at least half do, else FAILS."""
+    rows = _envelope_boundaries(res, "perfect", "scenario")
+    gaps = [b["gap_hover_pp"] for b in rows]
+    ok = [g is not None and g <= ENVELOPE_GAP_PP for g in gaps]
+    parts = ", ".join(
+        f"rotor {b['rotors']} {_pct(b['survived_up_to'])} vs {_pct(b['limit_hover_yaw_held'])}"
+        for b in rows
+    )
+    return Verdict(f"survived to (limit): {parts}", _share(ok) if rows else FAILS)
+
+
+def decide_envelope_arm(res: dict) -> Verdict:
+    """HOLDS when the recovery posture raises the flown boundary (perfect FDD, hover) of every
+    single rotor flown, PARTLY when it raises at least half, else FAILS."""
+    stowed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", "scenario")}
+    posed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", "recovery")}
+    common = sorted(set(stowed) & set(posed))
+    up, parts = [], []
+    for r in common:
+        a, b = stowed[r]["survived_up_to"], posed[r]["survived_up_to"]
+        up.append(a is not None and b is not None and b > a)
+        la, lb = stowed[r]["limit_hover_yaw_held"], posed[r]["limit_hover_yaw_held"]
+        parts.append(f"rotor {r} {_pct(a)} → {_pct(b)} (limit {_pct(la)} → {_pct(lb)})")
+    return Verdict("survived to, stowed → recovery posture: " + "; ".join(parts),
+                   _share(up) if common else FAILS)  # fmt: skip
+
+
+def _pct(x) -> str:
+    return "none" if x is None else f"{100 * x:.1f} %"
+
+
+ENVELOPE_CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "envelope-hover-gap",
+        "6.5 (goal)",
+        "Not a thesis claim but this tool's goal for the fault envelope: with a perfect FDD the "
+        "active controller survives one-rotor hover faults up to within 2 percentage points of "
+        "the computed actuator limit (the largest loss the rotors can still hover with, yaw "
+        "held).",
+        f"≤ {ENVELOPE_GAP_PP:g} pp below the limit",
+        "`study envelope am-hover-fault`: LARGE_AM hovering, AISMC_ph (Table 6.4), perfect FDD, "
+        "each rotor, speed losses in 1 pp steps near the limit (fast engine); the largest loss "
+        "survived (completed within 0.2 m of the path) against `aerialftc limit`.",
+        "envelope",
+        "tests/studies/test_envelope.py::test_envelope_claim_rules",
+        decide_envelope_gap,
+    ),
+    Claim(
+        "envelope-arm-recovery",
+        "8.2",
+        "Future work: moving the arm to shift the centre of mass of the vehicle can help it "
+        "recover from a rotor fault.",
+        "proposed, not tested (8.2)",
+        "The same hover faults with the arm held at the posture that unloads the faulted rotor "
+        "(`--arm-posture recovery`): the largest loss survived against the stowed arm's.",
+        "envelope",
+        "tests/studies/test_envelope.py::test_envelope_claim_rules",
+        decide_envelope_arm,
+    ),
+)
+
+
 def all_claims() -> tuple[Claim, ...]:
     """Every claim the report decides, in report order; ids are unique."""
-    claims = CLAIMS
+    claims = CLAIMS + ENVELOPE_CLAIMS
     ids = [c.id for c in claims]
     if len(set(ids)) != len(ids):
         raise ValueError(f"duplicate claim ids: {sorted({i for i in ids if ids.count(i) > 1})}")

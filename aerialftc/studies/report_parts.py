@@ -469,3 +469,71 @@ PARTS: tuple[Part, ...] = (
     Part("ch6-farm", "6.6", "Farm coverage and plant samples", _farm_settings, _run_farm),
 )
 PART_NAMES = tuple(p.name for p in PARTS)
+
+
+# -- issue 18: the fault envelope against the computed actuator limit -----------------------------
+ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 41))  # 1 pp steps, 26–40 %
+
+
+def _envelope_settings(quick: bool) -> dict:
+    hover_losses = (0.0, 0.2, 0.25) + ENVELOPE_NEAR_LIMIT
+    return {
+        "hover": {
+            "scenario": "am-hover-fault",
+            "fdd": ["none", "perfect"],
+            "rotors": [1, 2] if quick else [1, 2, 3, 4],
+            "losses": list(hover_losses if quick else hover_losses + (0.45, 0.5, 0.6)),
+            "onsets": [9.0],
+            "postures": ["scenario", "recovery"],
+            "pairs": not quick,
+        },
+        "mission": None if quick else {
+            "scenario": "sample-mission",
+            "controller": "AISMC_ph",
+            "preset": "table6.4/AISMC_ph",
+            "fdd": ["none", "perfect"],
+            "rotors": [1, 2, 3, 4],
+            "losses": [0.0, 0.1, 0.2, 0.25, *ENVELOPE_NEAR_LIMIT[:10], 0.4, 0.5],
+            "onsets": [23.0],
+            "postures": ["scenario"],
+            "pairs": False,
+        },
+    }  # fmt: skip
+
+
+def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.envelope import envelope_cases, run_study, study_scenario
+
+    results, tables, figures = {}, [], []
+    columns = ("fdd", "posture", "rotors", "kind", "survived_up_to", "first_failed",
+               "limit_hover_yaw_held", "limit_yaw_held", "limit_hover_yaw_free", "gap_hover_pp",
+               "gap_pp")  # fmt: skip
+    for key in ("hover", "mission"):
+        spec = s[key]
+        if spec is None:
+            continue
+        scenario = study_scenario(load_scenario(spec["scenario"]),
+                                  controller=spec.get("controller"), preset=spec.get("preset"))
+        cases = envelope_cases(spec["fdd"], spec["rotors"], spec["losses"], spec["onsets"],
+                               pairs=spec["pairs"], postures=spec["postures"])  # fmt: skip
+        budget.log(f"  {spec['scenario']}: {len(cases)} flights")
+        summary = run_study(scenario, cases, folder / key, workers=budget.workers,
+                            scheduler=budget.scheduler)  # fmt: skip
+        summary.pop("rows")
+        figures += [f"{key}/{name}" for name in summary.pop("figures")]
+        results[key] = summary
+        tables.append(_table(
+            f"{spec['scenario']} ({scenario.controller}): survival against the computed limit "
+            f"({summary['flights']} flights, {summary['wall_time_s']:.0f} s, "
+            f"{summary['flight_wall_time_per_flight_s']:.2f} s per flight, "
+            f"{'/'.join(summary['engines'])} engine)",
+            summary["boundaries"], columns))  # fmt: skip
+    return {**results, "tables": tables, "figures": figures}
+
+
+PARTS += (
+    Part("envelope", "8.2", "The fault envelope against the actuator limit (issue 18)",
+         _envelope_settings, _run_envelope),
+)  # fmt: skip
+PART_NAMES = tuple(p.name for p in PARTS)

@@ -172,3 +172,37 @@ def test_the_recovery_posture_flies_past_the_stowed_limit(tmp_path):
     rows = {r["posture"]: r for r in read_rows(out / "envelope.csv")}
     assert not rows["stowed"]["survived"]
     assert rows["recovery"]["survived"]
+
+
+def _boundary(fdd, posture, rotors, survived, limit):
+    return {"fdd": fdd, "posture": posture, "rotors": rotors, "kind": "single",
+            "survived_up_to": survived, "limit_hover_yaw_held": limit,
+            "gap_hover_pp": None if survived is None else 100 * (limit - survived)}  # fmt: skip
+
+
+def test_envelope_claim_rules():
+    """The 2 pp goal and the arm's recovery claim on hand-made boundaries that hold and not."""
+    from aerialftc.studies import claims as cl
+
+    def res(*rows):
+        return {"hover": {"boundaries": list(rows)}}
+
+    gap, arm = cl.decide_envelope_gap, cl.decide_envelope_arm
+    ok = res(_boundary("perfect", "scenario", "1", 0.31, 0.316),
+             _boundary("perfect", "scenario", "2", 0.29, 0.303),
+             _boundary("none", "scenario", "2", 0.10, 0.303),  # passive: not what decides
+             _boundary("perfect", "recovery", "1", 0.36, 0.362),
+             _boundary("perfect", "recovery", "2", 0.33, 0.341))  # fmt: skip
+    assert gap(ok).status == cl.HOLDS and arm(ok).status == cl.HOLDS
+    assert "31.0 % vs 31.6 %" in gap(ok).measured
+    beyond = res(_boundary("perfect", "scenario", "1", 0.35, 0.316))  # past the limit: within
+    assert gap(beyond).status == cl.HOLDS
+    half = res(_boundary("perfect", "scenario", "1", 0.31, 0.316),
+               _boundary("perfect", "scenario", "2", 0.25, 0.303),
+               _boundary("perfect", "recovery", "1", 0.31, 0.362),
+               _boundary("perfect", "recovery", "2", 0.34, 0.341))  # fmt: skip
+    assert gap(half).status == cl.PARTLY and arm(half).status == cl.PARTLY
+    bad = res(_boundary("perfect", "scenario", "1", None, 0.316),
+              _boundary("perfect", "recovery", "1", 0.30, 0.362))  # fmt: skip
+    assert gap(bad).status == cl.FAILS and arm(bad).status == cl.FAILS
+    assert gap(res()).status == cl.FAILS
