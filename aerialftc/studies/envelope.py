@@ -306,27 +306,51 @@ def fault_level(scenario) -> str:
     return "pwm" if scenario.structure == "crazyflie" else "speed"
 
 
+def mean_drag(scenario, velocities):
+    """The mean wind's drag (N, world frame, one row per velocity) on the vehicle flying level
+    at ``velocities`` (world, m/s) — :func:`aerialftc.systems.wind.wind_drag` with the body
+    frame level; None when the scenario has no wind."""
+    import numpy as np
+
+    from aerialftc.systems.wind import wind_drag
+
+    wind = scenario.wind
+    if not wind.active:
+        return None
+    area, level = wind.drag_areas(scenario.vehicle), np.eye(3)
+    return np.array([wind_drag(v, level, wind.mean, area, wind.density) for v in velocities])
+
+
 def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict:
     """The computed limits of a fault on ``rotors`` from ``onset`` in ``scenario``.
 
-    ``hover_{yaw}``: hover (load factor 1) with the arm where it is at the onset — the limit
-    of a fault in hover. ``flight_{yaw}``: the smallest limit over the rest of the flight —
+    ``hover_{yaw}``: hover (load factor 1, or with a wind the thrust that also balances its mean
+    drag on the vehicle at rest) with the arm where it is at the onset — the limit of a fault
+    in hover. ``flight_{yaw}``: the smallest limit over the rest of the flight —
     what the post-fault flight allows in steady state: at every ``step`` s from the onset the
-    reference's load factor and arm posture; the instants are grouped by posture (to 0.01 rad)
+    reference's load factor (with the mean wind's drag at the reference velocity, body level)
+    and arm posture; the instants are grouped by posture (to 0.01 rad)
     and each group is decided at its largest load factor (the limit falls as the load rises).
     ``load_factor``: the largest load factor after the onset. ``level``: the loss is of
     speed or of PWM (:func:`fault_level`).
     """
     import numpy as np
 
+    from aerialftc.frames import REF_VEL
     from aerialftc.schedules import mission_trajectory
     from aerialftc.systems.feasibility import load_factors
+    from aerialftc.vehicles import GRAVITY
 
     v = scenario.vehicle
     level = fault_level(scenario)
     q0 = arm_posture_at(scenario, onset)
     times = np.append(np.arange(onset, scenario.duration, step), scenario.duration)
-    n = load_factors(mission_trajectory(scenario), times)
+    traj = mission_trajectory(scenario)
+    drag = mean_drag(scenario, traj.reference(times)[:, REF_VEL][:, :3])
+    n = load_factors(traj, times, force=drag, mass=v.mass)
+    f_rest = mean_drag(scenario, np.zeros((1, 3)))
+    n_hover = 1.0 if f_rest is None else float(np.linalg.norm([0, 0, GRAVITY] - f_rest[0] / v.mass)
+                                               / GRAVITY)  # fmt: skip
     worst_at = {}  # posture key → (load factor, posture)
     for t, n_t in zip(times, n, strict=True):
         q = arm_posture_at(scenario, float(t))
@@ -334,9 +358,10 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
         if key not in worst_at or n_t > worst_at[key][0]:
             worst_at[key] = (float(n_t), q)
     out = {"load_factor": float(n.max()), "posture": None if q0 is None else q0.tolist(),
-           "level": level}  # fmt: skip
+           "level": level, "hover_load_factor": n_hover}  # fmt: skip
     for yaw in YAW_MODES:
-        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0, level=level).loss
+        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0, level=level,
+                                                load_factor=n_hover).loss
         out[f"flight_{yaw}"] = min(
             feasibility_limit(v, rotors, yaw=yaw, load_factor=n_t, arm_q=q, scan=50,
                               tol=1e-7, level=level).loss
@@ -821,6 +846,7 @@ __all__ += [
     "first_failure",
     "fault_level",
     "flight_limits",
+    "mean_drag",
     "fly_case",
     "format_boundaries",
     "hold_posture",

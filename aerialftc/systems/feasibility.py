@@ -88,13 +88,17 @@ def required_wrench(vehicle: Vehicle, *, load_factor: float = 1.0, arm_q=None) -
     return np.array([thrust, c[1] * thrust, c[0] * thrust, 0.0])
 
 
-def load_factors(trajectory, t) -> np.ndarray:
-    """The load factor n = |a + g ẑ| / g of a reference trajectory
-    (:class:`aerialftc.systems.trajectory.Trajectory`) at times ``t``."""
+def load_factors(trajectory, t, *, force=None, mass: float = 1.0) -> np.ndarray:
+    """The load factor n = |a + g ẑ − F/m| / g of a reference trajectory
+    (:class:`aerialftc.systems.trajectory.Trajectory`) at times ``t``: the thrust the rotors
+    must give, in weights. ``force`` (N, world frame, (3,) or one row per time) is an external
+    force on the vehicle of ``mass`` (kg), e.g. the wind's mean drag; default none."""
     from aerialftc.frames import REF_ACC
 
     a = trajectory.reference(np.atleast_1d(np.asarray(t, dtype=float)))[:, REF_ACC][:, :3]
     a[:, 2] += GRAVITY
+    if force is not None:
+        a = a - np.asarray(force, dtype=float) / mass
     return np.linalg.norm(a, axis=1) / GRAVITY
 
 

@@ -206,3 +206,23 @@ def test_envelope_claim_rules():
               _boundary("perfect", "recovery", "1", 0.30, 0.362))  # fmt: skip
     assert gap(bad).status == cl.FAILS and arm(bad).status == cl.FAILS
     assert gap(res()).status == cl.FAILS
+
+
+def test_wind_limit_balances_the_mean_drag():
+    """With a mean wind of w along X the hovering vehicle must also hold ½ ρ (C_d A)_x w²
+    against it: the thrust is m·g·√(1 + (F/mg)²), and the limit is the one at that load."""
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.envelope import flight_limits, study_scenario
+    from aerialftc.systems.feasibility import feasibility_limit
+    from aerialftc.vehicles import GRAVITY, LARGE_AM
+
+    s = study_scenario(load_scenario("am-hover-fault"), wind=10.0)
+    w = s.wind
+    F = 0.5 * w.density * w.drag_areas(LARGE_AM)[0] * 10.0**2
+    n = math.sqrt(1.0 + (F / (LARGE_AM.mass * GRAVITY)) ** 2)
+    lim = flight_limits(s, (1,), 9.0)
+    assert lim["hover_load_factor"] == pytest.approx(n, rel=1e-12)
+    assert lim["load_factor"] == pytest.approx(n, rel=1e-9)
+    assert lim["hover_held"] == pytest.approx(
+        feasibility_limit(LARGE_AM, [1], load_factor=n).loss, abs=1e-9)
+    assert lim["hover_held"] < feasibility_limit(LARGE_AM, [1]).loss
