@@ -226,3 +226,25 @@ def test_wind_limit_balances_the_mean_drag():
     assert lim["hover_held"] == pytest.approx(
         feasibility_limit(LARGE_AM, [1], load_factor=n).loss, abs=1e-9)
     assert lim["hover_held"] < feasibility_limit(LARGE_AM, [1]).loss
+
+
+def test_report_part_runs_the_envelope(tmp_path):
+    """The report's envelope part on a two-flight budget: its table holds the computed limit
+    and the claims read its results; 55 % lies past even the yaw-free limit of rotor 2."""
+    from aerialftc.studies import claims as cl
+    from aerialftc.studies.report_parts import PART_NAMES, Budget, _envelope_settings, _run_envelope
+    from aerialftc.systems.feasibility import feasibility_limit
+    from aerialftc.vehicles import LARGE_AM
+
+    assert "envelope" in PART_NAMES
+    s = _envelope_settings(True)
+    assert s["mission"] is None and s["hover"]["scenario"] == "am-hover-fault"
+    s["hover"].update(fdd=["perfect"], rotors=[2], losses=[0.0, 0.55], postures=["scenario"])
+    res = _run_envelope(tmp_path, s, Budget(quick=True, log=lambda m: None))
+    (b,) = res["hover"]["boundaries"]
+    assert b["survived_up_to"] == 0.0 and b["first_failed"] == 0.55
+    assert b["limit_hover_yaw_held"] == pytest.approx(feasibility_limit(LARGE_AM, [2]).loss)
+    assert res["figures"] == ["hover/envelope_onset_9.png"]
+    assert (tmp_path / res["figures"][0]).is_file()
+    verdict = cl.decide_envelope_gap(res)
+    assert verdict.status == cl.FAILS and "rotor 2 0.0 % vs 30.3 %" in verdict.measured
