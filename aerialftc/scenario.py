@@ -684,11 +684,6 @@ def validate(s: Scenario) -> None:
                 f"{prefix}[controller] structure 'crazyflie' flies an SMC or Mellinger on a "
                 "position mission (no PID, no mission.attitude)"
             )
-        if s.fdd == "nn":
-            raise ScenarioError(f"{prefix}[fdd] mode 'nn' is not available in the crazyflie "
-                                "structure yet")  # fmt: skip
-        if s.wind.active:
-            raise ScenarioError(f"{prefix}[wind] is not wired into the crazyflie structure yet")
         from aerialftc.systems.faults import STATE_KINDS
 
         for f in s.faults:

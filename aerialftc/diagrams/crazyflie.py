@@ -20,12 +20,14 @@ commands using 2.47, 2.86 and 7.1" ends at the same PWM, PWM_i/f̂_i.
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from aerialftc.diagrams.wiring import (
     FtcDiagram,
     add_arm_reference,
-    add_loggers,
+    add_log,
+    add_neural_fdd,
     add_perfect_fdd,
     add_sensing,
 )
@@ -35,7 +37,9 @@ from aerialftc.systems.crazyflie import (
     PowerDistribution,
     PwmFault,
     PwmToSpeed,
+    power_distribution,
 )
+from aerialftc.systems.faults import effectiveness_at
 from aerialftc.systems.plant import add_plant
 from aerialftc.systems.rotors import RotorLag
 from aerialftc.systems.trajectory import TrajectorySource
@@ -85,28 +89,30 @@ def make_crazyflie_diagram(
         to_speed.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
     )
     b.Connect(rotors.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
+    # logged as ports: what only the loop knows; the controller's held outputs and commands are
+    # columns of controller_state, and pwm, saturated, effectiveness and rotor_command are
+    # functions of logged signals at the same instant, computed from the record after the
+    # flight by the blocks' own functions (crazyflie_derived_signals)
     signals = {
         "state": h.state_output.GetOutputPort("state"),
         "reference": traj.GetOutputPort("reference"),
-        "control": ctrl.GetOutputPort("control"),
         "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
         "rotor_speed": rotors.GetOutputPort("rotor_speed"),
-        "rotor_command": to_speed.GetOutputPort("rotor_speed_command"),
-        "saturated": power.GetOutputPort("saturated"),
-        "effectiveness": fault.GetOutputPort("effectiveness"),
-        "sliding_surface": ctrl.GetOutputPort("sliding_surface"),
-        "attitude_reference": ctrl.GetOutputPort("attitude_reference"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
-        "command": ctrl.GetOutputPort("command"),
-        "pwm": power.GetOutputPort("pwm"),
     }
     signals.update(sensed)
     if scenario.fdd == "perfect":
         add_perfect_fdd(b, scenario, power.GetInputPort("effectiveness_estimate"), signals)
+    elif scenario.fdd == "nn":
+        add_neural_fdd(b, h, scenario, measured, ctrl.GetOutputPort("command"),
+                       power.GetInputPort("effectiveness_estimate"), signals)  # fmt: skip
     elif scenario.fdd != "none":
         raise ValueError(f"fdd mode {scenario.fdd!r} is not available in the crazyflie structure")
     add_arm_reference(b, h, scenario, arm_windows, signals)
-    loggers = add_loggers(b, signals, period)
+    loggers, layout = add_log(b, signals, ctrl, period)
+    base = layout["controller_state"].start
+    sl = ctrl.state_slice("command")
+    layout["command"] = slice(base + sl.start, base + sl.stop)
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
@@ -114,7 +120,34 @@ def make_crazyflie_diagram(
         visualizer = MeshcatVisualizer.AddToBuilder(b, h.scene_graph, meshcat)
     diagram = b.Build()
     diagram.set_name("aerialftc_crazyflie")
-    return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer)
+    return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer,
+                      layout, crazyflie_derived_signals(v, scenario.faults))  # fmt: skip
+
+
+def crazyflie_derived_signals(vehicle, faults) -> dict:
+    """The logged signals computed from the record after the flight, with the arithmetic of the
+    ports they stand for: ``pwm`` and ``saturated`` (:class:`PowerDistribution`: 7.1 of
+    ``command``, divided by ``effectiveness_estimate`` when there is one), ``effectiveness``
+    (:class:`PwmFault`: the schedule f(t) at the sample times) and ``rotor_command``
+    (:class:`PwmToSpeed` of the faulty PWM f·PWM). They cost nothing per step."""
+    floor = float(vehicle.omega_min)
+
+    def distributed(t, sig):
+        return power_distribution(sig["command"], sig.get("effectiveness_estimate"))
+
+    def effectiveness(t, sig):
+        return effectiveness_at(t, faults)
+
+    def rotor_command(t, sig):
+        pwm = effectiveness(t, sig) * distributed(t, sig)[0]
+        return np.maximum(vehicle.pwm_map.omega(pwm), floor)
+
+    return {
+        "pwm": lambda t, sig: distributed(t, sig)[0],
+        "saturated": lambda t, sig: distributed(t, sig)[1].astype(float),
+        "effectiveness": effectiveness,
+        "rotor_command": rotor_command,
+    }
 
 
 def write_cfclient_log(log, scenario: Scenario, path):
@@ -126,8 +159,6 @@ def write_cfclient_log(log, scenario: Scenario, path):
     in g) and ``motor.m1..4`` the integer PWM the power distribution (7.1) commanded (after a
     PWM fault, what the motors received). Exact values, no sensor noise.
     """
-    import numpy as np
-
     from aerialftc.frames import BODY_RATE, PITCH_SIGN, wrap_angle
     from aerialftc.sysid.common import write_csv
     from aerialftc.sysid.flight import FLIGHT_COLUMNS

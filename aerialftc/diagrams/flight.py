@@ -340,7 +340,7 @@ def simulate(
         record = built.loggers["signals"].FindLog(root)
         data, times = record.data(), record.sample_times().copy()
         signals = {name: data[sl].T.copy() for name, sl in built.log_layout.items()}
-    else:  # one sink per signal (add_loggers)
+    else:  # one sink per signal
         for name, sink in built.loggers.items():
             log = sink.FindLog(root)
             signals[name] = log.data().T.copy()

@@ -117,14 +117,22 @@ def add_perfect_fdd(builder, scenario: Scenario, estimate_input, signals: dict) 
     signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
 
 
-def add_loggers(builder, signals: dict, period: float) -> dict:
-    """A VectorLogSink at ``period`` per named output port; returns name → sink."""
-    loggers = {}
-    for name, port in signals.items():
-        sink = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
-        builder.Connect(port, sink.get_input_port())
-        loggers[name] = sink
-    return loggers
+def add_neural_fdd(builder, handles, scenario: Scenario, measured, control, estimate_input,
+                   signals: dict) -> None:  # fmt: skip
+    """Add the scenario's neural FDD (:meth:`aerialftc.fdd.system.NeuralFdd.from_scenario`, its
+    structure's inputs): the measured state, ``control`` (the six-DoF SMC's U, or the
+    Crazyflie firmware commands), the arm state; its ``effectiveness_estimate`` to
+    ``estimate_input`` (the compensator's input port)."""
+    from aerialftc.fdd.system import NeuralFdd
+
+    fdd = builder.AddNamedSystem("fdd", NeuralFdd.from_scenario(scenario))
+    builder.Connect(measured, fdd.GetInputPort("state"))
+    builder.Connect(control, fdd.get_input_port(1))  # "control" or, Crazyflie, "command"
+    if handles.servo is not None:
+        builder.Connect(handles.state_output.GetOutputPort("arm_state"),
+                        fdd.GetInputPort("arm_state"))  # fmt: skip
+    builder.Connect(fdd.GetOutputPort("effectiveness_estimate"), estimate_input)
+    signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
 
 
 def add_log(builder, signals: dict, controller, period: float):
@@ -153,7 +161,7 @@ __all__ = [
     "FtcDiagram",
     "add_arm_reference",
     "add_log",
-    "add_loggers",
+    "add_neural_fdd",
     "add_perfect_fdd",
     "add_sensing",
 ]

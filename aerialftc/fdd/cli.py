@@ -7,9 +7,14 @@
     aerialftc fdd train --data train.npz --out model.npz [--structure bank]
                         [--network feedforward] [--algorithm br] [--hidden 10] [--epochs 60]
     aerialftc fdd eval --out DIR [--train train.npz --test test.npz]
+    aerialftc fdd ship CRAZYFLIE|CRAZYFLIE_AM [--out model.npz] [--data-out data.npz]
 
 ``train`` and ``eval`` need PyTorch (``pip install 'aerialftc[train]'``); without it they say
 so in one line (exit 2) and ``generate`` still works.
+
+``ship`` rebuilds a shipped Crazyflie model from its recipe (:mod:`aerialftc.fdd.ship`): flies
+the training flights in the firmware structure, trains, and writes the model to the package's
+``fdd/models/`` (or ``--out``).
 
 ``eval`` without datasets generates small ones (training seed 1, held-out seed 2), prints the
 comparison table, writes DIR/fdd_eval.csv (and the datasets it generated).
@@ -91,6 +96,12 @@ def add_fdd_parser(subparsers) -> None:
     ev.add_argument("--algorithms", default="lm,br")
     ev.add_argument("--save-best", action="store_true", help="write DIR/best_model.npz")
     train_args(ev)
+    from aerialftc.fdd.ship import RECIPES
+
+    sh = sub.add_parser("ship", help="rebuild a shipped Crazyflie FDD model from its recipe")
+    sh.add_argument("vehicle", choices=tuple(RECIPES), help="vehicle of the model")
+    sh.add_argument("--out", help="model file (default: the shipped model in the package)")
+    sh.add_argument("--data-out", help="also write the training dataset here (.npz)")
     fdd.set_defaults(func=cmd_fdd)
 
 
@@ -156,6 +167,12 @@ def cmd_fdd(args) -> int:
     try:  # before anything is flown, trained or written
         if cmd == "eval":
             check_out_dir(args.out)
+        elif cmd == "ship":
+            from aerialftc.fdd.system import shipped_model_path
+
+            check_out_file(args.out or shipped_model_path(args.vehicle))
+            if args.data_out:
+                check_out_file(args.data_out, "--data-out")
         else:
             check_out_file(args.out)
     except ValueError as err:
@@ -170,6 +187,17 @@ def cmd_fdd(args) -> int:
         require_torch(f"'aerialftc fdd {cmd}'")
     except ImportError as err:
         raise _usage(err) from None
+    if cmd == "ship":
+        from aerialftc.fdd.ship import build_shipped
+
+        t0 = time.perf_counter()
+        model, data, path = build_shipped(args.vehicle, args.out, data_out=args.data_out,
+                                          progress=True)  # fmt: skip
+        print(f"{data.n_flights} flights ({sum(s == 'completed' for s in data.status)} "
+              f"completed), {len(data.X)} samples; {model.structure} {model.info['network']} "
+              f"{model.info['algorithm']} trained; {time.perf_counter() - t0:.0f} s; "
+              f"written to {path}")  # fmt: skip
+        return 0
     from aerialftc.fdd import evaluate as ev
 
     cfg = _config(args)

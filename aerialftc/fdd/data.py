@@ -11,10 +11,12 @@ order (:func:`feature_names`). Targets: each rotor's remaining effectiveness f_e
 
 The control feature is the U the rotors were *commanded*: the SMC's desired U mapped through the
 fault compensator and the mixer's speed limits, U_cmd = M·clip(ω/f̂)² with ω² = M⁻¹U (eq 2.47,
-3.1). In the passive flights that make the data f̂ = 1 and U_cmd is the SMC's U up to the speed
-limits; in the loop it keeps the net's input meaning the same once the compensator acts (with the
-SMC's raw U the net would see a healthy-looking vehicle as soon as its estimate is right and
-unlearn the fault).
+3.1); in the Crazyflie firmware structure (a log with ``command``) the U its commands give
+through the power distribution divided by f̂ (7.1), the PWM map (2.86) and 2.47 (Fig 7.3), and
+the target is the PWM factor its faults set. In the passive flights that make the data f̂ = 1
+and U_cmd is the SMC's U up to the speed limits; in the loop it keeps the net's input meaning
+the same once the compensator acts (with the SMC's raw U the net would see a healthy-looking
+vehicle as soon as its estimate is right and unlearn the fault).
 
 A dataset is saved as ``.npz`` (arrays and a JSON string, no pickles) with the TOML text of
 every generating scenario and the seeds.
@@ -90,7 +92,12 @@ def log_features(log, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """
     sig = log.signals
     state = sig.get("measured_state", sig["state"])
-    u = commanded_control(sig["control"], vehicle, sig.get("effectiveness_estimate"))
+    if "command" in sig:  # the Crazyflie structure (Fig 7.3): commands → 7.1 (÷ f̂) → 2.86 → 2.47
+        from aerialftc.systems.crazyflie import command_to_control
+
+        u = command_to_control(sig["command"], vehicle, sig.get("effectiveness_estimate"))
+    else:
+        u = commanded_control(sig["control"], vehicle, sig.get("effectiveness_estimate"))
     u_prev = np.concatenate([u[:1], u[:-1]], axis=0)
     arm = sig.get("arm_state") if vehicle.arm is not None else None
     return fdd_features(state, u_prev, arm), np.asarray(sig["effectiveness"], dtype=float)

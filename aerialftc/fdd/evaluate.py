@@ -144,7 +144,8 @@ def train_model(
                              outputs=rotors, **fit)  # fmt: skip
     info = {"network": network, "algorithm": algorithm, "hidden": list(cfg.hidden),
             "sysid_hidden": list(cfg.sysid_hidden), "epochs": cfg.epochs, "seed": cfg.seed,
-            "n_samples": int(len(X)), "n_flights": int(data.n_flights)}  # fmt: skip
+            "n_samples": int(len(X)), "n_flights": int(data.n_flights),
+            "structure": _flown_structure(data)}  # fmt: skip
     period = _control_period(data)
     return FddModel(
         structure=structure,
@@ -155,6 +156,14 @@ def train_model(
         period=period,
         info=info,
     )
+
+
+def _flown_structure(data: FddDataset) -> str:
+    """The control structure the data's flights were flown in (six-DoF or Crazyflie)."""
+    try:
+        return str(data.scenario(0).structure)
+    except ValueError:
+        return "six_dof"
 
 
 def _control_period(data: FddDataset) -> float:

@@ -3,7 +3,10 @@
 Each flight is a short scenario derived from a base scenario with :meth:`Scenario.replace`: a
 hover or a manoeuvre to random waypoints near the start (random heading), optionally an arm
 extend-and-retract cycle, a controller drawn from a list, and a loss-of-effectiveness fault of a
-random rotor, of a random size, at a random time (2.48). It is flown with
+random rotor, of a random size, at a random time (2.48). A base in the Crazyflie firmware
+structure (``cf-hover-fault``, ``cfam-hover-fault``) gives flights of that structure (Fig 7.3):
+the fault scales a rotor's desired PWM (7.3) and the controllers take the base's thesis table
+(Table 7.2 / 7.3) where it has them. It is flown with
 :func:`aerialftc.diagrams.flight.simulate` (passive FTC) and every ``stride``-th control step is
 kept in an :class:`~aerialftc.fdd.data.FddDataset`.
 
@@ -22,6 +25,20 @@ from aerialftc.systems.rotors import RotorFault
 
 DEFAULT_CONTROLLERS = ("ISMC_h", "AISMC_ph", "AISMC_rh")
 MAX_LOSS = 0.3  # LARGE_AM: above ~0.3 the faulty rotor saturates at ω_max and flights diverge
+MOVES = (0.8, 0.3, 0.6)  # a manoeuvre's largest |ΔX| = |ΔY| (m), |ΔZ| (m), |Δψ| (rad)
+
+
+def with_controller(base: Scenario, controller: str) -> Scenario:
+    """``base`` flown by ``controller`` with its default gains, or, where ``base`` takes its
+    gains from a thesis table (``controller.preset``, e.g. ``table7.2/ISMC_h`` of the Crazyflie
+    scenarios), that table's gains of ``controller`` (none for a baseline such as Mellinger)."""
+    preset = ""
+    if base.gains_preset:
+        from aerialftc.controllers import PRESETS
+
+        key = f"{base.gains_preset.split('/')[0]}/{controller}"
+        preset = key if key in PRESETS else ""
+    return base.replace(controller=controller, gains={}, gains_preset=preset)
 
 
 def random_flight(
@@ -34,8 +51,11 @@ def random_flight(
     max_loss: float = MAX_LOSS,
     seed: int = 0,
     name: str = "fdd-flight",
+    moves=MOVES,
 ) -> Scenario:
-    """One random flight derived from ``base`` (hover, manoeuvre and/or arm cycle, one fault)."""
+    """One random flight derived from ``base`` (hover, manoeuvre and/or arm cycle, one fault).
+
+    ``moves`` = (largest |ΔX| = |ΔY| m, |ΔZ| m, |Δψ| rad) of a manoeuvre."""
     if not duration > 1.0:
         raise ValueError(f"duration must exceed 1 s, got {duration!r}")
     if not 0.0 <= max_loss < 1.0:
@@ -49,9 +69,9 @@ def random_flight(
         wp = np.array([start, [duration, x0, y0, z0, psi0]])
     else:
         t1 = rng.uniform(0.35, 0.65) * duration
-        dx, dy = rng.uniform(-0.8, 0.8, 2)
-        dz = rng.uniform(-0.3, 0.3)
-        dpsi = rng.uniform(-0.6, 0.6)
+        dx, dy = rng.uniform(-moves[0], moves[0], 2)
+        dz = rng.uniform(-moves[1], moves[1])
+        dpsi = rng.uniform(-moves[2], moves[2])
         p1 = [t1, x0 + dx, y0 + dy, z0 + dz, psi0 + dpsi]
         wp = np.array([start, p1, [duration, *p1[1:]]])
     arm = base.vehicle.arm
@@ -76,12 +96,10 @@ def random_flight(
                 t=float(rng.uniform(0.2, 0.7) * duration),
             ),
         )
-    return base.replace(
+    return with_controller(base, str(rng.choice(list(controllers)))).replace(
         name=name,
         duration=float(duration),
         mission=Mission(waypoints=wp, arm_target=target, arm_cycles=cycles),
-        controller=str(rng.choice(list(controllers))),
-        gains={},
         fdd="none",
         faults=faults,
         disturbances=(),
@@ -145,6 +163,7 @@ def generate_dataset(
     fault_free: int = 0,
     max_loss: float = MAX_LOSS,
     progress: bool = False,
+    moves=MOVES,
 ) -> FddDataset:
     """``n_flights`` random flights from ``base`` (the last ``fault_free`` of them without a fault).
 
@@ -162,7 +181,7 @@ def generate_dataset(
         raise ValueError(f"need n_flights >= 1 and 0 <= fault_free <= n_flights, got "
                          f"{n_flights}, {fault_free}")  # fmt: skip
     for c in controllers:
-        base.replace(controller=c, gains={})  # validates the name early
+        with_controller(base, c)  # validates the name early
     scenarios = [
         random_flight(
             base,
@@ -173,6 +192,7 @@ def generate_dataset(
             max_loss=max_loss,
             seed=seed * 1000 + i,
             name=f"fdd-{seed}-{i}",
+            moves=moves,
         )
         for i in range(n_flights)
     ]

@@ -13,10 +13,16 @@ Three structures estimate the four rotors' remaining effectiveness f̂_e from th
 
 The raw outputs pass an exponential moving average (state) and are clipped to (0, 1] (eq 3.1).
 
-``NeuralFdd`` input ports: ``state`` (21, measured), ``control`` (4, the SMC's desired U),
-``arm_state`` (2n, only for a vehicle with an arm). Output port ``effectiveness_estimate`` (4).
-Discrete state, updated every control period: the EMA (4) and the previous step's commanded U (4)
-— the desired U through the compensator and the mixer limits (see :mod:`aerialftc.fdd.data`).
+``NeuralFdd`` input ports: ``state`` (21, measured), ``control`` (4, the SMC's desired U; in
+the Crazyflie firmware structure, ``structure="crazyflie"``, the port is ``command``: cmd_Z,
+cmd_φ, cmd_θ, cmd_ψ), ``arm_state`` (2n, only for a vehicle with an arm). Output port
+``effectiveness_estimate`` (4). Discrete state, updated every control period: the EMA (4) and
+the previous step's commanded U (4) — the desired U through the compensator and the mixer limits
+(see :mod:`aerialftc.fdd.data`); in the Crazyflie structure the U the commands give through the
+power distribution divided by f̂ (7.1), the PWM map (2.86) and 2.47, as Fig 7.3 feeds its FDD.
+A model records the structure its data was flown in (``info["structure"]``, absent: the six-DoF
+one) and flies only there: the two estimate different factors (a rotor's speed, 2.48, or its
+desired PWM, 7.3).
 
 A bundle is one ``.npz`` of arrays plus a JSON string; :func:`load_model` refuses a missing,
 corrupt or truncated file, an unknown format, or a bundle for another vehicle with a one-line
@@ -276,6 +282,12 @@ def shipped_model_path(vehicle) -> Path:
     return Path(str(resources.files("aerialftc.fdd") / "models" / f"{name.lower()}.npz"))
 
 
+def model_structure(model: FddModel) -> str:
+    """The control structure the model's data was flown in: ``info["structure"]``, else the
+    six-DoF one (models older than the Crazyflie structure)."""
+    return str(model.info.get("structure", "six_dof"))
+
+
 def filter_estimates(raw, alpha, initial=1.0) -> np.ndarray:
     """EMA of a sequence of raw estimates (N, 4) from ``initial``, then clipped (0, 1] (batch).
 
@@ -292,7 +304,8 @@ def filter_estimates(raw, alpha, initial=1.0) -> np.ndarray:
 class NeuralFdd(LeafSystem):
     """The neural FDD block of the active FTC (Fig 3.2); see the module docstring for ports."""
 
-    def __init__(self, model: FddModel, vehicle, *, period: float = 0.002):
+    def __init__(self, model: FddModel, vehicle, *, period: float = 0.002,
+                 structure: str = "six_dof"):  # fmt: skip
         super().__init__()
         if not isinstance(model, FddModel):
             raise ValueError(f"model must be an FddModel, got {type(model).__name__}")
@@ -304,11 +317,21 @@ class NeuralFdd(LeafSystem):
         if model.n_features != 14 + n_arm:
             raise ValueError(f"FDD model takes {model.n_features} features, the vehicle "
                              f"gives {14 + n_arm}")  # fmt: skip
+        if model_structure(model) != structure:
+            raise ValueError(f"FDD model was trained in the {model_structure(model)} structure, "
+                             f"not {structure}")  # fmt: skip
         self._model = model
         self._vehicle = vehicle
         self._alpha = model.alpha_for(period)
+        self._commanded = commanded_control
+        control_port = "control"
+        if structure == "crazyflie":  # Fig 7.3: commands → 7.1 (÷ f̂) → 2.86 → 2.47
+            from aerialftc.systems.crazyflie import command_to_control
+
+            self._commanded = command_to_control
+            control_port = "command"
         self._state_in = self.DeclareVectorInputPort("state", STATE_SIZE)
-        self._control = self.DeclareVectorInputPort("control", 4)
+        self._control = self.DeclareVectorInputPort(control_port, 4)
         self._arm = self.DeclareVectorInputPort("arm_state", n_arm) if n_arm else None
         x0 = np.concatenate([np.ones(4), [vehicle.mass * GRAVITY, 0.0, 0.0, 0.0]])  # hover U
         self._xd = self.DeclareDiscreteState(BasicVector(x0))  # [EMA (4), previous U_cmd (4)]
@@ -328,7 +351,8 @@ class NeuralFdd(LeafSystem):
         if not scenario.fdd_model and not path.is_file():
             raise ValueError(f"no shipped FDD model for vehicle {v.name}; train one with "
                              f"'aerialftc fdd train' and set fdd.model")  # fmt: skip
-        return cls(load_model(path, expected_vehicle=v), v, period=scenario.control_period)
+        return cls(load_model(path, expected_vehicle=v), v, period=scenario.control_period,
+                   structure=scenario.structure)
 
     @property
     def model(self) -> FddModel:
@@ -345,7 +369,7 @@ class NeuralFdd(LeafSystem):
         x = fdd_features(self._state_in.Eval(context), u_prev, arm)
         raw = self._model.raw_estimate(x)
         f_hat = np.clip(ema, EFFECTIVENESS_FLOOR, 1.0)  # what the compensator uses now
-        u_cmd = commanded_control(self._control.Eval(context), self._vehicle, f_hat)
+        u_cmd = self._commanded(self._control.Eval(context), self._vehicle, f_hat)
         new = np.empty(8)
         new[:4] = self._alpha * raw + (1.0 - self._alpha) * ema  # EMA (Ch 3.2.3)
         new[4:] = u_cmd

@@ -11,16 +11,19 @@ rotor fault, in the firmware control structure of Figs 7.2/7.3.
 * ``DIR/<experiment>_errors.png`` and ``DIR/<experiment>_inputs.png`` — tracking errors of
   X, Y, Z, roll, pitch, yaw and control inputs of Z, roll, pitch, yaw per controller, like
   Figs 7.8–7.17 and 7.33–7.36;
-* ``DIR/claims.json`` — the claims of 7.3.6 and 7.4.5 as data (id, section, statement, how it
-  is measured here, the numbers, holds or not), for a report to read.
+* ``DIR/<experiment>_fdd.png`` — for the neural-FDD experiments, the estimated PWM factor of
+  each rotor against the truth, like Figs 7.26 and 7.40;
+* ``DIR/claims.json`` — the Chapter 7 claims (7.3.1, 7.3.2, 7.3.5, 7.3.6, 7.4.5; part ``"ch7"``
+  of :mod:`aerialftc.studies.claims`, the table ``aerialftc report`` decides) with what was
+  measured and the verdict.
 
 Sets
 ----
 ``thesis`` (default): the experiments of 7.3.1–7.3.3 and 7.4.1–7.4.2 with the thesis's rotors
 (R3 in 7.3.1, R2 in 7.3.2–7.3.3, R4 in 7.4.1, R1 in 7.4.2), on the shipped ``cf-hover-fault``
 (CRAZYFLIE, Table 7.2) and ``cfam-hover-fault`` (CRAZYFLIE_AM, Table 7.3, arm cycling)
-scenarios. The neural-FDD experiments (7.3.4–7.3.5, 7.4.3–7.4.4) are listed in ``claims.json``
-as not flown: the crazyflie structure has no neural FDD yet.
+scenarios, and the neural-FDD experiments 7.3.5 (R2) and 7.4.4 (R2) with the shipped
+CRAZYFLIE and CRAZYFLIE_AM models (``aerialftc fdd ship``, :mod:`aerialftc.fdd.ship`).
 ``hover120``: every controller of 7.3 and Mellinger on CRAZYFLIE, and the three of 7.4 on
 CRAZYFLIE_AM with the arm moving, 120 s with the fault (issue 17's "must show").
 ``inertia``: the same controllers on the Förster-inertia variants CRAZYFLIE_F2015 and
@@ -60,6 +63,7 @@ class Experiment:
     fdd: str = "none"
     duration: float | None = None  # None: the base scenario's
     structure: str = "crazyflie"
+    t_fault: float | None = None  # None: the base scenario's fault time
 
 
 def _sets() -> dict[str, tuple[Experiment, ...]]:
@@ -74,6 +78,10 @@ def _sets() -> dict[str, tuple[Experiment, ...]]:
                    4),  # fmt: skip
         Experiment("7.4.2", "7.4.2 active FTC (perfect FDD), aerial manipulator", am,
                    SMC_74 + ("Mellinger",), 1, "perfect"),  # fmt: skip
+        Experiment("7.3.5", "7.3.5 active FTC (neural FDD), quadrotor", cf, ("ISMC", "AISMC_r",
+                   "AISMC_p", "Mellinger"), 2, "nn"),  # fmt: skip
+        Experiment("7.4.4", "7.4.4 active FTC (neural FDD), aerial manipulator", am,
+                   SMC_74 + ("Mellinger",), 2, "nn"),  # fmt: skip
     )
     hover = (
         Experiment("hover120-cf", "120 s hover, R3 fault, Table 7.2", cf, SMC_73 + ("Mellinger",),
@@ -116,7 +124,9 @@ def experiment_scenario(exp: Experiment, controller: str):
         gains_preset=preset,
         fdd=exp.fdd,
         structure=exp.structure,
-        faults=(RotorFault(rotor=exp.rotor, loss=fault.loss, t=fault.t, ramp=fault.ramp),),
+        faults=(RotorFault(rotor=exp.rotor, loss=fault.loss,
+                           t=fault.t if exp.t_fault is None else exp.t_fault,
+                           ramp=fault.ramp),),  # fmt: skip
         name=f"{exp.id}-{controller}",
     )
     if exp.duration:
@@ -157,8 +167,9 @@ def fly_one(exp: Experiment, controller: str, out: str) -> dict:
         for k in ("IAE_n", "IAE_f", "IFAP"):
             row[f"{k}_{dof}"] = indices[dof][k]
     keep = {"control": log.signals["control"]}
-    if "command" in log.signals:
-        keep["command"] = log.signals["command"]
+    for name in ("command", "effectiveness_estimate"):
+        if name in log.signals:
+            keep[name] = log.signals[name]
     np.savez_compressed(Path(out) / f"{exp.id}_{controller}.npz", t=t, error=e, **keep,
                         effectiveness=log.signals["effectiveness"])  # fmt: skip
     return row
@@ -175,13 +186,24 @@ def _done(path: Path) -> dict:
 
 
 def run_ch7(out, sets=("thesis",), *, workers: int = 1, duration: float | None = None,
+            t_fault: float | None = None, controllers=None,
             progress: bool = True) -> list[dict]:  # fmt: skip
-    """Fly the experiments of ``sets`` (names of :data:`SETS`) into ``out``; resumable."""
+    """Fly the experiments of ``sets`` (names of :data:`SETS`) into ``out``; resumable.
+
+    ``duration`` and ``t_fault`` override every flight's length and fault time (s);
+    ``controllers`` keeps only those controllers of each experiment (a quick budget).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     exps = [e for name in sets for e in SETS[name]]
-    if duration:
-        exps = [Experiment(**{**e.__dict__, "duration": duration}) for e in exps]
+    for key, value in (("duration", duration), ("t_fault", t_fault)):
+        if value:
+            exps = [Experiment(**{**e.__dict__, key: value}) for e in exps]
+    if controllers is not None:
+        exps = [Experiment(**{**e.__dict__, "controllers": tuple(c for c in e.controllers
+                                                                 if c in controllers)})
+                for e in exps]  # fmt: skip
+        exps = [e for e in exps if e.controllers]
     jsonl = out / "flights.jsonl"
     rows = _done(jsonl)
     todo = [(e, c) for e in exps for c in e.controllers if (e.id, c) not in rows]
@@ -198,7 +220,7 @@ def run_ch7(out, sets=("thesis",), *, workers: int = 1, duration: float | None =
     ordered = [rows[(e.id, c)] for e in exps for c in e.controllers]
     write_tables(out, ordered)
     write_figures(out, exps)
-    claims = evaluate_claims(ordered)
+    claims = ch7_claims(ordered)
     (out / "claims.json").write_text(json.dumps(claims, indent=2) + "\n")
     return ordered
 
@@ -245,118 +267,57 @@ def write_figures(out: Path, exps) -> None:
                     logs[c] = {k: d[k] for k in d.files}
         if not logs:
             continue
-        fig, axes = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
-        for c, d in logs.items():
-            for i, ax in enumerate(axes):
-                ax.plot(d["t"], d["error"][:, i], lw=0.7, label=c)
+        errors = [f"e {d}" for d in DOF_NAMES]
+        _stacked(plt, logs, "error", errors, f"{exp.section}: tracking errors (R{exp.rotor}, "
+                 f"FDD {exp.fdd})", out / f"{exp.id}_errors.png")  # fmt: skip
+        inputs = ("U1 (N)", "U2 (N·m)", "U3 (N·m)", "U4 (N·m)")
+        _stacked(plt, logs, "control", inputs, f"{exp.section}: control inputs",
+                 out / f"{exp.id}_inputs.png")  # fmt: skip
+        if exp.fdd == "nn":  # the estimated PWM factor of each rotor against the truth (7.26)
+            shown = {c: d for c, d in logs.items() if "effectiveness_estimate" in d}
+            _stacked(plt, shown, "effectiveness_estimate", [f"f̂ R{i}" for i in range(1, 5)],
+                     f"{exp.section}: neural FDD estimates (fault on R{exp.rotor})",
+                     out / f"{exp.id}_fdd.png", truth="effectiveness")  # fmt: skip
+
+
+def _stacked(plt, logs: dict, key: str, labels, title: str, path: Path, truth=None) -> None:
+    """One axis per column of signal ``key``, a line per controller (and the first log's
+    ``truth`` signal dashed), saved to ``path``."""
+    if not logs:
+        return
+    n = len(labels)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.3 * n + 3), sharex=True)
+    for c, d in logs.items():
         for i, ax in enumerate(axes):
-            ax.set_ylabel(f"e {DOF_NAMES[i]}")
-        axes[0].legend(fontsize=7, ncol=4)
-        axes[0].set_title(f"{exp.section}: tracking errors (R{exp.rotor}, FDD {exp.fdd})")
-        axes[-1].set_xlabel("t (s)")
-        fig.tight_layout()
-        fig.savefig(out / f"{exp.id}_errors.png", dpi=90)
-        plt.close(fig)
-        fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
-        names = ("U1 (N)", "U2 (N·m)", "U3 (N·m)", "U4 (N·m)")
-        for c, d in logs.items():
-            for i, ax in enumerate(axes):
-                ax.plot(d["t"], d["control"][:, i], lw=0.7, label=c)
+            ax.plot(d["t"], d[key][:, i], lw=0.7, label=c)
+    if truth is not None:
+        d = next(iter(logs.values()))
         for i, ax in enumerate(axes):
-            ax.set_ylabel(names[i])
-        axes[0].legend(fontsize=7, ncol=4)
-        axes[0].set_title(f"{exp.section}: control inputs")
-        axes[-1].set_xlabel("t (s)")
-        fig.tight_layout()
-        fig.savefig(out / f"{exp.id}_inputs.png", dpi=90)
-        plt.close(fig)
+            ax.plot(d["t"], d[truth][:, i], "k--", lw=0.8, label="true")
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=7, ncol=5)
+    axes[0].set_title(title)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
-# -- the claims of 7.3.6 and 7.4.5 as data ---------------------------------------------------
-CLAIMS = (
-    {
-        "id": "7.3.6-active-beats-passive",
-        "section": "7.3.6",
-        "statement": "The active FTC versions with a perfect FDD have better results than the "
-        "passive versions, for every controller (quadrotor).",
-        "measured": "per controller of 7.3.2/7.3.3 (R2): largest position error after the fault, "
-        "max over X, Y, Z of max |e|; holds when active < passive for every controller",
-        "passive": "7.3.2",
-        "active": "7.3.3",
-    },
-    {
-        "id": "7.4.5-active-beats-passive",
-        "section": "7.4.5",
-        "statement": "The active controllers with a perfect FDD have the best results, the "
-        "passive the worst, for every controller (aerial manipulator; magnitudes compared, the "
-        "faulty rotors differ: R4 passive, R1 active).",
-        "measured": "per controller of 7.4.1/7.4.2: max over X, Y, Z of max |e| after the fault",
-        "passive": "7.4.1",
-        "active": "7.4.2",
-    },
-    {
-        "id": "7.3.2-aismc-beat-mellinger",
-        "section": "7.3.2",
-        "statement": "The AISMCs are better able to recover from the fault than the on-board "
-        "Mellinger controller (quadrotor, passive).",
-        "measured": "IAE_f summed over X, Y, Z: AISMC_r and AISMC_p below Mellinger",
-        "experiment": "7.3.2",
-    },
-    {
-        "id": "7.3.1-ismc-h-less-chattering",
-        "section": "7.3.1",
-        "statement": "The ISMC_h reduces the chattering of the ISMC.",
-        "measured": "IFAP summed over Z and yaw (the SMC-controlled inputs): ISMC_h below ISMC",
-        "experiment": "7.3.1",
-    },
-    {
-        "id": "7.3.5-neural-fdd",
-        "section": "7.3.4-7.3.5, 7.4.3-7.4.4",
-        "statement": "Active FTC with the neural-network FDD improves on passive FTC.",
-        "measured": "not flown: the crazyflie structure has no neural FDD yet",
-    },
-)
+def ch7_claims(rows: list[dict]) -> list[dict]:
+    """The Chapter 7 claims (part ``"ch7"`` of :mod:`aerialftc.studies.claims`, the one
+    table) decided on these flight rows: id, section, statement, the thesis's wording, how it
+    is measured, what was measured and the verdict."""
+    from aerialftc.studies.claims import all_claims
 
-
-def _pos_err(r) -> float:
-    return max(r[f"max_e_f_{d}"] or np.inf for d in ("X", "Y", "Z"))
-
-
-def evaluate_claims(rows: list[dict]) -> list[dict]:
-    """Each claim of :data:`CLAIMS` with ``ours`` (the numbers) and ``holds`` (or None)."""
-    by = {(r["experiment"], r["controller"]): r for r in rows}
     out = []
-    for claim in CLAIMS:
-        c = dict(claim)
-        c["ours"], c["holds"] = None, None
-        if "passive" in claim:
-            pairs = {}
-            for (exp, ctrl), r in by.items():
-                if exp == claim["passive"] and (claim["active"], ctrl) in by:
-                    a = by[(claim["active"], ctrl)]
-                    pairs[ctrl] = {"passive": _pos_err(r), "active": _pos_err(a)}
-            if pairs:
-                c["ours"] = pairs
-                c["holds"] = all(p["active"] < p["passive"] for p in pairs.values())
-        elif claim.get("experiment") == "7.3.2":
-            vals = {}
-            for ctrl in ("AISMC_r", "AISMC_p", "Mellinger"):
-                r = by.get(("7.3.2", ctrl))
-                if r is not None:
-                    vals[ctrl] = sum(r[f"IAE_f_{d}"] or 0.0 for d in ("X", "Y", "Z"))
-            if len(vals) == 3:
-                c["ours"] = vals
-                c["holds"] = max(vals["AISMC_r"], vals["AISMC_p"]) < vals["Mellinger"]
-        elif claim.get("experiment") == "7.3.1":
-            vals = {}
-            for ctrl in ("ISMC", "ISMC_h"):
-                r = by.get(("7.3.1", ctrl))
-                if r is not None:
-                    vals[ctrl] = sum(r[f"IFAP_{d}"] or 0.0 for d in ("Z", "yaw"))
-            if len(vals) == 2:
-                c["ours"] = vals
-                c["holds"] = vals["ISMC_h"] < vals["ISMC"]
-        out.append(c)
+    for c in all_claims():
+        if c.part != "ch7":
+            continue
+        v = c.verdict({"ch7": {"rows": rows}})
+        out.append({"id": c.id, "section": c.section, "statement": c.statement,
+                    "thesis": c.thesis, "measure": c.measure, "measured": v.measured,
+                    "status": v.status})  # fmt: skip
     return out
 
 
@@ -388,5 +349,5 @@ def cmd_ch7(args) -> int:
     return 0 if all(r["status"] == "completed" for r in rows) else 1
 
 
-__all__ = ["CLAIMS", "Experiment", "SETS", "add_ch7_arguments", "cmd_ch7",
-           "evaluate_claims", "experiment_scenario", "fly_one", "run_ch7"]  # fmt: skip
+__all__ = ["Experiment", "SETS", "add_ch7_arguments", "ch7_claims", "cmd_ch7",
+           "experiment_scenario", "fly_one", "run_ch7"]  # fmt: skip

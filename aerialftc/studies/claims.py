@@ -394,6 +394,76 @@ def decide_fdd_training(res: dict) -> Verdict:
     return Verdict("; ".join(parts), _share(flags))
 
 
+# -- Chapter 7: the Crazyflie and the Crazyflie AM in the firmware structure ----------------------
+# ``res["rows"]`` are the flight rows of ``study ch7`` (aerialftc.studies.ch7.fly_one): experiment,
+# controller, status, max_e_f_<DoF> (largest |e| after the fault), IAE_f_<DoF>, IFAP_<DoF>.
+def _ch7_table(res: dict) -> dict:
+    return {(r["experiment"], r["controller"]): r for r in res["rows"]}
+
+
+def ch7_position_error(row: dict) -> float:
+    """The largest position error after the fault, max over X, Y, Z of max |e| (inf when a
+    flight did not complete or has no sample after the fault)."""
+    if row.get("status") != "completed":
+        return float("inf")
+    vals = [row.get(f"max_e_f_{d}") for d in ("X", "Y", "Z")]
+    return max(float(v) if _finite(v) else float("inf") for v in vals)
+
+
+def decide_ch7_better(better: str, worse: str, res: dict) -> Verdict:
+    """Per controller flown in both experiments: the position error after the fault of
+    ``better`` below that of ``worse``; :func:`_share` of the controllers."""
+    table = _ch7_table(res)
+    pairs = [(c, table[(better, c)], table[(worse, c)]) for (e, c) in table
+             if e == better and (worse, c) in table]  # fmt: skip
+    if not pairs:
+        return Verdict(f"experiments {better} and {worse} not both flown", NOT_RUN)
+    flags, parts = [], []
+    for c, a, b in pairs:
+        ea, eb = ch7_position_error(a), ch7_position_error(b)
+        flags.append(ea < eb)
+        parts.append(f"{c} {ea:.3g} vs {eb:.3g} m")
+    return Verdict(f"max position error after the fault, {better} vs {worse}: "
+                   + "; ".join(parts), _share(flags))  # fmt: skip
+
+
+def decide_ch7_beat_mellinger(experiment: str, res: dict) -> Verdict:
+    """IAE_f summed over X, Y, Z: each AISMC (AISMC_r, AISMC_p) flown in ``experiment`` below
+    the Mellinger's; a flight that did not complete counts as not better."""
+    table = _ch7_table(res)
+    mel = table.get((experiment, "Mellinger"))
+    smcs = [c for c in ("AISMC_r", "AISMC_p") if (experiment, c) in table]
+    if mel is None or not smcs:
+        return Verdict(f"Mellinger and an AISMC not both flown in {experiment}", NOT_RUN)
+
+    def iae(r):
+        if r.get("status") != "completed":
+            return float("inf")
+        return sum(float(r[f"IAE_f_{d}"]) if _finite(r.get(f"IAE_f_{d}")) else float("inf")
+                   for d in ("X", "Y", "Z"))  # fmt: skip
+
+    ref = iae(mel)
+    flags = [iae(table[(experiment, c)]) < ref for c in smcs]
+    parts = [f"{c} {iae(table[(experiment, c)]):.4g}" for c in smcs]
+    return Verdict(f"IAE_f X+Y+Z ({experiment}): {', '.join(parts)} vs Mellinger {ref:.4g}",
+                   _share(flags))  # fmt: skip
+
+
+def decide_ch7_less_chattering(res: dict) -> Verdict:
+    """IFAP summed over Z and yaw (the SMC-controlled inputs) in 7.3.1: ISMC_h below ISMC."""
+    table = _ch7_table(res)
+    a, b = table.get(("7.3.1", "ISMC_h")), table.get(("7.3.1", "ISMC"))
+    if a is None or b is None:
+        return Verdict("ISMC and ISMC_h not both flown in 7.3.1", NOT_RUN)
+    ia, ib = (sum(float(r[f"IFAP_{d}"] or 0.0) for d in ("Z", "yaw")) for r in (a, b))
+    return Verdict(f"IFAP Z+yaw ISMC_h {ia:.4g} vs ISMC {ib:.4g}", HOLDS if ia < ib else FAILS)
+
+
+def _ch7(kind: str, *args):
+    rule = {"better": decide_ch7_better, "mellinger": decide_ch7_beat_mellinger}[kind]
+    return lambda res: rule(*args, res)
+
+
 # -- the table ------------------------------------------------------------------------------------
 _T = "tests/studies/test_claims.py::"
 
@@ -699,9 +769,108 @@ ENVELOPE_CLAIMS: tuple[Claim, ...] = (
 )
 
 
+_T7 = "tests/studies/test_ch7.py::test_claim_rules"
+CH7_CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "ch7-ismc-h-chatter",
+        "7.3.1",
+        "The ISMC_h reduces the chattering of the ISMC (Crazyflie, firmware structure).",
+        "less chattering (Figs 7.8-7.9)",
+        "`study ch7`, 7.3.1 (R3 PWM fault, Table 7.2): IFAP summed over Z and yaw, the inputs "
+        "the SMC drives, ISMC_h against ISMC.",
+        "ch7",
+        _T7,
+        decide_ch7_less_chattering,
+    ),
+    Claim(
+        "ch7-aismc-beat-mellinger",
+        "7.3.2",
+        "The AISMCs are better able to recover from the fault than the on-board Mellinger "
+        "controller (quadrotor, passive FTC).",
+        "AISMC_r, AISMC_p better than Mellinger (Figs 7.12-7.13)",
+        "`study ch7`, 7.3.2 (R2): IAE_f summed over X, Y, Z of AISMC_r and AISMC_p against "
+        "the firmware Mellinger.",
+        "ch7",
+        _T7,
+        _ch7("mellinger", "7.3.2"),
+    ),
+    Claim(
+        "ch7-nn-aismc-beat-mellinger",
+        "7.3.5",
+        "With the neural-network FDD, AISMC_r and AISMC_p are better able to recover from the "
+        "fault than the Mellinger controller.",
+        "AISMC_r^AFTCnn, AISMC_p^AFTCnn better than MEL^AFTCnn (Fig 7.24)",
+        "`study ch7`, 7.3.5 (R2, the shipped CRAZYFLIE neural FDD): IAE_f summed over X, Y, Z "
+        "against the Mellinger's.",
+        "ch7",
+        _T7,
+        _ch7("mellinger", "7.3.5"),
+    ),
+    Claim(
+        "ch7-perfect-beats-passive",
+        "7.3.6",
+        "The active FTC versions with a perfect FDD have better results than the passive "
+        "versions, for all of the controllers (quadrotor).",
+        "active (perfect FDD) best (Figs 7.27-7.30)",
+        "`study ch7`, 7.3.3 against 7.3.2 (R2): the largest position error after the fault "
+        "(max over X, Y, Z), per controller.",
+        "ch7",
+        _T7,
+        _ch7("better", "7.3.3", "7.3.2"),
+    ),
+    Claim(
+        "ch7-nn-beats-passive",
+        "7.3.6",
+        "The active FTC versions with the neural-network FDD significantly improve on the "
+        "results of the passive FTCs (quadrotor).",
+        "AFTCnn better than passive (Figs 7.27-7.30)",
+        "`study ch7`, 7.3.5 against 7.3.2 (R2): the same position error per controller.",
+        "ch7",
+        _T7,
+        _ch7("better", "7.3.5", "7.3.2"),
+    ),
+    Claim(
+        "ch7-perfect-beats-nn",
+        "7.3.6",
+        "The active FTC versions with a perfect FDD have the best results: better than those "
+        "with the neural-network FDD (quadrotor).",
+        "perfect FDD best (Figs 7.27-7.30)",
+        "`study ch7`, 7.3.3 against 7.3.5 (R2): the same position error per controller.",
+        "ch7",
+        _T7,
+        _ch7("better", "7.3.3", "7.3.5"),
+    ),
+    Claim(
+        "ch7-am-perfect-beats-passive",
+        "7.4.5",
+        "The active controllers with a perfect FDD have the best results and the passive the "
+        "worst, for every controller (aerial manipulator; magnitudes compared, the faulty rotors "
+        "differ).",
+        "active (perfect FDD) best (Figs 7.41-7.43)",
+        "`study ch7`, 7.4.2 (R1) against 7.4.1 (R4), Table 7.3, arm cycling: the same position "
+        "error per controller.",
+        "ch7",
+        _T7,
+        _ch7("better", "7.4.2", "7.4.1"),
+    ),
+    Claim(
+        "ch7-am-nn-beats-passive",
+        "7.4.5",
+        "The active controllers with the neural-network FDD significantly improve on the "
+        "results of the passive controllers (aerial manipulator).",
+        "AFTCnn better than passive (Figs 7.41-7.43)",
+        "`study ch7`, 7.4.4 (R2, the shipped CRAZYFLIE_AM neural FDD) against 7.4.1 (R4): the "
+        "same position error per controller.",
+        "ch7",
+        _T7,
+        _ch7("better", "7.4.4", "7.4.1"),
+    ),
+)
+
+
 def all_claims() -> tuple[Claim, ...]:
     """Every claim the report decides, in report order; ids are unique."""
-    claims = CLAIMS + ENVELOPE_CLAIMS
+    claims = CLAIMS + ENVELOPE_CLAIMS + CH7_CLAIMS
     ids = [c.id for c in claims]
     if len(set(ids)) != len(ids):
         raise ValueError(f"duplicate claim ids: {sorted({i for i in ids if ids.count(i) > 1})}")

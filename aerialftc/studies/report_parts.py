@@ -536,4 +536,53 @@ PARTS += (
     Part("envelope", "8.2", "The fault envelope against the actuator limit (issue 18)",
          _envelope_settings, _run_envelope),
 )  # fmt: skip
+
+
+# -- Ch 7: the Crazyflie and the Crazyflie AM in the firmware structure ---------------------------
+CH7_QUICK = {"duration": 10.0, "t_fault": 6.0, "controllers": ["ISMC", "ISMC_h", "AISMC_p",
+                                                             "Mellinger"]}  # fmt: skip
+
+
+def _ch7_settings(quick: bool) -> dict:
+    import hashlib
+
+    from aerialftc.fdd.system import shipped_model_path
+
+    models = {}  # the neural FDDs flown: a retrained model reruns the part
+    for vehicle in ("CRAZYFLIE", "CRAZYFLIE_AM"):
+        path = shipped_model_path(vehicle)
+        models[vehicle] = hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.is_file() \
+            else None  # fmt: skip
+    base = {"sets": ["thesis"], "duration": None, "t_fault": None, "controllers": None}
+    return {**base, **(CH7_QUICK if quick else {}), "fdd_models": models}
+
+
+def _run_ch7(folder: Path, s: dict, budget: Budget) -> dict:
+    from aerialftc.studies.ch7 import ch7_claims, run_ch7
+    from aerialftc.studies.claims import ch7_position_error
+
+    rows = run_ch7(folder, tuple(s["sets"]), workers=budget.workers, duration=s["duration"],
+                   t_fault=s["t_fault"], controllers=s["controllers"],
+                   progress=False)  # fmt: skip
+    shown = []
+    for r in rows:
+        shown.append({**r, "max_position_error_m": ch7_position_error(r),
+                      "max_yaw_error_rad": r.get("max_e_f_yaw")})  # fmt: skip
+    columns = ("experiment", "vehicle", "controller", "fdd", "rotor", "status",
+               "max_position_error_m", "max_yaw_error_rad", "wall_time_s")  # fmt: skip
+    figures = sorted(p.name for p in folder.glob("*_errors.png"))
+    figures += sorted(p.name for p in folder.glob("*_fdd.png"))
+    return {
+        "rows": rows,
+        "claims": ch7_claims(rows),
+        "tables": [_table("Hover with a PWM fault, firmware structure (largest error after the "
+                          "fault)", shown, columns)],  # fmt: skip
+        "figures": figures,
+    }
+
+
+PARTS += (
+    Part("ch7", "7.3-7.4", "The Crazyflie and the Crazyflie AM (firmware structure, Figs "
+         "7.2-7.3)", _ch7_settings, _run_ch7),  # fmt: skip
+)
 PART_NAMES = tuple(p.name for p in PARTS)

@@ -192,13 +192,14 @@ def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT):
 
 
 @njit
-def command_to_control_into(cmd, a2, a1, a0, M, pwm_max, out):
-    """U1..U4 that the commands give with healthy rotors at steady state: PWM by 7.1 (clipped),
-    rotor speeds by the inverse of 2.86, U by 2.47 (``M`` from :func:`mixer_matrix`) (kernel).
-    This is the conversion the active structure of Fig 7.3 feeds the FDD with."""
+def command_to_control_into(cmd, f_hat, a2, a1, a0, M, pwm_max, out):
+    """U1..U4 that the commands give with healthy rotors at steady state: PWM by 7.1 (divided
+    by the estimate ``f_hat``, ones for passive FTC, and clipped), rotor speeds by the inverse
+    of 2.86, U by 2.47 (``M`` from :func:`mixer_matrix`) (kernel). This is the conversion the
+    active structure of Fig 7.3 feeds the FDD with: the U the rotors are commanded."""
     pwm = np.empty(4)
     sat = np.empty(4)
-    power_distribution_into(cmd, np.ones(4), pwm_max, pwm, sat)
+    power_distribution_into(cmd, f_hat, pwm_max, pwm, sat)
     w = np.empty(4)
     for r in range(4):
         w[r] = pwm_to_speed(pwm[r], a2, a1, a0)
@@ -223,9 +224,9 @@ def control_to_command_into(U, a2, a1, a0, Minv, out):
 
 
 @njit
-def _command_to_control_batch(cmd, a2, a1, a0, M, pwm_max, out):
+def _command_to_control_batch(cmd, f_hat, a2, a1, a0, M, pwm_max, out):
     for i in range(cmd.shape[0]):
-        command_to_control_into(cmd[i], a2, a1, a0, M, pwm_max, out[i])
+        command_to_control_into(cmd[i], f_hat[i], a2, a1, a0, M, pwm_max, out[i])
 
 
 @njit
@@ -234,12 +235,14 @@ def _control_to_command_batch(U, a2, a1, a0, Minv, out):
         control_to_command_into(U[i], a2, a1, a0, Minv, out[i])
 
 
-def command_to_control(command, vehicle, pwm_max=PWM_MAX_16BIT):
-    """U1..U4 (N, N·m, thesis signs) the commands (..., 4) give: 7.1 → 2.86 → 2.47."""
-    (c,), lead = batch_rows(command, widths=(4,))
+def command_to_control(command, vehicle, effectiveness=None, pwm_max=PWM_MAX_16BIT):
+    """U1..U4 (N, N·m, thesis signs) the commands (..., 4) give: 7.1 → 2.86 → 2.47, each PWM
+    divided by the estimated effectiveness (..., 4) when given (active FTC, Fig 7.3)."""
+    eff = np.ones(4) if effectiveness is None else effectiveness
+    (c, e), lead = batch_rows(command, eff, widths=(4, 4))
     out = np.empty_like(c)
     a2, a1, a0 = vehicle.pwm_map.quadratic
-    _command_to_control_batch(c, a2, a1, a0, mixer_matrix(vehicle), float(pwm_max), out)
+    _command_to_control_batch(c, e, a2, a1, a0, mixer_matrix(vehicle), float(pwm_max), out)
     return out.reshape(lead + (4,))
 
 
@@ -416,6 +419,9 @@ class CrazyflieController(HeldStateController):
         a2, a1, a0 = vehicle.pwm_map.quadratic
         self._map = (a2, a1, a0)
         self._M = mixer_matrix(vehicle)
+        self._vt = np.array(self._terms, dtype=float)
+        self._work = np.empty(30)
+        self._ones = np.ones(4)
 
     @property
     def controller_name(self) -> str:
@@ -432,12 +438,13 @@ class CrazyflieController(HeldStateController):
         ref = self._reference_port.Eval(context)
         out = xd.copy()
         mel = MellingerState(*(xd[sl[f]] for f in _MELLINGER_FIELDS), xd[sl["started"]][0])
-        if self._smc:
-            cs = unpack_state(xd[self._packed_slice])
-            force, u4, s, new_cs = crazyflie_smc_update(
-                self._codes, self._terms, self._packed_gains, state, ref, cs, self._dt
-            )
-            out[self._packed_slice] = pack_state(new_cs)
+        if self._smc:  # the kernel called directly: the packed SMC state is one held block
+            force, s = np.empty(3), np.empty(6)
+            cs_new = np.empty(CTRL_STATE_SIZE)
+            u4 = crazyflie_smc_step(self._codes, self._vt, self._packed_gains, state, ref,
+                                    xd[self._packed_slice], self._dt, force, s, cs_new,
+                                    self._work)  # fmt: skip
+            out[self._packed_slice] = cs_new
         else:
             force, pos_int = mellinger_force(self._gains, self._terms.mass, GRAVITY, state, ref,
                                              mel.pos_integral, self._dt)  # fmt: skip
@@ -460,7 +467,7 @@ class CrazyflieController(HeldStateController):
         s = np.array(s, dtype=float)
         s[3:5] = state[3:5] - att_d  # the Mellinger's roll and pitch errors
         U = np.empty(4)
-        command_to_control_into(cmd, *self._map, self._M, self._units.pwm_max, U)
+        command_to_control_into(cmd, self._ones, *self._map, self._M, self._units.pwm_max, U)
         out[sl["U"]] = U
         out[sl["command"]] = cmd
         out[sl["s"]] = s

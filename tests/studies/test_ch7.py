@@ -9,15 +9,18 @@ import pytest
 from aerialftc.cli import main
 from aerialftc.controllers import preset
 from aerialftc.scenario import resolve_gains
-from aerialftc.studies.ch7 import CLAIMS, SETS, evaluate_claims, experiment_scenario, run_ch7
+from aerialftc.studies import claims as cl
+from aerialftc.studies.ch7 import SETS, ch7_claims, experiment_scenario, run_ch7
+from aerialftc.studies.claims import FAILS, HOLDS, NOT_RUN, PARTLY
 from aerialftc.vehicles import CRAZYFLIE, CRAZYFLIE_AM, CRAZYFLIE_AM_F2015, CRAZYFLIE_F2015
 
 
 def test_thesis_rotors_and_gains():
     exps = {e.id: e for e in SETS["thesis"]}
     assert {k: exps[k].rotor for k in exps} == {
-        "7.3.1": 3, "7.3.2": 2, "7.3.3": 2, "7.4.1": 4, "7.4.2": 1,
+        "7.3.1": 3, "7.3.2": 2, "7.3.3": 2, "7.3.5": 2, "7.4.1": 4, "7.4.2": 1, "7.4.4": 2,
     }  # fmt: skip
+    assert exps["7.3.5"].fdd == exps["7.4.4"].fdd == "nn"
     s = experiment_scenario(exps["7.3.3"], "AISMC_p")
     assert s.structure == "crazyflie" and s.fdd == "perfect" and s.vehicle is CRAZYFLIE
     assert s.faults[0].rotor == 2
@@ -41,8 +44,8 @@ def test_variant_inertias_are_physical_and_the_tables_are_not():
         assert v.gains_vehicle in ("CRAZYFLIE", "CRAZYFLIE_AM")
 
 
-def _row(exp, ctrl, pos, iae=0.0, ifap=0.0):
-    r = {"experiment": exp, "controller": ctrl}
+def _row(exp, ctrl, pos, iae=0.0, ifap=0.0, status="completed"):
+    r = {"experiment": exp, "controller": ctrl, "status": status}
     for d in ("X", "Y", "Z", "roll", "pitch", "yaw"):
         r[f"max_e_f_{d}"] = pos
         r[f"IAE_f_{d}"] = iae
@@ -50,20 +53,35 @@ def _row(exp, ctrl, pos, iae=0.0, ifap=0.0):
     return r
 
 
-def test_claims_are_data_and_evaluated():
+def _verdicts(rows):
+    return {c["id"]: c for c in ch7_claims(rows)}
+
+
+def test_claim_rules():
+    """The Chapter 7 rules of aerialftc.studies.claims (part "ch7") on hand-made flight rows."""
     rows = [
         _row("7.3.2", "AISMC_p", 0.05, iae=1.0), _row("7.3.3", "AISMC_p", 0.02),
         _row("7.3.2", "AISMC_r", 0.04, iae=1.0), _row("7.3.3", "AISMC_r", 0.05),
-        _row("7.3.2", "Mellinger", 0.06, iae=2.0),
+        _row("7.3.2", "Mellinger", 0.06, iae=2.0), _row("7.3.3", "Mellinger", 0.01),
         _row("7.3.1", "ISMC", 0.0, ifap=3.0), _row("7.3.1", "ISMC_h", 0.0, ifap=1.0),
+        _row("7.3.5", "AISMC_p", 0.03, iae=0.5), _row("7.3.5", "Mellinger", 0.2, iae=0.4),
     ]  # fmt: skip
-    claims = {c["id"]: c for c in evaluate_claims(rows)}
-    assert set(claims) == {c["id"] for c in CLAIMS}
-    assert claims["7.3.6-active-beats-passive"]["holds"] is False  # AISMC_r: 0.05 > 0.04
-    assert claims["7.3.2-aismc-beat-mellinger"]["holds"] is True
-    assert claims["7.3.1-ismc-h-less-chattering"]["holds"] is True
-    assert claims["7.4.5-active-beats-passive"]["holds"] is None  # not flown
-    json.dumps(list(claims.values()))  # plain data
+    v = _verdicts(rows)
+    assert set(v) == {c.id for c in cl.all_claims() if c.part == "ch7"}
+    # perfect FDD better for 2 of 3 controllers (AISMC_r: 0.05 > 0.04): at least half, partly
+    assert v["ch7-perfect-beats-passive"]["status"] == PARTLY
+    assert "AISMC_r 0.05 vs 0.04 m" in v["ch7-perfect-beats-passive"]["measured"]
+    assert v["ch7-aismc-beat-mellinger"]["status"] == HOLDS  # 1.0 + 1.0 + 1.0 < 2.0 · 3
+    assert v["ch7-ismc-h-chatter"]["status"] == HOLDS  # IFAP Z + yaw: 2 < 6
+    assert v["ch7-nn-aismc-beat-mellinger"]["status"] == FAILS  # 1.5 > 1.2
+    # AISMC_p 0.03 < 0.05 but Mellinger 0.2 > 0.06: one of two, half, partly
+    assert v["ch7-nn-beats-passive"]["status"] == PARTLY
+    assert v["ch7-perfect-beats-nn"]["status"] == HOLDS  # 0.02 < 0.03, 0.01 < 0.2
+    assert v["ch7-am-perfect-beats-passive"]["status"] == NOT_RUN  # 7.4 not flown
+    # a flight that did not complete is never the better one
+    rows[1] = _row("7.3.3", "AISMC_p", 0.0, status="crashed")
+    assert "AISMC_p inf vs 0.05 m" in _verdicts(rows)["ch7-perfect-beats-passive"]["measured"]
+    json.dumps(list(v.values()))  # plain data
 
 
 @pytest.mark.parametrize("argv", [["--workers", "0"], ["--duration", "-1"], ["--set", "nope"]])
@@ -86,3 +104,26 @@ def test_hover120_every_controller_holds(tmp_path):
     for r in rows:
         assert r["status"] == "completed", r
         assert max(r[f"max_e_f_{d}"] for d in ("X", "Y", "Z")) < 0.25, r
+
+
+def test_report_part_small_budget(tmp_path):
+    """The "ch7" part of ``aerialftc report`` on one short flight: its table, figure and the
+    Chapter 7 claims (not run where a comparison was not flown); the quick budget and the
+    shipped neural FDDs decide reuse."""
+    from aerialftc.studies.report_parts import PARTS, Budget
+
+    part = next(p for p in PARTS if p.name == "ch7")
+    quick, full = part.settings(True), part.settings(False)
+    assert quick["duration"] < 30.0 and full["duration"] is None
+    assert all(quick["fdd_models"].values())  # both shipped models hashed
+    settings = {**quick, "duration": 1.5, "t_fault": 1.0, "controllers": ["ISMC_h"]}
+    res = part.run(tmp_path, settings, Budget(log=lambda s: None))
+    assert [(r["experiment"], r["controller"], r["status"]) for r in res["rows"]] == [
+        ("7.3.1", "ISMC_h", "completed")
+    ]
+    table = res["tables"][0]
+    row = dict(zip(table["columns"], table["rows"][0], strict=True))
+    assert 0.0 < row["max_position_error_m"] < 0.05  # 0.5 s after a 20 % PWM loss on R3
+    assert res["figures"] == ["7.3.1_errors.png"] and (tmp_path / "7.3.1_errors.png").is_file()
+    assert {c["status"] for c in res["claims"]} == {NOT_RUN}
+    json.dumps(res)

@@ -66,6 +66,27 @@ def test_command_control_round_trip():
         np.testing.assert_allclose(U, mix(w, v), rtol=1e-12)
 
 
+def test_commanded_control_divides_the_pwm_by_the_estimate():
+    """Fig 7.3: with an estimate f̂ each PWM of 7.1 is divided by f̂_i before 2.86 and 2.47, so
+    the inverse path gives back the commands of the divided PWM, P⁻¹(P·cmd ÷ f̂) (7.1 is
+    linear); a uniform f̂ = c is the commands scaled by 1/c."""
+    rng = np.random.default_rng(3)
+    for v in (CRAZYFLIE, CRAZYFLIE_AM):
+        hover = v.pwm_map.pwm(v.hover_omega)
+        cmd = np.column_stack([rng.uniform(0.6, 0.75, 20) * hover,
+                               rng.uniform(-1500, 1500, (20, 3))])  # fmt: skip
+        f_hat = rng.uniform(0.85, 1.0, (20, 4))
+        U = command_to_control(cmd, v, f_hat)
+        divided = (cmd @ POWER_DISTRIBUTION.T) / f_hat
+        np.testing.assert_allclose(control_to_command(U, v),
+                                   divided @ np.linalg.inv(POWER_DISTRIBUTION).T,
+                                   rtol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(command_to_control(cmd, v, np.full(4, 0.9)),
+                                   command_to_control(cmd / 0.9, v), rtol=1e-12)  # fmt: skip
+        np.testing.assert_array_equal(command_to_control(cmd, v, np.ones(4)),
+                                      command_to_control(cmd, v))  # fmt: skip
+
+
 @pytest.mark.parametrize("vehicle", [CRAZYFLIE, CRAZYFLIE_AM])
 def test_firmware_factors(vehicle):
     units = FirmwareUnits.for_vehicle(vehicle)

@@ -1,0 +1,137 @@
+"""The recipes of the shipped Crazyflie FDD models (Ch 7.3.4, 7.4.3), and the one command that
+rebuilds them: ``aerialftc fdd ship CRAZYFLIE`` (or ``CRAZYFLIE_AM``).
+
+A recipe fixes everything a model depends on: the base scenario (the Crazyflie firmware
+structure of Fig 7.3, whose faults scale a rotor's desired PWM), the flights (number, seed,
+length, the controllers drawn, the largest PWM loss, the manoeuvre sizes), the stride, and the
+network and training. :func:`build_shipped` generates the flights
+(:func:`aerialftc.fdd.generate.generate_dataset`), trains the model
+(:func:`aerialftc.fdd.evaluate.train_model`) and writes it to the vehicle's shipped path
+(:func:`aerialftc.fdd.system.shipped_model_path`), so ``fdd = "nn"`` in that structure flies it.
+
+The thesis's choices, kept: one feed-forward net per rotor (the four-network structure of Fig
+3.5, which 7.3.4 finds best) with a single hidden layer of 15 neurons for the Crazyflie, trained
+by Levenberg-Marquardt (Fig 7.23), and of 16 for the Crazyflie AM, trained by Bayesian
+regularisation (7.4.3, Fig 7.37); the thesis flew one rotor's net (R2), the bank here covers the
+four. Ours: the flights (the thesis does not list its data), short and few enough that the data
+is flown in a few minutes on 2 cores; manoeuvres smaller than the six-DoF data's (ΔX, ΔY of the
+LARGE_AM's ±0.8 m in about 2 s diverge with the Table 7.3 gains), and PWM losses up to 30 %
+(CRAZYFLIE, hovering at 62 % of the PWM range) and 12 % (CRAZYFLIE_AM, at 86 %: a larger loss
+cannot be made good even in principle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class ShipRecipe:
+    """How one shipped model is made (module docstring)."""
+
+    vehicle: str
+    scenario: str
+    flights: int
+    fault_free: int
+    seed: int
+    duration: float
+    stride: int
+    controllers: tuple[str, ...]
+    max_loss: float
+    moves: tuple[float, float, float]
+    structure: str = "bank"
+    network: str = "feedforward"
+    algorithm: str = "br"
+    hidden: tuple[int, ...] = (10,)
+    epochs: int = 60
+
+    def command(self) -> str:
+        return f"aerialftc fdd ship {self.vehicle}"
+
+
+RECIPES = {
+    "CRAZYFLIE": ShipRecipe(
+        vehicle="CRAZYFLIE",
+        scenario="cf-hover-fault",
+        flights=24,
+        fault_free=4,
+        seed=17,
+        duration=4.0,
+        stride=5,
+        controllers=("ISMC", "AISMC_p", "AISMC_r", "Mellinger"),
+        max_loss=0.3,
+        moves=(0.3, 0.15, 0.3),
+        algorithm="lm",
+        hidden=(15,),
+    ),
+    "CRAZYFLIE_AM": ShipRecipe(
+        vehicle="CRAZYFLIE_AM",
+        scenario="cfam-hover-fault",
+        flights=24,
+        fault_free=4,
+        seed=18,
+        duration=4.0,
+        stride=5,
+        controllers=("AISMC_p", "AISMC_r", "Mellinger"),
+        max_loss=0.12,
+        moves=(0.3, 0.15, 0.3),
+        algorithm="br",
+        hidden=(16,),
+    ),
+}
+
+
+def recipe(vehicle: str) -> ShipRecipe:
+    """The recipe of ``vehicle``'s shipped model; one-line ValueError for another vehicle."""
+    if vehicle not in RECIPES:
+        raise ValueError(f"no shipped-model recipe for {vehicle!r}; recipes: "
+                         f"{', '.join(RECIPES)}")  # fmt: skip
+    return RECIPES[vehicle]
+
+
+def generate_recipe_data(r: ShipRecipe, *, progress: bool = False):
+    """The recipe's training flights, flown (an :class:`~aerialftc.fdd.data.FddDataset`)."""
+    from aerialftc.fdd.generate import generate_dataset
+    from aerialftc.scenario import load_scenario
+
+    base = load_scenario(r.scenario)
+    if base.vehicle.name != r.vehicle:
+        raise ValueError(f"recipe scenario {r.scenario} flies {base.vehicle.name}, not {r.vehicle}")
+    return generate_dataset(base, r.flights, seed=r.seed, duration=r.duration, stride=r.stride,
+                            controllers=r.controllers, fault_free=r.fault_free,
+                            max_loss=r.max_loss, progress=progress, moves=r.moves)  # fmt: skip
+
+
+def train_recipe(r: ShipRecipe, data):
+    """The recipe's model trained on ``data`` (needs PyTorch), its provenance in ``info``."""
+    from dataclasses import replace
+
+    from aerialftc.fdd.evaluate import TrainConfig, train_model
+
+    model = train_model(data, r.structure, r.network, r.algorithm,
+                        TrainConfig(hidden=r.hidden, epochs=r.epochs))  # fmt: skip
+    info = {**model.info, "command": r.command(), "scenario": r.scenario,
+            "data_seed": r.seed, "flights": r.flights, "stride": r.stride,
+            "controllers": list(r.controllers), "max_loss": r.max_loss,
+            "moves": list(r.moves), "statuses": list(data.status)}  # fmt: skip
+    return replace(model, info=info)
+
+
+def build_shipped(vehicle: str, out=None, *, data_out=None, progress: bool = False):
+    """Generate, train and write ``vehicle``'s model (default: its shipped path). Returns
+    ``(model, data, path)``."""
+    from aerialftc.fdd.system import shipped_model_path
+
+    r = recipe(vehicle)
+    data = generate_recipe_data(r, progress=progress)
+    if data_out is not None:
+        data.save(data_out)
+    model = train_recipe(r, data)
+    path = Path(out) if out is not None else shipped_model_path(vehicle)
+    model.save(path)
+    return model, data, path
+
+
+__all__ = ["RECIPES", "ShipRecipe", "build_shipped", "generate_recipe_data", "recipe",
+           "train_recipe"]  # fmt: skip
