@@ -90,7 +90,7 @@ def main() -> int:
         base = None
         if not a.ref_dir:
             base = tmp / "baseline"
-            base.mkdir()
+            base.mkdir(parents=True)
             archive = subprocess.Popen(
                 ["git", "-C", str(REPO), "archive", a.baseline], stdout=subprocess.PIPE
             )

@@ -14,7 +14,28 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from aerialftc.systems.faults import _loe_batch, fault_schedule
+from aerialftc.jit import njit
+from aerialftc.systems.faults import fault_schedule, loe_effectiveness_into
+
+
+@njit
+def estimate_into(sched, t, delay, noise, period, out):
+    """clip(f_e(t − delay) + noise[⌊t / period⌋], 1e-3, 1) into ``out`` (4,) (kernel): the
+    perfect FDD's estimate at ``t`` ≥ 0; ``noise`` (n, 4) held per period, the last row after
+    its end, no rows for none."""
+    loe_effectiveness_into(sched, t - delay, out)
+    if noise.shape[0] > 0:
+        k = int(min(t / period, noise.shape[0] - 1))
+        for i in range(4):
+            out[i] += noise[k, i]
+    for i in range(4):
+        out[i] = min(max(out[i], 1e-3), 1.0)
+
+
+@njit
+def _estimate_batch(sched, times, delay, noise, period, out):
+    for i in range(times.size):
+        estimate_into(sched, times[i], delay, noise, period, out[i])
 
 
 class PerfectFdd(LeafSystem):
@@ -28,23 +49,20 @@ class PerfectFdd(LeafSystem):
         self._period = float(period)
         n = int(np.ceil(duration / period)) + 2
         rng = np.random.default_rng(seed)
-        self._noise = noise * rng.standard_normal((n, 4)) if noise > 0 else None
+        self._noise = noise * rng.standard_normal((n, 4)) if noise > 0 else np.zeros((0, 4))
         self.DeclareVectorOutputPort(
             "effectiveness_estimate", 4, self._calc, prerequisites_of_calc={self.time_ticket()}
         )
 
     def estimate_at(self, t) -> np.ndarray:
-        """The estimate at time ``t`` (a float, or an array of times: (..., 4)):
-        clip(f_e(t − delay) + noise, 1e-3, 1), f_e by the fault kernel."""
+        """The estimate at time ``t`` ≥ 0 (a float, or an array of times: (..., 4)):
+        clip(f_e(t − delay) + noise, 1e-3, 1), f_e by the fault kernel (:func:`estimate_into`)."""
         times = np.asarray(t, dtype=float)
-        flat = times.reshape(-1)
+        flat = np.ascontiguousarray(times.reshape(-1))
         f = np.empty((flat.size, 4))
-        _loe_batch(self._sched, np.ascontiguousarray(flat - self._delay), f)
-        if self._noise is not None:
-            k = np.minimum(flat / self._period, len(self._noise) - 1).astype(np.int64)
-            f = f + self._noise[k]
-        f = np.clip(f, 1e-3, 1.0)
+        _estimate_batch(self._sched, flat, self._delay, self._noise, self._period, f)
         return f[0] if times.ndim == 0 else f.reshape(times.shape + (4,))
 
     def _calc(self, context, output):
-        output.SetFromVector(self.estimate_at(context.get_time()))
+        estimate_into(self._sched, context.get_time(), self._delay, self._noise, self._period,
+                      output.get_mutable_value())  # fmt: skip
