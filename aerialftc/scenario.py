@@ -424,6 +424,8 @@ SCHEMA: dict[str, dict] = {
         "swath": number(4.0, gt=0.0, hi=MAX_FIELD, unit="m"),
         "speed": number(1.5, gt=0.0, hi=50.0, unit="m/s"),
         "yaw_rate": number(0.8, gt=0.0, hi=20.0, unit="rad/s"),
+        "max_accel": number(1.0, gt=0.0, hi=100.0, unit="m/s²"),  # coverage.plan.segment_duration
+        "max_yaw_accel": number(1.0, gt=0.0, hi=100.0, unit="rad/s²"),
         "samples": rows([], width=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m", max_len=1000),
         "hover_time": number(5.6, gt=0.0, hi=MAX_DURATION, unit="s"),
         "arm_cycle_time": number(ABSENT, gt=0.0, hi=MAX_DURATION, unit="s"),

@@ -39,6 +39,7 @@ from aerialftc.diagrams.coverage import (
     coverage_fraction,
     spiral,
 )
+from aerialftc.diagrams.coverage.plan import DEFAULT_MAX_ACCEL, DEFAULT_MAX_YAW_ACCEL
 from aerialftc.frames import POSE, rotation_body_to_world
 from aerialftc.vehicles import Vehicle
 
@@ -107,6 +108,8 @@ def coverage_mission(table: dict, vehicle: Vehicle):
         samples=samples,
         hover_time=hover_time,
         arm_cycle_time=arm_cycle,
+        max_accel=float(table.get("max_accel", DEFAULT_MAX_ACCEL)),
+        max_yaw_accel=float(table.get("max_yaw_accel", DEFAULT_MAX_YAW_ACCEL)),
     )
     waypoints = np.column_stack([schedule.times, schedule.waypoints])
     ee_target = tuple(float(x) for x in table.get("ee_target", (0.16, 0.0, 0.0)))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from aerialftc.diagrams.coverage import (
+    MINSNAP_ACCEL_FACTOR,
     MINSNAP_PEAK_FACTOR,
     CoveragePlan,
     Field,
@@ -15,6 +16,7 @@ from aerialftc.diagrams.coverage import (
     coverage_fraction,
     leg_headings,
     plot_plan,
+    segment_duration,
     spiral,
 )
 
@@ -209,7 +211,10 @@ def test_waypoints_follow_the_motion_primitives(pattern):
 
 def test_segment_durations_put_the_peak_rate_at_the_limit():
     speed, yaw_rate = 2.0, 0.8
-    sch = back_and_forth(RECTANGLE, ALTITUDE, SWATH).to_waypoints(speed, yaw_rate, t0=3.0)
+    a_max = 100.0  # loose: every segment of this plan is rate-bound
+    sch = back_and_forth(RECTANGLE, ALTITUDE, SWATH).to_waypoints(
+        speed, yaw_rate, t0=3.0, max_accel=a_max, max_yaw_accel=a_max
+    )
     assert sch.times[0] == 3.0
     traj = sch.trajectory()
     # a rest-to-rest minimum-snap segment peaks at its midpoint at 35/16 of its mean rate
@@ -221,9 +226,45 @@ def test_segment_durations_put_the_peak_rate_at_the_limit():
     dense = np.linspace(sch.times[0], sch.times[-1], 20001)
     assert np.max(np.hypot(*traj.derivative(dense, 1)[:, :2].T)) <= speed * (1 + 1e-9)
     d = np.linalg.norm(np.diff(sch.waypoints[:, :2], axis=0), axis=1)
+    rate_bound = d > MINSNAP_ACCEL_FACTOR * speed**2 / (MINSNAP_PEAK_FACTOR**2 * a_max)
+    assert rate_bound[d > 0].all()
     np.testing.assert_allclose(
-        np.diff(sch.times)[d > 0], MINSNAP_PEAK_FACTOR * d[d > 0] / speed, rtol=1e-12
+        np.diff(sch.times)[rate_bound], MINSNAP_PEAK_FACTOR * d[rate_bound] / speed, rtol=1e-12
     )
+
+
+def test_minimum_snap_acceleration_factor_is_the_polynomials_peak():
+    s = np.linspace(0.0, 1.0, 200001)
+    acc = 420 * s**2 - 1680 * s**3 + 2100 * s**4 - 840 * s**5  # d²/ds² of eq 3.3's basis
+    assert MINSNAP_ACCEL_FACTOR == pytest.approx(np.abs(acc).max(), rel=1e-9)
+    assert MINSNAP_ACCEL_FACTOR == pytest.approx(7.5132, abs=1e-4)
+
+
+def test_short_detours_keep_the_acceleration_limit():
+    """A sample 3.5 cm off a leg (farm-coverage's third) is a 3.5 cm hop each way: by the rate
+    bound alone it took 38 ms and peaked at ~100 m/s²; with the acceleration bound every
+    segment of the plan peaks at ≤ max_accel (and ≤ max_yaw_accel in turns), the long legs
+    still at the speed limit."""
+    plan = back_and_forth(HEXAGON, ALTITUDE, SWATH)
+    speed, yaw_rate, a_max, yaw_a_max = 1.5, 0.8, 1.0, 1.0
+    foot = plan.ground[2] + 0.3 * (plan.ground[3] - plan.ground[2])
+    normal = np.array([-(plan.ground[3] - plan.ground[2])[1], (plan.ground[3] - plan.ground[2])[0]])
+    sample = foot + 0.035 * normal / np.linalg.norm(normal)
+    sch = plan.to_waypoints(speed, yaw_rate, samples=[sample], max_accel=a_max,
+                            max_yaw_accel=yaw_a_max)  # fmt: skip
+    assert segment_duration(0.035, speed, a_max) == pytest.approx(
+        np.sqrt(MINSNAP_ACCEL_FACTOR * 0.035 / a_max), rel=1e-12
+    )
+    traj = sch.trajectory()
+    dense = np.linspace(sch.times[0], sch.times[-1], 400001)
+    acc = traj.derivative(dense, 2)
+    assert np.max(np.hypot(acc[:, 0], acc[:, 1])) <= a_max * (1 + 1e-6)
+    assert np.max(np.abs(acc[:, 2])) <= a_max * (1 + 1e-6)
+    assert np.max(np.abs(acc[:, 3])) <= yaw_a_max * (1 + 1e-6)
+    vel = traj.derivative(dense, 1)
+    assert np.max(np.hypot(vel[:, 0], vel[:, 1])) == pytest.approx(speed, rel=1e-4)
+    with pytest.raises(ValueError, match="max_accel"):
+        plan.to_waypoints(speed, yaw_rate, max_accel=0.0)
 
 
 def test_samples_become_hovers_above_them():

@@ -17,16 +17,19 @@ The package is split along its seams; everything public is re-exported here:
 from aerialftc.diagrams.coverage.geometry import Field
 from aerialftc.diagrams.coverage.metric import coverage_fraction, plot_plan
 from aerialftc.diagrams.coverage.plan import (
+    MINSNAP_ACCEL_FACTOR,
     MINSNAP_PEAK_FACTOR,
     SAMPLE_HOVER_TIME,
     CoveragePlan,
     CoverageSchedule,
     HoverStop,
     leg_headings,
+    segment_duration,
 )
 from aerialftc.diagrams.coverage.planners import back_and_forth, spiral
 
 __all__ = [
+    "MINSNAP_ACCEL_FACTOR",
     "MINSNAP_PEAK_FACTOR",
     "SAMPLE_HOVER_TIME",
     "CoveragePlan",
@@ -37,5 +40,6 @@ __all__ = [
     "coverage_fraction",
     "leg_headings",
     "plot_plan",
+    "segment_duration",
     "spiral",
 ]

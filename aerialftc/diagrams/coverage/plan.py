@@ -20,6 +20,28 @@ from aerialftc.diagrams.coverage.geometry import _REL_TOL, Field, _positive_fini
 # peak speed of a rest-to-rest 7th-order minimum-snap segment over its mean speed:
 # d/ds (35 s⁴ − 84 s⁵ + 70 s⁶ − 20 s⁷) at s = 1/2 is 35/16 (eq 3.3)
 MINSNAP_PEAK_FACTOR = 35.0 / 16.0
+# peak |acceleration| of that segment over d/T²: max |d²/ds² (35 s⁴ − 84 s⁵ + 70 s⁶ − 20 s⁷)|,
+# at s* = (5 − √5)/10 where the jerk 840 s (1 − 6 s + 10 s² − 5 s³) vanishes (≈ 7.51)
+_S_PEAK_ACC = (5.0 - math.sqrt(5.0)) / 10.0
+MINSNAP_ACCEL_FACTOR = (
+    420.0 * _S_PEAK_ACC**2 - 1680.0 * _S_PEAK_ACC**3 + 2100.0 * _S_PEAK_ACC**4
+    - 840.0 * _S_PEAK_ACC**5
+)  # fmt: skip
+DEFAULT_MAX_ACCEL = 1.0  # m/s², peak acceleration of a leg (short detours to a sample)
+DEFAULT_MAX_YAW_ACCEL = 1.0  # rad/s², peak yaw acceleration of a turn
+
+
+def segment_duration(distance: float, peak_rate: float, peak_accel: float) -> float:
+    """Duration of a rest-to-rest minimum-snap segment (eq 3.3) over ``distance`` whose peak
+    rate is at most ``peak_rate`` and peak acceleration at most ``peak_accel``:
+    max(35/16·d/v, √(7.51·d/a)). The rate bound alone gives a short hop (a sample 3.5 cm off
+    the path) a few tens of ms and accelerations of 65 m/s², which the attitude limits cannot
+    follow."""
+    d = abs(float(distance))
+    by_rate = MINSNAP_PEAK_FACTOR * d / peak_rate
+    return max(by_rate, math.sqrt(MINSNAP_ACCEL_FACTOR * d / peak_accel))
+
+
 SAMPLE_HOVER_TIME = 5.6  # s, hover above a sample while the arm extends and retracts (Ch 6.2)
 
 
@@ -170,6 +192,8 @@ class CoveragePlan:
         takeoff: bool = True,
         land: bool = True,
         climb_speed: float | None = None,
+        max_accel: float = DEFAULT_MAX_ACCEL,
+        max_yaw_accel: float = DEFAULT_MAX_YAW_ACCEL,
     ) -> CoverageSchedule:
         """Timed (X, Y, Z, ψ) waypoints of the mission, rest-to-rest between each pair.
 
@@ -180,8 +204,9 @@ class CoveragePlan:
         (a repeated waypoint) before yawing on; after the return leg land at the start.
 
         Durations make the peak speed of each rest-to-rest minimum-snap segment (eq 3.3) equal
-        the limit: a distance d takes ``MINSNAP_PEAK_FACTOR·d/speed``, a turn Δψ takes
-        ``MINSNAP_PEAK_FACTOR·|Δψ|/yaw_rate``.
+        the limit unless its peak acceleration would then exceed its own limit
+        (:func:`segment_duration`): a distance d takes max(35/16·d/speed, √(7.51·d/max_accel)),
+        a turn Δψ the same with yaw_rate and max_yaw_accel.
 
         Parameters
         ----------
@@ -202,6 +227,9 @@ class CoveragePlan:
             Start from / end on the ground (Z = 0) at the start point.
         climb_speed : float, optional
             Peak vertical speed for take-off and landing (m/s); defaults to ``speed``.
+        max_accel, max_yaw_accel : float
+            Peak acceleration of a segment (m/s², also take-off and landing) and of a turn
+            (rad/s²); 1.0 each.
 
         Returns
         -------
@@ -212,6 +240,8 @@ class CoveragePlan:
         v = _positive_finite(speed, "speed")
         w = _positive_finite(yaw_rate, "yaw_rate")
         vz = v if climb_speed is None else _positive_finite(climb_speed, "climb_speed")
+        acc = _positive_finite(max_accel, "max_accel")
+        yaw_acc = _positive_finite(max_yaw_accel, "max_yaw_accel")
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be finite, got {t0!r}")
         has_samples = len(samples) > 0
@@ -235,14 +265,14 @@ class CoveragePlan:
         x0, y0 = ground[0]
         if takeoff:
             poses.append((x0, y0, 0.0, psi[0]))
-            add((x0, y0, z, psi[0]), MINSNAP_PEAK_FACTOR * z / vz)
+            add((x0, y0, z, psi[0]), segment_duration(z, vz, acc))
         else:
             poses.append((x0, y0, z, psi[0]))
         for k in range(len(ground)):
             x, y = ground[k]
             if k > 0:
                 d = float(np.linalg.norm(ground[k] - ground[k - 1]))
-                add((x, y, z, psi[k - 1]), MINSNAP_PEAK_FACTOR * d / v)  # fly the straight line
+                add((x, y, z, psi[k - 1]), segment_duration(d, v, acc))  # the straight line
             heading = psi[max(k - 1, 0)]
             if k in stop_at:
                 i = stop_at[k]
@@ -254,10 +284,10 @@ class CoveragePlan:
                     float(mid - arm / 2), float(mid + arm / 2),
                 )  # fmt: skip
             if 0 < k < len(psi) and abs(psi[k] - psi[k - 1]) > 1e-12:  # yaw in place
-                add((x, y, z, psi[k]), MINSNAP_PEAK_FACTOR * abs(psi[k] - psi[k - 1]) / w)
+                add((x, y, z, psi[k]), segment_duration(psi[k] - psi[k - 1], w, yaw_acc))
         if land:
             x, y, _, last = poses[-1]
-            add((x, y, 0.0, last), MINSNAP_PEAK_FACTOR * z / vz)
+            add((x, y, 0.0, last), segment_duration(z, vz, acc))
         order = sorted(range(len(hovers)), key=lambda i: hovers[i].t_start)
         return CoverageSchedule(
             np.array(times), np.array(poses, dtype=float), tuple(hovers[i] for i in order)
