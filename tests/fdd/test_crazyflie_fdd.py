@@ -81,6 +81,19 @@ def test_a_crazyflie_model_does_not_fly_the_six_dof_structure(tmp_path, capsys):
     assert rc == 2 and "crazyflie structure" in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize(
+    "argv, words",
+    [(["LARGE_AM"], "invalid choice"), (["CRAZYFLIE", "--out", "{tmp}"], "is a directory")],
+)
+def test_fdd_ship_bad_arguments_exit_2(argv, words, tmp_path, capsys):
+    try:
+        rc = main(["fdd", "ship", *(a.format(tmp=tmp_path) for a in argv)])
+    except SystemExit as stop:  # argparse's own errors
+        rc = stop.code
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and err.count("\n") == 1, err
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["CRAZYFLIE", "CRAZYFLIE_AM"])
 def test_fdd_ship_rebuilds_the_shipped_model(name, tmp_path):
