@@ -23,6 +23,7 @@ from aerialftc.diagrams.wiring import (
     FtcDiagram,
     add_arm_reference,
     add_log,
+    add_neural_fdd,
     add_perfect_fdd,
     add_sensing,
 )
@@ -120,18 +121,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     if scenario.fdd == "perfect":
         add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
     elif scenario.fdd == "nn":
-        from aerialftc.fdd.system import NeuralFdd
-
-        fdd = b.AddNamedSystem("fdd", NeuralFdd.from_scenario(scenario))
-        b.Connect(measured, fdd.GetInputPort("state"))
-        b.Connect(ctrl.GetOutputPort("control"), fdd.GetInputPort("control"))
-        if h.servo is not None:
-            b.Connect(h.state_output.GetOutputPort("arm_state"), fdd.GetInputPort("arm_state"))
-        b.Connect(
-            fdd.GetOutputPort("effectiveness_estimate"),
-            mixer.GetInputPort("effectiveness_estimate"),
-        )
-        signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
+        add_neural_fdd(b, h, scenario, measured, ctrl.GetOutputPort("control"),
+                       mixer.GetInputPort("effectiveness_estimate"), signals)  # fmt: skip
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
     loggers, layout = add_log(b, signals, ctrl, period)
     visualizer = None

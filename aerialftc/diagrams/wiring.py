@@ -127,7 +127,8 @@ def add_neural_fdd(builder, handles, scenario: Scenario, measured, control, esti
 
     fdd = builder.AddNamedSystem("fdd", NeuralFdd.from_scenario(scenario))
     builder.Connect(measured, fdd.GetInputPort("state"))
-    builder.Connect(control, fdd.get_input_port(1))  # "control" or, Crazyflie, "command"
+    builder.Connect(control, fdd.GetInputPort("command" if scenario.structure == "crazyflie"
+                                              else "control"))  # fmt: skip
     if handles.servo is not None:
         builder.Connect(handles.state_output.GetOutputPort("arm_state"),
                         fdd.GetInputPort("arm_state"))  # fmt: skip
