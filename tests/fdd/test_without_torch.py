@@ -1,6 +1,7 @@
 """Without PyTorch (the optional ``train`` extra): every module but the three training ones
-imports, a flight with the shipped neural FDD runs, ``fdd generate`` works, and ``fdd train`` /
-``fdd eval`` say in one line what to install (exit 2) and leave nothing behind.
+imports, flights with the shipped neural FDDs run (six-DoF and Crazyflie firmware structure),
+``fdd generate`` works, and ``fdd train`` / ``fdd eval`` / ``fdd ship`` say in one line what to
+install (exit 2) and leave nothing behind.
 
 The checks run in one subprocess whose first import finder refuses ``torch``, so any
 ``import torch`` fails there and these tests run (and can fail) whether or not torch is installed.
@@ -44,6 +45,7 @@ print(json.dumps({"failed": failed, "runs": runs}))
 """
 COMMANDS = {
     "fly": ["fly", "sample-mission", "--fdd", "nn", "--duration", "1.0", "--out", "run"],
+    "fly-cf": ["fly", "cf-hover-fault", "--fdd", "nn", "--duration", "1.0", "--out", "run-cf"],
     "generate": [
         "fdd",
         "generate",
@@ -58,6 +60,7 @@ COMMANDS = {
     ],  # fmt: skip
     "train": ["fdd", "train", "--data", "d.npz", "--out", "m.npz"],
     "eval": ["fdd", "eval", "--out", "ev"],
+    "ship": ["fdd", "ship", "CRAZYFLIE", "--out", "s.npz"],
 }
 
 
@@ -80,13 +83,14 @@ def test_only_the_training_modules_need_torch(no_torch):
 
 def test_flight_with_the_shipped_neural_fdd_and_generate(no_torch):
     cwd, _, runs = no_torch
-    assert runs["fly"][0] == 0, runs["fly"][1]
-    assert json.loads((cwd / "run" / "summary.json").read_text())["status"] == "completed"
+    for name, run in (("fly", "run"), ("fly-cf", "run-cf")):  # six-DoF and firmware structure
+        assert runs[name][0] == 0, runs[name][1]
+        assert json.loads((cwd / run / "summary.json").read_text())["status"] == "completed"
     assert runs["generate"][0] == 0, runs["generate"][1]
     assert (cwd / "d.npz").is_file()
 
 
-@pytest.mark.parametrize("command", ["train", "eval"])
+@pytest.mark.parametrize("command", ["train", "eval", "ship"])
 def test_training_commands_say_what_to_install(no_torch, command):
     cwd, _, runs = no_torch
     rc, err = runs[command]
@@ -94,4 +98,4 @@ def test_training_commands_say_what_to_install(no_torch, command):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("aerialftc: error: ")
     assert "pip install 'aerialftc[train]'" in lines[0]
-    assert not (cwd / "m.npz").exists() and not (cwd / "ev").exists()
+    assert not any((cwd / f).exists() for f in ("m.npz", "ev", "s.npz"))
