@@ -41,6 +41,7 @@ from pydrake.systems.primitives import (
 )
 
 from aerialftc.frames import STATE_SIZE, quaternion_rotation_into, thesis_state_of_plant_into
+from aerialftc.jit import njit
 from aerialftc.systems.rotors import mix_into, mixer_matrix, rotor_wrench_into
 from aerialftc.vehicles import Vehicle
 
@@ -162,6 +163,31 @@ def _register_visuals(plant, vehicle, body, links):
             )
 
 
+@njit
+def floating_rotor_force_into(x, nq, speed, dist, M, I_r, R, wrench, tau):
+    """The rotor wrench (2.32-2.46) plus a body-frame disturbance ``dist`` (6, or no elements)
+    as the generalized force ``tau`` (nv) of a MultibodyPlant's floating joint (kernel): τ_W
+    then f_W, zeros on the arm. ``x`` the plant state (quaternion, position, then at ``nq``
+    world ω and v), ``speed`` the effective rotor speeds (RPM); ``R`` (3, 3) and ``wrench``
+    (6) scratch."""
+    quaternion_rotation_into(x[0:4], R)
+    w0, w1, w2 = x[nq], x[nq + 1], x[nq + 2]
+    wb = np.empty(3)
+    for i in range(3):
+        wb[i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2  # ω_B = ^W R_Bᵀ ω_W
+    f_B, t_B = wrench[0:3], wrench[3:6]
+    rotor_wrench_into(M, I_r, speed, wb, f_B, t_B)
+    if dist.shape[0] == 6:
+        for i in range(3):
+            f_B[i] += dist[i]
+            t_B[i] += dist[3 + i]
+    for i in range(tau.shape[0]):
+        tau[i] = 0.0
+    for i in range(3):
+        tau[i] = R[i, 0] * t_B[0] + R[i, 1] * t_B[1] + R[i, 2] * t_B[2]
+        tau[3 + i] = R[i, 0] * f_B[0] + R[i, 1] * f_B[1] + R[i, 2] * f_B[2]
+
+
 class RotorForces(LeafSystem):
     """Rotor wrench on the floating base (2.32-2.46) as a generalized force.
 
@@ -179,6 +205,7 @@ class RotorForces(LeafSystem):
         # the kernels' constant arguments, once (the per-step path calls the kernels directly)
         self._M = np.ascontiguousarray(mixer_matrix(vehicle))
         self._I_r = float(vehicle.I_r)
+        self._R, self._wrench, self._no_dist = np.empty((3, 3)), np.empty(6), np.zeros(0)
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
         self._dist = self.DeclareVectorInputPort("disturbance", 6)
@@ -194,23 +221,12 @@ class RotorForces(LeafSystem):
         )
 
     def _calc_force(self, context, output):
-        # Every plant step: the kernels on this step's arrays, no batching (rotor_wrench's maths).
-        x = self._x.Eval(context)
-        speed = self._speed.Eval(context)
-        nq = self._nq
-        R = np.empty((3, 3))
-        quaternion_rotation_into(x[:4], R)
-        w_B = R.T @ x[nq : nq + 3]
-        f_B, t_B = np.empty(3), np.empty(3)
-        rotor_wrench_into(self._M, self._I_r, speed, w_B, f_B, t_B)
-        if self._dist.HasValue(context):
-            d = self._dist.Eval(context)
-            f_B += d[:3]
-            t_B += d[3:]
-        tau = output.get_mutable_value()
-        tau[:] = 0.0
-        tau[:3] = R @ t_B
-        tau[3:6] = R @ f_B
+        # every plant step: one kernel (floating_rotor_force_into)
+        dist = self._dist.Eval(context) if self._dist.HasValue(context) else self._no_dist
+        floating_rotor_force_into(
+            self._x.Eval(context), self._nq, self._speed.Eval(context), dist, self._M,
+            self._I_r, self._R, self._wrench, output.get_mutable_value(),
+        )  # fmt: skip
 
     def _calc_control(self, context, output):
         mix_into(self._M, self._speed.Eval(context), output.get_mutable_value())

@@ -294,6 +294,14 @@ class RotorLag(Diagram):
         b.BuildInto(self)
 
 
+@njit
+def effectiveness_ratio_into(omega, effective, out):
+    """Effective over lagged speed per rotor into ``out`` (4,), 1 for a stopped rotor
+    (FaultInjector's ``effectiveness``; kernel)."""
+    for i in range(4):
+        out[i] = effective[i] / omega[i] if omega[i] > 0.0 else 1.0
+
+
 class FaultInjector(LeafSystem):
     """Actuator faults of every kind (2.48 and :mod:`aerialftc.systems.faults`).
 
@@ -315,6 +323,7 @@ class FaultInjector(LeafSystem):
         n = len(self._faults)
         self._n = n
         self._no_latch = (np.zeros(n), np.full(n, -1.0))
+        self._out = np.empty(4)
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._latch = None
         if any(f.kind in LATCHING_KINDS for f in self._faults):
@@ -330,28 +339,29 @@ class FaultInjector(LeafSystem):
     def faults(self):
         return self._faults
 
-    def _effective(self, context, *, update=False):
-        omega = np.asarray(self._speed.Eval(context), dtype=float)
+    def _latched(self, context):
+        """Copies of the latched speeds and windows (the kernel writes them on an update)."""
         if self._latch is None:
-            latch, window = self._no_latch
-        else:
-            x = context.get_discrete_state(self._latch).get_value()
-            latch, window = x[: self._n].copy(), x[self._n :].copy()
-        out = np.empty(4)
-        apply_faults_into(self._sched, context.get_time(), omega, self._omega_max,
-                          self._T_down, latch, window, out, update)  # fmt: skip
-        return omega, out, latch, window
+            return self._no_latch
+        x = context.get_discrete_state(self._latch).get_value()
+        return x[: self._n].copy(), x[self._n :].copy()
 
     def _update(self, context, discrete_state):
-        _, _, latch, window = self._effective(context, update=True)
+        latch, window = self._latched(context)
+        omega, t = self._speed.Eval(context), context.get_time()
+        apply_faults_into(self._sched, t, omega, self._omega_max, self._T_down, latch, window,
+                          self._out, True)  # fmt: skip
         discrete_state.get_mutable_vector(self._latch).set_value(np.concatenate([latch, window]))
 
     def _calc_speed(self, context, output):
-        output.SetFromVector(self._effective(context)[1])
+        latch, window = self._latched(context)  # not written without an update
+        apply_faults_into(self._sched, context.get_time(), self._speed.Eval(context),
+                          self._omega_max, self._T_down, latch, window,
+                          output.get_mutable_value(), False)  # fmt: skip
 
     def _calc_effectiveness(self, context, output):
-        omega, out = self._effective(context)[:2]
-        ratio = np.ones(4)
-        moving = omega > 0.0
-        ratio[moving] = out[moving] / omega[moving]
-        output.SetFromVector(ratio)
+        latch, window = self._latched(context)
+        omega = self._speed.Eval(context)
+        apply_faults_into(self._sched, context.get_time(), omega, self._omega_max,
+                          self._T_down, latch, window, self._out, False)  # fmt: skip
+        effectiveness_ratio_into(omega, self._out, output.get_mutable_value())
