@@ -762,6 +762,8 @@ class ClikController(LeafSystem):
         grad0 = np.abs(joint_limit_gradient(q0, self._q_min, self._q_max))
         self._xd = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(n), grad0]))
         self._rows = np.array(TASK_ROWS)
+        m = len(TASK_ROWS)
+        self._step = (np.empty(n), np.empty(n), np.empty(n), np.empty(m * m + 2 * m + 2 * n))
         self._ee_ref = self.DeclareVectorInputPort("ee_reference", 6)
         self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._state = self.DeclareVectorInputPort("state", STATE_SIZE) if frame == "world" else None
@@ -805,12 +807,13 @@ class ClikController(LeafSystem):
         xd = context.get_discrete_state(self._xd).get_value()
         p, J = self._kin.position_and_jacobian(self._actual_q(context, xd))  # one plant update
         x_d, xdot_d = self._desired(context)
-        step = clik_step(
-            xd[:n], x_d[rows], xdot_d[rows], p[rows], J[rows], self._gains, self._dt,
-            q_min=self._q_min, q_max=self._q_max, prev_grad=xd[2 * n :],
-        )  # fmt: skip
+        g, (q, qdot, grad, work) = self._gains, self._step
+        # the kernel of clik_step, called directly (its arguments were checked at construction)
+        clik_step_into(xd[:n], x_d[rows], xdot_d[rows], p[rows], J[rows], float(g.K),
+                       float(g.damping), bool(g.joint_limit_weighting), self._dt, self._q_min,
+                       self._q_max, xd[2 * n :], True, q, qdot, grad, work)  # fmt: skip
         out = discrete_state.get_mutable_vector(self._xd).get_mutable_value()
-        out[:n], out[n : 2 * n], out[2 * n :] = step.q, step.qdot, step.grad
+        out[:n], out[n : 2 * n], out[2 * n :] = q, qdot, grad
 
     def _calc_joint_reference(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._xd).value()[: 2 * self._n])
