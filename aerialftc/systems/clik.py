@@ -721,6 +721,18 @@ def _motion_at(starts, motions, rest, t):
     return motions[k].evaluate(t - starts[k])
 
 
+def _motion_into(starts, motions, rest, t, out) -> None:
+    """[p | ṗ] of :func:`_motion_at` at ``t`` into ``out`` (2·k), the rest pose written directly
+    outside the windows (0 < t − t0 < duration, :meth:`ArmMotion.evaluate`'s own test): the
+    per-step path of the sources, which are at rest most of a flight."""
+    k, n = bisect.bisect_right(starts, t) - 1, rest.size
+    if k >= 0 and 0.0 < t - starts[k] < motions[k].duration:
+        p, v = motions[k].evaluate(t - starts[k])
+        out[:n], out[n:] = p, v
+    else:
+        out[:n], out[n:] = rest, 0.0
+
+
 # -- Drake systems -------------------------------------------------------------------------------
 
 
@@ -859,7 +871,8 @@ class EndEffectorPathSource(LeafSystem):
         return _motion_table(self._starts, self._motions, self._rest, times)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.reference_at(context.get_time()))
+        _motion_into(self._starts, self._motions, self._rest, context.get_time(),
+                     output.get_mutable_value())  # fmt: skip
 
 
 class JointScheduleSource(LeafSystem):
@@ -892,7 +905,8 @@ class JointScheduleSource(LeafSystem):
         return _motion_table(self._starts, self._motions, self._rest, times)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.reference_at(context.get_time()))
+        _motion_into(self._starts, self._motions, self._rest, context.get_time(),
+                     output.get_mutable_value())  # fmt: skip
 
 
 __all__ = [
