@@ -13,6 +13,7 @@ Run::
         --duration 10 --fault 3:0.1@8.5                      # the arm through CLIK (Ch 6.2)
     python benchmarks/fast_engine.py am-speed               # one AM evaluation, fast vs Drake
     python benchmarks/fast_engine.py coverage               # fly farm-coverage with both engines
+    python benchmarks/fast_engine.py am-population --baseline 7e9debc   # before and after
 
 ``mopso`` is ``aerialftc tune quad-tuning --engine fast --initial-spread 3`` in a temporary
 directory (the thesis's 6,000-evaluation MOPSO took 5,655.6 s, Table 5.4); then, in the same
@@ -37,6 +38,13 @@ rotor fault) once through each engine, after one warm-up fast call: wall times a
 so the one-off compile is not timed) and ``--engine drake`` into temporary run directories and
 compares their ``summary.json``: status, coverage fraction, samples collected, the sample miss
 distances and every index of every DoF (worst relative difference), and the real-time factors.
+``am-population`` times a population of ``--pop`` (default 20, Table 6.1) am-tuning evaluations
+(``FastGainTuningProblem.evaluate_population``, objectives included; gains within
+×[1/1.1, 1.1] of the defaults, seeded, so they complete) and the bare ``simulate_population``
+call, the best of ``--repeat`` processes (each after a warm-up call); with ``--baseline REF``
+the same in a subprocess on the library at git ref REF (``git archive`` into a temporary
+directory), alternating with this tree in the same invocation (the load of a shared machine
+drifts), with the largest relative difference of the two versions' objectives.
 ``compile`` times the first population call in a fresh process with an empty numba cache (what
 a fresh checkout pays once; later processes load the cache).
 """
@@ -319,6 +327,81 @@ def coverage(args):
     )
 
 
+_AM_POPULATION = """
+import sys, time, numpy as np
+from aerialftc.engine import simulate_population
+from aerialftc.tuning.fast import FastGainTuningProblem
+scenario, out = sys.argv[1], sys.argv[5]
+pop, repeat, seed = (int(a) for a in sys.argv[2:5])
+p = FastGainTuningProblem(scenario)
+spread = 1.1 ** np.random.default_rng(seed).uniform(-1, 1, (pop, p.n_var))
+X = np.clip(p.nominal * spread, p.xl, p.xu)
+p.evaluate_population(X[:2])
+walls, sims = [], []
+for _ in range(repeat):
+    t0 = time.perf_counter()
+    evs = p.evaluate_population(X)
+    walls.append(time.perf_counter() - t0)
+    sc = p.scenario_for(p.nominal)
+    t0 = time.perf_counter()
+    simulate_population(sc, X)
+    sims.append(time.perf_counter() - t0)
+F = np.array([e.F for e in evs])
+np.save(out, F)
+import aerialftc
+done = sum(e.status == "completed" for e in evs)
+print(aerialftc.__file__, min(walls), min(sims), sc.duration, done)
+"""
+
+
+def am_population(args):
+    trees = {"this tree": Path(__file__).resolve().parents[1]}
+    with tempfile.TemporaryDirectory(prefix="am-population-") as tmp:
+        if args.baseline:
+            rev = subprocess.run(["git", "rev-parse", "--short", args.baseline], check=True,
+                                 capture_output=True, text=True).stdout.strip()  # fmt: skip
+            base = Path(tmp) / rev
+            base.mkdir()
+            archive = subprocess.Popen(["git", "archive", rev], stdout=subprocess.PIPE)
+            subprocess.run(["tar", "-x", "-C", str(base)], stdin=archive.stdout, check=True)
+            archive.wait()
+            trees = {rev: base, **trees}
+        F, best = {}, {}
+        for _ in range(args.repeat):  # alternate the versions: the machine's load drifts
+            for label, tree in trees.items():
+                out = Path(tmp) / f"F-{label.replace(' ', '-')}.npy"
+                res = subprocess.run(
+                    [sys.executable, "-c", _AM_POPULATION, args.scenario.name, str(args.pop),
+                     "1", str(args.seed), str(out)],
+                    env={**os.environ, "PYTHONPATH": str(tree)}, cwd=tmp, check=True,
+                    capture_output=True, text=True,
+                )  # fmt: skip
+                where, wall, sim, duration, done = res.stdout.split()[-5:]
+                assert where.startswith(str(tree)), (where, tree)
+                F[label] = np.load(out)
+                old = best.get(label, (np.inf, np.inf))
+                best[label] = (min(old[0], float(wall)), min(old[1], float(sim)))
+                duration = float(duration)
+        for label, (wall, sim) in best.items():
+            print(
+                f"[{label}] {args.scenario.name}, population {args.pop}: {wall:.3f} s "
+                f"({wall / args.pop * 1e3:.1f} ms per evaluation, objectives included; "
+                f"{args.pop * duration / wall:.0f}x real time), simulate_population {sim:.3f} s; "
+                f"completed {done}/{args.pop} (best of {args.repeat})"
+            )
+        if len(best) == 2:
+            (wb, sb), (wt, st) = best.values()
+            print(f"this tree is {wb / wt:.2f}x faster per evaluation "
+                  f"({sb / st:.2f}x in simulate_population)")  # fmt: skip
+    if len(F) == 2:
+        a, b = F.values()
+        ok = np.isfinite(a) & np.isfinite(b)
+        rel = np.abs(a - b)[ok] / np.maximum(np.abs(b[ok]), 1e-300)
+        print(f"objectives, this tree vs {args.baseline}: max relative difference "
+              f"{rel.max() if rel.size else float('nan'):.1e} over {rel.size}")  # fmt: skip
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at the end")
+
+
 def _batch_of(gains, n):
     from dataclasses import fields
 
@@ -347,8 +430,10 @@ def _adjust(args):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "part", choices=("scaling", "agreement", "mopso", "compile", "am-speed", "coverage")
-    )
+        "part",
+        choices=("scaling", "agreement", "mopso", "compile", "am-speed", "coverage",
+                 "am-population"),
+    )  # fmt: skip
     ap.add_argument("--scenario", default="quad-tuning")
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 30, 100, 300, 1000])
     ap.add_argument("--durations", type=float, nargs="+", default=[3.0, 6.0, 12.0, 24.0])
@@ -360,13 +445,19 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--arm-cycle", type=float, nargs=2, default=None, metavar=("T0", "D"))
     ap.add_argument("--fault", action="append", default=None, metavar="ROTOR:LOSS@T")
+    ap.add_argument("--baseline", metavar="REF", help="am-population: also measure git ref REF")
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
+    if args.part == "am-population":
+        args.pop = args.pop if "--pop" in (argv or sys.argv) else 20
+        if args.scenario == "quad-tuning":
+            args.scenario = "am-tuning"
     if args.part == "am-speed" and args.scenario == "quad-tuning":
         args.scenario, args.n = "sample-mission", min(args.n, 20)
     args.scenario = _adjust(argparse.Namespace(**{**vars(args),
                                                   "scenario": load_scenario(args.scenario)}))
     parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time,
-             "am-speed": am_speed, "coverage": coverage}
+             "am-speed": am_speed, "coverage": coverage, "am-population": am_population}
     parts[args.part](args)
 
 

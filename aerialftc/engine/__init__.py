@@ -24,8 +24,9 @@ arrays this small, so it was not a candidate for the step loop.
   ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_into`;
 * the arm (a vehicle with one): the exact coupled floating base + arm,
   :func:`aerialftc.systems.reference_model.exact_arm_accelerations_into` (the quadrotor's
-  Newton-Euler with the arm's wrench by the RNE kernels of :mod:`aerialftc.systems.rne`,
-  2.59-2.79, linear in the accelerations: one Cholesky solve), driven by the joint servo
+  Newton-Euler with the arm's wrench, linear in the accelerations: the mass part by composite
+  rigid bodies and the bias by one RNE call of :mod:`aerialftc.systems.rne`, 2.59-2.79, then
+  one Cholesky solve), driven by the joint servo
   τ = kp (q_ref − q) + kd (q̇_ref − q̇) of :class:`~aerialftc.systems.plant.JointServo`; the
   joint reference from the joint schedule (``arm_target``) or from CLIK
   (:func:`aerialftc.systems.clik.clik_step_into` with the closed-form

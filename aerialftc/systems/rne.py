@@ -30,8 +30,9 @@ Functions
 :func:`recursive_newton_euler` (the recursion itself, base motion in O_0),
 :func:`base_motion_in_arm_frame` (2.70-2.75), :func:`arm_wrench_on_body` (2.78-2.79 plus the
 transfer to the body origin), :func:`arm_mass_matrix`, :func:`arm_bias` and
-:func:`floating_base_terms` (the arm's rows and columns of the floating-base equations, built from
-RNE calls with unit accelerations).
+:func:`floating_base_terms` (the arm's rows and columns of the floating-base equations: the mass
+part by composite rigid bodies, :func:`floating_base_mass_into`, equal to the RNE calls with unit
+accelerations it replaced; the bias by one RNE call).
 """
 
 from __future__ import annotations
@@ -373,10 +374,12 @@ def floating_base_terms(
     ``[F; M; τ] = H [a_B; ω̇; q̈] + h`` where F, M are the force and moment (about the body origin,
     body frame) that the body must exert on the arm, τ the joint torques, a_B the acceleration of
     the body origin (body frame, V̇ + ω × V), ω̇ the body's angular acceleration and q̈ the joint
-    accelerations. H (..., 6+n, 6+n) comes from 6+n RNE calls with unit accelerations, zero
-    velocity and zero gravity; h (..., 6+n) from one call with zero accelerations, the velocities
-    and gravity. H is symmetric: its top-left block is the arm's spatial inertia about the body
-    origin, its bottom-right block is :func:`arm_mass_matrix`.
+    accelerations. H (..., 6+n, 6+n) is the wrench and torques of RNE with unit accelerations,
+    zero velocity and zero gravity, column by column, computed by composite rigid bodies
+    (:func:`floating_base_mass_into`, tests: equal to the 6+n RNE calls to 1e-14); h (..., 6+n)
+    is one RNE call with zero accelerations, the velocities and gravity. H is symmetric: its
+    top-left block is the arm's spatial inertia about the body origin, its bottom-right block
+    is :func:`arm_mass_matrix`.
 
     Parameters
     ----------
@@ -387,7 +390,7 @@ def floating_base_terms(
 
     Returns
     -------
-    H, h (and w_rigid) — one batched RNE call of 7 + n (or 8 + n) columns.
+    H, h (and w_rigid), batched (:func:`floating_base_terms_into`).
     """
     H, h, rigid = _stacked_terms(q, qd, arm, body_rate, gravity_B, rigid_velocity_product)
     return (H, h, rigid) if rigid_velocity_product else (H, h)
@@ -399,34 +402,105 @@ def floating_base_work(n: int):
 
 
 @njit
+def floating_base_mass_into(arm, cs, H, work):
+    """H (6+n, 6+n) of :func:`floating_base_terms`, the arm's part of the floating-base mass
+    matrix, by composite rigid bodies (kernel): H = Σ_i m_i J_vi^T J_vi + J_ωi^T I_i J_ωi with
+    the Jacobians of link i's centre of mass c_i and angular velocity with respect to
+    [a_B; ω̇; q̈] at zero velocity, in the body frame about its origin.
+
+    Link i's frame axes are ^B R_0 R_z(q_1 + … + q_i) (every joint turns about z_0, DH Table
+    2.1), its joint origin P_{i-1} (P_0 = ^B p_0, P_i = P_{i-1} + L_i x_i) and c_i = P_{i-1} +
+    (L_i/2) x_i, so J_vi = [1, −[c_i]×, z × (c_i − P_j) for j ≤ i] and J_ωi = [0, 1, z for
+    j ≤ i]; I_i = Σ_axes I_axis e e^T with the principal moments of ``arm.inertia``. Exactly the
+    matrix the 6 + n RNE calls with unit accelerations give (rne_into, the 2.59-2.79
+    recursion; to rounding), at the cost of a few dozen products per link. ``cs``: the joints'
+    (cos, sin); ``work``: :func:`rne_work` scratch (rows 0 … 2n + 4 used).
+    """
+    n = arm.lengths.shape[0]
+    R, p0, L, m, I = arm.R_B0, arm.p0, arm.lengths, arm.masses, arm.inertia
+    P, C = work[0 : n + 1], work[n + 1 : 2 * n + 1]
+    ex, ey, z = work[2 * n + 1], work[2 * n + 2], work[2 * n + 3]
+    for a in range(3):
+        z[a] = R[a, 2]
+        P[0, a] = p0[a]
+    for r in range(6 + n):
+        for c in range(6 + n):
+            H[r, c] = 0.0
+    ct, st = 1.0, 0.0  # cos, sin of q_1 + … + q_i
+    mc = work[2 * n + 4]  # Σ m_i c_i
+    mc[0], mc[1], mc[2] = 0.0, 0.0, 0.0
+    for i in range(n):
+        ct, st = ct * cs[i, 0] - st * cs[i, 1], st * cs[i, 0] + ct * cs[i, 1]
+        for a in range(3):
+            ex[a] = R[a, 0] * ct + R[a, 1] * st
+            ey[a] = -R[a, 0] * st + R[a, 1] * ct
+            C[i, a] = P[i, a] + 0.5 * L[i] * ex[a]
+            P[i + 1, a] = P[i, a] + L[i] * ex[a]
+        mi, c = m[i], C[i]
+        cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+        for a in range(3):
+            mc[a] += mi * c[a]
+            for b in range(a, 3):  # m (|c|² 1 − c cᵀ) + I_i, the ω̇ block (upper triangle)
+                H[3 + a, 3 + b] += (
+                    mi * ((cc if a == b else 0.0) - c[a] * c[b])
+                    + I[i, 0] * ex[a] * ex[b] + I[i, 1] * ey[a] * ey[b] + I[i, 2] * z[a] * z[b]
+                )
+    m_arm = 0.0
+    for i in range(n):
+        m_arm += m[i]
+    for a in range(3):
+        H[a, a] = m_arm
+    # −[m c]× (the a_B row, ω̇ column) and its transpose
+    H[0, 4], H[0, 5], H[1, 5] = mc[2], -mc[1], mc[0]
+    H[1, 3], H[2, 3], H[2, 4] = -mc[2], mc[1], -mc[0]
+    for a in range(3):
+        for b in range(3):
+            H[3 + b, a] = H[a, 3 + b]
+        for b in range(a):
+            H[3 + a, 3 + b] = H[3 + b, 3 + a]
+    # joint columns: u_ij = z × (c_i − P_j) for the links i ≥ j beyond joint j; I_i z = I_z z
+    # (z is an axis of every link frame)
+    for j in range(n):
+        for i in range(j, n):
+            d0, d1, d2 = C[i, 0] - P[j, 0], C[i, 1] - P[j, 1], C[i, 2] - P[j, 2]
+            u0, u1, u2 = z[1] * d2 - z[2] * d1, z[2] * d0 - z[0] * d2, z[0] * d1 - z[1] * d0
+            c, mi = C[i], m[i]
+            H[0, 6 + j] += mi * u0
+            H[1, 6 + j] += mi * u1
+            H[2, 6 + j] += mi * u2
+            H[3, 6 + j] += mi * (c[1] * u2 - c[2] * u1) + I[i, 2] * z[0]
+            H[4, 6 + j] += mi * (c[2] * u0 - c[0] * u2) + I[i, 2] * z[1]
+            H[5, 6 + j] += mi * (c[0] * u1 - c[1] * u0) + I[i, 2] * z[2]
+            for k in range(j, i + 1):  # joints k ≤ i share link i; u_ik with P_k
+                e0, e1, e2 = C[i, 0] - P[k, 0], C[i, 1] - P[k, 1], C[i, 2] - P[k, 2]
+                v0, v1, v2 = z[1] * e2 - z[2] * e1, z[2] * e0 - z[0] * e2, z[0] * e1 - z[1] * e0
+                H[6 + j, 6 + k] += mi * (u0 * v0 + u1 * v1 + u2 * v2) + I[i, 2]
+    for j in range(n):
+        for r in range(6):
+            H[6 + j, r] = H[r, 6 + j]
+        for k in range(j + 1, n):
+            H[6 + k, 6 + j] = H[6 + j, 6 + k]
+
+
+@njit
 def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
     """H (6+n, 6+n), h (6+n) and, where ``rigid`` has 6 entries, the frozen arm's velocity
-    product, of :func:`floating_base_terms` (kernel): 6 + n RNE calls with unit accelerations,
-    zero velocity and zero gravity, one with the velocities and gravity, one rigid.
+    product, of :func:`floating_base_terms` (kernel): H by composite rigid bodies
+    (:func:`floating_base_mass_into`), h by one RNE call with the velocities, gravity and zero
+    accelerations, the rigid product by one with q̇ = 0 and no gravity.
     ``work``, ``vec``: :func:`floating_base_work`."""
     n = q.shape[0]
-    k = 6 + n
-    zn, un, tau = vec[0:n], vec[n : 2 * n], vec[2 * n : 3 * n]
+    zn, tau = vec[0:n], vec[2 * n : 3 * n]
     o = 3 * n
-    z3, ua, uw = vec[o : o + 3], vec[o + 3 : o + 6], vec[o + 6 : o + 9]
+    z3 = vec[o : o + 3]
     f, mu, mg = vec[o + 9 : o + 12], vec[o + 12 : o + 15], vec[o + 15 : o + 18]
     cs = vec[o + 18 : o + 18 + 2 * n].reshape((n, 2))
-    joint_cos_sin_into(q, cs)  # once for the 7 + n RNE calls at this configuration
+    joint_cos_sin_into(q, cs)  # once for every term at this configuration
     for j in range(n):
         zn[j] = 0.0
     for j in range(3):
         z3[j], mg[j] = 0.0, -g_B[j]
-    for j in range(k):
-        for i in range(n):
-            un[i] = 1.0 if j == 6 + i else 0.0
-        for i in range(3):
-            ua[i] = 1.0 if j == i else 0.0
-            uw[i] = 1.0 if j == 3 + i else 0.0
-        arm_wrench_on_body_into(arm, cs, zn, un, z3, uw, ua, tau, f, mu, work)
-        for i in range(3):
-            H[i, j], H[3 + i, j] = -f[i], -mu[i]
-        for i in range(n):
-            H[6 + i, j] = tau[i]
+    floating_base_mass_into(arm, cs, H, work)
     arm_wrench_on_body_into(arm, cs, qd, zn, w, z3, mg, tau, f, mu, work)
     for i in range(3):
         h[i], h[3 + i] = -f[i], -mu[i]

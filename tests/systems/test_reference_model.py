@@ -142,6 +142,48 @@ def test_mass_matrices_match_multibody(vehicle):
         )
 
 
+def _three_link_arm():
+    """LARGE_AM's arm with a third link and a base turned about a generic axis."""
+    a = LARGE_AM.arm
+    R = RollPitchYaw(0.3, -0.7, 1.1).ToRotationMatrix().matrix()
+    return dataclasses.replace(
+        a,
+        link_lengths=a.link_lengths + (0.1,),
+        link_masses=a.link_masses + (0.05,),
+        link_radii=a.link_radii + (0.01,),
+        base_offset=(0.02, -0.01, -0.04),
+        R_B0=tuple(map(tuple, R)),
+        joint_lower=a.joint_lower + (-1.0,),
+        joint_upper=a.joint_upper + (1.0,),
+        stowed=a.stowed + (0.0,),
+        servo_kp=a.servo_kp + (1.0,),
+        servo_kd=a.servo_kd + (0.1,),
+    )
+
+
+@pytest.mark.parametrize(
+    "arm", [LARGE_AM.arm, CRAZYFLIE_AM.arm, _three_link_arm()], ids=["LARGE_AM", "CF_AM", "3link"]
+)
+def test_composite_mass_matrix_equals_the_rne_columns(arm):
+    """H of floating_base_terms (composite rigid bodies) is, column by column, the wrench and
+    torques of RNE (2.59-2.79) with a unit acceleration, zero velocity and no gravity — the
+    construction it replaced (6 + n RNE calls): 1e-14 of the largest entry."""
+    n = arm.n_dof
+    rng = np.random.default_rng(8)
+    q = rng.uniform(-2.0, 2.0, (20, n))
+    H, _ = floating_base_terms(q, rng.normal(size=(20, n)), arm, rng.normal(size=(20, 3)),
+                               rng.normal(size=(20, 3)))  # fmt: skip
+    k = 6 + n
+    for j in range(k):
+        e = np.zeros((20, k))
+        e[:, j] = 1.0
+        tau, f, mu = arm_wrench_on_body(q, np.zeros_like(q), e[:, 6:], arm, np.zeros((20, 3)),
+                                        e[:, 3:6], e[:, 0:3])  # fmt: skip
+        column = np.c_[-f, -mu, tau]
+        np.testing.assert_allclose(H[:, :, j], column, rtol=0, atol=1e-14 * np.abs(H).max())
+    np.testing.assert_array_equal(H, np.swapaxes(H, 1, 2))
+
+
 @pytest.mark.parametrize("vehicle", ARM_VEHICLES, ids=lambda v: v.name)
 def test_exact_coupling_matches_multibody_forward_dynamics(vehicle):
     """coupling="exact": V̇, ω̇ and q̈ equal the MultibodyPlant's accelerations under the same
