@@ -65,9 +65,9 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
         t_B[i] += dist[3 + i]
     for j in range(n):
         tau[j] = kp[j] * (jref[j] - arm_q[j]) + kd[j] * (jref[n + j] - arm_qd[j])
-    A, hv, rne_w, vec = fb
+    A, hv, rne_w = fb
     exact_arm_accelerations_into(arm, m_Q, I_Q, arm_q, arm_qd, w, f_B, t_B, g_B, tau, acc, A, hv,
-                                 rne_w, vec)  # fmt: skip
+                                 rne_w)  # fmt: skip
     for i in range(3):
         xdot[i] = R[i, 0] * V[0] + R[i, 1] * V[1] + R[i, 2] * V[2]  # 2.12
     euler_rates_into(x[3], x[4], w[0], w[1], w[2], xdot[3:6])  # 2.17
@@ -127,8 +127,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     )
     arm_q, arm_qd, tau = q_init.copy(), np.zeros(n_arm), np.empty(n_arm)
     acc = np.zeros(6 + n_arm)
-    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm),
-          np.empty((3 * n_arm + 12, 3)), np.empty(5 * n_arm + 18))  # fmt: skip
+    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm), np.empty((4 * n_arm + 12, 3)))
     jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
     cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
     p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)

@@ -256,7 +256,7 @@ def reference_state_output(x, xdot):
 
 
 @njit
-def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc, A, h, work, vec):
+def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc, A, h, work):
     """Body and joint accelerations of the coupled floating base + arm (kernel).
 
     The quadrotor's own Newton-Euler (mass ``m_Q``, inertia ``I_Q`` (3, 3) about its centre of
@@ -268,10 +268,10 @@ def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, ac
     ``f_B`` the body-frame force on the quadrotor body (rotors, m_Q g_B, disturbance), ``t_B``
     its torque (rotors, disturbance), ``g_B`` gravity in the body frame, ``tau`` the joint
     torques. Writes ``acc`` (6 + n: a_B = V̇ + ω × V, ω̇, q̈); ``A`` (6+n, 6+n), ``h`` (6+n) and
-    ``work``, ``vec`` (:func:`aerialftc.systems.rne.floating_base_work`) are scratch.
+    ``work`` (:func:`aerialftc.systems.rne.floating_base_work`) are scratch.
     """
     n = q.shape[0]
-    floating_base_terms_into(arm, q, qd, w, g_B, A, h, vec[0:0], work, vec)
+    floating_base_terms_into(arm, q, qd, w, g_B, A, h, h, False, work)
     Iw0 = I_Q[0, 0] * w[0] + I_Q[0, 1] * w[1] + I_Q[0, 2] * w[2]
     Iw1 = I_Q[1, 0] * w[0] + I_Q[1, 1] * w[1] + I_Q[1, 2] * w[2]
     Iw2 = I_Q[2, 0] * w[0] + I_Q[2, 1] * w[1] + I_Q[2, 2] * w[2]
@@ -291,10 +291,10 @@ def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, ac
 def _exact_batch(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc):
     n = q.shape[1]
     A, h = np.empty((6 + n, 6 + n)), np.empty(6 + n)
-    work, vec = np.empty((3 * n + 12, 3)), np.empty(5 * n + 18)
+    work = np.empty((4 * n + 12, 3))
     for b in range(q.shape[0]):
         exact_arm_accelerations_into(arm, m_Q, I_Q, q[b], qd[b], w[b], f_B[b], t_B[b], g_B[b],
-                                     tau[b], acc[b], A, h, work, vec)  # fmt: skip
+                                     tau[b], acc[b], A, h, work)  # fmt: skip
 
 
 def exact_arm_accelerations(q, qd, w, f_B, t_B, g_B, tau, vehicle: Vehicle) -> np.ndarray:

@@ -99,22 +99,8 @@ class ArmArrays(NamedTuple):
 
 
 def rne_work(n: int) -> np.ndarray:
-    """Scratch of the RNE kernels for an n-link arm ((3n + 12, 3) floats)."""
-    return np.empty((3 * n + 12, 3))
-
-
-@njit
-def _rz_t_into(c, s, v, out):
-    """out = R_z(q)^T v (out may alias v)."""
-    a, b = c * v[0] + s * v[1], -s * v[0] + c * v[1]
-    out[0], out[1], out[2] = a, b, v[2]
-
-
-@njit
-def _rz_into(c, s, v, out):
-    """out = R_z(q) v (out may alias v)."""
-    a, b = c * v[0] - s * v[1], s * v[0] + c * v[1]
-    out[0], out[1], out[2] = a, b, v[2]
+    """Scratch of the RNE kernels for an n-link arm ((4n + 12, 3) floats)."""
+    return np.empty((4 * n + 12, 3))
 
 
 @njit
@@ -135,56 +121,75 @@ def rne_into(lengths, masses, inertia, cs, qd, qdd, w0, wd0, a0, tau, f0, mu0, w
     :func:`rne_work` scratch. See :func:`recursive_newton_euler`.
     """
     n = lengths.shape[0]
-    ws, wds, acs = work[0:n], work[n : 2 * n], work[2 * n : 3 * n]
-    w, wd, a, t = work[3 * n], work[3 * n + 1], work[3 * n + 2], work[3 * n + 3]
-    f, mu, fn, mun = work[3 * n + 4], work[3 * n + 5], work[3 * n + 6], work[3 * n + 7]
     for j in range(3):
-        w[j], wd[j], a[j] = w0[j], wd0[j], a0[j]
+        work[3 * n + 8, j], work[3 * n + 9, j], work[3 * n + 10, j] = w0[j], wd0[j], a0[j]
+    _rne_rows(lengths, masses, inertia, cs, 0, qd, qdd, True, True, tau, 0, work)
+    for j in range(3):
+        f0[j], mu0[j] = work[3 * n + 4, j], work[3 * n + 5, j]
+
+
+@njit
+def _rne_rows(lengths, masses, inertia, cs, ocs, qd, qdd, with_qd, with_qdd, tau, otau, work):
+    """:func:`rne_into` on rows of ``work``: the base motion ω_0, ω̇_0, ^0p̈_0 in rows 3n + 8,
+    3n + 9, 3n + 10, the wrench ^0f_1, ^0μ_1 written to rows 3n + 4, 3n + 5; joint i's
+    (cos, sin) in ``cs[ocs + i]``; q̇ (q̈) taken as zero unless ``with_qd`` (``with_qdd``); τ_i
+    written to ``tau[otau + i]``."""
+    # scalars and rows of ``work`` by index (no array views: each costs a reference count);
+    # per link, ω_i in row i, ω̇_i in row n + i, the centre-of-mass acceleration in row 2n + i
+    n = lengths.shape[0]
+    b = 3 * n + 8
+    w0_, w1_, w2_ = work[b, 0], work[b, 1], work[b, 2]
+    d0, d1, d2 = work[b + 1, 0], work[b + 1, 1], work[b + 1, 2]
+    a0_, a1_, a2_ = work[b + 2, 0], work[b + 2, 1], work[b + 2, 2]
     # forward recursion (2.59-2.62), all in frame i; ^i r_{i-1,i} = (L, 0, 0),
     # ^i r_{i,ci} = (−L/2, 0, 0); v × (l, 0, 0) = (0, v_z l, −v_y l)
     for i in range(n):
-        c, s = cs[i, 0], cs[i, 1]
+        c, s = cs[ocs + i, 0], cs[ocs + i, 1]
         L = lengths[i]
-        t[0] = wd[0] + qd[i] * w[1]  # ω̇_{i-1} + q̈ z + q̇ ω_{i-1} × z (2.60)
-        t[1] = wd[1] - qd[i] * w[0]
-        t[2] = wd[2] + qdd[i]
-        _rz_t_into(c, s, t, wd)
-        w[2] += qd[i]  # 2.59
-        _rz_t_into(c, s, w, w)
-        _rz_t_into(c, s, a, a)
+        qdi = qd[i] if with_qd else 0.0
+        t0 = d0 + qdi * w1_  # ω̇_{i-1} + q̈ z + q̇ ω_{i-1} × z (2.60)
+        t1 = d1 - qdi * w0_
+        t2 = d2 + qdd[i] if with_qdd else d2
+        d0, d1, d2 = c * t0 + s * t1, -s * t0 + c * t1, t2  # R_z(q)^T
+        w2_ += qdi  # 2.59
+        w0_, w1_ = c * w0_ + s * w1_, -s * w0_ + c * w1_
+        a0_, a1_ = c * a0_ + s * a1_, -s * a0_ + c * a1_
         # 2.61: a += ω̇ × r + ω × (ω × r), r = (L, 0, 0); ω × r = (0, ω_z L, −ω_y L)
-        wr1, wr2 = w[2] * L, -w[1] * L
-        a[0] += w[1] * wr2 - w[2] * wr1
-        a[1] += wd[2] * L - w[0] * wr2
-        a[2] += -wd[1] * L + w[0] * wr1
+        wr1, wr2 = w2_ * L, -w1_ * L
+        a0_ += w1_ * wr2 - w2_ * wr1
+        a1_ += d2 * L - w0_ * wr2
+        a2_ += -d1 * L + w0_ * wr1
         # 2.62 with r = (−L/2, 0, 0)
         h = -0.5 * L
-        wr1, wr2 = w[2] * h, -w[1] * h
-        acs[i, 0] = a[0] + (w[1] * wr2 - w[2] * wr1)
-        acs[i, 1] = a[1] + (wd[2] * h - w[0] * wr2)
-        acs[i, 2] = a[2] + (-wd[1] * h + w[0] * wr1)
-        for j in range(3):
-            ws[i, j], wds[i, j] = w[j], wd[j]
-    # backward recursion (2.63-2.65) from the free tip (2.76-2.77)
-    for j in range(3):
-        fn[j], mun[j] = 0.0, 0.0  # ^i R_{i+1} ^{i+1}f_{i+1}, already in frame i
+        wr1, wr2 = w2_ * h, -w1_ * h
+        work[2 * n + i, 0] = a0_ + (w1_ * wr2 - w2_ * wr1)
+        work[2 * n + i, 1] = a1_ + (d2 * h - w0_ * wr2)
+        work[2 * n + i, 2] = a2_ + (-d1 * h + w0_ * wr1)
+        work[i, 0], work[i, 1], work[i, 2] = w0_, w1_, w2_
+        work[n + i, 0], work[n + i, 1], work[n + i, 2] = d0, d1, d2
+    # backward recursion (2.63-2.65) from the free tip (2.76-2.77); fn, mun:
+    # ^i R_{i+1} ^{i+1}f_{i+1} and its moment, already in frame i
+    fn0, fn1, fn2, mn0, mn1, mn2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for i in range(n - 1, -1, -1):
-        L = lengths[i]
-        for j in range(3):
-            f[j] = fn[j] + masses[i] * acs[i, j]  # 2.63
-        wi, wdi, I = ws[i], wds[i], inertia[i]
-        Iw0, Iw1, Iw2 = wi[0] * I[0], wi[1] * I[1], wi[2] * I[2]
+        L, mi = lengths[i], masses[i]
+        f0_ = fn0 + mi * work[2 * n + i, 0]  # 2.63
+        f1_ = fn1 + mi * work[2 * n + i, 1]
+        f2_ = fn2 + mi * work[2 * n + i, 2]
+        wi0, wi1, wi2 = work[i, 0], work[i, 1], work[i, 2]
+        I0, I1, I2 = inertia[i, 0], inertia[i, 1], inertia[i, 2]
+        Iw0, Iw1, Iw2 = wi0 * I0, wi1 * I1, wi2 * I2
         hl = 0.5 * L
         # 2.64 about O_{i-1}: −f × (L/2, 0, 0) + μ_{i+1} + f_{i+1} × (−L/2, 0, 0) + I ω̇ + ω × Iω
-        mu[0] = mun[0] + wdi[0] * I[0] + (wi[1] * Iw2 - wi[2] * Iw1)
-        mu[1] = -f[2] * hl + mun[1] - fn[2] * hl + wdi[1] * I[1] + (wi[2] * Iw0 - wi[0] * Iw2)
-        mu[2] = f[1] * hl + mun[2] + fn[1] * hl + wdi[2] * I[2] + (wi[0] * Iw1 - wi[1] * Iw0)
-        tau[i] = mu[2]  # 2.65: ^{i-1}R_i^T z_0 = z_0 for R_z
-        c, s = cs[i, 0], cs[i, 1]
-        _rz_into(c, s, f, fn)
-        _rz_into(c, s, mu, mun)
-    for j in range(3):
-        f0[j], mu0[j] = fn[j], mun[j]
+        mu0_ = mn0 + work[n + i, 0] * I0 + (wi1 * Iw2 - wi2 * Iw1)
+        mu1_ = -f2_ * hl + mn1 - fn2 * hl + work[n + i, 1] * I1 + (wi2 * Iw0 - wi0 * Iw2)
+        mu2_ = f1_ * hl + mn2 + fn1 * hl + work[n + i, 2] * I2 + (wi0 * Iw1 - wi1 * Iw0)
+        tau[otau + i] = mu2_  # 2.65: ^{i-1}R_i^T z_0 = z_0 for R_z
+        c, s = cs[ocs + i, 0], cs[ocs + i, 1]
+        fn0, fn1, fn2 = c * f0_ - s * f1_, s * f0_ + c * f1_, f2_  # R_z(q)
+        mn0, mn1, mn2 = c * mu0_ - s * mu1_, s * mu0_ + c * mu1_, mu2_
+    o = 3 * n + 4
+    work[o, 0], work[o, 1], work[o, 2] = fn0, fn1, fn2
+    work[o + 1, 0], work[o + 1, 1], work[o + 1, 2] = mn0, mn1, mn2
 
 
 @njit
@@ -213,19 +218,47 @@ def arm_wrench_on_body_into(arm, cs, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, wo
     a_O0 = a_B + ω̇ × ^B p_0 + ω × (ω × ^B p_0); 2.78-2.79 with Newton's third law (see the module
     docstring). ``work``: :func:`rne_work` scratch.
     """
-    n = arm.lengths.shape[0]
-    R, p0 = arm.R_B0, arm.p0
-    w0, wd0, a0, wxp = work[3 * n + 8], work[3 * n + 9], work[3 * n + 10], work[3 * n + 11]
-    base_motion_into(arm, w_B, wd_B, a_B, w0, wd0, a0, f_B, mu_B)  # f_B, mu_B: scratch here
-    f1, m1 = wxp, w0  # rne_into reads w0 only before it writes its outputs
-    rne_into(arm.lengths, arm.masses, arm.inertia, cs, qd, qdd, w0, wd0, a0, tau, f1, m1, work)
-    for j in range(3):  # 2.78 ^B R_0 ^0 f_1, 2.79 then about the body origin
-        f_B[j] = R[j, 0] * f1[0] + R[j, 1] * f1[1] + R[j, 2] * f1[2]
-        wd0[j] = R[j, 0] * m1[0] + R[j, 1] * m1[1] + R[j, 2] * m1[2]
-    cross_into(p0, f_B, mu_B)
-    for j in range(3):
-        mu_B[j] = -(wd0[j] + mu_B[j])
-        f_B[j] = -f_B[j]
+    _base_rows(arm, w_B[0], w_B[1], w_B[2], wd_B[0], wd_B[1], wd_B[2], a_B[0], a_B[1], a_B[2],
+               work)  # fmt: skip
+    _rne_rows(arm.lengths, arm.masses, arm.inertia, cs, 0, qd, qdd, True, True, tau, 0, work)
+    _on_body_rows(arm, work, 1.0, f_B, 0, mu_B, 0)
+
+
+@njit
+def _base_rows(arm, w0, w1, w2, e0, e1, e2, a0, a1, a2, work):
+    """ω_0, ω̇_0, ^0p̈_0 (2.70-2.75) of the body motion ω = (w0, w1, w2), ω̇ = (e0, e1, e2),
+    a_B = (a0, a1, a2) into the base rows of :func:`_rne_rows`, with the base point's
+    a_O0 = a_B + ω̇ × ^B p_0 + ω × (ω × ^B p_0) (as :func:`base_motion_into`)."""
+    R, p = arm.R_B0, arm.p0
+    b = 3 * arm.lengths.shape[0] + 8
+    s0, s1, s2 = w1 * p[2] - w2 * p[1], w2 * p[0] - w0 * p[2], w0 * p[1] - w1 * p[0]
+    u0, u1, u2 = w1 * s2 - w2 * s1, w2 * s0 - w0 * s2, w0 * s1 - w1 * s0
+    s0, s1, s2 = e1 * p[2] - e2 * p[1], e2 * p[0] - e0 * p[2], e0 * p[1] - e1 * p[0]
+    s0, s1, s2 = a0 + s0 + u0, a1 + s1 + u1, a2 + s2 + u2
+    for j in range(3):  # v @ R = R^T v: 2.74, 2.75, 2.71
+        work[b, j] = w0 * R[0, j] + w1 * R[1, j] + w2 * R[2, j]
+        work[b + 1, j] = e0 * R[0, j] + e1 * R[1, j] + e2 * R[2, j]
+        work[b + 2, j] = s0 * R[0, j] + s1 * R[1, j] + s2 * R[2, j]
+
+
+@njit
+def _on_body_rows(arm, work, sign, f_out, of, mu_out, om):
+    """``sign`` times the arm's wrench ON the body (2.78-2.79, Newton III: −^B R_0 ^0f_1 and
+    −(^B R_0 ^0μ_1 + ^B p_0 × ^B R_0 ^0f_1)) from the output rows of :func:`_rne_rows`, into
+    ``f_out[of:of+3]`` and ``mu_out[om:om+3]``."""
+    R, p = arm.R_B0, arm.p0
+    r = 3 * arm.lengths.shape[0] + 4
+    f0 = R[0, 0] * work[r, 0] + R[0, 1] * work[r, 1] + R[0, 2] * work[r, 2]
+    f1 = R[1, 0] * work[r, 0] + R[1, 1] * work[r, 1] + R[1, 2] * work[r, 2]
+    f2 = R[2, 0] * work[r, 0] + R[2, 1] * work[r, 1] + R[2, 2] * work[r, 2]
+    m0 = R[0, 0] * work[r + 1, 0] + R[0, 1] * work[r + 1, 1] + R[0, 2] * work[r + 1, 2]
+    m1 = R[1, 0] * work[r + 1, 0] + R[1, 1] * work[r + 1, 1] + R[1, 2] * work[r + 1, 2]
+    m2 = R[2, 0] * work[r + 1, 0] + R[2, 1] * work[r + 1, 1] + R[2, 2] * work[r + 1, 2]
+    m0 += p[1] * f2 - p[2] * f1  # the moment moved from ^B p_0 to the body origin
+    m1 += p[2] * f0 - p[0] * f2
+    m2 += p[0] * f1 - p[1] * f0
+    f_out[of], f_out[of + 1], f_out[of + 2] = -sign * f0, -sign * f1, -sign * f2
+    mu_out[om], mu_out[om + 1], mu_out[om + 2] = -sign * m0, -sign * m1, -sign * m2
 
 
 def recursive_newton_euler(
@@ -397,8 +430,8 @@ def floating_base_terms(
 
 
 def floating_base_work(n: int):
-    """Scratch of :func:`floating_base_terms_into` for an n-link arm: (rne work, vector work)."""
-    return rne_work(n), np.empty(5 * n + 18)
+    """Scratch of :func:`floating_base_terms_into` for an n-link arm (:func:`rne_work`)."""
+    return rne_work(n)
 
 
 @njit
@@ -414,45 +447,54 @@ def floating_base_mass_into(arm, cs, H, work):
     j ≤ i]; I_i = Σ_axes I_axis e e^T with the principal moments of ``arm.inertia``. Exactly the
     matrix the 6 + n RNE calls with unit accelerations give (rne_into, the 2.59-2.79
     recursion; to rounding), at the cost of a few dozen products per link. ``cs``: the joints'
-    (cos, sin); ``work``: :func:`rne_work` scratch (rows 0 … 2n + 4 used).
+    (cos, sin); ``work``: :func:`rne_work` scratch (rows 0 … 2n used).
     """
+    _mass_rows(arm, cs, 0, H, work)
+
+
+@njit
+def _mass_rows(arm, cs, ocs, H, work):
+    """:func:`floating_base_mass_into` with joint i's (cos, sin) in ``cs[ocs + i]``."""
+    # no array views here (each costs a reference count): rows of ``work`` by index, P_i in
+    # row i, c_i in row n + 1 + i
     n = arm.lengths.shape[0]
     R, p0, L, m, I = arm.R_B0, arm.p0, arm.lengths, arm.masses, arm.inertia
-    P, C = work[0 : n + 1], work[n + 1 : 2 * n + 1]
-    ex, ey, z = work[2 * n + 1], work[2 * n + 2], work[2 * n + 3]
+    oc = n + 1
+    z0, z1, z2 = R[0, 2], R[1, 2], R[2, 2]
     for a in range(3):
-        z[a] = R[a, 2]
-        P[0, a] = p0[a]
+        work[0, a] = p0[a]
     for r in range(6 + n):
         for c in range(6 + n):
             H[r, c] = 0.0
     ct, st = 1.0, 0.0  # cos, sin of q_1 + … + q_i
-    mc = work[2 * n + 4]  # Σ m_i c_i
-    mc[0], mc[1], mc[2] = 0.0, 0.0, 0.0
+    mc0, mc1, mc2, m_arm = 0.0, 0.0, 0.0, 0.0  # Σ m_i c_i, Σ m_i
     for i in range(n):
-        ct, st = ct * cs[i, 0] - st * cs[i, 1], st * cs[i, 0] + ct * cs[i, 1]
+        ci, si = cs[ocs + i, 0], cs[ocs + i, 1]
+        ct, st = ct * ci - st * si, st * ci + ct * si
+        mi, hl = m[i], 0.5 * L[i]
         for a in range(3):
-            ex[a] = R[a, 0] * ct + R[a, 1] * st
-            ey[a] = -R[a, 0] * st + R[a, 1] * ct
-            C[i, a] = P[i, a] + 0.5 * L[i] * ex[a]
-            P[i + 1, a] = P[i, a] + L[i] * ex[a]
-        mi, c = m[i], C[i]
-        cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        for a in range(3):
-            mc[a] += mi * c[a]
-            for b in range(a, 3):  # m (|c|² 1 − c cᵀ) + I_i, the ω̇ block (upper triangle)
+            ex = R[a, 0] * ct + R[a, 1] * st
+            work[oc + i, a] = work[i, a] + hl * ex
+            work[i + 1, a] = work[i, a] + L[i] * ex
+        c0, c1, c2 = work[oc + i, 0], work[oc + i, 1], work[oc + i, 2]
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        m_arm += mi
+        mc0, mc1, mc2 = mc0 + mi * c0, mc1 + mi * c1, mc2 + mi * c2
+        for a in range(3):  # m (|c|² 1 − c cᵀ) + I_i, the ω̇ block (upper triangle)
+            ca = work[oc + i, a]
+            exa, eya = R[a, 0] * ct + R[a, 1] * st, -R[a, 0] * st + R[a, 1] * ct
+            za = R[a, 2]
+            for b in range(a, 3):
+                exb, eyb = R[b, 0] * ct + R[b, 1] * st, -R[b, 0] * st + R[b, 1] * ct
                 H[3 + a, 3 + b] += (
-                    mi * ((cc if a == b else 0.0) - c[a] * c[b])
-                    + I[i, 0] * ex[a] * ex[b] + I[i, 1] * ey[a] * ey[b] + I[i, 2] * z[a] * z[b]
-                )
-    m_arm = 0.0
-    for i in range(n):
-        m_arm += m[i]
+                    mi * ((cc if a == b else 0.0) - ca * work[oc + i, b])
+                    + I[i, 0] * exa * exb + I[i, 1] * eya * eyb + I[i, 2] * za * R[b, 2]
+                )  # fmt: skip
     for a in range(3):
         H[a, a] = m_arm
     # −[m c]× (the a_B row, ω̇ column) and its transpose
-    H[0, 4], H[0, 5], H[1, 5] = mc[2], -mc[1], mc[0]
-    H[1, 3], H[2, 3], H[2, 4] = -mc[2], mc[1], -mc[0]
+    H[0, 4], H[0, 5], H[1, 5] = mc2, -mc1, mc0
+    H[1, 3], H[2, 3], H[2, 4] = -mc2, mc1, -mc0
     for a in range(3):
         for b in range(3):
             H[3 + b, a] = H[a, 3 + b]
@@ -462,19 +504,20 @@ def floating_base_mass_into(arm, cs, H, work):
     # (z is an axis of every link frame)
     for j in range(n):
         for i in range(j, n):
-            d0, d1, d2 = C[i, 0] - P[j, 0], C[i, 1] - P[j, 1], C[i, 2] - P[j, 2]
-            u0, u1, u2 = z[1] * d2 - z[2] * d1, z[2] * d0 - z[0] * d2, z[0] * d1 - z[1] * d0
-            c, mi = C[i], m[i]
+            c0, c1, c2 = work[oc + i, 0], work[oc + i, 1], work[oc + i, 2]
+            d0, d1, d2 = c0 - work[j, 0], c1 - work[j, 1], c2 - work[j, 2]
+            u0, u1, u2 = z1 * d2 - z2 * d1, z2 * d0 - z0 * d2, z0 * d1 - z1 * d0
+            mi, Iz = m[i], I[i, 2]
             H[0, 6 + j] += mi * u0
             H[1, 6 + j] += mi * u1
             H[2, 6 + j] += mi * u2
-            H[3, 6 + j] += mi * (c[1] * u2 - c[2] * u1) + I[i, 2] * z[0]
-            H[4, 6 + j] += mi * (c[2] * u0 - c[0] * u2) + I[i, 2] * z[1]
-            H[5, 6 + j] += mi * (c[0] * u1 - c[1] * u0) + I[i, 2] * z[2]
+            H[3, 6 + j] += mi * (c1 * u2 - c2 * u1) + Iz * z0
+            H[4, 6 + j] += mi * (c2 * u0 - c0 * u2) + Iz * z1
+            H[5, 6 + j] += mi * (c0 * u1 - c1 * u0) + Iz * z2
             for k in range(j, i + 1):  # joints k ≤ i share link i; u_ik with P_k
-                e0, e1, e2 = C[i, 0] - P[k, 0], C[i, 1] - P[k, 1], C[i, 2] - P[k, 2]
-                v0, v1, v2 = z[1] * e2 - z[2] * e1, z[2] * e0 - z[0] * e2, z[0] * e1 - z[1] * e0
-                H[6 + j, 6 + k] += mi * (u0 * v0 + u1 * v1 + u2 * v2) + I[i, 2]
+                e0, e1, e2 = c0 - work[k, 0], c1 - work[k, 1], c2 - work[k, 2]
+                v0, v1, v2 = z1 * e2 - z2 * e1, z2 * e0 - z0 * e2, z0 * e1 - z1 * e0
+                H[6 + j, 6 + k] += mi * (u0 * v0 + u1 * v1 + u2 * v2) + Iz
     for j in range(n):
         for r in range(6):
             H[6 + j, r] = H[r, 6 + j]
@@ -483,41 +526,37 @@ def floating_base_mass_into(arm, cs, H, work):
 
 
 @njit
-def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, work, vec):
-    """H (6+n, 6+n), h (6+n) and, where ``rigid`` has 6 entries, the frozen arm's velocity
-    product, of :func:`floating_base_terms` (kernel): H by composite rigid bodies
+def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, with_rigid, work):
+    """H (6+n, 6+n), h (6+n) and, ``with_rigid``, the frozen arm's velocity product (6) into
+    ``rigid``, of :func:`floating_base_terms` (kernel): H by composite rigid bodies
     (:func:`floating_base_mass_into`), h by one RNE call with the velocities, gravity and zero
-    accelerations, the rigid product by one with q̇ = 0 and no gravity.
-    ``work``, ``vec``: :func:`floating_base_work`."""
+    accelerations, the rigid product by one with q̇ = 0 and no gravity. ``work``:
+    :func:`floating_base_work` (the joints' cos, sin in its last n rows). No array views (each
+    costs a reference count in the step loop): rows and scalars by index.
+    """
     n = q.shape[0]
-    zn, tau = vec[0:n], vec[2 * n : 3 * n]
-    o = 3 * n
-    z3 = vec[o : o + 3]
-    f, mu, mg = vec[o + 9 : o + 12], vec[o + 12 : o + 15], vec[o + 15 : o + 18]
-    cs = vec[o + 18 : o + 18 + 2 * n].reshape((n, 2))
-    joint_cos_sin_into(q, cs)  # once for every term at this configuration
-    for j in range(n):
-        zn[j] = 0.0
-    for j in range(3):
-        z3[j], mg[j] = 0.0, -g_B[j]
-    floating_base_mass_into(arm, cs, H, work)
-    arm_wrench_on_body_into(arm, cs, qd, zn, w, z3, mg, tau, f, mu, work)
-    for i in range(3):
-        h[i], h[3 + i] = -f[i], -mu[i]
-    for i in range(n):
-        h[6 + i] = tau[i]
-    if rigid.shape[0] == 6:
-        arm_wrench_on_body_into(arm, cs, zn, zn, w, z3, z3, tau, f, mu, work)
-        for i in range(3):
-            rigid[i], rigid[3 + i] = -f[i], -mu[i]
+    ocs = 3 * n + 12
+    for i in range(n):  # once for every term at this configuration
+        work[ocs + i, 0], work[ocs + i, 1] = np.cos(q[i]), np.sin(q[i])
+    _mass_rows(arm, work, ocs, H, work)
+    _base_rows(arm, w[0], w[1], w[2], 0.0, 0.0, 0.0, -g_B[0], -g_B[1], -g_B[2], work)
+    _rne_rows(arm.lengths, arm.masses, arm.inertia, work, ocs, qd, qd, True, False, h, 6, work)
+    _on_body_rows(arm, work, -1.0, h, 0, h, 3)
+    if with_rigid:  # (not in the step loop)
+        _base_rows(arm, w[0], w[1], w[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, work)
+        _rne_rows(arm.lengths, arm.masses, arm.inertia, work, ocs, qd, qd, False, False,
+                  np.empty(n), 0, work)  # fmt: skip
+        _on_body_rows(arm, work, -1.0, rigid, 0, rigid, 3)
 
 
 @njit
 def _floating_base_batch(arm, q, qd, w, g, H, h, rigid):
     n = q.shape[1]
-    work, vec = np.empty((3 * n + 12, 3)), np.empty(5 * n + 18)
+    work = np.empty((4 * n + 12, 3))
+    with_rigid = rigid.shape[1] == 6
     for b in range(q.shape[0]):
-        floating_base_terms_into(arm, q[b], qd[b], w[b], g[b], H[b], h[b], rigid[b], work, vec)
+        floating_base_terms_into(arm, q[b], qd[b], w[b], g[b], H[b], h[b], rigid[b], with_rigid,
+                                 work)  # fmt: skip
 
 
 def _stacked_terms(q, qd, arm: ArmParams, body_rate, gravity_B, rigid: bool):
