@@ -101,6 +101,8 @@ def as_log(result: BatchResult, rows):
     from aerialftc.diagrams.flight import FlightLog
 
     b, n = len(rows), result.t.size
+    if b == 1:
+        return _single_log(result, int(rows[0]))
     state = np.zeros((b, n, STATE_SIZE))
     state[..., POSE] = result.pose[rows]
     signals = {
@@ -122,20 +124,35 @@ def as_log(result: BatchResult, rows):
                 a = result.detail[name][rows]
                 signals[name] = a.reshape(b * n, a.shape[-1])
     t = np.tile(result.t, b)
-    if b == 1:
-        i = int(rows[0])
-        keep = result.t <= result.sim_time_s[i] + 1e-9
-        signals = {k: v[keep] for k, v in signals.items()}
-        t = t[keep]
-        return FlightLog(
-            t,
-            signals,
-            str(result.status[i]),
-            str(result.message[i]),
-            float(result.sim_time_s[i]),
-            result.wall_time_s,
-        )
     return FlightLog(t, signals, "completed", "", float(result.t[-1]), result.wall_time_s)
+
+
+def _single_log(result: BatchResult, i: int):
+    """Particle ``i`` as a FlightLog of the samples up to its end, views of the batch's arrays
+    (no copies: a long flight's log is a few hundred MB)."""
+    from aerialftc.diagrams.flight import FlightLog
+
+    k = int(np.searchsorted(result.t, result.sim_time_s[i] + 1e-9, side="right"))
+    if result.detail:
+        state = result.detail["state"][i, :k]
+    else:
+        state = np.zeros((k, STATE_SIZE))
+        state[:, POSE] = result.pose[i, :k]
+    signals = {
+        "state": state,
+        "reference": result.reference[:k],
+        "attitude_reference": result.attitude_reference[i, :k],
+        "sliding_surface": result.sliding_surface[i, :k],
+        "control": result.control[i, :k],
+        "control_actual": result.control_actual[i, :k],
+    }
+    if result.detail:
+        signals["effectiveness"] = result.effectiveness[:k]
+        for name, a in result.detail.items():
+            if name != "state":
+                signals[name] = a[i, :k]
+    return FlightLog(result.t[:k], signals, str(result.status[i]), str(result.message[i]),
+                     float(result.sim_time_s[i]), result.wall_time_s)  # fmt: skip
 
 
 def check_supported(scenario: Scenario) -> None:

@@ -573,6 +573,24 @@ class ArmMotion:
             return self.target.copy(), zero
         return eval_poly(self._retract, tau), eval_poly(self._retract, tau, 1)
 
+    def evaluate_many(self, tau) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at each of the local times ``tau`` (m,): positions and velocities
+        (m, k), the same arithmetic elementwise (one Horner pass per piece, not a Python loop
+        per time)."""
+        tau = np.asarray(tau, dtype=float)
+        k = self.rest.size
+        p, v = np.tile(self.rest, (tau.size, 1)), np.zeros((tau.size, k))
+        ext = (tau > 0.0) & (tau < self.t_extend)
+        local = tau - (self.t_extend + self.t_hold)
+        hold = (tau >= self.t_extend) & (local <= 0.0)
+        ret = (local > 0.0) & (tau < self.duration)
+        p[hold] = self.target
+        for mask, seg, x in ((ext, self._extend, tau), (ret, self._retract, local)):
+            if mask.any():
+                p[mask] = eval_poly(seg, x[mask, None])
+                v[mask] = eval_poly(seg, x[mask, None], 1)
+        return p, v
+
 
 def planar_ik(arm: ArmParams, target) -> np.ndarray:
     """Both elbow solutions (2, 2) of the 2-DoF arm reaching ``target`` (x_0, y_0), rad.
@@ -708,9 +726,8 @@ def _motion_table(starts, motions, rest, times) -> np.ndarray:
     out[:, : rest.size] = rest
     for t0, motion in zip(starts, motions, strict=True):
         inside = np.flatnonzero((times > t0) & (times < t0 + motion.duration))
-        for i in inside:
-            p, v = _motion_at(starts, motions, rest, float(times[i]))
-            out[i, : rest.size], out[i, rest.size :] = p, v
+        p, v = motion.evaluate_many(times[inside] - t0)  # as _motion_at(t) for t inside
+        out[inside, : rest.size], out[inside, rest.size :] = p, v
     return out
 
 
