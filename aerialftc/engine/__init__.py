@@ -17,8 +17,16 @@ arrays this small, so it was not a candidate for the step loop.
   hover thrust held before the first update (as
   :class:`~aerialftc.systems.controller.SlidingModeController`);
 * rotors: :func:`~aerialftc.systems.rotors.inverse_mix_into` (2.47, clipped), the lag
-  :func:`~aerialftc.systems.rotors.rotor_lag_step` (2.88) and the faults
-  :func:`~aerialftc.systems.rotors.effectiveness_at` (2.48);
+  :func:`~aerialftc.systems.rotors.rotor_lag_step` (2.88) and the faults: loss of
+  effectiveness and total loss as the time table f_e(t) of
+  :func:`~aerialftc.systems.rotors.effectiveness_at` (2.48); with a lock-in-place, float or
+  hard-over fault every kind through the FaultInjector's kernel
+  :func:`aerialftc.systems.faults.apply_faults_into` at each plant instant, the lock / float
+  latches updated at every step as the injector's discrete update;
+* wind: the WindDrag block's seeded gust table (mean + Dryden,
+  :func:`aerialftc.systems.wind.wind_table`, one per seed) and its drag
+  :func:`~aerialftc.systems.wind.wind_drag_into` at the state the plant steps from, added to
+  the disturbance windows' wrench;
 * airframe: :func:`aerialftc.systems.reference_model.newton_euler_into` (2.81-2.85, the
   exact rigid body without an arm, rotor wrench of 2.32-2.46) with the controller's 21-element
   ``state`` from :func:`~aerialftc.systems.reference_model.reference_state_into`;
@@ -41,8 +49,8 @@ arrays this small, so it was not a candidate for the step loop.
   with the diagram blocks' own functions.
 
 What it refuses (one line, :func:`check_supported`): a controller outside the SMC family
-(Mellinger, PID), the neural FDD, wind, a continuous plant, a control period that is not a whole
-number of plant steps.
+(Mellinger, PID), the neural FDD, a controller structure other than six-DoF, a continuous
+plant, a control period that is not a whole number of plant steps.
 
 Timing follows the diagram's discrete events (measured against it: signals agree to 1e-13 over
 the 6 s flight). At plant step n (t_n = n·h, h = ``time_step``) the discrete MultibodyPlant

@@ -18,6 +18,7 @@ from aerialftc.engine.uncertainty import (
     effectiveness_table,
     fdd_estimate,
     sensor_noise,
+    wind_tables,
 )
 from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
@@ -35,7 +36,7 @@ from aerialftc.systems.clik import (
     joint_limit_gradient,
 )
 from aerialftc.systems.controller import attitude_mission_signals
-from aerialftc.systems.faults import STATE_KINDS, needs_state
+from aerialftc.systems.faults import fault_schedule, needs_state
 from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
 from aerialftc.systems.rne import ArmArrays
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
@@ -116,10 +117,12 @@ def as_log(result: BatchResult, rows):
     if result.detail:
         signals["state"] = result.detail["state"][rows].reshape(b * n, STATE_SIZE)
         signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
+        if "effectiveness" in result.detail:
+            signals["effectiveness"] = result.detail["effectiveness"][rows].reshape(b * n, 4)
         for name in ("rotor_speed", "rotor_command", "saturated"):
             signals[name] = result.detail[name][rows].reshape(b * n, 4)
         for name in ("arm_state", "joint_reference", "effectiveness_estimate", "ee_reference",
-                     "ee_position"):  # fmt: skip
+                     "ee_position", "wind"):  # fmt: skip
             if name in result.detail:
                 a = result.detail[name][rows]
                 signals[name] = a.reshape(b * n, a.shape[-1])
@@ -164,12 +167,6 @@ def check_supported(scenario: Scenario) -> None:
         raise ValueError(f"fdd: the fast engine flies none or perfect, not {scenario.fdd!r}")
     if scenario.structure != "six_dof":
         raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
-    if needs_state(scenario.faults):
-        kinds = sorted({f.kind for f in scenario.faults if f.kind in STATE_KINDS})
-        raise ValueError(f"faults: the fast engine flies loe and total faults, not "
-                         f"{', '.join(kinds)} (use --engine drake)")  # fmt: skip
-    if scenario.wind.active:
-        raise ValueError("wind: the fast engine does not fly wind yet (use --engine drake)")
     if not scenario.time_step > 0:
         raise ValueError("plant.time_step: the fast engine needs a discrete plant (> 0)")
     ratio = scenario.control_period / scenario.time_step
@@ -313,6 +310,9 @@ def simulate_population(
         raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
     fdd, fdd_of = fdd_estimate(scenario, seeds, np.arange(n_steps + 1) * h)
+    wind, wind_of = wind_tables(scenario, seeds)
+    stateful = needs_state(scenario.faults)  # lock, float, hard-over: the fault kernel per step
+    fsched = fault_schedule(scenario.faults if stateful else ())
     G = np.ascontiguousarray(pack_gains(gains))
     cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
 
@@ -324,10 +324,12 @@ def simulate_population(
     code = np.zeros(B, dtype=np.int64)
     bd = B if detail else 0
     detail = tuple(np.zeros((bd, n_samples, k)) for k in (STATE_SIZE, 4, 4, 4))
+    detail += (np.zeros((bd if stateful else 0, n_samples, 4)),)  # the faults' effectiveness
     sim_time = np.full(B, float(n_steps) * h)
     params = np.array([
         h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
         max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT), v.m_Q, GRAVITY,
+        scenario.wind.density, h,  # the wind table's period: the plant step, as WindDrag's
     ], dtype=float)  # fmt: skip
     if v.arm is not None:
         arm = ArmArrays.of(v.arm)
@@ -376,6 +378,10 @@ def simulate_population(
         att_cmd,
         *arm_logs,
         *clik,
+        fsched,
+        wind,
+        wind_of,
+        np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -391,16 +397,23 @@ def simulate_population(
         message,
         sim_time,
         time.perf_counter() - wall0,
-        _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario),
+        _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of),
         eff_log[::ratio],
     )
 
 
-def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario) -> dict:
+def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of) -> dict:
     """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
     if not bd:
         return {}
-    out = dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail, strict=True))
+    out = dict(zip(("state", "rotor_speed", "rotor_command", "saturated"), detail[:4],
+                   strict=True))  # fmt: skip
+    if detail[4].shape[0]:  # lock, float, hard-over: effective / lagged speed per particle
+        out["effectiveness"] = detail[4]
+    if wind.shape[1]:  # the world wind at the control instants, as the WindDrag's port
+        n = detail[0].shape[1]
+        rows = np.minimum((np.arange(n) * ratio + 1e-9).astype(np.int64), wind.shape[1] - 1)
+        out["wind"] = wind[wind_of][:, rows]
     if arm_logs[0].shape[0]:
         out["arm_state"], out["joint_reference"] = arm_logs[0:2]
     if arm_logs[2].shape[0]:

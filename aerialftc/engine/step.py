@@ -18,6 +18,7 @@ from aerialftc.frames import (
 from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.disturbances import noise_index
+from aerialftc.systems.faults import apply_faults_into
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
@@ -26,8 +27,15 @@ from aerialftc.systems.reference_model import (
     reference_state_into,
 )
 from aerialftc.systems.rne import ArmArrays
-from aerialftc.systems.rotors import inverse_mix_into, mix_into, rotor_lag_step, rotor_wrench_into
+from aerialftc.systems.rotors import (
+    effectiveness_ratio_into,
+    inverse_mix_into,
+    mix_into,
+    rotor_lag_step,
+    rotor_wrench_into,
+)
 from aerialftc.systems.smc import SMC_WORK, smc_step
+from aerialftc.systems.wind import wind_drag_into, wind_index
 
 STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
 STATUS_MESSAGES = (
@@ -79,8 +87,36 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
 
 
 @njit
+def _effective_speeds(omega, eff_row, fsched, t, omega_max, T_down, latch, window, we, update):
+    """The effective speeds the airframe sees at ``t`` (kernel): ω·f_e(t) from the time table
+    ``eff_row`` for loss-of-effectiveness and total faults (``fsched`` with no rows), else the
+    fault kernel :func:`aerialftc.systems.faults.apply_faults_into` on the schedule with the
+    lock / float latches (stored with ``update``, as the FaultInjector's discrete update)."""
+    if fsched.shape[0] == 0:
+        for i in range(4):
+            we[i] = omega[i] * eff_row[i]
+    else:
+        apply_faults_into(fsched, t, omega, omega_max, T_down, latch, window, we, update)
+
+
+@njit
+def _disturbance_into(dist, wind, row, v_W, R, drag_area, density, out, drag):
+    """The body-frame disturbance the airframe sees: the windows' wrench ``dist`` plus, with a
+    wind table (rows), the drag of :func:`aerialftc.systems.wind.wind_drag_into` at the body's
+    world velocity ``v_W`` and attitude ``R`` in the wind of table row ``row`` (as the
+    diagram's WindDrag summed with the DisturbanceSource)."""
+    for i in range(6):
+        out[i] = dist[i]
+    if wind.shape[0] > 0:
+        wind_drag_into(v_W, R, wind[row], drag_area, density, drag)
+        for i in range(3):
+            out[i] = dist[i] + drag[i]
+
+
+@njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
-            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik):  # fmt: skip
+            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
+            faults_wind):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -96,7 +132,13 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     axis is not empty); ``clik`` the CLIK of a task-space arm mission (the EE reference at the
     control instants — no rows: the joint schedule of ``arm_tabs`` instead —, K, λ, the
     weighting flag, the joint limits and the initial |∂H/∂q|), updated at the control instants
-    from the stepped arm as :class:`aerialftc.systems.clik.ClikController`.
+    from the stepped arm as :class:`aerialftc.systems.clik.ClikController`. ``faults_wind``:
+    the fault schedule (:func:`aerialftc.systems.faults.fault_schedule`; rows only when a
+    fault kind holds state — lock, float, hard-over —, else the f_e tables of ``sched``
+    serve), this particle's wind table (world wind per plant step; no rows: no wind) and the
+    drag areas (C_d A)_x, y, z; the air density and the table period are ``params[14:16]``.
+    ``detail``'s fifth log, where not empty, is the effectiveness (effective / lagged speed)
+    of such faults at the control instants.
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -104,7 +146,12 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
     M, Minv = mats[2], mats[3]
     pose, att_log, s_log, u_log, ua_log = logs
-    state_log, rotor_log, cmd_log, sat_log = detail
+    state_log, rotor_log, cmd_log, sat_log, effp_log = detail
+    fsched, wind, drag_area = faults_wind
+    density, w_period = params[14], params[15]
+    n_wind = wind.shape[0]
+    latch, window = np.zeros(fsched.shape[0]), np.full(fsched.shape[0], -1.0)
+    dist, drag = np.empty(6), np.empty(3)
     q_init, kp, kd, jref0, jref_next = arm_tabs
     arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
     ee_ref, clik_par, q_min, q_max, grad0 = clik
@@ -133,9 +180,9 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)
     for j in range(n_arm):
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
-    for i in range(4):
-        we[i] = omega[i] * eff_log[0, i]
-    _accelerations(x, R, we, dist0, mats, params, arm, arm_q, arm_qd,
+    _effective_speeds(omega, eff_log[0], fsched, 0.0, hi, T_down, latch, window, we, True)
+    _disturbance_into(dist0, wind, 0, v_W, R, drag_area, density, dist, drag)
+    _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
                    jcur if use_clik else jref0, kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
     k = 0
     for n in range(n_steps + 1):
@@ -146,9 +193,11 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             att_log[b, k] = att_held
             s_log[b, k] = s_held
             u_log[b, k] = U
-            for i in range(4):
-                we[i] = omega[i] * eff_log[n, i]
+            _effective_speeds(omega, eff_log[n], fsched, n * h, hi, T_down, latch, window, we,
+                              False)  # fmt: skip
             mix_into(M, we, ua_log[b, k])  # 2.47-2.48
+            if effp_log.shape[0] > 0:
+                effectiveness_ratio_into(omega, we, effp_log[b, k])
             if state_log.shape[0] > 0:
                 reference_state_into(x, R, xdot, state_log[b, k], w_ref)
                 rotor_log[b, k] = omega
@@ -198,7 +247,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         inverse_mix_into(Minv, U, fdd[n], lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
-            we[i] = omega[i] * eff_next[n, i]
+        _effective_speeds(omega, eff_next[n], fsched, n * h + h, hi, T_down, latch, window, we,
+                          True)  # fmt: skip
+        _disturbance_into(dist_next[n], wind, wind_index(n * h + h, w_period, n_wind) if n_wind
+                          else 0, v_W, R, drag_area, density, dist, drag)  # fmt: skip
         if tick and use_clik:  # CLIK sees the arm already stepped (3.93-3.102)
             planar_kinematics_into(arm.lengths, arm_q, p_ee, J_ee)
             clik_step_into(jcur[:n_arm], ee_ref[k, 0:2], ee_ref[k, 3:5], p_ee[0:2], J_ee[0:2],
@@ -206,7 +258,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                            cqd, cgrad_new, w_clik)  # fmt: skip
             for j in range(n_arm):
                 jcur[j], jcur[n_arm + j], cgrad[j] = cq[j], cqd[j], cgrad_new[j]
-        _accelerations(x, R, we, dist_next[n], mats, params, arm, arm_q, arm_qd,
+        _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
                        jcur if use_clik else jref_next[n], kp, kd, tau, acc, xdot, w_ne,
                        fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
@@ -244,10 +296,11 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    dist0, dist_next, ref, noise, noise_of, I_S, I_S_inv, M, Minv, I_Q, params,
                    ratio, n_steps,
                    pose, att_log, s_log, u_log, ua_log, state_log, rotor_log, cmd_log, sat_log,
-                   status, sim_time,
+                   effp_log, status, sim_time,
                    arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
                    fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
-                   ee_ref, clik_par, q_min, q_max, grad0):  # fmt: skip
+                   ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
+                   drag_area):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -255,10 +308,11 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 (eff_log, eff_next, dist0, dist_next, ref), noise[noise_of[b]],
                 (I_S, I_S_inv, M, Minv, I_Q), params,
                 ratio, n_steps, (pose, att_log, s_log, u_log, ua_log),
-                (state_log, rotor_log, cmd_log, sat_log), status, sim_time,
+                (state_log, rotor_log, cmd_log, sat_log, effp_log), status, sim_time,
                 ArmArrays(arm_L, arm_m, arm_I, arm_R, arm_p0), (q_init, kp, kd, jref0, jref_next),
                 fdd[fdd_of[b]], att_cmd, (arm_log, jref_log, ee_ref_log, ee_pos_log),
-                (ee_ref, clik_par, q_min, q_max, grad0))  # fmt: skip
+                (ee_ref, clik_par, q_min, q_max, grad0),
+                (fsched, wind[wind_of[b]], drag_area))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

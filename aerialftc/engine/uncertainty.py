@@ -9,9 +9,12 @@ and shared by every particle, with the same functions the diagram's blocks call 
   :func:`aerialftc.systems.disturbances.disturbance_at`, the DisturbanceSource's function);
 * :func:`sensor_noise` — the SensorNoise block's seeded tables, one per distinct seed;
 * :func:`fdd_estimate` — the perfect FDD's estimate (delay, noise;
-  :class:`aerialftc.fdd.perfect.PerfectFdd`), ones for passive FTC.
+  :class:`aerialftc.fdd.perfect.PerfectFdd`), ones for passive FTC;
+* :func:`wind_tables` — the WindDrag block's seeded gust tables (mean + Dryden), one per
+  distinct seed; the drag itself depends on the state and is computed in the step loop.
 
-A new fault kind or disturbance model that is a function of time enters the engine here.
+A new fault kind or disturbance model that is a function of time enters the engine here (the
+fault kinds that hold state — lock, float, hard-over — run the fault kernel in the loop).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.frames import STATE_SIZE
 from aerialftc.systems.disturbances import disturbance_at, noise_table
 from aerialftc.systems.rotors import effectiveness_at
+from aerialftc.systems.wind import wind_table
 
 
 def effectiveness_table(faults, times) -> np.ndarray:
@@ -69,4 +73,23 @@ def fdd_estimate(scenario, seeds, times):
     return np.stack(tables), np.ascontiguousarray(fdd_of, dtype=np.int64)
 
 
-__all__ = ["disturbance_table", "effectiveness_table", "fdd_estimate", "sensor_noise"]
+def wind_tables(scenario, seeds):
+    """World wind tables (k, n, 3) at the plant step of the distinct ``seeds`` (the scenario's
+    ``[wind] seed`` overrides them, as in the diagram) and each particle's table index; no
+    rows without wind."""
+    seeds = np.asarray(seeds)
+    if not scenario.wind.active:
+        return np.zeros((1, 0, 3)), np.zeros(seeds.size, dtype=np.int64)
+    if scenario.wind.seed is not None:
+        seeds = np.zeros(seeds.size, dtype=np.int64)
+    unique, wind_of = np.unique(seeds, return_inverse=True)
+    tables = np.stack([
+        wind_table(scenario.wind, seed=int(sd), period=scenario.time_step,
+                   duration=scenario.duration)
+        for sd in unique
+    ])  # fmt: skip
+    return tables, np.ascontiguousarray(wind_of, dtype=np.int64)
+
+
+__all__ = ["disturbance_table", "effectiveness_table", "fdd_estimate", "sensor_noise",
+           "wind_tables"]  # fmt: skip
