@@ -159,7 +159,8 @@ def test_scenario_fault_keys_are_checked():
 
 def test_fast_engine_agrees_on_ramped_and_intermittent_losses():
     """loe and total faults are functions of time: the fast engine's f_e tables (the same
-    kernel) fly them as the diagram does; the kinds that hold a speed it refuses by name."""
+    kernel) fly them as the diagram does (the kinds that hold a speed run the injector's kernel in
+    the step loop, tests/engine/test_faults_wind.py)."""
     from aerialftc.engine.population import check_supported, fly
 
     faults = [{"rotor": 1, "loss": 0.15, "t": 0.6, "ramp": 0.4},
@@ -172,5 +173,4 @@ def test_fast_engine_agrees_on_ramped_and_intermittent_losses():
     np.testing.assert_allclose(fast.signals["state"][:, :12], drake.signals["state"][:, :12],
                                atol=1e-8)  # fmt: skip
     stuck = s.replace(faults=(RotorFault(2, t=1.0, kind="lock"),))
-    with pytest.raises(ValueError, match="not lock"):
-        check_supported(stuck)
+    check_supported(stuck)  # flown through the fault kernel: tests/engine/test_faults_wind.py
