@@ -507,17 +507,15 @@ def _pp(limit, survived):
 
 
 def envelope_groups(rows):
-    """(fdd, posture, rotors, onset) of every fault set flown, in table order (pairs at the
-    first onset only)."""
+    """(fdd, posture, rotors, onset) of every fault set and onset flown, in table order."""
     fdds = sorted({r["fdd"] for r in rows})
     postures = sorted({r.get("posture", "scenario") for r in rows}, key=_posture_order)
-    onsets = sorted({r["onset"] for r in rows if r["kind"] == "single"})
     sets = sorted({r["rotors"] for r in rows}, key=lambda s: (len(s), s))
     out = []
     for fdd in fdds:
         for posture in postures:
             for rs in sets:
-                for onset in onsets if "+" not in rs else onsets[:1]:
+                for onset in sorted({r["onset"] for r in rows if r["rotors"] == rs}):
                     if _selection(rows, fdd, rs, onset, posture):
                         out.append((fdd, posture, rs, onset))
     return out
@@ -536,7 +534,7 @@ def boundary_rows(rows, limits) -> list[dict]:
         b = survival_boundary(rows, fdd, rs, onset, posture)
         lim = limits.get((posture, rs, onset), {})
         out.append({
-            "fdd": fdd, "posture": posture, "rotors": rs, "kind": pair_kind(rs.split("+")),
+            "fdd": fdd, "posture": posture, "rotors": rs, "kind": pair_kind(int(x) for x in rs.split("+")),
             "onset": onset, "survived_up_to": b,
             "first_failed": first_failure(rows, fdd, rs, onset, posture),
             "limit_hover_yaw_held": lim.get("hover_held"),
@@ -619,6 +617,7 @@ def _heatmaps(out, rows, limits) -> list:
     groups = envelope_groups(rows)
     panels = sorted({(f, p) for f, p, _, _ in groups}, key=lambda k: (k[0], _posture_order(k[1])))
     onsets = sorted({o for _, _, rs, o in groups if "+" not in rs})
+    pair_onset = {rs: o for _, _, rs, o in groups if "+" in rs}  # pairs fly at one onset
     sets = sorted({rs for _, _, rs, _ in groups}, key=lambda s: (len(s), s))
     losses = sorted({r["loss"] for r in rows})
     code = {"completed": 0, "crashed": 2, "diverged": 3}
@@ -645,7 +644,7 @@ def _heatmaps(out, rows, limits) -> list:
                           cmap=cmap, vmin=-0.5, vmax=3.5)  # fmt: skip
             ax.invert_yaxis()
             for i, rs in enumerate(sets):
-                o = onset if "+" not in rs else onsets[0]
+                o = onset if "+" not in rs else pair_onset.get(rs)
                 lim = limits.get((posture, rs, o), {})
                 for key, style in (("hover_held", "-"), ("flight_held", "--")):
                     value = lim.get(key)

@@ -76,6 +76,11 @@ def test_envelope_study_against_the_limit(tmp_path, capsys):
     b2 = next(b for b in summary["boundaries"] if b["rotors"] == "2")
     assert b2["limit_yaw_held"] == pytest.approx(feasibility_limit(CRAZYFLIE, [2]).loss)
     assert b2["survived_up_to"] in (0.0, 0.1)
+    by_set = {b["rotors"]: b for b in summary["boundaries"]}
+    assert by_set["1+3"]["kind"] == "diagonal" and by_set["1+2"]["kind"] == "adjacent"
+    # yaw held, every rotor's thrust is fixed by the wrench: a pair has a single rotor's limit
+    assert by_set["1+3"]["limit_hover_yaw_held"] == pytest.approx(b2["limit_hover_yaw_held"])
+    assert by_set["1+3"]["onset"] == 1.0 and by_set["1+3"]["first_failed"] <= 0.55
     assert (out / "envelope_onset_1.png").is_file()
     assert main(["study", "envelope", str(scenario), "--fdd", "psychic"]) == 2
     assert "--fdd" in capsys.readouterr().err
