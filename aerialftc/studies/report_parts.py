@@ -472,17 +472,17 @@ PART_NAMES = tuple(p.name for p in PARTS)
 
 
 # -- issue 18: the fault envelope against the computed actuator limit -----------------------------
-ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 41))  # 1 pp steps, 26–40 %
+ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 39))  # 1 pp steps, 26–38 %
 
 
 def _envelope_settings(quick: bool) -> dict:
-    hover_losses = (0.0, 0.2, 0.25) + ENVELOPE_NEAR_LIMIT
+    hover_losses = (0.0, 0.2) + ENVELOPE_NEAR_LIMIT
     return {
         "hover": {
             "scenario": "am-hover-fault",
             "fdd": ["none", "perfect"],
             "rotors": [1, 2] if quick else [1, 2, 3, 4],
-            "losses": list(hover_losses if quick else hover_losses + (0.45, 0.5, 0.6)),
+            "losses": list(hover_losses if quick else hover_losses + (0.45,)),
             "onsets": [9.0],
             "postures": ["scenario", "recovery"],
             "pairs": not quick,
@@ -529,7 +529,20 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
             f"{summary['flight_wall_time_per_flight_s']:.2f} s per flight, "
             f"{'/'.join(summary['engines'])} engine)",
             summary["boundaries"], columns))  # fmt: skip
-    return {**results, "tables": tables, "figures": figures}
+    from aerialftc.studies.envelope import fault_sets, limit_rows
+    from aerialftc.vehicles import VEHICLES
+
+    limits = limit_rows(list(VEHICLES.values()), fault_sets())
+    for level in ("pwm",):  # the Ch 7.3 firmware fault, for the Crazyflies
+        for row, pwm in zip(limits, limit_rows(list(VEHICLES.values()), fault_sets(),
+                                               level=level), strict=True):  # fmt: skip
+            row[f"{level}_loss_yaw_held"] = pwm[f"{level}_loss_yaw_held"]
+    tables.insert(0, _table(
+        "The computed limit: the largest loss of one rotor still flyable in hover (aerialftc "
+        "limit; speed loss eq 2.48, PWM loss the Ch 7.3 fault)", limits,
+        ("vehicle", "rotors", "hover_speed_fraction", "speed_loss_yaw_held",
+         "speed_loss_yaw_free", "thrust_loss_yaw_held", "pwm_loss_yaw_held")))  # fmt: skip
+    return {**results, "limits": limits, "tables": tables, "figures": figures}
 
 
 PARTS += (
