@@ -534,8 +534,8 @@ def boundary_rows(rows, limits) -> list[dict]:
         b = survival_boundary(rows, fdd, rs, onset, posture)
         lim = limits.get((posture, rs, onset), {})
         out.append({
-            "fdd": fdd, "posture": posture, "rotors": rs, "kind": pair_kind(int(x) for x in rs.split("+")),
-            "onset": onset, "survived_up_to": b,
+            "fdd": fdd, "posture": posture, "rotors": rs,
+            "kind": pair_kind(int(x) for x in rs.split("+")), "onset": onset, "survived_up_to": b,
             "first_failed": first_failure(rows, fdd, rs, onset, posture),
             "limit_hover_yaw_held": lim.get("hover_held"),
             "limit_hover_yaw_free": lim.get("hover_free"),
