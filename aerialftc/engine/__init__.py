@@ -42,6 +42,12 @@ arrays this small, so it was not a candidate for the step loop.
   from the stepped arm, as :class:`~aerialftc.systems.clik.ClikController`);
 * active FTC with the perfect FDD: the mixer divides by
   :meth:`aerialftc.fdd.perfect.PerfectFdd.estimate_at` (delay, noise) at each plant instant;
+  with the neural FDD (the scenario's model as :class:`aerialftc.fdd.system.NeuralFdd` loads
+  it; one_net or a merged bank) by clip(EMA) of the net run by
+  :func:`aerialftc.fdd.inference.dense_forward_into` — the kernel the block's one-sample
+  forward calls — at the control instants on the features of the measured, stepped plant
+  (its last step's acceleration, as the discrete MultibodyPlant reports it), the previous
+  commanded U and the arm (agreement: tests/engine/test_neural_fdd.py, 1e-14);
 * mission and uncertainty: :func:`aerialftc.schedules.mission_trajectory` (or an attitude
   mission's :func:`~aerialftc.systems.controller.attitude_mission_signals`), the arm paths, and
   the faults, disturbances, sensor noise and FDD estimate of
@@ -49,8 +55,9 @@ arrays this small, so it was not a candidate for the step loop.
   with the diagram blocks' own functions.
 
 What it refuses (one line, :func:`check_supported`): a controller outside the SMC family
-(Mellinger, PID), the neural FDD, a controller structure other than six-DoF, a continuous
-plant, a control period that is not a whole number of plant steps.
+(Mellinger, PID), a two_net neural FDD model, a controller structure other than six-DoF (the
+Crazyflie firmware), a continuous plant, a control period that is not a whole number of plant
+steps.
 
 Timing follows the diagram's discrete events (measured against it: signals agree to 1e-13 over
 the 6 s flight). At plant step n (t_n = n·h, h = ``time_step``) the discrete MultibodyPlant

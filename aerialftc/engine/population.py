@@ -163,10 +163,12 @@ def check_supported(scenario: Scenario) -> None:
     if scenario.controller not in CONTROLLER_NAMES:
         raise ValueError(f"controller: the fast engine flies the SMC family, not "
                          f"{scenario.controller!r}")  # fmt: skip
-    if scenario.fdd not in ("none", "perfect"):
-        raise ValueError(f"fdd: the fast engine flies none or perfect, not {scenario.fdd!r}")
+    if scenario.fdd not in ("none", "perfect", "nn"):
+        raise ValueError(f"fdd: the fast engine flies none, perfect or nn, not {scenario.fdd!r}")
     if scenario.structure != "six_dof":
         raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
+    if scenario.fdd == "nn":
+        _neural_net(scenario)
     if not scenario.time_step > 0:
         raise ValueError("plant.time_step: the fast engine needs a discrete plant (> 0)")
     ratio = scenario.control_period / scenario.time_step
@@ -175,6 +177,27 @@ def check_supported(scenario: Scenario) -> None:
             f"controller.period must be a whole number of plant steps, got "
             f"{scenario.control_period} / {scenario.time_step}"
         )
+
+
+_NETS: dict = {}
+
+
+def _neural_net(scenario: Scenario):
+    """(dense net arrays, EMA weight per control period) of the scenario's neural FDD: the
+    model the diagram's :meth:`aerialftc.fdd.system.NeuralFdd.from_scenario` loads (and its
+    checks); ValueError (one line) for a model the engine cannot run in one pass."""
+    from aerialftc.fdd.system import NeuralFdd
+
+    key = (scenario.fdd_model, scenario.vehicle.name, scenario.control_period,
+           scenario.structure)  # fmt: skip
+    if key not in _NETS:
+        model = NeuralFdd.from_scenario(scenario).model
+        net = model.single_net()
+        if net is None:
+            raise ValueError(f"fdd.model: the fast engine runs one_net and bank FDD models, not "
+                             f"{model.structure} (use --engine drake)")  # fmt: skip
+        _NETS[key] = (net.dense, model.alpha_for(scenario.control_period))
+    return _NETS[key]
 
 
 def _batched_gains(scenario: Scenario, gains_batch):
@@ -258,7 +281,7 @@ def simulate_population(
     Parameters
     ----------
     scenario : Scenario or str
-        A vehicle without an arm, an SMC controller, no FDD, no attitude mission.
+        Anything :func:`check_supported` accepts (an SMC controller, six-DoF structure).
     gains_batch : (B, n_var) array or gains dataclass with (B, 6) fields
         Decision vectors in :func:`aerialftc.controllers.tuning_labels` order (fixed gains from
         the scenario), or the scenario controller's gains batched over the first axis.
@@ -310,6 +333,13 @@ def simulate_population(
         raise ValueError(f"seeds must be {B} integers >= 0, one per particle")
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
     fdd, fdd_of = fdd_estimate(scenario, seeds, np.arange(n_steps + 1) * h)
+    if scenario.fdd == "nn":  # the net in the loop; the table is not read
+        (W_nn, c_nn, sizes_nn, widths_nn), alpha = _neural_net(scenario)
+    else:
+        W_nn, c_nn, alpha = np.zeros(0), np.zeros(0), 1.0
+        sizes_nn, widths_nn = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    nn_par = np.array([alpha, v.mass * GRAVITY, 0.0, 0.0, 0.0])  # NeuralFdd's initial state
+    est_log = np.zeros((bd_nn := (B if detail and scenario.fdd == "nn" else 0), n_samples, 4))
     wind, wind_of = wind_tables(scenario, seeds)
     stateful = needs_state(scenario.faults)  # lock, float, hard-over: the fault kernel per step
     fsched = fault_schedule(scenario.faults if stateful else ())
@@ -382,6 +412,7 @@ def simulate_population(
         wind,
         wind_of,
         np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
+        *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -397,12 +428,14 @@ def simulate_population(
         message,
         sim_time,
         time.perf_counter() - wall0,
-        _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of),
+        _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
+                     est_log if bd_nn else None),
         eff_log[::ratio],
     )
 
 
-def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of) -> dict:
+def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
+                 est_log=None) -> dict:
     """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
     if not bd:
         return {}
@@ -418,7 +451,9 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
         out["arm_state"], out["joint_reference"] = arm_logs[0:2]
     if arm_logs[2].shape[0]:
         out["ee_reference"], out["ee_position"] = arm_logs[2:4]
-    if scenario.fdd != "none":
+    if est_log is not None:  # the neural FDD's, logged in the loop
+        out["effectiveness_estimate"] = est_log
+    elif scenario.fdd != "none":
         out["effectiveness_estimate"] = fdd[fdd_of][:, ::ratio]
     return out
 

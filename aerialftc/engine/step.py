@@ -10,10 +10,12 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
+from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR, dense_forward_into
 from aerialftc.frames import (
     euler_rates_into,
     quaternion_rotation_into,
     thesis_euler_of_rotation_into,
+    thesis_state_of_plant_into,
 )
 from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
@@ -114,9 +116,42 @@ def _disturbance_into(dist, wind, row, v_W, R, drag_area, density, out, drag):
 
 
 @njit
+def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi, ema, u_prev,
+                       work):  # fmt: skip
+    """One update of the neural FDD (kernel; :class:`aerialftc.fdd.system.NeuralFdd`): the
+    measured thesis state of the plant state ``px`` (quaternion, position, ω_W, v_W) and its
+    last step's acceleration ``vd`` (:func:`aerialftc.frames.thesis_state_of_plant_into`, as
+    ThesisState, plus the sensor noise row), the features of :func:`aerialftc.fdd.data.
+    fdd_features` (φ, θ, ψ, rates, angular accelerations, Z̈, the previous commanded U, the
+    arm), the net (:func:`aerialftc.fdd.inference.dense_forward_into`), the commanded U
+    M·clip(ω/f̂)² of the held ``U`` with f̂ = clip(EMA) (:func:`aerialftc.fdd.data.
+    commanded_control`) and the EMA of Ch 3.2.3; ``ema`` and ``u_prev`` updated in place."""
+    W, c, sizes, widths, alpha = nn
+    st, R, feat, seen, raw, fh, om, sat = work
+    thesis_state_of_plant_into(px, vd, 7, st, R)
+    for i in range(21):
+        st[i] += noise_row[i]
+    for i in range(3):
+        feat[i], feat[3 + i], feat[6 + i] = st[3 + i], st[9 + i], st[15 + i]
+    feat[9] = st[14]
+    for i in range(4):
+        feat[10 + i] = u_prev[i]
+    n_arm = arm_q.shape[0]
+    for j in range(n_arm):
+        feat[14 + j], feat[14 + n_arm + j] = arm_q[j], arm_qd[j]
+    dense_forward_into(W, c, sizes, widths, feat, seen, raw)
+    for i in range(4):
+        fh[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
+    inverse_mix_into(Minv, U, fh, lo, hi, om, sat)
+    mix_into(M, om, u_prev)
+    for i in range(4):
+        ema[i] = alpha * raw[i] + (1.0 - alpha) * ema[i]
+
+
+@njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
             detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
-            faults_wind):  # fmt: skip
+            faults_wind, nn):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -138,7 +173,11 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     serve), this particle's wind table (world wind per plant step; no rows: no wind) and the
     drag areas (C_d A)_x, y, z; the air density and the table period are ``params[14:16]``.
     ``detail``'s fifth log, where not empty, is the effectiveness (effective / lagged speed)
-    of such faults at the control instants.
+    of such faults at the control instants. ``nn``: the neural FDD (the net's dense weights,
+    biases, sizes and widths, its EMA weight per control period and the hover U it starts
+    from; no layers: none, ``fdd`` is the estimate) and its estimate's log; it updates at the
+    control instants from the stepped plant (:func:`_neural_fdd_update`) and the mixer divides
+    by clip(EMA) held between them, as the diagram's NeuralFdd block.
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -152,6 +191,11 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     n_wind = wind.shape[0]
     latch, window = np.zeros(fsched.shape[0]), np.full(fsched.shape[0], -1.0)
     dist, drag = np.empty(6), np.empty(3)
+    W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log = nn
+    use_nn = sizes_nn.shape[0] > 0
+    ema, u_prev, f_nn = np.ones(4), nn_par[1:5].copy(), np.ones(4)
+    px, vd, v_prev, w_prev = np.empty(13), np.empty(6), np.empty(3), np.empty(3)
+
     q_init, kp, kd, jref0, jref_next = arm_tabs
     arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
     ee_ref, clik_par, q_min, q_max, grad0 = clik
@@ -159,6 +203,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     K_clik, lam_clik, weighting = clik_par[0], clik_par[1], clik_par[2] > 0.5
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
+    nn_work = (np.empty(21), np.empty((3, 3)), np.empty(14 + 2 * n_arm),
+               np.empty(int(widths_nn[-1]) if use_nn else 1), np.empty(4), np.empty(4),
+               np.empty(4), np.empty(4))  # fmt: skip
+    nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0])
     x, xdot = x0.copy(), np.empty(12)
     p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
     quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
@@ -201,7 +249,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             if state_log.shape[0] > 0:
                 reference_state_into(x, R, xdot, state_log[b, k], w_ref)
                 rotor_log[b, k] = omega
-                inverse_mix_into(Minv, U, fdd[n], lo, hi, cmd_log[b, k], sat_log[b, k])
+                inverse_mix_into(Minv, U, f_nn if use_nn else fdd[n], lo, hi, cmd_log[b, k],
+                                 sat_log[b, k])  # fmt: skip
+            if est_log.shape[0] > 0:
+                est_log[b, k] = f_nn
             if arm_log.shape[0] > 0:
                 for j in range(n_arm):
                     arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
@@ -213,6 +264,8 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                     jref_log[b, k] = jref0 if n == 0 else jref_next[n - 1]
         if n == n_steps:
             break
+        for i in range(3):  # the neural FDD reads the step's acceleration (v_{n+1} − v_n)/h
+            v_prev[i], w_prev[i] = v_W[i], w_W[i]
         # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
         # quaternion, joint angles) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
         if n_arm == 0:
@@ -244,7 +297,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             x[9 + i] = R[0, i] * w_W[0] + R[1, i] * w_W[1] + R[2, i] * w_W[2]
         thesis_euler_of_rotation_into(R, x[3:6])
         # rotors: the mixer of the U held at t_n (before this instant's controller update)
-        inverse_mix_into(Minv, U, fdd[n], lo, hi, omega_cmd, sat)
+        inverse_mix_into(Minv, U, f_nn if use_nn else fdd[n], lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
         _effective_speeds(omega, eff_next[n], fsched, n * h + h, hi, T_down, latch, window, we,
@@ -262,8 +315,18 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                        jcur if use_clik else jref_next[n], kp, kd, tau, acc, xdot, w_ne,
                        fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
-            reference_state_into(x, R, xdot, state, w_ref)
             row = noise_index(n * h, dt_c, noise.shape[0])
+            if use_nn:  # the FDD too, with the controller's held U (simultaneous updates)
+                for i in range(4):
+                    px[i] = quat[i]
+                for i in range(3):
+                    px[4 + i], px[7 + i], px[10 + i] = p_W[i], w_W[i], v_W[i]
+                    vd[i], vd[3 + i] = (w_W[i] - w_prev[i]) / h, (v_W[i] - v_prev[i]) / h
+                _neural_fdd_update(nn_args, px, vd, noise[row], arm_q, arm_qd, U, Minv, M, lo,
+                                   hi, ema, u_prev, nn_work)  # fmt: skip
+                for i in range(4):
+                    f_nn[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
+            reference_state_into(x, R, xdot, state, w_ref)
             for i in range(21):
                 state[i] += noise[row, i]
             cmd = att_cmd[k] if has_cmd else no_cmd
@@ -300,7 +363,7 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
                    fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
                    ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
-                   drag_area):  # fmt: skip
+                   drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -312,7 +375,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 ArmArrays(arm_L, arm_m, arm_I, arm_R, arm_p0), (q_init, kp, kd, jref0, jref_next),
                 fdd[fdd_of[b]], att_cmd, (arm_log, jref_log, ee_ref_log, ee_pos_log),
                 (ee_ref, clik_par, q_min, q_max, grad0),
-                (fsched, wind[wind_of[b]], drag_area))  # fmt: skip
+                (fsched, wind[wind_of[b]], drag_area),
+                (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -59,8 +59,9 @@ def fdd_estimate(scenario, seeds, times):
     mixer's instants) and each particle's table index: :meth:`aerialftc.fdd.perfect.PerfectFdd.
     estimate_at` for ``fdd = "perfect"``, ones (no compensation) for passive FTC."""
     seeds = np.asarray(seeds)
-    if scenario.fdd == "none":
-        return np.ones((1, len(times), 4)), np.zeros(seeds.size, dtype=np.int64)
+    if scenario.fdd in ("none", "nn"):  # nn: the step loop runs the net (this is not read)
+        return np.ones((1, 1 if scenario.fdd == "nn" else len(times), 4)), np.zeros(
+            seeds.size, dtype=np.int64)
     if scenario.fdd != "perfect":
         raise ValueError(f"fdd: the fast engine flies none or perfect, got {scenario.fdd!r}")
     unique, fdd_of = np.unique(seeds, return_inverse=True)

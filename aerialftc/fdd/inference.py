@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialftc.fdd.spec import NetworkSpec
+from aerialftc.jit import njit
 
 if TYPE_CHECKING:  # torch (the ``train`` extra) only where a trained net is exported
     import torch
@@ -104,6 +105,7 @@ class NumpyNet:
             object.__setattr__(self, name, names)
         object.__setattr__(self, "vehicle", str(self.vehicle))
         object.__setattr__(self, "_blocks", self._fold())
+        object.__setattr__(self, "_dense", self._dense_layers())
 
     def _fold(self):
         """Per layer: ``(blocks, c)`` with ``z = c + Σ_j A_j s_j`` on raw inputs ``s_0 = x``.
@@ -139,6 +141,32 @@ class NumpyNet:
             )
         return tuple(layers)
 
+    def _dense_layers(self):
+        """The folded layers as flat arrays for :func:`dense_forward_into`: weights (row-major,
+        layer after layer, each acting on ``[x, h_1, …, h_{i-1}]`` with zero columns where a
+        feedforward layer does not read), biases, and per layer its size and input width."""
+        spec = self.spec
+        n_layers = len(spec.layer_sizes)
+        widths = [spec.n_in + sum(spec.hidden[:i]) for i in range(n_layers)]
+        W, c = [], []
+        for i, (blocks, ci) in enumerate(self._blocks):
+            A = np.zeros((spec.layer_sizes[i], widths[i]))
+            if spec.kind == "cascade":
+                starts = [0] + [spec.n_in + sum(spec.hidden[:j]) for j in range(i)]
+            else:
+                starts = [0 if i == 0 else spec.n_in + sum(spec.hidden[: i - 1])]
+            for (a, _), s0 in zip(blocks, starts, strict=True):
+                A[:, s0 : s0 + a.shape[1]] = a
+            W.append(A.ravel())
+            c.append(ci)
+        sizes = np.array(spec.layer_sizes, dtype=np.int64)
+        return np.concatenate(W), np.concatenate(c), sizes, np.array(widths, dtype=np.int64)
+
+    @property
+    def dense(self):
+        """(weights, biases, sizes, widths) of :func:`dense_forward_into` (scaling folded in)."""
+        return self._dense
+
     def forward(self, x) -> np.ndarray:
         """Outputs for one sample ``x`` (n_in,) -> (n_out,) or a batch (B, n_in) -> (B, n_out)."""
         x = np.asarray(x, dtype=np.float64)
@@ -151,22 +179,12 @@ class NumpyNet:
     __call__ = forward
 
     def _forward_one(self, x):
-        *hidden, (out_blocks, out_c) = self._blocks
-        if self.spec.kind == "feedforward":
-            h = x
-            for ((a, _),), c in hidden:
-                h = np.tanh(a @ h + c)
-            return out_blocks[0][0] @ h + out_c
-        seen = [x]
-        for blocks, c in hidden:
-            z = c.copy()
-            for (a, _), s in zip(blocks, seen, strict=True):
-                z += a @ s
-            seen.append(np.tanh(z))
-        y = out_c.copy()
-        for (a, _), s in zip(out_blocks, seen, strict=True):
-            y += a @ s
-        return y
+        # one sample: the compiled kernel the fast engine's step loop calls (one implementation)
+        W, c, sizes, widths = self._dense
+        out = np.empty(self.spec.n_out)
+        dense_forward_into(W, c, sizes, widths, np.ascontiguousarray(x),
+                           np.empty(int(widths[-1])), out)  # fmt: skip
+        return out
 
     def _forward_batch(self, x):
         *hidden, (out_blocks, out_c) = self._blocks
@@ -282,6 +300,32 @@ def export_weights(
         output_names=tuple(output_names),
         vehicle=getattr(vehicle, "name", vehicle),
     )
+
+
+@njit
+def dense_forward_into(W, c, sizes, widths, x, seen, out):
+    """One sample through a net's dense layers (:attr:`NumpyNet.dense`; kernel): ``seen``
+    (widths[-1],) scratch holds [x, h_1, …]; hidden layers tanh, the output layer linear into
+    ``out``. Raw inputs and outputs: the min-max scaling is folded into the weights."""
+    n_in = x.shape[0]
+    for j in range(n_in):
+        seen[j] = x[j]
+    w0, c0, pos = 0, 0, n_in
+    last = sizes.shape[0] - 1
+    for i in range(sizes.shape[0]):
+        s, r = sizes[i], widths[i]
+        for a in range(s):
+            z = 0.0
+            for b in range(r):
+                z += W[w0 + a * r + b] * seen[b]
+            z += c[c0 + a]
+            if i < last:
+                seen[pos + a] = np.tanh(z)
+            else:
+                out[a] = z
+        w0 += s * r
+        c0 += s
+        pos += s
 
 
 def ema_filter(prev, x, alpha):

@@ -192,6 +192,13 @@ class FddModel:
         acc_hat = self.nets["sysid"].forward(x[..., sysid_columns(x.shape[-1])])
         return self.nets["fault"].forward(fault_net_inputs(x, acc_hat))
 
+    def single_net(self) -> NumpyNet | None:
+        """The one net computing :meth:`raw_estimate` in a single pass (``one_net``'s, or the
+        bank merged), or None (``two_net``, or a bank that does not merge)."""
+        if self.structure == "one_net":
+            return self.nets["fault"]
+        return self._merged if self.structure == "bank" else None
+
     def alpha_for(self, period: float) -> float:
         """EMA weight giving the same time constant at another update period."""
         return float(1.0 - (1.0 - self.alpha) ** (period / self.period))

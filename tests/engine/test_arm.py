@@ -124,8 +124,10 @@ def test_attitude_mission_agrees_with_the_diagram():
 def test_the_engine_refuses_what_it_cannot_fly_in_one_line():
     s = load_scenario("farm-coverage")
     engine.check_supported(s)  # CLIK, coverage and the perfect FDD: flown
-    with pytest.raises(ValueError, match="^fdd") as err:
-        engine.check_supported(load_scenario("sample-mission").replace(fdd="nn"))
+    engine.check_supported(load_scenario("sample-mission").replace(fdd="nn"))  # the shipped net
+    with pytest.raises(ValueError, match="^controller") as err:
+        engine.check_supported(load_scenario("sample-mission").replace(controller="PID",
+                                                                       gains={}, gains_preset=""))
     assert "\n" not in str(err.value)
 
 

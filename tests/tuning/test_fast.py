@@ -103,8 +103,8 @@ def test_identical_particles_fly_identically(problems):
 
 def test_unsupported_scenarios_are_refused():
     s = load_scenario("quad-tuning")
-    with pytest.raises(ValueError, match="fdd"):
-        check_supported(s.replace(fdd="nn"))
+    with pytest.raises(ValueError, match="^controller"):
+        check_supported(s.replace(controller="Mellinger", gains={}, gains_preset=""))
     with pytest.raises(ValueError, match="gains_batch"):
         simulate_population(s, np.zeros(30))
 
@@ -141,11 +141,12 @@ def test_fly_with_the_fast_engine_logs_what_the_diagram_logs(tmp_path, capsys):
         np.testing.assert_allclose(lf.signals[name], ld.signals[name], rtol=1e-12)
     for name in ("saturated", "effectiveness", "reference"):
         np.testing.assert_array_equal(lf.signals[name], ld.signals[name])
-    # the command line: the neural FDD is refused with one line and exit status 2
-    argv = ["fly", "sample-mission", "--engine", "fast", "--fdd", "nn", "--out", str(tmp_path)]
+    # the command line: a baseline controller is refused with one line and exit status 2
+    argv = ["fly", "sample-mission", "--engine", "fast", "--controller", "PID", "--out",
+            str(tmp_path)]  # fmt: skip
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "fdd" in err
+    assert err.count("\n") == 0 and "controller" in err
 
 
 def test_sensor_noise_and_noise_seeds_match_drake():
