@@ -166,16 +166,26 @@ class FlightLog:
     controller_state_names: list = field(default_factory=list)
 
     def save(self, path) -> None:
-        np.savez_compressed(
-            path,
-            t=self.t,
-            status=self.status,
-            message=self.message,
-            sim_time_s=self.sim_time_s,
-            wall_time_s=self.wall_time_s,
-            controller_state_names=np.array(self.controller_state_names),
-            **{f"signal_{k}": v for k, v in self.signals.items()},
-        )
+        """An ``.npz`` (deflate at level 1: what np.savez_compressed writes at its default level
+        6, read back by np.load alike, in a fraction of the time on a long flight's log)."""
+        import zipfile
+
+        arrays = {
+            "t": self.t,
+            "status": np.asarray(self.status),
+            "message": np.asarray(self.message),
+            "sim_time_s": np.asarray(self.sim_time_s),
+            "wall_time_s": np.asarray(self.wall_time_s),
+            "controller_state_names": np.array(self.controller_state_names),
+            **{f"signal_{k}": np.asarray(v) for k, v in self.signals.items()},
+        }
+        path = str(path)
+        if not path.endswith(".npz"):
+            path += ".npz"  # as np.savez_compressed
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+            for name, a in arrays.items():
+                with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
 
     @classmethod
     def load(cls, path) -> FlightLog:

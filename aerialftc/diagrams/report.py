@@ -172,12 +172,13 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
     a1.set_xlabel("X [m]")
     a1.set_ylabel("Y [m]")
     a1.axis("equal")
-    a1.legend()
+    # explicit legend places: loc="best" scans every drawn point (seconds on a long flight)
+    a1.legend(loc="upper right")
     a2.plot(t, ref[:, 2], "k--", lw=1, label="Z ref")
     a2.plot(t, pose[:, 2], lw=1, label="Z")
     a2.set_xlabel("t [s]")
     a2.set_ylabel("Z [m]")
-    a2.legend()
+    a2.legend(loc="upper right")
     paths.append(_save(fig, out_dir / "path.png"))
 
     if "arm_state" in log.signals:
@@ -188,7 +189,7 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
             ax.plot(t, log.signals["arm_state"][:, i], lw=1, label=f"q{i + 1}")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("joint angle [rad]")
-        ax.legend(ncol=2)
+        ax.legend(loc="upper right", ncol=2)
         paths.append(_save(fig, out_dir / "arm.png"))
     if "ee_position" in log.signals:
         err = np.linalg.norm(
