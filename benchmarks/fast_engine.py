@@ -35,7 +35,8 @@ lasting D (so a short flight moves the arm), ``--fault`` replaces its faults.
 ``am-speed`` flies the whole ``sample-mission`` (48 s, an arm cycle in each of two hovers, a
 rotor fault) once through each engine, after one warm-up fast call: wall times and ratio.
 ``coverage`` runs ``aerialftc fly farm-coverage --engine fast`` (after a short warm-up call,
-so the one-off compile is not timed) and ``--engine drake`` into temporary run directories and
+so the one-off compile is not timed) and (unless ``--drake 0``: wall and CPU time of the fast
+command only) ``--engine drake`` into temporary run directories and
 compares their ``summary.json``: status, coverage fraction, samples collected, the sample miss
 distances and every index of every DoF (worst relative difference), and the real-time factors.
 ``am-population`` times a population of ``--pop`` (default 20, Table 6.1) am-tuning evaluations
@@ -293,14 +294,23 @@ def coverage(args):
     name = args.scenario.name if args.scenario.name != "quad-tuning" else "farm-coverage"
     with tempfile.TemporaryDirectory() as tmp:
         engine.fly(load_scenario(name).replace(duration=0.1))  # compile / load the cache
-        summaries, walls = {}, {}
-        for eng in ("fast", "drake"):
+        summaries, walls, cpus = {}, {}, {}
+        for eng in ("fast",) if args.drake <= 0 else ("fast", "drake"):
             out = Path(tmp) / eng
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             cli(["fly", name, "--engine", eng, "--out", str(out), "--quiet"])
-            walls[eng] = time.perf_counter() - t0
+            walls[eng], cpus[eng] = time.perf_counter() - t0, time.process_time() - c0
             summaries[eng] = json.loads((out / "summary.json").read_text())
-    f, d = summaries["fast"], summaries["drake"]
+    f = summaries["fast"]
+    if args.drake <= 0:
+        print(
+            f"{name} (fast): {f['status']}, {f['sim_time_s']:.1f} s sim; real-time factor "
+            f"{f['real_time_factor']:.0f}x (flight), {f['sim_time_s'] / walls['fast']:.0f}x "
+            f"(whole command: {walls['fast']:.1f} s wall, {cpus['fast']:.1f} s CPU); load "
+            f"average {os.getloadavg()[0]:.2f}"
+        )
+        return
+    d = summaries["drake"]
     worst, where = 0.0, ""
     for dof, idx in d["indices"].items():
         for k, vd in idx.items():

@@ -66,8 +66,9 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
     if n == 0:
         newton_euler_into(x, R, we, m, I_S, I_S_inv, dist, M, I_r, xdot, work)
         return
-    w, V = x[9:12], x[6:9]
-    f_B, t_B, g_B = work[0:3], work[3:6], work[6:9]
+    A, hv, rne_w, w, V, f_B, t_B, g_B, er = fb  # no array views per step: buffers
+    for i in range(3):
+        w[i], V[i] = x[9 + i], x[6 + i]
     rotor_wrench_into(M, I_r, we, w, f_B, t_B)
     for i in range(3):
         g_B[i] = -g * R[2, i]  # ^E R_B^T (0, 0, −g)
@@ -75,44 +76,54 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
         t_B[i] += dist[3 + i]
     for j in range(n):
         tau[j] = kp[j] * (jref[j] - arm_q[j]) + kd[j] * (jref[n + j] - arm_qd[j])
-    A, hv, rne_w = fb
     exact_arm_accelerations_into(arm, m_Q, I_Q, arm_q, arm_qd, w, f_B, t_B, g_B, tau, acc, A, hv,
                                  rne_w)  # fmt: skip
     for i in range(3):
         xdot[i] = R[i, 0] * V[0] + R[i, 1] * V[1] + R[i, 2] * V[2]  # 2.12
-    euler_rates_into(x[3], x[4], w[0], w[1], w[2], xdot[3:6])  # 2.17
-    wxV = work[9:12]
+    euler_rates_into(x[3], x[4], w[0], w[1], w[2], er)  # 2.17
+    wxV = g_B  # free now
     cross_into(w, V, wxV)
     for i in range(3):
+        xdot[3 + i] = er[i]
         xdot[6 + i] = acc[i] - wxV[i]  # V̇ = a_B − ω × V
         xdot[9 + i] = acc[3 + i]
 
 
 @njit
-def _effective_speeds(omega, eff_row, fsched, t, omega_max, T_down, latch, window, we, update):
-    """The effective speeds the airframe sees at ``t`` (kernel): ω·f_e(t) from the time table
-    ``eff_row`` for loss-of-effectiveness and total faults (``fsched`` with no rows), else the
+def _row_into(table, row, out):
+    """``out`` ← ``table[row]`` (kernel), without an array view."""
+    for i in range(out.shape[0]):
+        out[i] = table[row, i]
+    return out
+
+
+@njit
+def _effective_speeds(omega, eff, row, fsched, t, omega_max, T_down, latch, window, we, update):
+    """The effective speeds the airframe sees at ``t`` (kernel): ω·f_e(t) from row ``row`` of
+    the time table ``eff`` for loss-of-effectiveness and total faults (``fsched`` with no rows),
+    else the
     fault kernel :func:`aerialftc.systems.faults.apply_faults_into` on the schedule with the
     lock / float latches (stored with ``update``, as the FaultInjector's discrete update)."""
     if fsched.shape[0] == 0:
         for i in range(4):
-            we[i] = omega[i] * eff_row[i]
+            we[i] = omega[i] * eff[row, i]
     else:
         apply_faults_into(fsched, t, omega, omega_max, T_down, latch, window, we, update)
 
 
 @njit
-def _disturbance_into(dist, wind, row, v_W, R, drag_area, density, out, drag):
-    """The body-frame disturbance the airframe sees: the windows' wrench ``dist`` plus, with a
+def _disturbance_into(dist, drow, wind, row, v_W, R, drag_area, density, out, drag):
+    """The body-frame disturbance the airframe sees: the windows' wrench (row ``drow`` of the
+    table ``dist``) plus, with a
     wind table (rows), the drag of :func:`aerialftc.systems.wind.wind_drag_into` at the body's
     world velocity ``v_W`` and attitude ``R`` in the wind of table row ``row`` (as the
     diagram's WindDrag summed with the DisturbanceSource)."""
     for i in range(6):
-        out[i] = dist[i]
+        out[i] = dist[drow, i]
     if wind.shape[0] > 0:
         wind_drag_into(v_W, R, wind[row], drag_area, density, drag)
         for i in range(3):
-            out[i] = dist[i] + drag[i]
+            out[i] = dist[drow, i] + drag[i]
 
 
 @njit
@@ -214,7 +225,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     omega, omega_cmd, sat, we = omega0.copy(), np.empty(4), np.empty(4), np.empty(4)
     U, s_held, att_held = U0.copy(), np.zeros(6), np.zeros(2)
     cs, cs_new = cs0.copy(), np.empty(cs0.size)
-    state, a_B, wxV, no_cmd = np.empty(21), np.empty(3), np.empty(3), np.zeros(6)
+    state, a_B, no_cmd = np.empty(21), np.empty(3), np.zeros(6)
     w_ne, w_ref, w_smc = (
         np.empty(max(NEWTON_EULER_WORK, 12)),
         np.empty(REFERENCE_STATE_WORK),
@@ -222,14 +233,16 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     )
     arm_q, arm_qd, tau = q_init.copy(), np.zeros(n_arm), np.empty(n_arm)
     acc = np.zeros(6 + n_arm)
-    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm), np.empty((4 * n_arm + 12, 3)))
+    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm), np.empty((4 * n_arm + 12, 3)),
+          np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3))
+    jbuf, eul = np.empty(2 * n_arm), np.empty(3)
     jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
     cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
     p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)
     for j in range(n_arm):
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
-    _effective_speeds(omega, eff_log[0], fsched, 0.0, hi, T_down, latch, window, we, True)
-    _disturbance_into(dist0, wind, 0, v_W, R, drag_area, density, dist, drag)
+    _effective_speeds(omega, eff_log, 0, fsched, 0.0, hi, T_down, latch, window, we, True)
+    _disturbance_into(dist0.reshape((1, 6)), 0, wind, 0, v_W, R, drag_area, density, dist, drag)
     _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
                    jcur if use_clik else jref0, kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
     k = 0
@@ -241,7 +254,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             att_log[b, k] = att_held
             s_log[b, k] = s_held
             u_log[b, k] = U
-            _effective_speeds(omega, eff_log[n], fsched, n * h, hi, T_down, latch, window, we,
+            _effective_speeds(omega, eff_log, n, fsched, n * h, hi, T_down, latch, window, we,
                               False)  # fmt: skip
             mix_into(M, we, ua_log[b, k])  # 2.47-2.48
             if effp_log.shape[0] > 0:
@@ -269,9 +282,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         # airframe first: semi-implicit Euler in the plant's coordinates (world velocities,
         # quaternion, joint angles) with the wrench of f_e(t_n)·ω_n and the disturbance at t_n
         if n_arm == 0:
-            cross_into(x[9:12], x[6:9], wxV)
-            for i in range(3):
-                a_B[i] = xdot[6 + i] + wxV[i]
+            w0, w1, w2, V0, V1, V2 = x[9], x[10], x[11], x[6], x[7], x[8]
+            a_B[0] = xdot[6] + (w1 * V2 - w2 * V1)  # a_B = V̇ + ω × V (as cross_into)
+            a_B[1] = xdot[7] + (w2 * V0 - w0 * V2)
+            a_B[2] = xdot[8] + (w0 * V1 - w1 * V0)
         else:
             for i in range(3):
                 a_B[i] = acc[i]
@@ -295,14 +309,18 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             x[i] = p_W[i]
             x[6 + i] = R[0, i] * v_W[0] + R[1, i] * v_W[1] + R[2, i] * v_W[2]
             x[9 + i] = R[0, i] * w_W[0] + R[1, i] * w_W[1] + R[2, i] * w_W[2]
-        thesis_euler_of_rotation_into(R, x[3:6])
+        thesis_euler_of_rotation_into(R, eul)
+        x[3], x[4], x[5] = eul[0], eul[1], eul[2]
         # rotors: the mixer of the U held at t_n (before this instant's controller update)
-        inverse_mix_into(Minv, U, f_nn if use_nn else fdd[n], lo, hi, omega_cmd, sat)
+        if not use_nn:
+            for i in range(4):
+                f_nn[i] = fdd[n, i]  # the estimate at t_n (a copy: no array view per step)
+        inverse_mix_into(Minv, U, f_nn, lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
-        _effective_speeds(omega, eff_next[n], fsched, n * h + h, hi, T_down, latch, window, we,
+        _effective_speeds(omega, eff_next, n, fsched, n * h + h, hi, T_down, latch, window, we,
                           True)  # fmt: skip
-        _disturbance_into(dist_next[n], wind, wind_index(n * h + h, w_period, n_wind) if n_wind
+        _disturbance_into(dist_next, n, wind, wind_index(n * h + h, w_period, n_wind) if n_wind
                           else 0, v_W, R, drag_area, density, dist, drag)  # fmt: skip
         if tick and use_clik:  # CLIK sees the arm already stepped (3.93-3.102)
             planar_kinematics_into(arm.lengths, arm_q, p_ee, J_ee)
@@ -312,7 +330,8 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             for j in range(n_arm):
                 jcur[j], jcur[n_arm + j], cgrad[j] = cq[j], cqd[j], cgrad_new[j]
         _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
-                       jcur if use_clik else jref_next[n], kp, kd, tau, acc, xdot, w_ne,
+                       jcur if use_clik else _row_into(jref_next, n, jbuf), kp, kd, tau, acc,
+                       xdot, w_ne,
                        fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
             row = noise_index(n * h, dt_c, noise.shape[0])
