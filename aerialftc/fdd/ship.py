@@ -10,11 +10,16 @@ network and training. :func:`build_shipped` generates the flights
 (:func:`aerialftc.fdd.system.shipped_model_path`), so ``fdd = "nn"`` in that structure flies it.
 
 The thesis's choices, kept: one feed-forward net per rotor (the four-network structure of Fig
-3.5, which 7.3.4 finds best) with a single hidden layer of 15 neurons for the Crazyflie, trained
-by Levenberg-Marquardt (Fig 7.23), and of 16 for the Crazyflie AM, trained by Bayesian
-regularisation (7.4.3, Fig 7.37); the thesis flew one rotor's net (R2), the bank here covers the
-four. Ours: the flights (the thesis does not list its data), short and few enough that the data
-is flown in a few minutes on 2 cores; manoeuvres smaller than the six-DoF data's (ΔX, ΔY of the
+3.5, which 7.3.4 finds best) with a single hidden layer of 15 neurons for the Crazyflie and of
+16 for the Crazyflie AM (Figs 7.23, 7.37), trained by Bayesian regularisation (7.4.3; 7.3.4:
+better than Levenberg-Marquardt on average for this structure); the thesis flew one rotor's net
+(R2), the bank here covers the four. Departure: the thesis's Crazyflie net was trained by LM
+(Fig 7.23). LM here does not rebuild the same model: the flights reproduce to about 1e-12
+(floating-point order), and LM's damping and early-stopping decisions turn that into weights
+that differ by up to 0.1 in the estimate (same held-out rmse within 2 %); BR's weights agree to
+about 1e-10, so the shipped model is what the command gives. Ours: the flights (the thesis
+does not list its data), short and few enough that the data is flown in a few minutes on 2
+cores; manoeuvres smaller than the six-DoF data's (ΔX, ΔY of the
 LARGE_AM's ±0.8 m in about 2 s diverge with the Table 7.3 gains), and PWM losses up to 30 %
 (CRAZYFLIE, hovering at 62 % of the PWM range) and 12 % (CRAZYFLIE_AM, at 86 %: a larger loss
 cannot be made good even in principle).
@@ -62,7 +67,6 @@ RECIPES = {
         controllers=("ISMC", "AISMC_p", "AISMC_r", "Mellinger"),
         max_loss=0.3,
         moves=(0.3, 0.15, 0.3),
-        algorithm="lm",
         hidden=(15,),
     ),
     "CRAZYFLIE_AM": ShipRecipe(
