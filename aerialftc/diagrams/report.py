@@ -125,7 +125,7 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
     units = ("m", "m", "m", "rad", "rad", "rad")
     fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True)
     for i, ax in enumerate(axes):
-        ax.plot(t, e[:, i], lw=0.8)
+        ax.plot(*_envelope(t, e[:, i]), lw=0.8)
         ax.set_ylabel(f"e_{DOF_NAMES[i]} [{units[i]}]")
         mark(ax)
     axes[0].set_title(
@@ -139,8 +139,8 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
     labels = ("U_x [m/s²]", "U_y [m/s²]", "U1 [N]", "U2 [N·m]", "U3 [N·m]", "U4 [N·m]")
     fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True)
     for i, ax in enumerate(axes):
-        ax.plot(t, ud[:, i], lw=0.8, label="desired")
-        ax.plot(t, ua[:, i], lw=0.8, label="actual")
+        ax.plot(*_envelope(t, ud[:, i]), lw=0.8, label="desired")
+        ax.plot(*_envelope(t, ua[:, i]), lw=0.8, label="actual")
         ax.set_ylabel(labels[i])
         mark(ax)
     axes[0].legend(loc="upper right")
@@ -150,15 +150,15 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for i in range(4):
-        a1.plot(t, log.signals["rotor_speed"][:, i], lw=0.8, label=f"rotor {i + 1}")
+        a1.plot(*_envelope(t, log.signals["rotor_speed"][:, i]), lw=0.8, label=f"rotor {i + 1}")
     a1.axhline(scenario.vehicle.omega_max, color="k", lw=0.6, ls=":")
     a1.set_ylabel("rotor speed [RPM]")
     a1.legend(loc="lower right", ncol=4)
     for i in range(4):
-        a2.plot(t, log.signals["effectiveness"][:, i], lw=1.0, label=f"f_e{i + 1}")
+        a2.plot(*_envelope(t, log.signals["effectiveness"][:, i]), lw=1.0, label=f"f_e{i + 1}")
     if "effectiveness_estimate" in log.signals:
         for i in range(4):
-            a2.plot(t, log.signals["effectiveness_estimate"][:, i], lw=0.8, ls="--")
+            a2.plot(*_envelope(t, log.signals["effectiveness_estimate"][:, i]), lw=0.8, ls="--")
     a2.set_ylabel("effectiveness")
     a2.set_xlabel("t [s]")
     a2.legend(loc="lower left", ncol=4)
@@ -167,15 +167,16 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
     pose = log.signals["state"]
     ref = log.signals["reference"]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5))
-    a1.plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="reference")
-    a1.plot(pose[:, 0], pose[:, 1], lw=1, label="flown")
+    thin = slice(None, None, max(1, len(t) // (2 * _PLOT_POINTS)))  # smooth paths: a stride
+    a1.plot(ref[thin, 0], ref[thin, 1], "k--", lw=1, label="reference")
+    a1.plot(pose[thin, 0], pose[thin, 1], lw=1, label="flown")
     a1.set_xlabel("X [m]")
     a1.set_ylabel("Y [m]")
     a1.axis("equal")
     # explicit legend places: loc="best" scans every drawn point (seconds on a long flight)
     a1.legend(loc="upper right")
-    a2.plot(t, ref[:, 2], "k--", lw=1, label="Z ref")
-    a2.plot(t, pose[:, 2], lw=1, label="Z")
+    a2.plot(*_envelope(t, ref[:, 2]), "k--", lw=1, label="Z ref")
+    a2.plot(*_envelope(t, pose[:, 2]), lw=1, label="Z")
     a2.set_xlabel("t [s]")
     a2.set_ylabel("Z [m]")
     a2.legend(loc="upper right")
@@ -185,8 +186,9 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
         n = log.signals["arm_state"].shape[1] // 2
         fig, ax = plt.subplots(figsize=(9, 3.5))
         for i in range(n):
-            ax.plot(t, log.signals["joint_reference"][:, i], "--", lw=1, label=f"q{i + 1} ref")
-            ax.plot(t, log.signals["arm_state"][:, i], lw=1, label=f"q{i + 1}")
+            ax.plot(*_envelope(t, log.signals["joint_reference"][:, i]), "--", lw=1,
+                    label=f"q{i + 1} ref")  # fmt: skip
+            ax.plot(*_envelope(t, log.signals["arm_state"][:, i]), lw=1, label=f"q{i + 1}")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("joint angle [rad]")
         ax.legend(loc="upper right", ncol=2)
@@ -196,7 +198,7 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
             log.signals["ee_position"] - log.signals["ee_reference"][:, :3], axis=1
         )
         fig, ax = plt.subplots(figsize=(9, 3.5))
-        ax.semilogy(t, np.maximum(err, 1e-9), lw=0.8)
+        ax.semilogy(*_envelope(t, np.maximum(err, 1e-9)), lw=0.8)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("|EE error| in O_0 [m]")
         ax.set_title("end-effector tracking error (CLIK)")
@@ -206,11 +208,32 @@ def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]
         from aerialftc.diagrams.coverage import plot_plan
 
         fig, ax = plt.subplots(figsize=(7, 7))
-        plot_plan(ax, spec.field, spec.plan, samples=spec.samples, flown=pose[:, :2])
+        plot_plan(ax, spec.field, spec.plan, samples=spec.samples, flown=pose[thin, :2])
         ax.set_title(f"{scenario.name}: top view")
         paths.append(_save(fig, out_dir / "top_view.png"))
     plt.close("all")
     return paths
+
+
+_PLOT_POINTS = 4000  # buckets per plotted line: a few per pixel column of a 9-inch figure
+
+
+def _envelope(t, y, n: int = _PLOT_POINTS):
+    """``(t, y)`` thinned for a line plot: of each of ``n`` equal buckets the minimum and the
+    maximum, in time order, so that a chattering signal keeps its visible band (a 190,000-sample
+    flight drawn whole took seconds per figure for ~1,000 pixel columns)."""
+    t, y = np.asarray(t), np.asarray(y)
+    if t.size <= 2 * n:
+        return t, y
+    k = t.size // n
+    m = k * n
+    tb, yb = t[:m].reshape(n, k), y[:m].reshape(n, k)
+    i_min, i_max = np.argmin(yb, axis=1), np.argmax(yb, axis=1)
+    first, last = np.minimum(i_min, i_max), np.maximum(i_min, i_max)
+    rows = np.arange(n)
+    tt = np.stack([tb[rows, first], tb[rows, last]], axis=1).ravel()
+    yy = np.stack([yb[rows, first], yb[rows, last]], axis=1).ravel()
+    return np.r_[tt, t[m:]], np.r_[yy, y[m:]]
 
 
 def _save(fig, path: Path) -> Path:
