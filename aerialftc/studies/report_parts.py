@@ -480,7 +480,7 @@ def _envelope_settings(quick: bool) -> dict:
     return {
         "hover": {
             "scenario": "am-hover-fault",
-            "fdd": ["none", "perfect"],
+            "fdd": ["none", "perfect", "nn"],
             "rotors": [1, 2] if quick else [1, 2, 3, 4],
             "losses": list(hover_losses if quick else hover_losses + (0.45,)),
             "onsets": [9.0],
@@ -491,7 +491,7 @@ def _envelope_settings(quick: bool) -> dict:
             "scenario": "sample-mission",
             "controller": "AISMC_ph",
             "preset": "table6.4/AISMC_ph",
-            "fdd": ["none", "perfect"],
+            "fdd": ["none", "perfect", "nn"],
             "rotors": [1, 2, 3, 4],
             "losses": [0.0, 0.1, 0.2, 0.25, *ENVELOPE_NEAR_LIMIT[:10], 0.4, 0.5],
             "onsets": [23.0],
