@@ -127,10 +127,12 @@ def test_a_failing_later_step_keeps_the_flight_and_records_the_failure(
 
 
 def test_ctrl_c_writes_what_was_flown_with_status_interrupted(tmp_path):
+    # farm-coverage (382 s of flight, 20 s of wall time or more even at 20x real time): the
+    # 48 s sample-mission now flies and writes its outputs in about 2 s, before the signal
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "aerialftc.cli", "fly", "sample-mission", "--quiet",
+        [sys.executable, "-m", "aerialftc.cli", "fly", "farm-coverage", "--quiet",
          "--out", str(out)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
@@ -145,6 +147,6 @@ def test_ctrl_c_writes_what_was_flown_with_status_interrupted(tmp_path):
     assert proc.returncode == 130, err
     summary = _strict_load((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
-    assert 0.0 < summary["sim_time_s"] < 48.0
+    assert 0.0 < summary["sim_time_s"] < 380.0
     assert (out / "log.npz").is_file() and (out / "tracking_error.png").is_file()
     assert "Traceback" not in err
