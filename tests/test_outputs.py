@@ -4,9 +4,11 @@
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -127,23 +129,27 @@ def test_a_failing_later_step_keeps_the_flight_and_records_the_failure(
 
 
 def test_ctrl_c_writes_what_was_flown_with_status_interrupted(tmp_path):
-    # farm-coverage (382 s of flight, 20 s of wall time or more even at 20x real time): the
-    # 48 s sample-mission now flies and writes its outputs in about 2 s, before the signal
+    # farm-coverage (382 s of flight); the signal is sent once the progress bar shows flown
+    # time, so that it lands in the flight and not in the first compile of the kernels
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "aerialftc.cli", "fly", "farm-coverage", "--quiet",
-         "--out", str(out)],
+        [sys.executable, "-m", "aerialftc.cli", "fly", "farm-coverage", "--out", str(out)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+    chunks: list[str] = []
+    reader = threading.Thread(
+        target=lambda: chunks.extend(iter(lambda: proc.stderr.read(64), "")), daemon=True
+    )
+    reader.start()
     deadline = time.monotonic() + 240
-    # scenario.toml is written into the partial directory just before the flight starts
-    while not list(tmp_path.glob(".run.partial-*/scenario.toml")):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+    while not re.search(r"[1-9][0-9.]*/382", "".join(chunks)):  # tqdm: flown/total sim s
+        assert proc.poll() is None and time.monotonic() < deadline, "".join(chunks)
         time.sleep(0.2)
-    time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=240)
+    proc.wait(timeout=240)
+    reader.join(timeout=10)
+    err = "".join(chunks)
     assert proc.returncode == 130, err
     summary = _strict_load((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"

@@ -301,7 +301,6 @@ def simulate(
     set_plant_state(built.plant, plant_ctx, scenario.vehicle, start[1:4], yaw=start[4])
     monitor = _monitor(built.plant, plant_ctx, scenario.time_step)
     sim.set_monitor(monitor)
-    sim.Initialize()
     status, message = "completed", ""
     bar = None
     if progress:
@@ -311,6 +310,7 @@ def simulate(
     wall0 = time.perf_counter()
     t = 0.0
     try:
+        sim.Initialize()  # inside: the first evaluations compile the kernels (a Ctrl-C there too)
         while t < scenario.duration - 1e-12:
             t_next = min(t + chunk, scenario.duration)
             sim.AdvanceTo(t_next)
