@@ -136,6 +136,9 @@ def test_ctrl_c_writes_what_was_flown_with_status_interrupted(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "aerialftc.cli", "fly", "farm-coverage", "--out", str(out)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # a shell's background job ignores SIGINT and its children inherit that: give the
+        # command the terminal's default, as a user's Ctrl-C finds it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     chunks: list[str] = []
     reader = threading.Thread(
