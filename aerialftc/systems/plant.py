@@ -169,10 +169,10 @@ def floating_rotor_force_into(x, nq, speed, dist, M, I_r, R, wrench, tau):
     as the generalized force ``tau`` (nv) of a MultibodyPlant's floating joint (kernel): τ_W
     then f_W, zeros on the arm. ``x`` the plant state (quaternion, position, then at ``nq``
     world ω and v), ``speed`` the effective rotor speeds (RPM); ``R`` (3, 3) and ``wrench``
-    (6) scratch."""
+    (9: force, torque, body rate) scratch."""
     quaternion_rotation_into(x[0:4], R)
     w0, w1, w2 = x[nq], x[nq + 1], x[nq + 2]
-    wb = np.empty(3)
+    wb = wrench[6:9]
     for i in range(3):
         wb[i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2  # ω_B = ^W R_Bᵀ ω_W
     f_B, t_B = wrench[0:3], wrench[3:6]
@@ -205,7 +205,7 @@ class RotorForces(LeafSystem):
         # the kernels' constant arguments, once (the per-step path calls the kernels directly)
         self._M = np.ascontiguousarray(mixer_matrix(vehicle))
         self._I_r = float(vehicle.I_r)
-        self._R, self._wrench, self._no_dist = np.empty((3, 3)), np.empty(6), np.zeros(0)
+        self._R, self._wrench, self._no_dist = np.empty((3, 3)), np.empty(9), np.zeros(0)
         self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
         self._dist = self.DeclareVectorInputPort("disturbance", 6)
