@@ -426,8 +426,8 @@ def _run_ch6(folder: Path, s: dict, budget: Budget) -> dict:
         settings, study, workers=budget.workers, scheduler=budget.scheduler, log=budget.log
     )
     comparison = tables["comparison"]
-    runs = ("controller", "mode", "status", "front_size", "evaluations", "tune_wall_s")
-    runs += ("max_rel_diff_engine",)
+    runs = ("controller", "mode", "status", "front_size", "evaluations", "tune_wall_s",
+            "max_rel_diff_engine")  # fmt: skip
     result_tables = [_table("Tuning runs and the Drake flight of each picked member", comparison,
                             [c for c in runs if any(c in r for r in comparison)])]  # fmt: skip
     for index in tables["objectives"]:

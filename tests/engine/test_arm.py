@@ -31,15 +31,22 @@ from aerialftc.tuning.problem import GainTuningProblem
 from aerialftc.vehicles import CRAZYFLIE_AM, GRAVITY, LARGE_AM
 
 
-def _short_sample_mission(**fdd):
-    """sample-mission cut to 3 s: an arm cycle from 0.5 s to 2.5 s, rotor 3 at 90 % from 1.5 s."""
-    path = _scenarios_init.replace("__init__.py", "sample-mission.toml")
+def _cut_to_3s(name: str, yaw_end: float) -> dict:
+    """A shipped scenario's table cut to 3 s: an arm cycle from 0.5 s to 2.5 s, a climb to 1 m
+    with 0.2 m in X (yaw ``yaw_end`` at 3 s), rotor 3 at 90 % from 1.5 s."""
+    path = _scenarios_init.replace("__init__.py", f"{name}.toml")
     with open(path, "rb") as f:
         data = tomllib.load(f)
     data["duration"] = 3.0
     data["mission"]["arm_cycles"] = [[0.5, 2.0]]
-    data["mission"]["waypoints"] = [[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.2, 0.0, 1.0, 0.0]]
+    data["mission"]["waypoints"] = [[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.2, 0.0, 1.0, yaw_end]]
     data["faults"] = [{"rotor": 3, "loss": 0.1, "t": 1.5}]
+    return data
+
+
+def _short_sample_mission(**fdd):
+    """sample-mission cut to 3 s (:func:`_cut_to_3s`), optionally with a perfect FDD."""
+    data = _cut_to_3s("sample-mission", 0.0)
     if fdd:
         data["fdd"] = {"mode": "perfect", **fdd}
     return scenario_from_mapping(data)
@@ -146,14 +153,8 @@ def test_planar_kinematics_kernel_matches_the_multibody_plant(vehicle):
 
 
 def _short_am_tuning():
-    """am-tuning (CLIK) cut to 3 s: an EE cycle from 0.5 s to 2.5 s, rotor 3 at 90 % from 1.5 s."""
-    path = _scenarios_init.replace("__init__.py", "am-tuning.toml")
-    with open(path, "rb") as f:
-        data = tomllib.load(f)
-    data["duration"] = 3.0
-    data["mission"]["arm_cycles"] = [[0.5, 2.0]]
-    data["mission"]["waypoints"] = [[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.2, 0.0, 1.0, 0.3]]
-    data["faults"] = [{"rotor": 3, "loss": 0.1, "t": 1.5}]
+    """am-tuning (CLIK) cut to 3 s (:func:`_cut_to_3s`, an EE cycle, yaw to 0.3 rad)."""
+    data = _cut_to_3s("am-tuning", 0.3)
     data["tuning"]["objectives"] = ["IAE", "IACI"]
     return scenario_from_mapping(data)
 
