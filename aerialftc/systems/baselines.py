@@ -103,13 +103,13 @@ from aerialftc.frames import (
     BODY_RATE,
     DOF_NAMES,
     PITCH_SIGN,
-    REF_ACC,
     REF_POS,
     REF_VEL,
     rh_euler,
     rotation_body_to_world,
     wrap_angle,
 )
+from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.systems.controller import HeldStateController
 from aerialftc.systems.smc import VehicleTerms
 
@@ -128,7 +128,6 @@ PID_INTEGRATION_LIMIT = 5000.0  # DEFAULT_PID_INTEGRATION_LIMIT of pid.h
 DEFAULT_D_FILTER_HZ = 30.0  # Hz, first-order filter on rate derivative terms (not in firmware)
 _MIN_NORM = 1e-9
 _AXES = ("x", "y", "z")
-_E_Z = np.array([0.0, 0.0, 1.0])
 
 
 # -- validated gain dataclasses ------------------------------------------------------------------
@@ -374,45 +373,121 @@ def initial_pid_state(batch_shape=()) -> PidState:
     return PidState(*(z.copy() for _ in range(7)), np.zeros(batch_shape))
 
 
-# -- building blocks -----------------------------------------------------------------------------
+# -- building blocks (kernels on one vehicle, numpy wrappers batched) ---------------------------
+@njit
+def desired_rotation_into(force, yaw, R_d):
+    """R_d = [x_d y_d z_d] with z_d = F/|F| (ẑ for |F| ≤ 1e-9) and x_d in the plane of z_d and
+    (cos ψ, sin ψ, 0) (kernel; ``R_d`` (3, 3))."""
+    norm = np.sqrt(force[0] * force[0] + force[1] * force[1] + force[2] * force[2])
+    if norm > _MIN_NORM:
+        d = max(norm, _MIN_NORM)
+        z0, z1, z2 = force[0] / d, force[1] / d, force[2] / d
+    else:
+        z0, z1, z2 = 0.0, 0.0, 1.0
+    c0, c1, c2 = np.cos(yaw), np.sin(yaw), 0.0
+    y0, y1, y2 = z1 * c2 - z2 * c1, z2 * c0 - z0 * c2, z0 * c1 - z1 * c0  # z_d × x_c
+    ny = max(np.sqrt(y0 * y0 + y1 * y1 + y2 * y2), _MIN_NORM)
+    y0, y1, y2 = y0 / ny, y1 / ny, y2 / ny
+    R_d[0, 0], R_d[1, 0], R_d[2, 0] = y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0
+    R_d[0, 1], R_d[1, 1], R_d[2, 1] = y0, y1, y2
+    R_d[0, 2], R_d[1, 2], R_d[2, 2] = z0, z1, z2
+
+
+@njit
+def attitude_error_into(R_d, R, e_R):
+    """e_R = ½·vee(R_dᵀR − RᵀR_d) on SO(3) (kernel): with E = R_dᵀR, E_ij = col_i(R_d)·col_j(R),
+    e_R = ½ (E21 − E12, E02 − E20, E10 − E01)."""
+    e21 = R_d[0, 2] * R[0, 1] + R_d[1, 2] * R[1, 1] + R_d[2, 2] * R[2, 1]
+    e12 = R_d[0, 1] * R[0, 2] + R_d[1, 1] * R[1, 2] + R_d[2, 1] * R[2, 2]
+    e02 = R_d[0, 0] * R[0, 2] + R_d[1, 0] * R[1, 2] + R_d[2, 0] * R[2, 2]
+    e20 = R_d[0, 2] * R[0, 0] + R_d[1, 2] * R[1, 0] + R_d[2, 2] * R[2, 0]
+    e10 = R_d[0, 1] * R[0, 0] + R_d[1, 1] * R[1, 0] + R_d[2, 1] * R[2, 0]
+    e01 = R_d[0, 0] * R[0, 1] + R_d[1, 0] * R[1, 1] + R_d[2, 0] * R[2, 1]
+    e_R[0], e_R[1], e_R[2] = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
+
+
+@njit
+def thesis_roll_pitch_into(R, out):
+    """(φ, θ_thesis) of a rotation ^E R_B (kernel): φ = atan2(R21, R22), θ = asin(R20)."""
+    out[0] = np.arctan2(R[2, 1], R[2, 2])
+    out[1] = np.arcsin(min(max(R[2, 0], -1.0), 1.0))
+
+
+@vectorize
+def filter_coefficient(cutoff_hz, dt):
+    """a = dt·ω_c/(1 + dt·ω_c) of the first-order derivative filter; cutoff inf → 1 (the raw
+    difference quotient)."""
+    wc_dt = 2.0 * np.pi * cutoff_hz * dt
+    return wc_dt / (1.0 + wc_dt) if np.isfinite(wc_dt) else 1.0
+
+
+@vectorize
+def filtered_step(e, e_prev, d_prev, started, a, dt):
+    """d_k = d_{k−1} + a·((e_k − e_{k−1})/dt − d_{k−1}); 0 before the first update
+    (``started`` ≤ 0)."""
+    if started > 0.0:
+        return d_prev + a * ((e - e_prev) / dt - d_prev)
+    return 0.0
+
+
+@njit
+def _rotation_rows_batch(force, yaw, out):
+    for i in range(force.shape[0]):
+        desired_rotation_into(force[i], yaw[i, 0], out[i])
+
+
+@njit
+def _attitude_error_batch(R_d, R, out):
+    for i in range(R.shape[0]):
+        attitude_error_into(R_d[i].reshape((3, 3)), R[i].reshape((3, 3)), out[i])
+
+
+@njit
+def _roll_pitch_batch(R, out):
+    for i in range(R.shape[0]):
+        thesis_roll_pitch_into(R[i].reshape((3, 3)), out[i])
+
+
+def _matrix_rows(*mats):
+    return [np.asarray(m, dtype=float).reshape(np.shape(m)[:-2] + (9,)) for m in mats]
+
+
 def attitude_error(R_d, R):
-    """e_R = ½·vee(R_dᵀR − RᵀR_d) on SO(3) (Lee et al. 2010; Mellinger & Kumar 2011), (..., 3)."""
-    E = np.swapaxes(R_d, -1, -2) @ R
-    E = E - np.swapaxes(E, -1, -2)
-    return 0.5 * np.stack([E[..., 2, 1], E[..., 0, 2], E[..., 1, 0]], axis=-1)
+    """e_R = ½·vee(R_dᵀR − RᵀR_d) on SO(3) (Lee et al. 2010; Mellinger & Kumar 2011), (..., 3);
+    :func:`attitude_error_into` batched."""
+    (a, b), lead = batch_rows(*_matrix_rows(R_d, R), widths=(9, 9))
+    out = np.empty((a.shape[0], 3))
+    _attitude_error_batch(a, b, out)
+    return out.reshape(lead + (3,))
 
 
 def desired_rotation(force, yaw):
-    """R_d with z_d = F/|F| and x_d in the plane of z_d and (cos ψ, sin ψ, 0), (..., 3, 3)."""
-    norm = np.linalg.norm(force, axis=-1, keepdims=True)
-    z_d = np.where(norm > _MIN_NORM, force / np.maximum(norm, _MIN_NORM), _E_Z)
-    x_c = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=-1)
-    y_d = np.cross(z_d, x_c)
-    y_d = y_d / np.maximum(np.linalg.norm(y_d, axis=-1, keepdims=True), _MIN_NORM)
-    x_d = np.cross(y_d, z_d)
-    return np.stack([x_d, y_d, z_d], axis=-1)
+    """R_d with z_d = F/|F| and x_d in the plane of z_d and (cos ψ, sin ψ, 0), (..., 3, 3);
+    :func:`desired_rotation_into` batched."""
+    (f, y), lead = batch_rows(force, np.asarray(yaw, dtype=float)[..., None], widths=(3, 1))
+    out = np.empty((f.shape[0], 3, 3))
+    _rotation_rows_batch(f, y, out)
+    return out.reshape(lead + (3, 3))
 
 
 def thesis_roll_pitch(R):
     """(φ, θ_thesis) of a rotation ^E R_B, (..., 2): φ = atan2(R21, R22), θ = asin(R20)."""
-    return np.stack(
-        [np.arctan2(R[..., 2, 1], R[..., 2, 2]), np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))],
-        axis=-1,
-    )
+    (r,), lead = batch_rows(*_matrix_rows(R), widths=(9,))
+    out = np.empty((r.shape[0], 2))
+    _roll_pitch_batch(r, out)
+    return out.reshape(lead + (2,))
 
 
 def filtered_difference(e, e_prev, d_prev, started, dt, cutoff_hz):
     """First-order-filtered (e − e_prev)/dt; zero before the first update. Shapes (..., 3).
 
     d_k = d_{k−1} + a·((e_k − e_{k−1})/dt − d_{k−1}), a = dt·ω_c/(1 + dt·ω_c); cutoff inf → a = 1
-    (the firmware's raw difference quotient).
+    (the firmware's raw difference quotient). :func:`filtered_step` with
+    :func:`filter_coefficient`, the ufuncs the Mellinger kernel calls.
     """
-    wc_dt = 2.0 * np.pi * np.asarray(cutoff_hz, dtype=float) * dt
-    finite = np.isfinite(wc_dt)
-    a = np.where(finite, np.where(finite, wc_dt, 0.0) / (1.0 + np.where(finite, wc_dt, 0.0)), 1.0)
-    on = (np.asarray(started) > 0)[..., None]
-    raw = np.where(on, (e - e_prev) / dt, 0.0)
-    return np.where(on, d_prev + a[..., None] * (raw - d_prev), 0.0)
+    a = filter_coefficient(np.asarray(cutoff_hz, dtype=float), float(dt))
+    on = np.asarray(started, dtype=float)
+    return filtered_step(e, e_prev, d_prev, on[..., None], np.asarray(a)[..., None], float(dt))
 
 
 def _clamp(x, limit):
@@ -502,19 +577,102 @@ def mellinger_update(
     return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
 
 
+# Packed Mellinger gains and state for the kernels (rows of (3,) fields, x, y, z):
+MELLINGER_FORCE_FIELDS = ("kp", "kd", "ki", "i_range")
+MELLINGER_ATTITUDE_FIELDS = ("kR", "kw", "ki_m", "i_range_m", "kd_omega")
+MELLINGER_FORCE_GAINS = 12  # kp | kd | ki | i_range
+MELLINGER_ATTITUDE_GAINS = 16  # kR | kw | ki_m | i_range_m | kd_omega | d_filter_hz
+MELLINGER_ATTITUDE_STATE = 10  # att_integral | prev_rate_error | rate_error_derivative | started
+
+
+def pack_mellinger_gains(gains: MellingerGains):
+    """(force gains (..., 12), attitude gains (..., 16)): the packed rows the kernels read."""
+    force = np.concatenate([np.asarray(getattr(gains, f)) for f in MELLINGER_FORCE_FIELDS],
+                           axis=-1)  # fmt: skip
+    att = [np.asarray(getattr(gains, f)) for f in MELLINGER_ATTITUDE_FIELDS]
+    lead = np.broadcast_shapes(*(a.shape[:-1] for a in att), np.shape(gains.d_filter_hz))
+    att = [np.broadcast_to(a, lead + (3,)) for a in att]
+    att.append(np.broadcast_to(np.asarray(gains.d_filter_hz, dtype=float), lead)[..., None])
+    return np.ascontiguousarray(force, dtype=float), np.ascontiguousarray(
+        np.concatenate(att, axis=-1), dtype=float)  # fmt: skip
+
+
+@njit
+def mellinger_force_into(F, mass, gravity, state, reference, pos_integral, dt, force_out,
+                         pos_integral_out):  # fmt: skip
+    """The position half of the Mellinger law on one vehicle (kernel; :func:`mellinger_force`):
+    F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p, the integral advanced first and
+    clamped to ±i_range. ``F`` packed by :func:`pack_mellinger_gains`."""
+    for i in range(3):
+        e_p = state[i] - reference[i]
+        e_v = state[6 + i] - reference[4 + i]
+        lim = F[9 + i]
+        p_int = min(max(pos_integral[i] + dt * e_p, -lim), lim)
+        pos_integral_out[i] = p_int
+        ez = 1.0 if i == 2 else 0.0
+        force_out[i] = (mass * (reference[8 + i] + gravity * ez) - F[i] * e_p - F[3 + i] * e_v
+                        - F[6 + i] * p_int)  # fmt: skip
+
+
+@njit
+def mellinger_attitude_into(A, R, w, force, yaw, yaw_rate, S, dt, S_out, tau, att_d, work):
+    """The attitude half of the Mellinger law on one vehicle (kernel; :func:`mellinger_attitude`).
+
+    ``A`` the packed attitude gains (:func:`pack_mellinger_gains`), ``R`` ^E R_B, ``w`` the
+    right-handed body rates, ``force`` the desired force (world), ``S`` / ``S_out`` the packed
+    attitude state (∫e_R, e_ω of the last update, filtered ė_ω, started). Writes ``tau``
+    (right-handed N·m), ``att_d`` (φ_d, θ_d of R_d, thesis signs); returns the thrust F·z_B
+    (≥ 0). ``work`` ≥ 12 floats.
+    """
+    thrust = max(force[0] * R[0, 2] + force[1] * R[1, 2] + force[2] * R[2, 2], 0.0)
+    R_d, e_R = work[0:9].reshape((3, 3)), work[9:12]
+    desired_rotation_into(force, yaw, R_d)
+    attitude_error_into(R_d, R, e_R)
+    a = filter_coefficient(A[15], dt)
+    for i in range(3):
+        e_w = w[i] - (yaw_rate if i == 2 else 0.0)  # ω_d = (0, 0, ψ̇_d), as the firmware
+        lim = A[9 + i]
+        att_int = min(max(S[i] + dt * e_R[i], -lim), lim)
+        d_e_w = filtered_step(e_w, S[3 + i], S[6 + i], S[9], a, dt)
+        t = -A[i] * e_R[i] - A[3 + i] * e_w - A[6 + i] * att_int - A[12 + i] * d_e_w
+        tau[i] = t if thrust > 0.0 else 0.0
+        S_out[i], S_out[3 + i], S_out[6 + i] = att_int, e_w, d_e_w
+    S_out[9] = 1.0
+    thesis_roll_pitch_into(R_d, att_d)
+    return thrust
+
+
+@njit
+def _mellinger_force_batch(F, mass, gravity, state, reference, pos_int, dt, force, pos_out):
+    for i in range(state.shape[0]):
+        mellinger_force_into(F[i], mass[i, 0], gravity, state[i], reference[i], pos_int[i], dt,
+                             force[i], pos_out[i])  # fmt: skip
+
+
+@njit
+def _mellinger_attitude_batch(A, R, w, force, yaw, yaw_rate, S, dt, S_out, tau, att_d, thrust):
+    work = np.empty(12)
+    for i in range(w.shape[0]):
+        thrust[i] = mellinger_attitude_into(A[i], R[i].reshape((3, 3)), w[i], force[i], yaw[i, 0],
+                                            yaw_rate[i, 0], S[i], dt, S_out[i], tau[i], att_d[i],
+                                            work)  # fmt: skip
+
+
 def mellinger_force(gains: MellingerGains, mass, gravity, state, reference, pos_integral, dt):
     """The position half of the Mellinger law: the desired force vector (N, world frame).
 
     F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p, the integral advanced first and clamped
-    to ±i_range. ``mass`` broadcasts against (..., 1). Returns (F_des (..., 3), new ∫e_p).
+    to ±i_range (:func:`mellinger_force_into`, batched). ``mass`` broadcasts against (..., 1).
+    Returns (F_des (..., 3), new ∫e_p).
     """
-    g = gains
-    r_pos, r_vel, r_acc = reference[..., REF_POS], reference[..., REF_VEL], reference[..., REF_ACC]
-    e_p = state[..., 0:3] - r_pos[..., 0:3]
-    e_v = state[..., 6:9] - r_vel[..., 0:3]
-    pos_int = _clamp(pos_integral + dt * e_p, g.i_range)
-    force = mass * (r_acc[..., 0:3] + gravity * _E_Z)  # feed-forward m(a + g ẑ)
-    return force - g.kp * e_p - g.kd * e_v - g.ki * pos_int, pos_int
+    F, _ = pack_mellinger_gains(gains)
+    mass = np.asarray(mass, dtype=float)
+    mass = mass if mass.ndim else mass[None]
+    (F, m, x, r, p), lead = batch_rows(F, mass, state, reference, pos_integral,
+                                       widths=(MELLINGER_FORCE_GAINS, 1, 21, 12, 3))  # fmt: skip
+    force, pos_out = np.empty((x.shape[0], 3)), np.empty((x.shape[0], 3))
+    _mellinger_force_batch(F, m, float(gravity), x, r, p, float(dt), force, pos_out)
+    return force.reshape(lead + (3,)), pos_out.reshape(lead + (3,))
 
 
 def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_state, dt):
@@ -523,7 +681,8 @@ def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_s
     U1 = max(F·z_B, 0); R_d from z_d = F/|F| and ψ_d; e_R = ½ vee(R_dᵀR − RᵀR_d);
     e_ω = ω − (0, 0, ψ̇_d); τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω (ė_ω filtered),
     τ = 0 while U1 = 0. It is what the Crazyflie structure of Fig 7.2 keeps of the firmware's
-    Mellinger controller, fed there by the SMC's force (U_TX, U_TY, U_TZ) and ψ_d.
+    Mellinger controller, fed there by the SMC's force (U_TX, U_TY, U_TZ) and ψ_d. The kernel
+    is :func:`mellinger_attitude_into`; this is its batched numpy side.
 
     Parameters
     ----------
@@ -537,29 +696,27 @@ def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_s
     thrust (...,) N, tau (..., 3) right-handed N·m, att_d (..., 2) φ_d, θ_d of R_d (thesis
     signs), new MellingerState.
     """
-    g = gains
-    thrust = np.maximum(np.sum(force * R[..., :, 2], axis=-1), 0.0)  # F_des · z_B
-    R_d = desired_rotation(force, yaw)
-    e_R = attitude_error(R_d, R)
-    w_d = np.zeros(np.broadcast_shapes(w.shape, np.shape(yaw_rate) + (3,)))
-    w_d[..., 2] = yaw_rate  # firmware: roll/pitch rate setpoints zero, yaw rate from ψ̇_ref
-    e_w = w - w_d
-    att_int = _clamp(ctrl_state.att_integral + dt * e_R, g.i_range_m)
-    d_e_w = filtered_difference(
-        e_w,
-        ctrl_state.prev_rate_error,
-        ctrl_state.rate_error_derivative,
-        ctrl_state.started,
-        dt,
-        g.d_filter_hz,
-    )
-    tau = -g.kR * e_R - g.kw * e_w - g.ki_m * att_int - g.kd_omega * d_e_w
-    tau = np.where((thrust > 0.0)[..., None], tau, 0.0)
-    att_d = thesis_roll_pitch(R_d)
-    new = MellingerState(
-        ctrl_state.pos_integral, att_int, e_w, d_e_w, np.ones(np.shape(ctrl_state.started))
-    )
-    return thrust, tau, att_d, new
+    _, A = pack_mellinger_gains(gains)
+    st = ctrl_state
+    started = np.asarray(st.started, dtype=float)
+    parts = [np.asarray(a, dtype=float) for a in (st.att_integral, st.prev_rate_error,
+                                                  st.rate_error_derivative)]  # fmt: skip
+    lead = np.broadcast_shapes(*(a.shape[:-1] for a in parts), started.shape)
+    S = np.concatenate([np.broadcast_to(a, lead + (3,)) for a in parts]
+                       + [np.broadcast_to(started, lead)[..., None]], axis=-1)  # fmt: skip
+    R = np.asarray(R, dtype=float)
+    (A, R9, w, F, yw, yr, S), lead = batch_rows(
+        A, R.reshape(R.shape[:-2] + (9,)), w, force, np.asarray(yaw, dtype=float)[..., None],
+        np.asarray(yaw_rate, dtype=float)[..., None], S,
+        widths=(MELLINGER_ATTITUDE_GAINS, 9, 3, 3, 1, 1, MELLINGER_ATTITUDE_STATE),
+    )  # fmt: skip
+    n = w.shape[0]
+    S_out, tau, att_d, thrust = np.empty_like(S), np.empty((n, 3)), np.empty((n, 2)), np.empty(n)
+    _mellinger_attitude_batch(A, R9, w, F, yw, yr, S, float(dt), S_out, tau, att_d, thrust)
+    S_out = S_out.reshape(lead + (MELLINGER_ATTITUDE_STATE,))
+    new = MellingerState(st.pos_integral, S_out[..., 0:3], S_out[..., 3:6], S_out[..., 6:9],
+                         S_out[..., 9])  # fmt: skip
+    return thrust.reshape(lead), tau.reshape(lead + (3,)), att_d.reshape(lead + (2,)), new
 
 
 def pid_update(

@@ -56,12 +56,9 @@ from pydrake.systems.framework import LeafSystem
 
 from aerialftc.controllers import controller_spec, default_gains
 from aerialftc.frames import (
-    BODY_RATE,
     DOF_NAMES,
     PITCH_SIGN,
-    REF_POS,
-    REF_VEL,
-    rotation_body_to_world,
+    rotation_into,
     wrap_angle,
 )
 from aerialftc.jit import batch_rows, njit
@@ -71,9 +68,10 @@ from aerialftc.systems.baselines import (
     YAW_UNIT,
     MellingerGains,
     MellingerState,
-    mellinger_attitude,
-    mellinger_force,
+    mellinger_attitude_into,
+    mellinger_force_into,
     mellinger_gains_cf2,
+    pack_mellinger_gains,
 )
 from aerialftc.systems.controller import HeldStateController
 from aerialftc.systems.faults import STATE_KINDS, effectiveness_at
@@ -333,6 +331,68 @@ def crazyflie_smc_update(name_or_structure, vehicle_terms, gains, state, referen
             unpack_state(cs_new.reshape(lead + (CTRL_STATE_SIZE,))))  # fmt: skip
 
 
+CONTROLLER_WORK = 70  # floats of work for :func:`crazyflie_controller_step`
+HELD_SIZE = 16  # U (4) | command (4) | s (6) | att_d (2): the held block of the state
+MELLINGER_STATE_SIZE = 13  # ∫e_p | ∫e_R | e_ω | filtered ė_ω (3 each) | started
+
+
+@njit
+def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_quad, M, xd, state,
+                              ref, dt, xd_out, work):  # fmt: skip
+    """One control period of the firmware-structure controller of Fig 7.2 (kernel): the
+    :class:`CrazyflieController`'s discrete update, which calls it, and the fast engine's.
+
+    ``xd`` / ``xd_out`` the controller's state vector (layout ``controller_state_names()``:
+    U, command, s, att_d (:data:`HELD_SIZE`), with ``smc`` the packed SMC state
+    (:data:`aerialftc.systems.smc.CTRL_STATE_SIZE`), then the Mellinger state
+    (:data:`MELLINGER_STATE_SIZE`)). With ``smc`` the four-DoF SMC
+    (:func:`crazyflie_smc_step`; ``codes``, ``vt``, ``G`` as :func:`aerialftc.systems.smc.
+    smc_step`) gives the desired force and U4, else the firmware Mellinger's position law
+    (:func:`aerialftc.systems.baselines.mellinger_force_into`, gains ``F``); the firmware's
+    attitude law (:func:`~aerialftc.systems.baselines.mellinger_attitude_into`, gains ``A``)
+    the thrust and roll/pitch moments; :func:`firmware_commands_into` the commands (``units``
+    :meth:`FirmwareUnits.as_array`, ψ per N·m ``yaw_per_nm``); U the commands give with
+    healthy rotors (:func:`command_to_control_into`, ``pwm_quad`` the 2.86 coefficients,
+    ``M`` the mixer). ``work`` ≥ :data:`CONTROLLER_WORK` floats.
+    """
+    for i in range(xd.shape[0]):
+        xd_out[i] = xd[i]
+    mel = HELD_SIZE + (CTRL_STATE_SIZE if smc else 0)
+    force, s = work[0:3], work[3:9]
+    u4 = 0.0
+    if smc:
+        u4 = crazyflie_smc_step(codes, vt, G, state, ref, xd[HELD_SIZE:mel], dt, force, s,
+                                xd_out[HELD_SIZE:mel], work[9:39])  # fmt: skip
+    else:
+        mellinger_force_into(F, vt[0], GRAVITY, state, ref, xd[mel:mel + 3], dt, force,
+                             xd_out[mel:mel + 3])  # fmt: skip
+    R, w, tau = work[39:48].reshape((3, 3)), work[48:51], work[51:54]
+    rotation_into(state[3], state[4], state[5], R)
+    for i in range(3):
+        w[i] = state[18 + i] * PITCH_SIGN[i]  # right-handed body rates
+    yaw_ref, yaw_rate_ref = ref[3], ref[7]
+    att_d = xd_out[14:16]
+    thrust = mellinger_attitude_into(A, R, w, force, yaw_ref, yaw_rate_ref, xd[mel + 3:mel + 13],
+                                     dt, xd_out[mel + 3:mel + 13], tau, att_d,
+                                     work[54:66])  # fmt: skip
+    cmd = xd_out[4:8]
+    if smc:
+        firmware_commands_into(thrust, tau[0], tau[1], u4, yaw_per_nm, units, cmd)
+    else:
+        firmware_commands_into(thrust, tau[0], tau[1], tau[2], yaw_per_nm, units, cmd)
+        for i in range(3):
+            s[i] = state[i] - ref[i]
+        s[5] = wrap_angle(state[5] - yaw_ref)
+    s[3], s[4] = state[3] - att_d[0], state[4] - att_d[1]  # the Mellinger's roll, pitch errors
+    for i in range(6):
+        xd_out[8 + i] = s[i]
+    ones = work[66:70]
+    for i in range(4):
+        ones[i] = 1.0
+    command_to_control_into(cmd, ones, pwm_quad[0], pwm_quad[1], pwm_quad[2], M, units[3],
+                            xd_out[0:4])  # fmt: skip
+
+
 # --------------------------------------------------------------------------------------------
 # LeafSystems
 # --------------------------------------------------------------------------------------------
@@ -412,16 +472,25 @@ class CrazyflieController(HeldStateController):
         sl = self._slices["command"]
         self.DeclareVectorOutputPort("command", 4, self._copier(sl),
                                      prerequisites_of_calc={self.xd_ticket()})  # fmt: skip
-        self._packed_slice = (
-            slice(self._slices["integral"].start, self._slices["smc_started"].stop)
-            if self._smc else None
-        )  # fmt: skip
-        a2, a1, a0 = vehicle.pwm_map.quadratic
-        self._map = (a2, a1, a0)
-        self._M = mixer_matrix(vehicle)
-        self._vt = np.array(self._terms, dtype=float)
-        self._work = np.empty(30)
-        self._ones = np.ones(4)
+        mel = HELD_SIZE + (CTRL_STATE_SIZE if self._smc else 0)
+        if (self._slices["pos_integral"].start, self._size) != (mel, mel + MELLINGER_STATE_SIZE):
+            raise RuntimeError("CrazyflieController: state layout differs from the kernel's")
+        F, _ = pack_mellinger_gains(MellingerGains.for_vehicle(vehicle) if self._smc else gains)
+        _, A = pack_mellinger_gains(self._attitude_gains)
+        yaw_per_nm = self._units.yaw_thrust if self._smc else 1.0 / self._units.yaw_unit
+        self._kernel_args = (
+            self._codes if self._smc else np.zeros(4, dtype=np.int64),
+            np.array(self._terms, dtype=float),
+            self._packed_gains if self._smc else np.zeros((15, 6)),
+            F,
+            A,
+            self._units_array,
+            float(yaw_per_nm),
+            np.array(vehicle.pwm_map.quadratic, dtype=float),
+            mixer_matrix(vehicle),
+        )
+        self._x0 = x0
+        self._work = np.empty(CONTROLLER_WORK)
 
     @property
     def controller_name(self) -> str:
@@ -433,49 +502,21 @@ class CrazyflieController(HeldStateController):
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state(self._xd_index).value()
-        sl = self._slices
-        state = self._state_port.Eval(context)
-        ref = self._reference_port.Eval(context)
-        out = xd.copy()
-        mel = MellingerState(*(xd[sl[f]] for f in _MELLINGER_FIELDS), xd[sl["started"]][0])
-        if self._smc:  # the kernel called directly: the packed SMC state is one held block
-            force, s = np.empty(3), np.empty(6)
-            cs_new = np.empty(CTRL_STATE_SIZE)
-            u4 = crazyflie_smc_step(self._codes, self._vt, self._packed_gains, state, ref,
-                                    xd[self._packed_slice], self._dt, force, s, cs_new,
-                                    self._work)  # fmt: skip
-            out[self._packed_slice] = cs_new
-        else:
-            force, pos_int = mellinger_force(self._gains, self._terms.mass, GRAVITY, state, ref,
-                                             mel.pos_integral, self._dt)  # fmt: skip
-            mel = mel._replace(pos_integral=pos_int)
-        R = rotation_body_to_world(state[3:6])
-        w = state[BODY_RATE] * PITCH_SIGN  # right-handed body rates
-        yaw_ref, yaw_rate_ref = ref[REF_POS][3], ref[REF_VEL][3]
-        thrust, tau, att_d, mel = mellinger_attitude(self._attitude_gains, R, w, force, yaw_ref,
-                                                     yaw_rate_ref, mel, self._dt)  # fmt: skip
-        cmd = np.empty(4)
-        if self._smc:
-            firmware_commands_into(float(thrust), tau[0], tau[1], float(u4),
-                                   self._units.yaw_thrust, self._units_array, cmd)  # fmt: skip
-        else:
-            firmware_commands_into(float(thrust), tau[0], tau[1], tau[2],
-                                   1.0 / self._units.yaw_unit, self._units_array, cmd)  # fmt: skip
-            s = np.empty(6)
-            s[0:3] = state[0:3] - ref[REF_POS][0:3]
-            s[5] = wrap_angle(state[5] - yaw_ref)
-        s = np.array(s, dtype=float)
-        s[3:5] = state[3:5] - att_d  # the Mellinger's roll and pitch errors
-        U = np.empty(4)
-        command_to_control_into(cmd, self._ones, *self._map, self._M, self._units.pwm_max, U)
-        out[sl["U"]] = U
-        out[sl["command"]] = cmd
-        out[sl["s"]] = s
-        out[sl["att_d"]] = att_d
-        for f in _MELLINGER_FIELDS:
-            out[sl[f]] = getattr(mel, f)
-        out[sl["started"]] = 1.0
+        out = np.empty(self._size)
+        crazyflie_controller_step(self._smc, *self.kernel_arrays(), xd,
+                                  self._state_port.Eval(context),
+                                  self._reference_port.Eval(context), self._dt, out,
+                                  self._work)  # fmt: skip
         discrete_state.get_mutable_vector(self._xd_index).SetFromVector(out)
+
+    def kernel_arrays(self) -> tuple:
+        """(codes, vt, G, F, A, units, yaw_per_nm, pwm_quad, M): the constant arguments of
+        :func:`crazyflie_controller_step` after ``smc`` (the fast engine passes the same)."""
+        return self._kernel_args
+
+    def initial_state(self) -> np.ndarray:
+        """The controller's initial state vector (hover U and thrust command, SMC start)."""
+        return self._x0.copy()
 
 
 class PowerDistribution(LeafSystem):
