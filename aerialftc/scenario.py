@@ -58,6 +58,10 @@ Layout (all sections but ``mission`` optional)::
     w20 = 5.0                  # m/s at 20 ft: MIL-F-8785C low altitude (also height, direction)
                                # or mean = [..] (m/s, world), sigma = [..] (m/s), scale = [..] (m)
                                # also airspeed (m/s), drag_area = [..] (m², C_d A), density, seed
+    [arm_recovery]             # the arm as a recovery actuator (systems.arm_recovery)
+    threshold = 0.8            # move the arm when the FDD's estimate of a rotor drops below
+                               # (default: off; needs fdd perfect or nn and an arm)
+    move_time = 1.5            # s, the min-snap move to the recovery posture
     [noise]                    # uniform bounded sensor noise on the state the controller sees
     position = 0.0             # m; also angle (rad), velocity (m/s), rate (rad/s),
                                # accel (m/s²), angular_accel (rad/s²)
@@ -107,6 +111,7 @@ from aerialftc.schema import (
     texts,
     vector,
 )
+from aerialftc.systems.arm_recovery import ArmRecoverySpec
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
 from aerialftc.systems.faults import FAULT_KINDS, RotorFault
 from aerialftc.systems.wind import AIR_DENSITY, WindSpec, wind_as_mapping, wind_from_mapping
@@ -163,6 +168,7 @@ class Scenario:
     disturbances: tuple[DisturbanceWindow, ...] = ()
     noise: NoiseBounds = NoiseBounds()
     wind: WindSpec = WindSpec()
+    arm_recovery: ArmRecoverySpec = ArmRecoverySpec()  # off unless a threshold is given
     seed: int = 0
     source: str = ""
     # raw [tuning] table (objectives, algorithm settings), read by aerialftc.tuning
@@ -219,6 +225,9 @@ class Scenario:
                 f"{k} = {_toml_list(v)}" if isinstance(v, list | float) else f"{k} = {v!r}"
                 for k, v in wind_as_mapping(self.wind).items()
             ]
+        if self.arm_recovery.active:
+            lines += ["", "[arm_recovery]"] + [f"{k} = {v!r}"
+                                               for k, v in self.arm_recovery.as_dict().items()]
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
         lines += ["", "[mission]"]
@@ -348,6 +357,7 @@ SCHEMA: dict[str, dict] = {
         "disturbances": tables(),
         "noise": table(),
         "wind": table(),
+        "arm_recovery": table(),
         "mission": table(default=REQUIRED),
         "tuning": table(),
     },
@@ -383,6 +393,10 @@ SCHEMA: dict[str, dict] = {
         "t_end": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
         "force": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N"),
         "torque": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N·m"),
+    },
+    "arm_recovery": {  # aerialftc.systems.arm_recovery: off unless a threshold is given
+        "threshold": number(ABSENT, gt=0.0, lt=1.0),  # of the FDD's effectiveness estimate
+        "move_time": number(1.5, gt=0.0, hi=MAX_DURATION, unit="s"),
     },
     "noise": {
         k: number(0.0, lo=0.0, hi=1e3, unit=u)
@@ -504,6 +518,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         fdd = _table(data, "fdd", source)
         noise_table = _table(data, "noise", source)
         wind_table = _table(data, "wind", source)
+        recovery = _table(data, "arm_recovery", source)
         tuning = _table(data, "tuning", source)
         faults = check_tables(data.get("faults", []), SCHEMA["faults"], f"{source}: [[faults]]")
         windows = check_tables(
@@ -553,6 +568,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             ),
             noise=NoiseBounds(**noise_table),
             wind=wind_from_mapping(wind_table),
+            arm_recovery=ArmRecoverySpec(recovery.get("threshold"), recovery["move_time"]),
             seed=top["seed"],
             source=source,
         )
@@ -675,6 +691,13 @@ def validate(s: Scenario) -> None:
     _check_limits(s)
     if s.controller in BASELINE_NAMES and s.gains:
         raise ScenarioError(f"{prefix}[controller.gains] given, but {s.controller} takes none")
+    if s.arm_recovery.active:
+        if s.vehicle.arm is None:
+            raise ScenarioError(f"{prefix}[arm_recovery] threshold given, but {s.vehicle.name} "
+                                "has no arm")  # fmt: skip
+        if s.fdd == "none":
+            raise ScenarioError(f"{prefix}[arm_recovery] threshold needs an FDD to trigger it: "
+                                "fdd.mode perfect or nn, not 'none'")  # fmt: skip
     if s.structure == "crazyflie":
         if len(s.vehicle.pwm_map.coeffs) != 3:
             raise ScenarioError(

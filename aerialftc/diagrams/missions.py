@@ -174,11 +174,33 @@ def thin_track(track, step: float) -> np.ndarray:
     return track[keep]
 
 
+def arm_recovery_record(log, scenario) -> dict:
+    """``{"arm_recovery": {...}}`` of a flight with ``[arm_recovery]`` (else empty): the
+    threshold and move time, when the arm's move to the recovery posture started (s, None when
+    the FDD never reported a loss below the threshold), the rotors it was for and that
+    posture (rad), from the logged ``recovery_state`` (:mod:`aerialftc.systems.arm_recovery`)."""
+    spec = scenario.arm_recovery
+    state = log.signals.get("recovery_state")
+    if not spec.active or state is None or not len(state):
+        return {}
+    n = (state.shape[1] - 3) // 2
+    moved = np.flatnonzero(state[:, 0] > 0)
+    last = state[-1]
+    return {"arm_recovery": {
+        "threshold": spec.threshold, "move_time_s": spec.move_time,
+        "moved_at_s": float(state[moved[0], 2]) if moved.size else None,
+        "rotors": [r for r in (1, 2, 3, 4) if int(last[0]) >> (r - 1) & 1],
+        "diagnosed": [r for r in (1, 2, 3, 4) if int(last[1]) >> (r - 1) & 1],
+        "posture": [float(x) for x in last[3 + n:]] if moved.size else None,
+    }}  # fmt: skip
+
+
 def mission_metrics(log, scenario) -> dict:
-    """``coverage_fraction``, ``samples_collected``, ``samples_planned`` and per-sample misses."""
+    """``coverage_fraction``, ``samples_collected``, ``samples_planned`` and per-sample misses;
+    with ``[arm_recovery]`` also :func:`arm_recovery_record`."""
     spec = scenario.mission.coverage
     if spec is None:
-        return {}
+        return arm_recovery_record(log, scenario)
     track = thin_track(log.signals["state"][:, 0:2], spec.swath / 40.0)
     # the default grid pitch is swath/20; coarser on a field many swaths across (the grid is
     # then at most METRIC_MAX_CELLS² points)
@@ -199,4 +221,5 @@ def mission_metrics(log, scenario) -> dict:
         "samples_collected": collected,
         "samples_planned": len(spec.hovers),
         "sample_miss_distance_m": misses,
+        **arm_recovery_record(log, scenario),
     }

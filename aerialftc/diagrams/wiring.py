@@ -94,9 +94,31 @@ def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: di
         signals["ee_position"] = arm_ref.GetOutputPort("ee_position")
     else:
         arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
+    if scenario.arm_recovery.active:  # the FDD-triggered recovery posture (8.2)
+        arm_ref = add_arm_recovery(b, scenario, windows, arm_ref, signals)
     b.Connect(arm_ref.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
     signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
     signals["joint_reference"] = arm_ref.GetOutputPort("joint_reference")
+
+
+def add_arm_recovery(builder, scenario: Scenario, windows, mission_reference, signals: dict):
+    """Insert :class:`aerialftc.systems.arm_recovery.ArmRecovery` between the mission's joint
+    reference (``mission_reference``'s ``joint_reference``) and the servo, triggered by the
+    FDD's ``signals["effectiveness_estimate"]`` (wired before the arm); returns the block."""
+    from aerialftc.systems.arm_recovery import ArmRecovery
+
+    if "effectiveness_estimate" not in signals:
+        raise ValueError("arm_recovery needs an FDD (fdd.mode perfect or nn) wired before the arm")
+    rec = builder.AddNamedSystem(
+        "arm_recovery",
+        ArmRecovery(scenario.vehicle, scenario.arm_recovery, windows,
+                    period=scenario.control_period),
+    )  # fmt: skip
+    builder.Connect(mission_reference.GetOutputPort("joint_reference"),
+                    rec.GetInputPort("joint_reference"))  # fmt: skip
+    builder.Connect(signals["effectiveness_estimate"], rec.GetInputPort("effectiveness_estimate"))
+    signals["recovery_state"] = rec.GetOutputPort("recovery_state")
+    return rec
 
 
 def add_perfect_fdd(builder, scenario: Scenario, estimate_input, signals: dict) -> None:
@@ -160,6 +182,7 @@ def add_log(builder, signals: dict, controller, period: float):
 
 __all__ = [
     "FtcDiagram",
+    "add_arm_recovery",
     "add_arm_reference",
     "add_log",
     "add_neural_fdd",

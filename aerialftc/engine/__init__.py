@@ -39,7 +39,10 @@ arrays this small, so it was not a candidate for the step loop.
   joint reference from the joint schedule (``arm_target``) or from CLIK
   (:func:`aerialftc.systems.clik.clik_step_into` with the closed-form
   :func:`~aerialftc.systems.clik.planar_kinematics_into`, 3.93-3.102, at the control instants
-  from the stepped arm, as :class:`~aerialftc.systems.clik.ClikController`);
+  from the stepped arm, as :class:`~aerialftc.systems.clik.ClikController`); with
+  ``[arm_recovery]`` that reference passes through the FDD-triggered recovery's kernels
+  (:mod:`aerialftc.systems.arm_recovery`, updated at the control instants from the estimate the
+  mixer uses), as the diagram's ArmRecovery block;
 * active FTC with the perfect FDD: the mixer divides by
   :meth:`aerialftc.fdd.perfect.PerfectFdd.estimate_at` (delay, noise) at each plant instant;
   with the neural FDD (the scenario's model as :class:`aerialftc.fdd.system.NeuralFdd` loads

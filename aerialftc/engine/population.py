@@ -382,6 +382,7 @@ def simulate_population(
         q_max,
         np.abs(joint_limit_gradient(q_init, q_min, q_max)) if v.arm else np.zeros(0),
     )
+    rec = _arm_recovery(scenario, bd, n_samples)
     fly_population(
         B,
         structure_codes(scenario.controller),
@@ -413,6 +414,7 @@ def simulate_population(
         wind_of,
         np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
         *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
+        *rec,
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -429,13 +431,30 @@ def simulate_population(
         sim_time,
         time.perf_counter() - wall0,
         _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                     est_log if bd_nn else None),
+                     est_log if bd_nn else None, rec[4]),
         eff_log[::ratio],
     )
 
 
+def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
+    """The FDD-triggered arm recovery's arrays for the step loop (:mod:`aerialftc.systems.
+    arm_recovery`): [threshold, move time], the sampling windows, the recovery postures (no
+    rows: off), the min-snap profile, and the log of its state (``bd`` rows when on)."""
+    from aerialftc.systems.arm_recovery import blend_coefficients, window_table
+    from aerialftc.systems.feasibility import recovery_posture_table
+
+    spec, v = scenario.arm_recovery, scenario.vehicle
+    n = v.arm.n_dof if v.arm is not None else 0
+    if not spec.active or v.arm is None:
+        return (np.zeros(2), np.zeros((0, 2)), np.zeros((0, n)), blend_coefficients(),
+                np.zeros((0, 1, 3 + 2 * n)))  # fmt: skip
+    return (np.array([spec.threshold, spec.move_time]), window_table(arm_windows(scenario)),
+            np.ascontiguousarray(recovery_posture_table(v)), blend_coefficients(),
+            np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
+
+
 def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                 est_log=None) -> dict:
+                 est_log=None, rec_log=None) -> dict:
     """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
     if not bd:
         return {}
@@ -451,6 +470,8 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
         out["arm_state"], out["joint_reference"] = arm_logs[0:2]
     if arm_logs[2].shape[0]:
         out["ee_reference"], out["ee_position"] = arm_logs[2:4]
+    if rec_log is not None and rec_log.shape[0]:
+        out["recovery_state"] = rec_log
     if est_log is not None:  # the neural FDD's, logged in the loop
         out["effectiveness_estimate"] = est_log
     elif scenario.fdd != "none":

@@ -18,6 +18,7 @@ from aerialftc.frames import (
     thesis_state_of_plant_into,
 )
 from aerialftc.jit import cross_into, njit, parallel_njit
+from aerialftc.systems.arm_recovery import recovery_output_into, recovery_update_into
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.faults import apply_faults_into
@@ -160,9 +161,33 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
 
 
 @njit
+def _recovery_tick(rec, rstate, t, estimate, mission, rnew, rbuf):
+    """The FDD-triggered arm recovery's update at the control instant ``t`` (kernel of
+    :class:`aerialftc.systems.arm_recovery.ArmRecovery`): ``rstate`` from the estimate and the
+    mission's joint reference at ``t``; nothing when the scenario has no ``[arm_recovery]``."""
+    par, windows, postures, coeffs = rec[0], rec[1], rec[2], rec[3]
+    if postures.shape[0] == 0:
+        return
+    recovery_update_into(rstate, t, estimate, par[0], mission, windows, postures, coeffs, par[1],
+                         rnew, rbuf)  # fmt: skip
+    for j in range(rstate.shape[0]):
+        rstate[j] = rnew[j]
+
+
+@njit
+def _recovery_reference(rec, rstate, t, mission, out):
+    """The joint reference the servo gets at ``t`` (kernel; :class:`aerialftc.systems.
+    arm_recovery.ArmRecovery`'s output): ``mission`` until a recovery move starts."""
+    if rstate.shape[0] == 0 or rstate[0] == 0.0:
+        return mission
+    recovery_output_into(rstate, t, mission, rec[3], rec[0][1], out)
+    return out
+
+
+@njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
             detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
-            faults_wind, nn):  # fmt: skip
+            faults_wind, nn, rec):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -188,7 +213,12 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     biases, sizes and widths, its EMA weight per control period and the hover U it starts
     from; no layers: none, ``fdd`` is the estimate) and its estimate's log; it updates at the
     control instants from the stepped plant (:func:`_neural_fdd_update`) and the mixer divides
-    by clip(EMA) held between them, as the diagram's NeuralFdd block.
+    by clip(EMA) held between them, as the diagram's NeuralFdd block. ``rec``: the
+    FDD-triggered arm recovery (threshold and move time, the sampling windows, the recovery
+    postures — no rows: none —, the min-snap profile, and its state's log), updated at the
+    control instants from the estimate the mixer uses at t_n and the mission's joint
+    reference (:func:`_recovery_tick`), between the mission's reference and the servo
+    (:func:`_recovery_reference`).
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -237,6 +267,9 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
           np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3))
     jbuf, eul = np.empty(2 * n_arm), np.empty(3)
     jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
+    rec_log = rec[4]
+    rstate = np.zeros(3 + 2 * n_arm if rec[2].shape[0] else 0)  # arm recovery (its state)
+    rnew, rbuf, rout = np.empty(rstate.shape[0]), np.empty(2 * n_arm), np.empty(2 * n_arm)
     cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
     p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)
     for j in range(n_arm):
@@ -270,11 +303,14 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                 for j in range(n_arm):
                     arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
                 if use_clik:
-                    jref_log[b, k] = jcur
+                    jref_log[b, k] = _recovery_reference(rec, rstate, n * h, jcur, rout)
                     ee_ref_log[b, k] = ee_ref[k]
                     planar_kinematics_into(arm.lengths, arm_q, ee_pos_log[b, k], J_ee)
                 else:
-                    jref_log[b, k] = jref0 if n == 0 else jref_next[n - 1]
+                    jref_log[b, k] = _recovery_reference(
+                        rec, rstate, n * h, jref0 if n == 0 else jref_next[n - 1], rout)
+            if rec_log.shape[0] > 0:
+                rec_log[b, k] = rstate
         if n == n_steps:
             break
         for i in range(3):  # the neural FDD reads the step's acceleration (v_{n+1} − v_n)/h
@@ -315,6 +351,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         if not use_nn:
             for i in range(4):
                 f_nn[i] = fdd[n, i]  # the estimate at t_n (a copy: no array view per step)
+        if tick and rstate.shape[0]:  # the arm recovery, before CLIK's and the FDD's updates
+            _recovery_tick(rec, rstate, n * h, f_nn, jcur if use_clik else
+                           (jref0 if n == 0 else _row_into(jref_next, n - 1, jbuf)), rnew,
+                           rbuf)  # fmt: skip
         inverse_mix_into(Minv, U, f_nn, lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
@@ -330,9 +370,9 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             for j in range(n_arm):
                 jcur[j], jcur[n_arm + j], cgrad[j] = cq[j], cqd[j], cgrad_new[j]
         _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
-                       jcur if use_clik else _row_into(jref_next, n, jbuf), kp, kd, tau, acc,
-                       xdot, w_ne,
-                       fb)  # fmt: skip
+                       _recovery_reference(rec, rstate, n * h + h, jcur if use_clik
+                                           else _row_into(jref_next, n, jbuf), rout),
+                       kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
             row = noise_index(n * h, dt_c, noise.shape[0])
             if use_nn:  # the FDD too, with the controller's held U (simultaneous updates)
@@ -382,7 +422,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
                    fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
                    ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
-                   drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log):  # fmt: skip
+                   drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log,
+                   rec_par, rec_windows, rec_postures, rec_coeffs, rec_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -395,7 +436,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 fdd[fdd_of[b]], att_cmd, (arm_log, jref_log, ee_ref_log, ee_pos_log),
                 (ee_ref, clik_par, q_min, q_max, grad0),
                 (fsched, wind[wind_of[b]], drag_area),
-                (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log))  # fmt: skip
+                (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
+                (rec_par, rec_windows, rec_postures, rec_coeffs, rec_log))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -197,36 +197,50 @@ ENVELOPE_COLUMNS = (
 )  # fmt: skip
 DEFAULT_LOSSES = tuple(round(0.05 * i, 2) for i in range(13))  # 0 … 60 %
 POSITION_ERROR_LIMIT = 0.2  # m: a flight that completes farther than this from its path failed
-POSTURES = ("scenario", "stowed", "recovery")  # or joint angles "q1;q2"
+POSTURES = ("scenario", "stowed", "recovery", "reactive")  # or joint angles "q1;q2"
+REACTIVE = "reactive"  # the arm moved to the recovery posture when the FDD reports the loss
+# the study's trigger: the FDD reports a loss larger than the thesis's own 10 % fault (Ch 6)
+RECOVERY_THRESHOLD = 0.9
 
 
 @dataclass(frozen=True)
 class EnvelopeCase:
     """One flight of the study: the same speed loss (eq 2.48) on ``rotors`` from ``onset``,
-    with the arm as the scenario moves it (``posture = "scenario"``) or held at a posture from
+    with the arm as the scenario moves it (``posture = "scenario"``), held at a posture from
     before the onset: ``"stowed"``, ``"recovery"`` (:func:`recovery_posture` of ``rotors``) or
-    joint angles ``"q1;q2"`` (rad)."""
+    joint angles ``"q1;q2"`` (rad), or ``"reactive"``: as the scenario moves it until the FDD
+    reports a rotor's estimate below ``recovery_threshold``, then moved over
+    ``recovery_time`` s to the recovery posture of the rotors it reports
+    (:mod:`aerialftc.systems.arm_recovery`; with the FDD ``none`` nothing triggers it, so
+    :func:`envelope_cases` leaves that pairing out)."""
 
     fdd: str
     rotors: tuple[int, ...]
     loss: float
     onset: float
     posture: str = "scenario"
+    recovery_threshold: float = RECOVERY_THRESHOLD
+    recovery_time: float = 1.5  # s, ArmRecoverySpec's default
 
 
-def envelope_cases(fdds, rotors, losses, onsets, *, pairs=True, postures=("scenario",)):
+def envelope_cases(fdds, rotors, losses, onsets, *, pairs=True, postures=("scenario",),
+                   recovery_threshold=RECOVERY_THRESHOLD, recovery_time=1.5):
     """Every single rotor × loss × onset, and (``pairs``) every pair × loss at the first
-    onset, for each FDD mode and arm posture."""
+    onset, for each FDD mode and arm posture (``"reactive"`` with an FDD only, triggered at
+    ``recovery_threshold``, moving over ``recovery_time`` s)."""
     cases = []
+    rec = {"recovery_threshold": float(recovery_threshold), "recovery_time": float(recovery_time)}
     for fdd in fdds:
         for posture in postures:
+            if posture == REACTIVE and fdd == "none":
+                continue
             for r in rotors:
                 for onset in onsets:
-                    cases += [EnvelopeCase(fdd, (r,), float(L), float(onset), posture)
+                    cases += [EnvelopeCase(fdd, (r,), float(L), float(onset), posture, **rec)
                               for L in losses]  # fmt: skip
             if pairs:
                 for pair in itertools.combinations((1, 2, 3, 4), 2):
-                    cases += [EnvelopeCase(fdd, pair, float(L), float(onsets[0]), posture)
+                    cases += [EnvelopeCase(fdd, pair, float(L), float(onsets[0]), posture, **rec)
                               for L in losses]  # fmt: skip
     return cases
 
@@ -242,7 +256,7 @@ def posture_angles(scenario, rotors, posture: str):
         raise ValueError(f"an arm posture needs a vehicle with an arm, not {scenario.vehicle.name}")
     if posture == "stowed":
         return np.asarray(arm.stowed, dtype=float)
-    if posture == "recovery":
+    if posture in ("recovery", REACTIVE):  # reactive: where the move ends
         return recovery_posture(scenario.vehicle, rotors)[0]
     try:
         q = np.array([float(x) for x in posture.split(";")])
@@ -276,6 +290,14 @@ def case_scenario(scenario, case: EnvelopeCase):
 
     faults = tuple(RotorFault(r, case.loss, case.onset) for r in case.rotors if case.loss > 0)
     s = scenario.replace(faults=faults, fdd=case.fdd)
+    if case.posture == REACTIVE:
+        from aerialftc.systems.arm_recovery import ArmRecoverySpec
+
+        if scenario.vehicle.arm is None:
+            raise ValueError(f"--arm-posture reactive needs a vehicle with an arm, not "
+                             f"{scenario.vehicle.name}")  # fmt: skip
+        spec = ArmRecoverySpec(case.recovery_threshold, case.recovery_time)
+        return s.replace(arm_recovery=spec)
     if case.posture != "scenario":
         if case.onset < held_from(scenario) - 1e-9:
             raise ValueError(f"a held arm posture needs onsets after {held_from(scenario):g} s "
@@ -321,7 +343,7 @@ def mean_drag(scenario, velocities):
     return np.array([wind_drag(v, level, wind.mean, area, wind.density) for v in velocities])
 
 
-def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict:
+def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01, posture=None) -> dict:
     """The computed limits of a fault on ``rotors`` from ``onset`` in ``scenario``.
 
     ``hover_{yaw}``: hover (load factor 1, or with a wind the thrust that also balances its mean
@@ -332,7 +354,8 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
     and arm posture; the instants are grouped by posture (to 0.01 rad)
     and each group is decided at its largest load factor (the limit falls as the load rises).
     ``load_factor``: the largest load factor after the onset. ``level``: the loss is of
-    speed or of PWM (:func:`fault_level`).
+    speed or of PWM (:func:`fault_level`). ``posture`` (joint angles), when given, is the arm's
+    from the onset on (the reactive recovery's end posture: the limit the move reaches).
     """
     import numpy as np
 
@@ -343,7 +366,8 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
 
     v = scenario.vehicle
     level = fault_level(scenario)
-    q0 = arm_posture_at(scenario, onset)
+    fixed = None if posture is None else np.asarray(posture, dtype=float)
+    q0 = arm_posture_at(scenario, onset) if fixed is None else fixed
     times = np.append(np.arange(onset, scenario.duration, step), scenario.duration)
     traj = mission_trajectory(scenario)
     drag = mean_drag(scenario, traj.reference(times)[:, REF_VEL][:, :3])
@@ -353,7 +377,7 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01) -> dict
                                                / GRAVITY)  # fmt: skip
     worst_at = {}  # posture key → (load factor, posture)
     for t, n_t in zip(times, n, strict=True):
-        q = arm_posture_at(scenario, float(t))
+        q = arm_posture_at(scenario, float(t)) if fixed is None else fixed
         key = None if q is None else tuple(np.round(q, 2))
         if key not in worst_at or n_t > worst_at[key][0]:
             worst_at[key] = (float(n_t), q)
@@ -697,7 +721,14 @@ def add_envelope_arguments(kinds):
                    help="scenario (the arm as the mission moves it), stowed, recovery (the "
                    "posture that unloads the faulted rotors, 8.2) or joint angles q1;q2 (rad), "
                    "several side by side; a held posture is reached over the first two thirds "
-                   "of the flight and held to its end (onsets must come after)")  # fmt: skip
+                   "of the flight and held to its end (onsets must come after); reactive: the "
+                   "mission's arm until the FDD reports a loss, then moved to the recovery "
+                   "posture of the rotors it reports (perfect and nn FDDs only)")  # fmt: skip
+    p.add_argument("--recovery-threshold", type=float, default=RECOVERY_THRESHOLD,
+                   help="reactive: move when a rotor's estimated effectiveness drops below this "
+                   f"(default {RECOVERY_THRESHOLD:g}: a loss beyond the thesis's 10 %% fault)")
+    p.add_argument("--recovery-time", type=float, default=1.5,
+                   help="reactive: seconds the move to the recovery posture takes (default 1.5)")
     p.add_argument("--engine", choices=("auto", "fast", "drake"), default="auto",
                    help="auto: the fast engine where it can fly the scenario, else the diagram")
     p.add_argument("--duration", type=float, help="shorten every flight (s)")
@@ -752,10 +783,13 @@ def study_limits(scenario, cases) -> dict:
     limits = {}
     for key in sorted({(c.posture, c.rotors, c.onset) for c in cases}):
         posture, rs, onset = key
-        s = scenario
-        if posture != "scenario":
+        s, fixed = scenario, None
+        if posture == REACTIVE:  # the limit at the posture the move ends in
+            fixed = posture_angles(scenario, rs, posture)
+        elif posture != "scenario":
             s = hold_posture(scenario, posture_angles(scenario, rs, posture))
-        limits[(posture, "+".join(map(str, rs)), onset)] = flight_limits(s, rs, onset)
+        limits[(posture, "+".join(map(str, rs)), onset)] = flight_limits(s, rs, onset,
+                                                                         posture=fixed)
     return limits
 
 
@@ -805,8 +839,17 @@ def _envelope(args) -> int:
     if any(not 0.0 <= t < scenario.duration for t in onsets):
         raise ValueError(f"--onsets must lie in [0, {scenario.duration:g}) s")
     postures = tuple(p.strip() for p in args.arm_posture.split(","))
+    if REACTIVE in postures:
+        from aerialftc.systems.arm_recovery import ArmRecoverySpec
+
+        ArmRecoverySpec(args.recovery_threshold, args.recovery_time)  # one line if bad
+        if all(f == "none" for f in fdds):
+            raise ValueError("--arm-posture reactive needs --fdd perfect or nn (the FDD moves "
+                             "the arm)")  # fmt: skip
     for p in postures:
-        if p != "scenario":
+        if p == REACTIVE:
+            posture_angles(scenario, (1,), p)  # needs an arm
+        elif p != "scenario":
             posture_angles(scenario, (1,), p)  # a bad posture: one line now, not mid-study
             if min(onsets) < held_from(scenario) - 1e-9:
                 raise ValueError(f"--arm-posture {p}: the arm holds its posture from "
@@ -816,7 +859,8 @@ def _envelope(args) -> int:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     out = Path(args.out or time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"))
     cases = envelope_cases(fdds, rotors, losses, onsets, pairs=not args.no_pairs,
-                           postures=postures)  # fmt: skip
+                           postures=postures, recovery_threshold=args.recovery_threshold,
+                           recovery_time=args.recovery_time)  # fmt: skip
 
     def progress(i, n, row):
         if not args.quiet:
@@ -824,7 +868,10 @@ def _envelope(args) -> int:
                   f"loss {row['loss']:.2f} @ {row['onset']:g} s: {row['status']}"
                   f"{'' if row['survived'] else ' (failed)'}", flush=True)  # fmt: skip
 
-    extra = None if args.wind is None else {"wind_w20_m_s": args.wind}
+    extra = {} if args.wind is None else {"wind_w20_m_s": args.wind}
+    if REACTIVE in postures:
+        extra.update(recovery_threshold=args.recovery_threshold,
+                     recovery_time_s=args.recovery_time)
     summary = run_study(scenario, cases, out, engine=args.engine, workers=args.workers,
                         scheduler=args.scheduler, progress=progress, extra=extra)  # fmt: skip
     print(f"{len(summary['rows'])} flights in {summary['wall_time_s']:.1f} s "

@@ -44,6 +44,7 @@ excursion a controller needs to get there, or (yaw free) of the dynamics of a sp
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -304,6 +305,19 @@ def weak_rotor_share(vehicle: Vehicle, rotors, arm_q, *, load_factor: float = 1.
     return float(max(T[r - 1] for r in rotors))
 
 
+def _weak_rotor_shares(vehicle: Vehicle, rotors, Q, load_factor: float) -> np.ndarray:
+    """:func:`weak_rotor_share` at each posture of ``Q`` (k, n) inside the joint limits, in
+    one batch (the grid of :func:`recovery_posture`)."""
+    from aerialftc.systems.reference_model import arm_mass_properties
+
+    c = np.asarray(arm_mass_properties(Q, vehicle)[1], dtype=float)
+    thrust = load_factor * vehicle.mass * GRAVITY
+    b = np.stack([np.full(len(c), thrust), c[:, 1] * thrust, c[:, 0] * thrust,
+                  np.zeros(len(c))])  # fmt: skip
+    T = np.linalg.solve(_thrust_rows(vehicle), b)  # (4, k)
+    return T[[r - 1 for r in rotors]].max(axis=0)
+
+
 def recovery_posture(vehicle: Vehicle, rotors, *, load_factor: float = 1.0, grid: int = 41):
     """The arm posture (joint angles within the limits) that moves the centre of mass so that
     the faulted ``rotors`` carry the least thrust in yaw-held steady flight (8.2).
@@ -335,10 +349,28 @@ def recovery_posture(vehicle: Vehicle, rotors, *, load_factor: float = 1.0, grid
     def share(q):
         return weak_rotor_share(vehicle, rotors, np.clip(q, lo, hi), load_factor=load_factor)
 
-    best = min(mesh, key=share)
+    best = mesh[int(np.argmin(_weak_rotor_shares(vehicle, rotors, mesh, load_factor)))]
     res = minimize(share, best, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))
     q = np.clip(res.x, lo, hi) if res.fun <= share(best) else best
     return q, feasibility_limit(vehicle, rotors, load_factor=load_factor, arm_q=q)
+
+
+@functools.lru_cache(maxsize=8)
+def recovery_posture_table(vehicle: Vehicle) -> np.ndarray:
+    """(16, n) the :func:`recovery_posture` (hover) of every set of weak rotors, row = the set
+    as a bit mask (rotor i → bit i − 1); row 0 (no weak rotor) is the stowed posture. Cached
+    per vehicle: the table the FDD-triggered arm recovery (:mod:`aerialftc.systems.
+    arm_recovery`) reads in both engines. The best posture does not depend on the load factor
+    (every thrust of 2.47 scales with U1), so hover's serves the whole flight."""
+    if vehicle.arm is None:
+        raise ValueError(f"{vehicle.name} has no arm to move")
+    table = np.empty((16, vehicle.arm.n_dof))
+    table[0] = vehicle.arm.stowed
+    for mask in range(1, 16):
+        rotors = [r for r in (1, 2, 3, 4) if mask >> (r - 1) & 1]
+        table[mask] = recovery_posture(vehicle, rotors)[0]
+    table.flags.writeable = False
+    return table
 
 
 __all__ = [
@@ -352,6 +384,7 @@ __all__ = [
     "peak_load_factor",
     "pwm_loss_effectiveness",
     "recovery_posture",
+    "recovery_posture_table",
     "required_wrench",
     "thrust_bounds",
     "thrust_solution",

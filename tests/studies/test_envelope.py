@@ -151,10 +151,58 @@ def test_held_posture_and_its_limit():
         case_scenario(s, EnvelopeCase("none", (1,), 0.3, 5.0, "recovery"))
 
 
+def test_reactive_cases_and_their_limit():
+    """--arm-posture reactive: the FDD-triggered recovery in the flown scenario (not with the
+    FDD none), and the limit drawn for it is the recovery posture's, from the onset on."""
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.envelope import case_scenario, envelope_cases, study_limits
+    from aerialftc.systems.arm_recovery import ArmRecoverySpec
+    from aerialftc.systems.feasibility import recovery_posture
+    from aerialftc.vehicles import LARGE_AM
+
+    cases = envelope_cases(("none", "perfect"), (1,), (0.3,), (9.0,), pairs=False,
+                           postures=("scenario", "reactive"), recovery_threshold=0.85,
+                           recovery_time=0.8)  # fmt: skip
+    assert [(c.fdd, c.posture) for c in cases] == [("none", "scenario"), ("perfect", "scenario"),
+                                                   ("perfect", "reactive")]  # fmt: skip
+    s = load_scenario("am-hover-fault")
+    flown = case_scenario(s, cases[-1])
+    assert flown.arm_recovery == ArmRecoverySpec(0.85, 0.8) and flown.fdd == "perfect"
+    assert flown.mission == s.mission  # the mission's arm until the FDD reports
+    limits = study_limits(s, cases)
+    lim = recovery_posture(LARGE_AM, (1,))[1]
+    assert limits[("reactive", "1", 9.0)]["hover_held"] == pytest.approx(lim.loss, abs=1e-9)
+
+
+def _rotor1_hover_rows(tmp_path, loss: float, postures: str) -> dict:
+    """posture → row of ``study envelope am-hover-fault`` with the perfect FDD, rotor 1 at
+    ``loss``, the ``postures`` side by side (fast engine)."""
+    from aerialftc.studies.envelope import read_rows
+
+    out = tmp_path / "env"
+    argv = ["study", "envelope", "am-hover-fault", "--fdd", "perfect", "--rotors", "1",
+            "--losses", str(loss), "--no-pairs", "--arm-posture", postures,
+            "--engine", "fast", "--out", str(out), "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    return {r["posture"]: r for r in read_rows(out / "envelope.csv")}
+
+
+def test_the_reactive_arm_flies_past_the_stowed_limit(tmp_path):
+    """AISMC_ph, perfect FDD, rotor 1 at 32 % speed loss in hover: beyond the stowed arm's
+    yaw-held limit (31.6 %). The stowed vehicle fails; with the arm moved when the FDD reports
+    the loss (threshold 0.9, 1.5 s move) it completes within 0.2 m (fast engine)."""
+    rows = _rotor1_hover_rows(tmp_path, 0.32, "scenario,reactive")
+    assert not rows["scenario"]["survived"]
+    assert rows["reactive"]["survived"]
+
+
 @pytest.mark.parametrize(
     "extra",
     [["--arm-posture", "sideways"], ["--arm-posture", "9;0"], ["--arm-posture", "recovery",
-     "--onsets", "3"], ["--preset", "table6.4/AISMC_rh"], ["--preset", "nope"]],
+     "--onsets", "3"], ["--preset", "table6.4/AISMC_rh"], ["--preset", "nope"],
+     ["--arm-posture", "reactive"], ["--arm-posture", "reactive", "--fdd", "perfect",
+     "--recovery-threshold", "1.5"], ["--arm-posture", "reactive", "--fdd", "perfect",
+     "--recovery-time", "0"]],
 )  # fmt: skip
 def test_envelope_bad_postures_and_presets_exit_2(extra, capsys):
     assert main(["study", "envelope", "am-hover-fault", "--no-pairs", *extra]) == 2
@@ -167,14 +215,7 @@ def test_the_recovery_posture_flies_past_the_stowed_limit(tmp_path):
     """AISMC_ph with the perfect FDD, rotor 1 at 34 % speed loss in hover: beyond the stowed
     arm's yaw-held limit (31.6 %), inside the recovery posture's (36.2 %). Flown: the stowed
     vehicle does not survive it, the posed one does (fast engine)."""
-    from aerialftc.studies.envelope import read_rows
-
-    out = tmp_path / "env"
-    argv = ["study", "envelope", "am-hover-fault", "--fdd", "perfect", "--rotors", "1",
-            "--losses", "0.34", "--no-pairs", "--arm-posture", "stowed,recovery",
-            "--engine", "fast", "--out", str(out), "--quiet"]  # fmt: skip
-    assert main(argv) == 0
-    rows = {r["posture"]: r for r in read_rows(out / "envelope.csv")}
+    rows = _rotor1_hover_rows(tmp_path, 0.34, "stowed,recovery")
     assert not rows["stowed"]["survived"]
     assert rows["recovery"]["survived"]
 
