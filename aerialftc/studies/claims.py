@@ -718,11 +718,12 @@ def decide_envelope_gap(res: dict) -> Verdict:
     return Verdict(f"survived to (limit): {parts}", _share(ok) if rows else FAILS)
 
 
-def decide_envelope_arm(res: dict) -> Verdict:
-    """HOLDS when the recovery posture raises the flown boundary (perfect FDD, hover) of every
-    single rotor flown, PARTLY when it raises at least half, else FAILS."""
+def _decide_arm(res: dict, posture: str, label: str) -> Verdict:
+    """HOLDS when the arm ``posture`` raises the flown boundary (perfect FDD, hover) of every
+    single rotor flown above the scenario's (stowed) arm's, PARTLY when it raises at least
+    half, else FAILS."""
     stowed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", "scenario")}
-    posed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", "recovery")}
+    posed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", posture)}
     common = sorted(set(stowed) & set(posed))
     up, parts = [], []
     for r in common:
@@ -730,8 +731,22 @@ def decide_envelope_arm(res: dict) -> Verdict:
         up.append(a is not None and b is not None and b > a)
         la, lb = stowed[r]["limit_hover_yaw_held"], posed[r]["limit_hover_yaw_held"]
         parts.append(f"rotor {r} {_pct(a)} → {_pct(b)} (limit {_pct(la)} → {_pct(lb)})")
-    return Verdict("survived to, stowed → recovery posture: " + "; ".join(parts),
+    return Verdict(f"survived to, stowed → {label}: " + "; ".join(parts),
                    _share(up) if common else FAILS)  # fmt: skip
+
+
+def decide_envelope_arm(res: dict) -> Verdict:
+    """HOLDS when the recovery posture, held from before the fault, raises the flown boundary
+    (perfect FDD, hover) of every single rotor flown, PARTLY when it raises at least half, else
+    FAILS."""
+    return _decide_arm(res, "recovery", "recovery posture")
+
+
+def decide_envelope_arm_reactive(res: dict) -> Verdict:
+    """HOLDS when the arm moved to the recovery posture when the FDD reports the loss
+    (``--arm-posture reactive``) raises the flown boundary (perfect FDD, hover) of every single
+    rotor flown, PARTLY when it raises at least half, else FAILS."""
+    return _decide_arm(res, "reactive", "arm moved on the FDD's report")
 
 
 def _pct(x) -> str:
@@ -765,6 +780,20 @@ ENVELOPE_CLAIMS: tuple[Claim, ...] = (
         "envelope",
         "tests/studies/test_envelope.py::test_envelope_claim_rules",
         decide_envelope_arm,
+    ),
+    Claim(
+        "envelope-arm-reactive",
+        "8.2",
+        "Future work: when the FDD reports a rotor fault, moving the arm to shift the centre of "
+        "mass can help the vehicle recover from it.",
+        "proposed, not tested (8.2)",
+        "The same hover faults with the mission's arm until the FDD reports a loss (estimate "
+        "below 0.9), then moved over 1.5 s to the posture that unloads the reported rotors "
+        "(`--arm-posture reactive`, `[arm_recovery]`): the largest loss survived against the "
+        "stowed arm's.",
+        "envelope",
+        "tests/studies/test_envelope.py::test_envelope_claim_rules",
+        decide_envelope_arm_reactive,
     ),
 )
 

@@ -484,7 +484,7 @@ def _envelope_settings(quick: bool) -> dict:
             "rotors": [1, 2] if quick else [1, 2, 3, 4],
             "losses": list(hover_losses if quick else hover_losses + (0.45,)),
             "onsets": [9.0],
-            "postures": ["scenario", "recovery"],
+            "postures": ["scenario", "recovery", "reactive"],
             "pairs": not quick,
         },
         "mission": None if quick else {
@@ -495,7 +495,7 @@ def _envelope_settings(quick: bool) -> dict:
             "rotors": [1, 2, 3, 4],
             "losses": [0.0, 0.1, 0.2, 0.25, *ENVELOPE_NEAR_LIMIT[:10], 0.4, 0.5],
             "onsets": [23.0],
-            "postures": ["scenario"],
+            "postures": ["scenario", "reactive"],  # a held posture needs onsets after 32 s
             "pairs": False,
         },
     }  # fmt: skip
