@@ -175,3 +175,39 @@ def test_arm_recovery_needs_an_fdd_and_an_arm():
     back = scenario_from_mapping(tomllib.loads(s.to_toml()))
     assert back.arm_recovery == ArmRecoverySpec(0.7, 2.0)
     assert "[arm_recovery]" not in _hover().to_toml()  # off: today's resolved scenario
+
+
+def test_the_crazyflie_structure_moves_its_one_joint_after_the_sampling_cycle():
+    """cfam-hover-fault (CRAZYFLIE_AM, firmware structure): a 10 % PWM cut on R4 at 7 s, the
+    perfect FDD reporting 0.9 < 0.95 inside the arm cycle of 6-10 s: the move starts at 10 s,
+    when the cycle ends, and ends on recovery_posture((4,)) (the joint at its lower limit)."""
+    s = load_scenario("cfam-hover-fault").replace(
+        duration=12.0, faults=(RotorFault(4, 0.1, 7.0),), fdd="perfect",
+        arm_recovery=ArmRecoverySpec(0.95, 1.0))  # fmt: skip
+    log = simulate(s)
+    assert log.status == "completed"
+    rec = log.signals["recovery_state"]
+    assert rec[-1, 0] == rec[-1, 1] == 8  # rotor 4
+    assert rec[-1, 2] == pytest.approx(10.0, abs=1e-9)
+    q = recovery_posture(s.vehicle, (4,))[0]
+    np.testing.assert_allclose(q, s.vehicle.arm.joint_lower, atol=1e-9)
+    np.testing.assert_allclose(log.signals["joint_reference"][-1], np.r_[q, 0.0], atol=1e-9)
+
+
+def test_the_engine_agrees_with_the_diagram_behind_clik():
+    """am-tuning cut to 3 s (an EE cycle through CLIK, 0.5-2.5 s), rotor 2 at 70 % from
+    0.2 s, the perfect FDD: the arm moves at 0.2 s, before the cycle, and holds the posture
+    through it (the cycle is given up: CLIK runs on unread); both engines alike (1e-9)."""
+    from tests.engine.test_arm import _compare, _short_am_tuning
+
+    s = _short_am_tuning().replace(faults=(RotorFault(2, 0.3, 0.2),), fdd="perfect",
+                                   arm_recovery=ArmRecoverySpec(0.9, 0.5))  # fmt: skip
+    lf, ld = engine.fly(s), simulate(s)
+    _compare(lf, ld, ("arm_state", "joint_reference", "recovery_state", "ee_reference",
+                      "ee_position", "control"), 1e-9)  # fmt: skip
+    rec = ld.signals["recovery_state"]
+    assert rec[-1, 0] == 2 and rec[-1, 2] == pytest.approx(0.2, abs=1e-9)
+    q = recovery_posture(LARGE_AM, (2,))[0]
+    held = ld.t >= 0.7  # the move is over
+    np.testing.assert_allclose(ld.signals["joint_reference"][held, :2],
+                               np.broadcast_to(q, (held.sum(), 2)), atol=1e-9)  # fmt: skip
