@@ -4,7 +4,9 @@ For each scenario (default: ``farm-coverage``, ``sample-mission`` and ``quad-tun
 durations) this reports, all measured in one process one after the other:
 
 * the real-time factor of ``simulate(make_ftc_diagram(scenario))`` (simulated s per wall s,
-  the flight loop only, after a short warm-up flight that compiles and caches the kernels);
+  the flight loop only, after a short warm-up flight that compiles and caches the kernels), and
+  the CPU real-time factor (simulated s per CPU s of the whole ``simulate`` call, the record's
+  extraction and derived signals included): on a loaded machine the CPU figures move less;
 * the floor: the bare MultibodyPlant of the same vehicle (``build_multibody``), the same
   discrete time step, constant hover inputs from C++ sources, no Python block, alone and with as
   many C++ log sinks at the control rate as the diagram's logging publishes; and the ratio of the
@@ -156,17 +158,22 @@ class CallbackTimer:
 
 
 def _fly(scenario):
+    """(log, number of log sinks, CPU seconds of the whole ``simulate`` call: the flight loop
+    and the record's extraction and derived signals)."""
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
 
     built = make_ftc_diagram(scenario)
+    c0 = time.process_time()
     log = simulate(built)
+    cpu = time.process_time() - c0
     n_sinks = len(getattr(built, "loggers", {}) or {})
-    return log, n_sinks
+    return log, n_sinks, cpu
 
 
 def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002):
     """Real-time factor of the bare MultibodyPlant of ``vehicle``: hover generalized force and
-    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state."""
+    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state.
+    Returns (wall, CPU) real-time factors."""
     import numpy as np
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
@@ -193,9 +200,9 @@ def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002):
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
     set_plant_state(plant, ctx, vehicle, [0.0, 0.0, 2.0])
     sim.Initialize()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.AdvanceTo(duration)
-    return duration / (time.perf_counter() - t0)
+    return duration / (time.perf_counter() - t0), duration / (time.process_time() - c0)
 
 
 def measure(name, duration=None, blocks_duration=None):
@@ -207,7 +214,7 @@ def measure(name, duration=None, blocks_duration=None):
         s = s.replace(duration=min(duration, s.duration))
     _fly(s.replace(duration=min(0.2, s.duration)))  # warm-up: kernels compiled, caches loaded
     t0 = time.perf_counter()
-    log, n_sinks = _fly(s)
+    log, n_sinks, cpu = _fly(s)
     total_wall = time.perf_counter() - t0
     out = {
         "scenario": name,
@@ -216,15 +223,17 @@ def measure(name, duration=None, blocks_duration=None):
         "flight_wall_s": log.wall_time_s,
         "build_and_flight_wall_s": total_wall,
         "rtf": log.sim_time_s / log.wall_time_s,
+        "cpu_rtf": log.sim_time_s / cpu,
         "time_step": s.time_step,
         "control_period": s.control_period,
         "n_sinks": n_sinks,
     }
-    out["floor_rtf"] = plant_floor(s.vehicle, s.time_step, s.duration)
+    out["floor_rtf"], out["floor_cpu_rtf"] = plant_floor(s.vehicle, s.time_step, s.duration)
     out["floor_sinks_rtf"] = plant_floor(
         s.vehicle, s.time_step, s.duration, n_sinks, s.control_period
-    )
+    )[0]
     out["ratio_to_floor"] = out["rtf"] / out["floor_rtf"]
+    out["cpu_ratio_to_floor"] = out["cpu_rtf"] / out["floor_cpu_rtf"]
     # instrumented flight: cost per block per step
     bd = min(blocks_duration or s.duration, s.duration)
     sb = s.replace(duration=bd)
@@ -286,7 +295,8 @@ def _print(results_by_label, blocks=True):
     labels = list(results_by_label)
     print()
     head = (f"{'scenario':16} {'version':10} {'sim s':>7} {'wall s':>7} {'RTF':>7} {'goal':>5} "
-            f"{'floor':>7} {'floor+sinks':>11} {'sinks':>5} {'RTF/floor':>9}")  # fmt: skip
+            f"{'floor':>7} {'floor+sinks':>11} {'sinks':>5} {'RTF/floor':>9} {'CPU RTF':>8} "
+            f"{'CPU floor':>9} {'CPU ratio':>9}")  # fmt: skip
     print(head)
     print("-" * len(head))
     names = [r["scenario"] for r in results_by_label[labels[0]]]
@@ -297,6 +307,8 @@ def _print(results_by_label, blocks=True):
                 f"{name:16} {label:10} {r['sim_time_s']:7.1f} {r['flight_wall_s']:7.2f} "
                 f"{r['rtf']:6.1f}x {GOALS.get(name, 0):4.0f}x {r['floor_rtf']:6.1f}x "
                 f"{r['floor_sinks_rtf']:10.1f}x {r['n_sinks']:5d} {r['ratio_to_floor']:9.3f}"
+                + (f" {r['cpu_rtf']:7.1f}x {r['floor_cpu_rtf']:8.1f}x "
+                   f"{r['cpu_ratio_to_floor']:9.3f}" if "cpu_rtf" in r else "")
                 + ("" if r["status"] == "completed" else f"  ({r['status']})")
             )
     if not blocks:

@@ -26,6 +26,7 @@ from aerialftc.diagrams.wiring import (
     add_neural_fdd,
     add_perfect_fdd,
     add_sensing,
+    held_output,
 )
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
 from aerialftc.jit import njit
@@ -38,12 +39,14 @@ from aerialftc.schedules import (
     mission_trajectory,
 )
 from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
+from aerialftc.systems.faults import LATCHING_KINDS, fault_schedule, stateless_effective_speeds
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import (
-    FaultInjector,
     Mixer,
     RotorLag,
     inverse_mix,
+    make_fault_injector,
+    mix,
 )
 from aerialftc.systems.trajectory import TrajectorySource
 
@@ -88,7 +91,7 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         "rotors", RotorLag(v, period=scenario.time_step if scenario.time_step > 0 else 1e-3)
     )
     faults = b.AddNamedSystem(
-        "faults", FaultInjector(scenario.faults, vehicle=v, period=scenario.time_step or 1e-3)
+        "faults", make_fault_injector(scenario.faults, vehicle=v, period=scenario.time_step or 1e-3)
     )
     b.Connect(traj.GetOutputPort("reference"), ctrl.GetInputPort("reference"))
     if att_traj is not None:
@@ -97,23 +100,28 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         b.Connect(traj.GetOutputPort("attitude_command"), ctrl.GetInputPort("attitude_command"))
     measured, sensed = add_sensing(b, h, scenario)
     b.Connect(measured, ctrl.GetInputPort("state"))
-    b.Connect(ctrl.GetOutputPort("control"), mixer.GetInputPort("control"))
+    control = held_output(b, ctrl, "control")  # C++ copy of the held U: no Python call
+    b.Connect(control, mixer.GetInputPort("control"))
     b.Connect(
         mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
     )
     b.Connect(rotors.GetOutputPort("rotor_speed"), faults.GetInputPort("rotor_speed"))
     b.Connect(faults.GetOutputPort("rotor_speed"), h.rotor_forces.GetInputPort("rotor_speed"))
     # logged as ports; rotor_command and saturated (functions of logged signals at the same
-    # instant) and the controller's held outputs (columns of controller_state) come from the
-    # record after the flight: see add_log and derived_signals
+    # instant), effectiveness and control_actual (of the logged rotor_speed at the same instant,
+    # unless a lock or float fault makes them depend on every plant step) and the controller's
+    # held outputs (columns of controller_state) come from the record after the flight: see
+    # add_log and derived_signals
+    derive_faults = not any(f.kind in LATCHING_KINDS for f in scenario.faults)
     signals = {
         "state": h.state_output.GetOutputPort("state"),
         "reference": traj.GetOutputPort("reference"),
-        "control_actual": h.rotor_forces.GetOutputPort("control_actual"),
         "rotor_speed": rotors.GetOutputPort("rotor_speed"),
-        "effectiveness": faults.GetOutputPort("effectiveness"),
         "controller_state": ctrl.GetOutputPort("controller_state"),
     }
+    if not derive_faults:
+        signals["control_actual"] = h.rotor_forces.GetOutputPort("control_actual")
+        signals["effectiveness"] = faults.GetOutputPort("effectiveness")
     if not hasattr(ctrl, "held_outputs"):
         for name in ("control", "sliding_surface", "attitude_reference"):
             signals[name] = ctrl.GetOutputPort(name)
@@ -121,7 +129,7 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     if scenario.fdd == "perfect":
         add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
     elif scenario.fdd == "nn":
-        add_neural_fdd(b, h, scenario, measured, ctrl.GetOutputPort("control"),
+        add_neural_fdd(b, h, scenario, measured, control,
                        mixer.GetInputPort("effectiveness_estimate"), signals)  # fmt: skip
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
     loggers, layout = add_log(b, signals, ctrl, period)
@@ -134,23 +142,43 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     diagram.set_name("aerialftc")
     return FtcDiagram(
         diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer, layout,
-        derived_signals(v),
+        derived_signals(v, scenario.faults if derive_faults else None),
     )  # fmt: skip
 
 
-def derived_signals(vehicle) -> dict:
+def derived_signals(vehicle, faults=None) -> dict:
     """Logged signals that are functions of other logged ones at the same instant, computed
     from the record after the flight by the block's own function, with the arithmetic of the
     ports ``mixer.rotor_speed_command`` and ``mixer.saturated`` (inverse mixer and fault
-    compensation of ``control`` and ``effectiveness_estimate``): they cost nothing per step."""
+    compensation of ``control`` and ``effectiveness_estimate``): they cost nothing per step.
+    With ``faults`` (a schedule without lock or float faults, whose effect is a function of the
+    instant and the lagged speed) also ``effectiveness`` and ``control_actual``: the fault
+    kernel on the logged ``rotor_speed`` at its instants, then the ratio
+    (``faults.effectiveness``) and eq 2.47 (``rotor_forces.control_actual``)."""
 
     def mixer(t, sig):
         return inverse_mix(sig["control"], vehicle, sig.get("effectiveness_estimate"))
 
-    return {
+    out = {
         "rotor_command": lambda t, sig: mixer(t, sig)[0],
         "saturated": lambda t, sig: mixer(t, sig)[1].astype(float),
     }
+    if faults is not None:
+        sched = fault_schedule(faults)
+
+        def effective(t, sig):
+            return stateless_effective_speeds(t, sig["rotor_speed"], sched,
+                                              omega_max=float(vehicle.omega_max),
+                                              T_down=float(vehicle.T_c_down))  # fmt: skip
+
+        def effectiveness(t, sig):
+            w, eff = sig["rotor_speed"], effective(t, sig)
+            safe = np.where(w > 0.0, w, 1.0)
+            return np.where(w > 0.0, eff / safe, 1.0)
+
+        out["effectiveness"] = effectiveness
+        out["control_actual"] = lambda t, sig: mix(effective(t, sig), vehicle)
+    return out
 
 
 @dataclass

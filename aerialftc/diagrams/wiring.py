@@ -7,7 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pydrake.systems.primitives import Adder, Multiplexer, VectorLogSink
+from pydrake.systems.primitives import (
+    Adder,
+    Multiplexer,
+    Selector,
+    SelectorParams,
+    VectorLogSink,
+)
 
 from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.scenario import Scenario
@@ -158,6 +164,28 @@ def add_neural_fdd(builder, handles, scenario: Scenario, measured, control, esti
     signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
 
 
+def held_output(builder, controller, name: str):
+    """The port to wire for the controller's held output ``name`` (e.g. ``control``): for a
+    controller with ``held_outputs()`` its columns of ``controller_state`` (Drake's state output
+    port) through a C++ ``Selector`` named ``"<name>_select"`` — an exact copy, evaluated
+    without a Python call and recomputed only when the controller updates (a ``Demultiplexer``
+    would not do: its outputs depend on the time, so every consumer would be recomputed at
+    every plant step); else the controller's own port."""
+    if not hasattr(controller, "held_outputs"):
+        return controller.GetOutputPort(name)
+    sl = controller.held_outputs()[name]
+    state = controller.GetOutputPort("controller_state")
+    params = SelectorParams()
+    params.inputs = [SelectorParams.InputPortParams(size=state.size())]
+    params.outputs = [SelectorParams.OutputPortParams(selections=[
+        SelectorParams.OutputSelection(input_port_index=0, input_offset=i)
+        for i in range(sl.start, sl.stop)
+    ])]  # fmt: skip
+    select = builder.AddNamedSystem(f"{name}_select", Selector(params))
+    builder.Connect(state, select.get_input_port())
+    return select.get_output_port()
+
+
 def add_log(builder, signals: dict, controller, period: float):
     """One C++ VectorLogSink at ``period`` behind one C++ Multiplexer of every named output port
     (measured: cheaper per step than a sink per signal). Returns ``({"signals": sink},
@@ -188,4 +216,5 @@ __all__ = [
     "add_neural_fdd",
     "add_perfect_fdd",
     "add_sensing",
+    "held_output",
 ]

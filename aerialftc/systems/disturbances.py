@@ -1,7 +1,8 @@
 """Disturbances and sensor noise: the uncertainty blocks of Chs 4.5 and 5.4.
 
 * :class:`DisturbanceSource` — output ``disturbance`` (6): a body-frame force F_D (N) and torque
-  τ_D (N·m) of eq 2.18, the sum of the windows active at time t (constant inside each window).
+  τ_D (N·m) of eq 2.18, the sum of the windows active at time t (constant inside each window);
+  a C++ zero-order-hold table of :func:`disturbance_at` (it is read every plant step).
 * :class:`SensorNoise` — input ``state`` (21, thesis coordinates), output ``state`` plus
   uniform bounded noise, a fresh draw each sample period (held between), seeded and precomputed
   so the block is stateless and a seed reproduces the run.
@@ -13,7 +14,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from aerialftc.frames import STATE_SIZE
 from aerialftc.jit import njit
@@ -57,16 +60,40 @@ def disturbance_at(t, windows) -> np.ndarray:
     return d
 
 
-class DisturbanceSource(LeafSystem):
+def disturbance_table(windows) -> tuple[np.ndarray, np.ndarray]:
+    """(breaks (m,), values (m, 6)): :func:`disturbance_at` is ``values[i]`` from ``breaks[i]``
+    until the next break (the window edges, t_start ≤ t < t_end), each row computed by
+    :func:`disturbance_at` itself at its break; the last row holds for ever."""
+    edges = sorted({w.t_start for w in windows} | {w.t_end for w in windows})
+    breaks = [min([-1.0] + [e - 1.0 for e in edges])] + edges
+    breaks.append(max(breaks[-1], 0.0) + 1e9)
+    values = np.array([disturbance_at(float(b), windows) for b in breaks])
+    return np.array(breaks), values
+
+
+class DisturbanceSource(Diagram):
+    """Output ``disturbance`` (6): :func:`disturbance_at` of ``windows`` at the context's time.
+
+    The rotor forces read it every plant step, so it is Drake's C++ ``TrajectorySource``
+    (subsystem ``table``) on a zero-order hold of :func:`disturbance_table`: a breakpoint counts
+    from its own instant (t ≥ t_start), the windows' rule, and each value is the function's own
+    sum, so the output is :func:`disturbance_at`'s number at every t.
+    """
+
     def __init__(self, windows):
         super().__init__()
         self._windows = tuple(windows)
-        self.DeclareVectorOutputPort(
-            "disturbance", 6, self._calc, prerequisites_of_calc={self.time_ticket()}
+        breaks, values = disturbance_table(self._windows)
+        b = DiagramBuilder()
+        table = b.AddNamedSystem(
+            "table", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, values.T))
         )
+        b.ExportOutput(table.get_output_port(), "disturbance")
+        b.BuildInto(self)
 
-    def _calc(self, context, output):
-        output.SetFromVector(disturbance_at(context.get_time(), self._windows))
+    @property
+    def windows(self):
+        return self._windows
 
 
 @dataclass(frozen=True)

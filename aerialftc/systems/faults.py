@@ -249,6 +249,71 @@ def apply_faults_into(sched, t, omega, omega_max, T_down, latch, latch_window, o
 
 
 @njit
+def _apply_batch(sched, times, omega, omega_max, T_down, out):
+    latch, window = np.zeros(sched.shape[0]), np.full(sched.shape[0], -1.0)
+    for n in range(times.size):
+        apply_faults_into(sched, times[n], omega[n], omega_max, T_down, latch, window, out[n],
+                          False)  # fmt: skip
+
+
+def stateless_effective_speeds(times, omega, sched, *, omega_max, T_down) -> np.ndarray:
+    """Effective speeds (n, 4) of lagged speeds ``omega`` (n, 4) at ``times`` (n,) for a
+    schedule without latching kinds (no lock, no float): each row the kernel's value at its
+    instant, as the FaultInjector's output evaluated there (a log's samples, after a flight)."""
+    if any(FAULT_KINDS[int(k)] in LATCHING_KINDS for k in sched[:, F_KIND]):
+        raise ValueError("stateless_effective_speeds: lock and float faults need every step")
+    omega = np.ascontiguousarray(omega, dtype=float).reshape(-1, 4)
+    times = np.ascontiguousarray(times, dtype=float).reshape(-1)
+    if times.size != omega.shape[0]:
+        raise ValueError(f"{times.size} times for {omega.shape[0]} speed rows")
+    out = np.empty_like(omega)
+    _apply_batch(np.ascontiguousarray(sched, dtype=float), times, omega, float(omega_max),
+                 float(T_down), out)  # fmt: skip
+    return out
+
+
+def edge_threshold(edge: float) -> float:
+    """The smallest float t with t + TIME_TOLERANCE ≥ ``edge`` in floating point: the instant
+    from which :func:`fault_window` counts ``edge`` as passed (a breakpoint that switches a
+    table at exactly the step where the kernel switches)."""
+    t = edge - TIME_TOLERANCE
+    while t + TIME_TOLERANCE >= edge:
+        t = math.nextafter(t, -math.inf)
+    while t + TIME_TOLERANCE < edge:
+        t = math.nextafter(t, math.inf)
+    return t
+
+
+def abrupt_gain_table(faults):
+    """For abrupt (``ramp`` = 0), non-intermittent ``loe`` and ``total`` faults, at most one per
+    rotor: the effective speed is the lagged one times a gain per rotor that is piecewise
+    constant in time — 1, 1 − loss (the kernel's (1 − a)·ω + a·(1 − loss)·ω at a = 1, the
+    same product) or 0. Returns (breaks (m,), gains (m, 4)): the gains from ``breaks[i]`` on,
+    switching at the kernel's steps (:func:`edge_threshold`); None for any other schedule."""
+    faults = tuple(faults)
+    rotors = [f.rotor for f in faults]
+    if len(set(rotors)) != len(rotors) or any(
+        f.kind not in ("loe", "total") or f.ramp != 0.0 or f.on != 0.0 for f in faults
+    ):
+        return None
+    sched = fault_schedule(faults)
+    edges = set()
+    for f in faults:
+        edges.add(edge_threshold(f.t))
+        if math.isfinite(f.until):
+            edges.add(edge_threshold(f.until))
+    edges = sorted(edges)
+    first = min([-1.0] + [e - 1.0 for e in edges])
+    breaks = [first] + edges
+    gains = np.ones((len(breaks), 4))
+    for i, b in enumerate(breaks):
+        for j, f in enumerate(faults):
+            if fault_window(sched[j], b)[0] >= 0:
+                gains[i, f.rotor - 1] = 1.0 - f.loss if f.kind == "loe" else 0.0
+    return np.array(breaks), gains
+
+
+@njit
 def loe_effectiveness_into(sched, t, out):
     """The loss-of-effectiveness part of the faults at ``t`` into ``out`` (4,) (kernel)."""
     for i in range(4):
@@ -297,6 +362,9 @@ def effective_speeds(times, omega, faults, *, omega_max, T_down) -> np.ndarray:
 
 __all__ = [
     "FAULT_KINDS",
+    "abrupt_gain_table",
+    "edge_threshold",
+    "stateless_effective_speeds",
     "FAULT_ROW",
     "LATCHING_KINDS",
     "RotorFault",

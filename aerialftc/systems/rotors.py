@@ -15,6 +15,10 @@ Pure functions first (batched over a leading axis), then the LeafSystems that wr
   loss, float, lock-in-place, hard-over; abrupt, ramped, intermittent) through the one fault
   kernel of :mod:`aerialftc.systems.faults`; outputs the ``rotor_speed`` the airframe sees and
   the ``effectiveness`` (effective / lagged speed).
+* :class:`FaultGain` — the same ports for abrupt loss-of-effectiveness and total faults (one per
+  rotor, the thesis's faults): the effective speed is the lagged one times a gain per rotor,
+  piecewise constant in time, so it is Drake's C++ systems (it runs every plant step), with the
+  kernel's arithmetic. :func:`make_fault_injector` picks one of the two.
 """
 
 from __future__ import annotations
@@ -24,12 +28,20 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Adder, Gain, LinearSystem, Saturation
+from pydrake.systems.primitives import (
+    Adder,
+    Gain,
+    LinearSystem,
+    Saturation,
+    TrajectoryLinearSystem,
+)
+from pydrake.trajectories import PiecewisePolynomial
 
 from aerialftc.jit import batch_rows, njit, vectorize
 from aerialftc.systems.faults import (  # noqa: F401  (RotorFault, effectiveness_at re-exported)
     LATCHING_KINDS,
     RotorFault,
+    abrupt_gain_table,
     apply_faults_into,
     effectiveness_at,
     fault_schedule,
@@ -365,3 +377,74 @@ class FaultInjector(LeafSystem):
         apply_faults_into(self._sched, context.get_time(), omega, self._omega_max,
                           self._T_down, latch, window, self._out, False)  # fmt: skip
         effectiveness_ratio_into(omega, self._out, output.get_mutable_value())
+
+
+class SpeedRatio(LeafSystem):
+    """``effectiveness`` (4) = ``effective_speed`` / ``rotor_speed`` per rotor, 1 for a stopped
+    rotor (:func:`effectiveness_ratio_into`; FaultGain's ``effectiveness``)."""
+
+    def __init__(self):
+        super().__init__()
+        self._speed = self.DeclareVectorInputPort("rotor_speed", 4)
+        self._effective = self.DeclareVectorInputPort("effective_speed", 4)
+        inputs = {self.input_port_ticket(p.get_index()) for p in (self._speed, self._effective)}
+        self.DeclareVectorOutputPort("effectiveness", 4, self._calc, prerequisites_of_calc=inputs)
+
+    def _calc(self, context, output):
+        effectiveness_ratio_into(self._speed.Eval(context), self._effective.Eval(context),
+                                 output.get_mutable_value())  # fmt: skip
+
+
+class FaultGain(Diagram):
+    """Abrupt loss-of-effectiveness and total faults, at most one per rotor, as Drake's C++
+    systems: the :class:`FaultInjector`'s ports and numbers, no Python call per plant step.
+
+    Input port ``rotor_speed`` (4, RPM, after the lag); output ports ``rotor_speed`` (4, the
+    effective speeds) and ``effectiveness`` (4, effective / lagged speed, 1 for a stopped rotor).
+    For these faults the kernel's effective speed (1 − a)·ω + a·x at a ∈ {0, 1} is ω times a
+    gain g_i(t) ∈ {1, 1 − loss, 0}, switched at the kernel's steps
+    (:func:`aerialftc.systems.faults.abrupt_gain_table`): ``gain`` is a C++
+    ``TrajectoryLinearSystem`` without state, y = diag(g(t))·ω, the gains a zero-order-hold
+    table (each product g_i·ω_i plus exact zeros: the kernel's number). ``ratio``
+    (:class:`SpeedRatio`, Python) computes ``effectiveness`` only when that port is evaluated.
+    """
+
+    def __init__(self, faults=()):
+        super().__init__()
+        self._faults = tuple(faults)
+        table = abrupt_gain_table(self._faults)
+        if table is None:
+            raise ValueError("FaultGain takes abrupt loe and total faults, one per rotor; "
+                             "use FaultInjector (make_fault_injector) for the others")  # fmt: skip
+        breaks, gains = table
+        breaks = np.append(breaks, max(breaks[-1], 0.0) + 1e9)  # the last gains held for ever
+        mats = [np.diag(g) for g in gains] + [np.diag(gains[-1])]
+        zero = PiecewisePolynomial(np.zeros((0, 0)))
+        b = DiagramBuilder()
+        gain = b.AddNamedSystem(
+            "gain",
+            TrajectoryLinearSystem(
+                zero, PiecewisePolynomial(np.zeros((0, 4))), PiecewisePolynomial(np.zeros((4, 0))),
+                PiecewisePolynomial.ZeroOrderHold(breaks, mats), 0.0,
+            ),
+        )  # fmt: skip
+        ratio = b.AddNamedSystem("ratio", SpeedRatio())
+        b.ExportInput(gain.get_input_port(), "rotor_speed")
+        b.ConnectInput("rotor_speed", ratio.GetInputPort("rotor_speed"))
+        b.Connect(gain.get_output_port(), ratio.GetInputPort("effective_speed"))
+        b.ExportOutput(gain.get_output_port(), "rotor_speed")
+        b.ExportOutput(ratio.GetOutputPort("effectiveness"), "effectiveness")
+        b.BuildInto(self)
+
+    @property
+    def faults(self):
+        return self._faults
+
+
+def make_fault_injector(faults=(), *, vehicle: Vehicle | None = None, period: float = 1e-3):
+    """The fault block of ``faults``: :class:`FaultGain` (C++, no Python call per plant step)
+    where it applies, else :class:`FaultInjector`; the same ports and numbers either way."""
+    if abrupt_gain_table(faults) is not None:
+        return FaultGain(faults)
+    return FaultInjector(faults, vehicle=vehicle, period=period)
+

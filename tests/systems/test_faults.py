@@ -12,11 +12,19 @@ from aerialftc.fdd.perfect import PerfectFdd
 from aerialftc.scenario import ScenarioError, scenario_from_mapping
 from aerialftc.systems.faults import (
     RotorFault,
+    abrupt_gain_table,
+    edge_threshold,
     effective_speeds,
     effectiveness_at,
     parse_faults,
 )
-from aerialftc.systems.rotors import rotor_lag_step
+from aerialftc.systems.rotors import (
+    FaultGain,
+    FaultInjector,
+    make_fault_injector,
+    mix,
+    rotor_lag_step,
+)
 from aerialftc.vehicles import CRAZYFLIE
 
 W_MAX, T_DOWN = 5000.0, 0.1
@@ -174,3 +182,82 @@ def test_fast_engine_agrees_on_ramped_and_intermittent_losses():
                                atol=1e-8)  # fmt: skip
     stuck = s.replace(faults=(RotorFault(2, t=1.0, kind="lock"),))
     check_supported(stuck)  # flown through the fault kernel: tests/engine/test_faults_wind.py
+
+
+def _edge_times(edges, h=1e-3, n=3000):
+    """Plant-step instants k·h and, around every edge, the instants one float either side."""
+    times = [k * h for k in range(n)]
+    for e in edges:
+        for t in (e, e - 1e-9, edge_threshold(e)):
+            times += [t, math.nextafter(t, -math.inf), math.nextafter(t, math.inf)]
+    return times
+
+
+def test_fault_gain_is_the_injector_to_the_bit():
+    """FaultGain (C++: a time table of gains times the lagged speed) gives the FaultInjector's
+    numbers exactly, at every step and at the floats either side of every switching instant
+    (t + 1e-9 ≥ onset, the kernel's edge rule): one fault per rotor, loe and total, permanent
+    and ended, onsets on and off the 1 ms grid."""
+    faults = [RotorFault(3, 0.1, 1.0), RotorFault(1, 0.37, 0.4573, until=2.2001),
+              RotorFault(2, kind="total", t=0.0),
+              RotorFault(4, 0.9999, 2.5, until=2.7)]  # fmt: skip
+    gain, injector = FaultGain(faults), FaultInjector(faults, vehicle=CRAZYFLIE)
+    cg, ci = gain.CreateDefaultContext(), injector.CreateDefaultContext()
+    rng = np.random.default_rng(1)
+    times = _edge_times([1.0, 0.4573, 2.2001, 0.0, 2.5, 2.7])
+    switched = 0
+    for t in times:
+        w = rng.uniform(100.0, W_MAX, 4)
+        for ctx, block in ((cg, gain), (ci, injector)):
+            ctx.SetTime(t)
+            block.GetInputPort("rotor_speed").FixValue(ctx, w)
+        for port in ("rotor_speed", "effectiveness"):
+            a = gain.GetOutputPort(port).Eval(cg)
+            b = injector.GetOutputPort(port).Eval(ci)
+            assert np.array_equal(a, b), (t, port, a - b)
+        switched += gain.GetOutputPort("effectiveness").Eval(cg)[0] != 1.0
+    assert switched > 100  # rotor 1's window was crossed
+    assert make_fault_injector(faults).__class__ is FaultGain
+    for other in ([RotorFault(1, 0.1, 1.0, ramp=0.5)], [RotorFault(1, t=1.0, kind="lock")],
+                  [RotorFault(1, 0.1, 1.0), RotorFault(1, 0.2, 2.0)],
+                  [RotorFault(2, 0.1, 1.0, on=0.2, off=0.3)]):  # fmt: skip
+        assert abrupt_gain_table(other) is None
+        assert isinstance(make_fault_injector(other, vehicle=CRAZYFLIE), FaultInjector)
+        with pytest.raises(ValueError, match="FaultGain takes"):
+            FaultGain(other)
+
+
+def test_edge_threshold_is_the_kernels_switching_instant():
+    for edge in (0.0, 1.0, 14.5, 23.0, 0.4573, 1e3 / 3):
+        t = edge_threshold(edge)
+        assert t + 1e-9 >= edge and math.nextafter(t, -math.inf) + 1e-9 < edge
+
+
+@pytest.mark.parametrize(
+    "faults",
+    [
+        [{"rotor": 1, "loss": 0.2, "t": 0.5, "ramp": 0.3},
+         {"rotor": 3, "kind": "hardover", "t": 1.2, "until": 1.4}],
+        [{"rotor": 2, "loss": 0.3, "t": 0.7}, {"rotor": 4, "kind": "total", "t": 1.5}],
+    ],
+)  # fmt: skip
+def test_logged_effectiveness_is_the_injectors_port(faults):
+    """Without lock or float faults, ``effectiveness`` and ``control_actual`` are computed after
+    the flight from the logged lagged speed (flight.derived_signals): at each logged instant
+    they are the FaultInjector's ``effectiveness`` port and eq 2.47 of its ``rotor_speed``
+    port, evaluated on that instant and speed, to the bit."""
+    s = scenario_from_mapping({**json.loads(json.dumps(HOVER)), "faults": faults})
+    log = simulate(s)
+    injector = FaultInjector(s.faults, vehicle=CRAZYFLIE)
+    ctx = injector.CreateDefaultContext()
+    rows = range(0, len(log.t), 7)
+    port_eff, port_speed = [], []
+    for n in rows:
+        ctx.SetTime(log.t[n])
+        injector.GetInputPort("rotor_speed").FixValue(ctx, log.signals["rotor_speed"][n])
+        port_eff.append(injector.GetOutputPort("effectiveness").Eval(ctx))
+        port_speed.append(injector.GetOutputPort("rotor_speed").Eval(ctx))
+    np.testing.assert_array_equal(log.signals["effectiveness"][rows], port_eff)
+    np.testing.assert_array_equal(log.signals["control_actual"][rows],
+                                  mix(np.array(port_speed), CRAZYFLIE))  # fmt: skip
+    assert np.any(np.array(port_eff) < 0.9)  # the faults acted
