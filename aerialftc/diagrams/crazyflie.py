@@ -37,9 +37,8 @@ from aerialftc.systems.crazyflie import (
     PowerDistribution,
     PwmFault,
     PwmToSpeed,
-    power_distribution,
+    firmware_derived_signals,
 )
-from aerialftc.systems.faults import effectiveness_at
 from aerialftc.systems.plant import add_plant
 from aerialftc.systems.rotors import RotorLag
 from aerialftc.systems.trajectory import TrajectorySource
@@ -125,29 +124,10 @@ def make_crazyflie_diagram(
 
 
 def crazyflie_derived_signals(vehicle, faults) -> dict:
-    """The logged signals computed from the record after the flight, with the arithmetic of the
-    ports they stand for: ``pwm`` and ``saturated`` (:class:`PowerDistribution`: 7.1 of
-    ``command``, divided by ``effectiveness_estimate`` when there is one), ``effectiveness``
-    (:class:`PwmFault`: the schedule f(t) at the sample times) and ``rotor_command``
-    (:class:`PwmToSpeed` of the faulty PWM f·PWM). They cost nothing per step."""
-    floor = float(vehicle.omega_min)
-
-    def distributed(t, sig):
-        return power_distribution(sig["command"], sig.get("effectiveness_estimate"))
-
-    def effectiveness(t, sig):
-        return effectiveness_at(t, faults)
-
-    def rotor_command(t, sig):
-        pwm = effectiveness(t, sig) * distributed(t, sig)[0]
-        return np.maximum(vehicle.pwm_map.omega(pwm), floor)
-
-    return {
-        "pwm": lambda t, sig: distributed(t, sig)[0],
-        "saturated": lambda t, sig: distributed(t, sig)[1].astype(float),
-        "effectiveness": effectiveness,
-        "rotor_command": rotor_command,
-    }
+    """The logged signals computed from the record after the flight:
+    :func:`aerialftc.systems.crazyflie.firmware_derived_signals` (the fast engine computes its
+    logs with the same function)."""
+    return firmware_derived_signals(vehicle, faults)
 
 
 def write_cfclient_log(log, scenario: Scenario, path):

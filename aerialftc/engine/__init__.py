@@ -57,10 +57,26 @@ arrays this small, so it was not a candidate for the step loop.
   :mod:`aerialftc.engine.uncertainty` (one place), sampled once per scenario for all particles
   with the diagram blocks' own functions.
 
+* the Crazyflie firmware structure of Ch 7 (``structure = "crazyflie"``): the controller's
+  update is :func:`aerialftc.systems.crazyflie.crazyflie_controller_step`, the kernel the
+  diagram's :class:`~aerialftc.systems.crazyflie.CrazyflieController` calls (the four-DoF SMC
+  on X, Y, Z, ψ or the firmware Mellinger's position law, the firmware's attitude law
+  :func:`aerialftc.systems.baselines.mellinger_attitude_into`, the commands); the rotors are
+  commanded through the power distribution :func:`~aerialftc.systems.crazyflie.
+  power_distribution_into` (7.1, PWM / f̂ with the perfect FDD), the PWM fault f(t_n)·PWM (the
+  scenario's fault schedule, as :class:`~aerialftc.systems.crazyflie.PwmFault`) and the
+  inverse of 2.86 (:func:`aerialftc.vehicles.pwm_to_speed`, at least ω_min), then the same lag
+  and plant; ``pwm``, ``saturated`` and ``rotor_command`` are computed from the logged
+  commands by :func:`~aerialftc.systems.crazyflie.firmware_derived_signals`, as the diagram
+  does (agreement: tests/engine/test_crazyflie.py, every logged signal within 1e-9 of its
+  scale; the commands, in PWM units, to ~1e-14 relative).
+
 What it refuses (one line, :func:`check_supported`): a controller outside the SMC family
-(Mellinger, PID), a two_net neural FDD model, a controller structure other than six-DoF (the
-Crazyflie firmware), a continuous plant, a control period that is not a whole number of plant
-steps.
+(the six-DoF Mellinger and PID baselines; the firmware Mellinger of the crazyflie structure
+it flies), a two_net neural FDD model, the neural FDD in the crazyflie structure, a
+lock / float / hard-over fault in the crazyflie structure (its faults scale the PWM; the
+diagram refuses them too), a continuous plant, a control period that is not a whole number of
+plant steps.
 
 Timing follows the diagram's discrete events (measured against it: signals agree to 1e-13 over
 the 6 s flight). At plant step n (t_n = n·h, h = ``time_step``) the discrete MultibodyPlant

@@ -41,6 +41,7 @@ from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_proper
 from aerialftc.systems.rne import ArmArrays
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
 from aerialftc.systems.smc import (
+    CTRL_STATE_SIZE,
     DEFAULT_FILTER_OMEGA,
     DEFAULT_MAX_TILT,
     VehicleTerms,
@@ -160,13 +161,24 @@ def _single_log(result: BatchResult, i: int):
 
 def check_supported(scenario: Scenario) -> None:
     """Raise ValueError naming the first field of ``scenario`` the fast engine cannot fly."""
-    if scenario.controller not in CONTROLLER_NAMES:
-        raise ValueError(f"controller: the fast engine flies the SMC family, not "
+    firmware = scenario.structure == "crazyflie"
+    if scenario.structure not in ("six_dof", "crazyflie"):
+        raise ValueError(f"controller.structure: the fast engine flies six_dof and crazyflie, "
+                         f"not {scenario.structure!r}")  # fmt: skip
+    if scenario.controller not in CONTROLLER_NAMES and not (
+        firmware and scenario.controller == "Mellinger"
+    ):
+        raise ValueError(f"controller: the fast engine flies the SMC family (and the firmware "
+                         f"Mellinger in the crazyflie structure), not "
                          f"{scenario.controller!r}")  # fmt: skip
     if scenario.fdd not in ("none", "perfect", "nn"):
         raise ValueError(f"fdd: the fast engine flies none, perfect or nn, not {scenario.fdd!r}")
-    if scenario.structure != "six_dof":
-        raise ValueError("controller.structure: the fast engine flies the six-DoF structure only")
+    if firmware and needs_state(scenario.faults):
+        raise ValueError("faults: a fault of the crazyflie structure scales the desired PWM "
+                         "(loe, total), not lock, float or hard-over")  # fmt: skip
+    if firmware and scenario.fdd == "nn":
+        raise ValueError("fdd: the fast engine flies the crazyflie structure with none or "
+                         "perfect, not the neural FDD (use --engine drake)")  # fmt: skip
     if scenario.fdd == "nn":
         _neural_net(scenario)
     if not scenario.time_step > 0:
@@ -238,8 +250,8 @@ def _schedule(scenario: Scenario):
     n_steps = int(round(scenario.duration / h))
     t_log = np.arange(n_steps + 1) * h  # t_n = n·h, as the step loop forms it
     t_next = t_log[:-1] + h  # t_n + h, where step n evaluates the derivative
-    att = attitude_trajectory(scenario)
-    if att is None:
+    att = attitude_trajectory(scenario) if scenario.structure == "six_dof" else None
+    if att is None:  # (the crazyflie structure flies the mission trajectory, as its diagram)
         traj = mission_trajectory(scenario)
         ref = traj.reference_table(t_log[::ratio])
         att_cmd = np.zeros((0, 6))
@@ -309,7 +321,12 @@ def simulate_population(
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     check_supported(scenario)
-    gains, B = _batched_gains(scenario, gains_batch)
+    firmware = scenario.structure == "crazyflie"
+    mellinger = scenario.controller == "Mellinger"
+    if mellinger:  # the firmware's fixed gains: one flight
+        gains, B = None, 1
+    else:
+        gains, B = _batched_gains(scenario, gains_batch)
     wall0 = time.perf_counter()
     v = scenario.vehicle
     terms = VehicleTerms.from_vehicle(v)
@@ -343,8 +360,14 @@ def simulate_population(
     wind, wind_of = wind_tables(scenario, seeds)
     stateful = needs_state(scenario.faults)  # lock, float, hard-over: the fault kernel per step
     fsched = fault_schedule(scenario.faults if stateful else ())
-    G = np.ascontiguousarray(pack_gains(gains))
-    cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
+    if mellinger:
+        G, cs0 = np.zeros((1, 15, 6)), np.zeros((1, CTRL_STATE_SIZE))
+    else:
+        G = np.ascontiguousarray(pack_gains(gains))
+        cs0 = np.ascontiguousarray(pack_state(initial_state(scenario.controller, gains, (B,))))
+    fw = _firmware(scenario, cs0, n_samples if detail else 0, eff_log)
+    if firmware:  # the fault scales the PWM (fw's table); the rotors' speeds are not faulted
+        eff_log = eff_next = np.ones_like(eff_log)
 
     pose = np.zeros((B, n_samples, 6))
     att_log = np.zeros((B, n_samples, 2))
@@ -385,7 +408,7 @@ def simulate_population(
     rec = _arm_recovery(scenario, bd, n_samples)
     fly_population(
         B,
-        structure_codes(scenario.controller),
+        np.zeros(4, dtype=np.int64) if mellinger else structure_codes(scenario.controller),
         np.array(terms, dtype=float),
         G,
         cs0,
@@ -415,6 +438,7 @@ def simulate_population(
         np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
         *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
         *rec,
+        *fw,
     )
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
@@ -431,8 +455,8 @@ def simulate_population(
         sim_time,
         time.perf_counter() - wall0,
         _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                     est_log if bd_nn else None, rec[4]),
-        eff_log[::ratio],
+                     est_log if bd_nn else None, rec[4], fw[-1] if firmware else None),
+        fw[-2][::ratio] if firmware else eff_log[::ratio],
     )
 
 
@@ -453,8 +477,33 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
             np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
 
 
+def _firmware(scenario: Scenario, cs0, n_log: int, pwm_eff) -> tuple:
+    """The ``fw`` arguments of :func:`aerialftc.engine.step.fly_population` (flags, initial
+    controller states, Mellinger gains, units, the 2.86 map, the PWM fault table, the command
+    log): taken from the diagram's own :class:`aerialftc.systems.crazyflie.CrazyflieController`
+    (its kernel's constant arguments and initial state), the SMC block of each particle's state
+    from ``cs0``. For the six-DoF structure the flag is off and the arrays empty."""
+    B = cs0.shape[0]
+    if scenario.structure != "crazyflie":
+        return (np.zeros(3), np.zeros((B, 0)), np.zeros(0), np.zeros(0), np.zeros(4),
+                np.zeros(3), np.zeros((0, 4)), np.zeros((0, 0, 4)))  # fmt: skip
+    from aerialftc.systems.crazyflie import HELD_SIZE, CrazyflieController
+
+    smc = scenario.controller != "Mellinger"
+    ctrl = CrazyflieController(scenario.vehicle, scenario.controller,
+                               resolve_gains(scenario) if smc else None,
+                               period=scenario.control_period)  # fmt: skip
+    _codes, _vt, _G, F, A, units, yaw_per_nm, quad, _M = ctrl.kernel_arrays()
+    xd0 = np.tile(ctrl.initial_state(), (B, 1))
+    if smc:
+        xd0[:, HELD_SIZE : HELD_SIZE + CTRL_STATE_SIZE] = cs0
+    log = np.zeros((B if n_log else 0, n_log, 4))
+    return (np.array([1.0, float(smc), yaw_per_nm]), np.ascontiguousarray(xd0), F, A, units,
+            quad, np.ascontiguousarray(pwm_eff), log)  # fmt: skip
+
+
 def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                 est_log=None, rec_log=None) -> dict:
+                 est_log=None, rec_log=None, command=None) -> dict:
     """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
     if not bd:
         return {}
@@ -476,6 +525,14 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
         out["effectiveness_estimate"] = est_log
     elif scenario.fdd != "none":
         out["effectiveness_estimate"] = fdd[fdd_of][:, ::ratio]
+    if command is not None:  # the crazyflie structure: its ports that are functions of the log
+        from aerialftc.systems.crazyflie import firmware_derived_signals
+
+        out["command"] = command
+        t = np.arange(command.shape[1]) * scenario.control_period
+        for name, f in firmware_derived_signals(scenario.vehicle, scenario.faults).items():
+            if name != "effectiveness":
+                out[name] = f(t, out)
     return out
 
 
@@ -495,4 +552,5 @@ def fly(scenario: Scenario | str):
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     check_supported(scenario)
-    return simulate_population(scenario, resolve_gains(scenario), detail=True).flight_log(0)
+    gains = None if scenario.controller == "Mellinger" else resolve_gains(scenario)
+    return simulate_population(scenario, gains, detail=True).flight_log(0)

@@ -20,6 +20,11 @@ from aerialftc.frames import (
 from aerialftc.jit import cross_into, njit, parallel_njit
 from aerialftc.systems.arm_recovery import recovery_output_into, recovery_update_into
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
+from aerialftc.systems.crazyflie import (
+    CONTROLLER_WORK,
+    crazyflie_controller_step,
+    power_distribution_into,
+)
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.faults import apply_faults_into
 from aerialftc.systems.reference_model import (
@@ -39,6 +44,7 @@ from aerialftc.systems.rotors import (
 )
 from aerialftc.systems.smc import SMC_WORK, smc_step
 from aerialftc.systems.wind import wind_drag_into, wind_index
+from aerialftc.vehicles import pwm_to_speed
 
 STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
 STATUS_MESSAGES = (
@@ -187,7 +193,7 @@ def _recovery_reference(rec, rstate, t, mission, out):
 @njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
             detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
-            faults_wind, nn, rec):  # fmt: skip
+            faults_wind, nn, rec, fw):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -219,6 +225,16 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     control instants from the estimate the mixer uses at t_n and the mission's joint
     reference (:func:`_recovery_tick`), between the mission's reference and the servo
     (:func:`_recovery_reference`).
+    ``fw``: the Crazyflie
+    firmware structure of Ch 7 (:mod:`aerialftc.systems.crazyflie`; ``fw[0][0]`` 0: the six-DoF
+    SMC instead): flags (on, SMC rather than the firmware Mellinger, ψ commands per N·m), the
+    controller's initial state vector, the Mellinger position and attitude gains, the firmware
+    units, the 2.86 coefficients, the PWM fault factor f(t_n) (n_steps + 1, 4) and the log of
+    the commands. The controller is :func:`aerialftc.systems.crazyflie.
+    crazyflie_controller_step` at the control instants; the rotors are commanded through the
+    power distribution (7.1, PWM / f̂), the PWM fault (f(t_n)·PWM) and the inverse of 2.86
+    (at least ω_min), as the diagram's PowerDistribution, PwmFault and PwmToSpeed blocks; the
+    speed-fault tables of ``sched`` are then ones.
     """
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
@@ -236,6 +252,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     use_nn = sizes_nn.shape[0] > 0
     ema, u_prev, f_nn = np.ones(4), nn_par[1:5].copy(), np.ones(4)
     px, vd, v_prev, w_prev = np.empty(13), np.empty(6), np.empty(3), np.empty(3)
+    fw_par, xd0, fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log = fw
+    use_fw, fw_smc, yaw_per_nm = fw_par[0] > 0.5, fw_par[1] > 0.5, fw_par[2]
+    xd, xd_new, w_fw = xd0.copy(), np.empty(xd0.shape[0]), np.empty(CONTROLLER_WORK)
+    pwm, pwm_sat = np.empty(4), np.empty(4)
 
     q_init, kp, kd, jref0, jref_next = arm_tabs
     arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
@@ -299,6 +319,9 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                                  sat_log[b, k])  # fmt: skip
             if est_log.shape[0] > 0:
                 est_log[b, k] = f_nn
+            if fwcmd_log.shape[0] > 0:
+                for i in range(4):
+                    fwcmd_log[b, k, i] = xd[4 + i]
             if arm_log.shape[0] > 0:
                 for j in range(n_arm):
                     arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
@@ -355,7 +378,13 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             _recovery_tick(rec, rstate, n * h, f_nn, jcur if use_clik else
                            (jref0 if n == 0 else _row_into(jref_next, n - 1, jbuf)), rnew,
                            rbuf)  # fmt: skip
-        inverse_mix_into(Minv, U, f_nn, lo, hi, omega_cmd, sat)
+        if use_fw:  # 7.1 (PWM / f̂), the PWM fault f(t_n)·PWM, the inverse of 2.86
+            power_distribution_into(xd[4:8], f_nn, fw_units[3], pwm, pwm_sat)
+            for i in range(4):
+                omega_cmd[i] = max(pwm_to_speed(pwm_eff[n, i] * pwm[i], fw_quad[0], fw_quad[1],
+                                                fw_quad[2]), lo)  # fmt: skip
+        else:
+            inverse_mix_into(Minv, U, f_nn, lo, hi, omega_cmd, sat)
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
         _effective_speeds(omega, eff_next, n, fsched, n * h + h, hi, T_down, latch, window, we,
@@ -388,10 +417,22 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             reference_state_into(x, R, xdot, state, w_ref)
             for i in range(21):
                 state[i] += noise[row, i]
-            cmd = att_cmd[k] if has_cmd else no_cmd
-            smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, has_cmd,
-                     cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
-            cs[:] = cs_new
+            if use_fw:  # the firmware-structure controller of Fig 7.2
+                crazyflie_controller_step(fw_smc, codes, vt, G, fw_F, fw_A, fw_units, yaw_per_nm,
+                                          fw_quad, M, xd, state, ref[k], dt_c, xd_new,
+                                          w_fw)  # fmt: skip
+                for i in range(xd.shape[0]):
+                    xd[i] = xd_new[i]
+                for i in range(4):
+                    U[i] = xd[i]
+                for i in range(6):
+                    s_held[i] = xd[8 + i]
+                att_held[0], att_held[1] = xd[14], xd[15]
+            else:
+                cmd = att_cmd[k] if has_cmd else no_cmd
+                smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, has_cmd,
+                         cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
+                cs[:] = cs_new
         # the diagram's monitor, after the step
         finite = True
         for i in range(12):
@@ -423,7 +464,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
                    ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
                    drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log,
-                   rec_par, rec_windows, rec_postures, rec_coeffs, rec_log):  # fmt: skip
+                   rec_par, rec_windows, rec_postures, rec_coeffs, rec_log, fw_par, xd0,
+                   fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -437,7 +479,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 (ee_ref, clik_par, q_min, q_max, grad0),
                 (fsched, wind[wind_of[b]], drag_area),
                 (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
-                (rec_par, rec_windows, rec_postures, rec_coeffs, rec_log))  # fmt: skip
+                (rec_par, rec_windows, rec_postures, rec_coeffs, rec_log),
+                (fw_par, xd0[b], fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log))  # fmt: skip
 
 
 __all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]

@@ -595,6 +595,34 @@ class PwmToSpeed(LeafSystem):
         output.SetFromVector(np.maximum(w, self._floor))
 
 
+def firmware_derived_signals(vehicle, faults) -> dict:
+    """The logged signals computed from the record after the flight, with the arithmetic of the
+    ports they stand for: ``pwm`` and ``saturated`` (:class:`PowerDistribution`: 7.1 of
+    ``command``, divided by ``effectiveness_estimate`` when there is one), ``effectiveness``
+    (:class:`PwmFault`: the schedule f(t) at the sample times) and ``rotor_command``
+    (:class:`PwmToSpeed` of the faulty PWM f·PWM). They cost nothing per step. Each is
+    ``f(t, signals)`` of the sample times and the logged signals (``command``, and
+    ``effectiveness_estimate`` when there is one; leading batch axes broadcast)."""
+    floor = float(vehicle.omega_min)
+
+    def distributed(t, sig):
+        return power_distribution(sig["command"], sig.get("effectiveness_estimate"))
+
+    def effectiveness(t, sig):
+        return effectiveness_at(t, faults)
+
+    def rotor_command(t, sig):
+        pwm = effectiveness(t, sig) * distributed(t, sig)[0]
+        return np.maximum(vehicle.pwm_map.omega(pwm), floor)
+
+    return {
+        "pwm": lambda t, sig: distributed(t, sig)[0],
+        "saturated": lambda t, sig: distributed(t, sig)[1].astype(float),
+        "effectiveness": effectiveness,
+        "rotor_command": rotor_command,
+    }
+
+
 __all__ = [
     "COMMAND_LIMIT",
     "POWER_DISTRIBUTION",
@@ -612,6 +640,7 @@ __all__ = [
     "crazyflie_smc_step",
     "crazyflie_smc_update",
     "firmware_commands_into",
+    "firmware_derived_signals",
     "power_distribution",
     "power_distribution_into",
 ]

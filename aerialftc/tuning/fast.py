@@ -149,7 +149,7 @@ class FastGainTuningProblem(GainTuningProblem):
             flights = np.repeat(Xc, n_seeds, axis=0)  # row i, seed k at i·S + k
             seeds = np.tile(np.asarray(self.seeds, dtype=np.int64), len(Xc))
             try:
-                res = simulate_population(scenario, flights, seeds=seeds)
+                res = simulate_population(scenario, self.full_vector(flights), seeds=seeds)
             except ValueError as err:  # e.g. a vector outside the bounds
                 msg = str(err).splitlines()[0]
                 wall = (time.perf_counter() - w0) / len(Xc)

@@ -229,6 +229,16 @@ def combine_seeds(x, flights, n_obj, wall_time_s) -> Evaluation:
     return Evaluation(x, np.full(n_obj, PENALTY), worst.G, worst.status, worst.message, wall_time_s)
 
 
+def _gains_vector(scenario, controller, fixed):
+    """The decision vector of ``fixed`` (the scenario's gains) or of the controller's
+    defaults."""
+    from aerialftc.controllers import gains_to_vector
+
+    if fixed is not None and type(fixed) is controller_spec(controller).gains_type:
+        return gains_to_vector(fixed)
+    return gains_to_vector(default_gains(controller, scenario.vehicle.name))
+
+
 class _NoFixed(types.SimpleNamespace):
     """Stand-in for ``fixed`` when a controller has no fixed gains."""
 
@@ -289,6 +299,14 @@ class GainTuningProblem(ElementwiseProblem):
         else:
             fixed = None
         xl, xu = tuning_bounds(controller, vehicle)
+        labels = tuning_labels(controller)
+        # the full vector's columns tuned: in the crazyflie structure not roll and pitch (the
+        # firmware Mellinger's), held at the scenario's values in the full vector
+        self._four_dof = scenario.structure == "crazyflie"
+        self._tuned = np.array([i for i, lab in enumerate(labels) if not (
+            self._four_dof and lab.endswith(("_roll", "_pitch")))])  # fmt: skip
+        self._full0 = np.clip(_gains_vector(scenario, controller, fixed), xl, xu)
+        xl, xu = xl[self._tuned], xu[self._tuned]
         n_obj = len(objectives) * len(dof_names)
         super().__init__(n_var=xl.size, n_obj=n_obj, n_ieq_constr=1, xl=xl, xu=xu, **kwargs)
         self.scenario = scenario
@@ -297,7 +315,7 @@ class GainTuningProblem(ElementwiseProblem):
         self.dofs = dof_names
         self.fixed = fixed
         self.seeds = tuple(scenario.seed + k for k in range(seeds))
-        self.var_labels = tuning_labels(controller)
+        self.var_labels = [labels[i] for i in self._tuned]
         self.obj_labels = [f"{o}_{d}" for d in dof_names for o in objectives]
 
     @property
@@ -309,7 +327,21 @@ class GainTuningProblem(ElementwiseProblem):
             x0 = gains_to_vector(resolve_gains(self.scenario))
         else:
             x0 = gains_to_vector(default_gains(self.controller, self.scenario.vehicle.name))
-        return np.clip(x0, self.xl, self.xu)
+        return np.clip(x0[self._tuned], self.xl, self.xu)
+
+    def full_vector(self, x) -> np.ndarray:
+        """The controller's whole tuning vector ((..., 6·fields), :func:`aerialftc.controllers.
+        tuning_labels` order) of decision vectors ``x`` (..., n_var): the columns not tuned
+        (roll and pitch in the crazyflie structure) at the scenario's values."""
+        x = np.asarray(x, dtype=float)
+        if self._tuned.size == self._full0.size:
+            return x
+        if x.ndim == 0 or x.shape[-1] != self._tuned.size:
+            raise ValueError(f"decision vector must have {self._tuned.size} entries, got shape "
+                             f"{x.shape}")  # fmt: skip
+        full = np.broadcast_to(self._full0, x.shape[:-1] + self._full0.shape).copy()
+        full[..., self._tuned] = x
+        return full
 
     def __getstate__(self):
         # a runner (process pool, Dask client) stays with the parent process
@@ -321,11 +353,16 @@ class GainTuningProblem(ElementwiseProblem):
     def gains(self, x):
         """The gains dataclass of a decision vector."""
         fixed = self.fixed if self.fixed is not None else _NoFixed()
-        return gains_from_vector(self.controller, x, self.scenario.vehicle.name, fixed=fixed)
+        return gains_from_vector(self.controller, self.full_vector(x), self.scenario.vehicle.name,
+                                 fixed=fixed)  # fmt: skip
 
     def scenario_for(self, x) -> Scenario:
-        """The scenario flown for decision vector ``x``."""
-        return self.scenario.replace(controller=self.controller, gains=self.gains(x).as_dict())
+        """The scenario flown for decision vector ``x`` (in the crazyflie structure its gain
+        lists are the four entries X, Y, Z, yaw that structure's SMC reads)."""
+        gains = self.gains(x).as_dict()
+        if self._four_dof:
+            gains = {k: [v[0], v[1], v[2], v[5]] for k, v in gains.items()}
+        return self.scenario.replace(controller=self.controller, gains=gains)
 
     def evaluate_gains(self, x) -> Evaluation:
         """Fly ``x`` once per seed of ``[tuning] seeds`` and combine (:func:`combine_seeds`);
