@@ -237,6 +237,11 @@ def _envelope(t, y, n: int = _PLOT_POINTS):
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
+    """Save at fixed margins in inches (room for a tick column, a label and a title): the
+    figures' layouts are known, and ``tight_layout`` drew each figure once more just to measure
+    it (half the CPU of ``write_plots`` on a long flight)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.95 / w, right=1 - 0.25 / w, bottom=0.55 / h, top=1 - 0.4 / h,
+                        hspace=0.35 * 11 / h if h < 11 else 0.2, wspace=0.3)  # fmt: skip
     fig.savefig(path, dpi=110)
     return path
