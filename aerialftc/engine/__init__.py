@@ -46,8 +46,9 @@ arrays this small, so it was not a candidate for the step loop.
 * active FTC with the perfect FDD: the mixer divides by
   :meth:`aerialftc.fdd.perfect.PerfectFdd.estimate_at` (delay, noise) at each plant instant;
   with the neural FDD (the scenario's model as :class:`aerialftc.fdd.system.NeuralFdd` loads
-  it; one_net or a merged bank) by clip(EMA) of the net run by
-  :func:`aerialftc.fdd.inference.dense_forward_into` — the kernel the block's one-sample
+  it; one_net, a merged bank, or two_net through
+  :func:`aerialftc.fdd.inference.two_net_forward_into`) by clip(EMA) of the net run by
+  :func:`aerialftc.fdd.inference.dense_forward_into` — the kernels the block's one-sample
   forward calls — at the control instants on the features of the measured, stepped plant
   (its last step's acceleration, as the discrete MultibodyPlant reports it), the previous
   commanded U and the arm (agreement: tests/engine/test_neural_fdd.py, 1e-14);
@@ -66,14 +67,16 @@ arrays this small, so it was not a candidate for the step loop.
   power_distribution_into` (7.1, PWM / f̂ with the perfect FDD), the PWM fault f(t_n)·PWM (the
   scenario's fault schedule, as :class:`~aerialftc.systems.crazyflie.PwmFault`) and the
   inverse of 2.86 (:func:`aerialftc.vehicles.pwm_to_speed`, at least ω_min), then the same lag
-  and plant; ``pwm``, ``saturated`` and ``rotor_command`` are computed from the logged
-  commands by :func:`~aerialftc.systems.crazyflie.firmware_derived_signals`, as the diagram
-  does (agreement: tests/engine/test_crazyflie.py, every logged signal within 1e-9 of its
+  and plant; the neural FDD there reads the held commands turned into U through 7.1 ÷ f̂, 2.86
+  and 2.47 (:func:`~aerialftc.systems.crazyflie.command_to_control_into`, Fig 7.3);
+  ``pwm``, ``saturated`` and ``rotor_command`` are computed from the logged commands by
+  :func:`~aerialftc.systems.crazyflie.firmware_derived_signals`, as the diagram does
+  (agreement: tests/engine/test_crazyflie.py, every logged signal within 1e-9 of its
   scale; the commands, in PWM units, to ~1e-14 relative).
 
 What it refuses (one line, :func:`check_supported`): a controller outside the SMC family
 (the six-DoF Mellinger and PID baselines; the firmware Mellinger of the crazyflie structure
-it flies), a two_net neural FDD model, the neural FDD in the crazyflie structure, a
+it flies), a bank FDD model whose nets do not merge into one (different input scalings), a
 lock / float / hard-over fault in the crazyflie structure (its faults scale the PWM; the
 diagram refuses them too), a continuous plant, a control period that is not a whole number of
 plant steps.

@@ -176,9 +176,6 @@ def check_supported(scenario: Scenario) -> None:
     if firmware and needs_state(scenario.faults):
         raise ValueError("faults: a fault of the crazyflie structure scales the desired PWM "
                          "(loe, total), not lock, float or hard-over")  # fmt: skip
-    if firmware and scenario.fdd == "nn":
-        raise ValueError("fdd: the fast engine flies the crazyflie structure with none or "
-                         "perfect, not the neural FDD (use --engine drake)")  # fmt: skip
     if scenario.fdd == "nn":
         _neural_net(scenario)
     if not scenario.time_step > 0:
@@ -195,20 +192,31 @@ _NETS: dict = {}
 
 
 def _neural_net(scenario: Scenario):
-    """(dense net arrays, EMA weight per control period) of the scenario's neural FDD: the
-    model the diagram's :meth:`aerialftc.fdd.system.NeuralFdd.from_scenario` loads (and its
-    checks); ValueError (one line) for a model the engine cannot run in one pass."""
+    """(dense net arrays, two-net layout, EMA weight per control period) of the scenario's
+    neural FDD: the model the diagram's :meth:`aerialftc.fdd.system.NeuralFdd.from_scenario`
+    loads (and its checks). one_net or a merged bank: one net, an empty layout; two_net: the
+    sysid and fault nets' arrays concatenated and the layout [sysid layers, its weights,
+    its biases, the columns of :func:`aerialftc.fdd.inference.two_net_forward_into`...];
+    ValueError (one line) for a bank whose nets do not merge."""
     from aerialftc.fdd.system import NeuralFdd
 
     key = (scenario.fdd_model, scenario.vehicle.name, scenario.control_period,
            scenario.structure)  # fmt: skip
     if key not in _NETS:
         model = NeuralFdd.from_scenario(scenario).model
-        net = model.single_net()
-        if net is None:
-            raise ValueError(f"fdd.model: the fast engine runs one_net and bank FDD models, not "
-                             f"{model.structure} (use --engine drake)")  # fmt: skip
-        _NETS[key] = (net.dense, model.alpha_for(scenario.control_period))
+        alpha = model.alpha_for(scenario.control_period)
+        if model.structure == "two_net":
+            sysid, fault, cols, _ = model.two_net_arrays()
+            dense = tuple(np.concatenate([a, b]) for a, b in zip(sysid, fault, strict=True))
+            layout = np.r_[sysid[2].size, sysid[0].size, sysid[1].size, cols].astype(np.int64)
+            _NETS[key] = (dense, layout, alpha)
+        else:
+            net = model.single_net()
+            if net is None:
+                raise ValueError(f"fdd.model: the fast engine runs one_net, two_net and "
+                                 f"mergeable bank FDD models, not this {model.structure} "
+                                 f"(use --engine drake)")  # fmt: skip
+            _NETS[key] = (net.dense, np.zeros(0, dtype=np.int64), alpha)
     return _NETS[key]
 
 
@@ -351,10 +359,11 @@ def simulate_population(
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
     fdd, fdd_of = fdd_estimate(scenario, seeds, np.arange(n_steps + 1) * h)
     if scenario.fdd == "nn":  # the net in the loop; the table is not read
-        (W_nn, c_nn, sizes_nn, widths_nn), alpha = _neural_net(scenario)
+        (W_nn, c_nn, sizes_nn, widths_nn), two_nn, alpha = _neural_net(scenario)
     else:
         W_nn, c_nn, alpha = np.zeros(0), np.zeros(0), 1.0
         sizes_nn, widths_nn = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        two_nn = np.zeros(0, dtype=np.int64)
     nn_par = np.array([alpha, v.mass * GRAVITY, 0.0, 0.0, 0.0])  # NeuralFdd's initial state
     est_log = np.zeros((bd_nn := (B if detail and scenario.fdd == "nn" else 0), n_samples, 4))
     wind, wind_of = wind_tables(scenario, seeds)
@@ -436,7 +445,7 @@ def simulate_population(
         wind,
         wind_of,
         np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
-        *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
+        *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn),
         *rec,
         *fw,
     )

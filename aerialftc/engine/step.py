@@ -10,7 +10,11 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR, dense_forward_into
+from aerialftc.fdd.inference import (
+    EFFECTIVENESS_FLOOR,
+    dense_forward_into,
+    two_net_forward_into,
+)
 from aerialftc.frames import (
     euler_rates_into,
     quaternion_rotation_into,
@@ -22,6 +26,7 @@ from aerialftc.systems.arm_recovery import recovery_output_into, recovery_update
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.crazyflie import (
     CONTROLLER_WORK,
+    command_to_control_into,
     crazyflie_controller_step,
     power_distribution_into,
 )
@@ -135,16 +140,20 @@ def _disturbance_into(dist, drow, wind, row, v_W, R, drag_area, density, out, dr
 
 @njit
 def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi, ema, u_prev,
-                       work):  # fmt: skip
+                       work, fw_cmd, fw_quad, pwm_max):  # fmt: skip
     """One update of the neural FDD (kernel; :class:`aerialftc.fdd.system.NeuralFdd`): the
     measured thesis state of the plant state ``px`` (quaternion, position, ω_W, v_W) and its
     last step's acceleration ``vd`` (:func:`aerialftc.frames.thesis_state_of_plant_into`, as
     ThesisState, plus the sensor noise row), the features of :func:`aerialftc.fdd.data.
     fdd_features` (φ, θ, ψ, rates, angular accelerations, Z̈, the previous commanded U, the
-    arm), the net (:func:`aerialftc.fdd.inference.dense_forward_into`), the commanded U
-    M·clip(ω/f̂)² of the held ``U`` with f̂ = clip(EMA) (:func:`aerialftc.fdd.data.
-    commanded_control`) and the EMA of Ch 3.2.3; ``ema`` and ``u_prev`` updated in place."""
-    W, c, sizes, widths, alpha = nn
+    arm), the net (:func:`aerialftc.fdd.inference.dense_forward_into`; a two_net model,
+    ``nn``'s layout not empty: :func:`~aerialftc.fdd.inference.two_net_forward_into` on the
+    two nets' parts of the arrays), the commanded U M·clip(ω/f̂)² of the held ``U`` with
+    f̂ = clip(EMA) (:func:`aerialftc.fdd.data.commanded_control`; in the crazyflie structure,
+    ``fw_cmd`` with rows, the U of the held commands through 7.1 ÷ f̂, 2.86 and 2.47,
+    :func:`aerialftc.systems.crazyflie.command_to_control_into`) and the EMA of Ch 3.2.3;
+    ``ema`` and ``u_prev`` updated in place."""
+    W, c, sizes, widths, alpha, two = nn
     st, R, feat, seen, raw, fh, om, sat = work
     thesis_state_of_plant_into(px, vd, 7, st, R)
     for i in range(21):
@@ -157,11 +166,21 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
     n_arm = arm_q.shape[0]
     for j in range(n_arm):
         feat[14 + j], feat[14 + n_arm + j] = arm_q[j], arm_qd[j]
-    dense_forward_into(W, c, sizes, widths, feat, seen, raw)
+    if two.shape[0] > 0:  # Fig 3.3: the sysid net's layers, weights, biases come first
+        L, nW, nc = two[0], two[1], two[2]
+        two_net_forward_into((W[:nW], c[:nc], sizes[:L], widths[:L]),
+                             (W[nW:], c[nc:], sizes[L:], widths[L:]), two[3:], feat, seen,
+                             raw)  # fmt: skip
+    else:
+        dense_forward_into(W, c, sizes, widths, feat, seen, raw)
     for i in range(4):
         fh[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
-    inverse_mix_into(Minv, U, fh, lo, hi, om, sat)
-    mix_into(M, om, u_prev)
+    if fw_cmd.shape[0] > 0:
+        command_to_control_into(fw_cmd, fh, fw_quad[0], fw_quad[1], fw_quad[2], M, pwm_max,
+                                u_prev)  # fmt: skip
+    else:
+        inverse_mix_into(Minv, U, fh, lo, hi, om, sat)
+        mix_into(M, om, u_prev)
     for i in range(4):
         ema[i] = alpha * raw[i] + (1.0 - alpha) * ema[i]
 
@@ -248,7 +267,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     n_wind = wind.shape[0]
     latch, window = np.zeros(fsched.shape[0]), np.full(fsched.shape[0], -1.0)
     dist, drag = np.empty(6), np.empty(3)
-    W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log = nn
+    W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn = nn
     use_nn = sizes_nn.shape[0] > 0
     ema, u_prev, f_nn = np.ones(4), nn_par[1:5].copy(), np.ones(4)
     px, vd, v_prev, w_prev = np.empty(13), np.empty(6), np.empty(3), np.empty(3)
@@ -265,9 +284,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
     nn_work = (np.empty(21), np.empty((3, 3)), np.empty(14 + 2 * n_arm),
-               np.empty(int(widths_nn[-1]) if use_nn else 1), np.empty(4), np.empty(4),
+               np.empty(int(widths_nn.max()) + 22 + 2 * n_arm if use_nn else 1), np.empty(4),
+               np.empty(4),
                np.empty(4), np.empty(4))  # fmt: skip
-    nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0])
+    nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0], two_nn)
     x, xdot = x0.copy(), np.empty(12)
     p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
     quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
@@ -411,7 +431,8 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                     px[4 + i], px[7 + i], px[10 + i] = p_W[i], w_W[i], v_W[i]
                     vd[i], vd[3 + i] = (w_W[i] - w_prev[i]) / h, (v_W[i] - v_prev[i]) / h
                 _neural_fdd_update(nn_args, px, vd, noise[row], arm_q, arm_qd, U, Minv, M, lo,
-                                   hi, ema, u_prev, nn_work)  # fmt: skip
+                                   hi, ema, u_prev, nn_work, xd[4:8] if use_fw else xd[0:0],
+                                   fw_quad, fw_units[3])  # fmt: skip
                 for i in range(4):
                     f_nn[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
             reference_state_into(x, R, xdot, state, w_ref)
@@ -463,7 +484,7 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    arm_L, arm_m, arm_I, arm_R, arm_p0, q_init, kp, kd, jref0, jref_next,
                    fdd, fdd_of, att_cmd, arm_log, jref_log, ee_ref_log, ee_pos_log,
                    ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
-                   drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log,
+                   drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn,
                    rec_par, rec_windows, rec_postures, rec_coeffs, rec_log, fw_par, xd0,
                    fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
@@ -478,7 +499,7 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 fdd[fdd_of[b]], att_cmd, (arm_log, jref_log, ee_ref_log, ee_pos_log),
                 (ee_ref, clik_par, q_min, q_max, grad0),
                 (fsched, wind[wind_of[b]], drag_area),
-                (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log),
+                (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn),
                 (rec_par, rec_windows, rec_postures, rec_coeffs, rec_log),
                 (fw_par, xd0[b], fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log))  # fmt: skip
 

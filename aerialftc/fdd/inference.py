@@ -328,6 +328,37 @@ def dense_forward_into(W, c, sizes, widths, x, seen, out):
         pos += s
 
 
+@njit
+def two_net_forward_into(sysid, fault, cols, x, work, out):
+    """One sample through the two-net FDD of Fig 3.3 (kernel): the system-identification net
+    ``sysid`` on the features without the accelerations estimates them; the fault net
+    ``fault`` maps the residuals (actual − estimated) and the commanded U to f̂_e (``out``).
+    ``sysid``, ``fault``: the nets' :attr:`NumpyNet.dense` tuples; ``cols`` the sysid net's
+    feature columns, then the 4 acceleration and the 4 control columns
+    (:func:`two_net_columns`); ``work`` ≥ n_features + 8 + the two nets' widest ``seen``."""
+    n_sys = cols.shape[0] - 8
+    x_sys, acc_hat, x_fault = work[0:n_sys], work[n_sys:n_sys + 4], work[n_sys + 4:n_sys + 12]
+    seen = work[n_sys + 12:]
+    for j in range(n_sys):
+        x_sys[j] = x[cols[j]]
+    dense_forward_into(sysid[0], sysid[1], sysid[2], sysid[3], x_sys, seen, acc_hat)
+    for j in range(4):
+        x_fault[j] = x[cols[n_sys + j]] - acc_hat[j]
+        x_fault[4 + j] = x[cols[n_sys + 4 + j]]
+    dense_forward_into(fault[0], fault[1], fault[2], fault[3], x_fault, seen, out)
+
+
+def two_net_columns(sysid_columns, accel_columns, control_columns) -> np.ndarray:
+    """The ``cols`` of :func:`two_net_forward_into`: sysid features, accelerations, U."""
+    return np.ascontiguousarray(np.concatenate([np.asarray(c, dtype=np.int64).ravel() for c in (
+        sysid_columns, accel_columns, control_columns)]))  # fmt: skip
+
+
+def two_net_work_size(sysid: NumpyNet, fault: NumpyNet, n_features: int) -> int:
+    """Floats of ``work`` :func:`two_net_forward_into` needs."""
+    return n_features + 8 + int(max(sysid.dense[3][-1], fault.dense[3][-1]))
+
+
 def ema_filter(prev, x, alpha):
     """Exponential moving average ``y = α·x + (1 - α)·prev`` (Ch 3.2.3 output smoothing).
 

@@ -46,7 +46,14 @@ from aerialftc.fdd.data import (
     commanded_control,
     fdd_features,
 )
-from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR, NumpyNet, clip_effectiveness
+from aerialftc.fdd.inference import (
+    EFFECTIVENESS_FLOOR,
+    NumpyNet,
+    clip_effectiveness,
+    two_net_columns,
+    two_net_forward_into,
+    two_net_work_size,
+)
 from aerialftc.fdd.spec import NetworkSpec
 from aerialftc.frames import STATE_SIZE
 from aerialftc.vehicles import GRAVITY
@@ -189,8 +196,23 @@ class FddModel:
             if self._merged is not None:
                 return self._merged.forward(x)
             return np.concatenate([self.nets[r].forward(x) for r in NET_ROLES["bank"]], axis=-1)
+        if x.ndim == 1 and x.shape[0] == self.n_features:  # one sample: the engine's kernel
+            sysid, fault, cols, size = self.two_net_arrays()
+            out = np.empty(4)
+            two_net_forward_into(sysid, fault, cols, np.ascontiguousarray(x), np.empty(size), out)
+            return out
         acc_hat = self.nets["sysid"].forward(x[..., sysid_columns(x.shape[-1])])
         return self.nets["fault"].forward(fault_net_inputs(x, acc_hat))
+
+    def two_net_arrays(self):
+        """(sysid dense, fault dense, columns, work size) of :func:`aerialftc.fdd.inference.
+        two_net_forward_into` for a ``two_net`` model."""
+        if self.structure != "two_net":
+            raise ValueError(f"two_net_arrays: the model is {self.structure}, not two_net")
+        sysid, fault = self.nets["sysid"], self.nets["fault"]
+        cols = two_net_columns(sysid_columns(self.n_features), ACCEL_COLUMNS,
+                               np.arange(self.n_features)[CONTROL_COLUMNS])  # fmt: skip
+        return sysid.dense, fault.dense, cols, two_net_work_size(sysid, fault, self.n_features)
 
     def single_net(self) -> NumpyNet | None:
         """The one net computing :meth:`raw_estimate` in a single pass (``one_net``'s, or the

@@ -79,8 +79,10 @@ def _assert_signals_agree(fast, drake):
         ("cf-hover-fault", {"fdd": "perfect"}),  # active: PWM / f̂ (Fig 7.3)
         ("cf-hover-fault", {"controller": "Mellinger"}),  # the whole firmware Mellinger
         ("cfam-hover-fault", {"moving": True}),  # AISMC_p, the arm cycling, R4 at 90 %
+        ("cf-hover-fault", {"fdd": "nn"}),  # the shipped CRAZYFLIE bank (Fig 7.3)
+        ("cfam-hover-fault", {"moving": True, "fdd": "nn"}),  # the shipped CRAZYFLIE_AM bank
     ],
-    ids=["cf-ISMC_h", "cf-perfect-fdd", "cf-Mellinger", "cfam-AISMC_p"],
+    ids=["cf-ISMC_h", "cf-perfect-fdd", "cf-Mellinger", "cfam-AISMC_p", "cf-nn", "cfam-nn"],
 )
 def test_fast_engine_flies_the_firmware_structure_as_the_diagram(name, options):
     scenario = _cut(name, **options)
@@ -117,9 +119,9 @@ def test_a_population_flies_each_gain_set_as_its_own_flight():
     "change, message",
     [
         ({"faults": [{"rotor": 1, "kind": "lock", "t": 1.0}]}, "scales the desired PWM"),
-        ({"fdd": {"mode": "nn"}}, "neural FDD"),
+        ({"controller": {"name": "PID", "structure": "crazyflie"}}, "SMC family"),
     ],
-    ids=["lock-fault", "neural-fdd"],
+    ids=["lock-fault", "pid"],
 )
 def test_what_the_engine_cannot_fly_in_the_firmware_structure_is_one_line(change, message):
     path = _scenarios_init.replace("__init__.py", "cf-hover-fault.toml")

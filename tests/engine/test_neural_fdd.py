@@ -61,3 +61,53 @@ def test_neural_fdd_flight_agrees_with_the_diagram():
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * max(np.abs(want).max(), 1.0),
                                    err_msg=name)  # fmt: skip
     assert abs(est_f[-1, 2] - 0.8) < 0.05  # it does see rotor 3's loss
+
+
+def _two_net_model(vehicle, structure="six_dof", seed=0):
+    """A two_net FDD (Fig 3.3) built from seeded small weights (no training: what is checked is
+    that both engines compute the same thing): the sysid net estimates the accelerations from
+    the other features, the fault net maps residuals and U to estimates near 0.95."""
+    from aerialftc.fdd.data import feature_names
+    from aerialftc.fdd.inference import NumpyNet
+    from aerialftc.fdd.spec import NetworkSpec
+    from aerialftc.fdd.system import FddModel
+
+    rng = np.random.default_rng(seed)
+    names = feature_names(vehicle)
+
+    def net(n_in, n_out, y_base):
+        spec = NetworkSpec("feedforward", n_in, (5,), n_out)
+        weights = (0.3 * rng.normal(size=(5, n_in)), 0.05 * rng.normal(size=(n_out, 5)))
+        return NumpyNet(spec, weights, (0.1 * rng.normal(size=5), 0.01 * rng.normal(size=n_out)),
+                        np.zeros(n_in), np.full(n_in, 0.05), np.full(n_out, y_base - 1.0),
+                        np.ones(n_out), vehicle=vehicle.name)  # fmt: skip
+
+    nets = {"sysid": net(len(names) - 4, 4, 0.0), "fault": net(8, 4, 0.95)}
+    return FddModel("two_net", nets, vehicle.name, names, alpha=0.05,
+                    info={"structure": structure} if structure != "six_dof" else {})
+
+
+def test_two_net_kernel_is_the_two_nets():
+    """One sample through :func:`two_net_forward_into` (what the block and the engine call)
+    equals the two nets' batched numpy forward on the residuals (1e-12)."""
+    model = _two_net_model(LARGE_AM)
+    X = np.random.default_rng(4).normal(size=(20, model.n_features))
+    want = model.raw_estimate(X)  # batched: the numpy path
+    got = np.array([model.raw_estimate(x) for x in X])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+def test_two_net_flight_agrees_with_the_diagram(tmp_path):
+    path = _two_net_model(LARGE_AM).save(tmp_path / "two_net.npz")
+    s = _sample_mission_nn().replace(fdd_model=str(path))
+    lf, ld = engine.fly(s), simulate(s)
+    assert lf.status == ld.status == "completed"
+    est_f, est_d = lf.signals["effectiveness_estimate"], ld.signals["effectiveness_estimate"]
+    np.testing.assert_allclose(est_f, est_d, rtol=0, atol=1e-12)
+    assert est_f[-1].min() < 0.99 and np.ptp(est_f, axis=0).max() > 1e-3  # the net's, moving
+    for name, got in lf.signals.items():
+        want = ld.signals[name]
+        if name == "state":
+            got, want = got[:, np.r_[0:12, 18:21]], want[:, np.r_[0:12, 18:21]]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * max(np.abs(want).max(), 1.0),
+                                   err_msg=name)  # fmt: skip
