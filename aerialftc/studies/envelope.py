@@ -193,7 +193,8 @@ __all__ = [
 ENVELOPE_COLUMNS = (
     "fdd", "posture", "rotors", "kind", "loss", "onset", "engine", "status", "sim_time_s",
     "survived", "IAE_f_position", "max_position_error", "saturation_fraction",
-    "samples_collected", "samples_planned", "wall_time_s", "message",
+    "samples_collected", "samples_planned", "wall_time_s", "message", "arm_moved_at",
+    "arm_rotors",
 )  # fmt: skip
 DEFAULT_LOSSES = tuple(round(0.05 * i, 2) for i in range(13))  # 0 … 60 %
 POSITION_ERROR_LIMIT = 0.2  # m: a flight that completes farther than this from its path failed
@@ -400,7 +401,7 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
 
     import numpy as np
 
-    from aerialftc.diagrams.missions import mission_metrics
+    from aerialftc.diagrams.missions import arm_recovery_record, mission_metrics
     from aerialftc.diagrams.report import flight_indices
 
     s = case_scenario(scenario, case)
@@ -432,6 +433,7 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
     survived = (log.status == "completed" and pos_err <= POSITION_ERROR_LIMIT
                 and collected == planned)  # fmt: skip
     sat = log.signals.get("saturated")
+    moved = arm_recovery_record(log, s).get("arm_recovery", {})  # reactive: when, for which
     return {
         "fdd": case.fdd,
         "posture": case.posture,
@@ -450,6 +452,8 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
         "samples_planned": int(planned),
         "wall_time_s": wall,
         "message": log.message,
+        "arm_moved_at": moved.get("moved_at_s"),
+        "arm_rotors": "+".join(map(str, moved.get("rotors", ()))),
     }
 
 
@@ -485,7 +489,8 @@ def read_rows(path) -> list[dict]:
     import csv
 
     def value(key, text):
-        if key in ("fdd", "posture", "rotors", "kind", "engine", "status", "message"):
+        if key in ("fdd", "posture", "rotors", "kind", "engine", "status", "message",
+                   "arm_rotors"):
             return text
         if key == "survived":
             return text == "True"

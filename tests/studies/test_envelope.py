@@ -194,6 +194,10 @@ def test_the_reactive_arm_flies_past_the_stowed_limit(tmp_path):
     rows = _rotor1_hover_rows(tmp_path, 0.32, "scenario,reactive")
     assert not rows["scenario"]["survived"]
     assert rows["reactive"]["survived"]
+    # the row says when the arm moved and for which rotors: at the onset (no delay), rotor 1
+    assert rows["reactive"]["arm_moved_at"] == pytest.approx(9.0, abs=1e-9)
+    assert rows["reactive"]["arm_rotors"] == "1" and rows["scenario"]["arm_rotors"] == ""
+    assert rows["scenario"]["arm_moved_at"] is None
 
 
 @pytest.mark.parametrize(
