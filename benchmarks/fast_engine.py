@@ -12,6 +12,7 @@ Run::
     python benchmarks/fast_engine.py agreement --scenario am-tuning --n 60 \
         --duration 10 --fault 3:0.1@8.5                      # the arm through CLIK (Ch 6.2)
     python benchmarks/fast_engine.py am-speed               # one AM evaluation, fast vs Drake
+    python benchmarks/fast_engine.py cf-speed               # the Crazyflie hovers of Ch 7, both
     python benchmarks/fast_engine.py coverage               # fly farm-coverage with both engines
     python benchmarks/fast_engine.py am-population --baseline 7e9debc   # before and after
 
@@ -34,6 +35,10 @@ whose Pareto relation (i ≺ j, j ≺ i, neither) agrees.
 lasting D (so a short flight moves the arm), ``--fault`` replaces its faults.
 ``am-speed`` flies the whole ``sample-mission`` (48 s, an arm cycle in each of two hovers, a
 rotor fault) once through each engine, after one warm-up fast call: wall times and ratio.
+``cf-speed`` does the same for the Crazyflie firmware structure of Ch 7: the whole
+``cf-hover-fault`` (30 s, ISMC_h, R3's PWM at 80 % from 15 s) and ``cfam-hover-fault`` (30 s,
+AISMC_p, the arm cycling, R4 at 90 %), one after the other in the same run, with the load
+average before each (speed ratios measured on a shared machine are ratios within one run).
 ``coverage`` runs ``aerialftc fly farm-coverage --engine fast`` (after a short warm-up call,
 so the one-off compile is not timed) and (unless ``--drake 0``: wall and CPU time of the fast
 command only) ``--engine drake`` into temporary run directories and
@@ -263,6 +268,7 @@ def am_speed(args):
     from aerialftc.scenario import resolve_gains
 
     s = args.scenario
+    load = f", load {os.getloadavg()[0]:.1f}" if hasattr(os, "getloadavg") else ""
     engine.fly(s.replace(duration=0.1))  # compile / load the cache outside the timing
     t0 = time.perf_counter()
     lf = engine.fly(s)
@@ -276,13 +282,18 @@ def am_speed(args):
     wall_d = time.perf_counter() - t0
     err = np.abs(lf.signals["state"][:, :6] - ld.signals["state"][:, :6]).max()
     print(
-        f"{s.name} ({s.duration:.0f} s): fast {wall_f:.2f} s for one flight "
+        f"{s.name} ({s.duration:.0f} s{load}): fast {wall_f:.3f} s for one flight "
         f"({s.duration / wall_f:.0f}x real time), {wall_pop / args.n:.2f} s per flight in a "
         f"population of {args.n}; Drake {wall_d:.1f} s ({s.duration / wall_d:.1f}x real time); "
         f"ratio {wall_d / wall_f:.0f}x (one flight), {wall_d * args.n / wall_pop:.0f}x "
         f"(population); status {lf.status} / {ld.status}, max |Δpose| {err:.1e}, "
         f"completed in the population {np.sum(r.status == 'completed')}/{args.n}"
     )
+
+
+def cf_speed(args):
+    for name in ("cf-hover-fault", "cfam-hover-fault"):
+        am_speed(argparse.Namespace(**{**vars(args), "scenario": load_scenario(name)}))
 
 
 def coverage(args):
@@ -441,7 +452,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
         "part",
-        choices=("scaling", "agreement", "mopso", "compile", "am-speed", "coverage",
+        choices=("scaling", "agreement", "mopso", "compile", "am-speed", "cf-speed", "coverage",
                  "am-population"),
     )  # fmt: skip
     ap.add_argument("--scenario", default="quad-tuning")
@@ -464,10 +475,13 @@ def main(argv=None):
             args.scenario = "am-tuning"
     if args.part == "am-speed" and args.scenario == "quad-tuning":
         args.scenario, args.n = "sample-mission", min(args.n, 20)
+    if args.part == "cf-speed":
+        args.n = min(args.n, 20)
     args.scenario = _adjust(argparse.Namespace(**{**vars(args),
                                                   "scenario": load_scenario(args.scenario)}))
     parts = {"scaling": scaling, "agreement": agreement, "mopso": mopso, "compile": compile_time,
-             "am-speed": am_speed, "coverage": coverage, "am-population": am_population}
+             "am-speed": am_speed, "cf-speed": cf_speed, "coverage": coverage,
+             "am-population": am_population}
     parts[args.part](args)
 
 
