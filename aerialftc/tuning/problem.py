@@ -36,6 +36,7 @@ seconds of simulation (``benchmarks/tuning_throughput.py``), so it is not the bo
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import types
 from dataclasses import dataclass
@@ -353,8 +354,20 @@ class GainTuningProblem(ElementwiseProblem):
     def gains(self, x):
         """The gains dataclass of a decision vector."""
         fixed = self.fixed if self.fixed is not None else _NoFixed()
-        return gains_from_vector(self.controller, self.full_vector(x), self.scenario.vehicle.name,
-                                 fixed=fixed)  # fmt: skip
+        gains = gains_from_vector(self.controller, self.full_vector(x),
+                                  self.scenario.vehicle.name, fixed=fixed)  # fmt: skip
+        if not self._four_dof:
+            return gains
+        # roll and pitch exactly the scenario's (not clipped to the bounds): unread by this
+        # structure's SMC, they are what its scenario file resolves to again
+        own = fixed if type(fixed) is type(gains) else default_gains(
+            self.controller, self.scenario.vehicle.name)  # fmt: skip
+        changes = {}
+        for name in controller_spec(self.controller).tuned:
+            value = np.array(getattr(gains, name), dtype=float)
+            value[..., 3:5] = np.asarray(getattr(own, name), dtype=float)[..., 3:5]
+            changes[name] = value
+        return dataclasses.replace(gains, **changes)
 
     def scenario_for(self, x) -> Scenario:
         """The scenario flown for decision vector ``x`` (in the crazyflie structure its gain

@@ -25,7 +25,7 @@ import pytest
 
 from aerialftc import engine
 from aerialftc.diagrams.flight import simulate
-from aerialftc.scenario import scenario_from_mapping
+from aerialftc.scenario import resolve_gains, scenario_from_mapping
 from aerialftc.scenarios import __file__ as _scenarios_init
 
 TOLERANCE = 1e-9  # of each signal's scale max(1, max |x|)
@@ -106,6 +106,10 @@ def test_a_population_flies_each_gain_set_as_its_own_flight():
     assert not any(lab.endswith(("_roll", "_pitch")) for lab in problem.var_labels)
     evals = problem.evaluate_population(x)
     assert [e.status for e in evals] == ["completed"] * 3
+    # the flown scenario's four-entry lists resolve to the gains of the vector (pick's check)
+    again = resolve_gains(problem.scenario_for(x[0])).as_dict()
+    for key, value in problem.gains(x[0]).as_dict().items():
+        np.testing.assert_array_equal(again[key], value)
     np.testing.assert_array_equal(batch.pose[1], single.pose[0])
     np.testing.assert_array_equal(batch.control[1], single.control[0])
     assert np.all(batch.status == "completed")
