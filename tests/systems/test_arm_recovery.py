@@ -180,10 +180,19 @@ def test_arm_recovery_needs_an_fdd_and_an_arm():
 def test_the_crazyflie_structure_moves_its_one_joint_after_the_sampling_cycle():
     """cfam-hover-fault (CRAZYFLIE_AM, firmware structure): a 10 % PWM cut on R4 at 7 s, the
     perfect FDD reporting 0.9 < 0.95 inside the arm cycle of 6-10 s: the move starts at 10 s,
-    when the cycle ends, and ends on recovery_posture((4,)) (the joint at its lower limit)."""
+    when the cycle ends, and ends on recovery_posture((4,)) (the joint at its lower limit).
+    The fast engine flies the same rule as the diagram on tests/engine/test_crazyflie's 4 s
+    cut (R4 at 90 % from 2 s inside the cycle of 1-3 s: the move at 3 s; every common signal
+    at that test's tolerance)."""
+    from tests.engine.test_crazyflie import _assert_signals_agree, _cut
+
+    recovery = ArmRecoverySpec(0.95, 1.0)
     s = load_scenario("cfam-hover-fault").replace(
-        duration=12.0, faults=(RotorFault(4, 0.1, 7.0),), fdd="perfect",
-        arm_recovery=ArmRecoverySpec(0.95, 1.0))  # fmt: skip
+        duration=12.0, faults=(RotorFault(4, 0.1, 7.0),), fdd="perfect", arm_recovery=recovery)
+    cut = _cut("cfam-hover-fault", moving=True, fdd="perfect").replace(arm_recovery=recovery)
+    fast, drake = engine.fly(cut), simulate(cut)
+    _assert_signals_agree(fast, drake)
+    assert drake.signals["recovery_state"][-1, 2] == pytest.approx(3.0, abs=1e-9)
     log = simulate(s)
     assert log.status == "completed"
     rec = log.signals["recovery_state"]
