@@ -15,7 +15,7 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from aerialftc.fdd.perfect import PerfectFdd
+from aerialftc.fdd.perfect import make_perfect_fdd
 from aerialftc.scenario import Scenario
 from aerialftc.systems.disturbances import DisturbanceSource, SensorNoise
 from aerialftc.systems.wind import WindDrag
@@ -132,13 +132,14 @@ def add_perfect_fdd(builder, scenario: Scenario, estimate_input, signals: dict) 
     ``effectiveness_estimate`` to ``estimate_input`` (the compensator's input port)."""
     fdd = builder.AddNamedSystem(
         "fdd",
-        PerfectFdd(
+        make_perfect_fdd(
             scenario.faults,
             delay=scenario.fdd_delay,
             noise=scenario.fdd_noise,
             seed=scenario.seed,
             period=scenario.control_period,
             duration=scenario.duration,
+            time_step=scenario.time_step,
         ),
     )
     builder.Connect(fdd.GetOutputPort("effectiveness_estimate"), estimate_input)

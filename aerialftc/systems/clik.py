@@ -44,7 +44,9 @@ Systems
     ``frame="world"`` — then its velocity), ``arm_state`` (2n: q then q̇; optional, when
     unconnected the loop closes on the integrated reference), ``state`` (21, ``frame="world"``
     only). Outputs ``joint_reference`` (2n: q_ref then q̇_ref, for the JointServo) and
-    ``ee_position`` (3: the actual EE position in O_0). Discrete state q_ref | q̇_ref | |∂H/∂q|
+    ``ee_position`` (3: the actual EE position in O_0; the EE and its Jacobian by the planar
+    kernel :func:`planar_kinematics_into`, which the MultibodyPlant's :class:`ArmKinematics`
+    matches to rounding). Discrete state q_ref | q̇_ref | |∂H/∂q|
     (the last for the rule of 3.102), updated every ``period``; q_ref starts at the stowed pose.
 ``EndEffectorPathSource(windows)``
     Output ``ee_reference`` (6) in O_0: the stowed EE position at rest, and in each sampling
@@ -793,6 +795,11 @@ class ClikController(LeafSystem):
         self._rows = np.array(TASK_ROWS)
         m = len(TASK_ROWS)
         self._step = (np.empty(n), np.empty(n), np.empty(n), np.empty(m * m + 2 * m + 2 * n))
+        # the EE and its Jacobian by the closed-form planar kernel (the fast engine's): the
+        # MultibodyPlant's ArmKinematics (self.kinematics) gives them to rounding, at ~40 µs
+        # of Drake calls per control step
+        self._lengths = np.ascontiguousarray(arm.link_lengths, dtype=float)
+        self._p, self._J = np.empty(3), np.empty((3, n))
         self._ee_ref = self.DeclareVectorInputPort("ee_reference", 6)
         self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._state = self.DeclareVectorInputPort("state", STATE_SIZE) if frame == "world" else None
@@ -834,7 +841,8 @@ class ClikController(LeafSystem):
     def _update(self, context: Context, discrete_state) -> None:
         n, rows = self._n, self._rows
         xd = context.get_discrete_state(self._xd).get_value()
-        p, J = self._kin.position_and_jacobian(self._actual_q(context, xd))  # one plant update
+        p, J = self._p, self._J
+        planar_kinematics_into(self._lengths, self._actual_q(context, xd), p, J)
         x_d, xdot_d = self._desired(context)
         g, (q, qdot, grad, work) = self._gains, self._step
         # the kernel of clik_step, called directly (its arguments were checked at construction)
@@ -849,7 +857,8 @@ class ClikController(LeafSystem):
 
     def _calc_ee_position(self, context: Context, output: BasicVector) -> None:
         xd = context.get_discrete_state(self._xd).value()
-        output.SetFromVector(self._kin.position_at(self._actual_q(context, xd)))
+        planar_kinematics_into(self._lengths, self._actual_q(context, xd),
+                               output.get_mutable_value(), self._J)  # fmt: skip
 
 
 class EndEffectorPathSource(LeafSystem):

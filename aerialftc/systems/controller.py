@@ -215,6 +215,10 @@ class SlidingModeController(HeldStateController):
                 held.extend(range(self._slices[field].start, self._slices[field].stop))
                 packed.extend(np.atleast_1d(getattr(where, field)).astype(int).tolist())
         self._held_index, self._packed_index = np.array(held), np.array(packed)
+        # scratch of the update (rewritten by every call, nothing carried between calls): the
+        # packed state in (zeros outside the held blocks), out, and the kernel's work floats
+        self._cs, self._cs_new = np.zeros(CTRL_STATE_SIZE), np.empty(CTRL_STATE_SIZE)
+        self._work = np.empty(SMC_WORK)
         self._codes = structure_codes(self._structure)
         self._vt = np.array(self._terms, dtype=float)
 
@@ -231,18 +235,17 @@ class SlidingModeController(HeldStateController):
         # smc_update's kernel called directly on this step's arrays: the held blocks of the
         # discrete state in and out through precomputed index maps, no batching
         xd = context.get_discrete_state(self._xd_index).get_value()
-        cs = np.zeros(CTRL_STATE_SIZE)
+        cs, cs_new = self._cs, self._cs_new
         cs[self._packed_index] = xd[self._held_index]
         has_cmd = self._attitude_port.HasValue(context)
         cmd = self._attitude_port.Eval(context) if has_cmd else self._zero6
         out = discrete_state.get_mutable_vector(self._xd_index).get_mutable_value()
         sl = self._slices
-        cs_new = np.empty(CTRL_STATE_SIZE)
         smc_step(
             self._codes, self._vt, self._packed_gains, self._state_port.Eval(context),
             self._reference_port.Eval(context), cs, self._dt, self._max_tilt,
             self._filter_omega, has_cmd, cmd, out[sl["U"]], out[sl["s"]], out[sl["att_d"]],
-            cs_new, np.empty(SMC_WORK),
+            cs_new, self._work,
         )  # fmt: skip
         out[self._held_index] = cs_new[self._packed_index]
 
