@@ -4,9 +4,10 @@ A compiled kernel does not bounds-check by default: an index past a row reads ne
 (the public wrappers check shapes first, see :func:`aerialftc.jit.batch_rows`). Here a fresh
 interpreter compiles every kernel again with bounds checking on (its own empty cache) and runs a
 representative set of calls through the public wrappers: every structure of the SMC family, the
-frames, rotor and reference-model kernels, the MOPSO dominance kernels and a short flight of the
-fast engine. Any index past an array would raise IndexError there. The script first checks that
-bounds checking is really on (a kernel given a short row must raise).
+frames, rotor and reference-model kernels, the MOPSO dominance kernels, the Mellinger kernels
+and short flights of the fast engine (six-DoF and the Crazyflie firmware structure). Any index
+past an array would raise IndexError there. The script first checks that bounds checking is
+really on (a kernel given a short row must raise).
 """
 
 import os
@@ -72,6 +73,20 @@ SCRIPT = textwrap.dedent(
     sc = load_scenario("quad-tuning").replace(duration=0.1)
     v = gains_to_vector(resolve_gains(sc))
     simulate_population(sc, np.tile(v, (3, 1)) * rng.uniform(1.0, 1.2, (3, v.size)))
+
+    # the Crazyflie firmware structure: the Mellinger kernels' wrappers, the controller kernel
+    # through its LeafSystem (Drake) and the engine (SMC and Mellinger, the neural FDD, an arm)
+    from aerialftc.systems import baselines
+    from aerialftc.diagrams.flight import simulate
+    from aerialftc import engine
+    mg = baselines.MellingerGains.for_vehicle(LARGE_AM)
+    baselines.mellinger_update(mg, vt, state, ref, baselines.initial_mellinger_state((5,)), 0.002)
+    cf = load_scenario("cf-hover-fault").replace(duration=0.05)
+    mel = cf.replace(controller="Mellinger", gains_preset="", gains={})
+    for s in (cf, mel):
+        simulate(s)
+        engine.fly(s)
+    engine.fly(load_scenario("cfam-hover-fault").replace(duration=0.05, fdd="nn"))
     print("ok")
     """
 )

@@ -301,10 +301,12 @@ def simulate_population(
     Parameters
     ----------
     scenario : Scenario or str
-        Anything :func:`check_supported` accepts (an SMC controller, six-DoF structure).
+        Anything :func:`check_supported` accepts (an SMC controller in either structure, or
+        the firmware Mellinger in the crazyflie structure).
     gains_batch : (B, n_var) array or gains dataclass with (B, 6) fields
         Decision vectors in :func:`aerialftc.controllers.tuning_labels` order (fixed gains from
-        the scenario), or the scenario controller's gains batched over the first axis.
+        the scenario), or the scenario controller's gains batched over the first axis. The
+        firmware Mellinger has fixed gains: one flight, ``gains_batch`` not read (None).
     max_tilt, filter_omega : float
         Guards of :func:`aerialftc.systems.smc.smc_update`, as the controller block.
     detail : bool
@@ -551,7 +553,9 @@ def fly(scenario: Scenario | str):
     Returns the :class:`aerialftc.diagrams.flight.FlightLog` the Drake path would write, with
     the signals this engine has: ``state``, ``reference``, ``control``, ``control_actual``,
     ``rotor_speed``, ``rotor_command``, ``saturated``, ``effectiveness``, ``sliding_surface``,
-    ``attitude_reference``. Raises ValueError (one line) for a scenario it cannot fly.
+    ``attitude_reference`` (and, as the scenario has them, the arm's, the FDD's estimate and
+    the wind; in the crazyflie structure also ``command`` and ``pwm``). Raises ValueError (one
+    line) for a scenario it cannot fly.
 
     Pose, rates, body rates, controls and rotor signals equal the diagram's to rounding. The
     accelerations in ``state`` (columns 12-17) are the model's derivative at t_n; the discrete
