@@ -25,8 +25,7 @@ so a run killed at any point and resumed ends with the front of an uninterrupted
 Evaluations run in the calling process (``workers=1``), in a local process pool (``workers>1``)
 or on a Dask cluster (``scheduler=ADDRESS``, needs ``dask[distributed]``); results are gathered
 as they complete and put back in population order, so the front does not depend on where they
-ran. The fast engine flies a generation as one batch, or with ``N`` workers as ``N`` contiguous
-slices of it, one batch per worker.
+ran.
 
 Settings not given to :func:`tune` come from the scenario's ``[tuning]`` table (``algorithm``,
 ``pop``, ``gens``, ``seed``, ``initial_spread``), else from :data:`TUNE_DEFAULTS` — as on the
@@ -197,18 +196,6 @@ def _evaluate_task(problem: GainTuningProblem, x: np.ndarray) -> Evaluation:
     return problem.evaluate_gains(x)
 
 
-def _evaluate_batch_task(problem, X: np.ndarray) -> list[Evaluation]:
-    """What a worker runs for the fast engine: one slice of the population as one batch."""
-    return problem.evaluate_population(X)
-
-
-def _slices(n: int, parts: int) -> list[slice]:
-    """``parts`` contiguous slices of ``range(n)``, sizes differing by at most one."""
-    parts = max(1, min(parts, n))
-    bounds = [round(i * n / parts) for i in range(parts + 1)]
-    return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
-
-
 class PersistentRunner:
     """Evaluate a population through SQLite: cached vectors are read, the rest are flown.
 
@@ -217,17 +204,11 @@ class PersistentRunner:
     store : RunStore
     executor : concurrent.futures.Executor, optional
         A process pool or a Dask ``Client.get_executor()``; None evaluates in this process.
-    n_workers : int
-        How many evaluations the executor runs at once. The fast engine's population is cut
-        into this many contiguous slices, each flown as one batch by a worker (each particle
-        flies independently of the others in its batch, so the results do not depend on the
-        cut; a test checks it bit for bit).
     """
 
-    def __init__(self, store: RunStore, executor=None, n_workers: int = 1):
+    def __init__(self, store: RunStore, executor=None):
         self.store = store
         self.executor = executor
-        self.n_workers = n_workers
         self.generation = 0
         self.n_flown = 0
         self.n_cached = 0
@@ -257,14 +238,7 @@ class PersistentRunner:
         if hasattr(problem, "evaluate_population"):  # the fast engine: all unseen rows at once
             keys = list(todo)
             if keys:
-                Xu = np.array([X[todo[k][0]] for k in keys])
-                cuts = _slices(len(keys), self.n_workers if self.executor is not None else 1)
-                if len(cuts) == 1:
-                    batch = problem.evaluate_population(Xu)
-                else:
-                    futures = [self.executor.submit(_evaluate_batch_task, problem, Xu[c])
-                               for c in cuts]  # fmt: skip
-                    batch = [ev for fut in futures for ev in fut.result()]
+                batch = problem.evaluate_population(np.array([X[todo[k][0]] for k in keys]))
                 items = list(zip(keys, batch, strict=True))
                 self.store.put_many(items, self.generation)  # one commit for the batch
                 for key, ev in items:
@@ -608,8 +582,7 @@ def tune(
         settings_path.write_text(json.dumps(settings, indent=2) + "\n")
     store = RunStore(out / "evaluations.sqlite")
     executor, client = _executor(workers, scheduler)
-    n_workers = workers if client is None else max(1, sum(client.nthreads().values()))
-    runner = PersistentRunner(store, executor, n_workers)
+    runner = PersistentRunner(store, executor)
     ckpt = out / "checkpoint.pkl"
     wall0 = time.perf_counter()
     try:

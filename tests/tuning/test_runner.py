@@ -71,26 +71,6 @@ def test_seed_reproduces_the_front_in_a_process_pool(reference, scenario_file, t
     np.testing.assert_array_equal(run.F, reference.F)
 
 
-def test_fast_engine_workers_split_the_batch_without_changing_a_bit(scenario_file, tmp_path):
-    """Two workers fly two slices of each generation: the same front, bit for bit."""
-    kw = dict(pop=7, gens=2, seed=SEED, engine="fast")
-    one = tune(str(scenario_file), out_dir=tmp_path / "one", **kw)
-    two = tune(str(scenario_file), out_dir=tmp_path / "two", workers=2, **kw)
-    assert two.n_flown == one.n_flown == 14
-    np.testing.assert_array_equal(two.X, one.X)
-    np.testing.assert_array_equal(two.F, one.F)
-
-
-def test_slices_cover_the_population_in_order():
-    from aerialftc.tuning.runner import _slices
-
-    for n, parts in ((7, 2), (20, 3), (1, 4), (5, 5)):
-        cuts = _slices(n, parts)
-        assert [i for c in cuts for i in range(n)[c]] == list(range(n))
-        sizes = [c.stop - c.start for c in cuts]
-        assert len(cuts) == min(n, parts) and max(sizes) - min(sizes) <= 1
-
-
 def test_kill_9_and_resume_lose_nothing(reference, scenario_file, tmp_path):
     """A fresh process with the same seed, killed and resumed, ends with the reference front."""
     out = tmp_path / "killed"
