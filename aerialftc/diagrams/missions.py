@@ -185,12 +185,13 @@ def arm_recovery_record(log, scenario) -> dict:
         return {}
     n = (state.shape[1] - 3) // 2
     moved = np.flatnonzero(state[:, 0] > 0)
-    last = state[-1]
+    last = state[moved[-1]] if moved.size else state[-1]  # the last move planned
+    diagnosed = int(np.max(state[:, 1]))  # the masks only grow (latched)
     return {"arm_recovery": {
         "threshold": spec.threshold, "move_time_s": spec.move_time,
         "moved_at_s": float(state[moved[0], 2]) if moved.size else None,
         "rotors": [r for r in (1, 2, 3, 4) if int(last[0]) >> (r - 1) & 1],
-        "diagnosed": [r for r in (1, 2, 3, 4) if int(last[1]) >> (r - 1) & 1],
+        "diagnosed": [r for r in (1, 2, 3, 4) if diagnosed >> (r - 1) & 1],
         "posture": [float(x) for x in last[3 + n:]] if moved.size else None,
     }}  # fmt: skip
 

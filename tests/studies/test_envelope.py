@@ -198,6 +198,13 @@ def test_the_reactive_arm_flies_past_the_stowed_limit(tmp_path):
     assert rows["reactive"]["arm_moved_at"] == pytest.approx(9.0, abs=1e-9)
     assert rows["reactive"]["arm_rotors"] == "1" and rows["scenario"]["arm_rotors"] == ""
     assert rows["scenario"]["arm_moved_at"] is None
+    # a flight that diverges still names the rotors its arm moved for (rotor 1 at 35 %)
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.envelope import EnvelopeCase, fly_case
+
+    row = fly_case(load_scenario("am-hover-fault"),
+                   EnvelopeCase("perfect", (1,), 0.35, 9.0, "reactive"), "fast")  # fmt: skip
+    assert row["status"] == "diverged" and row["arm_rotors"] == "1"
 
 
 @pytest.mark.parametrize(
