@@ -23,7 +23,8 @@ other in the same invocation, and prints the two side by side: the before/after 
 Run::
 
     python benchmarks/flight_speed.py                          # after only, full flights
-    python benchmarks/flight_speed.py --baseline c4e6239       # before and after
+    python benchmarks/flight_speed.py --baseline 956d06f       # before and after issue 14's
+                                                               # fourth round (~4 min, 2 cores)
     python benchmarks/flight_speed.py --duration 20 sample-mission --baseline main
     python benchmarks/flight_speed.py --profile farm-coverage --duration 10   # cProfile top 25
 
