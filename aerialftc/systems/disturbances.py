@@ -64,9 +64,9 @@ def disturbance_table(windows) -> tuple[np.ndarray, np.ndarray]:
     """(breaks (m,), values (m, 6)): :func:`disturbance_at` is ``values[i]`` from ``breaks[i]``
     until the next break (the window edges, t_start ≤ t < t_end), each row computed by
     :func:`disturbance_at` itself at its break; the last row holds for ever."""
-    edges = sorted({w.t_start for w in windows} | {w.t_end for w in windows})
-    breaks = [min([-1.0] + [e - 1.0 for e in edges])] + edges
-    breaks.append(max(breaks[-1], 0.0) + 1e9)
+    from aerialftc.systems.faults import table_breaks
+
+    breaks = table_breaks([w.t_start for w in windows] + [w.t_end for w in windows])
     values = np.array([disturbance_at(float(b), windows) for b in breaks])
     return np.array(breaks), values
 

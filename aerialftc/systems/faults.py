@@ -284,12 +284,26 @@ def edge_threshold(edge: float) -> float:
     return t
 
 
+TABLE_HORIZON = 1e12  # s: a switching edge later than this never comes (flights last ≤ 3600 s)
+
+
+def table_breaks(edges) -> list[float]:
+    """The breakpoints of a zero-order-hold table that switches at ``edges``: one second before
+    the first (or at −1 s), the finite edges up to :data:`TABLE_HORIZON` in increasing order, and
+    a last break 1e9 s on, from which the last value holds for ever (an edge at 1e30 or ∞ is
+    "never" and would otherwise make the breaks not increase: Drake refuses that)."""
+    edges = sorted({float(e) for e in edges if math.isfinite(e) and e <= TABLE_HORIZON})
+    breaks = [min([-1.0] + [e - 1.0 for e in edges])] + edges
+    return breaks + [max(breaks[-1], 0.0) + 1e9]
+
+
 def abrupt_gain_table(faults):
     """For abrupt (``ramp`` = 0), non-intermittent ``loe`` and ``total`` faults, at most one per
     rotor: the effective speed is the lagged one times a gain per rotor that is piecewise
     constant in time — 1, 1 − loss (the kernel's (1 − a)·ω + a·(1 − loss)·ω at a = 1, the
     same product) or 0. Returns (breaks (m,), gains (m, 4)): the gains from ``breaks[i]`` on,
-    switching at the kernel's steps (:func:`edge_threshold`); None for any other schedule."""
+    switching at the kernel's steps (:func:`edge_threshold`), the last row held for ever
+    (:func:`table_breaks`); None for any other schedule."""
     faults = tuple(faults)
     rotors = [f.rotor for f in faults]
     if len(set(rotors)) != len(rotors) or any(
@@ -297,14 +311,9 @@ def abrupt_gain_table(faults):
     ):
         return None
     sched = fault_schedule(faults)
-    edges = set()
-    for f in faults:
-        edges.add(edge_threshold(f.t))
-        if math.isfinite(f.until):
-            edges.add(edge_threshold(f.until))
-    edges = sorted(edges)
-    first = min([-1.0] + [e - 1.0 for e in edges])
-    breaks = [first] + edges
+    edges = [edge_threshold(e) for f in faults for e in (f.t, f.until)
+             if math.isfinite(e) and e <= TABLE_HORIZON]  # fmt: skip
+    breaks = table_breaks(edges)
     gains = np.ones((len(breaks), 4))
     for i, b in enumerate(breaks):
         for j, f in enumerate(faults):

@@ -417,8 +417,7 @@ class FaultGain(Diagram):
             raise ValueError("FaultGain takes abrupt loe and total faults, one per rotor; "
                              "use FaultInjector (make_fault_injector) for the others")  # fmt: skip
         breaks, gains = table
-        breaks = np.append(breaks, max(breaks[-1], 0.0) + 1e9)  # the last gains held for ever
-        mats = [np.diag(g) for g in gains] + [np.diag(gains[-1])]
+        mats = [np.diag(g) for g in gains]
         zero = PiecewisePolynomial(np.zeros((0, 0)))
         b = DiagramBuilder()
         gain = b.AddNamedSystem(

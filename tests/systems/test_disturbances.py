@@ -24,3 +24,15 @@ def test_disturbance_source_is_disturbance_at_to_the_bit():
     np.testing.assert_allclose(port.Eval(ctx), [0.01, 0, 0, 0, 4e-5, 0.3], rtol=1e-15)
     ctx.SetTime(12.0)  # t_end is outside its window
     np.testing.assert_array_equal(port.Eval(ctx), np.zeros(6))
+
+
+def test_a_window_that_never_ends_is_held():
+    """t_end = ∞ (allowed by DisturbanceWindow) or 1e30 builds the table and holds the window."""
+    for t_end in (math.inf, 1e30):
+        windows = [DisturbanceWindow(1.0, t_end, (0.1, 0.0, 0.0))]
+        src = DisturbanceSource(windows)
+        ctx = src.CreateDefaultContext()
+        for t in (0.5, 1.0, 10.0, 1e6):
+            ctx.SetTime(t)
+            np.testing.assert_array_equal(src.GetOutputPort("disturbance").Eval(ctx),
+                                          disturbance_at(t, windows))  # fmt: skip

@@ -261,3 +261,31 @@ def test_logged_effectiveness_is_the_injectors_port(faults):
     np.testing.assert_array_equal(log.signals["control_actual"][rows],
                                   mix(np.array(port_speed), CRAZYFLIE))  # fmt: skip
     assert np.any(np.array(port_eff) < 0.9)  # the faults acted
+
+
+@pytest.mark.parametrize("fault", [RotorFault(1, 0.1, 1.0, until=1e30), RotorFault(2, 0.3, 1e30),
+                                   RotorFault(3, kind="total", t=0.5, until=math.inf)])
+def test_fault_gain_takes_edges_that_never_come(fault):
+    """An onset or end beyond any flight (1e30 s, ∞) is "never": the table is built (Drake
+    refuses breaks that do not increase, and 1e30 + 1e9 == 1e30) and gives the injector's
+    numbers before and long after the other edge."""
+    gain, injector = FaultGain([fault]), FaultInjector([fault], vehicle=CRAZYFLIE)
+    cg, ci = gain.CreateDefaultContext(), injector.CreateDefaultContext()
+    w = np.array([900.0, 1000.0, 1100.0, 1200.0])
+    for t in (0.0, 0.9, 1.0, 2.0, 3600.0, 1e8):
+        for ctx, block in ((cg, gain), (ci, injector)):
+            ctx.SetTime(t)
+            block.GetInputPort("rotor_speed").FixValue(ctx, w)
+        for port in ("rotor_speed", "effectiveness"):
+            assert np.array_equal(gain.GetOutputPort(port).Eval(cg),
+                                  injector.GetOutputPort(port).Eval(ci)), (t, port)  # fmt: skip
+
+
+def test_a_fault_edge_that_never_comes_flies_on_the_command_line(tmp_path):
+    from aerialftc.cli import main
+
+    out = tmp_path / "fly"
+    args = ["fly", "quad-tuning", "--fault", "1:0.1@0.1,until=1e30", "--duration", "0.2",
+            "--quiet", "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    assert (out / "summary.json").is_file()
