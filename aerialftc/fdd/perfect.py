@@ -117,9 +117,10 @@ class HeldPerfectFdd(LeafSystem):
     output ``effectiveness_estimate`` (4) — :class:`PerfectFdd`'s number at every plant step —
     as Drake's state output port of a held discrete state (initially f̂(0)). For each change
     at b (:func:`held_estimate_changes`) a one-shot event at b − ε (ε = min(1e-12·max(1, b),
-    b/2, time_step/4)) writes the new value: the plant steps before b see the old value, those
-    from b on the new one, as with PerfectFdd (the simulator takes one extra step at b − ε,
-    where nothing but this event happens)."""
+    b/2, time_step/4, half the gap from the last plant instant before b)) writes the new
+    value: the plant steps before b see the old value, those from b on the new one, as with
+    PerfectFdd (the simulator takes one extra step at b − ε, where nothing but this event
+    happens)."""
 
     def __init__(self, faults, *, delay=0.0, time_step=1e-3):
         super().__init__()
@@ -135,7 +136,11 @@ class HeldPerfectFdd(LeafSystem):
         initial, self._changes = changes
         self._xd = self.DeclareDiscreteState(initial)
         for b, value in self._changes:
-            eps = min(1e-12 * max(1.0, b), 0.5 * b, 0.25 * time_step)
+            below = math.floor(b / time_step) * time_step  # the last plant instant before b
+            if below >= b:
+                below -= time_step
+            # an instant in [b − ε, b) would see the new value a step early: stay above it
+            eps = min(1e-12 * max(1.0, b), 0.5 * b, 0.25 * time_step, 0.5 * (b - below))
             self.DeclarePeriodicDiscreteUpdateEvent(1e12, b - eps, self._writer(value))
         self.DeclareStateOutputPort("effectiveness_estimate", self._xd)
 

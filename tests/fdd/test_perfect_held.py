@@ -14,12 +14,17 @@ FAULTS = (RotorFault(3, 0.1, 0.2005), RotorFault(1, 0.25, 0.3, until=0.45),
           RotorFault(2, kind="total", t=0.0), RotorFault(4, kind="lock", t=0.1))  # fmt: skip
 
 
-@pytest.mark.parametrize("delay", [0.0, 0.0123, 0.05])
-def test_held_estimate_is_the_perfect_fdds_at_every_step(delay):
+# an onset whose switching instant lies 4e-13 s past a plant instant (inside 1e-12·b of it)
+NEAR_GRID = (RotorFault(3, 0.1, 0.2 + 1e-9 + 4e-13), RotorFault(1, 0.2, 0.35))
+
+
+@pytest.mark.parametrize("faults, delay", [(FAULTS, 0.0), (FAULTS, 0.0123), (FAULTS, 0.05),
+                                           (NEAR_GRID, 0.0)])  # fmt: skip
+def test_held_estimate_is_the_perfect_fdds_at_every_step(faults, delay):
     h = 1e-3
     b = DiagramBuilder()
     logs = []
-    for fdd in (HeldPerfectFdd(FAULTS, delay=delay, time_step=h), PerfectFdd(FAULTS, delay=delay)):
+    for fdd in (HeldPerfectFdd(faults, delay=delay, time_step=h), PerfectFdd(faults, delay=delay)):
         src = b.AddSystem(fdd)
         sampler = b.AddSystem(ZeroOrderHold(h, 4))  # the value an update at t_k reads
         b.Connect(src.GetOutputPort("effectiveness_estimate"), sampler.get_input_port())
