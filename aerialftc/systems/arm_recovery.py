@@ -14,11 +14,13 @@ and holds it to the end of the flight. Scenario table ``[arm_recovery]``::
 
 * *diagnosed* ← diagnosed ∪ {i : f̂_i(t_k) < threshold} — latched: a rotor once diagnosed stays
   so (an intermittent fault or a noisy estimate that rises again does not move the arm back);
-* when the diagnosed set differs from the one the arm is moving to, and t_k is not inside a
-  sampling window of the mission (t0 ≤ t_k < t0 + duration of an arm cycle), a move starts at
-  t_k: from the joint reference the servo gets at t_k (the mission's, or the move in progress)
-  to the recovery posture of the diagnosed set (a second rotor diagnosed later re-plans from
-  where the arm is going).
+* when the diagnosed set differs from the one the arm is moving to, a move starts at t_k:
+  from the joint reference the servo gets at t_k (the mission's, or the move in progress, where
+  the arm is at t_k, not the move's target) to the recovery posture of the diagnosed set; the
+  first move waits while t_k is inside a sampling window of the mission (t0 ≤ t_k < t0 +
+  duration of an arm cycle), a later re-plan (a second rotor diagnosed) does not, since the
+  later cycles are given up once the arm has moved. A re-plan starts from rest (the segment is
+  rest-to-rest), so the reference rate steps to zero at t_k during a move in progress.
 
 **The sample task:** a loss diagnosed during a sampling cycle lets that cycle finish (the arm
 follows the mission's extend / hold / retract, the sample is taken) and the arm moves at the
@@ -145,9 +147,11 @@ def recovery_update_into(state, t, estimate, threshold, reference, windows, post
     new_state[1] = float(diagnosed)
     if diagnosed == int(state[0]):
         return
-    for w in range(windows.shape[0]):
-        if windows[w, 0] <= t < windows[w, 1]:
-            return  # the sampling cycle finishes first
+    if state[0] == 0.0:  # the arm still follows the mission: a sampling cycle finishes first
+        for w in range(windows.shape[0]):
+            if windows[w, 0] <= t < windows[w, 1]:
+                return
+    # (once the arm has moved, the later cycles are given up: a re-plan does not wait for them)
     recovery_output_into(state, t, reference, coeffs, move_time, scratch)
     new_state[0] = float(diagnosed)
     new_state[2] = t

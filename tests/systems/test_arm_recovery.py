@@ -58,7 +58,7 @@ def test_the_move_is_the_rest_to_rest_min_snap_profile():
 def test_the_update_latches_the_diagnosed_rotors_and_waits_for_a_sampling_window():
     postures = np.asarray(recovery_posture_table(LARGE_AM))
     c, n = blend_coefficients(), 2
-    windows = np.array([[1.0, 2.0]])
+    windows = np.array([[1.0, 2.0], [2.6, 4.0]])
     ref = np.array([0.3, -0.4, 0.1, 0.0])
     state, new, scratch = initial_state(n), np.empty(7), np.empty(4)
 
@@ -83,6 +83,10 @@ def test_the_update_latches_the_diagnosed_rotors_and_waits_for_a_sampling_window
     assert state[0] == state[1] == 1 | 4 and state[2] == 2.5
     np.testing.assert_array_equal(state[3:5], out[:2])
     np.testing.assert_array_equal(state[5:7], postures[5])
+    recovery_output_into(state, 3.0, ref, c, 1.0, out)
+    step(3.0, [0.9, 0.3, 0.2, 1])  # rotor 2 inside the later window: the cycle is given up
+    assert state[0] == state[1] == 1 | 2 | 4 and state[2] == 3.0
+    np.testing.assert_array_equal(state[3:5], out[:2])
     # the table is recovery_posture of each set
     np.testing.assert_allclose(postures[5], recovery_posture(LARGE_AM, [1, 3])[0], atol=0)
 
