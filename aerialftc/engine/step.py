@@ -319,6 +319,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
                    jcur if use_clik else jref0, kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
     k = 0
+    stopped = False
     for n in range(n_steps + 1):
         tick = n % ratio == 0
         if tick:  # the loggers publish the values held at t_n, before its updates
@@ -354,7 +355,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                         rec, rstate, n * h, jref0 if n == 0 else jref_next[n - 1], rout)
             if rec_log.shape[0] > 0:
                 rec_log[b, k] = rstate
-        if n == n_steps:
+        if n == n_steps or stopped:
             break
         for i in range(3):  # the neural FDD reads the step's acceleration (v_{n+1} − v_n)/h
             v_prev[i], w_prev[i] = v_W[i], w_W[i]
@@ -472,7 +473,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         if code:
             status[b] = code
             sim_time[b] = n * h + h
-            return
+            if (n + 1) % ratio != 0:
+                return
+            stopped = True  # t_{n+1} is a control instant: its sample is logged, as the
+            # diagram's loggers publish at the instant its monitor stops the flight
 
 
 @parallel_njit
