@@ -22,6 +22,17 @@ njit = numba.njit(cache=True, error_model="numpy")
 """Decorator for a compiled scalar or per-particle kernel."""
 
 
+def process_pool(workers: int):
+    """A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes started by
+    *spawn*: a forked child of a process whose numba kernels already run OpenMP threads (the
+    fast engine's ``prange``) is killed by GNU OpenMP ("fork() called from a process already
+    using GNU OpenMP"), which broke ``study envelope --workers 2`` after a fast-engine flight."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+
+
 def vectorize(func):
     """Decorator for an elementwise law on floats: a numpy ufunc that broadcasts over any batch
     (lists and ints are cast to float), and a plain scalar call inside kernels."""

@@ -37,13 +37,13 @@ from __future__ import annotations
 import csv
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from aerialftc.frames import DOF_NAMES
+from aerialftc.jit import process_pool
 
 SMC_73 = ("ISMC", "ISMC_h", "AISMC_p", "AISMC_ph", "AISMC_r", "AISMC_rh")
 SMC_74 = ("AISMC_p", "AISMC_r")
@@ -207,7 +207,7 @@ def run_ch7(out, sets=("thesis",), *, workers: int = 1, duration: float | None =
     jsonl = out / "flights.jsonl"
     rows = _done(jsonl)
     todo = [(e, c) for e in exps for c in e.controllers if (e.id, c) not in rows]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         futures = {pool.submit(fly_one, e, c, str(out)): (e, c) for e, c in todo}
         for fut in futures:
             row = fut.result()

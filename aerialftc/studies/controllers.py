@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import csv
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES
 from aerialftc.frames import DOF_NAMES
+from aerialftc.jit import process_pool
 from aerialftc.scenario import BASELINE_NAMES
 
 ALL_CONTROLLERS = tuple(CONTROLLER_NAMES) + tuple(BASELINE_NAMES)
@@ -68,7 +68,7 @@ def run_study(
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(scenario_name, c, f, duration) for c in controllers for f in fdd_modes]
     if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with process_pool(workers) as pool:
             rows = list(pool.map(fly_one, *zip(*jobs, strict=True)))
     else:
         rows = [fly_one(*job) for job in jobs]

@@ -472,9 +472,9 @@ def run_envelope(scenario, cases, *, engine="auto", workers=1, scheduler=None, p
             futures = client.map(_fly_case_args, jobs, pure=False)
             return client.gather(futures)
     if workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+        from aerialftc.jit import process_pool
 
-        with ProcessPoolExecutor(workers) as pool:
+        with process_pool(workers) as pool:
             return list(pool.map(_fly_case_args, jobs))
     rows = []
     for i, job in enumerate(jobs):

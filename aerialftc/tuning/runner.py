@@ -437,9 +437,9 @@ def _executor(workers: int, scheduler: str | None):
         client = Client(scheduler)
         return client.get_executor(pure=False), client
     if workers > 1:
-        import multiprocessing as mp
+        from aerialftc.jit import process_pool
 
-        return cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")), None
+        return process_pool(workers), None
     return None, None
 
 

@@ -88,6 +88,28 @@ def test_envelope_study_against_the_limit(tmp_path, capsys):
     assert "--wind" in capsys.readouterr().err
 
 
+def test_envelope_workers_after_a_fast_flight_give_the_same_rows(tmp_path):
+    """--workers 2 in a process whose fast engine already ran (numba's OpenMP threads up): a
+    forked pool was killed by GNU OpenMP (the full report's envelope part failed so); the pool
+    is spawned, and the rows are those of one process."""
+    scenario = tmp_path / "hover.toml"
+    scenario.write_text(
+        'name = "cf-hover"\nvehicle = "CRAZYFLIE"\nduration = 2.0\n[controller]\n'
+        'name = "ISMC_h"\n[mission]\nwaypoints = [[0.0, 0.0, 0.0, 1.0, 0.0], '
+        "[2.0, 0.0, 0.0, 1.0, 0.0]]\n"
+    )
+    rows = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"env{workers}"
+        argv = ["study", "envelope", str(scenario), "--rotors", "2", "--losses", "0,0.3",
+                "--onsets", "1.0", "--no-pairs", "--engine", "fast", "--workers", workers,
+                "--out", str(out), "--quiet"]  # fmt: skip
+        assert main(argv) == 0
+        rows[workers] = [{k: v for k, v in r.items() if "wall" not in k}
+                         for r in csv.DictReader((out / "envelope.csv").open())]  # fmt: skip
+    assert len(rows["1"]) == 2 and rows["2"] == rows["1"]
+
+
 def test_flight_limits_of_a_hover_are_the_closed_form_and_a_mission_bounds_them():
     """In hover the post-fault limit is the hover one, 1 − ω_hover/ω_max for the Crazyflie;
     on sample-mission the rest of the flight (legs, arm cycles) can only lower it: no higher
