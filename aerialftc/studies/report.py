@@ -199,6 +199,8 @@ def _decide(records: dict, quick: bool, wall: float) -> dict:
     return {
         "quick": quick,
         "wall_time_s": wall,
+        # a resumed report reuses parts: what they took when they ran, summed
+        "parts_wall_time_s": sum(r.wall_time_s or 0.0 for r in records.values()),
         "generated": time.strftime("%Y-%m-%d %H:%M:%S"),
         "counts": counts,
         "claims": claims,
@@ -242,12 +244,21 @@ def _cell(v) -> str:
     return "" if v is None else str(v)
 
 
+def _wall_text(report: dict) -> str:
+    """"wall time N s", and the parts' own sum where parts were reused from earlier runs."""
+    wall, parts = report["wall_time_s"], report.get("parts_wall_time_s")
+    text = f"wall time {wall:.0f} s"
+    if parts is not None and parts > wall + 1.0:
+        text += f" (parts reused from earlier runs; the parts took {parts:.0f} s in all)"
+    return text
+
+
 def render_markdown(report: dict, records: dict) -> str:
     """``report.md``: claims table, then each part's tables, figures (linked), environment."""
     lines = [
         "# aerialftc report" + (" (quick run: reduced budgets)" if report["quick"] else ""),
         "",
-        f"Generated {report['generated']}; wall time {report['wall_time_s']:.0f} s; "
+        f"Generated {report['generated']}; {_wall_text(report)}; "
         + ", ".join(f"{n} {s}" for s, n in report["counts"].items()),
         "",
         "## Claims",
@@ -312,8 +323,7 @@ def render_html(report: dict, records: dict, out: Path) -> str:
             "thesis's budgets).</p>"
         )
     body.append(
-        f"<p>Generated {e(report['generated'])}; wall time "
-        f"{report['wall_time_s']:.0f} s; "
+        f"<p>Generated {e(report['generated'])}; {e(_wall_text(report))}; "
         + ", ".join(f"{n} {e(s)}" for s, n in report["counts"].items())
         + "</p>"
     )
@@ -408,7 +418,7 @@ def cmd_report(args) -> int:
     c = report["counts"]
     print(
         f"report: {c[HOLDS]} hold, {c[PARTLY]} partly, {c[FAILS]} do not hold, "
-        f"{c[NOT_RUN]} not run; {report['wall_time_s']:.0f} s; "
+        f"{c[NOT_RUN]} not run; {_wall_text(report)}; "
         f"{Path(args.out) / 'report.html'}"
     )
     failed = [n for n, p in report["parts"].items() if p["status"] == "failed"]

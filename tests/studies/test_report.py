@@ -56,8 +56,13 @@ def test_rerun_reuses_and_changed_inputs_rerun(sysid_report, tmp_path):
     copy = tmp_path / "r"
     shutil.copytree(out, copy)
     lines = []
-    rp.run_report(copy, quick=True, only=["ch2-sysid"], log=lines.append)
+    again = rp.run_report(copy, quick=True, only=["ch2-sysid"], log=lines.append)
     assert lines[0] == "ch2-sysid: reused (inputs unchanged)"
+    # the page of a resumed report gives what the reused parts took, not only this run's time
+    took = json.loads((copy / "ch2-sysid" / "part.json").read_text())["wall_time_s"]
+    assert again["parts_wall_time_s"] == pytest.approx(took, rel=1e-12)
+    assert took > again["wall_time_s"] + 1.0  # the part flew seconds; reusing it took less
+    assert f"the parts took {took:.0f} s in all" in (copy / "report.md").read_text()
     # an interrupted part (record still "running", same digest) continues; changed inputs
     # (the full budget's digest differs) empty the folder first
     rec = json.loads((copy / "ch2-sysid" / "part.json").read_text())
