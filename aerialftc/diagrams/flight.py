@@ -44,6 +44,7 @@ from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import (
     Mixer,
     RotorLag,
+    effectiveness_ratio,
     inverse_mix,
     make_fault_injector,
     mix,
@@ -171,12 +172,8 @@ def derived_signals(vehicle, faults=None) -> dict:
                                               omega_max=float(vehicle.omega_max),
                                               T_down=float(vehicle.T_c_down))  # fmt: skip
 
-        def effectiveness(t, sig):
-            w, eff = sig["rotor_speed"], effective(t, sig)
-            safe = np.where(w > 0.0, w, 1.0)
-            return np.where(w > 0.0, eff / safe, 1.0)
-
-        out["effectiveness"] = effectiveness
+        out["effectiveness"] = lambda t, sig: effectiveness_ratio(sig["rotor_speed"],
+                                                                 effective(t, sig))
         out["control_actual"] = lambda t, sig: mix(effective(t, sig), vehicle)
     return out
 

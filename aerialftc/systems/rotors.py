@@ -314,6 +314,20 @@ def effectiveness_ratio_into(omega, effective, out):
         out[i] = effective[i] / omega[i] if omega[i] > 0.0 else 1.0
 
 
+@njit
+def _ratio_batch(omega, effective, out):
+    for n in range(omega.shape[0]):
+        effectiveness_ratio_into(omega[n], effective[n], out[n])
+
+
+def effectiveness_ratio(omega, effective) -> np.ndarray:
+    """:func:`effectiveness_ratio_into` over (..., 4) arrays of lagged and effective speeds."""
+    (w, e), lead = batch_rows(omega, effective, widths=(4, 4), names=("omega", "effective"))
+    out = np.empty_like(w)
+    _ratio_batch(w, e, out)
+    return out.reshape(lead + (4,))
+
+
 class FaultInjector(LeafSystem):
     """Actuator faults of every kind (2.48 and :mod:`aerialftc.systems.faults`).
 
