@@ -311,8 +311,8 @@ def abrupt_gain_table(faults):
     ):
         return None
     sched = fault_schedule(faults)
-    edges = [edge_threshold(e) for f in faults for e in (f.t, f.until)
-             if math.isfinite(e) and e <= TABLE_HORIZON]  # fmt: skip
+    # table_breaks drops the edges past its horizon; ∞ (a permanent fault) has no threshold
+    edges = [edge_threshold(e) for f in faults for e in (f.t, f.until) if math.isfinite(e)]
     breaks = table_breaks(edges)
     gains = np.ones((len(breaks), 4))
     for i, b in enumerate(breaks):
