@@ -60,6 +60,10 @@ def cmd_fly(args) -> int:
             from aerialftc import engine
 
             engine.check_supported(scenario)
+            preload = engine.preload(scenario)  # the kernels load while the plots' modules
+            from aerialftc.diagrams.report import pyplot  # import (a fresh process)
+
+            pyplot()
         else:
             built = make_ftc_diagram(scenario)  # loads e.g. the FDD model: a bad file is named
         out = _out_dir(args.out, "fly", scenario.name)
@@ -69,6 +73,7 @@ def cmd_fly(args) -> int:
         (tmp / "scenario.toml").write_text(scenario.to_toml(), encoding="utf-8")
         if args.engine == "fast":
             try:
+                preload.join()
                 log = engine.fly(scenario)
             except KeyboardInterrupt:
                 raise UsageError("interrupted before the fast engine finished") from None

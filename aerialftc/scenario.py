@@ -519,6 +519,10 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
         noise_table = _table(data, "noise", source)
         wind_table = _table(data, "wind", source)
         recovery = _table(data, "arm_recovery", source)
+        given = data.get("arm_recovery", {})
+        if "threshold" not in given and given:  # a move time alone would change nothing
+            raise ScenarioError(f"{source}: [arm_recovery] {', '.join(sorted(given))} given "
+                                "without threshold (the recovery is off without one)")  # fmt: skip
         tuning = _table(data, "tuning", source)
         faults = check_tables(data.get("faults", []), SCHEMA["faults"], f"{source}: [[faults]]")
         windows = check_tables(

@@ -105,12 +105,19 @@ def write_summary(path: Path, log: FlightLog, scenario: Scenario, **extra) -> di
     return summary
 
 
-def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]:
-    """PNG plots: tracking errors, desired and actual control inputs, rotors, path."""
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (imported on first use: about 0.5 s)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def write_plots(out_dir: Path, log: FlightLog, scenario: Scenario) -> list[Path]:
+    """PNG plots: tracking errors, desired and actual control inputs, rotors, path."""
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     t = log.t

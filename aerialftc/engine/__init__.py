@@ -111,6 +111,12 @@ Tuning on it: :class:`aerialftc.tuning.fast.FastGainTuningProblem`. Modules:
 disturbances, noise as tables). The engine imports neither :mod:`aerialftc.tuning` nor the studies.
 """
 
-from aerialftc.engine.population import BatchResult, check_supported, fly, simulate_population
+from aerialftc.engine.population import (
+    BatchResult,
+    check_supported,
+    fly,
+    preload,
+    simulate_population,
+)
 
-__all__ = ["BatchResult", "check_supported", "fly", "simulate_population"]
+__all__ = ["BatchResult", "check_supported", "fly", "preload", "simulate_population"]

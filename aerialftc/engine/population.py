@@ -5,6 +5,7 @@ See :mod:`aerialftc.engine` for what it flies and how it steps.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
@@ -525,7 +526,7 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
     if wind.shape[1]:  # the world wind at the control instants, as the WindDrag's port
         n = detail[0].shape[1]
         rows = np.minimum((np.arange(n) * ratio + 1e-9).astype(np.int64), wind.shape[1] - 1)
-        out["wind"] = wind[wind_of][:, rows]
+        out["wind"] = wind[:, rows][wind_of]
     if arm_logs[0].shape[0]:
         out["arm_state"], out["joint_reference"] = arm_logs[0:2]
     if arm_logs[2].shape[0]:
@@ -535,7 +536,7 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
     if est_log is not None:  # the neural FDD's, logged in the loop
         out["effectiveness_estimate"] = est_log
     elif scenario.fdd != "none":
-        out["effectiveness_estimate"] = fdd[fdd_of][:, ::ratio]
+        out["effectiveness_estimate"] = fdd[:, ::ratio][fdd_of]  # (the samples, then a copy)
     if command is not None:  # the crazyflie structure: its ports that are functions of the log
         from aerialftc.systems.crazyflie import firmware_derived_signals
 
@@ -545,6 +546,31 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
             if name != "effectiveness":
                 out[name] = f(t, out)
     return out
+
+
+def preload(scenario: Scenario) -> threading.Thread:
+    """Start loading the compiled kernels that flying ``scenario`` calls, in a thread; join it
+    before :func:`fly` (``fly --engine fast``).
+
+    A fresh process pays once for numba to load the step loop and the schedule's kernels from
+    its cache (about 0.2 s here; a fresh checkout compiles them). The thread flies the first
+    0.1 s of ``scenario`` (or less, as its duration allows), which loads exactly the kernels
+    and argument types of the flight to come, while the caller does its other start-up work
+    (the command imports its plotting modules meanwhile); llvmlite releases the GIL while it
+    loads, so the two overlap. Any error is left to the real flight to report.
+    """
+
+    def load():
+        try:
+            simulate_population(scenario.replace(duration=min(0.1, scenario.duration)),
+                                None if scenario.controller == "Mellinger"
+                                else resolve_gains(scenario), detail=True)  # fmt: skip
+        except Exception:  # noqa: BLE001, S110 - the flight itself raises it, in one line
+            pass
+
+    thread = threading.Thread(target=load, name="aerialftc-preload", daemon=True)
+    thread.start()
+    return thread
 
 
 def fly(scenario: Scenario | str):

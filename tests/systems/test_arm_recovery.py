@@ -158,6 +158,7 @@ def test_the_engine_agrees_with_the_diagram_neural_fdd():
     ("threshold = 0.0", "[arm_recovery] threshold"),
     ("threshold = 0.8\nmove_time = -1.0", "[arm_recovery] move_time"),
     ("treshold = 0.8", "treshold"),
+    ("move_time = 2.0", "[arm_recovery] move_time given without threshold"),
 ])  # fmt: skip
 def test_bad_arm_recovery_input_is_one_line_exit_2(tmp_path, capsys, text, needle):
     path = tmp_path / "bad.toml"
