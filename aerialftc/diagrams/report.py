@@ -21,21 +21,25 @@ from aerialftc.systems.smc import attitude_to_virtual
 from aerialftc.tuning import indices as ix
 
 
+def dof_inputs(phi, theta, psi, U, mass: float) -> np.ndarray:
+    """(..., 6) control input per DoF: U_x, U_y (3.4–3.5) of thrust U1 at attitude (φ, θ, ψ),
+    then U1, U2, U3, U4 (``U`` (..., 4)); leading axes broadcast."""
+    ux, uy = attitude_to_virtual(phi, theta, psi, U[..., 0], mass)
+    out = np.empty(np.broadcast_shapes(ux.shape, U.shape[:-1]) + (6,))
+    out[..., 0], out[..., 1], out[..., 2:] = ux, uy, U
+    return out
+
+
 def actual_dof_inputs(log: FlightLog, mass: float) -> np.ndarray:
     """(N, 6) actual control input per DoF: U_x, U_y (3.4–3.5), U1, U2, U3, U4."""
     pose = log.signals["state"][:, POSE]
-    U = log.signals["control_actual"]
-    ux, uy = attitude_to_virtual(pose[:, 3], pose[:, 4], pose[:, 5], U[:, 0], mass)
-    return np.column_stack([ux, uy, U])
+    return dof_inputs(pose[:, 3], pose[:, 4], pose[:, 5], log.signals["control_actual"], mass)
 
 
 def desired_dof_inputs(log: FlightLog, mass: float) -> np.ndarray:
     """(N, 6) desired control input per DoF (the controller's U with the desired attitude)."""
-    pose = log.signals["state"][:, POSE]
-    U = log.signals["control"]
-    att = log.signals["attitude_reference"]
-    ux, uy = attitude_to_virtual(att[:, 0], att[:, 1], pose[:, 5], U[:, 0], mass)
-    return np.column_stack([ux, uy, U])
+    pose, att = log.signals["state"][:, POSE], log.signals["attitude_reference"]
+    return dof_inputs(att[:, 0], att[:, 1], pose[:, 5], log.signals["control"], mass)
 
 
 def flight_indices(log: FlightLog, scenario: Scenario) -> tuple[dict, dict, dict]:

@@ -1,8 +1,8 @@
 """Gain tuning on the fast engine (:mod:`aerialftc.engine`): the pymoo problem and its objectives.
 
 Objectives (:class:`FastGainTuningProblem`) use the Drake path's own code on the batch:
-:meth:`aerialftc.diagrams.flight.FlightLog.tracking_error`,
-:func:`aerialftc.diagrams.report.actual_dof_inputs` and
+:func:`aerialftc.diagrams.flight.pose_errors` (``FlightLog.tracking_error``),
+:func:`aerialftc.diagrams.report.dof_inputs` (``actual_dof_inputs``) and
 :func:`aerialftc.tuning.problem.objective_values` (one call per chunk, the particles' DoFs
 side by side as columns), with :data:`~aerialftc.tuning.problem.PENALTY` and
 G = 1 + (1 − t_end / duration) for a flight that did not complete, as
@@ -16,8 +16,7 @@ import time
 import numpy as np
 
 from aerialftc.engine import BatchResult, check_supported, simulate_population
-from aerialftc.engine.population import as_log
-from aerialftc.frames import DOF_NAMES
+from aerialftc.frames import DOF_NAMES, REF_POS
 from aerialftc.tuning.problem import (
     PENALTY,
     Evaluation,
@@ -34,10 +33,14 @@ DEFAULT_CHUNK = 200  # particles per simulate_population call inside the problem
 def batch_objectives(result: BatchResult, objectives, dofs, t_fault=None, mass=None):
     """(B, n_obj) objectives of the completed flights (NaN rows for the others).
 
-    The Drake path's own functions on the batch: ``FlightLog.tracking_error``,
-    ``actual_dof_inputs`` and ``objective_values`` with each particle's DoFs as columns.
+    The Drake path's own functions on the batch, laid out samples × particles (no per-particle
+    log is built): :func:`aerialftc.diagrams.flight.pose_errors` (what
+    ``FlightLog.tracking_error`` computes), :func:`aerialftc.diagrams.report.dof_inputs` (what
+    ``actual_dof_inputs`` computes) and ``objective_values`` with each particle's DoFs as
+    columns.
     """
-    from aerialftc.diagrams.report import actual_dof_inputs
+    from aerialftc.diagrams.flight import pose_errors
+    from aerialftc.diagrams.report import dof_inputs
 
     if mass is None:
         raise ValueError("mass: the vehicle's total mass is needed for U_x, U_y (3.4-3.5)")
@@ -47,14 +50,17 @@ def batch_objectives(result: BatchResult, objectives, dofs, t_fault=None, mass=N
     done = np.flatnonzero(result.status == "completed")
     if done.size == 0:
         return F
-    log = as_log(result, done) if done.size > 1 else result.flight_log(int(done[0]))
 
-    def side_by_side(a):  # (b·N, 6) → (N, b·6)
-        return a.reshape(done.size, n, 6).transpose(1, 0, 2).reshape(n, done.size * 6)
+    def samples_first(a):  # (B, N, k) → (N, b, k) of the completed particles
+        return a[done].transpose(1, 0, 2)
 
-    e = side_by_side(log.tracking_error())
-    u = side_by_side(actual_dof_inputs(log, mass))
-    s = side_by_side(log.signals["sliding_surface"])
+    pose = samples_first(result.pose)
+    e = pose_errors(pose, result.reference[:, None, REF_POS], samples_first(
+        result.attitude_reference))  # fmt: skip
+    u = dof_inputs(pose[..., 3], pose[..., 4], pose[..., 5], samples_first(
+        result.control_actual), mass)  # fmt: skip
+    s = np.ascontiguousarray(samples_first(result.sliding_surface))
+    e, u, s = (a.reshape(n, done.size * 6) for a in (e, u, s))  # particle b's DoF c: 6·b + c
     all_cols = [6 * b + c for b in range(done.size) for c in cols]
     with np.errstate(all="ignore"):
         values = objective_values(result.t, e, u, s, objectives, all_cols, t_fault)

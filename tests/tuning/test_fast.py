@@ -169,3 +169,32 @@ def test_sensor_noise_and_noise_seeds_match_drake():
         np.testing.assert_allclose(res.pose[k], log.signals["state"][:, POSE], rtol=0, atol=1e-9)
     with pytest.raises(ValueError, match="seeds > 1 needs randomness"):
         FastGainTuningProblem(base.replace(tuning={**base.tuning, "seeds": 2}))
+
+
+@pytest.mark.parametrize("name, duration", [("quad-tuning", DURATION), ("am-tuning", 15.5)])
+def test_batch_objectives_are_each_flights_own(name, duration):
+    """The batch path (samples × particles, no per-particle log) computes what the Drake path's
+    functions give on each particle's FlightLog (log_objectives), to rounding: the same
+    elementwise values, the index sums over a wider matrix may round the last bit otherwise
+    (measured: ≤ 7e-16 relative); a diverged particle gets NaN."""
+    from aerialftc.tuning.fast import batch_objectives
+    from aerialftc.tuning.problem import log_objectives
+
+    scenario = load_scenario(name).replace(duration=duration)
+    p = FastGainTuningProblem(scenario)
+    X = np.array([p.nominal, _perturbed(p), _unstable(p) if name == "quad-tuning" else
+                  np.clip(p.nominal * 1.2, p.xl, p.xu)])  # fmt: skip
+    res = simulate_population(scenario, p.full_vector(X))
+    t_fault = min((f.t for f in scenario.faults), default=None)
+    dof_idx = list(range(6))
+    F = batch_objectives(res, p.objectives, dof_idx, t_fault, scenario.vehicle.mass)
+    assert F.shape == (3, 6 * len(p.objectives))
+    for i in range(3):
+        if res.status[i] != "completed":
+            assert np.all(np.isnan(F[i]))
+            continue
+        one = log_objectives(res.flight_log(i), scenario, p.objectives)
+        np.testing.assert_allclose(F[i], one, rtol=1e-13, atol=0)
+    assert (res.status == "completed").sum() >= 2
+    if name == "quad-tuning":
+        assert res.status[2] == "diverged"
