@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,6 +248,13 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
     from aerialftc.tuning.runner import normalised_hypervolume
 
     scenario = load_scenario(s["scenario"])
+    load_s = None
+    if s["engine"] == "fast":  # the kernels' one-off compile / load, charged to no run's time
+        from aerialftc import engine
+
+        t0 = time.perf_counter()
+        engine.preload(scenario).join()
+        load_s = time.perf_counter() - t0
     runs, fronts = [], []
     for label, algorithm, pop, gens in s["layouts"]:
         for seed in s["seeds"]:
@@ -297,9 +305,13 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
         "front_size",
         "hypervolume",
     )
+    title = "Table 5.4 on this machine"
+    if load_s is not None:
+        title += f" (the fast engine's kernels compiled or loaded first, in {load_s:.0f} s)"
     return {
         "runs": runs,
-        "tables": [_table("Table 5.4 on this machine", runs, columns)],
+        "engine_load_s": load_s,
+        "tables": [_table(title, runs, columns)],
         "figures": [],
     }
 

@@ -164,6 +164,7 @@ def test_tuning_part_small_budget(tmp_path):
     }
     res = rp._jsonable(_run_tuning(tmp_path, s, Budget(log=lambda line: None)))
     assert [r["layout"] for r in res["runs"]] == ["MOPSO_t", "MOGA_t"]
+    assert res["engine_load_s"] >= 0.0  # the kernels loaded before the first timed run
     for r in res["runs"]:
         assert r["evaluations"] == 18
         front = (tmp_path / f"{r['layout']}-seed0" / "front.csv").read_text().splitlines()
