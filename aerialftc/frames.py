@@ -142,6 +142,19 @@ def wrap_angle(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
+def pose_errors(pose, ref_pos, attitude_ref) -> np.ndarray:
+    """Tracking errors x − x_d (..., 6) for X, Y, Z, roll, pitch, yaw (thesis angles, yaw
+    wrapped) from the pose (..., 6 or more: X, Y, Z, φ, θ, ψ first), the reference's X, Y, Z, ψ
+    (..., 4 or more) and the desired roll and pitch (..., 2); leading axes broadcast (the fast
+    engine's tuning passes samples × particles)."""
+    lead = np.broadcast_shapes(pose.shape[:-1], ref_pos.shape[:-1], attitude_ref.shape[:-1])
+    e = np.empty(lead + (6,))
+    e[..., 0:3] = pose[..., 0:3] - ref_pos[..., 0:3]
+    e[..., 3:5] = pose[..., 3:5] - attitude_ref
+    e[..., 5] = wrap_angle(pose[..., 5] - ref_pos[..., 3])
+    return e
+
+
 @njit
 def euler_accelerations_into(phi, theta, p, q, r, pd, qd, rd, out):
     """Write Θ̈ (thesis angles) from right-handed body rates ω and ω̇ into ``out`` (3,): the time

@@ -28,7 +28,7 @@ from aerialftc.diagrams.wiring import (
     add_sensing,
     held_output,
 )
-from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE
+from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE, pose_errors
 from aerialftc.jit import njit
 from aerialftc.scenario import Scenario, resolve_gains
 from aerialftc.schedules import (
@@ -227,24 +227,10 @@ class FlightLog:
             )
 
     def tracking_error(self) -> np.ndarray:
-        """(N, 6) errors x − x_d for X, Y, Z, roll, pitch, yaw (yaw wrapped): :func:`pose_errors`
-        of the logged pose, reference and attitude reference."""
+        """(N, 6) errors x − x_d for X, Y, Z, roll, pitch, yaw (yaw wrapped): the logged pose,
+        reference and attitude reference through :func:`aerialftc.frames.pose_errors`."""
         return pose_errors(self.signals["state"][:, POSE], self.signals["reference"][:, REF_POS],
                            self.signals["attitude_reference"])  # fmt: skip
-
-
-def pose_errors(pose, ref_pos, attitude_ref) -> np.ndarray:
-    """Tracking errors x − x_d (..., 6) for X, Y, Z, roll, pitch, yaw (yaw wrapped) from the
-    pose (..., 6), the reference's X, Y, Z, ψ (..., 4) and the desired roll and pitch (..., 2);
-    leading axes broadcast (the fast engine's tuning passes samples × particles)."""
-    from aerialftc.frames import wrap_angle
-
-    lead = np.broadcast_shapes(pose.shape[:-1], ref_pos.shape[:-1], attitude_ref.shape[:-1])
-    e = np.empty(lead + (6,))
-    e[..., 0:3] = pose[..., 0:3] - ref_pos[..., 0:3]
-    e[..., 3:5] = pose[..., 3:5] - attitude_ref
-    e[..., 5] = wrap_angle(pose[..., 5] - ref_pos[..., 3])
-    return e
 
 
 @njit

@@ -105,6 +105,7 @@ from aerialftc.frames import (
     PITCH_SIGN,
     REF_POS,
     REF_VEL,
+    pose_errors,
     rh_euler,
     rotation_body_to_world,
     wrap_angle,
@@ -505,12 +506,7 @@ def _unpack(vt, state, reference):
 
 def _errors(state, reference, att_d):
     """e = x − x_d for X, Y, Z, φ, θ, ψ (thesis angles; ψ wrapped), shape (..., 6)."""
-    shape = np.broadcast_shapes(state.shape[:-1], reference.shape[:-1], att_d.shape[:-1])
-    e = np.empty(shape + (6,))
-    e[..., 0:3] = state[..., 0:3] - reference[..., 0:3]
-    e[..., 3:5] = state[..., 3:5] - att_d
-    e[..., 5] = wrap_angle(state[..., 5] - reference[..., 3])
-    return e
+    return pose_errors(state, reference, att_d)
 
 
 def _control(thrust, tau):

@@ -1,7 +1,7 @@
 """Gain tuning on the fast engine (:mod:`aerialftc.engine`): the pymoo problem and its objectives.
 
 Objectives (:class:`FastGainTuningProblem`) use the Drake path's own code on the batch:
-:func:`aerialftc.diagrams.flight.pose_errors` (``FlightLog.tracking_error``),
+:func:`aerialftc.frames.pose_errors` (``FlightLog.tracking_error``),
 :func:`aerialftc.diagrams.report.dof_inputs` (``actual_dof_inputs``) and
 :func:`aerialftc.tuning.problem.objective_values` (one call per chunk, the particles' DoFs
 side by side as columns), with :data:`~aerialftc.tuning.problem.PENALTY` and
@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from aerialftc.engine import BatchResult, check_supported, simulate_population
-from aerialftc.frames import DOF_NAMES, REF_POS
+from aerialftc.frames import DOF_NAMES, REF_POS, pose_errors
 from aerialftc.tuning.problem import (
     PENALTY,
     Evaluation,
@@ -34,12 +34,11 @@ def batch_objectives(result: BatchResult, objectives, dofs, t_fault=None, mass=N
     """(B, n_obj) objectives of the completed flights (NaN rows for the others).
 
     The Drake path's own functions on the batch, laid out samples × particles (no per-particle
-    log is built): :func:`aerialftc.diagrams.flight.pose_errors` (what
+    log is built): :func:`aerialftc.frames.pose_errors` (what
     ``FlightLog.tracking_error`` computes), :func:`aerialftc.diagrams.report.dof_inputs` (what
     ``actual_dof_inputs`` computes) and ``objective_values`` with each particle's DoFs as
     columns.
     """
-    from aerialftc.diagrams.flight import pose_errors
     from aerialftc.diagrams.report import dof_inputs
 
     if mass is None:
