@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aerialftc.jit import batch_rows, njit, vectorize
+from aerialftc.jit import batch_rows, loop_njit, njit, vectorize
 
 # -- "state" port: thesis coordinates ------------------------------------------------------------
 STATE_SIZE = 21
@@ -57,7 +57,7 @@ def rh_euler(euler_thesis):
     return np.asarray(euler_thesis) * PITCH_SIGN
 
 
-@njit
+@loop_njit
 def rotation_into(phi, theta, psi, R):
     """Write ^E R_B of eq 2.11 (thesis angles) into the (3, 3) array ``R`` (kernel)."""
     cphi, sphi = np.cos(phi), np.sin(phi)
@@ -88,7 +88,7 @@ def rotation_body_to_world(euler_thesis):
     return out.reshape(lead + (3, 3))
 
 
-@njit
+@loop_njit
 def euler_rates_into(phi, theta, p, q, r, out):
     """Write Θ̇ (thesis angles) from right-handed body rates (p, q, r) into ``out`` (3,):
     eq 2.17 with row 2 sign-corrected (kernel)."""
@@ -155,7 +155,7 @@ def pose_errors(pose, ref_pos, attitude_ref) -> np.ndarray:
     return e
 
 
-@njit
+@loop_njit
 def euler_accelerations_into(phi, theta, p, q, r, pd, qd, rd, out):
     """Write Θ̈ (thesis angles) from right-handed body rates ω and ω̇ into ``out`` (3,): the time
     derivative of 2.17, computed in right-handed ZYX angles and converted once (kernel)."""
@@ -190,7 +190,7 @@ def euler_accelerations(euler_thesis, body_rates_rh, body_accel_rh):
     return out.reshape(lead + (3,))
 
 
-@njit
+@loop_njit
 def quaternion_rotation_into(q, R):
     """Write ^W R_B of the quaternion ``q`` (w, x, y, z), normalised first, into ``R`` (kernel)."""
     n = 1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
@@ -206,7 +206,7 @@ def quaternion_rotation_into(q, R):
     R[2, 2] = 1 - 2 * (x * x + y * y)
 
 
-@njit
+@loop_njit
 def thesis_state_of_plant_into(x, vdot, nq, out, R):
     """Write the 21-element thesis ``state`` of a MultibodyPlant's floating body into ``out``
     (kernel): ``x`` the plant state (quaternion w, x, y, z, position, then at ``nq`` world
@@ -255,7 +255,7 @@ def quaternion_rotation(q):
     return out.reshape(lead + (3, 3))
 
 
-@njit
+@loop_njit
 def thesis_euler_of_rotation_into(R, out):
     """Write the thesis's (φ, θ, ψ) of a rotation matrix ^E R_B into ``out`` (3,) (kernel).
 

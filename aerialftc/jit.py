@@ -21,6 +21,17 @@ import numpy as np
 njit = numba.njit(cache=True, error_model="numpy")
 """Decorator for a compiled scalar or per-particle kernel."""
 
+loop_njit = numba.njit(cache=True, error_model="numpy", _nrt=False)
+"""Decorator for a kernel the fast engine's step loop calls every step or control instant:
+compiled without numba's reference counting (NRT). Numba counts references to every array a
+kernel receives, unpacks from a tuple or slices; its pruning pass removes the counts only in
+leaf kernels, and each count left is an atomic increment and decrement (about 10 ns a pair
+here). The step loop of an arm flight made some 180 of them per 1 ms plant step, about 45 % of
+``fly farm-coverage --engine fast``'s time (perf, issue 13). Such a kernel must not allocate
+(numba refuses to compile it) and must not return an array to a caller compiled with NRT (the
+caller would release a reference it never got); returning a borrowed array to another
+``loop_njit`` kernel is safe. It reads and writes the arrays it is given, which outlive it."""
+
 
 def process_pool(workers: int):
     """A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes started by
@@ -45,7 +56,7 @@ def parallel_njit(func):
     return numba.njit(cache=True, error_model="numpy", parallel=True)(func)
 
 
-@njit
+@loop_njit
 def cross_into(a, b, out):
     """Write a × b (3-vectors) into ``out`` (kernel); ``out`` must not alias ``a`` or ``b``."""
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -53,7 +64,7 @@ def cross_into(a, b, out):
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@njit
+@loop_njit
 def cholesky_solve_into(A, b):
     """Solve A x = b in place for a symmetric positive-definite A (n, n) (kernel): A is
     overwritten by its Cholesky factor (lower triangle), b by x. No allocation; a matrix that is

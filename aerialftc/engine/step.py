@@ -21,7 +21,7 @@ from aerialftc.frames import (
     thesis_euler_of_rotation_into,
     thesis_state_of_plant_into,
 )
-from aerialftc.jit import cross_into, njit, parallel_njit
+from aerialftc.jit import cross_into, loop_njit, njit, parallel_njit
 from aerialftc.systems.arm_recovery import recovery_output_into, recovery_update_into
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.crazyflie import (
@@ -60,7 +60,7 @@ STATUS_MESSAGES = (
 )
 
 
-@njit
+@loop_njit
 def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, kd, tau, acc,
                    xdot, work, fb):  # fmt: skip
     """The airframe's derivative at the plant state (kernel): the 12-state ``xdot`` of the
@@ -101,7 +101,15 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
         xdot[9 + i] = acc[3 + i]
 
 
-@njit
+@loop_njit
+def _log_row(log, b, k, values):
+    """``log[b, k]`` ← the first ``log.shape[2]`` of ``values`` (kernel; an array assignment
+    would need numba's runtime)."""
+    for i in range(log.shape[2]):
+        log[b, k, i] = values[i]
+
+
+@loop_njit
 def _row_into(table, row, out):
     """``out`` ← ``table[row]`` (kernel), without an array view."""
     for i in range(out.shape[0]):
@@ -109,7 +117,7 @@ def _row_into(table, row, out):
     return out
 
 
-@njit
+@loop_njit
 def _effective_speeds(omega, eff, row, fsched, t, omega_max, T_down, latch, window, we, update):
     """The effective speeds the airframe sees at ``t`` (kernel): ω·f_e(t) from row ``row`` of
     the time table ``eff`` for loss-of-effectiveness and total faults (``fsched`` with no rows),
@@ -123,7 +131,7 @@ def _effective_speeds(omega, eff, row, fsched, t, omega_max, T_down, latch, wind
         apply_faults_into(fsched, t, omega, omega_max, T_down, latch, window, we, update)
 
 
-@njit
+@loop_njit
 def _disturbance_into(dist, drow, wind, row, v_W, R, drag_area, density, out, drag):
     """The body-frame disturbance the airframe sees: the windows' wrench (row ``drow`` of the
     table ``dist``) plus, with a
@@ -138,7 +146,7 @@ def _disturbance_into(dist, drow, wind, row, v_W, R, drag_area, density, out, dr
             out[i] = dist[drow, i] + drag[i]
 
 
-@njit
+@loop_njit
 def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi, ema, u_prev,
                        work, fw_cmd, fw_quad, pwm_max):  # fmt: skip
     """One update of the neural FDD (kernel; :class:`aerialftc.fdd.system.NeuralFdd`): the
@@ -154,7 +162,7 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
     :func:`aerialftc.systems.crazyflie.command_to_control_into`) and the EMA of Ch 3.2.3;
     ``ema`` and ``u_prev`` updated in place."""
     W, c, sizes, widths, alpha, two = nn
-    st, R, feat, seen, raw, fh, om, sat = work
+    st, R, feat, seen, raw, fh, om, sat, cw = work
     thesis_state_of_plant_into(px, vd, 7, st, R)
     for i in range(21):
         st[i] += noise_row[i]
@@ -177,7 +185,7 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
         fh[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
     if fw_cmd.shape[0] > 0:
         command_to_control_into(fw_cmd, fh, fw_quad[0], fw_quad[1], fw_quad[2], M, pwm_max,
-                                u_prev)  # fmt: skip
+                                u_prev, cw)  # fmt: skip
     else:
         inverse_mix_into(Minv, U, fh, lo, hi, om, sat)
         mix_into(M, om, u_prev)
@@ -185,7 +193,7 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
         ema[i] = alpha * raw[i] + (1.0 - alpha) * ema[i]
 
 
-@njit
+@loop_njit
 def _recovery_tick(rec, rstate, t, estimate, mission, rnew, rbuf):
     """The FDD-triggered arm recovery's update at the control instant ``t`` (kernel of
     :class:`aerialftc.systems.arm_recovery.ArmRecovery`): ``rstate`` from the estimate and the
@@ -199,7 +207,7 @@ def _recovery_tick(rec, rstate, t, estimate, mission, rnew, rbuf):
         rstate[j] = rnew[j]
 
 
-@njit
+@loop_njit
 def _recovery_reference(rec, rstate, t, mission, out):
     """The joint reference the servo gets at ``t`` (kernel; :class:`aerialftc.systems.
     arm_recovery.ArmRecovery`'s output): ``mission`` until a recovery move starts."""
@@ -209,52 +217,12 @@ def _recovery_reference(rec, rstate, t, mission, out):
     return out
 
 
-@njit
-def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
-            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
-            faults_wind, nn, rec, fw):  # fmt: skip
-    """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
-    :func:`aerialftc.engine.population.simulate_population`).
-
-    ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
-    written only where their first axis is not empty. ``noise`` is this particle's sensor-noise
-    table (:func:`aerialftc.systems.disturbances.noise_table`), added to the state the
-    controller sees, as the diagram's SensorNoise block does. ``arm`` (ArmArrays, n links; n = 0
-    without an arm) and ``arm_tabs`` (initial joint angles, servo gains, the joint reference at
-    t = 0 and at each t_n + h) fly the arm; ``fdd`` (n_steps + 1, 4) is the effectiveness
-    estimate the mixer divides by (ones for passive FTC); ``att_cmd`` (n_samples, 6) the
-    attitude command of an altitude-and-attitude mission (no rows: none); ``arm_logs`` the
-    arm's logs (q, q̇, the joint reference, the EE reference and position, where their first
-    axis is not empty); ``clik`` the CLIK of a task-space arm mission (the EE reference at the
-    control instants — no rows: the joint schedule of ``arm_tabs`` instead —, K, λ, the
-    weighting flag, the joint limits and the initial |∂H/∂q|), updated at the control instants
-    from the stepped arm as :class:`aerialftc.systems.clik.ClikController`. ``faults_wind``:
-    the fault schedule (:func:`aerialftc.systems.faults.fault_schedule`; rows only when a
-    fault kind holds state — lock, float, hard-over —, else the f_e tables of ``sched``
-    serve), this particle's wind table (world wind per plant step; no rows: no wind) and the
-    drag areas (C_d A)_x, y, z; the air density and the table period are ``params[14:16]``.
-    ``detail``'s fifth log, where not empty, is the effectiveness (effective / lagged speed)
-    of such faults at the control instants. ``nn``: the neural FDD (the net's dense weights,
-    biases, sizes and widths, its EMA weight per control period and the hover U it starts
-    from; no layers: none, ``fdd`` is the estimate) and its estimate's log; it updates at the
-    control instants from the stepped plant (:func:`_neural_fdd_update`) and the mixer divides
-    by clip(EMA) held between them, as the diagram's NeuralFdd block. ``rec``: the
-    FDD-triggered arm recovery (threshold and move time, the sampling windows, the recovery
-    postures — no rows: none —, the min-snap profile, and its state's log), updated at the
-    control instants from the estimate the mixer uses at t_n and the mission's joint
-    reference (:func:`_recovery_tick`), between the mission's reference and the servo
-    (:func:`_recovery_reference`).
-    ``fw``: the Crazyflie
-    firmware structure of Ch 7 (:mod:`aerialftc.systems.crazyflie`; ``fw[0][0]`` 0: the six-DoF
-    SMC instead): flags (on, SMC rather than the firmware Mellinger, ψ commands per N·m), the
-    controller's initial state vector, the Mellinger position and attitude gains, the firmware
-    units, the 2.86 coefficients, the PWM fault factor f(t_n) (n_steps + 1, 4) and the log of
-    the commands. The controller is :func:`aerialftc.systems.crazyflie.
-    crazyflie_controller_step` at the control instants; the rotors are commanded through the
-    power distribution (7.1, PWM / f̂), the PWM fault (f(t_n)·PWM) and the inverse of 2.86
-    (at least ω_min), as the diagram's PowerDistribution, PwmFault and PwmToSpeed blocks; the
-    speed-fault tables of ``sched`` are then ones.
-    """
+@loop_njit
+def _fly(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs, detail,
+         status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
+         bufs):  # fmt: skip
+    """The step loop of :func:`fly_one` on the buffers ``bufs`` it allocated (kernel, no
+    reference counting: :data:`aerialftc.jit.loop_njit`)."""
     x0, quat0, omega0, U0 = init
     eff_log, eff_next, dist0, dist_next, ref = sched
     h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
@@ -265,17 +233,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     fsched, wind, drag_area = faults_wind
     density, w_period = params[14], params[15]
     n_wind = wind.shape[0]
-    latch, window = np.zeros(fsched.shape[0]), np.full(fsched.shape[0], -1.0)
-    dist, drag = np.empty(6), np.empty(3)
     W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn = nn
     use_nn = sizes_nn.shape[0] > 0
-    ema, u_prev, f_nn = np.ones(4), nn_par[1:5].copy(), np.ones(4)
-    px, vd, v_prev, w_prev = np.empty(13), np.empty(6), np.empty(3), np.empty(3)
     fw_par, xd0, fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log = fw
     use_fw, fw_smc, yaw_per_nm = fw_par[0] > 0.5, fw_par[1] > 0.5, fw_par[2]
-    xd, xd_new, w_fw = xd0.copy(), np.empty(xd0.shape[0]), np.empty(CONTROLLER_WORK)
-    pwm, pwm_sat = np.empty(4), np.empty(4)
-
     q_init, kp, kd, jref0, jref_next = arm_tabs
     arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
     ee_ref, clik_par, q_min, q_max, grad0 = clik
@@ -283,35 +244,92 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     K_clik, lam_clik, weighting = clik_par[0], clik_par[1], clik_par[2] > 0.5
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
-    nn_work = (np.empty(21), np.empty((3, 3)), np.empty(14 + 2 * n_arm),
-               np.empty(int(widths_nn.max()) + 22 + 2 * n_arm if use_nn else 1), np.empty(4),
-               np.empty(4),
-               np.empty(4), np.empty(4))  # fmt: skip
     nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0], two_nn)
-    x, xdot = x0.copy(), np.empty(12)
-    p_W, v_W, w_W = x0[0:3].copy(), np.zeros(3), np.zeros(3)
-    quat, dq, R = quat0.copy(), np.empty(4), np.empty((3, 3))
-    quaternion_rotation_into(quat, R)
-    omega, omega_cmd, sat, we = omega0.copy(), np.empty(4), np.empty(4), np.empty(4)
-    U, s_held, att_held = U0.copy(), np.zeros(6), np.zeros(2)
-    cs, cs_new = cs0.copy(), np.empty(cs0.size)
-    state, a_B, no_cmd = np.empty(21), np.empty(3), np.zeros(6)
-    w_ne, w_ref, w_smc = (
-        np.empty(max(NEWTON_EULER_WORK, 12)),
-        np.empty(REFERENCE_STATE_WORK),
-        np.empty(SMC_WORK),
-    )
-    arm_q, arm_qd, tau = q_init.copy(), np.zeros(n_arm), np.empty(n_arm)
-    acc = np.zeros(6 + n_arm)
-    fb = (np.empty((6 + n_arm, 6 + n_arm)), np.empty(6 + n_arm), np.empty((4 * n_arm + 12, 3)),
-          np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3))
-    jbuf, eul = np.empty(2 * n_arm), np.empty(3)
-    jcur, cgrad = np.empty(2 * n_arm), grad0.copy()  # CLIK state: q_ref | q̇_ref, |∂H/∂q|
     rec_log = rec[4]
-    rstate = np.zeros(3 + 2 * n_arm if rec[2].shape[0] else 0)  # arm recovery (its state)
-    rnew, rbuf, rout = np.empty(rstate.shape[0]), np.empty(2 * n_arm), np.empty(2 * n_arm)
-    cq, cqd, cgrad_new = np.empty(n_arm), np.empty(n_arm), np.empty(n_arm)
-    p_ee, J_ee, w_clik = np.empty(3), np.empty((3, n_arm)), np.empty(8 + 2 * n_arm)
+    (
+        latch,
+        window,
+        dist,
+        drag,
+        ema,
+        u_prev,
+        f_nn,
+        px,
+        vd,
+        v_prev,
+        w_prev,
+        xd,
+        xd_new,
+        w_fw,
+        pwm,
+        pwm_sat,
+        x,
+        xdot,
+        p_W,
+        v_W,
+        w_W,
+        quat,
+        dq,
+        omega,
+        omega_cmd,
+        sat,
+        we,
+        U,
+        s_held,
+        att_held,
+        cs,
+        cs_new,
+        state,
+        a_B,
+        no_cmd,
+        w_ne,
+        w_ref,
+        w_smc,
+        arm_q,
+        arm_qd,
+        tau,
+        acc,
+        jbuf,
+        eul,
+        jcur,
+        cgrad,
+        rstate,
+        rnew,
+        rbuf,
+        rout,
+        cq,
+        cqd,
+        cgrad_new,
+        p_ee,
+        w_clik,
+    ) = bufs[0]
+    R, J_ee, nn_work, fb = bufs[1], bufs[2], bufs[3], bufs[4]
+    # the initial values (the buffers are fresh from :func:`fly_one`)
+    for i in range(latch.shape[0]):
+        latch[i], window[i] = 0.0, -1.0
+    for i in range(4):
+        ema[i], u_prev[i], f_nn[i] = 1.0, nn_par[1 + i], 1.0
+        omega[i], U[i] = omega0[i], U0[i]
+        quat[i] = quat0[i]
+    for i in range(xd0.shape[0]):
+        xd[i] = xd0[i]
+    for i in range(12):
+        x[i] = x0[i]
+    for i in range(3):
+        p_W[i], v_W[i], w_W[i] = x0[i], 0.0, 0.0
+    for i in range(6):
+        s_held[i], no_cmd[i] = 0.0, 0.0
+    att_held[0], att_held[1] = 0.0, 0.0
+    for i in range(cs0.shape[0]):
+        cs[i] = cs0[i]
+    for j in range(n_arm):
+        arm_q[j], arm_qd[j] = q_init[j], 0.0
+        cgrad[j] = grad0[j]
+    for i in range(acc.shape[0]):
+        acc[i] = 0.0
+    for i in range(rstate.shape[0]):
+        rstate[i] = 0.0
+    quaternion_rotation_into(quat, R)
     for j in range(n_arm):
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
     _effective_speeds(omega, eff_log, 0, fsched, 0.0, hi, T_down, latch, window, we, True)
@@ -324,10 +342,10 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
         tick = n % ratio == 0
         if tick:  # the loggers publish the values held at t_n, before its updates
             k = n // ratio
-            pose[b, k] = x[0:6]
-            att_log[b, k] = att_held
-            s_log[b, k] = s_held
-            u_log[b, k] = U
+            _log_row(pose, b, k, x)  # X, Y, Z, φ, θ, ψ: the first six
+            _log_row(att_log, b, k, att_held)
+            _log_row(s_log, b, k, s_held)
+            _log_row(u_log, b, k, U)
             _effective_speeds(omega, eff_log, n, fsched, n * h, hi, T_down, latch, window, we,
                               False)  # fmt: skip
             mix_into(M, we, ua_log[b, k])  # 2.47-2.48
@@ -335,11 +353,11 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                 effectiveness_ratio_into(omega, we, effp_log[b, k])
             if state_log.shape[0] > 0:
                 reference_state_into(x, R, xdot, state_log[b, k], w_ref)
-                rotor_log[b, k] = omega
+                _log_row(rotor_log, b, k, omega)
                 inverse_mix_into(Minv, U, f_nn if use_nn else fdd[n], lo, hi, cmd_log[b, k],
                                  sat_log[b, k])  # fmt: skip
             if est_log.shape[0] > 0:
-                est_log[b, k] = f_nn
+                _log_row(est_log, b, k, f_nn)
             if fwcmd_log.shape[0] > 0:
                 for i in range(4):
                     fwcmd_log[b, k, i] = xd[4 + i]
@@ -347,14 +365,15 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                 for j in range(n_arm):
                     arm_log[b, k, j], arm_log[b, k, n_arm + j] = arm_q[j], arm_qd[j]
                 if use_clik:
-                    jref_log[b, k] = _recovery_reference(rec, rstate, n * h, jcur, rout)
-                    ee_ref_log[b, k] = ee_ref[k]
+                    _log_row(jref_log, b, k, _recovery_reference(rec, rstate, n * h, jcur, rout))
+                    _log_row(ee_ref_log, b, k, ee_ref[k])
                     planar_kinematics_into(arm.lengths, arm_q, ee_pos_log[b, k], J_ee)
                 else:
-                    jref_log[b, k] = _recovery_reference(
-                        rec, rstate, n * h, jref0 if n == 0 else jref_next[n - 1], rout)
+                    mission = jref0 if n == 0 else _row_into(jref_next, n - 1, jbuf)
+                    _log_row(jref_log, b, k, _recovery_reference(rec, rstate, n * h, mission,
+                                                                 rout))  # fmt: skip
             if rec_log.shape[0] > 0:
-                rec_log[b, k] = rstate
+                _log_row(rec_log, b, k, rstate)
         if n == n_steps or stopped:
             break
         for i in range(3):  # the neural FDD reads the step's acceleration (v_{n+1} − v_n)/h
@@ -454,7 +473,8 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                 cmd = att_cmd[k] if has_cmd else no_cmd
                 smc_step(codes, vt, G, state, ref[k], cs, dt_c, max_tilt, filter_omega, has_cmd,
                          cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
-                cs[:] = cs_new
+                for i in range(cs.shape[0]):
+                    cs[i] = cs_new[i]
         # the diagram's monitor, after the step
         finite = True
         for i in range(12):
@@ -477,6 +497,77 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                 return
             stopped = True  # t_{n+1} is a control instant: its sample is logged, as the
             # diagram's loggers publish at the instant its monitor stops the flight
+
+
+@njit
+def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
+            detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
+            faults_wind, nn, rec, fw):  # fmt: skip
+    """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
+    :func:`aerialftc.engine.population.simulate_population`).
+
+    ``detail`` holds the logs of the full ``state``, rotor speeds, commands and saturation flags,
+    written only where their first axis is not empty. ``noise`` is this particle's sensor-noise
+    table (:func:`aerialftc.systems.disturbances.noise_table`), added to the state the
+    controller sees, as the diagram's SensorNoise block does. ``arm`` (ArmArrays, n links; n = 0
+    without an arm) and ``arm_tabs`` (initial joint angles, servo gains, the joint reference at
+    t = 0 and at each t_n + h) fly the arm; ``fdd`` (n_steps + 1, 4) is the effectiveness
+    estimate the mixer divides by (ones for passive FTC); ``att_cmd`` (n_samples, 6) the
+    attitude command of an altitude-and-attitude mission (no rows: none); ``arm_logs`` the
+    arm's logs (q, q̇, the joint reference, the EE reference and position, where their first
+    axis is not empty); ``clik`` the CLIK of a task-space arm mission (the EE reference at the
+    control instants — no rows: the joint schedule of ``arm_tabs`` instead —, K, λ, the
+    weighting flag, the joint limits and the initial |∂H/∂q|), updated at the control instants
+    from the stepped arm as :class:`aerialftc.systems.clik.ClikController`. ``faults_wind``:
+    the fault schedule (:func:`aerialftc.systems.faults.fault_schedule`; rows only when a
+    fault kind holds state — lock, float, hard-over —, else the f_e tables of ``sched``
+    serve), this particle's wind table (world wind per plant step; no rows: no wind) and the
+    drag areas (C_d A)_x, y, z; the air density and the table period are ``params[14:16]``.
+    ``detail``'s fifth log, where not empty, is the effectiveness (effective / lagged speed)
+    of such faults at the control instants. ``nn``: the neural FDD (the net's dense weights,
+    biases, sizes and widths, its EMA weight per control period and the hover U it starts
+    from; no layers: none, ``fdd`` is the estimate) and its estimate's log; it updates at the
+    control instants from the stepped plant (:func:`_neural_fdd_update`) and the mixer divides
+    by clip(EMA) held between them, as the diagram's NeuralFdd block. ``rec``: the
+    FDD-triggered arm recovery (threshold and move time, the sampling windows, the recovery
+    postures — no rows: none —, the min-snap profile, and its state's log), updated at the
+    control instants from the estimate the mixer uses at t_n and the mission's joint
+    reference (:func:`_recovery_tick`), between the mission's reference and the servo
+    (:func:`_recovery_reference`).
+    ``fw``: the Crazyflie
+    firmware structure of Ch 7 (:mod:`aerialftc.systems.crazyflie`; ``fw[0][0]`` 0: the six-DoF
+    SMC instead): flags (on, SMC rather than the firmware Mellinger, ψ commands per N·m), the
+    controller's initial state vector, the Mellinger position and attitude gains, the firmware
+    units, the 2.86 coefficients, the PWM fault factor f(t_n) (n_steps + 1, 4) and the log of
+    the commands. The controller is :func:`aerialftc.systems.crazyflie.
+    crazyflie_controller_step` at the control instants; the rotors are commanded through the
+    power distribution (7.1, PWM / f̂), the PWM fault (f(t_n)·PWM) and the inverse of 2.86
+    (at least ω_min), as the diagram's PowerDistribution, PwmFault and PwmToSpeed blocks; the
+    speed-fault tables of ``sched`` are then ones.
+
+    The buffers are allocated here and the steps run in :func:`_fly`, compiled without
+    reference counting.
+    """
+    n_arm = arm_tabs[0].shape[0]
+    widths_nn, n_fs, n_rec = nn[3], faults_wind[0].shape[0], rec[2].shape[0]
+    n_nn = int(widths_nn.max()) + 22 + 2 * n_arm if nn[2].shape[0] > 0 else 1
+    e = np.empty
+    n_xd, n_cs, n2 = fw[1].shape[0], cs0.size, 2 * n_arm
+    n_r = 3 + n2 if n_rec else 0
+    flat = (e(n_fs), e(n_fs), e(6), e(3), e(4), e(4), e(4), e(13), e(6), e(3), e(3),  # → w_prev
+            e(n_xd), e(n_xd), e(CONTROLLER_WORK), e(4), e(4),  # xd … pwm_sat
+            e(12), e(12), e(3), e(3), e(3), e(4), e(4), e(4), e(4), e(4), e(4), e(4),  # x … U
+            e(6), e(2), e(n_cs), e(n_cs), e(21), e(3), e(6),  # s_held … no_cmd
+            e(max(NEWTON_EULER_WORK, 12)), e(REFERENCE_STATE_WORK), e(SMC_WORK),  # w_ne …
+            e(n_arm), e(n_arm), e(n_arm), e(6 + n_arm), e(n2), e(3), e(n2), e(n_arm),  # → cgrad
+            e(n_r), e(n_r), e(n2), e(n2), e(n_arm), e(n_arm), e(n_arm), e(3),  # rstate … p_ee
+            e(8 + n2))  # fmt: skip
+    nn_work = (e(21), e((3, 3)), e(14 + n2), e(n_nn), e(4), e(4), e(4), e(4), e(12))
+    fb = (e((6 + n_arm, 6 + n_arm)), e(6 + n_arm), e((4 * n_arm + 12, 3)), e(3), e(3), e(3), e(3),
+          e(3), e(3))  # fmt: skip
+    _fly(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs, detail,
+         status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
+         (flat, e((3, 3)), e((3, n_arm)), nn_work, fb))  # fmt: skip
 
 
 @parallel_njit

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialftc.fdd.spec import NetworkSpec
-from aerialftc.jit import njit
+from aerialftc.jit import loop_njit
 
 if TYPE_CHECKING:  # torch (the ``train`` extra) only where a trained net is exported
     import torch
@@ -302,7 +302,7 @@ def export_weights(
     )
 
 
-@njit
+@loop_njit
 def dense_forward_into(W, c, sizes, widths, x, seen, out):
     """One sample through a net's dense layers (:attr:`NumpyNet.dense`; kernel): ``seen``
     (widths[-1],) scratch holds [x, h_1, …]; hidden layers tanh, the output layer linear into
@@ -328,7 +328,7 @@ def dense_forward_into(W, c, sizes, widths, x, seen, out):
         pos += s
 
 
-@njit
+@loop_njit
 def two_net_forward_into(sysid, fault, cols, x, work, out):
     """One sample through the two-net FDD of Fig 3.3 (kernel): the system-identification net
     ``sysid`` on the features without the accelerations estimates them; the fault net

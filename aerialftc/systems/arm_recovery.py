@@ -57,7 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from aerialftc.jit import njit
+from aerialftc.jit import loop_njit
 
 STATE_HEAD = 3  # target mask, diagnosed mask, t_start
 
@@ -108,7 +108,7 @@ def window_table(windows) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
-@njit
+@loop_njit
 def recovery_output_into(state, t, reference, coeffs, move_time, out):
     """The joint reference (2n) the servo gets at ``t`` into ``out`` (kernel): the mission's
     ``reference`` while no move has started, else the min-snap move of ``state`` from q_from
@@ -130,7 +130,7 @@ def recovery_output_into(state, t, reference, coeffs, move_time, out):
         out[n + j] = d * ds / move_time
 
 
-@njit
+@loop_njit
 def recovery_update_into(state, t, estimate, threshold, reference, windows, postures, coeffs,
                          move_time, new_state, scratch):  # fmt: skip
     """The discrete update at the control instant ``t`` (kernel; the rule of the module

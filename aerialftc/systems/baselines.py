@@ -110,7 +110,7 @@ from aerialftc.frames import (
     rotation_body_to_world,
     wrap_angle,
 )
-from aerialftc.jit import batch_rows, njit, vectorize
+from aerialftc.jit import batch_rows, loop_njit, njit, vectorize
 from aerialftc.systems.controller import HeldStateController
 from aerialftc.systems.smc import VehicleTerms
 
@@ -375,7 +375,7 @@ def initial_pid_state(batch_shape=()) -> PidState:
 
 
 # -- building blocks (kernels on one vehicle, numpy wrappers batched) ---------------------------
-@njit
+@loop_njit
 def desired_rotation_into(force, yaw, R_d):
     """R_d = [x_d y_d z_d] with z_d = F/|F| (ẑ for |F| ≤ 1e-9) and x_d in the plane of z_d and
     (cos ψ, sin ψ, 0) (kernel; ``R_d`` (3, 3))."""
@@ -394,7 +394,7 @@ def desired_rotation_into(force, yaw, R_d):
     R_d[0, 2], R_d[1, 2], R_d[2, 2] = z0, z1, z2
 
 
-@njit
+@loop_njit
 def attitude_error_into(R_d, R, e_R):
     """e_R = ½·vee(R_dᵀR − RᵀR_d) on SO(3) (kernel): with E = R_dᵀR, E_ij = col_i(R_d)·col_j(R),
     e_R = ½ (E21 − E12, E02 − E20, E10 − E01)."""
@@ -407,7 +407,7 @@ def attitude_error_into(R_d, R, e_R):
     e_R[0], e_R[1], e_R[2] = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
 
 
-@njit
+@loop_njit
 def thesis_roll_pitch_into(R, out):
     """(φ, θ_thesis) of a rotation ^E R_B (kernel): φ = atan2(R21, R22), θ = asin(R20)."""
     out[0] = np.arctan2(R[2, 1], R[2, 2])
@@ -593,7 +593,7 @@ def pack_mellinger_gains(gains: MellingerGains):
         np.concatenate(att, axis=-1), dtype=float)  # fmt: skip
 
 
-@njit
+@loop_njit
 def mellinger_force_into(F, mass, gravity, state, reference, pos_integral, dt, force_out,
                          pos_integral_out):  # fmt: skip
     """The position half of the Mellinger law on one vehicle (kernel; :func:`mellinger_force`):
@@ -610,7 +610,7 @@ def mellinger_force_into(F, mass, gravity, state, reference, pos_integral, dt, f
                         - F[6 + i] * p_int)  # fmt: skip
 
 
-@njit
+@loop_njit
 def mellinger_attitude_into(A, R, w, force, yaw, yaw_rate, S, dt, S_out, tau, att_d, work):
     """The attitude half of the Mellinger law on one vehicle (kernel; :func:`mellinger_attitude`).
 

@@ -69,7 +69,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from aerialftc.frames import BODY_RATE, PITCH_SIGN, STATE_SIZE, rotation_body_to_world
-from aerialftc.jit import batch_rows, cholesky_solve_into, njit
+from aerialftc.jit import batch_rows, cholesky_solve_into, loop_njit, njit
 from aerialftc.systems.plant import build_multibody
 from aerialftc.systems.trajectory import eval_poly, minsnap_segment
 from aerialftc.vehicles import ArmParams, Vehicle
@@ -305,7 +305,7 @@ def joint_limit_weights(
     return W.reshape(lead + (n,)), grad.reshape(lead + (n,))
 
 
-@njit
+@loop_njit
 def joint_limit_weights_into(q, q_min, q_max, prev_grad, qdot_free, has_free, W_out, grad_out):
     """W_JL's diagonal and |∂H/∂q| (3.101-3.102) into ``W_out``, ``grad_out`` (kernel; see
     :func:`joint_limit_weights`): weighted where |∂H/∂q_i| increased, or did not change and
@@ -328,7 +328,7 @@ def _weights_batch(q, lo, hi, prev, free, has_free, W, grad):
         joint_limit_weights_into(q[b], lo, hi, prev[b], free[b], has_free, W[b], grad[b])
 
 
-@njit
+@loop_njit
 def _dls_rates_into(J, w_inv, lam, v, A, y, out):
     """out = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² 1)⁻¹ v for a diagonal W (``w_inv`` = its inverse), eq 3.95-3.96
     (kernel); ``A`` (m, m) and ``y`` (m,) are scratch."""
@@ -348,7 +348,7 @@ def _dls_rates_into(J, w_inv, lam, v, A, y, out):
         out[i] = qd * w_inv[i]
 
 
-@njit
+@loop_njit
 def planar_kinematics_into(lengths, q, p_out, J_out):
     """EE position ``p_out`` (3,) in O_0 and its translational Jacobian ``J_out`` (3, n) of the
     planar arm (DH Table 2.1: every joint axis z_0, so θ_i = q_1 + … + q_i and
@@ -379,7 +379,7 @@ def joint_limit_gradient_into(q, q_min, q_max, out):
         out[i] = 0.25 * (hi - lo) ** 2 * (2.0 * q[i] - hi - lo) / (d_hi**2 * d_lo**2)
 
 
-@njit
+@loop_njit
 def clik_step_into(q, x_d, xdot_d, x_act, J, K, lam, weighting, dt, q_min, q_max, prev_grad,
                    clip, q_out, qdot_out, grad_out, work):  # fmt: skip
     """One CLIK step (3.93-3.102) on one arm (kernel; see :func:`clik_step`).

@@ -61,7 +61,7 @@ from aerialftc.frames import (
     rotation_into,
     wrap_angle,
 )
-from aerialftc.jit import batch_rows, njit
+from aerialftc.jit import batch_rows, loop_njit, njit
 from aerialftc.systems.baselines import (
     CF2_MASS_THRUST,
     ROLL_PITCH_UNIT,
@@ -149,7 +149,7 @@ class FirmwareUnits:
 # --------------------------------------------------------------------------------------------
 # Functional core
 # --------------------------------------------------------------------------------------------
-@njit
+@loop_njit
 def power_distribution_into(cmd, f_hat, pwm_max, pwm_out, saturated_out):
     """PWM_i of eq 7.1 from the commands, divided by the estimated effectiveness f̂_i (clipped
     to [1e-3, 1]; ones for passive FTC) and clipped to [0, pwm_max]; ``saturated_out`` is 1.0
@@ -189,16 +189,15 @@ def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT):
     return pwm.reshape(lead + (4,)), sat.reshape(lead + (4,)) > 0.5
 
 
-@njit
-def command_to_control_into(cmd, f_hat, a2, a1, a0, M, pwm_max, out):
+@loop_njit
+def command_to_control_into(cmd, f_hat, a2, a1, a0, M, pwm_max, out, work):
     """U1..U4 that the commands give with healthy rotors at steady state: PWM by 7.1 (divided
     by the estimate ``f_hat``, ones for passive FTC, and clipped), rotor speeds by the inverse
     of 2.86, U by 2.47 (``M`` from :func:`mixer_matrix`) (kernel). This is the conversion the
-    active structure of Fig 7.3 feeds the FDD with: the U the rotors are commanded."""
-    pwm = np.empty(4)
-    sat = np.empty(4)
+    active structure of Fig 7.3 feeds the FDD with: the U the rotors are commanded. ``work``:
+    12 floats of scratch."""
+    pwm, sat, w = work[0:4], work[4:8], work[8:12]
     power_distribution_into(cmd, f_hat, pwm_max, pwm, sat)
-    w = np.empty(4)
     for r in range(4):
         w[r] = pwm_to_speed(pwm[r], a2, a1, a0)
     mix_into(M, w, out)
@@ -223,8 +222,9 @@ def control_to_command_into(U, a2, a1, a0, Minv, out):
 
 @njit
 def _command_to_control_batch(cmd, f_hat, a2, a1, a0, M, pwm_max, out):
+    work = np.empty(12)
     for i in range(cmd.shape[0]):
-        command_to_control_into(cmd[i], f_hat[i], a2, a1, a0, M, pwm_max, out[i])
+        command_to_control_into(cmd[i], f_hat[i], a2, a1, a0, M, pwm_max, out[i], work)
 
 
 @njit
@@ -253,7 +253,7 @@ def control_to_command(control, vehicle):
     return out.reshape(lead + (4,))
 
 
-@njit
+@loop_njit
 def firmware_commands_into(thrust, tau_x, tau_y, yaw_moment, yaw_per_nm, units, out):
     """cmd_Z = massThrust·thrust (within [0, pwm_max]); cmd_φ = τ_x/unit, cmd_θ = −τ_y/unit
     (U3 = −τ_y); cmd_ψ = yaw_per_nm·U4; the last three clamped to ±limit (kernel). ``units``
@@ -265,7 +265,7 @@ def firmware_commands_into(thrust, tau_x, tau_y, yaw_moment, yaw_per_nm, units, 
     out[3] = min(max(yaw_per_nm * yaw_moment, -limit), limit)
 
 
-@njit
+@loop_njit
 def crazyflie_smc_step(codes, vt, G, state, ref, cs, dt, force_out, s_out, cs_out, work):
     """One control period of the SMC of Fig 7.2 on X, Y, Z and ψ for one vehicle (kernel).
 
@@ -281,7 +281,8 @@ def crazyflie_smc_step(codes, vt, G, state, ref, cs, dt, force_out, s_out, cs_ou
                      state[11], f, b_inv)  # fmt: skip
     e, e_dot, acc_d = work[12:18], work[18:24], work[24:30]
     tracking_errors_into(state, ref, e, e_dot, acc_d)  # 3.17
-    cs_out[:] = cs
+    for i in range(cs.shape[0]):  # (no slice copy: it needs numba's runtime)
+        cs_out[i] = cs[i]
     u4 = 0.0
     for i in range(6):
         if i == 3 or i == 4:
@@ -331,12 +332,12 @@ def crazyflie_smc_update(name_or_structure, vehicle_terms, gains, state, referen
             unpack_state(cs_new.reshape(lead + (CTRL_STATE_SIZE,))))  # fmt: skip
 
 
-CONTROLLER_WORK = 70  # floats of work for :func:`crazyflie_controller_step`
+CONTROLLER_WORK = 82  # floats of work for :func:`crazyflie_controller_step`
 HELD_SIZE = 16  # U (4) | command (4) | s (6) | att_d (2): the held block of the state
 MELLINGER_STATE_SIZE = 13  # ∫e_p | ∫e_R | e_ω | filtered ė_ω (3 each) | started
 
 
-@njit
+@loop_njit
 def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_quad, M, xd, state,
                               ref, dt, xd_out, work):  # fmt: skip
     """One control period of the firmware-structure controller of Fig 7.2 (kernel): the
@@ -390,7 +391,7 @@ def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_qu
     for i in range(4):
         ones[i] = 1.0
     command_to_control_into(cmd, ones, pwm_quad[0], pwm_quad[1], pwm_quad[2], M, units[3],
-                            xd_out[0:4])  # fmt: skip
+                            xd_out[0:4], work[70:82])  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aerialftc.jit import njit
+from aerialftc.jit import loop_njit, njit
 
 FAULT_KINDS = ("loe", "total", "float", "lock", "hardover")
 KIND_CODES = {k: i for i, k in enumerate(FAULT_KINDS)}
@@ -183,7 +183,7 @@ def needs_state(faults) -> bool:
 TIME_TOLERANCE = 1e-9  # s: an instant within this of a window edge counts as past it
 
 
-@njit
+@loop_njit
 def fault_window(row, t):
     """(k, t_on) of the window of schedule row ``row`` active at ``t``, or (−1, 0.0).
 
@@ -205,7 +205,7 @@ def fault_window(row, t):
     return k, start
 
 
-@njit
+@loop_njit
 def _ramp_fraction(row, t, start):
     ramp = row[F_RAMP]
     if ramp <= 0.0:
@@ -213,7 +213,7 @@ def _ramp_fraction(row, t, start):
     return min(max((t - start) / ramp, 0.0), 1.0)
 
 
-@njit
+@loop_njit
 def _active(row, t):
     """(rotor index, kind code, ramp fraction a, window k, window start) of a schedule row at
     ``t``; rotor index −1 when the fault is not active."""
@@ -223,7 +223,7 @@ def _active(row, t):
     return int(row[F_ROTOR]), int(row[F_KIND]), _ramp_fraction(row, t, start), k, start
 
 
-@njit
+@loop_njit
 def apply_faults_into(sched, t, omega, omega_max, T_down, latch, latch_window, out, update):
     """Write the effective speeds (RPM) at ``t`` of lagged speeds ``omega`` into ``out``
     (kernel; the module docstring). With ``update`` the lock / float latches are stored."""

@@ -74,7 +74,7 @@ from aerialftc.frames import (
     rotation_body_to_world,
     rotation_into,
 )
-from aerialftc.jit import batch_rows, cholesky_solve_into, cross_into, njit
+from aerialftc.jit import batch_rows, cholesky_solve_into, cross_into, loop_njit, njit
 from aerialftc.systems.rne import (
     ArmArrays,
     _cross,
@@ -137,7 +137,7 @@ def lumped_mass_properties(vehicle: Vehicle, arm_q=None):
     return arm_mass_properties(q, vehicle)
 
 
-@njit
+@loop_njit
 def newton_euler_into(x, R, omega, m, I_S, I_S_inv, disturbance, M, I_r, xdot, work):
     """Write ẋ of the 12-state reference model (2.81-2.85) into ``xdot`` (12,) (kernel).
 
@@ -212,7 +212,7 @@ def newton_euler_derivatives(x, omega, vehicle: Vehicle, mass_properties=None, d
     return xdot.reshape(lead + (12,))
 
 
-@njit
+@loop_njit
 def reference_state_into(x, R, xdot, out, work):
     """Write the 21-element thesis ``state`` from the reference model's ``x`` and ``xdot`` (12,
     each) into ``out`` (21,) (kernel): pose, its rates, world acceleration, Θ̈, body rates.
@@ -255,7 +255,7 @@ def reference_state_output(x, xdot):
     return out.reshape(lead + (STATE_SIZE,))
 
 
-@njit
+@loop_njit
 def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, acc, A, h, work):
     """Body and joint accelerations of the coupled floating base + arm (kernel).
 
@@ -271,7 +271,7 @@ def exact_arm_accelerations_into(arm, m_Q, I_Q, q, qd, w, f_B, t_B, g_B, tau, ac
     ``work`` (:func:`aerialftc.systems.rne.floating_base_work`) are scratch.
     """
     n = q.shape[0]
-    floating_base_terms_into(arm, q, qd, w, g_B, A, h, h, False, work)
+    floating_base_terms_into(arm, q, qd, w, g_B, A, h, h, False, h, work)
     Iw0 = I_Q[0, 0] * w[0] + I_Q[0, 1] * w[1] + I_Q[0, 2] * w[2]
     Iw1 = I_Q[1, 0] * w[0] + I_Q[1, 1] * w[1] + I_Q[1, 2] * w[2]
     Iw2 = I_Q[2, 0] * w[0] + I_Q[2, 1] * w[1] + I_Q[2, 2] * w[2]

@@ -41,7 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from aerialftc.jit import batch_rows, cross_into, njit
+from aerialftc.jit import batch_rows, cross_into, loop_njit, njit
 from aerialftc.vehicles import ArmParams
 
 
@@ -128,7 +128,7 @@ def rne_into(lengths, masses, inertia, cs, qd, qdd, w0, wd0, a0, tau, f0, mu0, w
         f0[j], mu0[j] = work[3 * n + 4, j], work[3 * n + 5, j]
 
 
-@njit
+@loop_njit
 def _rne_rows(lengths, masses, inertia, cs, ocs, qd, qdd, with_qd, with_qdd, tau, otau, work):
     """:func:`rne_into` on rows of ``work``: the base motion ω_0, ω̇_0, ^0p̈_0 in rows 3n + 8,
     3n + 9, 3n + 10, the wrench ^0f_1, ^0μ_1 written to rows 3n + 4, 3n + 5; joint i's
@@ -224,7 +224,7 @@ def arm_wrench_on_body_into(arm, cs, qd, qdd, w_B, wd_B, a_B, tau, f_B, mu_B, wo
     _on_body_rows(arm, work, 1.0, f_B, 0, mu_B, 0)
 
 
-@njit
+@loop_njit
 def _base_rows(arm, w0, w1, w2, e0, e1, e2, a0, a1, a2, work):
     """ω_0, ω̇_0, ^0p̈_0 (2.70-2.75) of the body motion ω = (w0, w1, w2), ω̇ = (e0, e1, e2),
     a_B = (a0, a1, a2) into the base rows of :func:`_rne_rows`, with the base point's
@@ -241,7 +241,7 @@ def _base_rows(arm, w0, w1, w2, e0, e1, e2, a0, a1, a2, work):
         work[b + 2, j] = s0 * R[0, j] + s1 * R[1, j] + s2 * R[2, j]
 
 
-@njit
+@loop_njit
 def _on_body_rows(arm, work, sign, f_out, of, mu_out, om):
     """``sign`` times the arm's wrench ON the body (2.78-2.79, Newton III: −^B R_0 ^0f_1 and
     −(^B R_0 ^0μ_1 + ^B p_0 × ^B R_0 ^0f_1)) from the output rows of :func:`_rne_rows`, into
@@ -452,7 +452,7 @@ def floating_base_mass_into(arm, cs, H, work):
     _mass_rows(arm, cs, 0, H, work)
 
 
-@njit
+@loop_njit
 def _mass_rows(arm, cs, ocs, H, work):
     """:func:`floating_base_mass_into` with joint i's (cos, sin) in ``cs[ocs + i]``."""
     # no array views here (each costs a reference count): rows of ``work`` by index, P_i in
@@ -525,14 +525,15 @@ def _mass_rows(arm, cs, ocs, H, work):
             H[6 + k, 6 + j] = H[6 + j, 6 + k]
 
 
-@njit
-def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, with_rigid, work):
+@loop_njit
+def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, with_rigid, tau_rigid, work):
     """H (6+n, 6+n), h (6+n) and, ``with_rigid``, the frozen arm's velocity product (6) into
     ``rigid``, of :func:`floating_base_terms` (kernel): H by composite rigid bodies
     (:func:`floating_base_mass_into`), h by one RNE call with the velocities, gravity and zero
     accelerations, the rigid product by one with q̇ = 0 and no gravity. ``work``:
     :func:`floating_base_work` (the joints' cos, sin in its last n rows). No array views (each
-    costs a reference count in the step loop): rows and scalars by index.
+    costs a reference count in the step loop): rows and scalars by index; ``tau_rigid`` (n)
+    takes the joint torques of the rigid product (scratch; not read without ``with_rigid``).
     """
     n = q.shape[0]
     ocs = 3 * n + 12
@@ -545,18 +546,18 @@ def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, with_rigid, work):
     if with_rigid:  # (not in the step loop)
         _base_rows(arm, w[0], w[1], w[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, work)
         _rne_rows(arm.lengths, arm.masses, arm.inertia, work, ocs, qd, qd, False, False,
-                  np.empty(n), 0, work)  # fmt: skip
+                  tau_rigid, 0, work)  # fmt: skip
         _on_body_rows(arm, work, -1.0, rigid, 0, rigid, 3)
 
 
 @njit
 def _floating_base_batch(arm, q, qd, w, g, H, h, rigid):
     n = q.shape[1]
-    work = np.empty((4 * n + 12, 3))
+    work, tau_rigid = np.empty((4 * n + 12, 3)), np.empty(n)
     with_rigid = rigid.shape[1] == 6
     for b in range(q.shape[0]):
         floating_base_terms_into(arm, q[b], qd[b], w[b], g[b], H[b], h[b], rigid[b], with_rigid,
-                                 work)  # fmt: skip
+                                 tau_rigid, work)  # fmt: skip
 
 
 def _stacked_terms(q, qd, arm: ArmParams, body_rate, gravity_B, rigid: bool):

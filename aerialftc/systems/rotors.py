@@ -37,7 +37,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from aerialftc.jit import batch_rows, njit, vectorize
+from aerialftc.jit import batch_rows, loop_njit, njit, vectorize
 from aerialftc.systems.faults import (  # noqa: F401  (RotorFault, effectiveness_at re-exported)
     LATCHING_KINDS,
     RotorFault,
@@ -76,7 +76,7 @@ def _inverse_mixer_matrix(vehicle: Vehicle) -> np.ndarray:
     return Minv
 
 
-@njit
+@loop_njit
 def mix_row(M, w, r):
     """U_r, row ``r`` of eq 2.47 (M·ω², ``M`` from :func:`mixer_matrix`), of speeds ``w``."""
     acc = 0.0
@@ -85,7 +85,7 @@ def mix_row(M, w, r):
     return acc
 
 
-@njit
+@loop_njit
 def mix_into(M, w, out):
     """Write U1..U4 = M·ω² (eq 2.47) into ``out`` (kernel)."""
     for r in range(4):
@@ -109,7 +109,7 @@ def mix(omega, vehicle: Vehicle) -> np.ndarray:
     return out.reshape(lead + (4,))
 
 
-@njit
+@loop_njit
 def inverse_mix_into(Minv, U, effectiveness, lo, hi, omega_out, saturated_out):
     """Clipped rotor-speed commands realising U (2.47 inverted, ``Minv`` = M⁻¹) with the fault
     compensation of eq 3.1 (each speed divided by f̂_i, clipped to [1e-3, 1]); writes
@@ -168,7 +168,7 @@ def rotor_lag_step(omega, omega_cmd, dt, T_up, T_down):
     return omega + (omega_cmd - omega) * (1.0 - np.exp(-dt / T))
 
 
-@njit
+@loop_njit
 def rotor_wrench_into(M, I_r, w, wb, force_out, torque_out):
     """Write the body-frame force and torque of the four rotors (2.32-2.46) into ``force_out``
     and ``torque_out`` (3,) from effective speeds ``w`` (RPM) and right-handed body rates ``wb``
@@ -306,7 +306,7 @@ class RotorLag(Diagram):
         b.BuildInto(self)
 
 
-@njit
+@loop_njit
 def effectiveness_ratio_into(omega, effective, out):
     """Effective over lagged speed per rotor into ``out`` (4,), 1 for a stopped rotor
     (FaultInjector's ``effectiveness``; kernel)."""

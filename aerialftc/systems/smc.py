@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from aerialftc.frames import STATE_SIZE, wrap_angle
-from aerialftc.jit import batch_rows, njit, vectorize
+from aerialftc.jit import batch_rows, loop_njit, njit, vectorize
 from aerialftc.vehicles import GRAVITY
 
 DEFAULT_MAX_TILT = np.pi / 6  # rad, guard on φ_d, θ_d (not in the thesis)
@@ -131,7 +131,7 @@ _REACHING = {"sgn": 0, "tanh": 1, "sat": 2}
 _ADAPTATION = {None: 0, "plestan": 1, "roy": 2, "shtessel": 3}
 
 
-@njit
+@loop_njit
 def _reach(kind, s, lam):
     """σ for the integer ``kind`` 0 sgn, 1 tanh, 2 sat (kernel)."""
     if kind == 0:
@@ -250,7 +250,7 @@ def projected_euler_step(value, rate, dt, floor, ceiling=np.inf):
 
 
 # -- model terms and the cascade -----------------------------------------------------------------
-@njit
+@loop_njit
 def model_terms_into(mass, I_xx, I_yy, I_zz, gravity, phi, theta, phid, thetad, psid, f, b_inv):
     """Write f(x) and b(x)⁻¹ of eq 3.11–3.13 (thesis angles) into ``f``, ``b_inv`` (6,) (kernel)."""
     f[0] = 0.0
@@ -319,7 +319,7 @@ def attitude_to_virtual(phi, theta, psi, u1, mass):
     return u_x, u_y
 
 
-@njit
+@loop_njit
 def virtual_to_attitude_pair(u_x, u_y, u1, psi_d, mass, max_tilt):
     """Desired (φ_d, θ_d) from the virtual inputs, eq 3.6–3.7 (kernel; see virtual_to_attitude)."""
     smax = np.sin(max_tilt)
@@ -354,7 +354,7 @@ def virtual_to_attitude(u_x, u_y, u1, psi_d, mass, max_tilt=DEFAULT_MAX_TILT):
     return out.reshape(lead + (2,))
 
 
-@njit
+@loop_njit
 def attitude_filter_step(att_d, pos, rate, started, dt, omega):
     """One step of the critically damped filter of one desired angle (kernel, scalars).
 
@@ -560,7 +560,7 @@ def unpack_state(packed) -> SMCState:
                     packed[..., 34])  # fmt: skip
 
 
-@njit
+@loop_njit
 def dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
     """(s, b·U) of DoF ``i``: surface 3.15/3.30, reaching law 3.18/3.35/3.44/3.60/3.74, and
     the equivalent control 3.25/3.31 (kernel)."""
@@ -586,7 +586,7 @@ def dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
     return s, reach + _equivalent_control(1.0, e[i], e_dot[i], acc_d[i], f[i], c1, c2)
 
 
-@njit
+@loop_njit
 def tracking_errors_into(state, ref, e, e_dot, acc_d):
     """e = x − x_d, ė and ẍ_d (3.17) of the directly commanded DoFs X, Y, Z, ψ (ψ wrapped)
     into the (6,) ``e``, ``e_dot``, ``acc_d``; the roll and pitch entries are set to 0 (kernel)."""
@@ -602,7 +602,7 @@ def tracking_errors_into(state, ref, e, e_dot, acc_d):
     acc_d[5] = ref[11]
 
 
-@njit
+@loop_njit
 def advance_dof_state(codes, i, s, e_i, G, cs, cs_out, dt):
     """Advance DoF ``i``'s controller states (∫e, α, r0, r1, U_B in the packed ``cs``) by one
     forward-Euler step into ``cs_out`` from its surface ``s`` and error ``e_i`` (kernel)."""
@@ -626,7 +626,7 @@ def advance_dof_state(codes, i, s, e_i, G, cs, cs_out, dt):
     cs_out[6 + i], cs_out[12 + i], cs_out[18 + i], cs_out[24 + i] = alpha, r0, r1, u_b
 
 
-@njit
+@loop_njit
 def smc_step(codes, vt, G, state, ref, cs, dt, max_tilt, filter_omega, has_cmd, cmd,
              U_out, s_out, att_out, cs_out, work):  # fmt: skip
     """One control period of the cascaded 6-DoF sliding-mode controller for one vehicle (kernel).

@@ -42,7 +42,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from aerialftc.frames import quaternion_rotation_into
-from aerialftc.jit import njit
+from aerialftc.jit import loop_njit, njit
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.vehicles import Vehicle
 
@@ -280,7 +280,7 @@ def wind_table(spec: WindSpec, *, seed=0, period=0.001, duration=60.0) -> np.nda
 wind_index = noise_index  # the same held-sample rule as the sensor noise table
 
 
-@njit
+@loop_njit
 def wind_drag_into(v_W, R, wind_W, drag_area, density, force_B):
     """Body-frame drag force (N) of a body moving at ``v_W`` (world, m/s) with attitude ``R``
     (body → world) in air moving at ``wind_W``: −½ ρ (C_d A)_i |v_rel,i| v_rel,i (kernel)."""
