@@ -430,6 +430,8 @@ def _sysid_log(tmp_path_factory, fixtures, data):
     kind = draw(st.sampled_from(["rotor", "flight"]))
     lines = (fixtures / f"{kind}.csv").read_text().splitlines()
     for _ in range(draw(st.integers(1, 4))):
+        if len(lines) < 2:  # truncated to a header or to nothing: that is the case
+            break
         how = draw(st.sampled_from(["cell", "column", "rows", "truncate", "bytes", "scale"]))
         if how == "cell":
             i = draw(st.integers(1, len(lines) - 1))
@@ -455,8 +457,6 @@ def _sysid_log(tmp_path_factory, fixtures, data):
                 with contextlib.suppress(ValueError, IndexError):
                     cells[j] = repr(float(cells[j]) * f)
                 lines[i] = ",".join(cells)
-        if not lines:
-            break
     payload = ("\n".join(lines) + "\n").encode()
     if draw(st.integers(0, 5)) == 0:
         payload = payload[: len(payload) // 2] + draw(st.binary(min_size=1, max_size=20))
