@@ -25,12 +25,14 @@ loop_njit = numba.njit(cache=True, error_model="numpy", _nrt=False)
 """Decorator for a kernel the fast engine's step loop calls every step or control instant:
 compiled without numba's reference counting (NRT). Numba counts references to every array a
 kernel receives, unpacks from a tuple or slices; its pruning pass removes the counts only in
-leaf kernels, and each count left is an atomic increment and decrement (about 10 ns a pair
-here). The step loop of an arm flight made some 180 of them per 1 ms plant step, about 45 % of
-``fly farm-coverage --engine fast``'s time (perf, issue 13). Such a kernel must not allocate
-(numba refuses to compile it) and must not return an array to a caller compiled with NRT (the
-caller would release a reference it never got); returning a borrowed array to another
-``loop_njit`` kernel is safe. It reads and writes the arrays it is given, which outlive it."""
+leaf kernels, and each count left is a call and an atomic increment or decrement. The old step
+loop's module had 495 increment and 1,112 decrement call sites, and perf put 45 % of a warm
+``fly farm-coverage --engine fast`` on those two atomic instructions (issue 13); a kernel that
+unpacks a tuple and calls a leaf twice cost 87 ns a call with the counts, 13 ns without. Such
+a kernel must not allocate (numba refuses to compile it) and must not return an array to a
+caller compiled with NRT (the caller would release a reference it never got); returning a
+borrowed array to another ``loop_njit`` kernel is safe. It reads and writes the arrays it is
+given, which outlive it."""
 
 
 def process_pool(workers: int):
