@@ -504,11 +504,6 @@ def _unpack(vt, state, reference):
     return state, reference, R, w, mass
 
 
-def _errors(state, reference, att_d):
-    """e = x − x_d for X, Y, Z, φ, θ, ψ (thesis angles; ψ wrapped), shape (..., 6)."""
-    return pose_errors(state, reference, att_d)
-
-
 def _control(thrust, tau):
     """Thesis U = (U1, U2, U3, U4) from thrust and right-handed moments: U3 = −τ_y."""
     U = np.empty(np.broadcast_shapes(np.shape(thrust), tau.shape[:-1]) + (4,))
@@ -570,7 +565,7 @@ def mellinger_update(
         g, R, w, force, r_pos[..., 3], r_vel[..., 3], ctrl_state, dt
     )
     new = new._replace(pos_integral=pos_int)
-    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+    return _control(thrust, tau), pose_errors(state, reference, att_d), att_d, new
 
 
 # Packed Mellinger gains and state for the kernels (rows of (3,) fields, x, y, z):
@@ -794,7 +789,7 @@ def pid_update(
         d_e_w,
         np.ones(np.shape(ctrl_state.started)),
     )
-    return _control(thrust, tau), _errors(state, reference, att_d), att_d, new
+    return _control(thrust, tau), pose_errors(state, reference, att_d), att_d, new
 
 
 # -- Drake shells --------------------------------------------------------------------------------
