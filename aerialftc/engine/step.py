@@ -78,7 +78,7 @@ def _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd, jref, kp, k
     if n == 0:
         newton_euler_into(x, R, we, m, I_S, I_S_inv, dist, M, I_r, xdot, work)
         return
-    A, hv, rne_w, w, V, f_B, t_B, g_B, er = fb  # no array views per step: buffers
+    A, hv, rne_w, w, V, f_B, t_B, g_B, er = fb  # scratch of fly_one
     for i in range(3):
         w[i], V[i] = x[9 + i], x[6 + i]
     rotor_wrench_into(M, I_r, we, w, f_B, t_B)
@@ -218,12 +218,11 @@ def _recovery_reference(rec, rstate, t, mission, out):
 
 
 @loop_njit
-def _fly(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs, detail,
-         status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
+def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
+         sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
          bufs):  # fmt: skip
-    """The step loop of :func:`fly_one` on the buffers ``bufs`` it allocated (kernel, no
-    reference counting: :data:`aerialftc.jit.loop_njit`)."""
-    x0, quat0, omega0, U0 = init
+    """The step loop of :func:`fly_one` on the buffers ``bufs`` it allocated, the state ones at
+    their initial values (kernel, no reference counting: :data:`aerialftc.jit.loop_njit`)."""
     eff_log, eff_next, dist0, dist_next, ref = sched
     h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
     max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
@@ -235,100 +234,22 @@ def _fly(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps,
     n_wind = wind.shape[0]
     W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn = nn
     use_nn = sizes_nn.shape[0] > 0
-    fw_par, xd0, fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log = fw
+    fw_par, _, fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log = fw  # (xd0: in xd)
     use_fw, fw_smc, yaw_per_nm = fw_par[0] > 0.5, fw_par[1] > 0.5, fw_par[2]
     q_init, kp, kd, jref0, jref_next = arm_tabs
     arm_log, jref_log, ee_ref_log, ee_pos_log = arm_logs
-    ee_ref, clik_par, q_min, q_max, grad0 = clik
+    ee_ref, clik_par, q_min, q_max, _ = clik  # (the initial |∂H/∂q|: in cgrad)
     use_clik = ee_ref.shape[0] > 0
     K_clik, lam_clik, weighting = clik_par[0], clik_par[1], clik_par[2] > 0.5
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
     nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0], two_nn)
     rec_log = rec[4]
-    (
-        latch,
-        window,
-        dist,
-        drag,
-        ema,
-        u_prev,
-        f_nn,
-        px,
-        vd,
-        v_prev,
-        w_prev,
-        xd,
-        xd_new,
-        w_fw,
-        pwm,
-        pwm_sat,
-        x,
-        xdot,
-        p_W,
-        v_W,
-        w_W,
-        quat,
-        dq,
-        omega,
-        omega_cmd,
-        sat,
-        we,
-        U,
-        s_held,
-        att_held,
-        cs,
-        cs_new,
-        state,
-        a_B,
-        no_cmd,
-        w_ne,
-        w_ref,
-        w_smc,
-        arm_q,
-        arm_qd,
-        tau,
-        acc,
-        jbuf,
-        eul,
-        jcur,
-        cgrad,
-        rstate,
-        rnew,
-        rbuf,
-        rout,
-        cq,
-        cqd,
-        cgrad_new,
-        p_ee,
-        w_clik,
-    ) = bufs[0]
+    (latch, window, dist, drag, ema, u_prev, f_nn, px, vd, v_prev, w_prev, xd, xd_new, w_fw, pwm,
+     pwm_sat, x, xdot, p_W, v_W, w_W, quat, dq, omega, omega_cmd, sat, we, U, s_held, att_held,
+     cs, cs_new, state, a_B, no_cmd, w_ne, w_ref, w_smc, arm_q, arm_qd, tau, acc, jbuf, eul,
+     jcur, cgrad, rstate, rnew, rbuf, rout, cq, cqd, cgrad_new, p_ee, w_clik) = bufs[0]  # fmt: skip
     R, J_ee, nn_work, fb = bufs[1], bufs[2], bufs[3], bufs[4]
-    # the initial values (the buffers are fresh from :func:`fly_one`)
-    for i in range(latch.shape[0]):
-        latch[i], window[i] = 0.0, -1.0
-    for i in range(4):
-        ema[i], u_prev[i], f_nn[i] = 1.0, nn_par[1 + i], 1.0
-        omega[i], U[i] = omega0[i], U0[i]
-        quat[i] = quat0[i]
-    for i in range(xd0.shape[0]):
-        xd[i] = xd0[i]
-    for i in range(12):
-        x[i] = x0[i]
-    for i in range(3):
-        p_W[i], v_W[i], w_W[i] = x0[i], 0.0, 0.0
-    for i in range(6):
-        s_held[i], no_cmd[i] = 0.0, 0.0
-    att_held[0], att_held[1] = 0.0, 0.0
-    for i in range(cs0.shape[0]):
-        cs[i] = cs0[i]
-    for j in range(n_arm):
-        arm_q[j], arm_qd[j] = q_init[j], 0.0
-        cgrad[j] = grad0[j]
-    for i in range(acc.shape[0]):
-        acc[i] = 0.0
-    for i in range(rstate.shape[0]):
-        rstate[i] = 0.0
     quaternion_rotation_into(quat, R)
     for j in range(n_arm):
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
@@ -551,22 +472,23 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     n_arm = arm_tabs[0].shape[0]
     widths_nn, n_fs, n_rec = nn[3], faults_wind[0].shape[0], rec[2].shape[0]
     n_nn = int(widths_nn.max()) + 22 + 2 * n_arm if nn[2].shape[0] > 0 else 1
-    e = np.empty
-    n_xd, n_cs, n2 = fw[1].shape[0], cs0.size, 2 * n_arm
+    e, z = np.empty, np.zeros  # scratch, and the state buffers at their initial values
+    x0, quat0, omega0, U0 = init
+    n_xd, n2 = fw[1].shape[0], 2 * n_arm
     n_r = 3 + n2 if n_rec else 0
-    flat = (e(n_fs), e(n_fs), e(6), e(3), e(4), e(4), e(4), e(13), e(6), e(3), e(3),  # → w_prev
-            e(n_xd), e(n_xd), e(CONTROLLER_WORK), e(4), e(4),  # xd … pwm_sat
-            e(12), e(12), e(3), e(3), e(3), e(4), e(4), e(4), e(4), e(4), e(4), e(4),  # x … U
-            e(6), e(2), e(n_cs), e(n_cs), e(21), e(3), e(6),  # s_held … no_cmd
+    flat = (z(n_fs), np.full(n_fs, -1.0), e(6), e(3), np.ones(4), nn[4][1:5].copy(), np.ones(4),
+            e(13), e(6), e(3), e(3), fw[1].copy(), e(n_xd), e(CONTROLLER_WORK), e(4), e(4),
+            x0.copy(), e(12), x0[0:3].copy(), z(3), z(3), quat0.copy(), e(4), omega0.copy(), e(4),
+            e(4), e(4), U0.copy(), z(6), z(2), cs0.copy(), e(cs0.size), e(21), e(3), z(6),
             e(max(NEWTON_EULER_WORK, 12)), e(REFERENCE_STATE_WORK), e(SMC_WORK),  # w_ne …
-            e(n_arm), e(n_arm), e(n_arm), e(6 + n_arm), e(n2), e(3), e(n2), e(n_arm),  # → cgrad
-            e(n_r), e(n_r), e(n2), e(n2), e(n_arm), e(n_arm), e(n_arm), e(3),  # rstate … p_ee
+            arm_tabs[0].copy(), z(n_arm), e(n_arm), z(6 + n_arm), e(n2), e(3), e(n2),
+            clik[4].copy(), z(n_r), e(n_r), e(n2), e(n2), e(n_arm), e(n_arm), e(n_arm), e(3),
             e(8 + n2))  # fmt: skip
     nn_work = (e(21), e((3, 3)), e(14 + n2), e(n_nn), e(4), e(4), e(4), e(4), e(12))
     fb = (e((6 + n_arm, 6 + n_arm)), e(6 + n_arm), e((4 * n_arm + 12, 3)), e(3), e(3), e(3), e(3),
           e(3), e(3))  # fmt: skip
-    _fly(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs, detail,
-         status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
+    _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
+         sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
          (flat, e((3, 3)), e((3, n_arm)), nn_work, fb))  # fmt: skip
 
 

@@ -134,8 +134,8 @@ def _rne_rows(lengths, masses, inertia, cs, ocs, qd, qdd, with_qd, with_qdd, tau
     3n + 9, 3n + 10, the wrench ^0f_1, ^0μ_1 written to rows 3n + 4, 3n + 5; joint i's
     (cos, sin) in ``cs[ocs + i]``; q̇ (q̈) taken as zero unless ``with_qd`` (``with_qdd``); τ_i
     written to ``tau[otau + i]``."""
-    # scalars and rows of ``work`` by index (no array views: each costs a reference count);
-    # per link, ω_i in row i, ω̇_i in row n + i, the centre-of-mass acceleration in row 2n + i
+    # scalars and rows of ``work`` by index; per link, ω_i in row i, ω̇_i in row n + i, the
+    # centre-of-mass acceleration in row 2n + i
     n = lengths.shape[0]
     b = 3 * n + 8
     w0_, w1_, w2_ = work[b, 0], work[b, 1], work[b, 2]
@@ -455,8 +455,7 @@ def floating_base_mass_into(arm, cs, H, work):
 @loop_njit
 def _mass_rows(arm, cs, ocs, H, work):
     """:func:`floating_base_mass_into` with joint i's (cos, sin) in ``cs[ocs + i]``."""
-    # no array views here (each costs a reference count): rows of ``work`` by index, P_i in
-    # row i, c_i in row n + 1 + i
+    # rows of ``work`` by index: P_i in row i, c_i in row n + 1 + i
     n = arm.lengths.shape[0]
     R, p0, L, m, I = arm.R_B0, arm.p0, arm.lengths, arm.masses, arm.inertia
     oc = n + 1
@@ -531,9 +530,8 @@ def floating_base_terms_into(arm, q, qd, w, g_B, H, h, rigid, with_rigid, tau_ri
     ``rigid``, of :func:`floating_base_terms` (kernel): H by composite rigid bodies
     (:func:`floating_base_mass_into`), h by one RNE call with the velocities, gravity and zero
     accelerations, the rigid product by one with q̇ = 0 and no gravity. ``work``:
-    :func:`floating_base_work` (the joints' cos, sin in its last n rows). No array views (each
-    costs a reference count in the step loop): rows and scalars by index; ``tau_rigid`` (n)
-    takes the joint torques of the rigid product (scratch; not read without ``with_rigid``).
+    :func:`floating_base_work` (the joints' cos, sin in its last n rows); ``tau_rigid`` (n) takes
+    the joint torques of the rigid product (scratch; not read without ``with_rigid``).
     """
     n = q.shape[0]
     ocs = 3 * n + 12
