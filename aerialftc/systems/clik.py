@@ -71,7 +71,12 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem
 from aerialftc.frames import BODY_RATE, PITCH_SIGN, STATE_SIZE, rotation_body_to_world
 from aerialftc.jit import batch_rows, cholesky_solve_into, loop_njit, njit
 from aerialftc.systems.plant import build_multibody
-from aerialftc.systems.trajectory import eval_poly, minsnap_segment
+from aerialftc.systems.trajectory import (
+    eval_poly,
+    eval_segment_into,
+    minsnap_segment,
+    poly_derivative,
+)
 from aerialftc.vehicles import ArmParams, Vehicle
 
 TASK_ROWS = (0, 1)  # the in-plane rows x_0, y_0 of the translational Jacobian
@@ -540,6 +545,8 @@ class ArmMotion:
     t_retract: float  # s
     _extend: np.ndarray = field(init=False, repr=False)
     _retract: np.ndarray = field(init=False, repr=False)
+    _extend_rate: np.ndarray = field(init=False, repr=False)  # poly_derivative of each, once
+    _retract_rate: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         if self.space not in ("task", "joint"):
@@ -558,6 +565,8 @@ class ArmMotion:
         object.__setattr__(self, "target", target)
         object.__setattr__(self, "_extend", minsnap_segment(rest, target, self.t_extend))
         object.__setattr__(self, "_retract", minsnap_segment(target, rest, self.t_retract))
+        object.__setattr__(self, "_extend_rate", poly_derivative(self._extend, 1))
+        object.__setattr__(self, "_retract_rate", poly_derivative(self._retract, 1))
 
     @property
     def duration(self) -> float:
@@ -574,6 +583,21 @@ class ArmMotion:
         if tau <= 0.0:
             return self.target.copy(), zero
         return eval_poly(self._retract, tau), eval_poly(self._retract, tau, 1)
+
+    def evaluate_into(self, tau: float, out) -> None:
+        """:meth:`evaluate` at ``tau`` written into ``out`` (2k: position, then velocity), the
+        same numbers to the bit: one compiled Horner pass (:func:`eval_segment_into`) per step
+        of the arm's sources instead of four numpy ones."""
+        k = self.rest.size
+        if tau <= 0.0 or tau >= self.duration:
+            out[:k], out[k:] = self.rest, 0.0
+        elif tau < self.t_extend:
+            eval_segment_into(self._extend, self._extend_rate, tau, out)
+        elif tau - (self.t_extend + self.t_hold) <= 0.0:
+            out[:k], out[k:] = self.target, 0.0
+        else:
+            tau -= self.t_extend + self.t_hold
+            eval_segment_into(self._retract, self._retract_rate, tau, out)
 
     def evaluate_many(self, tau) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`evaluate` at each of the local times ``tau`` (m,): positions and velocities
@@ -746,8 +770,7 @@ def _motion_into(starts, motions, rest, t, out) -> None:
     per-step path of the sources, which are at rest most of a flight."""
     k, n = bisect.bisect_right(starts, t) - 1, rest.size
     if k >= 0 and 0.0 < t - starts[k] < motions[k].duration:
-        p, v = motions[k].evaluate(t - starts[k])
-        out[:n], out[n:] = p, v
+        motions[k].evaluate_into(t - starts[k], out)
     else:
         out[:n], out[n:] = rest, 0.0
 

@@ -151,6 +151,24 @@ def eval_poly(coeffs, tau, deriv: int = 0) -> np.ndarray:
     return result
 
 
+@njit
+def eval_segment_into(coeffs, rate_coeffs, tau, out):
+    """One segment's value and rate at the scalar local time ``tau`` into ``out`` (2k: the k
+    values, then the k rates), kernel: :func:`eval_poly` of ``coeffs`` (k, n) and of
+    ``rate_coeffs`` (``poly_derivative(coeffs, 1)``) for one time, Horner's rule from the
+    highest power in the same order, so the same numbers to the bit (its one-sample side: the
+    per-step path of the arm's sources)."""
+    k, n = coeffs.shape
+    for i in range(k):
+        p = coeffs[i, n - 1]
+        v = rate_coeffs[i, n - 1]
+        for j in range(n - 2, -1, -1):
+            p = p * tau + coeffs[i, j]
+            v = v * tau + rate_coeffs[i, j]
+        out[i] = p
+        out[k + i] = v
+
+
 def snap_cost(coeffs, duration) -> np.ndarray:
     """∫_0^T (d⁴x/dt⁴)² dt for x(τ) = Σ c_k τ^k of any degree, analytically (the cost of eq 3.2).
 

@@ -394,6 +394,30 @@ def test_end_effector_path_source_outputs():
         EndEffectorPathSource([(1.0, motion), (2.0, motion)])
 
 
+@pytest.mark.parametrize("space", ["task", "joint"])
+def test_compiled_motion_step_is_evaluate_to_the_bit(space):
+    """The sources' per-step path (ArmMotion.evaluate_into, one compiled Horner pass) gives
+    evaluate's numbers exactly, over the whole motion and at each piece's edges; the min-snap
+    rest-to-rest halves are symmetric (position half-way at the mid-time, rate zero at the ends)."""
+    if space == "task":
+        motion = arm_sampling_motion(LARGE_AM, [0.16, 0.0, 0.0], 1.0, 0.5, 1.2)
+    else:
+        motion = arm_joint_motion(CRAZYFLIE_AM, [0.0], 0.5, 1.0, 0.7)
+    k = motion.rest.size
+    edges = [0.0, motion.t_extend, motion.t_extend + motion.t_hold, motion.duration]
+    taus = np.r_[np.linspace(-0.05, motion.duration + 0.05, 4001), edges,
+                 np.nextafter(edges, np.inf), np.nextafter(edges, -np.inf)]  # fmt: skip
+    out = np.empty(2 * k)
+    for tau in taus:
+        p, v = motion.evaluate(float(tau))
+        motion.evaluate_into(float(tau), out)
+        assert np.array_equal(out, np.r_[p, v]), tau
+    motion.evaluate_into(motion.t_extend / 2, out)
+    np.testing.assert_allclose(out[:k], (motion.rest + motion.target) / 2, atol=1e-12)
+    motion.evaluate_into(np.nextafter(motion.t_extend, 0.0), out)
+    np.testing.assert_allclose(out[k:], 0.0, atol=1e-9)
+
+
 def test_joint_schedule_source_for_the_one_dof_arm():
     arm = CRAZYFLIE_AM.arm
     motion = arm_joint_motion(CRAZYFLIE_AM, [0.0], 0.5, 1.0, 0.5)
