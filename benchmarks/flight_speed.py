@@ -16,6 +16,19 @@ durations) this reports, all measured in one process one after the other:
   instrumented flight (each callback wrapped in a timer at declaration; the wrapper adds about
   0.3 µs per call, so these run slightly high). "C++ and framework" is the rest of the wall time.
 
+``--bound`` also flies each scenario's *structure bound*: the same diagram (the same leaf systems,
+ports, prerequisites, event rates and log) with every Python callback replaced, in a separate
+process, by one that does no work: ``noop`` (outputs written as zeros, updates leave the state as
+it is) and ``reads`` (each callback also evaluates every connected input port of its system, as
+any real block must, then writes zeros). The monitor never stops these flights (the vehicle, with
+zero rotor force, falls freely; the plant has no contact, so its step costs the same). Their
+real-time factors are what pydrake's Python LeafSystems and Drake's framework allow this
+structure with none of the library's arithmetic: an upper bound on any implementation that keeps
+every Python component its own LeafSystem at these rates. ``--bound-duration`` caps their
+flights (default 20 s). ``--bound`` also measures, once, pydrake's cost of a leaf that only
+exists (:func:`leaf_tax`: the witness-function query the simulator makes after every update,
+per Python and per C++ leaf, and a bare plant's step beside 20 empty leaves of each kind).
+
 ``--baseline REF`` also measures the library as it was at git ref REF (``git archive`` into a
 temporary directory, run in a subprocess with that directory on ``PYTHONPATH``), one after the
 other in the same invocation, and prints the two side by side: the before/after table.
@@ -27,6 +40,7 @@ Run::
                                                                # fourth round (~4 min, 2 cores)
     python benchmarks/flight_speed.py --duration 20 sample-mission --baseline main
     python benchmarks/flight_speed.py --profile farm-coverage --duration 10   # cProfile top 25
+    python benchmarks/flight_speed.py --bound --duration 60    # with the structure bound
 
 ``--duration`` caps every flight (the real-time factor of a flight is roughly stationary; the
 goals of issue 14 are for the full flights). ``--blocks-duration`` caps the instrumented flight.
@@ -155,6 +169,139 @@ class CallbackTimer:
         return rows
 
 
+class Skeleton:
+    """Replaces every Python callback a LeafSystem declares with one that does no work (see the
+    module docstring, ``--bound``), and the simulator monitor with one that never stops the run.
+    ``install()`` patches pydrake's ``LeafSystem.Declare*`` methods for the rest of the process.
+    """
+
+    def __init__(self, variant: str):
+        if variant not in ("noop", "reads"):
+            raise ValueError(f"skeleton variant must be noop or reads, got {variant!r}")
+        self.variant = variant
+
+    def _callback(self, system, output: bool):
+        if self.variant == "noop":
+            return (lambda context, out: out.SetZero()) if output else (lambda *args: None)
+        ports = []
+
+        def reads(context, *args):
+            if not ports:  # the system's inputs, once (the system is built by now)
+                ports.extend(system.get_input_port(i) for i in range(system.num_input_ports()))
+            for port in ports:
+                if port.HasValue(context):
+                    port.Eval(context)
+            if output:
+                args[0].SetZero()
+
+        return reads
+
+    def install(self):
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import EventStatus, LeafSystem
+
+        skeleton = self
+        for decl in _CALLBACK_DECLS:
+            orig = getattr(LeafSystem, decl, None)
+            if orig is None:
+                continue
+
+            def declare(system, *args, _orig=orig, _output="OutputPort" in decl, **kwargs):
+                args = list(args)
+                for i, a in enumerate(args):
+                    if callable(a) and not isinstance(a, type):
+                        args[i] = skeleton._callback(system, _output)
+                        break
+                else:
+                    for k in ("calc", "update", "publish"):
+                        if k in kwargs:
+                            kwargs[k] = skeleton._callback(system, _output)
+                            break
+                return _orig(system, *args, **kwargs)
+
+            setattr(LeafSystem, decl, declare)
+        orig_monitor = Simulator.set_monitor
+        nothing = EventStatus.DidNothing()
+        Simulator.set_monitor = lambda sim, monitor: orig_monitor(sim, lambda root: nothing)
+
+
+def leaf_tax(vehicle_name="LARGE_AM", n=20, duration=5.0, calls=20000):
+    """pydrake's cost of a LeafSystem that only exists (no ports, no events): µs per call of the
+    whole diagram's GetWitnessFunctions per leaf (the simulator asks after every update), for
+    ``n`` empty Python leaves and ``n`` C++ ``Gain`` leaves; and µs per plant step of the bare
+    MultibodyPlant of ``vehicle_name`` (1 ms step, hover force) alone, beside ``n`` empty Python
+    leaves and beside ``n`` C++ ones."""
+    import numpy as np
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+    from pydrake.systems.primitives import ConstantVectorSource, Gain
+
+    from aerialftc import vehicles
+    from aerialftc.systems.plant import build_multibody, set_plant_state
+
+    class Empty(LeafSystem):
+        pass
+
+    def leaves(builder, kind):
+        for _ in range(n if kind else 0):
+            builder.AddSystem(Empty() if kind == "python" else Gain(1.0, 1))
+
+    out = {}
+    for kind in ("python", "c++"):
+        b = DiagramBuilder()
+        leaves(b, kind)
+        d = b.Build()
+        ctx = d.CreateDefaultContext()
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            d.GetWitnessFunctions(ctx)
+        out[f"witness_us_per_{kind}_leaf"] = (time.perf_counter() - t0) / calls / n * 1e6
+    v = getattr(vehicles, vehicle_name)
+    for kind in (None, "python", "c++"):
+        b = DiagramBuilder()
+        plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), b)
+        layout = build_multibody(plant, v)
+        force = np.zeros(layout.nv)
+        force[5] = v.mass * 9.81
+        b.Connect(b.AddSystem(ConstantVectorSource(force)).get_output_port(),
+                  plant.get_applied_generalized_force_input_port())  # fmt: skip
+        if layout.n_arm:
+            b.Connect(b.AddSystem(ConstantVectorSource(np.zeros(layout.n_arm))).get_output_port(),
+                      plant.get_actuation_input_port())  # fmt: skip
+        leaves(b, kind)
+        sim = Simulator(b.Build())
+        set_plant_state(plant, plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), v,
+                        [0.0, 0.0, 2.0])  # fmt: skip
+        sim.Initialize()
+        t0 = time.perf_counter()
+        sim.AdvanceTo(duration)
+        out[f"plant_us_per_step_{kind or 'alone'}"] = (time.perf_counter() - t0) / duration * 1e3
+    out["n"] = n
+    return out
+
+
+def measure_skeleton(name, variant, duration=20.0):
+    """Real-time factor of scenario ``name``'s structure bound (``Skeleton(variant)``), a flight
+    of at most ``duration`` s after a short warm-up. Call in a fresh process."""
+    from aerialftc.scenario import load_scenario
+
+    Skeleton(variant).install()
+    s = load_scenario(name)
+    s = s.replace(duration=min(duration, s.duration))
+    _fly(s.replace(duration=min(0.2, s.duration)))
+    log, _, cpu = _fly(s)
+    return {
+        "scenario": name,
+        "variant": variant,
+        "status": log.status,
+        "sim_time_s": log.sim_time_s,
+        "rtf": log.sim_time_s / log.wall_time_s,
+        "cpu_rtf": log.sim_time_s / cpu,
+        "us_per_step": log.wall_time_s / max(1, round(log.sim_time_s / s.time_step)) * 1e6,
+    }
+
+
 # -- measurements (run in a worker process, against whatever `aerialftc` it imports) --------------
 
 
@@ -257,20 +404,28 @@ def measure(name, duration=None, blocks_duration=None):
 
 
 def worker(args):
-    results = [measure(n, args.duration, args.blocks_duration) for n in args.scenarios]
+    if args.skeleton == "tax":
+        results = leaf_tax()
+    elif args.skeleton:
+        results = [measure_skeleton(n, args.skeleton, args.bound_duration) for n in args.scenarios]
+    else:
+        results = [measure(n, args.duration, args.blocks_duration) for n in args.scenarios]
     Path(args.worker_json).write_text(json.dumps(results))
 
 
 # -- driver --------------------------------------------------------------------------------------
 
 
-def _run_worker(pythonpath, scenarios, args, label):
+def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         path = f.name
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker-json", path, *scenarios]
-    if args.duration:
+    if skeleton:
+        cmd += ["--skeleton", skeleton, "--bound-duration", str(args.bound_duration)]
+        label = f"{label}, structure bound '{skeleton}'"
+    elif args.duration:
         cmd += ["--duration", str(args.duration)]
-    if args.blocks_duration:
+    if args.blocks_duration and not skeleton:
         cmd += ["--blocks-duration", str(args.blocks_duration)]
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
     print(f"[{label}] measuring {', '.join(scenarios)} with aerialftc from {pythonpath} ...",
@@ -278,6 +433,17 @@ def _run_worker(pythonpath, scenarios, args, label):
     subprocess.run(cmd, env=env, check=True)
     results = json.loads(Path(path).read_text())
     os.unlink(path)
+    return results
+
+
+def _measure_version(pythonpath, args, label):
+    """The measurements of one version; with ``--bound`` its structure bounds merged in."""
+    results = _run_worker(pythonpath, args.scenarios, args, label)
+    if args.bound:
+        for variant in ("noop", "reads"):
+            bounds = _run_worker(pythonpath, args.scenarios, args, label, variant)
+            for r, b in zip(results, bounds, strict=True):
+                r[f"bound_{variant}"] = b
     return results
 
 
@@ -312,6 +478,24 @@ def _print(results_by_label, blocks=True):
                    f"{r['cpu_ratio_to_floor']:9.3f}" if "cpu_rtf" in r else "")
                 + ("" if r["status"] == "completed" else f"  ({r['status']})")
             )
+    if any("bound_noop" in r for rs in results_by_label.values() for r in rs):
+        print("\nstructure bound: the same diagram with every Python callback doing no work "
+              "(--bound)")  # fmt: skip
+        head = (f"{'scenario':16} {'version':10} {'RTF':>7} {'noop':>7} {'reads':>7} "
+                f"{'floor':>7} {'RTF/floor':>9} {'noop/floor':>10} {'reads/floor':>11} "
+                f"{'noop µs/step':>12} {'reads µs/step':>13}")  # fmt: skip
+        print(head)
+        print("-" * len(head))
+        for i, name in enumerate(names):
+            for label in labels:
+                r = results_by_label[label][i]
+                if "bound_noop" not in r:
+                    continue
+                n, d = r["bound_noop"], r["bound_reads"]
+                print(f"{name:16} {label:10} {r['rtf']:6.1f}x {n['rtf']:6.1f}x {d['rtf']:6.1f}x "
+                      f"{r['floor_rtf']:6.1f}x {r['ratio_to_floor']:9.3f} "
+                      f"{n['rtf'] / r['floor_rtf']:10.3f} {d['rtf'] / r['floor_rtf']:11.3f} "
+                      f"{n['us_per_step']:12.1f} {d['us_per_step']:13.1f}")  # fmt: skip
     if not blocks:
         return
     for i, name in enumerate(names):
@@ -341,20 +525,34 @@ def main():
     p.add_argument("--no-blocks", action="store_true", help="omit the per-block tables")
     p.add_argument("--profile", action="store_true",
                    help="cProfile one flight of the first scenario instead")  # fmt: skip
+    p.add_argument("--bound", action="store_true",
+                   help="also fly each scenario's structure bound (no-op callbacks)")  # fmt: skip
+    p.add_argument("--bound-duration", type=float, default=20.0,
+                   help="cap on the structure-bound flights (s, default 20)")  # fmt: skip
     p.add_argument("--worker-json", help=argparse.SUPPRESS)
+    p.add_argument("--skeleton", choices=("noop", "reads", "tax"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.worker_json:
         return worker(args)
     if args.profile:
         return profile(args.scenarios[0], args.duration)
     results = {}
-    results["after"] = _run_worker(REPO, args.scenarios, args, "after")
+    results["after"] = _measure_version(REPO, args, "after")
     if args.baseline:
         with tempfile.TemporaryDirectory(prefix="flight-speed-") as tmp:
             rev = _checkout(args.baseline, tmp)
-            results[rev] = _run_worker(tmp, args.scenarios, args, rev)
+            results[rev] = _measure_version(tmp, args, rev)
+    tax = _run_worker(REPO, [], args, "pydrake", "tax") if args.bound else None
     print(f"\nmachine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at the end")
     _print(results, blocks=not args.no_blocks)
+    if tax:
+        print(f"\npydrake's cost of a leaf that only exists ({tax['n']} empty leaves, no ports or "
+              f"events): GetWitnessFunctions {tax['witness_us_per_python_leaf']:.2f} µs per "
+              f"Python leaf, {tax['witness_us_per_c++_leaf']:.2f} µs per C++ leaf; bare "
+              f"LARGE_AM plant {tax['plant_us_per_step_alone']:.1f} µs/step alone, "
+              f"{tax['plant_us_per_step_python']:.1f} beside them as Python leaves, "
+              f"{tax['plant_us_per_step_c++']:.1f} as C++ Gains")  # fmt: skip
+        results["leaf_tax"] = tax
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
 
