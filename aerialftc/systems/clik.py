@@ -574,20 +574,14 @@ class ArmMotion:
 
     def evaluate(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Position and velocity at local time ``tau`` (s)."""
-        zero = np.zeros_like(self.rest)
-        if tau <= 0.0 or tau >= self.duration:
-            return self.rest.copy(), zero
-        if tau < self.t_extend:
-            return eval_poly(self._extend, tau), eval_poly(self._extend, tau, 1)
-        tau -= self.t_extend + self.t_hold
-        if tau <= 0.0:
-            return self.target.copy(), zero
-        return eval_poly(self._retract, tau), eval_poly(self._retract, tau, 1)
+        out = np.empty(2 * self.rest.size)
+        self.evaluate_into(float(tau), out)
+        return out[: self.rest.size], out[self.rest.size :]
 
     def evaluate_into(self, tau: float, out) -> None:
-        """:meth:`evaluate` at ``tau`` written into ``out`` (2k: position, then velocity), the
-        same numbers to the bit: one compiled Horner pass (:func:`eval_segment_into`) per step
-        of the arm's sources instead of four numpy ones."""
+        """:meth:`evaluate` at ``tau`` written into ``out`` (2k: position, then velocity): one
+        compiled Horner pass (:func:`eval_segment_into`) per piece, :meth:`evaluate_many`'s
+        numbers to the bit; the per-step path of the arm's sources."""
         k = self.rest.size
         if tau <= 0.0 or tau >= self.duration:
             out[:k], out[k:] = self.rest, 0.0

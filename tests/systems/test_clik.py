@@ -395,10 +395,11 @@ def test_end_effector_path_source_outputs():
 
 
 @pytest.mark.parametrize("space", ["task", "joint"])
-def test_compiled_motion_step_is_evaluate_to_the_bit(space):
-    """The sources' per-step path (ArmMotion.evaluate_into, one compiled Horner pass) gives
-    evaluate's numbers exactly, over the whole motion and at each piece's edges; the min-snap
-    rest-to-rest halves are symmetric (position half-way at the mid-time, rate zero at the ends)."""
+def test_compiled_motion_step_is_the_batched_one_to_the_bit(space):
+    """The sources' per-step path (ArmMotion.evaluate_into, one compiled Horner pass, and
+    evaluate through it) gives evaluate_many's numbers (numpy eval_poly, the fast engine's
+    tables) exactly, over the whole motion and at each piece's edges; the min-snap rest-to-rest
+    halves are symmetric (position half-way at the mid-time, rate zero at the ends)."""
     if space == "task":
         motion = arm_sampling_motion(LARGE_AM, [0.16, 0.0, 0.0], 1.0, 0.5, 1.2)
     else:
@@ -407,11 +408,12 @@ def test_compiled_motion_step_is_evaluate_to_the_bit(space):
     edges = [0.0, motion.t_extend, motion.t_extend + motion.t_hold, motion.duration]
     taus = np.r_[np.linspace(-0.05, motion.duration + 0.05, 4001), edges,
                  np.nextafter(edges, np.inf), np.nextafter(edges, -np.inf)]  # fmt: skip
+    P, V = motion.evaluate_many(taus)
     out = np.empty(2 * k)
-    for tau in taus:
-        p, v = motion.evaluate(float(tau))
+    for tau, p, v in zip(taus, P, V, strict=True):
         motion.evaluate_into(float(tau), out)
         assert np.array_equal(out, np.r_[p, v]), tau
+        assert all(np.array_equal(a, b) for a, b in zip(motion.evaluate(tau), (p, v), strict=True))
     motion.evaluate_into(motion.t_extend / 2, out)
     np.testing.assert_allclose(out[:k], (motion.rest + motion.target) / 2, atol=1e-12)
     motion.evaluate_into(np.nextafter(motion.t_extend, 0.0), out)
