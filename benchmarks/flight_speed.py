@@ -80,6 +80,22 @@ _CALLBACK_DECLS = (
 )
 
 
+def _with_callback(args, kwargs, replace):
+    """The arguments of a ``LeafSystem.Declare*`` call with its callback (the first callable
+    positional argument, else the ``calc``, ``update`` or ``publish`` keyword) replaced by
+    ``replace(callback)``."""
+    args, kwargs = list(args), dict(kwargs)
+    for i, a in enumerate(args):
+        if callable(a) and not isinstance(a, type):
+            args[i] = replace(a)
+            return args, kwargs
+    for k in ("calc", "update", "publish"):
+        if k in kwargs:
+            kwargs[k] = replace(kwargs[k])
+            break
+    return args, kwargs
+
+
 class CallbackTimer:
     """Wraps every Python callback a LeafSystem declares (and the simulator monitor) in a timer.
 
@@ -140,19 +156,10 @@ class CallbackTimer:
         kind = decl.removeprefix("Declare")
 
         def declare(system, *args, **kwargs):
-            args = list(args)
             label = str(args[0]) if "OutputPort" in decl and args else kind
             if "Periodic" in decl and len(args) >= 2:
                 label = f"{kind} every {float(args[0]) * 1e3:g} ms"
-            for i, a in enumerate(args):
-                if callable(a) and not isinstance(a, type):
-                    args[i] = timer._wrap(a, (system, label))
-                    break
-            else:
-                for k in ("calc", "update", "publish"):
-                    if k in kwargs:
-                        kwargs[k] = timer._wrap(kwargs[k], (system, label))
-                        break
+            args, kwargs = _with_callback(args, kwargs, lambda f: timer._wrap(f, (system, label)))
             return orig(system, *args, **kwargs)
 
         return declare
@@ -207,16 +214,9 @@ class Skeleton:
                 continue
 
             def declare(system, *args, _orig=orig, _output="OutputPort" in decl, **kwargs):
-                args = list(args)
-                for i, a in enumerate(args):
-                    if callable(a) and not isinstance(a, type):
-                        args[i] = skeleton._callback(system, _output)
-                        break
-                else:
-                    for k in ("calc", "update", "publish"):
-                        if k in kwargs:
-                            kwargs[k] = skeleton._callback(system, _output)
-                            break
+                args, kwargs = _with_callback(
+                    args, kwargs, lambda f: skeleton._callback(system, _output)
+                )
                 return _orig(system, *args, **kwargs)
 
             setattr(LeafSystem, decl, declare)
@@ -230,15 +230,11 @@ def leaf_tax(vehicle_name="LARGE_AM", n=20, duration=5.0, calls=20000):
     whole diagram's GetWitnessFunctions per leaf (the simulator asks after every update), for
     ``n`` empty Python leaves and ``n`` C++ ``Gain`` leaves; and µs per plant step of the bare
     MultibodyPlant of ``vehicle_name`` (1 ms step, hover force) alone, beside ``n`` empty Python
-    leaves and beside ``n`` C++ ones."""
-    import numpy as np
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-    from pydrake.systems.analysis import Simulator
+    leaves and beside ``n`` C++ ones (:func:`plant_floor`)."""
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
-    from pydrake.systems.primitives import ConstantVectorSource, Gain
+    from pydrake.systems.primitives import Gain
 
     from aerialftc import vehicles
-    from aerialftc.systems.plant import build_multibody, set_plant_state
 
     class Empty(LeafSystem):
         pass
@@ -257,26 +253,10 @@ def leaf_tax(vehicle_name="LARGE_AM", n=20, duration=5.0, calls=20000):
         for _ in range(calls):
             d.GetWitnessFunctions(ctx)
         out[f"witness_us_per_{kind}_leaf"] = (time.perf_counter() - t0) / calls / n * 1e6
-    v = getattr(vehicles, vehicle_name)
+    v, step = getattr(vehicles, vehicle_name), 1e-3
     for kind in (None, "python", "c++"):
-        b = DiagramBuilder()
-        plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), b)
-        layout = build_multibody(plant, v)
-        force = np.zeros(layout.nv)
-        force[5] = v.mass * 9.81
-        b.Connect(b.AddSystem(ConstantVectorSource(force)).get_output_port(),
-                  plant.get_applied_generalized_force_input_port())  # fmt: skip
-        if layout.n_arm:
-            b.Connect(b.AddSystem(ConstantVectorSource(np.zeros(layout.n_arm))).get_output_port(),
-                      plant.get_actuation_input_port())  # fmt: skip
-        leaves(b, kind)
-        sim = Simulator(b.Build())
-        set_plant_state(plant, plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), v,
-                        [0.0, 0.0, 2.0])  # fmt: skip
-        sim.Initialize()
-        t0 = time.perf_counter()
-        sim.AdvanceTo(duration)
-        out[f"plant_us_per_step_{kind or 'alone'}"] = (time.perf_counter() - t0) / duration * 1e3
+        rtf = plant_floor(v, step, duration, add=lambda b, kind=kind: leaves(b, kind))[0]
+        out[f"plant_us_per_step_{kind or 'alone'}"] = step / rtf * 1e6
     out["n"] = n
     return out
 
@@ -318,10 +298,10 @@ def _fly(scenario):
     return log, n_sinks, cpu
 
 
-def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002):
+def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002, add=None):
     """Real-time factor of the bare MultibodyPlant of ``vehicle``: hover generalized force and
-    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state.
-    Returns (wall, CPU) real-time factors."""
+    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state,
+    and whatever ``add(builder)`` adds beside it. Returns (wall, CPU) real-time factors."""
     import numpy as np
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
@@ -343,6 +323,8 @@ def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002):
     for _ in range(n_sinks):
         sink = b.AddSystem(VectorLogSink(layout.nx, sink_period))
         b.Connect(plant.get_state_output_port(), sink.get_input_port())
+    if add is not None:
+        add(b)
     diagram = b.Build()
     sim = Simulator(diagram)
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
@@ -423,10 +405,11 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
     if skeleton:
         cmd += ["--skeleton", skeleton, "--bound-duration", str(args.bound_duration)]
         label = f"{label}, structure bound '{skeleton}'"
-    elif args.duration:
-        cmd += ["--duration", str(args.duration)]
-    if args.blocks_duration and not skeleton:
-        cmd += ["--blocks-duration", str(args.blocks_duration)]
+    else:
+        if args.duration:
+            cmd += ["--duration", str(args.duration)]
+        if args.blocks_duration:
+            cmd += ["--blocks-duration", str(args.blocks_duration)]
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
     print(f"[{label}] measuring {', '.join(scenarios)} with aerialftc from {pythonpath} ...",
           flush=True)  # fmt: skip
