@@ -9,7 +9,8 @@ time only is built here, once, below both of them:
   (Ch 3.4.5, 4.5), or None;
 * :func:`arm_windows` — the arm cycles as (t_start, ArmMotion): task space through CLIK when the
   mission has an ``ee_target``, else joint space to ``arm_target``;
-* the monitor limits :data:`CRASH_DEPTH` and :data:`MAX_TILT` that end a flight with a status.
+* the monitor limits :data:`CRASH_DEPTH` and :data:`MAX_TILT` that end a flight with a status
+  (defined with the monitor's kernel in :mod:`aerialftc.systems.monitor`).
 
 The fast engine samples these (and the fault, disturbance and FDD schedules of
 :mod:`aerialftc.engine.uncertainty`) into tables at the plant and control instants.
@@ -17,13 +18,9 @@ The fast engine samples these (and the fault, disturbance and FDD schedules of
 
 from __future__ import annotations
 
-import numpy as np
-
 from aerialftc.scenario import Scenario
+from aerialftc.systems.monitor import CRASH_DEPTH, MAX_TILT  # (re-exported)
 from aerialftc.systems.trajectory import Trajectory
-
-CRASH_DEPTH = 0.2  # m below the ground (Z = 0) that counts as a crash
-MAX_TILT = np.deg2rad(80.0)  # roll or pitch beyond this counts as divergence
 
 
 def mission_trajectory(scenario: Scenario) -> Trajectory:

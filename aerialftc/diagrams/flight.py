@@ -29,17 +29,17 @@ from aerialftc.diagrams.wiring import (
     held_output,
 )
 from aerialftc.frames import DOF_NAMES, POSE, REF_POS, STATE_SIZE, pose_errors
-from aerialftc.jit import njit
 from aerialftc.scenario import Scenario, resolve_gains
-from aerialftc.schedules import (
-    CRASH_DEPTH,
-    MAX_TILT,
-    arm_windows,
-    attitude_trajectory,
-    mission_trajectory,
-)
+from aerialftc.schedules import arm_windows, attitude_trajectory, mission_trajectory
 from aerialftc.systems.controller import AttitudeMissionSource, SlidingModeController
 from aerialftc.systems.faults import LATCHING_KINDS, fault_schedule, stateless_effective_speeds
+from aerialftc.systems.monitor import (
+    COS_MAX_TILT,
+    CRASH_DEPTH,
+    STATUS_MESSAGES,
+    flight_end,
+    plant_state_status,
+)
 from aerialftc.systems.plant import add_plant, set_plant_state
 from aerialftc.systems.rotors import (
     Mixer,
@@ -233,33 +233,6 @@ class FlightLog:
                            self.signals["attitude_reference"])  # fmt: skip
 
 
-@njit
-def plant_state_status(x, crash_depth, cos_max_tilt):
-    """0 for a healthy MultibodyPlant state ``x`` (quaternion, position, …), else 1 non-finite,
-    2 below the ground (crash), 3 tilted beyond the limit (kernel of the divergence monitor)."""
-    total = 0.0
-    for i in range(x.shape[0]):
-        total += x[i]
-    if not np.isfinite(total):
-        return 1
-    if x[6] < -crash_depth:
-        return 2
-    qx, qy = x[1], x[2]
-    # tilt of body z from vertical: cos(tilt) = 1 − 2(qx² + qy²) for a unit quaternion
-    qq = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3]
-    if 1.0 - 2.0 * (qx * qx + qy * qy) / max(qq, 1e-12) < cos_max_tilt:
-        return 3
-    return 0
-
-
-_MONITOR_MESSAGES = (
-    "",
-    "diverged: non-finite plant state",
-    "crashed: below the ground",
-    "diverged: tilt beyond 80 degrees",
-)
-
-
 def _monitor(plant, plant_context, time_step):
     """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt.
 
@@ -273,13 +246,12 @@ def _monitor(plant, plant_context, time_step):
         else plant_context.get_continuous_state_vector()
     )
     nothing = EventStatus.DidNothing()
-    cos_max_tilt = float(np.cos(MAX_TILT))
     view = state.get_value if hasattr(state, "get_value") else state.CopyToVector
 
     def check(root_context):
-        code = plant_state_status(view(), CRASH_DEPTH, cos_max_tilt)
+        code = plant_state_status(view(), CRASH_DEPTH, COS_MAX_TILT)
         if code:
-            return EventStatus.ReachedTermination(plant, _MONITOR_MESSAGES[code])
+            return EventStatus.ReachedTermination(plant, STATUS_MESSAGES[code])
         return nothing
 
     return check
@@ -298,6 +270,8 @@ def simulate(
     A RuntimeError from Drake (e.g. a failed integrator) ends the flight ``diverged``; any other
     exception raised inside the simulation (a Drake assertion surfacing as another type, a
     numerical error in a block) ends it ``error`` with the exception named in the message.
+    A discrete-plant flight ends at the last plant instant at or before the scenario's
+    duration (:func:`aerialftc.systems.monitor.flight_end`, the fast engine's rule).
 
     Parameters
     ----------
@@ -320,17 +294,18 @@ def simulate(
     monitor = _monitor(built.plant, plant_ctx, scenario.time_step)
     sim.set_monitor(monitor)
     status, message = "completed", ""
+    end = flight_end(scenario.duration, scenario.time_step)  # the fast engine's rule too
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(scenario.duration, 3), unit="sim s", leave=False)
+        bar = tqdm(total=round(end, 3), unit="sim s", leave=False)
     wall0 = time.perf_counter()
     t = 0.0
     try:
         sim.Initialize()  # inside: the first evaluations compile the kernels (a Ctrl-C there too)
-        while t < scenario.duration - 1e-12:
-            t_next = min(t + chunk, scenario.duration)
+        while t < end - 1e-12:
+            t_next = min(t + chunk, end)
             sim.AdvanceTo(t_next)
             if bar is not None:
                 bar.update(round(t_next - t, 3))
@@ -350,7 +325,7 @@ def simulate(
             bar.close()
     wall = time.perf_counter() - wall0
     t = root.get_time()
-    if status == "completed" and t < scenario.duration - 1e-9:
+    if status == "completed" and t < end - 1e-9:
         status_msg = monitor(root)
         message = status_msg.message() or "stopped early"
         status = "crashed" if message.startswith("crashed") else "diverged"

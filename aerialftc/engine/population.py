@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from aerialftc.controllers import CONTROLLER_NAMES, gains_from_vector
-from aerialftc.engine.step import STATUS_MESSAGES, STATUS_NAMES, fly_population
+from aerialftc.engine.step import STATUS_MESSAGES, STATUS_NAMES, FlightArrays, fly_batch
 from aerialftc.engine.uncertainty import (
     disturbance_table,
     effectiveness_table,
@@ -24,8 +24,6 @@ from aerialftc.engine.uncertainty import (
 from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
 from aerialftc.schedules import (
-    CRASH_DEPTH,
-    MAX_TILT,
     arm_windows,
     attitude_trajectory,
     mission_trajectory,
@@ -38,6 +36,7 @@ from aerialftc.systems.clik import (
 )
 from aerialftc.systems.controller import attitude_mission_signals
 from aerialftc.systems.faults import fault_schedule, needs_state
+from aerialftc.systems.monitor import COS_MAX_TILT, CRASH_DEPTH, plant_steps
 from aerialftc.systems.reference_model import ReferenceModel, lumped_mass_properties
 from aerialftc.systems.rne import ArmArrays
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mixer_matrix
@@ -256,7 +255,7 @@ def _schedule(scenario: Scenario):
         return _SCHEDULES[key]
     h = float(scenario.time_step)
     ratio = int(round(scenario.control_period / h))
-    n_steps = int(round(scenario.duration / h))
+    n_steps = plant_steps(scenario.duration, h)
     t_log = np.arange(n_steps + 1) * h  # t_n = n·h, as the step loop forms it
     t_next = t_log[:-1] + h  # t_n + h, where step n evaluates the derivative
     att = attitude_trajectory(scenario) if scenario.structure == "six_dof" else None
@@ -344,7 +343,7 @@ def simulate_population(
     h = float(scenario.time_step)
     dt_c = float(scenario.control_period)
     ratio = int(round(dt_c / h))
-    n_steps = int(round(scenario.duration / h))
+    n_steps = plant_steps(scenario.duration, h)  # the diagram's rule (flight_end)
     n_samples = n_steps // ratio + 1
     m, I_S = lumped_mass_properties(v)[0::2]
     I_S = np.ascontiguousarray(I_S, dtype=float)
@@ -393,7 +392,7 @@ def simulate_population(
     sim_time = np.full(B, float(n_steps) * h)
     params = np.array([
         h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
-        max_tilt, filter_omega, CRASH_DEPTH, np.cos(MAX_TILT), v.m_Q, GRAVITY,
+        max_tilt, filter_omega, CRASH_DEPTH, COS_MAX_TILT, v.m_Q, GRAVITY,
         scenario.wind.density, h,  # the wind table's period: the plant step, as WindDrag's
     ], dtype=float)  # fmt: skip
     if v.arm is not None:
@@ -418,40 +417,37 @@ def simulate_population(
         np.abs(joint_limit_gradient(q_init, q_min, q_max)) if v.arm else np.zeros(0),
     )
     rec = _arm_recovery(scenario, bd, n_samples)
-    fly_population(
-        B,
-        np.zeros(4, dtype=np.int64) if mellinger else structure_codes(scenario.controller),
-        np.array(terms, dtype=float),
-        G,
-        cs0,
-        *(x0, quat0, omega0, U0),
-        *(eff_log, eff_next, dist0, dist_next, ref),
-        noise,
-        noise_of,
-        *(I_S, np.linalg.inv(I_S), mixer_matrix(v), _inverse_mixer_matrix(v)),
-        np.ascontiguousarray(v.inertia, dtype=float),
-        params,
-        ratio,
-        n_steps,
-        *(pose, att_log, s_log, u_log, ua_log),
-        *detail,
-        code,
-        sim_time,
-        *arm,
-        *(q_init, kp, kd, np.ascontiguousarray(jref0), np.ascontiguousarray(jref_next)),
-        fdd,
-        fdd_of,
-        att_cmd,
-        *arm_logs,
-        *clik,
-        fsched,
-        wind,
-        wind_of,
-        np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
-        *(W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn),
-        *rec,
-        *fw,
-    )
+    I_S_inv = np.linalg.inv(I_S)
+    M, Minv = mixer_matrix(v), _inverse_mixer_matrix(v)
+    arrays = FlightArrays(
+        codes=np.zeros(4, dtype=np.int64) if mellinger else structure_codes(scenario.controller),
+        vt=np.array(terms, dtype=float), G=G, cs0=cs0,
+        x0=x0, quat0=quat0, omega0=omega0, U0=U0,
+        eff_log=eff_log, eff_next=eff_next, dist0=dist0, dist_next=dist_next, ref=ref,
+        noise=noise, noise_of=noise_of,
+        I_S=I_S, I_S_inv=I_S_inv, M=M, Minv=Minv,
+        I_Q=np.ascontiguousarray(v.inertia, dtype=float), params=params,
+        ratio=ratio, n_steps=n_steps,
+        pose=pose, att_log=att_log, s_log=s_log, u_log=u_log, ua_log=ua_log,
+        state_log=detail[0], rotor_log=detail[1], cmd_log=detail[2], sat_log=detail[3],
+        effp_log=detail[4], status=code, sim_time=sim_time,
+        arm_L=arm.lengths, arm_m=arm.masses, arm_I=arm.inertia, arm_R=arm.R_B0,
+        arm_p0=arm.p0, q_init=q_init, kp=kp, kd=kd,
+        jref0=np.ascontiguousarray(jref0), jref_next=np.ascontiguousarray(jref_next),
+        fdd=fdd, fdd_of=fdd_of, att_cmd=att_cmd,
+        arm_log=arm_logs[0], jref_log=arm_logs[1], ee_ref_log=arm_logs[2],
+        ee_pos_log=arm_logs[3],
+        ee_ref=clik[0], clik_par=clik[1], q_min=clik[2], q_max=clik[3], grad0=clik[4],
+        fsched=fsched, wind=wind, wind_of=wind_of,
+        drag_area=np.ascontiguousarray(scenario.wind.drag_areas(v), dtype=float),
+        W_nn=W_nn, c_nn=c_nn, sizes_nn=sizes_nn, widths_nn=widths_nn, nn_par=nn_par,
+        est_log=est_log, two_nn=two_nn,
+        rec_par=rec[0], rec_windows=rec[1], rec_postures=rec[2], rec_coeffs=rec[3],
+        rec_log=rec[4],
+        fw_par=fw[0], xd0=fw[1], fw_F=fw[2], fw_A=fw[3], fw_units=fw[4], fw_quad=fw[5],
+        pwm_eff=fw[6], fwcmd_log=fw[7],
+    )  # fmt: skip
+    fly_batch(B, arrays)
     status = np.array(STATUS_NAMES, dtype=object)[code]
     message = np.array(STATUS_MESSAGES, dtype=object)[code]
     return BatchResult(

@@ -7,6 +7,9 @@ kernel of the functional core, called here, not written again.
 
 from __future__ import annotations
 
+import inspect
+from collections import namedtuple
+
 import numpy as np
 from numba import prange
 
@@ -32,6 +35,7 @@ from aerialftc.systems.crazyflie import (
 )
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.faults import apply_faults_into
+from aerialftc.systems.monitor import STATUS_MESSAGES, STATUS_NAMES, plant_state_status
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
@@ -50,14 +54,6 @@ from aerialftc.systems.rotors import (
 from aerialftc.systems.smc import SMC_WORK, smc_step
 from aerialftc.systems.wind import wind_drag_into, wind_index
 from aerialftc.vehicles import pwm_to_speed
-
-STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")
-STATUS_MESSAGES = (
-    "",
-    "diverged: non-finite plant state",
-    "crashed: below the ground",
-    "diverged: tilt beyond 80 degrees",
-)
 
 
 @loop_njit
@@ -249,7 +245,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
      pwm_sat, x, xdot, p_W, v_W, w_W, quat, dq, omega, omega_cmd, sat, we, U, s_held, att_held,
      cs, cs_new, state, a_B, no_cmd, w_ne, w_ref, w_smc, arm_q, arm_qd, tau, acc, jbuf, eul,
      jcur, cgrad, rstate, rnew, rbuf, rout, cq, cqd, cgrad_new, p_ee, w_clik) = bufs[0]  # fmt: skip
-    R, J_ee, nn_work, fb = bufs[1], bufs[2], bufs[3], bufs[4]
+    R, J_ee, nn_work, fb, pstate = bufs[1], bufs[2], bufs[3], bufs[4], bufs[5]
     quaternion_rotation_into(quat, R)
     for j in range(n_arm):
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
@@ -396,21 +392,14 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                          cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
                 for i in range(cs.shape[0]):
                     cs[i] = cs_new[i]
-        # the diagram's monitor, after the step
-        finite = True
-        for i in range(12):
-            if not np.isfinite(x[i]):
-                finite = False
+        # the diagram's monitor, after the step, on the MultibodyPlant's state layout
+        for i in range(4):
+            pstate[i] = quat[i]
+        for i in range(3):
+            pstate[4 + i], pstate[7 + n_arm + i], pstate[10 + n_arm + i] = p_W[i], w_W[i], v_W[i]
         for j in range(n_arm):
-            if not (np.isfinite(arm_q[j]) and np.isfinite(arm_qd[j])):
-                finite = False
-        code = 0
-        if not finite:
-            code = 1
-        elif x[2] < -crash_depth:
-            code = 2
-        elif np.cos(x[3]) * np.cos(x[4]) < cos_max_tilt:
-            code = 3
+            pstate[7 + j], pstate[13 + n_arm + j] = arm_q[j], arm_qd[j]
+        code = plant_state_status(pstate, crash_depth, cos_max_tilt)
         if code:
             status[b] = code
             sim_time[b] = n * h + h
@@ -489,7 +478,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
           e(3), e(3))  # fmt: skip
     _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
          sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
-         (flat, e((3, 3)), e((3, n_arm)), nn_work, fb))  # fmt: skip
+         (flat, e((3, 3)), e((3, n_arm)), nn_work, fb, e(13 + n2)))  # fmt: skip
 
 
 @parallel_njit
@@ -521,4 +510,51 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 (fw_par, xd0[b], fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log))  # fmt: skip
 
 
-__all__ = ["STATUS_MESSAGES", "STATUS_NAMES", "fly_one", "fly_population"]
+# The arguments of fly_population after n_particles, by name: the Python side builds them by
+# keyword (a misspelt, missing or extra name is a TypeError before anything runs) and passes
+# them in this order, so two arrays of the same type cannot change places unseen.
+FlightArrays = namedtuple(
+    "FlightArrays", list(inspect.signature(fly_population.py_func).parameters)[1:]
+)
+FlightArrays.__doc__ = (
+    "The named arguments of :func:`fly_population` (after ``n_particles``); see "
+    ":func:`fly_one` for what each group holds and :func:`fly_batch` for the call."
+)
+
+
+def fly_batch(n_particles: int, arrays: FlightArrays) -> None:
+    """Fly ``n_particles`` particles of ``arrays`` (:func:`fly_population`, in parallel); the
+    logs, ``status`` and ``sim_time`` of ``arrays`` are written in place.
+
+    Checks first what a compiled kernel cannot (it does not bounds-check): the record's type,
+    one row per particle where the loop indexes by particle, and the arm's arrays of one size.
+    """
+    if not isinstance(arrays, FlightArrays):
+        raise TypeError(f"fly_batch: arrays must be a FlightArrays, not {type(arrays).__name__}")
+    a = arrays
+    per_particle = ("G", "cs0", "noise_of", "fdd_of", "wind_of", "xd0", "status", "sim_time",
+                    "pose")  # fmt: skip
+    for name in per_particle:
+        rows = getattr(a, name).shape[0]
+        if rows != n_particles:
+            raise ValueError(f"fly_batch: {name} has {rows} rows for {n_particles} particles")
+    n_arm = a.q_init.shape[0]
+    for name in ("kp", "kd", "arm_L", "arm_m", "q_min", "q_max") if n_arm else ():
+        if getattr(a, name).shape[0] != n_arm:
+            raise ValueError(f"fly_batch: {name} has {getattr(a, name).shape[0]} entries for "
+                             f"an arm of {n_arm} joints")  # fmt: skip
+    for name, table in (("noise", a.noise), ("fdd", a.fdd), ("wind", a.wind)):
+        of = getattr(a, name + "_of")
+        if of.size and (of.min() < 0 or of.max() >= table.shape[0]):
+            raise ValueError(f"fly_batch: {name}_of indexes rows outside {name}")
+    fly_population(n_particles, *a)
+
+
+__all__ = [
+    "STATUS_MESSAGES",
+    "STATUS_NAMES",
+    "FlightArrays",
+    "fly_batch",
+    "fly_one",
+    "fly_population",
+]
