@@ -297,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
     replay.set_defaults(func=cmd_replay)
     _add_sysid_parser(sub)
-    from aerialftc.studies.envelope import add_limit_parser
+    from aerialftc.studies.limit import add_limit_parser
 
     add_limit_parser(sub)
     from aerialftc.studies.chatter import add_study_parser

@@ -1,13 +1,10 @@
-"""The fault envelope against the actuator limit: ``aerialftc limit`` (the computed limit of
-:mod:`aerialftc.systems.feasibility` as a table).
-
-``aerialftc limit [VEHICLE|all] [--rotor N ...] [--pairs] [--yaw held|free|both]
-[--load-factor N | --scenario S] [--posture Q ...] [--pwm]`` prints, for every fault set, the
-largest speed loss (eq 2.48; with ``--pwm`` the largest loss of the desired PWM, the Ch 7.3
-firmware fault) and the thrust loss it means, with yaw held and with yaw free.
+"""The fault envelope flown against the actuator limit: ``aerialftc study envelope``.
 
 ``aerialftc study envelope SCENARIO`` flies a grid of faults and compares the flown survival
-boundary with the limit (:func:`run_study`; the report's "envelope" part runs it).
+boundary with the limit (:func:`run_study`; the report's "envelope" part runs it). This module
+holds the cases, the scenario each flies, the computed limits of each and the flights; the
+results (boundaries, files, heatmaps) are :mod:`aerialftc.studies.envelope_tables` and the
+limit table (``aerialftc limit``) :mod:`aerialftc.studies.limit`. Both are re-exported here.
 """
 
 from __future__ import annotations
@@ -17,188 +14,29 @@ import itertools
 import math
 from dataclasses import dataclass
 
+from aerialftc.studies.envelope_tables import (
+    ENVELOPE_COLUMNS,
+    POSTURES,
+    boundary_rows,
+    envelope_groups,
+    first_failure,
+    format_boundaries,
+    read_rows,
+    survival_boundary,
+    write_envelope,
+)
+from aerialftc.studies.limit import (
+    add_limit_parser,
+    cmd_limit,
+    fault_sets,
+    format_limit_table,
+    limit_rows,
+    pair_kind,
+)
 from aerialftc.systems.feasibility import YAW_MODES, centre_of_mass, feasibility_limit
-from aerialftc.vehicles import VEHICLES, Vehicle
 
-ADJACENT = {(1, 2), (2, 3), (3, 4), (1, 4)}  # sharing an arm of the cross: 1-2, 2-3, 3-4, 4-1
-
-
-def fault_sets(rotors=None, *, pairs: bool = False) -> list[tuple[int, ...]]:
-    """The fault sets of a table: ``rotors`` as one set, else every single rotor (and with
-    ``pairs`` every pair)."""
-    if rotors:
-        return [tuple(sorted(int(r) for r in rotors))]
-    sets = [(r,) for r in (1, 2, 3, 4)]
-    if pairs:
-        sets += list(itertools.combinations((1, 2, 3, 4), 2))
-    return sets
-
-
-def pair_kind(rotors) -> str:
-    """'single', 'adjacent' or 'diagonal' (more rotors: their count)."""
-    rotors = tuple(sorted(rotors))
-    if len(rotors) == 1:
-        return "single"
-    if len(rotors) == 2:
-        return "adjacent" if rotors in ADJACENT else "diagonal"
-    return f"{len(rotors)} rotors"
-
-
-def limit_rows(vehicles, sets, *, yaw_modes=YAW_MODES, load_factor=1.0, arm_q=None,
-               level="speed") -> list:
-    """One dict per (vehicle, fault set): the limit for each yaw mode (the loss of ``level``,
-    speed or PWM, and the top-thrust loss it means)."""
-    rows = []
-    for v in vehicles:
-        q = arm_q if v.arm is not None else None
-        c = centre_of_mass(v, q)
-        for rotors in sets:
-            row = {
-                "vehicle": v.name,
-                "rotors": "+".join(str(r) for r in rotors),
-                "kind": pair_kind(rotors),
-                "load_factor": load_factor,
-                "com_x_mm": 1e3 * c[0],
-                "com_y_mm": 1e3 * c[1],
-                "hover_speed_fraction": math.sqrt(load_factor) * v.hover_omega / v.omega_max,
-            }
-            for yaw in yaw_modes:
-                lim = feasibility_limit(v, rotors, yaw=yaw, load_factor=load_factor, arm_q=q,
-                                        level=level)  # fmt: skip
-                row[f"{level}_loss_yaw_{yaw}"] = lim.loss
-                row[f"thrust_loss_yaw_{yaw}"] = lim.thrust_loss
-            rows.append(row)
-    return rows
-
-
-def format_limit_table(rows, yaw_modes=YAW_MODES, level="speed") -> str:
-    """A Markdown table of :func:`limit_rows`."""
-
-    def pct(x):
-        return "none" if not math.isfinite(x) else f"{100 * x:.1f} %"
-
-    head = ["vehicle", "rotors", "CoM x, y (mm)", "ω_hover/ω_max"]
-    for yaw in yaw_modes:
-        head += [f"L* yaw {yaw} ({level})", "(thrust)"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        cells = [
-            r["vehicle"],
-            f"{r['rotors']} ({r['kind']})" if r["kind"] != "single" else r["rotors"],
-            f"{r['com_x_mm']:+.2f}, {r['com_y_mm']:+.2f}",
-            f"{r['hover_speed_fraction']:.3f}",
-        ]
-        for yaw in yaw_modes:
-            cells += [pct(r[f"{level}_loss_yaw_{yaw}"]), pct(r[f"thrust_loss_yaw_{yaw}"])]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def limit_vehicles(name: str | None) -> list[Vehicle]:
-    if name is None or name.lower() == "all":
-        return list(VEHICLES.values())
-    from aerialftc.vehicles import vehicle_by_name
-
-    return [vehicle_by_name(name)]
-
-
-def add_limit_parser(subparsers):
-    """Declare ``aerialftc limit``."""
-    p = subparsers.add_parser(
-        "limit", help="the computed actuator limit: the largest rotor loss still flyable"
-    )
-    p.add_argument("vehicle", nargs="?", default="all", help="a shipped vehicle or 'all'")
-    p.add_argument(
-        "--rotor", type=int, action="append", metavar="N",
-        help="faulted rotor (repeatable: all given rotors lose the same); default each rotor",
-    )  # fmt: skip
-    p.add_argument("--pairs", action="store_true", help="also every pair of rotors")
-    p.add_argument("--yaw", choices=("held", "free", "both"), default="both")
-    p.add_argument("--load-factor", type=float, default=None,
-                   help="|a + g| / g of the flight condition (default 1: hover)")  # fmt: skip
-    p.add_argument("--scenario", help="take the vehicle and the mission's peak load factor")
-    p.add_argument("--posture", type=float, nargs="+", metavar="Q",
-                   help="arm joint angles (rad); default the stowed posture")  # fmt: skip
-    p.add_argument("--pwm", action="store_true",
-                   help="the loss scales the desired PWM (the Ch 7.3 firmware fault), not speed")
-    p.add_argument("--csv", help="also write the table as CSV here")
-    p.set_defaults(func=cmd_limit)
-    return p
-
-
-def cmd_limit(args) -> int:
-    """Print the limit table; a bad argument is a UsageError (one line, exit status 2)."""
-    from aerialftc.errors import UsageError
-
-    try:
-        return _limit(args)
-    except ValueError as err:
-        raise UsageError(str(err).splitlines()[0]) from None
-
-
-def _limit(args) -> int:
-    yaw_modes = YAW_MODES if args.yaw == "both" else (args.yaw,)
-    level = "pwm" if args.pwm else "speed"
-    load_factor = 1.0 if args.load_factor is None else args.load_factor
-    if args.scenario:
-        from aerialftc.scenario import load_scenario
-        from aerialftc.schedules import mission_trajectory
-        from aerialftc.systems.feasibility import peak_load_factor
-
-        scenario = load_scenario(args.scenario)
-        if args.vehicle.lower() not in ("all", scenario.vehicle.name.lower()):
-            raise ValueError(f"--scenario flies {scenario.vehicle.name}, not {args.vehicle}")
-        vehicles = [scenario.vehicle]
-        if args.load_factor is None:
-            load_factor = peak_load_factor(mission_trajectory(scenario))
-    else:
-        vehicles = limit_vehicles(args.vehicle)
-    if args.posture and any(v.arm is None for v in vehicles):
-        raise ValueError("--posture needs one vehicle with an arm")
-    rows = limit_rows(
-        vehicles,
-        fault_sets(args.rotor, pairs=args.pairs),
-        yaw_modes=yaw_modes,
-        load_factor=load_factor,
-        arm_q=args.posture,
-        level=level,
-    )
-    what = ("of the desired PWM (the Ch 7.3 fault)" if args.pwm else "of rotor speed (eq 2.48)")
-    print(f"load factor {load_factor:.4g} (1 = hover); L*: largest loss {what} for which the "
-          "rotors still give the wrench; thrust: the loss of the rotor's top thrust")  # fmt: skip
-    print(format_limit_table(rows, yaw_modes, level))
-    if args.csv:
-        import csv
-
-        with open(args.csv, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-    return 0
-
-
-__all__ = [
-    "add_limit_parser",
-    "cmd_limit",
-    "fault_sets",
-    "format_limit_table",
-    "limit_rows",
-    "pair_kind",
-]
-
-
-# ----------------------------------------------------------------------------------------------
-# aerialftc study envelope: the flown survival boundary against the computed limit
-# ----------------------------------------------------------------------------------------------
-ENVELOPE_COLUMNS = (
-    "fdd", "posture", "rotors", "kind", "loss", "onset", "engine", "status", "sim_time_s",
-    "survived", "IAE_f_position", "max_position_error", "saturation_fraction",
-    "samples_collected", "samples_planned", "wall_time_s", "message", "arm_moved_at",
-    "arm_rotors",
-)  # fmt: skip
 DEFAULT_LOSSES = tuple(round(0.05 * i, 2) for i in range(13))  # 0 … 60 %
 POSITION_ERROR_LIMIT = 0.2  # m: a flight that completes farther than this from its path failed
-POSTURES = ("scenario", "stowed", "recovery", "reactive")  # or joint angles "q1;q2"
 REACTIVE = "reactive"  # the arm moved to the recovery posture when the FDD reports the loss
 # the study's trigger: the FDD reports a loss larger than the thesis's own 10 % fault (Ch 6)
 RECOVERY_THRESHOLD = 0.9
@@ -224,8 +62,17 @@ class EnvelopeCase:
     recovery_time: float = 1.5  # s, ArmRecoverySpec's default
 
 
-def envelope_cases(fdds, rotors, losses, onsets, *, pairs=True, postures=("scenario",),
-                   recovery_threshold=RECOVERY_THRESHOLD, recovery_time=1.5):
+def envelope_cases(
+    fdds,
+    rotors,
+    losses,
+    onsets,
+    *,
+    pairs=True,
+    postures=("scenario",),
+    recovery_threshold=RECOVERY_THRESHOLD,
+    recovery_time=1.5,
+):
     """Every single rotor × loss × onset, and (``pairs``) every pair × loss at the first
     onset, for each FDD mode and arm posture (``"reactive"`` with an FDD only, triggered at
     ``recovery_threshold``, moving over ``recovery_time`` s)."""
@@ -385,8 +232,9 @@ def flight_limits(scenario, rotors, onset: float, *, step: float = 0.01, posture
     out = {"load_factor": float(n.max()), "posture": None if q0 is None else q0.tolist(),
            "level": level, "hover_load_factor": n_hover}  # fmt: skip
     for yaw in YAW_MODES:
-        out[f"hover_{yaw}"] = feasibility_limit(v, rotors, yaw=yaw, arm_q=q0, level=level,
-                                                load_factor=n_hover).loss
+        out[f"hover_{yaw}"] = feasibility_limit(
+            v, rotors, yaw=yaw, arm_q=q0, level=level, load_factor=n_hover
+        ).loss
         out[f"flight_{yaw}"] = min(
             feasibility_limit(v, rotors, yaw=yaw, load_factor=n_t, arm_q=q, scan=50,
                               tol=1e-7, level=level).loss
@@ -484,217 +332,6 @@ def run_envelope(scenario, cases, *, engine="auto", workers=1, scheduler=None, p
     return rows
 
 
-def read_rows(path) -> list[dict]:
-    """The rows of an ``envelope.csv`` with their types back (numbers, booleans, None)."""
-    import csv
-
-    def value(key, text):
-        if key in ("fdd", "posture", "rotors", "kind", "engine", "status", "message",
-                   "arm_rotors"):
-            return text
-        if key == "survived":
-            return text == "True"
-        if text == "":
-            return None
-        return int(text) if key.startswith("samples_") else float(text)
-
-    with open(path, newline="") as fh:
-        rows = [{k: value(k, v) for k, v in r.items()} for r in csv.DictReader(fh)]
-    for r in rows:
-        r.setdefault("posture", "scenario")
-    return rows
-
-
-def _selection(rows, fdd, rotors, onset=None, posture=None):
-    return sorted((r for r in rows if r["fdd"] == fdd and r["rotors"] == rotors
-                   and (onset is None or r["onset"] == onset)
-                   and (posture is None or r.get("posture", "scenario") == posture)),
-                  key=lambda r: r["loss"])  # fmt: skip
-
-
-def survival_boundary(rows, fdd, rotors, onset=None, posture=None) -> float | None:
-    """The largest loss below which every flown loss of (fdd, rotors[, onset, posture])
-    survived; None when even the smallest flown loss failed."""
-    best = None
-    for r in _selection(rows, fdd, rotors, onset, posture):
-        if not r["survived"]:
-            break
-        best = r["loss"]
-    return best
-
-
-def first_failure(rows, fdd, rotors, onset=None, posture=None) -> float | None:
-    """The smallest flown loss of (fdd, rotors[, onset, posture]) that did not survive."""
-    return next((r["loss"] for r in _selection(rows, fdd, rotors, onset, posture)
-                 if not r["survived"]), None)  # fmt: skip
-
-
-def _pp(limit, survived):
-    if limit is None or survived is None or not math.isfinite(limit):
-        return None
-    return 100.0 * (limit - survived)
-
-
-def envelope_groups(rows):
-    """(fdd, posture, rotors, onset) of every fault set and onset flown, in table order."""
-    fdds = sorted({r["fdd"] for r in rows})
-    postures = sorted({r.get("posture", "scenario") for r in rows}, key=_posture_order)
-    sets = sorted({r["rotors"] for r in rows}, key=lambda s: (len(s), s))
-    out = []
-    for fdd in fdds:
-        for posture in postures:
-            for rs in sets:
-                for onset in sorted({r["onset"] for r in rows if r["rotors"] == rs}):
-                    if _selection(rows, fdd, rs, onset, posture):
-                        out.append((fdd, posture, rs, onset))
-    return out
-
-
-def _posture_order(p):
-    return (POSTURES.index(p) if p in POSTURES else len(POSTURES), p)
-
-
-def boundary_rows(rows, limits) -> list[dict]:
-    """Per fault set: the largest loss survived, the first that failed, and the computed
-    limits (``limits[(posture, rotors, onset)]`` of :func:`flight_limits`) with the gaps in
-    percentage points (limit − survived)."""
-    out = []
-    for fdd, posture, rs, onset in envelope_groups(rows):
-        b = survival_boundary(rows, fdd, rs, onset, posture)
-        lim = limits.get((posture, rs, onset), {})
-        out.append({
-            "fdd": fdd, "posture": posture, "rotors": rs,
-            "kind": pair_kind(int(x) for x in rs.split("+")), "onset": onset, "survived_up_to": b,
-            "first_failed": first_failure(rows, fdd, rs, onset, posture),
-            "limit_hover_yaw_held": lim.get("hover_held"),
-            "limit_hover_yaw_free": lim.get("hover_free"),
-            "limit_yaw_held": lim.get("flight_held"), "limit_yaw_free": lim.get("flight_free"),
-            "load_factor": lim.get("load_factor"),
-            "gap_hover_pp": _pp(lim.get("hover_held"), b),
-            "gap_pp": _pp(lim.get("flight_held"), b),
-        })  # fmt: skip
-    return out
-
-
-def write_envelope(out, scenario, rows, *, limits, wall_time_s) -> dict:
-    """``envelope.csv``, ``envelope.json`` (boundaries against the limits) and heatmaps."""
-    import csv
-    import json
-    from pathlib import Path
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    with (out / "envelope.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(ENVELOPE_COLUMNS))
-        w.writeheader()
-        w.writerows(rows)
-    boundaries = boundary_rows(rows, limits)
-    flight_time = sum(r["wall_time_s"] for r in rows)
-    summary = {
-        "scenario": scenario.name,
-        "vehicle": scenario.vehicle.name,
-        "controller": scenario.controller,
-        "gains_preset": scenario.gains_preset,
-        "flights": len(rows),
-        "engines": sorted({r["engine"] for r in rows}),
-        "wall_time_s": wall_time_s,
-        "wall_time_per_flight_s": wall_time_s / max(len(rows), 1),
-        "flight_wall_time_per_flight_s": flight_time / max(len(rows), 1),
-        "simulated_s": sum(r["sim_time_s"] for r in rows),
-        "boundaries": boundaries,
-    }
-    (out / "envelope.json").write_text(json.dumps(summary, indent=2))
-    (out / "boundaries.md").write_text(format_boundaries(boundaries) + "\n")
-    summary["figures"] = [p.name for p in _heatmaps(out, rows, limits)]
-    return summary
-
-
-def format_boundaries(boundaries) -> str:
-    """A Markdown table of :func:`boundary_rows`."""
-
-    def pct(x):
-        return "–" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
-
-    def pp(x):
-        return "–" if x is None else f"{x:+.1f}"
-
-    head = ["fdd", "arm", "rotors", "onset (s)", "survived to", "failed at",
-            "limit hover (held / free)", "limit flight (held)", "gap hover (pp)",
-            "gap flight (pp)"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for b in boundaries:
-        rs = b["rotors"] if b["kind"] == "single" else f"{b['rotors']} ({b['kind']})"
-        lines.append("| " + " | ".join([
-            b["fdd"], b["posture"], rs, f"{b['onset']:g}", pct(b["survived_up_to"]),
-            pct(b["first_failed"]),
-            f"{pct(b['limit_hover_yaw_held'])} / {pct(b['limit_hover_yaw_free'])}",
-            pct(b["limit_yaw_held"]), pp(b["gap_hover_pp"]), pp(b["gap_pp"]),
-        ]) + " |")  # fmt: skip
-    return "\n".join(lines)
-
-
-def _heatmaps(out, rows, limits) -> list:
-    """One figure per onset: a panel per (fdd, posture), a row per fault set, the outcome per
-    loss; the computed limits drawn on each row (solid: hover, dashed: the rest of the flight,
-    yaw held)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    groups = envelope_groups(rows)
-    panels = sorted({(f, p) for f, p, _, _ in groups}, key=lambda k: (k[0], _posture_order(k[1])))
-    onsets = sorted({o for _, _, rs, o in groups if "+" not in rs})
-    pair_onset = {rs: o for _, _, rs, o in groups if "+" in rs}  # pairs fly at one onset
-    sets = sorted({rs for _, _, rs, _ in groups}, key=lambda s: (len(s), s))
-    losses = sorted({r["loss"] for r in rows})
-    code = {"completed": 0, "crashed": 2, "diverged": 3}
-    cmap = matplotlib.colors.ListedColormap(["#4caf50", "#ffc107", "#e53935", "#8e24aa"])
-    x = np.asarray(losses)  # cell edges halfway between the flown losses
-    pad = 0.5 * (np.diff(x).min() if x.size > 1 else 0.05)
-    edges = np.concatenate([[x[0] - pad], 0.5 * (x[1:] + x[:-1]), [x[-1] + pad]])
-    paths = []
-    for onset in onsets:
-        fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels),
-                                 0.45 * len(sets) + 2.0), squeeze=False)  # fmt: skip
-        for ax, (fdd, posture) in zip(axes[0], panels, strict=True):
-            grid = np.full((len(sets), len(losses)), np.nan)
-            for r in rows:
-                if r["fdd"] != fdd or r.get("posture", "scenario") != posture:
-                    continue
-                if "+" not in r["rotors"] and r["onset"] != onset:
-                    continue
-                value = code.get(r["status"], 3)
-                if value == 0 and not r["survived"]:
-                    value = 1  # completed but off the path or missed samples
-                grid[sets.index(r["rotors"]), losses.index(r["loss"])] = value
-            ax.pcolormesh(edges, np.arange(len(sets) + 1) - 0.5, np.ma.masked_invalid(grid),
-                          cmap=cmap, vmin=-0.5, vmax=3.5)  # fmt: skip
-            ax.invert_yaxis()
-            for i, rs in enumerate(sets):
-                o = onset if "+" not in rs else pair_onset.get(rs)
-                lim = limits.get((posture, rs, o), {})
-                for key, style in (("hover_held", "-"), ("flight_held", "--")):
-                    value = lim.get(key)
-                    if value is not None and math.isfinite(value):
-                        ax.plot([value, value], [i - 0.45, i + 0.45], color="k", lw=2.0,
-                                ls=style)  # fmt: skip
-            ax.set_yticks(range(len(sets)), sets)
-            ax.set_xlabel("speed loss (eq 2.48)")
-            arm = "" if posture == "scenario" else f", arm {posture}"
-            ax.set_title(f"fdd = {fdd}{arm}, onset {onset:g} s", fontsize=9)
-        legend = "green survived · amber completed off the task · red crashed · purple diverged"
-        fig.suptitle(legend + "\nblack: the computed limit, yaw held (solid: hover at the onset's "
-                     "arm posture; dashed: the rest of the flight)", fontsize=8)  # fmt: skip
-        fig.tight_layout()
-        path = out / f"envelope_onset_{onset:g}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths
-
-
 def _floats(text: str, name: str) -> tuple[float, ...]:
     try:
         values = tuple(float(x) for x in text.split(",") if x.strip())
@@ -713,8 +350,11 @@ def add_envelope_arguments(kinds):
     )  # fmt: skip
     p.add_argument("scenario", help="a shipped scenario or a TOML file")
     p.add_argument("--controller", help="thesis controller name (default: the scenario's)")
-    p.add_argument("--preset", help="gains preset (e.g. table6.4/AISMC_ph; default: the "
-                   "scenario's, or the controller's default gains with --controller)")
+    p.add_argument(
+        "--preset",
+        help="gains preset (e.g. table6.4/AISMC_ph; default: the "
+        "scenario's, or the controller's default gains with --controller)",
+    )
     p.add_argument("--fdd", default="none",
                    help="none, perfect, nn, or several comma-separated (side by side)")  # fmt: skip
     p.add_argument("--rotors", default="1,2,3,4", help="rotors faulted one at a time")
@@ -729,13 +369,25 @@ def add_envelope_arguments(kinds):
                    "of the flight and held to its end (onsets must come after); reactive: the "
                    "mission's arm until the FDD reports a loss, then moved to the recovery "
                    "posture of the rotors it reports (perfect and nn FDDs only)")  # fmt: skip
-    p.add_argument("--recovery-threshold", type=float, default=RECOVERY_THRESHOLD,
-                   help="reactive: move when a rotor's estimated effectiveness drops below this "
-                   f"(default {RECOVERY_THRESHOLD:g}: a loss beyond the thesis's 10 %% fault)")
-    p.add_argument("--recovery-time", type=float, default=1.5,
-                   help="reactive: seconds the move to the recovery posture takes (default 1.5)")
-    p.add_argument("--engine", choices=("auto", "fast", "drake"), default="auto",
-                   help="auto: the fast engine where it can fly the scenario, else the diagram")
+    p.add_argument(
+        "--recovery-threshold",
+        type=float,
+        default=RECOVERY_THRESHOLD,
+        help="reactive: move when a rotor's estimated effectiveness drops below this "
+        f"(default {RECOVERY_THRESHOLD:g}: a loss beyond the thesis's 10 %% fault)",
+    )
+    p.add_argument(
+        "--recovery-time",
+        type=float,
+        default=1.5,
+        help="reactive: seconds the move to the recovery posture takes (default 1.5)",
+    )
+    p.add_argument(
+        "--engine",
+        choices=("auto", "fast", "drake"),
+        default="auto",
+        help="auto: the fast engine where it can fly the scenario, else the diagram",
+    )
     p.add_argument("--duration", type=float, help="shorten every flight (s)")
     p.add_argument("--wind", type=float, metavar="W20",
                    help="wind level: MIL-F-8785C low-altitude Dryden turbulence and a mean "
@@ -793,13 +445,15 @@ def study_limits(scenario, cases) -> dict:
             fixed = posture_angles(scenario, rs, posture)
         elif posture != "scenario":
             s = hold_posture(scenario, posture_angles(scenario, rs, posture))
-        limits[(posture, "+".join(map(str, rs)), onset)] = flight_limits(s, rs, onset,
-                                                                         posture=fixed)
+        limits[(posture, "+".join(map(str, rs)), onset)] = flight_limits(
+            s, rs, onset, posture=fixed
+        )
     return limits
 
 
-def run_study(scenario, cases, out, *, engine="auto", workers=1, scheduler=None,
-              progress=None, extra=None) -> dict:
+def run_study(
+    scenario, cases, out, *, engine="auto", workers=1, scheduler=None, progress=None, extra=None
+) -> dict:
     """Fly ``cases``, write the study into ``out`` (:func:`write_envelope`) and return its
     summary (``extra`` is added to it)."""
     import json
@@ -824,8 +478,13 @@ def _envelope(args) -> int:
 
     from aerialftc.scenario import FDD_MODES, load_scenario
 
-    scenario = study_scenario(load_scenario(args.scenario), controller=args.controller,
-                              preset=args.preset, duration=args.duration, wind=args.wind)
+    scenario = study_scenario(
+        load_scenario(args.scenario),
+        controller=args.controller,
+        preset=args.preset,
+        duration=args.duration,
+        wind=args.wind,
+    )
     fdds = tuple(f.strip() for f in args.fdd.split(","))
     bad = [f for f in fdds if f not in FDD_MODES]
     if bad:
@@ -875,18 +534,27 @@ def _envelope(args) -> int:
 
     extra = {} if args.wind is None else {"wind_w20_m_s": args.wind}
     if REACTIVE in postures:
-        extra.update(recovery_threshold=args.recovery_threshold,
-                     recovery_time_s=args.recovery_time)
+        extra.update(recovery_threshold=args.recovery_threshold, recovery_time_s=args.recovery_time)
     summary = run_study(scenario, cases, out, engine=args.engine, workers=args.workers,
                         scheduler=args.scheduler, progress=progress, extra=extra)  # fmt: skip
-    print(f"{len(summary['rows'])} flights in {summary['wall_time_s']:.1f} s "
-          f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])})")
+    print(
+        f"{len(summary['rows'])} flights in {summary['wall_time_s']:.1f} s "
+        f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])})"
+    )
     print(format_boundaries(summary["boundaries"]))
     print(f"written to {out}")
     return 0
 
 
-__all__ += [
+__all__ = [
+    "ENVELOPE_COLUMNS",
+    "add_limit_parser",
+    "cmd_limit",
+    "envelope_groups",
+    "fault_sets",
+    "format_limit_table",
+    "limit_rows",
+    "pair_kind",
     "EnvelopeCase",
     "add_envelope_arguments",
     "arm_posture_at",

@@ -541,7 +541,7 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
             f"{summary['flight_wall_time_per_flight_s']:.2f} s per flight, "
             f"{'/'.join(summary['engines'])} engine)",
             summary["boundaries"], columns))  # fmt: skip
-    from aerialftc.studies.envelope import fault_sets, limit_rows
+    from aerialftc.studies.limit import fault_sets, limit_rows
     from aerialftc.vehicles import VEHICLES
 
     limits = limit_rows(list(VEHICLES.values()), fault_sets())
