@@ -1,0 +1,538 @@
+"""The rules that decide the thesis's claims: each takes a report part's results and returns a
+:class:`Verdict` (what was measured, with the numbers, and whether the claim holds).
+
+The claims themselves (section, statement, how measured, which rule decides them) are the table
+of :mod:`aerialftc.studies.claims`, which re-exports every rule here. Every rule is fixed before
+any result is seen. Verdicts are :data:`HOLDS`, :data:`PARTLY`, :data:`FAILS` ("does not
+hold") and :data:`NOT_RUN` (its part has no results).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+HOLDS, PARTLY, FAILS, NOT_RUN = "holds", "partly", "does not hold", "not run"
+VERDICTS = (HOLDS, PARTLY, FAILS, NOT_RUN)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What was measured (one line, with the numbers) and whether the claim holds."""
+
+    measured: str
+    status: str
+
+    def __post_init__(self):
+        if self.status not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.status!r}")
+
+
+def _share(flags) -> str:
+    """HOLDS if every flag is true, PARTLY if at least half are, else FAILS."""
+    flags = list(flags)
+    n = sum(bool(f) for f in flags)
+    if flags and n == len(flags):
+        return HOLDS
+    return PARTLY if flags and 2 * n >= len(flags) else FAILS
+
+
+def _rows(results: dict, key: str = "rows") -> dict:
+    return {r["controller"]: r for r in results[key]}
+
+
+# -- Chapter 2.6: system identification ----------------------------------------------------------
+REL_TOLERANCE = 0.05  # "partly": every estimate within 5 % of the truth, some outside their CI
+
+
+def decide_sysid(res: dict) -> Verdict:
+    """HOLDS when every true parameter lies in its 95 % interval, PARTLY when all are within
+    :data:`REL_TOLERANCE`, else FAILS."""
+    inside, close, worst = [], [], ("", 0.0)
+    for vehicle, params in res["parameters"].items():
+        for name, p in params.items():
+            rel = abs(p["estimate"] - p["true"]) / abs(p["true"])
+            inside.append(p["ci"][0] <= p["true"] <= p["ci"][1])
+            close.append(rel <= REL_TOLERANCE)
+            if rel >= worst[1]:
+                worst = (f"{vehicle} {name}", rel)
+    status = HOLDS if all(inside) else PARTLY if all(close) else FAILS
+    return Verdict(
+        f"{sum(inside)}/{len(inside)} true values inside their 95 % interval; largest error "
+        f"{100 * worst[1]:.2f} % ({worst[0]})",
+        status,
+    )
+
+
+# -- Chapter 3.4.5: the k1 = 0 pitch step --------------------------------------------------------
+NO_CHATTER_RATIO = 0.1  # "no chattering": IFAP at most a tenth of the chattering controller's
+
+
+def decide_k1_error(res: dict) -> Verdict:
+    r = _rows(res)
+    e0, e1 = r["CSMC_0"]["IAE"], r["CSMC_1"]["IAE"]
+    return Verdict(f"pitch IAE CSMC_0 {e0:.4g} vs CSMC_1 {e1:.4g}", HOLDS if e0 > e1 else FAILS)
+
+
+def decide_k1_chatter(res: dict) -> Verdict:
+    r = _rows(res)
+    c0, c1 = r["CSMC_0"]["IFAP"], r["CSMC_1"]["IFAP"]
+    ratio = c0 / c1 if c1 > 0 else float("inf")
+    status = HOLDS if ratio <= NO_CHATTER_RATIO else PARTLY if ratio < 1 else FAILS
+    return Verdict(f"IFAP CSMC_0 {c0:.4g} vs CSMC_1 {c1:.4g} (ratio {ratio:.3g})", status)
+
+
+def decide_noise_peaks(res: dict) -> Verdict:
+    peak = {f["controller"]: f["max_abs_u"] for f in res["flights"]}
+    a, b = peak["CSMC_1"], peak["CSMC_1 (no noise)"]
+    return Verdict(f"max |U3| with noise {a:.4g} vs without {b:.4g} N·m", HOLDS if a > b else FAILS)
+
+
+# -- Chapter 4.5: the chattering indices ---------------------------------------------------------
+THESIS_IFAP_ORDER = ("CSMC_1", "CSMC_3", "CSMC_2", "CSMC_4", "CSMC_0")  # 4.5.4, Hann 45 / 90 %
+HALF_BAND = (0.375, 0.625)  # "approximately half": 0.5 ± 25 %
+
+
+def decide_ifap_order(res: dict) -> Verdict:
+    """HOLDS for the thesis's whole order, PARTLY for its highest and lowest only."""
+    order = tuple(res["ranking_high_to_low"]["IFAP"])
+    if order == THESIS_IFAP_ORDER:
+        status = HOLDS
+    elif order[0] == THESIS_IFAP_ORDER[0] and order[-1] == THESIS_IFAP_ORDER[-1]:
+        status = PARTLY
+    else:
+        status = FAILS
+    return Verdict("IFAP high to low: " + " > ".join(order), status)
+
+
+def decide_ifap_halves(res: dict) -> Verdict:
+    r = _rows(res)
+    ratios = (r["CSMC_2"]["IFAP"] / r["CSMC_1"]["IFAP"], r["CSMC_4"]["IFAP"] / r["CSMC_3"]["IFAP"])
+    flags = [HALF_BAND[0] <= q <= HALF_BAND[1] for q in ratios]
+    status = HOLDS if all(flags) else PARTLY if any(flags) else FAILS
+    return Verdict(
+        f"IFAP ratios CSMC_2/CSMC_1 {ratios[0]:.3f}, CSMC_4/CSMC_3 {ratios[1]:.3f}", status
+    )
+
+
+def decide_lowest_error(res: dict) -> Verdict:
+    spans = {}
+    for row in res["error_rows"]:
+        spans.setdefault(row["span"], []).append(row)
+    best = {s: min(rows, key=lambda r: r["IAE"])["controller"] for s, rows in spans.items()}
+    flags = [b == "CSMC_1" for b in best.values()]
+    return Verdict(
+        "lowest pitch IAE: " + ", ".join(f"{s} {b}" for s, b in best.items()), _share(flags)
+    )
+
+
+def decide_control_effort(res: dict) -> Verdict:
+    order = tuple(res["ranking_high_to_low"]["IACI"])
+    status = (
+        HOLDS if order[:2] == ("CSMC_3", "CSMC_4") else PARTLY if order[0] == "CSMC_3" else FAILS
+    )
+    return Verdict("IACI high to low: " + " > ".join(order), status)
+
+
+def kendall_tau(order, reference) -> float:
+    """Kendall's rank correlation of two orderings of the same labels (1: identical)."""
+    pos = {c: i for i, c in enumerate(order)}
+    ref = [pos[c] for c in reference]
+    n, s = len(ref), 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            s += 1 if ref[i] < ref[j] else -1
+    return 2.0 * s / (n * (n - 1))
+
+
+def decide_window_choice(res: dict) -> Verdict:
+    """HOLDS when Hann / 45 / 90 % orders IFAP closest to the thesis's expected order (ties
+    allowed), PARTLY when it is within the best three settings, else FAILS."""
+    settings = {}
+    for row in res["window_rows"]:
+        settings.setdefault((row["window"], row["size"], row["overlap"]), []).append(row)
+    tau = {}
+    for key, rows in settings.items():
+        order = [r["controller"] for r in sorted(rows, key=lambda r: -r["IFAP"])]
+        tau[key] = kendall_tau(order, THESIS_IFAP_ORDER)
+    chosen = tau[("hann", 45, 0.9)]
+    better = sum(t > chosen for t in tau.values())
+    best = max(tau, key=tau.get)
+    status = HOLDS if better == 0 else PARTLY if better < 3 else FAILS
+    return Verdict(
+        f"Kendall tau of IFAP order vs the thesis's: Hann/45/90 % {chosen:.2f}; best "
+        f"{best[0]}/{best[1]}/{100 * best[2]:.0f} % {tau[best]:.2f}; {better} settings better",
+        status,
+    )
+
+
+# -- Chapter 5: MOPSO against NSGA-II (Table 5.4) ------------------------------------------------
+def _pairs(res: dict):
+    """(MOPSO run, NSGA-II run) of the same layout index and seed."""
+    runs = {(r["layout"], r["seed"]): r for r in res["runs"]}
+    for (layout, seed), r in runs.items():
+        if layout.startswith("MOPSO_"):
+            other = runs.get(("MOGA_" + layout.split("_")[1], seed))
+            if other is not None:
+                yield r, other
+
+
+def _pair_verdict(res: dict, key: str, smaller: bool, what: str) -> Verdict:
+    pairs = list(_pairs(res))
+    flags = [(a[key] < b[key]) if smaller else (a[key] > b[key]) for a, b in pairs]
+    detail = "; ".join(
+        f"{a['layout']}/{b['layout']} s{a['seed']}: {a[key]:.4g} vs {b[key]:.4g}" for a, b in pairs
+    )
+    return Verdict(f"{what} {sum(flags)}/{len(flags)} pairs ({detail})", _share(flags))
+
+
+def decide_front_size(res: dict) -> Verdict:
+    return _pair_verdict(res, "front_size", False, "MOPSO front larger in")
+
+
+def decide_wall_time(res: dict) -> Verdict:
+    return _pair_verdict(res, "wall_time_s", True, "MOPSO faster in")
+
+
+def decide_hypervolume(res: dict) -> Verdict:
+    return _pair_verdict(res, "hypervolume", False, "MOPSO hypervolume higher in")
+
+
+def decide_front_growth(res: dict) -> Verdict:
+    """Mean MOPSO front size must fall from MOPSO_1 to MOPSO_4 (6,000 → 2,000 evaluations)."""
+    sizes = {}
+    for r in res["runs"]:
+        if r["layout"].startswith("MOPSO_"):
+            sizes.setdefault(r["layout"], []).append(r["front_size"])
+    layouts = sorted(sizes)
+    means = [float(np.mean(sizes[k])) for k in layouts]
+    if len(means) < 2:
+        return Verdict("fewer than two MOPSO layouts flown", NOT_RUN)
+    falls = [means[i] > means[i + 1] for i in range(len(means) - 1)]
+    return Verdict(
+        "mean front size " + ", ".join(f"{k} {m:.0f}" for k, m in zip(layouts, means, strict=True)),
+        _share(falls),
+    )
+
+
+def decide_front_chatter(res: dict) -> Verdict:
+    """Lowest IFAP on the front, averaged over seeds, for X, Y, Z: MOPSO below NSGA-II."""
+    best = {"MOPSO": {}, "MOGA": {}}
+    for r in res["runs"]:
+        family = r["layout"].split("_")[0]
+        if family in best:
+            for dof, v in r["front_min_ifap"].items():
+                best[family].setdefault(dof, []).append(v)
+    flags, parts = [], []
+    for dof in ("X", "Y", "Z"):
+        if dof in best["MOPSO"] and dof in best["MOGA"]:
+            a, b = float(np.mean(best["MOPSO"][dof])), float(np.mean(best["MOGA"][dof]))
+            flags.append(a < b)
+            parts.append(f"{dof} {a:.3g} vs {b:.3g}")
+    if not flags:
+        return Verdict("no IFAP objectives on the fronts", NOT_RUN)
+    return Verdict("lowest front IFAP, MOPSO vs NSGA-II: " + ", ".join(parts), _share(flags))
+
+
+# -- Chapter 6.3-6.5: the ten SMCs tuned passive and active (aerialftc study ch6) ----------------
+CH6_MODES = ("passive", "active")  # no FDD (6.3), perfect FDD (6.4)
+CH6_DOFS = ("X", "Y", "Z", "roll", "pitch", "yaw")
+_INTEGRAL = ("ISMC", "ISMC_h", "ISMC_b", "AISMC_p", "AISMC_ph", "AISMC_r", "AISMC_rh")
+_SMCS = ("CSMC",) + _INTEGRAL + ("CSTSMC", "ACSTSMC_t")
+
+
+@dataclass(frozen=True)
+class Ch6Comparison:
+    """How a Chapter 6 claim is measured: ``index`` per DoF of ``dofs``, candidate against
+    reference, lower is better. ``pairs`` are (candidate, reference) controllers compared within
+    each mode; ``across_modes`` compares each of ``controllers`` active against passive."""
+
+    index: str
+    pairs: tuple[tuple[str, str], ...] = ()
+    dofs: tuple[str, ...] = CH6_DOFS
+    across_modes: bool = False
+    controllers: tuple[str, ...] = ()
+
+    def comparisons(self) -> list[tuple[tuple[str, str], tuple[str, str], str]]:
+        """[((candidate, mode), (reference, mode), dof), ...]."""
+        if self.across_modes:
+            return [((c, "active"), (c, "passive"), d) for c in self.controllers for d in self.dofs]
+        return [((a, m), (b, m), d) for m in CH6_MODES for a, b in self.pairs for d in self.dofs]
+
+
+def _finite(v) -> bool:
+    return v is not None and bool(np.isfinite(float(v)))
+
+
+def ch6_comparisons(spec: Ch6Comparison, rows) -> list[dict]:
+    """Every comparison of ``spec`` on ``rows`` (dicts with ``controller``, ``mode`` and
+    ``f"{index}_{dof}"`` values): candidate, reference, dof, both values, and ``holds`` (None
+    where a value is missing or not finite: a controller not flown, an empty front)."""
+    table = {(r["controller"], r["mode"]): r for r in rows}
+    out = []
+    for cand, ref, dof in spec.comparisons():
+        label = f"{spec.index}_{dof}"
+        a, b = table.get(cand, {}).get(label), table.get(ref, {}).get(label)
+        holds = float(a) < float(b) if _finite(a) and _finite(b) else None
+        out.append({"candidate": cand, "reference": ref, "dof": dof, "index": label,
+                    "candidate_value": a, "reference_value": b, "holds": holds})  # fmt: skip
+    return out
+
+
+def decide_ch6(spec: Ch6Comparison, res: dict) -> Verdict:
+    """:func:`_share` of the measured comparisons of ``res["rows"]`` (NOT_RUN if none), with
+    the count per pair (or per controller across modes)."""
+    comps = [c for c in ch6_comparisons(spec, res["rows"]) if c["holds"] is not None]
+    if not comps:
+        return Verdict("no comparison measured", NOT_RUN)
+    groups: dict[str, list[bool]] = {}
+    for c in comps:
+        key = (
+            c["candidate"][0]
+            if spec.across_modes
+            else (f"{c['candidate'][0]}<{c['reference'][0]} {c['candidate'][1]}")
+        )
+        groups.setdefault(key, []).append(c["holds"])
+    flags = [c["holds"] for c in comps]
+    detail = "; ".join(f"{k} {sum(v)}/{len(v)}" for k, v in groups.items())
+    return Verdict(f"{spec.index} lower in {sum(flags)}/{len(flags)} ({detail})", _share(flags))
+
+
+CH6_SPECS = {
+    "ch6-integral-iae-f": Ch6Comparison("IAE_f", pairs=tuple((c, "CSMC") for c in _INTEGRAL)),
+    "ch6-continuous-ifap": Ch6Comparison(
+        "IFAP",
+        pairs=(
+            ("ISMC_h", "ISMC"),
+            ("ISMC_b", "ISMC"),
+            ("AISMC_ph", "AISMC_p"),
+            ("AISMC_rh", "AISMC_r"),
+        ),
+    ),  # fmt: skip
+    "ch6-adaptive-iaci": Ch6Comparison(
+        "IACI",
+        pairs=(
+            ("AISMC_p", "ISMC"),
+            ("AISMC_r", "ISMC"),
+            ("AISMC_ph", "ISMC_h"),
+            ("AISMC_rh", "ISMC_h"),
+        ),
+        dofs=("Z", "roll", "pitch", "yaw"),
+    ),  # fmt: skip
+    "ch6-active-iae-f": Ch6Comparison("IAE_f", across_modes=True, controllers=_SMCS),
+}
+
+
+def ch6_decider(claim_id: str):
+    spec = CH6_SPECS[claim_id]
+    return lambda res: decide_ch6(spec, res)
+
+
+# -- Chapter 7.3.4 / 8.1: the neural FDD structures -----------------------------------------------
+def _best_by(rows, key):
+    best = {}
+    for r in rows:
+        k = r[key]
+        if k not in best or r["rmse"] < best[k]["rmse"]:
+            best[k] = r
+    return best
+
+
+def decide_fdd_structure(res: dict) -> Verdict:
+    best = _best_by(res["rows"], "structure")
+    winner = min(best, key=lambda s: best[s]["rmse"])
+    return Verdict(
+        "best held-out rmse per structure: "
+        + ", ".join(f"{s} {r['rmse']:.4f}" for s, r in best.items()),
+        HOLDS if winner == "bank" else FAILS,
+    )
+
+
+def decide_fdd_training(res: dict) -> Verdict:
+    """Bank structure: BR's rmse below LM's for each network type (mean when several)."""
+    rows = [r for r in res["rows"] if r["structure"] == "bank"]
+    flags, parts = [], []
+    for net in sorted({r["network"] for r in rows}):
+        by = {r["training"]: r["rmse"] for r in rows if r["network"] == net}
+        if "br" in by and "lm" in by:
+            flags.append(by["br"] < by["lm"])
+            parts.append(f"{net} BR {by['br']:.4f} vs LM {by['lm']:.4f}")
+    if not flags:
+        return Verdict("bank structure not trained with both algorithms", NOT_RUN)
+    return Verdict("; ".join(parts), _share(flags))
+
+
+# -- Chapter 7: the Crazyflie and the Crazyflie AM in the firmware structure ----------------------
+# ``res["rows"]`` are the flight rows of ``study ch7`` (aerialftc.studies.ch7.fly_one): experiment,
+# controller, status, max_e_f_<DoF> (largest |e| after the fault), IAE_f_<DoF>, IFAP_<DoF>.
+def _ch7_table(res: dict) -> dict:
+    return {(r["experiment"], r["controller"]): r for r in res["rows"]}
+
+
+def ch7_position_error(row: dict) -> float:
+    """The largest position error after the fault, max over X, Y, Z of max |e| (inf when a
+    flight did not complete or has no sample after the fault)."""
+    if row.get("status") != "completed":
+        return float("inf")
+    vals = [row.get(f"max_e_f_{d}") for d in ("X", "Y", "Z")]
+    return max(float(v) if _finite(v) else float("inf") for v in vals)
+
+
+def decide_ch7_better(better: str, worse: str, res: dict) -> Verdict:
+    """Per controller flown in both experiments: the position error after the fault of
+    ``better`` below that of ``worse``; :func:`_share` of the controllers."""
+    table = _ch7_table(res)
+    pairs = [(c, table[(better, c)], table[(worse, c)]) for (e, c) in table
+             if e == better and (worse, c) in table]  # fmt: skip
+    if not pairs:
+        return Verdict(f"experiments {better} and {worse} not both flown", NOT_RUN)
+    flags, parts = [], []
+    for c, a, b in pairs:
+        ea, eb = ch7_position_error(a), ch7_position_error(b)
+        flags.append(ea < eb)
+        parts.append(f"{c} {ea:.3g} vs {eb:.3g} m")
+    return Verdict(f"max position error after the fault, {better} vs {worse}: "
+                   + "; ".join(parts), _share(flags))  # fmt: skip
+
+
+def decide_ch7_beat_mellinger(experiment: str, res: dict) -> Verdict:
+    """IAE_f summed over X, Y, Z: each AISMC (AISMC_r, AISMC_p) flown in ``experiment`` below
+    the Mellinger's; a flight that did not complete counts as not better."""
+    table = _ch7_table(res)
+    mel = table.get((experiment, "Mellinger"))
+    smcs = [c for c in ("AISMC_r", "AISMC_p") if (experiment, c) in table]
+    if mel is None or not smcs:
+        return Verdict(f"Mellinger and an AISMC not both flown in {experiment}", NOT_RUN)
+
+    def iae(r):
+        if r.get("status") != "completed":
+            return float("inf")
+        return sum(float(r[f"IAE_f_{d}"]) if _finite(r.get(f"IAE_f_{d}")) else float("inf")
+                   for d in ("X", "Y", "Z"))  # fmt: skip
+
+    ref = iae(mel)
+    flags = [iae(table[(experiment, c)]) < ref for c in smcs]
+    parts = [f"{c} {iae(table[(experiment, c)]):.4g}" for c in smcs]
+    return Verdict(f"IAE_f X+Y+Z ({experiment}): {', '.join(parts)} vs Mellinger {ref:.4g}",
+                   _share(flags))  # fmt: skip
+
+
+def decide_ch7_less_chattering(res: dict) -> Verdict:
+    """IFAP summed over Z and yaw (the SMC-controlled inputs) in 7.3.1: ISMC_h below ISMC."""
+    table = _ch7_table(res)
+    a, b = table.get(("7.3.1", "ISMC_h")), table.get(("7.3.1", "ISMC"))
+    if a is None or b is None:
+        return Verdict("ISMC and ISMC_h not both flown in 7.3.1", NOT_RUN)
+    ia, ib = (sum(float(r[f"IFAP_{d}"] or 0.0) for d in ("Z", "yaw")) for r in (a, b))
+    return Verdict(f"IFAP Z+yaw ISMC_h {ia:.4g} vs ISMC {ib:.4g}", HOLDS if ia < ib else FAILS)
+
+
+def ch7_decider(kind: str, *args):
+    rule = {"better": decide_ch7_better, "mellinger": decide_ch7_beat_mellinger}[kind]
+    return lambda res: rule(*args, res)
+
+
+# -- issue 18: the fault envelope -----------------------------------------------------------------
+ENVELOPE_GAP_PP = 2.0  # the goal: the active controller survives to within 2 pp of the limit
+
+
+def _envelope_boundaries(res: dict, fdd: str, posture: str) -> list[dict]:
+    return [b for b in res["hover"]["boundaries"]
+            if b["fdd"] == fdd and b["posture"] == posture and b["kind"] == "single"]  # fmt: skip
+
+
+def decide_envelope_gap(res: dict) -> Verdict:
+    """HOLDS when, with the perfect FDD and the arm as the scenario holds it, every single-rotor
+    hover fault survives to within :data:`ENVELOPE_GAP_PP` of its yaw-held limit (a boundary
+    beyond the limit counts as within), PARTLY when at least half do, else FAILS."""
+    rows = _envelope_boundaries(res, "perfect", "scenario")
+    gaps = [b["gap_hover_pp"] for b in rows]
+    ok = [g is not None and g <= ENVELOPE_GAP_PP for g in gaps]
+    parts = ", ".join(
+        f"rotor {b['rotors']} {_pct(b['survived_up_to'])} vs {_pct(b['limit_hover_yaw_held'])}"
+        for b in rows
+    )
+    return Verdict(f"survived to (limit): {parts}", _share(ok) if rows else FAILS)
+
+
+def _decide_arm(res: dict, posture: str, label: str) -> Verdict:
+    """HOLDS when the arm ``posture`` raises the flown boundary (perfect FDD, hover) of every
+    single rotor flown above the scenario's (stowed) arm's, PARTLY when it raises at least
+    half, else FAILS."""
+    stowed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", "scenario")}
+    posed = {b["rotors"]: b for b in _envelope_boundaries(res, "perfect", posture)}
+    common = sorted(set(stowed) & set(posed))
+    up, parts = [], []
+    for r in common:
+        a, b = stowed[r]["survived_up_to"], posed[r]["survived_up_to"]
+        up.append(a is not None and b is not None and b > a)
+        la, lb = stowed[r]["limit_hover_yaw_held"], posed[r]["limit_hover_yaw_held"]
+        parts.append(f"rotor {r} {_pct(a)} → {_pct(b)} (limit {_pct(la)} → {_pct(lb)})")
+    return Verdict(f"survived to, stowed → {label}: " + "; ".join(parts),
+                   _share(up) if common else FAILS)  # fmt: skip
+
+
+def decide_envelope_arm(res: dict) -> Verdict:
+    """HOLDS when the recovery posture, held from before the fault, raises the flown boundary
+    (perfect FDD, hover) of every single rotor flown, PARTLY when it raises at least half, else
+    FAILS."""
+    return _decide_arm(res, "recovery", "recovery posture")
+
+
+def decide_envelope_arm_reactive(res: dict) -> Verdict:
+    """HOLDS when the arm moved to the recovery posture when the FDD reports the loss
+    (``--arm-posture reactive``) raises the flown boundary (perfect FDD, hover) of every single
+    rotor flown, PARTLY when it raises at least half, else FAILS."""
+    return _decide_arm(res, "reactive", "arm moved on the FDD's report")
+
+
+def _pct(x) -> str:
+    return "none" if x is None else f"{100 * x:.1f} %"
+
+
+__all__ = [
+    "CH6_DOFS",
+    "CH6_MODES",
+    "CH6_SPECS",
+    "Ch6Comparison",
+    "ENVELOPE_GAP_PP",
+    "FAILS",
+    "HALF_BAND",
+    "HOLDS",
+    "NOT_RUN",
+    "NO_CHATTER_RATIO",
+    "PARTLY",
+    "REL_TOLERANCE",
+    "THESIS_IFAP_ORDER",
+    "VERDICTS",
+    "Verdict",
+    "ch6_comparisons",
+    "ch6_decider",
+    "ch7_decider",
+    "ch7_position_error",
+    "decide_ch6",
+    "decide_ch7_beat_mellinger",
+    "decide_ch7_better",
+    "decide_ch7_less_chattering",
+    "decide_control_effort",
+    "decide_envelope_arm",
+    "decide_envelope_arm_reactive",
+    "decide_envelope_gap",
+    "decide_fdd_structure",
+    "decide_fdd_training",
+    "decide_front_chatter",
+    "decide_front_growth",
+    "decide_front_size",
+    "decide_hypervolume",
+    "decide_ifap_halves",
+    "decide_ifap_order",
+    "decide_k1_chatter",
+    "decide_k1_error",
+    "decide_lowest_error",
+    "decide_noise_peaks",
+    "decide_sysid",
+    "decide_wall_time",
+    "decide_window_choice",
+    "kendall_tau",
+]
