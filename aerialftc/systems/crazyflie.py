@@ -14,7 +14,7 @@ Blocks
   entries are the Mellinger's errors φ − φ_d, θ − θ_d), ``attitude_reference`` (2: φ_d, θ_d of
   the Mellinger's R_d) and ``controller_state``. The law is an SMC of the family on X, Y, Z, ψ
   (:func:`crazyflie_smc_step`, built of :mod:`aerialftc.systems.smc`'s kernels) plus
-  :func:`aerialftc.systems.baselines.mellinger_attitude`, or with ``name = "Mellinger"`` the
+  :func:`aerialftc.systems.mellinger.mellinger_attitude`, or with ``name = "Mellinger"`` the
   whole firmware Mellinger (position PID + attitude) in the same command units.
 * :class:`PowerDistribution` — ``command`` (4) [+ ``effectiveness_estimate`` (4)] → ``pwm``
   (4, eq 7.1, each PWM divided by f̂_i when the estimate is connected: active FTC, Fig 7.3),
@@ -29,7 +29,7 @@ Units and limits (the firmware's)
 cmd_Z = massThrust·U_T with massThrust = 132000 PWM per newton of total thrust
 (``controller_mellinger.c``; the 2.86 map and k of Tables 2.2/2.3 give 132,700 at hover for
 both vehicles, so the firmware's value is kept). The Mellinger roll/pitch PD keeps the firmware's
-own gains: they are :func:`aerialftc.systems.baselines.mellinger_gains_cf2` (the firmware gains
+own gains: they are :func:`aerialftc.systems.mellinger.mellinger_gains_cf2` (the firmware gains
 in N·m of the firmware's CF 2.x) divided by the N·m per command unit they were converted with,
 i.e. the firmware's numbers; they are not rescaled for the vehicle (the thesis flew them
 untuned). cmd_ψ = yawThrust·U4, with yawThrust the commands per N·m at hover from 7.1, 2.86 and
@@ -62,7 +62,9 @@ from aerialftc.frames import (
     wrap_angle,
 )
 from aerialftc.jit import batch_rows, loop_njit, njit
-from aerialftc.systems.baselines import (
+from aerialftc.systems.controller import HeldStateController
+from aerialftc.systems.faults import STATE_KINDS, effectiveness_at
+from aerialftc.systems.mellinger import (
     CF2_MASS_THRUST,
     ROLL_PITCH_UNIT,
     YAW_UNIT,
@@ -73,8 +75,6 @@ from aerialftc.systems.baselines import (
     mellinger_gains_cf2,
     pack_mellinger_gains,
 )
-from aerialftc.systems.controller import HeldStateController
-from aerialftc.systems.faults import STATE_KINDS, effectiveness_at
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mix_into, mixer_matrix
 from aerialftc.systems.smc import (
     CTRL_STATE_SIZE,
@@ -349,8 +349,8 @@ def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_qu
     (:data:`MELLINGER_STATE_SIZE`)). With ``smc`` the four-DoF SMC
     (:func:`crazyflie_smc_step`; ``codes``, ``vt``, ``G`` as :func:`aerialftc.systems.smc.
     smc_step`) gives the desired force and U4, else the firmware Mellinger's position law
-    (:func:`aerialftc.systems.baselines.mellinger_force_into`, gains ``F``); the firmware's
-    attitude law (:func:`~aerialftc.systems.baselines.mellinger_attitude_into`, gains ``A``)
+    (:func:`aerialftc.systems.mellinger.mellinger_force_into`, gains ``F``); the firmware's
+    attitude law (:func:`~aerialftc.systems.mellinger.mellinger_attitude_into`, gains ``A``)
     the thrust and roll/pitch moments; :func:`firmware_commands_into` the commands (``units``
     :meth:`FirmwareUnits.as_array`, ψ per N·m ``yaw_per_nm``); U the commands give with
     healthy rotors (:func:`command_to_control_into`, ``pwm_quad`` the 2.86 coefficients,
