@@ -23,29 +23,17 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from aerialftc.studies.claim_rules import (  # the rules, re-exported: claims.X still works
-    CH6_DOFS,
-    CH6_MODES,
-    CH6_SPECS,
+from aerialftc.studies import claim_rules as _rules
+from aerialftc.studies.claim_rules import *  # noqa: F403 - every rule, re-exported (__all__)
+from aerialftc.studies.claim_rules import (  # the rules the table names
     ENVELOPE_GAP_PP,
-    FAILS,
     HALF_BAND,
-    HOLDS,
     NO_CHATTER_RATIO,
     NOT_RUN,
-    PARTLY,
-    REL_TOLERANCE,
     THESIS_IFAP_ORDER,
-    VERDICTS,
-    Ch6Comparison,
     Verdict,
-    ch6_comparisons,
     ch6_decider,
     ch7_decider,
-    ch7_position_error,
-    decide_ch6,
-    decide_ch7_beat_mellinger,
-    decide_ch7_better,
     decide_ch7_less_chattering,
     decide_control_effort,
     decide_envelope_arm,
@@ -66,7 +54,6 @@ from aerialftc.studies.claim_rules import (  # the rules, re-exported: claims.X 
     decide_sysid,
     decide_wall_time,
     decide_window_choice,
-    kendall_tau,
 )
 
 
@@ -484,55 +471,13 @@ def markdown_table(claims=None) -> str:
     return "\n".join(lines)
 
 
-__all__ = [
-    "CH6_DOFS",
-    "CH6_MODES",
-    "CH6_SPECS",
+__all__ = [  # the rules of claim_rules, re-exported, and the table
+    *_rules.__all__,
     "CH7_CLAIMS",
     "CLAIMS",
-    "Ch6Comparison",
     "Claim",
     "ENVELOPE_CLAIMS",
-    "ENVELOPE_GAP_PP",
-    "FAILS",
-    "HALF_BAND",
-    "HOLDS",
-    "NOT_RUN",
-    "NO_CHATTER_RATIO",
-    "PARTLY",
-    "REL_TOLERANCE",
-    "THESIS_IFAP_ORDER",
-    "VERDICTS",
-    "Verdict",
     "all_claims",
-    "ch6_comparisons",
-    "ch6_decider",
-    "ch7_decider",
-    "ch7_position_error",
-    "decide_ch6",
-    "decide_ch7_beat_mellinger",
-    "decide_ch7_better",
-    "decide_ch7_less_chattering",
-    "decide_control_effort",
-    "decide_envelope_arm",
-    "decide_envelope_arm_reactive",
-    "decide_envelope_gap",
-    "decide_fdd_structure",
-    "decide_fdd_training",
-    "decide_front_chatter",
-    "decide_front_growth",
-    "decide_front_size",
-    "decide_hypervolume",
-    "decide_ifap_halves",
-    "decide_ifap_order",
-    "decide_k1_chatter",
-    "decide_k1_error",
-    "decide_lowest_error",
-    "decide_noise_peaks",
-    "decide_sysid",
-    "decide_wall_time",
-    "decide_window_choice",
-    "kendall_tau",
     "markdown_table",
 ]
 
