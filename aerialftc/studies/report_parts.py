@@ -455,34 +455,6 @@ def _run_ch6(folder: Path, s: dict, budget: Budget) -> dict:
     }
 
 
-PARTS: tuple[Part, ...] = (
-    Part("ch2-sysid", "2.6", "System identification round trip", _sysid_settings, _run_sysid),
-    Part(
-        "ch3-pitch-step",
-        "3.4.5",
-        "Pitch step with k1 = 0 (Table 3.1)",
-        _chatter_settings("pitch-step", False),
-        _run_chatter,
-    ),
-    Part(
-        "ch4-chatter",
-        "4.5",
-        "Chattering indices and the window study (Table 4.1)",
-        _chatter_settings("pitch-chatter", True),
-        _run_chatter,
-    ),
-    Part(
-        "ch5-tuning", "5.4-5.5", "MOPSO against NSGA-II (Table 5.4)", _tuning_settings, _run_tuning
-    ),
-    Part("fdd", "7.3.4", "Neural FDD structures, networks and training", _fdd_settings, _run_fdd),
-    Part(
-        "ch6", "6.3-6.5", "The ten SMCs tuned by MOPSO, passive and active", _ch6_settings, _run_ch6
-    ),
-    Part("ch6-farm", "6.6", "Farm coverage and plant samples", _farm_settings, _run_farm),
-)
-PART_NAMES = tuple(p.name for p in PARTS)
-
-
 # -- issue 18: the fault envelope against the computed actuator limit -----------------------------
 ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 39))  # 1 pp steps, 26–38 %
 
@@ -525,8 +497,11 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
         spec = s[key]
         if spec is None:
             continue
-        scenario = study_scenario(load_scenario(spec["scenario"]),
-                                  controller=spec.get("controller"), preset=spec.get("preset"))
+        scenario = study_scenario(
+            load_scenario(spec["scenario"]),
+            controller=spec.get("controller"),
+            preset=spec.get("preset"),
+        )
         cases = envelope_cases(spec["fdd"], spec["rotors"], spec["losses"], spec["onsets"],
                                pairs=spec["pairs"], postures=spec["postures"])  # fmt: skip
         budget.log(f"  {spec['scenario']}: {len(cases)} flights")
@@ -555,12 +530,6 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
         ("vehicle", "rotors", "hover_speed_fraction", "speed_loss_yaw_held",
          "speed_loss_yaw_free", "thrust_loss_yaw_held", "pwm_loss_yaw_held")))  # fmt: skip
     return {**results, "limits": limits, "tables": tables, "figures": figures}
-
-
-PARTS += (
-    Part("envelope", "8.2", "The fault envelope against the actuator limit (issue 18)",
-         _envelope_settings, _run_envelope),
-)  # fmt: skip
 
 
 # -- Ch 7: the Crazyflie and the Crazyflie AM in the firmware structure ---------------------------
@@ -600,14 +569,55 @@ def _run_ch7(folder: Path, s: dict, budget: Budget) -> dict:
     return {
         "rows": rows,
         "claims": ch7_claims(rows),
-        "tables": [_table("Hover with a PWM fault, firmware structure (largest error after the "
-                          "fault)", shown, columns)],  # fmt: skip
+        "tables": [
+            _table(
+                "Hover with a PWM fault, firmware structure (largest error after the fault)",
+                shown,
+                columns,
+            )
+        ],  # fmt: skip
         "figures": figures,
     }
 
 
-PARTS += (
-    Part("ch7", "7.3-7.4", "The Crazyflie and the Crazyflie AM (firmware structure, Figs "
-         "7.2-7.3)", _ch7_settings, _run_ch7),  # fmt: skip
+# -- the report's parts, in report order ------------------------------------------------------
+PARTS: tuple[Part, ...] = (
+    Part("ch2-sysid", "2.6", "System identification round trip", _sysid_settings, _run_sysid),
+    Part(
+        "ch3-pitch-step",
+        "3.4.5",
+        "Pitch step with k1 = 0 (Table 3.1)",
+        _chatter_settings("pitch-step", False),
+        _run_chatter,
+    ),
+    Part(
+        "ch4-chatter",
+        "4.5",
+        "Chattering indices and the window study (Table 4.1)",
+        _chatter_settings("pitch-chatter", True),
+        _run_chatter,
+    ),
+    Part(
+        "ch5-tuning", "5.4-5.5", "MOPSO against NSGA-II (Table 5.4)", _tuning_settings, _run_tuning
+    ),
+    Part("fdd", "7.3.4", "Neural FDD structures, networks and training", _fdd_settings, _run_fdd),
+    Part(
+        "ch6", "6.3-6.5", "The ten SMCs tuned by MOPSO, passive and active", _ch6_settings, _run_ch6
+    ),
+    Part("ch6-farm", "6.6", "Farm coverage and plant samples", _farm_settings, _run_farm),
+    Part(
+        "envelope",
+        "8.2",
+        "The fault envelope against the actuator limit (issue 18)",
+        _envelope_settings,
+        _run_envelope,
+    ),  # fmt: skip
+    Part(
+        "ch7",
+        "7.3-7.4",
+        "The Crazyflie and the Crazyflie AM (firmware structure, Figs 7.2-7.3)",
+        _ch7_settings,
+        _run_ch7,
+    ),  # fmt: skip
 )
 PART_NAMES = tuple(p.name for p in PARTS)
