@@ -280,8 +280,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--engine",
         choices=("drake", "fast"),
         default="drake",
-        help="drake: the full diagram (MultibodyPlant); fast: the compiled engine of tuning "
-        "(no arm, FDD or attitude mission), to compare a single flight",
+        help="drake: the full diagram (MultibodyPlant); fast: the compiled engine of tuning, "
+        "the same run directory in a fraction of the time (the SMC family and the firmware "
+        "Mellinger, arms, perfect and neural FDD, every mission; not the six-DoF Mellinger/PID "
+        "baselines: those are refused in one line)",
     )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")

@@ -5,6 +5,8 @@ See :mod:`aerialftc.engine` for what it flies and how it steps.
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 import threading
 import time
 from dataclasses import dataclass, fields
@@ -21,7 +23,7 @@ from aerialftc.engine.uncertainty import (
     sensor_noise,
     wind_tables,
 )
-from aerialftc.frames import POSE, REFERENCE_SIZE, STATE_SIZE
+from aerialftc.frames import POSE, STATE_SIZE
 from aerialftc.scenario import Scenario, load_scenario, resolve_gains
 from aerialftc.schedules import (
     arm_windows,
@@ -94,69 +96,32 @@ class BatchResult:
         return int(self.status.shape[0])
 
     def flight_log(self, i: int):
-        """Particle ``i`` as a :class:`aerialftc.diagrams.flight.FlightLog` (finite part)."""
-        return as_log(self, np.array([i]))
+        """Particle ``i`` as a :class:`aerialftc.diagrams.flight.FlightLog` of the samples up
+        to its end, views of the batch's arrays (no copies: a long flight's log is a few
+        hundred MB)."""
+        from aerialftc.diagrams.flight import FlightLog
 
-
-def as_log(result: BatchResult, rows):
-    """Particles ``rows`` stacked sample after sample into one FlightLog ((len(rows)·N, ·))."""
-    from aerialftc.diagrams.flight import FlightLog
-
-    b, n = len(rows), result.t.size
-    if b == 1:
-        return _single_log(result, int(rows[0]))
-    state = np.zeros((b, n, STATE_SIZE))
-    state[..., POSE] = result.pose[rows]
-    signals = {
-        "state": state.reshape(b * n, STATE_SIZE),
-        "reference": np.broadcast_to(result.reference, (b, n, REFERENCE_SIZE)).reshape(b * n, -1),
-        "attitude_reference": result.attitude_reference[rows].reshape(b * n, 2),
-        "sliding_surface": result.sliding_surface[rows].reshape(b * n, 6),
-        "control": result.control[rows].reshape(b * n, 4),
-        "control_actual": result.control_actual[rows].reshape(b * n, 4),
-    }
-    if result.detail:
-        signals["state"] = result.detail["state"][rows].reshape(b * n, STATE_SIZE)
-        signals["effectiveness"] = np.tile(result.effectiveness, (b, 1))
-        if "effectiveness" in result.detail:
-            signals["effectiveness"] = result.detail["effectiveness"][rows].reshape(b * n, 4)
-        for name in ("rotor_speed", "rotor_command", "saturated"):
-            signals[name] = result.detail[name][rows].reshape(b * n, 4)
-        for name in ("arm_state", "joint_reference", "effectiveness_estimate", "ee_reference",
-                     "ee_position", "wind"):  # fmt: skip
-            if name in result.detail:
-                a = result.detail[name][rows]
-                signals[name] = a.reshape(b * n, a.shape[-1])
-    t = np.tile(result.t, b)
-    return FlightLog(t, signals, "completed", "", float(result.t[-1]), result.wall_time_s)
-
-
-def _single_log(result: BatchResult, i: int):
-    """Particle ``i`` as a FlightLog of the samples up to its end, views of the batch's arrays
-    (no copies: a long flight's log is a few hundred MB)."""
-    from aerialftc.diagrams.flight import FlightLog
-
-    k = int(np.searchsorted(result.t, result.sim_time_s[i] + 1e-9, side="right"))
-    if result.detail:
-        state = result.detail["state"][i, :k]
-    else:
-        state = np.zeros((k, STATE_SIZE))
-        state[:, POSE] = result.pose[i, :k]
-    signals = {
-        "state": state,
-        "reference": result.reference[:k],
-        "attitude_reference": result.attitude_reference[i, :k],
-        "sliding_surface": result.sliding_surface[i, :k],
-        "control": result.control[i, :k],
-        "control_actual": result.control_actual[i, :k],
-    }
-    if result.detail:
-        signals["effectiveness"] = result.effectiveness[:k]
-        for name, a in result.detail.items():
-            if name != "state":
-                signals[name] = a[i, :k]
-    return FlightLog(result.t[:k], signals, str(result.status[i]), str(result.message[i]),
-                     float(result.sim_time_s[i]), result.wall_time_s)  # fmt: skip
+        k = int(np.searchsorted(self.t, self.sim_time_s[i] + 1e-9, side="right"))
+        if self.detail:
+            state = self.detail["state"][i, :k]
+        else:
+            state = np.zeros((k, STATE_SIZE))
+            state[:, POSE] = self.pose[i, :k]
+        signals = {
+            "state": state,
+            "reference": self.reference[:k],
+            "attitude_reference": self.attitude_reference[i, :k],
+            "sliding_surface": self.sliding_surface[i, :k],
+            "control": self.control[i, :k],
+            "control_actual": self.control_actual[i, :k],
+        }
+        if self.detail:
+            signals["effectiveness"] = self.effectiveness[:k]
+            for name, a in self.detail.items():
+                if name != "state":
+                    signals[name] = a[i, :k]
+        return FlightLog(self.t[:k], signals, str(self.status[i]), str(self.message[i]),
+                         float(self.sim_time_s[i]), self.wall_time_s)  # fmt: skip
 
 
 def check_supported(scenario: Scenario) -> None:
@@ -200,9 +165,16 @@ def _neural_net(scenario: Scenario):
     ValueError (one line) for a bank whose nets do not merge."""
     from aerialftc.fdd.system import NeuralFdd
 
-    key = (scenario.fdd_model, scenario.vehicle.name, scenario.control_period,
+    path = NeuralFdd.model_path(scenario)
+    try:  # keyed by the file's bytes: a model rewritten at the same path is loaded again
+        model_bytes = hashlib.sha256(path.read_bytes()).digest()
+    except OSError:
+        model_bytes = None  # (load_model below names the missing file)
+    key = (model_bytes, str(path), _content_key(scenario.vehicle), scenario.control_period,
            scenario.structure)  # fmt: skip
     if key not in _NETS:
+        if len(_NETS) > 8:
+            _NETS.clear()
         model = NeuralFdd.from_scenario(scenario).model
         alpha = model.alpha_for(scenario.control_period)
         if model.structure == "two_net":
@@ -244,13 +216,22 @@ def _batched_gains(scenario: Scenario, gains_batch):
     return SimpleNamespace(**batched), batch[0]
 
 
-_SCHEDULES: dict[str, tuple] = {}
+_SCHEDULES: dict[bytes, tuple] = {}
+
+
+def _content_key(value) -> bytes:
+    """A digest of everything ``value`` (a frozen Scenario or Vehicle) holds, for the caches
+    below: two scenarios that differ in any field, a vehicle parameter included, differ here
+    (their TOML text names the vehicle only)."""
+    return hashlib.sha256(pickle.dumps(value, protocol=5)).digest()
+
 
 
 def _schedule(scenario: Scenario):
     """Mission reference at the control instants, and f_e and the disturbance at the plant
-    instants, for ``scenario`` (shared by every particle; cached per scenario text)."""
-    key = scenario.to_toml()
+    instants, for ``scenario`` (shared by every particle; cached by the scenario's content, the
+    vehicle's parameters included)."""
+    key = _content_key(scenario)
     if key in _SCHEDULES:
         return _SCHEDULES[key]
     h = float(scenario.time_step)

@@ -376,12 +376,19 @@ class NeuralFdd(LeafSystem):
     def from_scenario(cls, scenario) -> NeuralFdd:
         """The block for ``scenario``: its ``fdd_model`` file, or the vehicle's shipped model."""
         v = scenario.vehicle
-        path = Path(scenario.fdd_model) if scenario.fdd_model else shipped_model_path(v)
+        path = cls.model_path(scenario)
         if not scenario.fdd_model and not path.is_file():
             raise ValueError(f"no shipped FDD model for vehicle {v.name}; train one with "
                              f"'aerialftc fdd train' and set fdd.model")  # fmt: skip
         return cls(load_model(path, expected_vehicle=v), v, period=scenario.control_period,
                    structure=scenario.structure)
+
+    @staticmethod
+    def model_path(scenario) -> Path:
+        """The model file ``scenario`` flies: its ``fdd_model``, or the vehicle's shipped one."""
+        if scenario.fdd_model:
+            return Path(scenario.fdd_model)
+        return shipped_model_path(scenario.vehicle)
 
     @property
     def model(self) -> FddModel:

@@ -114,3 +114,42 @@ def test_the_fast_engine_arguments_are_named(monkeypatch):
         fly_batch(1, a._replace(sim_time=a.sim_time[:0]))
     with pytest.raises(TypeError, match="FlightArrays"):
         fly_batch(1, tuple(a))
+
+
+def test_the_schedule_cache_is_keyed_by_content_not_by_the_vehicle_name():
+    import dataclasses
+
+    from aerialftc.engine.population import _schedule
+
+    from aerialftc.engine import population
+
+    sc = load_scenario("am-tuning").replace(duration=0.5)  # CLIK: the EE path of the links
+    v = sc.vehicle
+    arm = dataclasses.replace(v.arm, link_lengths=(0.07, 0.13))  # same name, longer links
+    other = sc.replace(vehicle=dataclasses.replace(v, arm=arm))
+    assert other.to_toml() == sc.to_toml()  # what the cache was keyed by
+    ee_a, ee_b = _schedule(sc)[8].copy(), _schedule(other)[8].copy()
+    assert np.max(np.abs(ee_a - ee_b)) > 1e-3
+    population._SCHEDULES.clear()
+    np.testing.assert_array_equal(_schedule(other)[8], ee_b)  # what a fresh cache computes
+
+
+def test_the_neural_fdd_cache_reloads_a_rewritten_model(tmp_path):
+    import shutil
+
+    from aerialftc.engine.population import _neural_net
+    from aerialftc.fdd.system import shipped_model_path
+
+    sc = load_scenario("am-hover-fault")
+    path = tmp_path / "model.npz"
+    shutil.copy(shipped_model_path(sc.vehicle), path)
+    sc = sc.replace(fdd="nn", fdd_model=str(path))
+    first = _neural_net(sc)[0][0].copy()  # the dense weights
+    with np.load(path) as d:
+        arrays = {k: d[k] for k in d.files}
+    for k in arrays:
+        if ".W" in k:
+            arrays[k] = 0.5 * arrays[k]
+    np.savez(path, **arrays)  # the same path, other weights
+    second = _neural_net(sc)[0][0]
+    np.testing.assert_allclose(second, 0.5 * first, rtol=1e-15)
