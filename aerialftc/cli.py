@@ -193,71 +193,6 @@ def cmd_replay(args) -> int:
         return 0
 
 
-MAX_SYSID_LOG_S = 3600.0  # s, longest simulated flight log of `sysid generate`
-
-
-def cmd_sysid(args) -> int:
-    from aerialftc.outputs import check_out_dir, check_out_file
-    from aerialftc.sysid.flight import run_flight
-    from aerialftc.sysid.rotor import run_rotor
-
-    try:  # outputs and bounds before anything is read, fitted or written
-        check_out_file(args.out)
-        if getattr(args, "plot", None) is not None:
-            check_out_dir(args.plot, "--plot")
-        if args.sysid_command == "generate":
-            if args.seed < 0:
-                raise ValueError(f"--seed must be >= 0, got {args.seed}")
-            if not 1.0 <= args.duration <= MAX_SYSID_LOG_S:  # NaN fails too
-                raise ValueError(
-                    f"--duration = {args.duration!r}; allowed: 1 to {MAX_SYSID_LOG_S:g} s"
-                )
-        if args.sysid_command == "rotor":
-            fit = run_rotor(args.log, args.out, args.plot, degree=args.degree)
-        elif args.sysid_command == "flight":
-            fit = run_flight(args.log, args.mass, args.arm_length, args.rotor, args.out, args.plot)
-        else:  # generate
-            from aerialftc.sysid.generate import generate_flight_log, generate_rotor_log
-            from aerialftc.vehicles import vehicle_by_name
-
-            vehicle = vehicle_by_name(args.vehicle)
-            if args.kind == "rotor":
-                generate_rotor_log(vehicle, args.out, args.seed)
-            else:
-                generate_flight_log(vehicle, args.out, args.seed, duration=args.duration)
-            print(f"wrote simulated {args.kind} log of {vehicle.name} to {args.out}")
-            return 0
-    except (ValueError, OSError) as err:
-        raise UsageError(str(err).splitlines()[0]) from None
-    print(fit.table())
-    print(f"written to {args.out}")
-    return 0
-
-
-def _add_sysid_parser(sub) -> None:
-    sysid = sub.add_parser("sysid", help="identify rotor and airframe parameters from logs")
-    ss = sysid.add_subparsers(dest="sysid_command", required=True, parser_class=_Parser)
-    rotor = ss.add_parser("rotor", help="PWM map (2.86/2.87) and time constants (2.88)")
-    rotor.add_argument("log", help="rotor step-test CSV: timestamp (ms), pwm, rpm")
-    rotor.add_argument("--out", required=True, help="output JSON")
-    rotor.add_argument("--degree", type=int, default=2, choices=(1, 2), help="PWM map degree")
-    rotor.add_argument("--plot", help="directory for fit figures")
-    flight = ss.add_parser("flight", help="k, c_Q and the inertias from a flight log (2.92)")
-    flight.add_argument("log", help="flight CSV with Crazyflie log-variable columns")
-    flight.add_argument("--mass", type=float, required=True, help="vehicle mass (kg)")
-    flight.add_argument("--arm-length", type=float, help="rotor arm length l_f = l_s (m)")
-    flight.add_argument("--rotor", help="rotor model JSON from `sysid rotor`")
-    flight.add_argument("--out", required=True, help="output JSON")
-    flight.add_argument("--plot", help="directory for fit figures")
-    gen = ss.add_parser("generate", help="write a simulated log (for trying the pipeline)")
-    gen.add_argument("kind", choices=("rotor", "flight"))
-    gen.add_argument("--vehicle", default="CRAZYFLIE")
-    gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--duration", type=float, default=8.0, help="flight log length (s)")
-    gen.add_argument("--out", required=True, help="output CSV")
-    sysid.set_defaults(func=cmd_sysid)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="aerialftc", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -298,7 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--html", help="also save a standalone replay file here")
     replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
     replay.set_defaults(func=cmd_replay)
-    _add_sysid_parser(sub)
+    from aerialftc.sysid.cli import add_sysid_parser
+
+    add_sysid_parser(sub)
     from aerialftc.studies.limit import add_limit_parser
 
     add_limit_parser(sub)

@@ -59,30 +59,46 @@ def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[st
     Raises ValueError (one line) for a missing file, missing columns (all named), non-numeric
     or non-finite values, too few rows, or a timestamp that does not increase strictly.
     """
+    out = read_csv_table(path, set(required).__contains__, kind=kind, min_rows=min_rows)
+    missing = [c for c in required if c not in out]
+    if missing:
+        raise ValueError(f"{kind} log {str(path)!r} lacks column(s): {', '.join(missing)}")
+    check_timestamps(out["timestamp"], kind=kind)
+    return {c: out[c] for c in required}
+
+
+def read_csv_table(path, wanted, *, kind: str, min_rows: int = 2) -> dict[str, np.ndarray]:
+    """The columns of a CSV log whose header name satisfies ``wanted(name)``, as float arrays.
+
+    A ``timestamp`` column (any case: cfclient writes ``Timestamp``) is always read, under
+    ``timestamp``. Values are validated as the module docstring says; ValueError in one line.
+    """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{kind} log {str(path)!r} does not exist")
     if path.stat().st_size > MAX_LOG_BYTES:
         raise ValueError(f"{kind} log {str(path)!r} is larger than {MAX_LOG_BYTES} bytes")
     try:
-        return _read_csv_columns(path, required, kind=kind, min_rows=min_rows)
+        return _read_csv_table(path, wanted, kind=kind, min_rows=min_rows)
     except UnicodeDecodeError as err:
         raise ValueError(f"{kind} log {str(path)!r} is not UTF-8 text ({err.reason})") from None
     except csv.Error as err:
         raise ValueError(f"{kind} log {str(path)!r} is not CSV ({err})") from None
 
 
-def _read_csv_columns(path: Path, required, *, kind: str, min_rows: int):
+def _read_csv_table(path: Path, wanted, *, kind: str, min_rows: int):
     with path.open(newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         try:
             header = [h.strip() for h in next(reader)]
         except StopIteration:
             raise ValueError(f"{kind} log {str(path)!r} is empty") from None
-        missing = [c for c in required if c not in header]
-        if missing:
-            raise ValueError(f"{kind} log {str(path)!r} lacks column(s): {', '.join(missing)}")
-        idx = [header.index(c) for c in required]
+        header = ["timestamp" if h.lower() == "timestamp" else h for h in header]
+        names, idx = [], []
+        for j, h in enumerate(header):
+            if (h == "timestamp" or wanted(h)) and h not in names:
+                names.append(h)
+                idx.append(j)
         rows = []
         for line_no, row in enumerate(reader, start=2):
             if not row or all(not cell.strip() for cell in row):
@@ -94,26 +110,24 @@ def _read_csv_columns(path: Path, required, *, kind: str, min_rows: int):
                     f"{kind} log {str(path)!r} line {line_no}: a required value is missing "
                     "or not a number"
                 ) from None
-    data = np.array(rows, dtype=float).reshape(-1, len(required))
+    data = np.array(rows, dtype=float).reshape(-1, len(names))
     if len(data) < min_rows:
         raise ValueError(
             f"{kind} log {str(path)!r} has {len(data)} samples; need at least {min_rows}"
         )
     bad = ~np.isfinite(data)
     if bad.any():
-        col = required[int(np.nonzero(bad.any(axis=0))[0][0])]
+        col = names[int(np.nonzero(bad.any(axis=0))[0][0])]
         raise ValueError(f"{kind} log {str(path)!r}: column {col} has non-finite values")
     # a bound far above any logged quantity (ms, PWM, RPM, deg/s, g) that keeps every square
     # and product of the fits finite and well scaled (rpm near 1e304 stalled LAPACK)
     huge = np.abs(data) > MAX_LOG_VALUE
     if huge.any():
-        col = required[int(np.nonzero(huge.any(axis=0))[0][0])]
+        col = names[int(np.nonzero(huge.any(axis=0))[0][0])]
         raise ValueError(
             f"{kind} log {str(path)!r}: column {col} has values beyond ±{MAX_LOG_VALUE:g}"
         )
-    out = {c: data[:, j] for j, c in enumerate(required)}
-    check_timestamps(out["timestamp"], kind=kind)
-    return out
+    return {c: data[:, j] for j, c in enumerate(names)}
 
 
 def check_timestamps(timestamp_ms, *, kind: str, uniform: bool = False) -> float:
