@@ -630,7 +630,7 @@ def _mission(table: dict, vehicle: Vehicle, source: str) -> Mission:
                 f"{where} arm_cycles[{i}] duration = {c.duration!r}; allowed: >= {MIN_ARM_CYCLE} s"
             )
     if ee_target:
-        from aerialftc.systems.clik import check_reachable
+        from aerialftc.systems.arm_motion import check_reachable
 
         try:
             check_reachable(vehicle.arm, ee_target)

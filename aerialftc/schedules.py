@@ -41,7 +41,7 @@ def arm_windows(scenario: Scenario) -> list:
     Task space through CLIK when the mission has an ``ee_target``, else joint space to
     ``arm_target``.
     """
-    from aerialftc.systems.clik import arm_joint_motion, arm_sampling_motion
+    from aerialftc.systems.arm_motion import arm_joint_motion, arm_sampling_motion
 
     m, v = scenario.mission, scenario.vehicle
     out = []

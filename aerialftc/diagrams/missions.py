@@ -120,7 +120,7 @@ def coverage_mission(table: dict, vehicle: Vehicle):
     if len(samples):
         if vehicle.arm is None:
             raise ValueError(f"mission.samples need an arm; {vehicle.name} has none")
-        from aerialftc.systems.clik import check_reachable
+        from aerialftc.systems.arm_motion import check_reachable
 
         check_reachable(vehicle.arm, ee_target)
         p_B = np.asarray(vehicle.arm.base_offset) + np.asarray(vehicle.arm.R_B0) @ ee_target

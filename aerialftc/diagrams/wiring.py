@@ -88,7 +88,8 @@ def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: di
     b, h = builder, handles
     if h.servo is None:
         return
-    from aerialftc.systems.clik import ClikController, EndEffectorPathSource, JointScheduleSource
+    from aerialftc.systems.arm_motion import EndEffectorPathSource, JointScheduleSource
+    from aerialftc.systems.clik import ClikController
 
     v, period = scenario.vehicle, scenario.control_period
     if scenario.mission.ee_target:

@@ -30,12 +30,8 @@ from aerialftc.schedules import (
     attitude_trajectory,
     mission_trajectory,
 )
-from aerialftc.systems.clik import (
-    ClikGains,
-    EndEffectorPathSource,
-    JointScheduleSource,
-    joint_limit_gradient,
-)
+from aerialftc.systems.arm_motion import EndEffectorPathSource, JointScheduleSource
+from aerialftc.systems.clik import ClikGains, joint_limit_gradient
 from aerialftc.systems.controller import attitude_mission_signals
 from aerialftc.systems.faults import fault_schedule, needs_state
 from aerialftc.systems.monitor import COS_MAX_TILT, CRASH_DEPTH, plant_steps

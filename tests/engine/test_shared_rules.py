@@ -80,7 +80,8 @@ def test_both_engines_agree_at_other_steps_and_periods(time_step, period):
                                               control_period=period)  # fmt: skip
     fast, drake = engine.fly(sc), simulate(sc)
     assert fast.status == drake.status
-    assert fast.t.size == drake.t.size == plant_steps(1.2, time_step) // round(period / time_step) + 1
+    ratio = round(period / time_step)
+    assert fast.t.size == drake.t.size == plant_steps(1.2, time_step) // ratio + 1
     for name in ("control", "control_actual", "sliding_surface"):
         a, b = fast.signals[name], drake.signals[name]
         scale = np.max(np.abs(b), axis=0) + 1e-12
@@ -119,9 +120,8 @@ def test_the_fast_engine_arguments_are_named(monkeypatch):
 def test_the_schedule_cache_is_keyed_by_content_not_by_the_vehicle_name():
     import dataclasses
 
-    from aerialftc.engine.population import _schedule
-
     from aerialftc.engine import population
+    from aerialftc.engine.population import _schedule
 
     sc = load_scenario("am-tuning").replace(duration=0.5)  # CLIK: the EE path of the links
     v = sc.vehicle

@@ -8,18 +8,20 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from aerialftc.frames import rotation_body_to_world
-from aerialftc.systems.clik import (
-    ArmKinematics,
-    ClikController,
-    ClikGains,
+from aerialftc.systems.arm_motion import (
     EndEffectorPathSource,
     JointScheduleSource,
     arm_joint_motion,
     arm_sampling_motion,
+    planar_ik,
+)
+from aerialftc.systems.clik import (
+    ArmKinematics,
+    ClikController,
+    ClikGains,
     clik_step,
     joint_limit_gradient,
     joint_limit_weights,
-    planar_ik,
     weighted_dls_pinv,
     world_to_arm_base,
 )

@@ -11,7 +11,7 @@ from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from aerialftc.frames import rh_euler, rotation_body_to_world, thesis_euler, wrap_angle
-from aerialftc.systems.clik import JointScheduleSource, arm_joint_motion
+from aerialftc.systems.arm_motion import JointScheduleSource, arm_joint_motion
 from aerialftc.systems.plant import JointServo, add_plant, build_multibody, set_plant_state
 from aerialftc.systems.reference_model import (
     ReferenceModel,
