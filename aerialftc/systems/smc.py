@@ -1,4 +1,6 @@
-"""Sliding-mode control laws of the thesis (Ch 3.3.2–3.7) as pure, batched numpy functions.
+"""Sliding-mode control of the thesis (Ch 3.3.2–3.7): the cascade, the controller kernel, its
+packed gains and state (the elementwise laws themselves are in :mod:`aerialftc.systems.smc_laws`,
+re-exported here).
 
 Every function works on arrays with leading batch axes: per-DoF quantities have shape (..., 6)
 in the order X, Y, Z, roll φ, pitch θ, yaw ψ (:data:`aerialftc.frames.DOF_NAMES`). Gains are any
@@ -48,7 +50,32 @@ from typing import NamedTuple
 import numpy as np
 
 from aerialftc.frames import STATE_SIZE, wrap_angle
-from aerialftc.jit import batch_rows, loop_njit, njit, vectorize
+from aerialftc.jit import batch_rows, loop_njit, njit
+from aerialftc.systems.smc_laws import (  # re-exported: the laws are part of this module's API
+    ADAPTATION_CODES,
+    REACHING_CODES,
+    classical_surface,
+    corrective_control,
+    equivalent_control,
+    equivalent_control_ufunc,
+    integral_surface,
+    plestan_gain_rate,
+    projected_euler_step,
+    projected_euler_ufunc,
+    reach_by_code,
+    reaching_function,
+    roy_gain,
+    roy_gain_rates,
+    roy_r0_rate,
+    roy_r1_rate,
+    sat_reaching,
+    shtessel_beta,
+    shtessel_gain_rate,
+    sign_reaching,
+    super_twisting_control,
+    super_twisting_integral_rate,
+    tanh_reaching,
+)
 from aerialftc.vehicles import GRAVITY
 
 DEFAULT_MAX_TILT = np.pi / 6  # rad, guard on φ_d, θ_d (not in the thesis)
@@ -106,147 +133,6 @@ class SMCState(NamedTuple):
     att_filter: np.ndarray  # (..., 2) filtered φ_d, θ_d
     att_filter_rate: np.ndarray  # (..., 2) filtered φ̇_d, θ̇_d
     started: np.ndarray  # (...,) 0 before the first update (filter not yet initialised), else 1
-
-
-# -- reaching functions (ufuncs: any batch shape; scalars inside the kernel) --------------------
-@vectorize
-def sign_reaching(s):
-    """σ_D = sgn(s), eq 3.19–3.20 (sgn(0) = 0)."""
-    return np.sign(s)
-
-
-@vectorize
-def tanh_reaching(s, lam):
-    """σ_H = tanh(s/λ), eq 3.22."""
-    return np.tanh(s / lam)
-
-
-@vectorize
-def sat_reaching(s, lam):
-    """σ_B = sat(s): s/λ inside the boundary layer |s| < λ, sgn(s) outside, eq 3.23–3.24."""
-    return min(max(s / lam, -1.0), 1.0)
-
-
-_REACHING = {"sgn": 0, "tanh": 1, "sat": 2}
-_ADAPTATION = {None: 0, "plestan": 1, "roy": 2, "shtessel": 3}
-
-
-@loop_njit
-def _reach(kind, s, lam):
-    """σ for the integer ``kind`` 0 sgn, 1 tanh, 2 sat (kernel)."""
-    if kind == 0:
-        return sign_reaching(s)
-    if kind == 1:
-        return tanh_reaching(s, lam)
-    return sat_reaching(s, lam)
-
-
-def reaching_function(kind: str, s, lam=None):
-    """σ for ``kind`` in {"sgn", "tanh", "sat"} (3.19, 3.22, 3.23); tanh and sat need λ > 0."""
-    if kind == "sgn":
-        return sign_reaching(s)
-    if kind in ("tanh", "sat") and (lam is None or not np.all(np.asarray(lam, dtype=float) > 0)):
-        raise ValueError(f"reaching {kind!r} needs a boundary-layer width lam > 0, got {lam!r}")
-    if kind == "tanh":
-        return tanh_reaching(s, lam)
-    if kind == "sat":
-        return sat_reaching(s, lam)
-    raise ValueError(f"reaching kind must be 'sgn', 'tanh' or 'sat', got {kind!r}")
-
-
-# -- surfaces and control laws -------------------------------------------------------------------
-@vectorize
-def classical_surface(e, e_dot, c1):
-    """s = c1·e + ė, eq 3.15."""
-    return c1 * e + e_dot
-
-
-@vectorize
-def integral_surface(e, e_dot, e_integral, c1, c2):
-    """s = c1·e + ė + c2·∫e dτ, eq 3.30."""
-    return c1 * e + e_dot + c2 * e_integral
-
-
-@vectorize
-def _equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2):
-    return b_inv * (-c1 * e_dot - c2 * e + acc_d - f)
-
-
-def equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2=0.0):
-    """U_eq = b⁻¹(−c1·ė − c2·e + ẍ_d − f(x)), eq 3.25 (c2 = 0) and the ISMC part of 3.31."""
-    return _equivalent_control(b_inv, e, e_dot, acc_d, f, c1, c2)
-
-
-@vectorize
-def corrective_control(b_inv, s, sigma, k1, k2):
-    """U_D = b⁻¹(−k1·σ − k2·s), eq 3.18; with k1 → α it is the adaptive 3.35."""
-    return b_inv * (-k1 * sigma - k2 * s)
-
-
-@vectorize
-def super_twisting_control(s, k1, u_b):
-    """The super-twisting reaching term −k1·√|s|·sgn(s) + U_B, eq 3.60 (α for k1: 3.74)."""
-    return -k1 * np.sqrt(np.abs(s)) * np.sign(s) + u_b
-
-
-@vectorize
-def super_twisting_integral_rate(s, k2):
-    """U̇_B = −k2·sgn(s), eq 3.60 (β for k2: 3.74)."""
-    return -k2 * np.sign(s)
-
-
-@vectorize
-def plestan_gain_rate(alpha, s, eta_alpha, mu, alpha_m, eta_D):
-    """α̇ of the Plestan law, eq 3.37: η_α·|s|·sgn(|s| − μ) if α > α_m, else η_D."""
-    abs_s = np.abs(s)
-    return eta_alpha * abs_s * np.sign(abs_s - mu) if alpha > alpha_m else eta_D
-
-
-@vectorize
-def shtessel_gain_rate(alpha, s, eta_alpha, mu, alpha_m, eta_D):
-    """α̇ of the Shtessel law, eq 3.76: η_α·sgn(|s| − μ) if α > α_m, else η_D."""
-    return eta_alpha * np.sign(np.abs(s) - mu) if alpha > alpha_m else eta_D
-
-
-@vectorize
-def shtessel_beta(alpha, eta_beta):
-    """β = η_β·α, eq 3.77."""
-    return eta_beta * alpha
-
-
-@vectorize
-def roy_gain(r0, r1, e):
-    """α = r0 + r1·|e|, eq 3.44."""
-    return r0 + r1 * np.abs(e)
-
-
-@vectorize
-def roy_r0_rate(r0, s, rho0):
-    """ṙ0 = |s| − ρ0·r0, eq 3.45."""
-    return np.abs(s) - rho0 * r0
-
-
-@vectorize
-def roy_r1_rate(r1, s, e, rho1):
-    """ṙ1 = |s|·|e| − ρ1·r1, eq 3.46."""
-    return np.abs(s) * np.abs(e) - rho1 * r1
-
-
-def roy_gain_rates(r0, r1, s, e, rho0, rho1):
-    """(ṙ0, ṙ1) = (|s| − ρ0·r0, |s|·|e| − ρ1·r1), eq 3.45–3.46."""
-    return roy_r0_rate(r0, s, rho0), roy_r1_rate(r1, s, e, rho1)
-
-
-@vectorize
-def _projected_euler_step(value, rate, dt, floor, ceiling):
-    new = value + dt * rate
-    new = max(new, min(value, floor))
-    return min(new, max(value, ceiling))
-
-
-def projected_euler_step(value, rate, dt, floor, ceiling=np.inf):
-    """value + dt·rate, never carried from ≥ floor to below it nor from ≤ ceiling to above it."""
-    return _projected_euler_step(value, rate, dt, floor, ceiling)
 
 
 # -- model terms and the cascade -----------------------------------------------------------------
@@ -416,8 +302,8 @@ def structure_codes(name_or_structure) -> np.ndarray:
     return np.array(
         [
             int(st.surface == "integral"),
-            _REACHING[st.reaching],
-            _ADAPTATION[st.adaptation],
+            REACHING_CODES[st.reaching],
+            ADAPTATION_CODES[st.adaptation],
             int(st.super_twisting),
         ],
         dtype=np.int64,
@@ -575,7 +461,7 @@ def dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
         gain = cs[6 + i] if adaptation == 3 else G[0, i]
         reach = super_twisting_control(s, gain, cs[24 + i])  # 3.60 / 3.74
     else:
-        sigma = _reach(codes[1], s, G[4, i])
+        sigma = reach_by_code(codes[1], s, G[4, i])
         if adaptation == 2:
             gain = roy_gain(cs[12 + i], cs[18 + i], e[i])  # 3.44
         elif adaptation == 1 or adaptation == 3:
@@ -583,7 +469,7 @@ def dof_law(codes, i, e, e_dot, acc_d, f, G, cs):
         else:
             gain = G[0, i]
         reach = corrective_control(1.0, s, sigma, gain, G[1, i])  # 3.18 / 3.35 with b = 1
-    return s, reach + _equivalent_control(1.0, e[i], e_dot[i], acc_d[i], f[i], c1, c2)
+    return s, reach + equivalent_control_ufunc(1.0, e[i], e_dot[i], acc_d[i], f[i], c1, c2)
 
 
 @loop_njit
@@ -614,12 +500,12 @@ def advance_dof_state(codes, i, s, e_i, G, cs, cs_out, dt):
             rate = plestan_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.37
         else:
             rate = shtessel_gain_rate(alpha, s, G[5, i], G[6, i], G[7, i], G[8, i])  # 3.76
-        alpha = _projected_euler_step(alpha, rate, dt, G[7, i], G[9, i])
+        alpha = projected_euler_ufunc(alpha, rate, dt, G[7, i], G[9, i])
     elif adaptation == 2:
         d0 = roy_r0_rate(r0, s, G[10, i])  # 3.45
         d1 = roy_r1_rate(r1, s, e_i, G[11, i])  # 3.46
-        r0 = _projected_euler_step(r0, d0, dt, G[12, i], np.inf)
-        r1 = _projected_euler_step(r1, d1, dt, G[13, i], np.inf)
+        r0 = projected_euler_ufunc(r0, d0, dt, G[12, i], np.inf)
+        r1 = projected_euler_ufunc(r1, d1, dt, G[13, i], np.inf)
     if codes[3] == 1:
         beta = shtessel_beta(cs[6 + i], G[14, i]) if adaptation == 3 else G[1, i]
         u_b = u_b + dt * super_twisting_integral_rate(s, beta)  # 3.60 / 3.74
