@@ -102,8 +102,10 @@ Signals are kept at the control rate, as the diagram's loggers publish them: the
 t_k, before that instant's updates.
 
 A particle whose state turns non-finite, whose Z goes below −0.2 m (crash) or whose tilt passes
-80° (:data:`aerialftc.schedules.CRASH_DEPTH`, :data:`~aerialftc.schedules.MAX_TILT`)
-is frozen at that step with the diagram's status and message; the others fly on.
+80° (:data:`aerialftc.systems.monitor.CRASH_DEPTH`, :data:`~aerialftc.systems.monitor.MAX_TILT`)
+is frozen at that step with the diagram's status and message, by the diagram monitor's own
+kernel (:func:`aerialftc.systems.monitor.plant_state_status`); the others fly on. A flight takes
+:func:`~aerialftc.systems.monitor.plant_steps` steps, the diagram's rule for where it ends.
 
 Tuning on it: :class:`aerialftc.tuning.fast.FastGainTuningProblem`. Modules:
 :mod:`~aerialftc.engine.population` (the Python side, :func:`simulate_population`, :func:`fly`),
