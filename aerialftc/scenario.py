@@ -29,6 +29,7 @@ Layout (all sections but ``mission`` optional)::
                                # (7.1) → speed (2.86); gain lists then have 4 entries
                                # (X, Y, Z, yaw) and faults scale a rotor's desired PWM
     period = 0.002             # s
+    firmware = "2022.09"       # crazyflie structure: the firmware release (or "2026.08")
     preset = ""                # optional thesis gain set (controllers.PRESETS), e.g.
                                # "table4.1/CSMC_1": the base instead of the defaults, taken as
                                # printed (outside the tuning bounds where the thesis is)
@@ -112,6 +113,7 @@ from aerialftc.schema import (
     vector,
 )
 from aerialftc.systems.arm_recovery import ArmRecoverySpec
+from aerialftc.systems.crazyflie import DEFAULT_FIRMWARE, FIRMWARE_RELEASES
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
 from aerialftc.systems.faults import FAULT_KINDS, RotorFault
 from aerialftc.systems.wind import AIR_DENSITY, WindSpec, wind_as_mapping, wind_from_mapping
@@ -156,6 +158,7 @@ class Scenario:
     duration: float
     controller: str = "ISMC_h"
     structure: str = "six_dof"  # or "crazyflie" (STRUCTURES)
+    firmware: str = DEFAULT_FIRMWARE  # the crazyflie structure's release (FIRMWARE_RELEASES)
     gains: dict = field(default_factory=dict)
     gains_preset: str = ""  # key of controllers.PRESETS used as the base of the gains
     control_period: float = 0.002
@@ -193,6 +196,8 @@ class Scenario:
             f"structure = {_toml_value(self.structure)}",
             f"period = {self.control_period!r}",
             *([f"preset = {_toml_value(self.gains_preset)}"] if self.gains_preset else []),
+            *([f"firmware = {_toml_value(self.firmware)}"] if self.firmware != DEFAULT_FIRMWARE
+              else []),  # fmt: skip
         ]
         if self.gains:
             lines.append("[controller.gains]")
@@ -366,6 +371,7 @@ SCHEMA: dict[str, dict] = {
         "structure": text("six_dof", choices=STRUCTURES),
         "period": number(0.002, lo=1e-4, hi=0.1, unit="s"),
         "preset": text(""),
+        "firmware": text(DEFAULT_FIRMWARE, choices=tuple(FIRMWARE_RELEASES)),  # motor saturation
         "gains": table(),  # keys: the controller's fields (controllers.controller_spec)
     },
     "controller.gains": {},  # filled per controller: vector(n=6) of each field
@@ -555,6 +561,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             structure=ctrl["structure"],
             gains=gains,
             gains_preset=ctrl["preset"],
+            firmware=ctrl["firmware"],
             control_period=ctrl["period"],
             time_step=plant["time_step"],
             fdd=fdd["mode"],

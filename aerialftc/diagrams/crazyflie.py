@@ -70,9 +70,11 @@ def make_crazyflie_diagram(
     traj = b.AddNamedSystem("trajectory", TrajectorySource(trajectory))
     gains = None if scenario.controller == "Mellinger" else resolve_gains(scenario)
     ctrl = b.AddNamedSystem(
-        "controller", CrazyflieController(v, scenario.controller, gains, period=period)
+        "controller", CrazyflieController(v, scenario.controller, gains, period=period,
+                                          release=scenario.firmware)  # fmt: skip
     )
-    power = b.AddNamedSystem("power_distribution", PowerDistribution())
+    power = b.AddNamedSystem("power_distribution",
+                             PowerDistribution(saturation=ctrl.units.saturation))  # fmt: skip
     fault = b.AddNamedSystem("pwm_fault", PwmFault(scenario.faults))
     to_speed = b.AddNamedSystem("pwm_to_speed", PwmToSpeed(v))
     rotors = b.AddNamedSystem(
@@ -120,14 +122,15 @@ def make_crazyflie_diagram(
     diagram = b.Build()
     diagram.set_name("aerialftc_crazyflie")
     return FtcDiagram(diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer,
-                      layout, crazyflie_derived_signals(v, scenario.faults))  # fmt: skip
+                      layout, crazyflie_derived_signals(v, scenario.faults,
+                                                        scenario.firmware))  # fmt: skip
 
 
-def crazyflie_derived_signals(vehicle, faults) -> dict:
+def crazyflie_derived_signals(vehicle, faults, release="2022.09") -> dict:
     """The logged signals computed from the record after the flight:
     :func:`aerialftc.systems.crazyflie.firmware_derived_signals` (the fast engine computes its
     logs with the same function)."""
-    return firmware_derived_signals(vehicle, faults)
+    return firmware_derived_signals(vehicle, faults, release)
 
 
 def write_cfclient_log(log, scenario: Scenario, path):

@@ -470,14 +470,15 @@ def _firmware(scenario: Scenario, cs0, n_log: int, pwm_eff) -> tuple:
     from ``cs0``. For the six-DoF structure the flag is off and the arrays empty."""
     B = cs0.shape[0]
     if scenario.structure != "crazyflie":
-        return (np.zeros(3), np.zeros((B, 0)), np.zeros(0), np.zeros(0), np.zeros(4),
+        return (np.zeros(3), np.zeros((B, 0)), np.zeros(0), np.zeros(0), np.zeros(5),
                 np.zeros(3), np.zeros((0, 4)), np.zeros((0, 0, 4)))  # fmt: skip
     from aerialftc.systems.crazyflie import HELD_SIZE, CrazyflieController
 
     smc = scenario.controller != "Mellinger"
     ctrl = CrazyflieController(scenario.vehicle, scenario.controller,
                                resolve_gains(scenario) if smc else None,
-                               period=scenario.control_period)  # fmt: skip
+                               period=scenario.control_period,
+                               release=scenario.firmware)  # fmt: skip
     _codes, _vt, _G, F, A, units, yaw_per_nm, quad, _M = ctrl.kernel_arrays()
     xd0 = np.tile(ctrl.initial_state(), (B, 1))
     if smc:
@@ -515,7 +516,8 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
 
         out["command"] = command
         t = np.arange(command.shape[1]) * scenario.control_period
-        for name, f in firmware_derived_signals(scenario.vehicle, scenario.faults).items():
+        for name, f in firmware_derived_signals(scenario.vehicle, scenario.faults,
+                                                scenario.firmware).items():  # fmt: skip
             if name != "effectiveness":
                 out[name] = f(t, out)
     return out

@@ -180,7 +180,8 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
     for i in range(4):
         fh[i] = min(max(ema[i], EFFECTIVENESS_FLOOR), 1.0)
     if fw_cmd.shape[0] > 0:
-        command_to_control_into(fw_cmd, fh, fw_quad[0], fw_quad[1], fw_quad[2], M, pwm_max,
+        # (the clip rule, as the diagram's NeuralFdd: the commanded U its models were trained on)
+        command_to_control_into(fw_cmd, fh, fw_quad[0], fw_quad[1], fw_quad[2], M, pwm_max, 0.0,
                                 u_prev, cw)  # fmt: skip
     else:
         inverse_mix_into(Minv, U, fh, lo, hi, om, sat)
@@ -336,7 +337,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                            (jref0 if n == 0 else _row_into(jref_next, n - 1, jbuf)), rnew,
                            rbuf)  # fmt: skip
         if use_fw:  # 7.1 (PWM / f̂), the PWM fault f(t_n)·PWM, the inverse of 2.86
-            power_distribution_into(xd[4:8], f_nn, fw_units[3], pwm, pwm_sat)
+            power_distribution_into(xd[4:8], f_nn, fw_units[3], fw_units[4], pwm, pwm_sat)
             for i in range(4):
                 omega_cmd[i] = max(pwm_to_speed(pwm_eff[n, i] * pwm[i], fw_quad[0], fw_quad[1],
                                                 fw_quad[2]), lo)  # fmt: skip

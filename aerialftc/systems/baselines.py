@@ -305,6 +305,7 @@ class _BaselineController(HeldStateController):
 
     _gains_type: ClassVar[type]
     _state_type: ClassVar[type]
+    _initial_started: ClassVar[float]  # the initial state's ``started``
 
     def __init__(self, vehicle, gains, period):
         LeafSystem.__init__(self)
@@ -329,6 +330,7 @@ class _BaselineController(HeldStateController):
         self._lay_out_state(blocks)
         x0 = np.zeros(self._size)
         x0[self._slices["U"]] = [self._terms.mass * self._terms.gravity, 0.0, 0.0, 0.0]  # hover
+        x0[self._slices["started"]] = self._initial_started
         self._xd_index = self.DeclareDiscreteState(x0)
 
         self._declare_ports(surface_block="e")
@@ -363,6 +365,7 @@ class MellingerController(_BaselineController):
 
     _gains_type = MellingerGains
     _state_type = MellingerState
+    _initial_started = 1.0  # the firmware's D term sees (e_ω − 0)/dt on its first step
 
     def __init__(self, vehicle, gains=None, *, period=1.0 / 500.0):
         super().__init__(vehicle, gains, period)
@@ -380,6 +383,7 @@ class PidController(_BaselineController):
 
     _gains_type = PidGains
     _state_type = PidState
+    _initial_started = 0.0  # the first update's derivative terms are 0
 
     def __init__(self, vehicle, gains=None, *, period=1.0 / 500.0):
         super().__init__(vehicle, gains, period)

@@ -71,8 +71,8 @@ from aerialftc.systems.mellinger import (
     MellingerGains,
     MellingerState,
     mellinger_attitude_into,
-    mellinger_force_into,
     mellinger_gains_cf2,
+    mellinger_into,
     pack_mellinger_gains,
 )
 from aerialftc.systems.rotors import _inverse_mixer_matrix, mix_into, mixer_matrix
@@ -111,6 +111,22 @@ POWER_DISTRIBUTION_INVERSE = np.diag([0.25, 1.0, 1.0, 0.25]) @ POWER_DISTRIBUTIO
 POWER_DISTRIBUTION_INVERSE.flags.writeable = False
 _MIN_EFFECTIVENESS = 1e-3
 
+# The firmware releases the structure flies (scenario key ``controller.firmware``) and the motor
+# saturation rule of each one's power_distribution_quadrotor.c: "clip" each motor to
+# [0, pwm_max] (every release up to 2022.09, the thesis's firmware); "reduce": subtract the
+# largest overshoot above pwm_max from all four motors, then floor at 0 (from 2022.12, firmware
+# commit d92c7205).
+FIRMWARE_RELEASES = {"2022.09": "clip", "2026.08": "reduce"}
+DEFAULT_FIRMWARE = "2022.09"
+SATURATION_RULES = ("clip", "reduce")
+
+
+def _reduce_flag(saturation: str) -> float:
+    """The kernels' saturation argument: 0.0 clip, 1.0 reduce (ValueError for another name)."""
+    if saturation not in SATURATION_RULES:
+        raise ValueError(f"saturation {saturation!r}: choose {' or '.join(SATURATION_RULES)}")
+    return float(saturation == "reduce")
+
 
 @dataclass(frozen=True)
 class FirmwareUnits:
@@ -122,6 +138,7 @@ class FirmwareUnits:
     yaw_unit: float = YAW_UNIT  # N·m (firmware CF 2.x) per yaw command: the Mellinger's own ψ
     command_limit: float = COMMAND_LIMIT  # |cmd_φ|, |cmd_θ|, |cmd_ψ| limit
     pwm_max: float = PWM_MAX_16BIT  # 16-bit PWM register
+    saturation: str = "clip"  # motor saturation rule (SATURATION_RULES, FIRMWARE_RELEASES)
 
     def __post_init__(self):
         for name in ("yaw_thrust", "mass_thrust", "roll_pitch_unit", "yaw_unit",
@@ -129,47 +146,64 @@ class FirmwareUnits:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FirmwareUnits.{name} must be positive and finite, got {value!r}")
+        _reduce_flag(self.saturation)
 
     @classmethod
-    def for_vehicle(cls, vehicle) -> FirmwareUnits:
-        """yawThrust from the vehicle's PWM map and c_Q at hover: PWM'(ω_h)/(8 c_Q ω_h).
+    def for_vehicle(cls, vehicle, release: str = DEFAULT_FIRMWARE) -> FirmwareUnits:
+        """yawThrust from the vehicle's PWM map and c_Q at hover: PWM'(ω_h)/(8 c_Q ω_h); the
+        saturation rule of the firmware ``release`` (:data:`FIRMWARE_RELEASES`).
 
         A yaw command c adds ±c to each PWM (7.1), so each speed moves by ±c/PWM'(ω_h) (2.86)
         and U4 = c_Q Σ ±ω_i² (2.47) by 8 c_Q ω_h c / PWM'(ω_h).
         """
+        if release not in FIRMWARE_RELEASES:
+            raise ValueError(f"firmware release {release!r}: choose "
+                             f"{' or '.join(FIRMWARE_RELEASES)}")  # fmt: skip
         a2, a1, _ = vehicle.pwm_map.quadratic
         w = vehicle.hover_omega
-        return cls(yaw_thrust=(2.0 * a2 * w + a1) / (8.0 * vehicle.c_Q * w))
+        return cls(yaw_thrust=(2.0 * a2 * w + a1) / (8.0 * vehicle.c_Q * w),
+                   saturation=FIRMWARE_RELEASES[release])  # fmt: skip
 
     def as_array(self) -> np.ndarray:
-        """(mass_thrust, roll_pitch_unit, command_limit, pwm_max): what the kernels read."""
-        return np.array([self.mass_thrust, self.roll_pitch_unit, self.command_limit, self.pwm_max])
+        """(mass_thrust, roll_pitch_unit, command_limit, pwm_max, reduce): what the kernels
+        read; ``reduce`` 1.0 for the saturation rule "reduce", 0.0 for "clip"."""
+        return np.array([self.mass_thrust, self.roll_pitch_unit, self.command_limit, self.pwm_max,
+                         _reduce_flag(self.saturation)])  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
 # Functional core
 # --------------------------------------------------------------------------------------------
 @loop_njit
-def power_distribution_into(cmd, f_hat, pwm_max, pwm_out, saturated_out):
+def power_distribution_into(cmd, f_hat, pwm_max, reduce, pwm_out, saturated_out):
     """PWM_i of eq 7.1 from the commands, divided by the estimated effectiveness f̂_i (clipped
-    to [1e-3, 1]; ones for passive FTC) and clipped to [0, pwm_max]; ``saturated_out`` is 1.0
-    where the unclipped PWM left that range (kernel)."""
+    to [1e-3, 1]; ones for passive FTC), then saturated (kernel): with ``reduce`` 0 each PWM is
+    clipped to [0, pwm_max] (the firmware up to 2022.09); with ``reduce`` 1 the largest
+    overshoot above pwm_max is subtracted from all four, then each is floored at 0 (2022.12 on,
+    ``powerDistributionCap``). ``saturated_out`` is 1.0 where a PWM differs from its 7.1 value.
+    """
+    top = 0.0
     for r in range(4):
         p = 0.0
         for c in range(4):
             p += POWER_DISTRIBUTION[r, c] * cmd[c]
-        p = p / min(max(f_hat[r], _MIN_EFFECTIVENESS), 1.0)
-        saturated_out[r] = 1.0 if (p < 0.0 or p > pwm_max) else 0.0
-        pwm_out[r] = min(max(p, 0.0), pwm_max)
+        pwm_out[r] = p / min(max(f_hat[r], _MIN_EFFECTIVENESS), 1.0)
+        top = max(top, pwm_out[r])
+    cut = top - pwm_max if (reduce > 0.0 and top > pwm_max) else 0.0
+    for r in range(4):
+        p = pwm_out[r] - cut
+        q = min(max(p, 0.0), pwm_max)
+        saturated_out[r] = 1.0 if (cut > 0.0 or q != p) else 0.0
+        pwm_out[r] = q
 
 
 @njit
-def _power_distribution_batch(cmd, f_hat, pwm_max, pwm, sat):
+def _power_distribution_batch(cmd, f_hat, pwm_max, reduce, pwm, sat):
     for i in range(cmd.shape[0]):
-        power_distribution_into(cmd[i], f_hat[i], pwm_max, pwm[i], sat[i])
+        power_distribution_into(cmd[i], f_hat[i], pwm_max, reduce, pwm[i], sat[i])
 
 
-def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT):
+def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT, saturation="clip"):
     """PWM duty cycles of the commands, eq 7.1 (with the active-FTC division by f̂).
 
     Parameters
@@ -177,27 +211,37 @@ def power_distribution(command, effectiveness=None, pwm_max=PWM_MAX_16BIT):
     command : (..., 4) cmd_Z, cmd_φ, cmd_θ, cmd_ψ
     effectiveness : (..., 4), optional, estimated remaining effectiveness f̂_i
     pwm_max : float, the PWM ceiling (16-bit)
+    saturation : "clip" (each motor, firmware ≤ 2022.09) or "reduce" (all four by the largest
+        overshoot, then ≥ 0: firmware ≥ 2022.12); :data:`FIRMWARE_RELEASES`
 
     Returns
     -------
     pwm : (..., 4) in [0, pwm_max];  saturated : (..., 4) bool
+
+    Example
+    -------
+    >>> power_distribution([70000.0, 20000.0, 0.0, 0.0])[0]  # 60000 60000 65535 65535
+    >>> power_distribution([70000.0, 20000.0, 0.0, 0.0], saturation="reduce")[0]
+    ... # 45535 45535 65535 65535 (2026.08)
     """
+    reduce = _reduce_flag(saturation)
     eff = np.ones(4) if effectiveness is None else effectiveness
     (c, e), lead = batch_rows(command, eff, widths=(4, 4))
     pwm, sat = np.empty_like(c), np.empty_like(c)
-    _power_distribution_batch(c, e, float(pwm_max), pwm, sat)
+    _power_distribution_batch(c, e, float(pwm_max), reduce, pwm, sat)
     return pwm.reshape(lead + (4,)), sat.reshape(lead + (4,)) > 0.5
 
 
 @loop_njit
-def command_to_control_into(cmd, f_hat, a2, a1, a0, M, pwm_max, out, work):
+def command_to_control_into(cmd, f_hat, a2, a1, a0, M, pwm_max, reduce, out, work):
     """U1..U4 that the commands give with healthy rotors at steady state: PWM by 7.1 (divided
-    by the estimate ``f_hat``, ones for passive FTC, and clipped), rotor speeds by the inverse
+    by the estimate ``f_hat``, ones for passive FTC, and saturated by the rule ``reduce``,
+    :func:`power_distribution_into`), rotor speeds by the inverse
     of 2.86, U by 2.47 (``M`` from :func:`mixer_matrix`) (kernel). This is the conversion the
     active structure of Fig 7.3 feeds the FDD with: the U the rotors are commanded. ``work``:
     12 floats of scratch."""
     pwm, sat, w = work[0:4], work[4:8], work[8:12]
-    power_distribution_into(cmd, f_hat, pwm_max, pwm, sat)
+    power_distribution_into(cmd, f_hat, pwm_max, reduce, pwm, sat)
     for r in range(4):
         w[r] = pwm_to_speed(pwm[r], a2, a1, a0)
     mix_into(M, w, out)
@@ -221,10 +265,10 @@ def control_to_command_into(U, a2, a1, a0, Minv, out):
 
 
 @njit
-def _command_to_control_batch(cmd, f_hat, a2, a1, a0, M, pwm_max, out):
+def _command_to_control_batch(cmd, f_hat, a2, a1, a0, M, pwm_max, reduce, out):
     work = np.empty(12)
     for i in range(cmd.shape[0]):
-        command_to_control_into(cmd[i], f_hat[i], a2, a1, a0, M, pwm_max, out[i], work)
+        command_to_control_into(cmd[i], f_hat[i], a2, a1, a0, M, pwm_max, reduce, out[i], work)
 
 
 @njit
@@ -233,14 +277,18 @@ def _control_to_command_batch(U, a2, a1, a0, Minv, out):
         control_to_command_into(U[i], a2, a1, a0, Minv, out[i])
 
 
-def command_to_control(command, vehicle, effectiveness=None, pwm_max=PWM_MAX_16BIT):
+def command_to_control(command, vehicle, effectiveness=None, pwm_max=PWM_MAX_16BIT,
+                       saturation="clip"):  # fmt: skip
     """U1..U4 (N, N·m, thesis signs) the commands (..., 4) give: 7.1 → 2.86 → 2.47, each PWM
-    divided by the estimated effectiveness (..., 4) when given (active FTC, Fig 7.3)."""
+    divided by the estimated effectiveness (..., 4) when given (active FTC, Fig 7.3) and
+    saturated by the rule ``saturation`` (:func:`power_distribution`)."""
+    reduce = _reduce_flag(saturation)
     eff = np.ones(4) if effectiveness is None else effectiveness
     (c, e), lead = batch_rows(command, eff, widths=(4, 4))
     out = np.empty_like(c)
     a2, a1, a0 = vehicle.pwm_map.quadratic
-    _command_to_control_batch(c, e, a2, a1, a0, mixer_matrix(vehicle), float(pwm_max), out)
+    _command_to_control_batch(c, e, a2, a1, a0, mixer_matrix(vehicle), float(pwm_max), reduce,
+                              out)  # fmt: skip
     return out.reshape(lead + (4,))
 
 
@@ -255,11 +303,12 @@ def control_to_command(control, vehicle):
 
 @loop_njit
 def firmware_commands_into(thrust, tau_x, tau_y, yaw_moment, yaw_per_nm, units, out):
-    """cmd_Z = massThrust·thrust (within [0, pwm_max]); cmd_φ = τ_x/unit, cmd_θ = −τ_y/unit
+    """cmd_Z = massThrust·thrust, not limited (as the firmware: the power distribution
+    saturates the motors; negative with the thrust); cmd_φ = τ_x/unit, cmd_θ = −τ_y/unit
     (U3 = −τ_y); cmd_ψ = yaw_per_nm·U4; the last three clamped to ±limit (kernel). ``units``
     from :meth:`FirmwareUnits.as_array`."""
     limit = units[2]
-    out[0] = min(max(units[0] * thrust, 0.0), units[3])
+    out[0] = units[0] * thrust
     out[1] = min(max(tau_x / units[1], -limit), limit)
     out[2] = min(max(-tau_y / units[1], -limit), limit)
     out[3] = min(max(yaw_per_nm * yaw_moment, -limit), limit)
@@ -348,34 +397,36 @@ def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_qu
     (:data:`aerialftc.systems.smc.CTRL_STATE_SIZE`), then the Mellinger state
     (:data:`MELLINGER_STATE_SIZE`)). With ``smc`` the four-DoF SMC
     (:func:`crazyflie_smc_step`; ``codes``, ``vt``, ``G`` as :func:`aerialftc.systems.smc.
-    smc_step`) gives the desired force and U4, else the firmware Mellinger's position law
-    (:func:`aerialftc.systems.mellinger.mellinger_force_into`, gains ``F``); the firmware's
-    attitude law (:func:`~aerialftc.systems.mellinger.mellinger_attitude_into`, gains ``A``)
-    the thrust and roll/pitch moments; :func:`firmware_commands_into` the commands (``units``
-    :meth:`FirmwareUnits.as_array`, ψ per N·m ``yaw_per_nm``); U the commands give with
-    healthy rotors (:func:`command_to_control_into`, ``pwm_quad`` the 2.86 coefficients,
-    ``M`` the mixer). ``work`` ≥ :data:`CONTROLLER_WORK` floats.
+    smc_step`) gives the desired force and U4 and the firmware's attitude law
+    (:func:`~aerialftc.systems.mellinger.mellinger_attitude_into`, gains ``A``) the thrust and
+    roll/pitch moments, else the whole firmware Mellinger does
+    (:func:`aerialftc.systems.mellinger.mellinger_into`, position gains ``F``; its position
+    and attitude integrals reset while the thrust is ≤ 0); :func:`firmware_commands_into` the
+    commands (``units`` :meth:`FirmwareUnits.as_array`, ψ per N·m ``yaw_per_nm``); U the
+    commands give with healthy rotors (:func:`command_to_control_into` with the units'
+    saturation rule, ``pwm_quad`` the 2.86 coefficients, ``M`` the mixer). ``work`` ≥
+    :data:`CONTROLLER_WORK` floats.
     """
     for i in range(xd.shape[0]):
         xd_out[i] = xd[i]
     mel = HELD_SIZE + (CTRL_STATE_SIZE if smc else 0)
     force, s = work[0:3], work[3:9]
-    u4 = 0.0
-    if smc:
-        u4 = crazyflie_smc_step(codes, vt, G, state, ref, xd[HELD_SIZE:mel], dt, force, s,
-                                xd_out[HELD_SIZE:mel], work[9:39])  # fmt: skip
-    else:
-        mellinger_force_into(F, vt[0], GRAVITY, state, ref, xd[mel:mel + 3], dt, force,
-                             xd_out[mel:mel + 3])  # fmt: skip
     R, w, tau = work[39:48].reshape((3, 3)), work[48:51], work[51:54]
     rotation_into(state[3], state[4], state[5], R)
     for i in range(3):
         w[i] = state[18 + i] * PITCH_SIGN[i]  # right-handed body rates
-    yaw_ref, yaw_rate_ref = ref[3], ref[7]
+    yaw_ref = ref[3]
     att_d = xd_out[14:16]
-    thrust = mellinger_attitude_into(A, R, w, force, yaw_ref, yaw_rate_ref, xd[mel + 3:mel + 13],
-                                     dt, xd_out[mel + 3:mel + 13], tau, att_d,
-                                     work[54:66])  # fmt: skip
+    u4 = 0.0
+    if smc:
+        u4 = crazyflie_smc_step(codes, vt, G, state, ref, xd[HELD_SIZE:mel], dt, force, s,
+                                xd_out[HELD_SIZE:mel], work[9:39])  # fmt: skip
+        thrust = mellinger_attitude_into(A, R, w, force, yaw_ref, ref[7], xd[mel + 3:mel + 13],
+                                         dt, xd_out[mel + 3:mel + 13], tau, att_d,
+                                         work[54:66])  # fmt: skip
+    else:
+        thrust = mellinger_into(F, A, vt[0], GRAVITY, state, ref, R, w, xd[mel:mel + 13], dt,
+                                xd_out[mel:mel + 13], tau, att_d, work[54:69])  # fmt: skip
     cmd = xd_out[4:8]
     if smc:
         firmware_commands_into(thrust, tau[0], tau[1], u4, yaw_per_nm, units, cmd)
@@ -391,7 +442,7 @@ def crazyflie_controller_step(smc, codes, vt, G, F, A, units, yaw_per_nm, pwm_qu
     for i in range(4):
         ones[i] = 1.0
     command_to_control_into(cmd, ones, pwm_quad[0], pwm_quad[1], pwm_quad[2], M, units[3],
-                            xd_out[0:4], work[70:82])  # fmt: skip
+                            units[4], xd_out[0:4], work[70:82])  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -411,31 +462,44 @@ _SMC_BLOCKS = (
 
 
 class CrazyflieController(HeldStateController):
-    """``CrazyflieController(vehicle, name, gains=None, *, period=1/500, units=None)``.
+    """``CrazyflieController(vehicle, name, gains=None, *, period=1/500, units=None,
+    release="2022.09", attitude_gains=None)``.
 
     The firmware-structure controller of Fig 7.2 (module docstring). ``name`` is a thesis SMC
     (``ISMC``, ``ISMC_h``, ``AISMC_p`` … : SMC on X, Y, Z, ψ + the Mellinger roll/pitch PD) or
-    ``"Mellinger"`` (the whole firmware Mellinger: position gains
-    :meth:`MellingerGains.for_vehicle`, attitude gains the firmware's). ``gains`` are the SMC's
-    (its roll and pitch columns are not used); ``units`` a :class:`FirmwareUnits` (default
-    :meth:`FirmwareUnits.for_vehicle`).
+    ``"Mellinger"`` (the whole firmware Mellinger: position gains the firmware's,
+    :func:`~aerialftc.systems.mellinger.mellinger_gains_cf2`, with the vehicle's mass as its
+    ``mass`` parameter; ``gains=MellingerGains.for_vehicle(vehicle)`` flies them scaled by the
+    mass instead, an option the firmware does not have; attitude gains the firmware's).
+    ``gains`` are otherwise the SMC's (its roll and pitch columns are not used); ``units`` a
+    :class:`FirmwareUnits` (default :meth:`FirmwareUnits.for_vehicle` of the firmware
+    ``release``, :data:`FIRMWARE_RELEASES`, which sets the motor saturation rule of the
+    commanded U). ``attitude_gains`` a :class:`MellingerGains` whose attitude fields the
+    Mellinger attitude law reads (default :func:`~aerialftc.systems.mellinger.
+    mellinger_gains_cf2`, the firmware's with a 30 Hz filter on the D term;
+    ``.replace(d_filter_hz=np.inf)`` gives the firmware's raw difference quotient).
 
     Outputs as :class:`aerialftc.systems.controller.SlidingModeController` plus ``command``
     (4); one held discrete state, a periodic update at ``period``, no direct feedthrough.
     """
 
-    def __init__(self, vehicle, name, gains=None, *, period=1.0 / 500.0, units=None):
+    def __init__(self, vehicle, name, gains=None, *, period=1.0 / 500.0, units=None,
+                 release=DEFAULT_FIRMWARE, attitude_gains=None):  # fmt: skip
         LeafSystem.__init__(self)
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period must be positive and finite, got {period!r}")
         self._name = name
         self._label = f"CrazyflieController({name})"
         self._vehicle = vehicle
-        self._units = FirmwareUnits.for_vehicle(vehicle) if units is None else units
+        self._units = FirmwareUnits.for_vehicle(vehicle, release) if units is None else units
         self._units_array = self._units.as_array()
         self._terms = VehicleTerms.from_vehicle(vehicle)
         self._dt = float(period)
-        self._attitude_gains = mellinger_gains_cf2()  # the firmware's, in its CF 2.x N·m
+        # the firmware's, in its CF 2.x N·m (the commands are these moments over the unit)
+        self._attitude_gains = mellinger_gains_cf2() if attitude_gains is None else attitude_gains
+        if type(self._attitude_gains) is not MellingerGains:
+            raise ValueError("attitude_gains must be MellingerGains, got "
+                             f"{type(self._attitude_gains).__name__}")  # fmt: skip
         self._smc = name != "Mellinger"
         blocks = [
             ("U", ("U1", "U2", "U3", "U4")),
@@ -455,7 +519,7 @@ class CrazyflieController(HeldStateController):
             self._packed_gains = pack_gains(gains)
             blocks += list(_SMC_BLOCKS)
         else:
-            gains = MellingerGains.for_vehicle(vehicle) if gains is None else gains
+            gains = mellinger_gains_cf2() if gains is None else gains
             if type(gains) is not MellingerGains:
                 raise ValueError(f"Mellinger gains must be MellingerGains, got {type(gains)}")
         self._gains = gains
@@ -465,6 +529,7 @@ class CrazyflieController(HeldStateController):
         hover = self._terms.mass * GRAVITY
         x0[self._slices["U"]] = [hover, 0.0, 0.0, 0.0]
         x0[self._slices["command"]] = [self._units.mass_thrust * hover, 0.0, 0.0, 0.0]
+        x0[self._slices["started"]] = 1.0  # the firmware's first D term: (e_ω − 0)/dt
         if self._smc:
             init = pack_state(initial_state(self._structure, gains))
             x0[self._slices["integral"].start : self._slices["smc_started"].stop] = init
@@ -476,7 +541,7 @@ class CrazyflieController(HeldStateController):
         mel = HELD_SIZE + (CTRL_STATE_SIZE if self._smc else 0)
         if (self._slices["pos_integral"].start, self._size) != (mel, mel + MELLINGER_STATE_SIZE):
             raise RuntimeError("CrazyflieController: state layout differs from the kernel's")
-        F, _ = pack_mellinger_gains(MellingerGains.for_vehicle(vehicle) if self._smc else gains)
+        F, _ = pack_mellinger_gains(mellinger_gains_cf2() if self._smc else gains)  # (SMC: unread)
         _, A = pack_mellinger_gains(self._attitude_gains)
         yaw_per_nm = self._units.yaw_thrust if self._smc else 1.0 / self._units.yaw_unit
         self._kernel_args = (
@@ -522,11 +587,15 @@ class CrazyflieController(HeldStateController):
 
 class PowerDistribution(LeafSystem):
     """``command`` (4) [+ ``effectiveness_estimate`` (4)] → ``pwm`` (4) and ``saturated`` (4):
-    eq 7.1, each PWM divided by f̂_i when the estimate is connected (active FTC, Fig 7.3)."""
+    eq 7.1, each PWM divided by f̂_i when the estimate is connected (active FTC, Fig 7.3),
+    saturated by the rule ``saturation`` (:func:`power_distribution`; "clip" as the firmware up
+    to 2022.09, "reduce" from 2022.12)."""
 
-    def __init__(self, pwm_max=PWM_MAX_16BIT):
+    def __init__(self, pwm_max=PWM_MAX_16BIT, *, saturation="clip"):
         super().__init__()
+        _reduce_flag(saturation)
         self._pwm_max = float(pwm_max)
+        self._saturation = saturation
         self._command = self.DeclareVectorInputPort("command", 4)
         self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
         self.DeclareVectorOutputPort("pwm", 4, self._calc_pwm)
@@ -534,7 +603,8 @@ class PowerDistribution(LeafSystem):
 
     def _distribute(self, context):
         f_hat = self._estimate.Eval(context) if self._estimate.HasValue(context) else None
-        return power_distribution(self._command.Eval(context), f_hat, self._pwm_max)
+        return power_distribution(self._command.Eval(context), f_hat, self._pwm_max,
+                                  self._saturation)  # fmt: skip
 
     def _calc_pwm(self, context, output):
         output.SetFromVector(self._distribute(context)[0])
@@ -596,18 +666,21 @@ class PwmToSpeed(LeafSystem):
         output.SetFromVector(np.maximum(w, self._floor))
 
 
-def firmware_derived_signals(vehicle, faults) -> dict:
+def firmware_derived_signals(vehicle, faults, release=DEFAULT_FIRMWARE) -> dict:
     """The logged signals computed from the record after the flight, with the arithmetic of the
     ports they stand for: ``pwm`` and ``saturated`` (:class:`PowerDistribution`: 7.1 of
-    ``command``, divided by ``effectiveness_estimate`` when there is one), ``effectiveness``
+    ``command``, divided by ``effectiveness_estimate`` when there is one, the motors saturated
+    by the rule of the firmware ``release``), ``effectiveness``
     (:class:`PwmFault`: the schedule f(t) at the sample times) and ``rotor_command``
     (:class:`PwmToSpeed` of the faulty PWM f·PWM). They cost nothing per step. Each is
     ``f(t, signals)`` of the sample times and the logged signals (``command``, and
     ``effectiveness_estimate`` when there is one; leading batch axes broadcast)."""
     floor = float(vehicle.omega_min)
+    saturation = FirmwareUnits.for_vehicle(vehicle, release).saturation
 
     def distributed(t, sig):
-        return power_distribution(sig["command"], sig.get("effectiveness_estimate"))
+        return power_distribution(sig["command"], sig.get("effectiveness_estimate"),
+                                  saturation=saturation)  # fmt: skip
 
     def effectiveness(t, sig):
         return effectiveness_at(t, faults)
@@ -626,6 +699,9 @@ def firmware_derived_signals(vehicle, faults) -> dict:
 
 __all__ = [
     "COMMAND_LIMIT",
+    "DEFAULT_FIRMWARE",
+    "FIRMWARE_RELEASES",
+    "SATURATION_RULES",
     "POWER_DISTRIBUTION",
     "POWER_DISTRIBUTION_INVERSE",
     "CrazyflieController",

@@ -83,8 +83,6 @@ import numpy as np
 from aerialftc.frames import (
     BODY_RATE,
     PITCH_SIGN,
-    REF_POS,
-    REF_VEL,
     pose_errors,
     rotation_body_to_world,
 )
@@ -175,13 +173,20 @@ class MellingerGains(_GainsBase):
     }
 
     @classmethod
-    def for_vehicle(cls, vehicle, *, kd_omega_rp: bool = True) -> MellingerGains:
+    def for_vehicle(cls, vehicle, *, kd_omega_rp: bool = True,
+                    reference_mass: float = CF2_MASS) -> MellingerGains:  # fmt: skip
         """The firmware defaults (:func:`mellinger_gains_cf2`) scaled by mass and inertia.
 
-        Force gains × m_vehicle/m_CF (total mass), moment gains × I_vehicle/I_CF per axis.
-        ``kd_omega_rp=False`` drops the firmware's (filtered) angular-acceleration D term.
+        kp, kd, ki × m_vehicle/``reference_mass`` (total mass; default :data:`CF2_MASS`, the
+        firmware's CF_MASS up to 2025.02; :data:`CF2_MASS_2025` that of 2025.09 on), moment
+        gains × I_vehicle/I_CF per axis: an option of this project (the six-DoF baseline's
+        default); the firmware itself flies :func:`mellinger_gains_cf2`'s numbers on every
+        airframe. ``kd_omega_rp=False`` drops the firmware's angular-acceleration D term.
         """
-        return _scaled(mellinger_gains_cf2(kd_omega_rp=kd_omega_rp), vehicle, MELLINGER_FORCE)
+        if not (math.isfinite(reference_mass) and reference_mass > 0):
+            raise ValueError(f"reference_mass must be positive and finite, got {reference_mass!r}")
+        return _scaled(mellinger_gains_cf2(kd_omega_rp=kd_omega_rp), vehicle, MELLINGER_FORCE,
+                       reference_mass)  # fmt: skip
 
 
 # which fields scale with mass (all axes, or z only) and which with inertia
@@ -192,8 +197,8 @@ MELLINGER_FORCE = {
 }
 
 
-def _scaled(cf_gains, vehicle, which):
-    mass_ratio = vehicle.mass / CF2_MASS
+def _scaled(cf_gains, vehicle, which, reference_mass=CF2_MASS):
+    mass_ratio = vehicle.mass / reference_mass
     inertia_ratio = np.array([vehicle.I_xx, vehicle.I_yy, vehicle.I_zz]) / CF2_INERTIA
     z_only = np.array([1.0, 1.0, mass_ratio])
     changes = {n: getattr(cf_gains, n) * mass_ratio for n in which["mass"]}
@@ -227,12 +232,15 @@ class MellingerState(NamedTuple):
     att_integral: np.ndarray  # ∫e_R dt, rad·s, clamped to ±i_range_m
     prev_rate_error: np.ndarray  # e_ω at the previous step, rad/s
     rate_error_derivative: np.ndarray  # filtered d e_ω/dt, rad/s²
-    started: np.ndarray  # 0 before the first update (no previous error yet), else 1
+    started: np.ndarray  # 1: the D term differences e_ω against prev_rate_error (the firmware
+    # from its first step, prev 0); 0 on a first update gives a zero D term; 1 after any update
 
 
-def initial_mellinger_state(batch_shape=()) -> MellingerState:
+def initial_mellinger_state(batch_shape=(), *, started: float = 1.0) -> MellingerState:
+    """The firmware's initial state: integrals and the previous rate error 0, ``started`` 1 (its
+    D term differences against that 0 on the first step); ``started=0`` gives a zero first D."""
     z = np.zeros(tuple(batch_shape) + (3,))
-    return MellingerState(z, z.copy(), z.copy(), z.copy(), np.zeros(batch_shape))
+    return MellingerState(z, z.copy(), z.copy(), z.copy(), np.full(batch_shape, float(started)))
 
 
 # -- building blocks (kernels on one vehicle, numpy wrappers batched) ---------------------------
@@ -386,10 +394,11 @@ def mellinger_update(
 
     Integrators advance first and are used in the same step, as in the firmware.
 
-    F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p;  U1 = max(F_des·z_B, 0);
+    F_des = m(a_ref + g ẑ) − kp·e_p − kd·e_v − ki·∫e_p;  T = F_des·z_B, U1 = max(T, 0);
     R_d from z_d = F_des/|F_des| and ψ_ref;  e_R = ½ vee(R_dᵀR − RᵀR_d);
     e_ω = ω − ω_d with ω_d = (0, 0, ψ̇_ref);  τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω
-    (ė_ω filtered); τ = 0 while U1 = 0 (the firmware zeroes moments without thrust).
+    (ė_ω filtered); while T ≤ 0, τ = 0 and ∫e_p, ∫e_R are reset to 0 (the firmware's
+    ``controllerMellingerReset``). The kernel is :func:`mellinger_into`.
 
     Parameters
     ----------
@@ -416,17 +425,24 @@ def mellinger_update(
     >>> U, e, att, st = mellinger_update(g, VehicleTerms.from_vehicle(LARGE_AM), x, r,
     ...                                  initial_mellinger_state(), 0.002)
     """
-    g = gains
+    F, A = pack_mellinger_gains(gains)
     state, reference, R, w, mass = _unpack(vehicle_terms, state, reference)
-    r_pos, r_vel = reference[..., REF_POS], reference[..., REF_VEL]
-    force, pos_int = mellinger_force(
-        g, mass, vehicle_terms.gravity, state, reference, ctrl_state.pos_integral, dt
-    )
-    thrust, tau, att_d, new = mellinger_attitude(
-        g, R, w, force, r_pos[..., 3], r_vel[..., 3], ctrl_state, dt
-    )
-    new = new._replace(pos_integral=pos_int)
-    return _control(thrust, tau), pose_errors(state, reference, att_d), att_d, new
+    S = _pack_state(ctrl_state, with_position=True)
+    (F, A, m, x, r, R9, w, S), lead = batch_rows(
+        F, A, mass, state, reference, R.reshape(R.shape[:-2] + (9,)), w, S,
+        widths=(MELLINGER_FORCE_GAINS, MELLINGER_ATTITUDE_GAINS, 1, 21, 12, 9, 3,
+                MELLINGER_STATE),
+    )  # fmt: skip
+    n = x.shape[0]
+    S_out, tau, att_d, thrust = np.empty_like(S), np.empty((n, 3)), np.empty((n, 2)), np.empty(n)
+    _mellinger_batch(F, A, m, float(vehicle_terms.gravity), x, r, R9, w, S, float(dt), S_out,
+                     tau, att_d, thrust)  # fmt: skip
+    S_out = S_out.reshape(lead + (MELLINGER_STATE,))
+    new = MellingerState(S_out[..., 0:3], S_out[..., 3:6], S_out[..., 6:9], S_out[..., 9:12],
+                         S_out[..., 12])  # fmt: skip
+    thrust, tau, att_d = thrust.reshape(lead), tau.reshape(lead + (3,)), att_d.reshape(lead + (2,))
+    U = _control(np.maximum(thrust, 0.0), tau)
+    return U, pose_errors(state, reference, att_d), att_d, new
 
 
 # Packed Mellinger gains and state for the kernels (rows of (3,) fields, x, y, z):
@@ -435,6 +451,7 @@ MELLINGER_ATTITUDE_FIELDS = ("kR", "kw", "ki_m", "i_range_m", "kd_omega")
 MELLINGER_FORCE_GAINS = 12  # kp | kd | ki | i_range
 MELLINGER_ATTITUDE_GAINS = 16  # kR | kw | ki_m | i_range_m | kd_omega | d_filter_hz
 MELLINGER_ATTITUDE_STATE = 10  # att_integral | prev_rate_error | rate_error_derivative | started
+MELLINGER_STATE = 13  # pos_integral | the attitude state: the MellingerState fields in order
 
 
 def pack_mellinger_gains(gains: MellingerGains):
@@ -473,10 +490,12 @@ def mellinger_attitude_into(A, R, w, force, yaw, yaw_rate, S, dt, S_out, tau, at
     ``A`` the packed attitude gains (:func:`pack_mellinger_gains`), ``R`` ^E R_B, ``w`` the
     right-handed body rates, ``force`` the desired force (world), ``S`` / ``S_out`` the packed
     attitude state (∫e_R, e_ω of the last update, filtered ė_ω, started). Writes ``tau``
-    (right-handed N·m), ``att_d`` (φ_d, θ_d of R_d, thesis signs); returns the thrust F·z_B
-    (≥ 0). ``work`` ≥ 12 floats.
+    (right-handed N·m), ``att_d`` (φ_d, θ_d of R_d, thesis signs); returns the thrust F·z_B,
+    negative when z_B points away from F as the firmware's ``current_thrust``. While it is ≤ 0,
+    τ = 0 and ∫e_R is reset to 0 (the firmware's ``controllerMellingerReset``, which
+    :func:`mellinger_into` completes with ∫e_p). ``work`` ≥ 12 floats.
     """
-    thrust = max(force[0] * R[0, 2] + force[1] * R[1, 2] + force[2] * R[2, 2], 0.0)
+    thrust = force[0] * R[0, 2] + force[1] * R[1, 2] + force[2] * R[2, 2]
     R_d, e_R = work[0:9].reshape((3, 3)), work[9:12]
     desired_rotation_into(force, yaw, R_d)
     attitude_error_into(R_d, R, e_R)
@@ -488,10 +507,48 @@ def mellinger_attitude_into(A, R, w, force, yaw, yaw_rate, S, dt, S_out, tau, at
         d_e_w = filtered_step(e_w, S[3 + i], S[6 + i], S[9], a, dt)
         t = -A[i] * e_R[i] - A[3 + i] * e_w - A[6 + i] * att_int - A[12 + i] * d_e_w
         tau[i] = t if thrust > 0.0 else 0.0
-        S_out[i], S_out[3 + i], S_out[6 + i] = att_int, e_w, d_e_w
+        S_out[i] = att_int if thrust > 0.0 else 0.0
+        S_out[3 + i], S_out[6 + i] = e_w, d_e_w
     S_out[9] = 1.0
     thesis_roll_pitch_into(R_d, att_d)
     return thrust
+
+
+@loop_njit
+def mellinger_into(F, A, mass, gravity, state, reference, R, w, S, dt, S_out, tau, att_d, work):
+    """The whole firmware Mellinger on one vehicle (kernel; :func:`mellinger_update`):
+    :func:`mellinger_force_into` then :func:`mellinger_attitude_into` on the reference's ψ, ψ̇;
+    ``S`` / ``S_out`` the packed state (:data:`MELLINGER_STATE`: ∫e_p, then the attitude
+    state). While the thrust is ≤ 0 both integrals are reset to 0, as the firmware's
+    ``controllerMellingerReset`` (2018.10 to 2026.08). Returns the thrust F·z_B (may be
+    negative). ``work`` ≥ 15 floats."""
+    force = work[0:3]
+    mellinger_force_into(F, mass, gravity, state, reference, S[0:3], dt, force, S_out[0:3])
+    thrust = mellinger_attitude_into(A, R, w, force, reference[3], reference[7], S[3:13], dt,
+                                     S_out[3:13], tau, att_d, work[3:15])  # fmt: skip
+    if thrust <= 0.0:
+        for i in range(3):
+            S_out[i] = 0.0
+    return thrust
+
+
+@njit
+def _mellinger_batch(F, A, mass, gravity, state, ref, R, w, S, dt, S_out, tau, att_d, thrust):
+    work = np.empty(15)
+    for i in range(state.shape[0]):
+        thrust[i] = mellinger_into(F[i], A[i], mass[i, 0], gravity, state[i], ref[i],
+                                   R[i].reshape((3, 3)), w[i], S[i], dt, S_out[i], tau[i],
+                                   att_d[i], work)  # fmt: skip
+
+
+def _pack_state(st: MellingerState, *, with_position: bool):
+    """The kernels' packed state rows: [∫e_p |] ∫e_R | e_ω | ė_ω | started."""
+    names = MellingerState._fields[:-1] if with_position else MellingerState._fields[1:-1]
+    parts = [np.asarray(getattr(st, f), dtype=float) for f in names]
+    started = np.asarray(st.started, dtype=float)
+    lead = np.broadcast_shapes(*(a.shape[:-1] for a in parts), started.shape)
+    return np.concatenate([np.broadcast_to(a, lead + (3,)) for a in parts]
+                          + [np.broadcast_to(started, lead)[..., None]], axis=-1)  # fmt: skip
 
 
 @njit
@@ -530,9 +587,10 @@ def mellinger_force(gains: MellingerGains, mass, gravity, state, reference, pos_
 def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_state, dt):
     """The attitude half of the Mellinger law: thrust and moments for a desired force vector.
 
-    U1 = max(F·z_B, 0); R_d from z_d = F/|F| and ψ_d; e_R = ½ vee(R_dᵀR − RᵀR_d);
-    e_ω = ω − (0, 0, ψ̇_d); τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω (ė_ω filtered),
-    τ = 0 while U1 = 0. It is what the Crazyflie structure of Fig 7.2 keeps of the firmware's
+    T = F·z_B (negative when z_B points away from F, as the firmware's); R_d from z_d = F/|F|
+    and ψ_d; e_R = ½ vee(R_dᵀR − RᵀR_d); e_ω = ω − (0, 0, ψ̇_d);
+    τ = −kR·e_R − kw·e_ω − ki_m·∫e_R − kd_omega·ė_ω (ė_ω filtered); while T ≤ 0, τ = 0 and ∫e_R
+    is reset to 0. It is what the Crazyflie structure of Fig 7.2 keeps of the firmware's
     Mellinger controller, fed there by the SMC's force (U_TX, U_TY, U_TZ) and ψ_d. The kernel
     is :func:`mellinger_attitude_into`; this is its batched numpy side.
 
@@ -545,17 +603,12 @@ def mellinger_attitude(gains: MellingerGains, R, w, force, yaw, yaw_rate, ctrl_s
 
     Returns
     -------
-    thrust (...,) N, tau (..., 3) right-handed N·m, att_d (..., 2) φ_d, θ_d of R_d (thesis
-    signs), new MellingerState.
+    thrust (...,) N (T, not clipped), tau (..., 3) right-handed N·m, att_d (..., 2) φ_d, θ_d of
+    R_d (thesis signs), new MellingerState.
     """
     _, A = pack_mellinger_gains(gains)
     st = ctrl_state
-    started = np.asarray(st.started, dtype=float)
-    parts = [np.asarray(a, dtype=float) for a in (st.att_integral, st.prev_rate_error,
-                                                  st.rate_error_derivative)]  # fmt: skip
-    lead = np.broadcast_shapes(*(a.shape[:-1] for a in parts), started.shape)
-    S = np.concatenate([np.broadcast_to(a, lead + (3,)) for a in parts]
-                       + [np.broadcast_to(started, lead)[..., None]], axis=-1)  # fmt: skip
+    S = _pack_state(st, with_position=False)
     R = np.asarray(R, dtype=float)
     (A, R9, w, F, yw, yr, S), lead = batch_rows(
         A, R.reshape(R.shape[:-2] + (9,)), w, force, np.asarray(yaw, dtype=float)[..., None],
@@ -591,6 +644,7 @@ __all__ = [
     "mellinger_force",
     "mellinger_force_into",
     "mellinger_gains_cf2",
+    "mellinger_into",
     "mellinger_update",
     "pack_mellinger_gains",
     "thesis_roll_pitch",

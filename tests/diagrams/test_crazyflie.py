@@ -51,8 +51,12 @@ def test_perfect_fdd_divides_the_pwm():
     np.testing.assert_allclose(log.signals["pwm"][late], pwm, rtol=1e-12)
 
 
-def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie", kind="loe"):
+def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie", kind="loe",
+           firmware=None):  # fmt: skip
     text = load_scenario("cf-hover-fault").to_toml()
+    if firmware is not None:
+        text = text.replace('structure = "crazyflie"',
+                            f'structure = "crazyflie"\nfirmware = "{firmware}"')  # fmt: skip
     if kind != "loe":  # a loss belongs to kind loe only
         text = text.replace("loss = 0.2\n", f'kind = "{kind}"\n')
     text = text.replace('structure = "crazyflie"', f'structure = "{structure}"')
@@ -72,6 +76,7 @@ def _write(tmp_path, gains_line="", fault_loss=0.2, structure="crazyflie", kind=
         ({"fault_loss": -0.1}, "loss = -0.1 is out of range"),
         ({"structure": "hexa"}, "hexa"),
         ({"kind": "lock"}, "kind 'lock'"),
+        ({"firmware": "2023.01"}, "firmware = '2023.01'"),
     ],
 )
 def test_bad_input_one_line_exit_2(kwargs, needle, tmp_path, capsys):
@@ -137,3 +142,22 @@ def test_sysid_round_trip_of_the_crazyflie_structure(tmp_path):
     v = s.vehicle
     for name in ("k", "c_Q", "I_xx", "I_yy", "I_zz"):
         assert fit[name] == pytest.approx(getattr(v, name), rel=0.01), name
+
+
+def test_the_firmware_release_key_sets_the_power_distributions_rule(tmp_path):
+    """controller.firmware (default 2022.09, the thesis's firmware): the diagram's power
+    distribution, the logged pwm and the resolved scenario follow it."""
+    default = load_scenario("cf-hover-fault")
+    assert default.firmware == "2022.09" and "firmware" not in default.to_toml()
+    s = load_scenario(_write(tmp_path, firmware="2026.08"))
+    assert s.firmware == "2026.08"
+    assert load_scenario_from_text(s.to_toml(), tmp_path).firmware == "2026.08"
+    from aerialftc.diagrams.flight import make_ftc_diagram
+
+    d = make_ftc_diagram(s.replace(duration=0.1))
+    power = d.diagram.GetSubsystemByName("power_distribution")
+    ctx = power.CreateDefaultContext()
+    power.GetInputPort("command").FixValue(ctx, [70000.0, 20000.0, 0.0, 0.0])
+    np.testing.assert_array_equal(power.GetOutputPort("pwm").Eval(ctx),
+                                  [45535, 45535, 65535, 65535])  # fmt: skip
+    assert d.controller.units.saturation == "reduce"

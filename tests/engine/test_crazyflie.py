@@ -31,16 +31,21 @@ from aerialftc.scenarios import __file__ as _scenarios_init
 TOLERANCE = 1e-9  # of each signal's scale max(1, max |x|)
 
 
-def _cut(name: str, *, controller=None, fdd=None, moving=False, duration=4.0):
+def _cut(name: str, *, controller=None, fdd=None, moving=False, duration=4.0, firmware=None,
+         loss=None):  # fmt: skip
     """A shipped Crazyflie scenario cut to ``duration`` s, its PWM fault at 2 s (arm: one
     cycle from 1 s to 3 s); ``moving``: a climb with X, Y and yaw moving and a small constant
-    body wrench (module docstring)."""
+    body wrench (module docstring); ``firmware``: the release (its motor saturation rule);
+    ``loss``: the fault's size."""
     path = _scenarios_init.replace("__init__.py", f"{name}.toml")
     with open(path, "rb") as f:
         data = tomllib.load(f)
     data["duration"] = duration
     for fault in data.get("faults", []):
         fault["t"] = 2.0
+        fault["loss"] = fault["loss"] if loss is None else loss
+    if firmware:
+        data["controller"]["firmware"] = firmware
     if data["mission"].get("arm_cycles"):
         data["mission"]["arm_cycles"] = [[1.0, 2.0]]
     if controller:
@@ -99,8 +104,9 @@ def test_a_population_flies_each_gain_set_as_its_own_flight():
     problem = FastGainTuningProblem(scenario)
     x = np.clip(problem.nominal * np.array([[0.9], [1.0], [1.1]]), problem.xl, problem.xu)
     batch = engine.simulate_population(problem.scenario, problem.full_vector(x))
-    single = engine.simulate_population(problem.scenario,
-                                        problem.full_vector(problem.nominal[None]))
+    single = engine.simulate_population(
+        problem.scenario, problem.full_vector(problem.nominal[None])
+    )
     # roll and pitch are the Mellinger's: not decision variables (4 of 6 columns per field)
     assert problem.n_var == len(tuning_labels(scenario.controller)) * 4 // 6
     assert not any(lab.endswith(("_roll", "_pitch")) for lab in problem.var_labels)
@@ -150,3 +156,13 @@ def test_whole_shipped_flights_agree_with_the_diagram(name):
 
     scenario = load_scenario(name)
     _assert_signals_agree(engine.fly(scenario), simulate(scenario))
+
+
+def test_the_2026_saturation_rule_flies_the_same_in_both_engines():
+    """controller.firmware = "2026.08": the power distribution takes the largest overshoot off
+    all four motors (firmware commit d92c7205). A 15 % PWM fault on the arm-cycling AM saturates
+    the motors (hover needs 86 % of the register), so the rule acts, in both engines alike."""
+    scenario = _cut("cfam-hover-fault", moving=True, loss=0.15, firmware="2026.08")
+    fast = engine.fly(scenario)
+    assert fast.signals["saturated"].mean() > 0.05
+    _assert_signals_agree(fast, simulate(scenario))

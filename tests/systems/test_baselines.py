@@ -15,6 +15,7 @@ from aerialftc.frames import PITCH_SIGN, rotation_body_to_world, thesis_from_dra
 from aerialftc.systems.baselines import (
     CF2_INERTIA,
     CF2_MASS,
+    CF2_MASS_2025,
     MellingerController,
     MellingerGains,
     PidController,
@@ -429,3 +430,60 @@ def test_raw_rate_derivative_diverges_without_lag_and_the_filter_keeps_it_stable
         peaks[cutoff] = peak
     assert peaks[np.inf] > 10.0  # rad/s: diverging
     assert peaks[30.0] < 1.0
+
+
+# -- the firmware's behaviour at thrust ≤ 0 and on the first step ----------------------------------
+def test_thrust_at_or_below_zero_zeroes_the_moments_and_resets_every_integral():
+    """controllerMellingerReset (every release 2018.10-2026.08): upside down, F·z_B < 0, so the
+    moments are 0 and ∫e_p, ∫e_R go back to 0 whatever they held; U1 is 0."""
+    g = MellingerGains.for_vehicle(CRAZYFLIE)
+    held = initial_mellinger_state()._replace(
+        pos_integral=np.array([0.1, -0.2, 0.3]), att_integral=np.array([0.05, -0.04, 0.2])
+    )
+    upside_down = _hover_state(s3=np.pi - 0.2, s18=1.0, s19=-2.0)
+    U, _, _, new = mellinger_update(g, VehicleTerms.from_vehicle(CRAZYFLIE), upside_down, _ref(),
+                                    held, DT)  # fmt: skip
+    np.testing.assert_array_equal(U, [0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(new.pos_integral, 0.0)
+    np.testing.assert_array_equal(new.att_integral, 0.0)
+    # right side up the same integrals are advanced and kept
+    U, _, _, new = mellinger_update(g, VehicleTerms.from_vehicle(CRAZYFLIE), _hover_state(z=0.9),
+                                    _ref(), held, DT)  # fmt: skip
+    assert U[0] > 0
+    np.testing.assert_allclose(new.pos_integral, held.pos_integral + DT * np.array([0, 0, -0.1]))
+    np.testing.assert_allclose(new.att_integral, held.att_integral, atol=DT * 0.05)  # + dt·e_R
+
+
+def test_the_first_update_sees_the_d_term_jump_from_a_zero_previous_rate():
+    """The firmware's previous rate starts at 0 (a static 0, 'd part initialized'), so its first
+    D term is kd_omega·(e_ω − 0)/dt: with the filter, a·e_ω/dt (a = dt·ω_c/(1 + dt·ω_c));
+    ``started = 0`` gives 0 instead."""
+    g = MellingerGains.for_vehicle(CRAZYFLIE)
+    vt = VehicleTerms.from_vehicle(CRAZYFLIE)
+    rates = np.array([0.3, -0.2, 0.1])  # thesis p, q, r
+    x = _hover_state(s18=rates[0], s19=rates[1], s20=rates[2])
+    U1, *_, st1 = mellinger_update(g, vt, x, _ref(), initial_mellinger_state(), DT)
+    U0, *_, st0 = mellinger_update(g, vt, x, _ref(), initial_mellinger_state(started=0.0), DT)
+    wc_dt = 2 * np.pi * float(g.d_filter_hz) * DT
+    e_w = rates * PITCH_SIGN  # right-handed, ω_d = 0
+    np.testing.assert_allclose(st1.rate_error_derivative, wc_dt / (1 + wc_dt) * e_w / DT)
+    np.testing.assert_array_equal(st0.rate_error_derivative, 0.0)
+    jump = -g.kd_omega * st1.rate_error_derivative * PITCH_SIGN  # thesis signs
+    np.testing.assert_allclose(U1[1:] - U0[1:], jump, rtol=1e-12)
+    ctrl = MellingerController(CRAZYFLIE)  # the Drake shell starts as the firmware does
+    ctx = ctrl.CreateDefaultContext()
+    started = ctrl.state_slice("started")
+    assert ctx.get_discrete_state(0).value()[started][0] == 1.0
+
+
+def test_gain_scaling_by_mass_is_a_stated_option_with_its_reference_mass():
+    """for_vehicle scales kp, kd, ki by m/m_ref (the firmware does not: mellinger_gains_cf2 are
+    its numbers on every airframe); m_ref 0.027 kg by default, 0.029 kg for 2025.09 on."""
+    fw = mellinger_gains_cf2()
+    for m_ref in (CF2_MASS, CF2_MASS_2025):
+        g = MellingerGains.for_vehicle(CRAZYFLIE, reference_mass=m_ref)
+        for f in ("kp", "kd", "ki"):
+            np.testing.assert_allclose(getattr(g, f), getattr(fw, f) * CRAZYFLIE.mass / m_ref)
+    np.testing.assert_allclose(fw.ki, [0.05, 0.05, 0.05])  # ki_xy = ki_z = 0.05 in every release
+    with pytest.raises(ValueError, match="reference_mass must be positive"):
+        MellingerGains.for_vehicle(CRAZYFLIE, reference_mass=0.0)

@@ -1,20 +1,28 @@
 """The Crazyflie firmware structure's equations: 7.1, the PWM fault on 2.86, the cmd ↔ U
-conversions, yawThrust, and the four-DoF SMC against the six-DoF kernels."""
+conversions, yawThrust, and the four-DoF SMC against the six-DoF kernels; the firmware Mellinger
+and the power distribution of both saturation rules against the firmware's own outputs."""
 
 import numpy as np
 import pytest
 
 from aerialftc.controllers import preset
 from aerialftc.systems.crazyflie import (
+    CONTROLLER_WORK,
+    DEFAULT_FIRMWARE,
+    FIRMWARE_RELEASES,
     POWER_DISTRIBUTION,
+    CrazyflieController,
     FirmwareUnits,
     PwmFault,
     PwmToSpeed,
     command_to_control,
     control_to_command,
+    crazyflie_controller_step,
     crazyflie_smc_update,
+    firmware_commands_into,
     power_distribution,
 )
+from aerialftc.systems.mellinger import mellinger_gains_cf2
 from aerialftc.systems.rotors import RotorFault, mix
 from aerialftc.systems.smc import VehicleTerms, initial_state, smc_update
 from aerialftc.vehicles import CRAZYFLIE, CRAZYFLIE_AM, GRAVITY
@@ -184,3 +192,195 @@ def test_hover_equilibrium_gives_hover_commands():
     U = ctrl.GetOutputPort("control").Eval(ctx)
     np.testing.assert_allclose(U[0], weight, rtol=0.01)  # massThrust vs the 2.86 map: < 1 %
     np.testing.assert_allclose(U[1:], 0.0, atol=1e-12)
+
+
+# -- the firmware's own outputs ----------------------------------------------------------------
+# Worked cases: bitcraze/crazyflie-firmware's controller_mellinger.c and
+# power_distribution_quadrotor.c of release 2022.09 and of commit 2a18fc29 (2026.08), compiled
+# unchanged (float32, gcc) and driven with these inputs; the numbers below are what they output.
+# The firmware's control->yaw is −cmd_ψ here (its yaw sign, so that 7.1's rows are its m1..m4);
+# its roll, pitch, yaw are int16 (truncated), its motors integers: the tolerances are the
+# firmware's integer truncation (≤ 1 count per command, ≤ 4 PWM per motor).
+RELEASES = ("2022.09", "2026.08")
+# (thrust, roll, pitch, control->yaw) → motors m1..m4 of 2022.09 and of 2026.08
+FIRMWARE_POWER_DISTRIBUTION = [
+    ((70000, 20000, 0, 0), (60000, 60000, 65535, 65535), (45535, 45535, 65535, 65535)),
+    ((70000, 0, 0, 0), (65535, 65535, 65535, 65535), (65535, 65535, 65535, 65535)),
+    ((-500, 3000, 0, 0), (0, 0, 1000, 1000), (0, 0, 1000, 1000)),
+    ((30000, 20000, -10000, 5000), (20000, 20000, 50000, 30000), (20000, 20000, 50000, 30000)),
+    ((60000, -8000, 6000, -7000), (60000, 65535, 46000, 65535), (57535, 65535, 43535, 63535)),
+    ((64000, 0, 4000, 3000), (65535, 59000, 65000, 63000), (65535, 55535, 61535, 59535)),
+    ((2000, 9000, -7000, 0), (0, 1000, 10000, 3000), (0, 1000, 10000, 3000)),
+    ((90000, -32000, 32000, 32000), (65535, 58000, 65535, 58000), (65535, 0, 1535, 0)),
+]
+
+
+def _project_command(fw_control):
+    thrust, roll, pitch, yaw = fw_control
+    return np.array([thrust, roll, pitch, -yaw], dtype=float)
+
+
+def test_worked_example_thrust_70000_roll_20000_gives_each_releases_motors():
+    """Issue 26's example: no clip before the mixing; 2022.09 clips each motor (the default),
+    2026.08 takes the largest overshoot (14,465) off all four."""
+    cmd = [70000.0, 20000.0, 0.0, 0.0]
+    np.testing.assert_array_equal(power_distribution(cmd)[0], [60000, 60000, 65535, 65535])
+    np.testing.assert_array_equal(power_distribution(cmd, saturation="reduce")[0],
+                                  [45535, 45535, 65535, 65535])  # fmt: skip
+    units = FirmwareUnits.for_vehicle(CRAZYFLIE_AM)
+    assert units.saturation == "clip" and FIRMWARE_RELEASES[DEFAULT_FIRMWARE] == "clip"
+    assert FirmwareUnits.for_vehicle(CRAZYFLIE_AM, "2026.08").saturation == "reduce"
+    # the command keeps massThrust·thrust above the register: 70000 PWM from 0.530 N
+    out = np.empty(4)
+    firmware_commands_into(70000.0 / 132000.0, 0.0, 0.0, 0.0, 1.0, units.as_array(), out)
+    assert out[0] == pytest.approx(70000.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("control, motors_2022, motors_2026", FIRMWARE_POWER_DISTRIBUTION)
+def test_power_distribution_equals_the_firmwares_under_both_rules(control, motors_2022,
+                                                                  motors_2026):  # fmt: skip
+    cmd = _project_command(control)
+    for rule, motors in (("clip", motors_2022), ("reduce", motors_2026)):
+        pwm, sat = power_distribution(cmd, saturation=rule)
+        np.testing.assert_allclose(pwm, motors, rtol=0, atol=4.0, err_msg=rule)
+        raw = POWER_DISTRIBUTION @ cmd
+        assert sat.tolist() == [abs(p - r) > 1e-9 for p, r in zip(pwm, raw, strict=True)]
+
+
+def _firmware_mellinger(release="2022.09"):
+    """The whole firmware Mellinger on CRAZYFLIE_AM as the firmware computes it: the firmware's
+    gains, its raw D quotient (d_filter_hz = inf), the vehicle's mass as its mass parameter."""
+    ctrl = CrazyflieController(
+        CRAZYFLIE_AM, "Mellinger", release=release,
+        attitude_gains=mellinger_gains_cf2().replace(d_filter_hz=np.inf),
+    )  # fmt: skip
+    return ctrl, ctrl.kernel_arrays()
+
+
+def _step(ctrl, args, xd, x, r):
+    out = np.empty_like(xd)
+    crazyflie_controller_step(False, *args, xd, x, r, 0.002, out, np.empty(CONTROLLER_WORK))
+    return out
+
+
+def _thesis_state(pos=(0.0, 0.0, 1.0), ang=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0),
+                  rates=(0.0, 0.0, 0.0)):  # fmt: skip
+    x = np.zeros(21)
+    x[0:3], x[3:6], x[6:9], x[18:21] = pos, ang, vel, rates
+    return x
+
+
+def _reference(pos=(0.0, 0.0, 1.0, 0.0), vel=(0.0, 0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0, 0.0)):
+    r = np.zeros(12)
+    r[0:4], r[4:8], r[8:12] = pos, vel, acc
+    return r
+
+
+def _firmware_integrals(ctrl, xd):
+    """The firmware's i_error_x, y, z and i_error_m_x, y, z of this state: it integrates
+    p_d − p (here p − p_d) and −eR_fw with eR_fw = 2·e_R (no ½) and its y in the firmware's
+    flipped pitch."""
+    p, a = xd[ctrl.state_slice("pos_integral")], xd[ctrl.state_slice("att_integral")]
+    return np.concatenate([-p, [-2.0 * a[0], 2.0 * a[1], -2.0 * a[2]]])
+
+
+def _assert_firmware_step(ctrl, xd, control, integrals, where=""):
+    cmd = xd[ctrl.state_slice("command")]
+    np.testing.assert_allclose(cmd, _project_command(control), rtol=0, atol=1.0, err_msg=where)
+    np.testing.assert_allclose(_firmware_integrals(ctrl, xd), integrals, rtol=0, atol=1e-6,
+                               err_msg=where)  # fmt: skip
+
+
+# CRAZYFLIE_AM (hover 55,889 PWM), one step from the initial state: the inputs (thesis state and
+# reference), the firmware's (thrust, roll, pitch, yaw), its six integrals, its motors in each
+# release (identical commands in both releases: only the saturation rule differs)
+FIRMWARE_STEPS = {
+    "level": (
+        dict(pos=(0.05, -0.03, 1.02), ang=(0.02, -0.01, 0.1), vel=(0.1, 0.05, 0.05),
+             rates=(0.1, -0.05, 0.02)),
+        dict(pos=(0.0, 0.0, 1.0, 0.2), vel=(0.2, 0.0, 0.1, 0.1), acc=(0.5, -0.2, -3.0, 0.0)),
+        (38178.15, -10135, -2560, -13025),
+        (-1e-4, 6e-5, -4e-5, 5.328071e-05, -2.445913e-04, 4.021625e-04),
+        (28940, 57550, 21366, 44856), (28940, 57550, 21366, 44856),
+    ),
+    "above the register (no clip before the mixing)": (
+        dict(pos=(0.0, 0.0, 0.5), ang=(0.3, 0.0, 0.0), vel=(0.0, 0.0, -1.0)),
+        dict(acc=(0.0, 0.0, 2.0, 0.0)),
+        (193541.22, -32000, 0, 0),
+        (0.0, 0.0, 1e-3, -1.182081e-3, 0.0, 0.0),
+        (65535, 65535, 65535, 65535), (65535, 65535, 33535, 33535),
+    ),
+    "inverted (thrust < 0: moments 0, integrals reset)": (
+        dict(ang=(3.0, 0.1, 0.5), rates=(2.0, -1.0, 0.5)),
+        dict(),
+        (-55053.02, 0, 0, 0),
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        (0, 0, 0, 0), (0, 0, 0, 0),
+    ),
+    "first step with rates (the D term's jump from 0)": (
+        dict(rates=(0.3, -0.2, 0.1)),
+        dict(),
+        (55888.75, -32000, 24000, 1200),
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        (65535, 58688, 29088, 50688), (65535, 39135, 9535, 31135),
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(FIRMWARE_STEPS))
+@pytest.mark.parametrize("release", RELEASES)
+def test_one_step_of_the_firmware_mellinger_equals_the_firmwares(case, release):
+    xs, rs, control, integrals, motors_2022, motors_2026 = FIRMWARE_STEPS[case]
+    ctrl, args = _firmware_mellinger(release)
+    xd = _step(ctrl, args, ctrl.initial_state(), _thesis_state(**xs), _reference(**rs))
+    _assert_firmware_step(ctrl, xd, control, integrals)
+    motors = motors_2022 if release == "2022.09" else motors_2026
+    pwm, _ = power_distribution(xd[ctrl.state_slice("command")],
+                                saturation=ctrl.units.saturation)  # fmt: skip
+    np.testing.assert_allclose(pwm, motors, rtol=0, atol=4.0)
+
+
+# A tumble: roll through inverted and back (φ = 0.4·k rad at step k, rates (20, 0.5, 0.2) rad/s,
+# at (0.02, −0.01, 0.95) m moving (0.1, 0, −0.2) m/s, ψ = 0.1, θ = 0.05; hover reference at 1 m),
+# 2022.09's output at each step: (thrust, roll, pitch, yaw) and 10⁴ × (i_error_x, y, z,
+# i_error_m_x, y, z) (m·s, rad·s).
+FIRMWARE_TUMBLE = [
+    (74787.2, -32000, -32000, 14323, -0.4, 0.2, 1, -0.480207, -0.0364491, -3.97433),
+    (68535.8, -32000, -7416, 13860, -0.8, 0.4, 2, -16.4596, 0.701592, -7.7942),
+    (51463.8, -32000, -5130, 12528, -1.2, 0.6, 3, -45.4155, 2.09283, -11.1702),
+    (26266.3, -32000, -3630, 10539, -1.6, 0.8, 4, -82.7762, 3.91283, -13.883),
+    (-3078.58, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-31935.8, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-55751.8, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-70765.9, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-74607.5, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-66670.2, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-48207.2, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (-22133.4, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+    (7434.88, -32000, -17036, 8864, -0.4, 0.2, 1, 39.7031, -2.01038, -2.1547),
+    (35829.8, -32000, -16260, 11138, -0.8, 0.4, 2, 74.7263, -3.79908, -5.06734),
+    (58568.3, -32000, -14512, 12973, -1.2, 0.6, 3, 99.5401, -5.08841, -8.59178),
+    (72060.5, -32000, -12068, 14081, -1.6, 0.8, 4, 110.227, -5.67953, -12.4852),
+]  # fmt: skip
+
+
+def test_a_tumble_resets_every_integral_as_the_firmware():
+    ctrl, args = _firmware_mellinger()
+    xd = ctrl.initial_state()
+    for k, row in enumerate(FIRMWARE_TUMBLE):
+        x = _thesis_state(pos=(0.02, -0.01, 0.95), ang=(0.4 * k, 0.05, 0.1), vel=(0.1, 0.0, -0.2),
+                          rates=(20.0, 0.5, 0.2))  # fmt: skip
+        xd = _step(ctrl, args, xd, x, _reference())
+        _assert_firmware_step(ctrl, xd, row[:4], np.array(row[4:]) * 1e-4, where=f"step {k}")
+        if row[0] <= 0:  # after thrust ≤ 0 every integral is exactly 0
+            assert not _firmware_integrals(ctrl, xd).any()
+            np.testing.assert_array_equal(xd[ctrl.state_slice("command")][1:], 0.0)
+
+
+def test_release_names_and_rules_are_checked():
+    with pytest.raises(ValueError, match="firmware release '2023.01'"):
+        FirmwareUnits.for_vehicle(CRAZYFLIE, "2023.01")
+    with pytest.raises(ValueError, match="saturation 'cap'"):
+        power_distribution([40000.0, 0.0, 0.0, 0.0], saturation="cap")
+    with pytest.raises(ValueError, match="attitude_gains must be MellingerGains"):
+        CrazyflieController(CRAZYFLIE, "Mellinger", attitude_gains={"kR": 1.0})
