@@ -59,19 +59,21 @@ def read_csv_columns(path, required, *, kind: str, min_rows: int = 2) -> dict[st
     Raises ValueError (one line) for a missing file, missing columns (all named), non-numeric
     or non-finite values, too few rows, or a timestamp that does not increase strictly.
     """
-    out = read_csv_table(path, set(required).__contains__, kind=kind, min_rows=min_rows)
-    missing = [c for c in required if c not in out]
-    if missing:
-        raise ValueError(f"{kind} log {str(path)!r} lacks column(s): {', '.join(missing)}")
+    out = read_csv_table(
+        path, set(required).__contains__, kind=kind, min_rows=min_rows, required=required
+    )
     check_timestamps(out["timestamp"], kind=kind)
     return {c: out[c] for c in required}
 
 
-def read_csv_table(path, wanted, *, kind: str, min_rows: int = 2) -> dict[str, np.ndarray]:
+def read_csv_table(
+    path, wanted, *, kind: str, min_rows: int = 2, required=()
+) -> dict[str, np.ndarray]:
     """The columns of a CSV log whose header name satisfies ``wanted(name)``, as float arrays.
 
     A ``timestamp`` column (any case: cfclient writes ``Timestamp``) is always read, under
-    ``timestamp``. Values are validated as the module docstring says; ValueError in one line.
+    ``timestamp``. ``required`` columns missing from the header are named before any row is
+    read. Values are validated as the module docstring says; ValueError in one line.
     """
     path = Path(path)
     if not path.is_file():
@@ -79,14 +81,14 @@ def read_csv_table(path, wanted, *, kind: str, min_rows: int = 2) -> dict[str, n
     if path.stat().st_size > MAX_LOG_BYTES:
         raise ValueError(f"{kind} log {str(path)!r} is larger than {MAX_LOG_BYTES} bytes")
     try:
-        return _read_csv_table(path, wanted, kind=kind, min_rows=min_rows)
+        return _read_csv_table(path, wanted, kind=kind, min_rows=min_rows, required=required)
     except UnicodeDecodeError as err:
         raise ValueError(f"{kind} log {str(path)!r} is not UTF-8 text ({err.reason})") from None
     except csv.Error as err:
         raise ValueError(f"{kind} log {str(path)!r} is not CSV ({err})") from None
 
 
-def _read_csv_table(path: Path, wanted, *, kind: str, min_rows: int):
+def _read_csv_table(path: Path, wanted, *, kind: str, min_rows: int, required):
     with path.open(newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         try:
@@ -94,6 +96,9 @@ def _read_csv_table(path: Path, wanted, *, kind: str, min_rows: int):
         except StopIteration:
             raise ValueError(f"{kind} log {str(path)!r} is empty") from None
         header = ["timestamp" if h.lower() == "timestamp" else h for h in header]
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise ValueError(f"{kind} log {str(path)!r} lacks column(s): {', '.join(missing)}")
         names, idx = [], []
         for j, h in enumerate(header):
             if (h == "timestamp" or wanted(h)) and h not in names:

@@ -384,20 +384,18 @@ def _point_fit(s, mass, k_mode, free, held, rows, win, start=None):
 def _problem(name, value, ci, max_rel_ci, log):
     """Why a fitted value is not an identification, or None."""
     if not (math.isfinite(value) and value > 0):
-        row = {"k": "Z", "I_xx": "roll", "I_yy": "pitch", "I_zz": "yaw", "c_Q": "yaw"}
-        row = row.get(name, "roll and pitch")
-        sig = {"roll": "p", "pitch": "q", "yaw": "r"}.get(row)
-        hint = (
-            f"; check the sign of {log.signal_name(sig)} (right-handed body rate {sig})"
-            if sig
-            else ""
-        )
-        return f"non-physical {name} = {value:.3g} from the {row} row{hint}"
+        where = {"k": "Z row", "I_xx": "roll row", "I_yy": "pitch row", "I_zz": "yaw row"}
+        where = where.get(name, "yaw row" if name == "c_Q" else "roll and pitch rows")
+        rate = {"I_xx": "p", "I_yy": "q", "I_zz": "r", "c_Q": "r"}.get(name)
+        hint = f"; check the sign of {log.signal_name(rate)} (right-handed body rate {rate})"
+        if rate is None:
+            hint = "; check acc.z (g, about 1 in hover) and the PWMs" if name == "k" else ""
+        return f"non-physical {name} = {value:.3g} from the {where}{hint}"
     rel = 0.5 * (ci[1] - ci[0]) / abs(value)
     if not rel <= max_rel_ci:
         hint = " (excite the yaw rate together with roll and pitch rates)"
         hint = hint if name in ("I_zz", "c_Q") else ""
-        return f"95% CI ±{rel:.0%} > {max_rel_ci:.0%}{hint}"
+        return f"estimate {value:.3g}, 95% CI ±{rel:.0%} > {max_rel_ci:.0%}{hint}"
     return None
 
 

@@ -166,11 +166,12 @@ def format_fit(fit) -> str:
         f"fitted {fit.n_samples} samples in {len(fit.segments)} segment(s) (s from the log's "
         f"start: {seg})" + (f"; {len(fit.dropped)} too short dropped" if fit.dropped else "")
     )
-    boot = (
-        f"block bootstrap of {fit.bootstrap} replicates, {fit.block:g} s blocks"
-        if fit.bootstrap
-        else "no bootstrap"
-    )
-    lines.append(f"intervals: hull of the least-squares (Jacobian) interval and the {boot}")
+    if fit.bootstrap:
+        lines.append(
+            "intervals: hull of the least-squares (Jacobian) interval and a block bootstrap of "
+            f"{fit.bootstrap} replicates ({fit.block:g} s blocks)"
+        )
+    else:
+        lines.append("intervals: least-squares (Jacobian) only, no bootstrap")
     lines += [f"note: {n}" for n in fit.notes]
     return "\n".join(lines)

@@ -6,6 +6,7 @@ same properties the generator flies.
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
@@ -105,9 +106,16 @@ def _drop_column(src, dst, column):
 
 
 def test_missing_columns_are_named(tmp_path, crazyflie_log):
+    """A missing quantity is named with every log variable that could give it."""
     path = _drop_column(crazyflie_log, tmp_path / "a.csv", "gyro.z")
-    path = _drop_column(path, tmp_path / "b.csv", "motor.m3")
-    with pytest.raises(ValueError, match="lacks column\\(s\\): gyro.z, motor.m3"):
+    path = _drop_column(path, tmp_path / "b.csv", "stabilizer.pitch")
+    with pytest.raises(
+        ValueError,
+        match="lacks column\\(s\\): stabilizer.pitch or ctrlLee.rpyy, gyro.z or ctrlLee.omegaz",
+    ):
+        read_flight_log(path)
+    path = _drop_column(crazyflie_log, tmp_path / "c.csv", "motor.m3")
+    with pytest.raises(ValueError, match="lacks the motor PWMs \\(motor.m3 or pwm.m3_pwm\\)"):
         read_flight_log(path)
 
 
@@ -123,12 +131,14 @@ def test_too_few_samples_is_an_error(tmp_path, crazyflie_log):
     rows = list(csv.reader(crazyflie_log.open()))
     with (tmp_path / "short.csv").open("w", newline="") as fh:
         csv.writer(fh).writerows(rows[:400])  # 0.8 s
-    with pytest.raises(ValueError, match="samples; need at least"):
+    with pytest.raises(ValueError, match="without a logging gap; need at least"):
         fit_flight(read_flight_log(tmp_path / "short.csv"), CRAZYFLIE.mass)
 
 
-def test_no_yaw_excitation_is_an_error(tmp_path, crazyflie_log):
-    """The fixture's log with its yaw rate replaced by gyro noise about a constant."""
+def test_no_yaw_excitation_keeps_the_other_parameters(tmp_path, crazyflie_log):
+    """The fixture's log with its yaw rate replaced by gyro noise about a constant: I_zz and c_Q
+    are reported as not identified, naming the signal; k, I_xx and I_yy are still fitted (k
+    exactly as from the unchanged log: the Z row reads no gyro)."""
     rows = list(csv.reader(crazyflie_log.open()))
     j = rows[0].index("gyro.z")
     rng = np.random.default_rng(0)
@@ -136,11 +146,20 @@ def test_no_yaw_excitation_is_an_error(tmp_path, crazyflie_log):
         r[j] = f"{10.0 + rng.normal(0.0, 0.5):.4f}"
     with (tmp_path / "f.csv").open("w", newline="") as fh:
         csv.writer(fh).writerows(rows)
-    with pytest.raises(ValueError, match="no yaw excitation"):
-        fit_flight(read_flight_log(tmp_path / "f.csv"), CRAZYFLIE.mass)
+    fit = fit_flight(read_flight_log(tmp_path / "f.csv"), CRAZYFLIE.mass, bootstrap=0)
+    for name in ("I_zz", "c_Q", "c_Q/I_zz"):
+        est = fit.estimates[name]
+        assert est.status == "not identified" and est.value is None
+        # the std of N(0, 0.5 deg/s) noise over 1000 samples
+        assert re.fullmatch(
+            r"no yaw excitation \(gyro.z std 0.(4[5-9]|5[0-5]) deg/s < 2\)", est.note
+        )
+    assert [fit.estimates[p].status for p in ("k", "I_xx", "I_yy")] == ["fitted"] * 3
+    clean = fit_flight(read_flight_log(crazyflie_log), CRAZYFLIE.mass, bootstrap=0)
+    assert fit.k == pytest.approx(clean.k, rel=1e-12)
 
 
-def test_hover_only_is_an_error(tmp_path):
+def test_hover_only_identifies_k_alone(tmp_path):
     path = generate_flight_log(
         CRAZYFLIE,
         tmp_path / "f.csv",
@@ -150,8 +169,13 @@ def test_hover_only_is_an_error(tmp_path):
         yaw_rate=0.0,
         yaw_rate_amplitude=0.0,
     )
-    with pytest.raises(ValueError, match="no roll excitation"):
-        fit_flight(read_flight_log(path), CRAZYFLIE.mass)
+    fit = fit_flight(read_flight_log(path), CRAZYFLIE.mass, bootstrap=0)
+    assert fit.k == pytest.approx(CRAZYFLIE.k, rel=0.02)
+    assert fit.estimates["I_xx"].note.startswith("no roll excitation (gyro.x std")
+    assert fit.estimates["I_yy"].note.startswith("no pitch excitation (gyro.y std")
+    assert all(fit.estimates[p].status == "not identified" for p in ("I_xx", "I_yy", "I_zz"))
+    with pytest.raises(ValueError, match="identifies none of I_xx, I_yy \\(I_xx: no roll"):
+        fit_flight(read_flight_log(path), CRAZYFLIE.mass, fit=("I_xx", "I_yy"))
 
 
 def test_bad_arguments(crazyflie_log):
