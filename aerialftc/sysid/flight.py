@@ -70,7 +70,7 @@ from aerialftc.sysid.results import PARAMS, POLYORDER, REFERENCE, Estimate, Flig
 from aerialftc.sysid.rotor import RotorFit, load_rotor_fit
 from aerialftc.sysid.uncertainty import block_bootstrap
 from aerialftc.systems.rotors import rotor_lag_step
-from aerialftc.vehicles import CRAZYFLIE, GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S
+from aerialftc.vehicles import CRAZYFLIE, GRAVITY, PWM_MAX_16BIT, ROTOR_SPIN, RPM_TO_RAD_S
 
 ROLL_ROW = np.array([-1.0, -1.0, 1.0, 1.0])  # 2.47 row 2 / (k l_f)
 PITCH_ROW = np.array([1.0, -1.0, -1.0, 1.0])  # 2.47 row 3 / (k l_s)
@@ -387,9 +387,13 @@ def _problem(name, value, ci, max_rel_ci, log):
         where = {"k": "Z row", "I_xx": "roll row", "I_yy": "pitch row", "I_zz": "yaw row"}
         where = where.get(name, "yaw row" if name == "c_Q" else "roll and pitch rows")
         rate = {"I_xx": "p", "I_yy": "q", "I_zz": "r", "c_Q": "r"}.get(name)
-        hint = f"; check the sign of {log.signal_name(rate)} (right-handed body rate {rate})"
+        hint = (
+            f": {log.signal_name(rate)} (right-handed body rate {rate}) disagrees with the "
+            "torque; check its sign (a torque the model lacks, e.g. a swinging payload or "
+            "rotor saturation, also gives this)"
+        )
         if rate is None:
-            hint = "; check acc.z (g, about 1 in hover) and the PWMs" if name == "k" else ""
+            hint = ": check acc.z (g, about 1 in hover) and the PWMs" if name == "k" else ""
         return f"non-physical {name} = {value:.3g} from the {where}{hint}"
     rel = 0.5 * (ci[1] - ci[0]) / abs(value)
     if not rel <= max_rel_ci:
@@ -551,6 +555,12 @@ def _build_fit(
             f"no motor PWMs in the log: {PWM_SOURCE_TEXT[log.pwm_source]}; k is then a "
             "consistency check of the firmware's thrust curve against the PWM map used, not "
             "an identification"
+        )
+    capped = float(np.mean(log.pwm.max(axis=1) >= PWM_MAX_16BIT))
+    if capped > 0.01:
+        notes.append(
+            f"a PWM is at the 65535 ceiling in {capped:.0%} of the samples: the rotors cannot "
+            "give the torque asked there"
         )
     if k_mode == "position":
         notes.append("no acc.z in the log: k from the position's second derivative (noisy)")

@@ -258,8 +258,9 @@ def test_flipped_gyro_y_names_the_parameter_and_the_signal(tmp_path, sim_log):
     est = fit.estimates["I_yy"]
     assert est.status == "not identified"
     assert est.note.startswith("non-physical I_yy = -")
-    assert est.note.endswith(
-        "from the pitch row; check the sign of gyro.y (right-handed body rate q)"
+    assert (
+        "from the pitch row: gyro.y (right-handed body rate q) disagrees with the torque; "
+        "check its sign" in est.note
     )
 
 
