@@ -73,7 +73,10 @@ def inspect_log(path) -> str:
 
     if not Path(path).is_file():
         raise ValueError(f"log {str(path)!r} does not exist")
-    fmt, cols = read_log_columns(path)
+    try:
+        fmt, cols = read_log_columns(path, all_columns=True)
+    except ValueError:  # a column outside the name map that is not numeric
+        fmt, cols = read_log_columns(path)
     lines = [f"{path}: {fmt}"]
     if set(cols) >= {"timestamp", "pwm", "rpm"}:
         lines.append("rotor step test: `sysid rotor` reads it (timestamp, pwm, rpm)")

@@ -3,9 +3,9 @@ differentiator, and confidence intervals.
 
 Log formats
 -----------
-Both logs are comma-separated text with a header row; column order is free, extra columns are
+CSV logs are comma-separated text with a header row; column order is free, extra columns are
 ignored, a missing required column is a ``ValueError`` naming it. Every value must be a finite
-number; ``timestamp`` must increase strictly.
+number; ``timestamp`` (ms; cfclient's ``Timestamp`` too) must increase strictly.
 
 Rotor step test (:func:`aerialftc.sysid.rotor.read_rotor_log`), one rotor on a test mount:
 
@@ -18,25 +18,16 @@ column         unit   meaning
 ``rpm``        RPM    measured rotor speed
 =============  =====  ==========================================================================
 
-Flight log (:func:`aerialftc.sysid.flight.read_flight_log`), Crazyflie log-variable names:
-
-=============================  =====  ==========================================================
-column                         unit   meaning
-=============================  =====  ==========================================================
-``timestamp``                  ms     time of the sample (uniform sampling, e.g. 2 ms at 500 Hz)
-``stateEstimate.x/.y/.z``      m      position X, Y, Z in the world frame (z up)
-``stabilizer.roll``            deg    roll φ (thesis sign, right-handed about body x)
-``stabilizer.pitch``           deg    pitch θ in the thesis's sign: nose up positive, i.e. the
-                                      negative of the right-handed ZYX pitch (aerialftc.frames)
-``stabilizer.yaw``             deg    yaw ψ, right-handed about world z, wrapped to (−180, 180]
-``gyro.x/.y/.z``               deg/s  right-handed body rates p, q, r (body x forward, y left,
-                                      z up), so ``gyro.y`` ≈ −θ̇ at small angles
-``acc.z``                      g      accelerometer, body z: specific force (thrust / mass) in
-                                      units of g, ≈ 1 in hover
-``motor.m1`` … ``motor.m4``    —      16-bit PWM duty cycle of rotors 1 … 4 (the numbering and
-                                      positions of aerialftc.vehicles / eq 2.47), commanded at
-                                      this sample and held until the next one
-=============================  =====  ==========================================================
+Flight logs (the Crazyflie's SD-card binary or CSV, its log-variable names, units and signs):
+:mod:`aerialftc.sysid.logvars`. The project's own flight CSV
+(:func:`aerialftc.sysid.generate.generate_flight_log`,
+:func:`aerialftc.diagrams.crazyflie.write_cfclient_log`) has the columns
+``logvars.FLIGHT_COLUMNS``: ``timestamp`` (ms), ``stateEstimate.x/.y/.z`` (m),
+``stabilizer.roll/.pitch/.yaw`` (deg, pitch nose up positive: the thesis's sign, the negative
+of the right-handed ZYX pitch, aerialftc.frames), ``gyro.x/.y/.z`` (deg/s, right-handed body
+rates, so ``gyro.y`` ≈ −θ̇ at small angles), ``acc.z`` (g, body-z specific force, ≈ 1 in hover),
+``motor.m1`` … ``motor.m4`` (16-bit PWM of rotors 1 … 4, the numbering of aerialftc.vehicles,
+commanded at this sample and held until the next one).
 """
 
 from __future__ import annotations
@@ -135,18 +126,16 @@ def _read_csv_table(path: Path, wanted, *, kind: str, min_rows: int, required):
     return {c: data[:, j] for j, c in enumerate(names)}
 
 
-def check_timestamps(timestamp_ms, *, kind: str, uniform: bool = False) -> float:
-    """Validate a timestamp column (ms); return the median sample period in seconds."""
+def check_timestamps(timestamp_ms, *, kind: str) -> float:
+    """Validate a timestamp column (ms); return the median sample period in seconds.
+
+    (A flight log's gaps and jitter are checked by :func:`aerialftc.sysid.logvars.find_segments`.)
+    """
     t = np.asarray(timestamp_ms, dtype=float)
     dt = np.diff(t)
     if np.any(dt <= 0):
         raise ValueError(f"{kind} log: timestamp must increase strictly")
-    median = float(np.median(dt))
-    if uniform and np.max(np.abs(dt - median)) > 0.1 * median:
-        raise ValueError(
-            f"{kind} log: timestamp sampling is not uniform (periods {dt.min():g}-{dt.max():g} ms)"
-        )
-    return median / 1000.0
+    return float(np.median(dt)) / 1000.0
 
 
 def write_csv(path, columns: dict[str, np.ndarray], formats: dict[str, str]) -> Path:

@@ -31,7 +31,7 @@ Flight (:func:`generate_flight_log`)
 
 Sensor model (written at the logging rate): angles + N(0, 0.1°), gyro + N(0, 0.5°/s),
 acc.z + N(0, 0.01 g), position + N(0, 1 mm); Crazyflie sign conventions as documented in
-:mod:`aerialftc.sysid.common` (stabilizer.pitch thesis sign, gyro right-handed).
+:mod:`aerialftc.sysid.logvars` (stabilizer.pitch thesis sign, gyro right-handed).
 """
 
 from __future__ import annotations
@@ -142,7 +142,7 @@ def generate_flight_log(
     acc_noise_g: float = 0.01,
     position_noise_m: float = 1e-3,
 ):
-    """Write a Crazyflie-style flight CSV (columns in :mod:`aerialftc.sysid.common`); return path.
+    """Write a Crazyflie-style flight CSV (``logvars.FLIGHT_COLUMNS``); return the path.
 
     Parameters
     ----------

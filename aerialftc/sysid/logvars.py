@@ -206,11 +206,12 @@ PWM_SOURCE_TEXT = {
 }
 
 
-def read_log_columns(path) -> tuple[str, dict[str, np.ndarray]]:
-    """Every column of a log (binary or CSV) as float arrays: (format, {name: values}).
+def read_log_columns(path, *, all_columns: bool = False) -> tuple[str, dict[str, np.ndarray]]:
+    """The columns of a log (binary or CSV) as float arrays: (format, {name: values}).
 
-    For the binary log the event type holding the most known variables is taken (usually
-    ``fixedFrequency``); its ``timestamp`` is in ms.
+    A CSV gives its ``timestamp`` and the columns of the name map (every column with
+    ``all_columns``); a binary log every variable of the event type holding the most known
+    variables (usually ``fixedFrequency``). ``timestamp`` is in ms.
     """
     if is_usd_log(path):
         events = read_usd_log(path)
@@ -218,7 +219,7 @@ def read_log_columns(path) -> tuple[str, dict[str, np.ndarray]]:
             raise ValueError(f"SD-card log {str(path)!r} holds no records")
         best = max(events.values(), key=lambda cols: sum(c in NAMES for c in cols))
         return "SD-card binary (cfusdlog)", best
-    cols = read_csv_table(path, lambda name: name in NAMES, kind="flight")
+    cols = read_csv_table(path, lambda name: all_columns or name in NAMES, kind="flight")
     return "CSV", cols
 
 

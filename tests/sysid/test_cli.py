@@ -56,3 +56,24 @@ def test_sysid_bad_input_exits_2(tmp_path, capsys):
         )
         == 2
     )
+
+
+def test_sysid_inspect_of_csv_logs(tmp_path, capsys):
+    rotor = tmp_path / "rotor.csv"
+    rotor.write_text("timestamp,pwm,rpm\n0,20000,9000\n2,20000,9010\n4,20000,9005\n")
+    assert main(["sysid", "inspect", str(rotor)]) == 0
+    text = capsys.readouterr().out
+    assert "rotor step test: `sysid rotor` reads it" in text
+    assert "flight fit: not supported (flight log" in text and "lacks column(s)" in text
+    cf = tmp_path / "cf.csv"  # a cfclient export: Timestamp, degrees, no PWMs
+    rows = ["Timestamp,stabilizer.roll,stabilizer.pitch,stabilizer.yaw,pm.vbat"]
+    rows += [f"{10 * i},1.0,2.0,3.0,3.9" for i in range(20)]
+    cf.write_text("\n".join(rows) + "\n")
+    assert main(["sysid", "inspect", str(cf)]) == 0
+    text = capsys.readouterr().out
+    assert "20 samples over 0.190 s" in text and "pm.vbat (V), listed, not fitted" in text
+    assert "attitude      stabilizer.roll (deg), stabilizer.pitch (deg)" in text
+    assert "lacks column(s): stateEstimate.x or stateEstimateZ.x" in text
+    assert main(["sysid", "inspect", str(tmp_path / "none.bin")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "does not exist" in err
