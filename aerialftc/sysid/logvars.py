@@ -36,7 +36,9 @@ controller's thrust and torques through the force-torque power distribution of t
 2023-24 (``power_distribution_quadrotor.c``: per-rotor forces with the arm 0.707·0.046 m and the
 thrust-to-torque ratio 0.005964552 m, each force to PWM by its thrust curve
 f = A·u² + B·u, u = PWM/65535, A = 0.091492681 N, B = 0.067673604 N; the highest PWM capped at
-65535 by lowering all four). These are the PWMs before the firmware's battery compensation.
+65535 by lowering all four). These are the PWMs before the firmware's battery compensation, and
+the constants are the firmware defaults for the standard motors and propellers: a vehicle whose
+firmware was given other values (e.g. the thrust upgrade kit) gets PWMs through the wrong curve.
 
 Logging gaps: the SD-card logger writes some samples and then pauses (60 ms to 1.5 s in the
 crazyswarm2-tools logs). A sample period longer than 1.5 × the median is a gap: the log is cut
