@@ -686,8 +686,13 @@ def cmd_ch6(args) -> int:
         seed=args.seed,
         engine=args.engine,
     )
+    from aerialftc.studies.checks import check_outputs
+
+    out = check_outputs(  # before anything is tuned, flown or written
+        out=args.out or f"runs/study-ch6-{time.strftime('%Y%m%d-%H%M%S')}",
+        scheduler=args.scheduler,
+    )
     check_settings(settings)
-    out = Path(args.out or f"runs/study-ch6-{time.strftime('%Y%m%d-%H%M%S')}")
     wall0 = time.perf_counter()
     tables = run_study(
         settings, out, workers=args.workers, scheduler=args.scheduler,

@@ -340,7 +340,12 @@ def cmd_ch7(args) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.duration is not None and not (args.duration > 0 and np.isfinite(args.duration)):
         raise UsageError(f"--duration must be positive, got {args.duration}")
-    out = Path(args.out or f"runs/study-ch7-{time.strftime('%Y%m%d-%H%M%S')}")
+    from aerialftc.studies.checks import check_outputs
+
+    try:  # before anything is flown or written
+        out = check_outputs(out=args.out or f"runs/study-ch7-{time.strftime('%Y%m%d-%H%M%S')}")
+    except ValueError as err:
+        raise UsageError(str(err).splitlines()[0]) from None
     rows = run_ch7(out, tuple(args.sets or ("thesis",)), workers=args.workers,
                    duration=args.duration, progress=not args.quiet)  # fmt: skip
     if not args.quiet:

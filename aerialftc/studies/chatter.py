@@ -473,8 +473,9 @@ def cmd_study(args) -> int:
         raise UsageError(
             f"unknown study {args.study!r}; choose chatter, controllers, ch6, ch7 or envelope"
         )
-    from aerialftc.outputs import check_out_dir, staged_dir
+    from aerialftc.outputs import staged_dir
     from aerialftc.scenario import check_field, load_scenario
+    from aerialftc.studies.checks import check_outputs
 
     try:
         scenario = load_scenario(args.scenario)
@@ -484,10 +485,11 @@ def cmd_study(args) -> int:
             raise ValueError(f"scenario {scenario.name!r} has no mission.attitude")
         if scenario.name not in STUDIES:
             raise ValueError(f"--scenario must be one of {', '.join(STUDIES)} (by its name)")
-        out = check_out_dir(
-            args.out
+        out = check_outputs(
+            out=args.out
             if args.out is not None
-            else Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}"
+            else Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}",
+            replace=True,  # a staged run directory, replaced whole
         )
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

@@ -119,8 +119,9 @@ def cmd_controllers(args) -> int:
     import time
 
     from aerialftc.errors import UsageError
-    from aerialftc.outputs import check_out_dir, staged_dir
+    from aerialftc.outputs import staged_dir
     from aerialftc.scenario import check_field, load_scenario
+    from aerialftc.studies.checks import check_outputs
 
     controllers = tuple(args.controllers or ALL_CONTROLLERS)
     unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
@@ -134,9 +135,10 @@ def cmd_controllers(args) -> int:
         if args.duration is not None:
             check_field("duration", args.duration, "--duration")
         load_scenario(args.scenario)
-        out = check_out_dir(
-            args.out if args.out is not None
-            else f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}"
+        out = check_outputs(
+            out=args.out if args.out is not None
+            else f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}",
+            replace=True,  # a staged run directory, replaced whole
         )  # fmt: skip
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None

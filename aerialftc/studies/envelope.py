@@ -332,14 +332,35 @@ def run_envelope(scenario, cases, *, engine="auto", workers=1, scheduler=None, p
     return rows
 
 
-def _floats(text: str, name: str) -> tuple[float, ...]:
+def _items(text: str, name: str, parse=str.strip) -> tuple:
+    """The comma-separated items of ``text``, each through ``parse`` (ValueError to refuse it);
+    an empty list, an empty item or an item given twice (which would fly twice) is refused."""
+    parts = [x.strip() for x in text.split(",")]
+    if not any(parts):
+        raise ValueError(f"{name} is empty; give comma-separated values")
+    if not all(parts):
+        raise ValueError(f"{name} {text!r} has an empty item")
     try:
-        values = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise ValueError(f"{name} must be comma-separated numbers, got {text!r}") from None
-    if not values or not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{name} must be comma-separated finite numbers, got {text!r}")
+        values = tuple(parse(x) for x in parts)
+    except ValueError as err:
+        raise ValueError(f"{name} {text!r}: {str(err).splitlines()[0]}") from None
+    twice = next((x for k, x in enumerate(values) if x in values[:k]), None)
+    if twice is not None:
+        raise ValueError(f"{name} {text!r} gives {twice!r} twice")
     return values
+
+
+def _finite(x: str) -> float:
+    value = float(x)  # ValueError for what is not a number
+    if not math.isfinite(value):
+        raise ValueError(f"{x!r} is not a finite number")
+    return value
+
+
+def _rotor(x: str) -> int:
+    if x not in ("1", "2", "3", "4"):
+        raise ValueError(f"{x!r} is not a rotor number 1..4")
+    return int(x)
 
 
 def add_envelope_arguments(kinds):
@@ -406,7 +427,7 @@ def cmd_envelope(args) -> int:
 
     try:
         return _envelope(args)
-    except ValueError as err:
+    except (ValueError, OSError) as err:
         raise UsageError(str(err).splitlines()[0]) from None
 
 
@@ -474,10 +495,14 @@ def run_study(
 
 def _envelope(args) -> int:
     import time
-    from pathlib import Path
 
     from aerialftc.scenario import FDD_MODES, load_scenario
+    from aerialftc.studies.checks import check_outputs
 
+    out = check_outputs(  # before anything is flown or written
+        out=args.out or time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"),
+        scheduler=args.scheduler,
+    )
     scenario = study_scenario(
         load_scenario(args.scenario),
         controller=args.controller,
@@ -485,24 +510,22 @@ def _envelope(args) -> int:
         duration=args.duration,
         wind=args.wind,
     )
-    fdds = tuple(f.strip() for f in args.fdd.split(","))
+    fdds = _items(args.fdd, "--fdd")
     bad = [f for f in fdds if f not in FDD_MODES]
     if bad:
         raise ValueError(f"--fdd {bad[0]!r}: choose from {', '.join(FDD_MODES)}")
-    rotors = tuple(int(r) for r in _floats(args.rotors, "--rotors"))
-    if any(r not in (1, 2, 3, 4) for r in rotors):
-        raise ValueError(f"--rotors must be rotor numbers 1..4, got {args.rotors!r}")
-    losses = _floats(args.losses, "--losses") if args.losses else DEFAULT_LOSSES
+    rotors = _items(args.rotors, "--rotors", _rotor)
+    losses = DEFAULT_LOSSES if args.losses is None else _items(args.losses, "--losses", _finite)
     if any(not 0.0 <= L < 1.0 for L in losses):
         raise ValueError("--losses must lie in [0, 1)")
-    if args.onsets:
-        onsets = _floats(args.onsets, "--onsets")
+    if args.onsets is not None:
+        onsets = _items(args.onsets, "--onsets", _finite)
     else:
         first = min((f.t for f in scenario.faults), default=scenario.duration / 3.0)
         onsets = (first,)
     if any(not 0.0 <= t < scenario.duration for t in onsets):
         raise ValueError(f"--onsets must lie in [0, {scenario.duration:g}) s")
-    postures = tuple(p.strip() for p in args.arm_posture.split(","))
+    postures = _items(args.arm_posture, "--arm-posture")
     if REACTIVE in postures:
         from aerialftc.systems.arm_recovery import ArmRecoverySpec
 
@@ -521,7 +544,6 @@ def _envelope(args) -> int:
                                  "give --onsets after it")  # fmt: skip
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    out = Path(args.out or time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"))
     cases = envelope_cases(fdds, rotors, losses, onsets, pairs=not args.no_pairs,
                            postures=postures, recovery_threshold=args.recovery_threshold,
                            recovery_time=args.recovery_time)  # fmt: skip

@@ -132,11 +132,28 @@ def cmd_limit(args) -> int:
 
     try:
         return _limit(args)
-    except ValueError as err:
+    except (ValueError, OSError) as err:
         raise UsageError(str(err).splitlines()[0]) from None
 
 
+def check_load_factor(vehicles, load_factor: float, flag: str = "--load-factor") -> None:
+    """ValueError (one line) unless ``load_factor`` is positive, finite and within what every
+    one of ``vehicles`` gives with its four healthy rotors at full speed, (ω_max/ω_hover)²."""
+    if not (math.isfinite(load_factor) and load_factor > 0):
+        raise ValueError(f"{flag} must be a positive finite number, got {load_factor!r}")
+    for v in vehicles:
+        top = (v.omega_max / v.hover_omega) ** 2
+        if load_factor > top:
+            raise ValueError(
+                f"{flag} {load_factor:g} is beyond {v.name}'s four healthy rotors at full speed "
+                f"(at most (ω_max/ω_hover)² = {top:.4g})"
+            )
+
+
 def _limit(args) -> int:
+    from aerialftc.studies.checks import check_outputs
+
+    check_outputs(csv=args.csv)  # before the table is computed or printed
     yaw_modes = YAW_MODES if args.yaw == "both" else (args.yaw,)
     level = "pwm" if args.pwm else "speed"
     load_factor = 1.0 if args.load_factor is None else args.load_factor
@@ -153,6 +170,8 @@ def _limit(args) -> int:
             load_factor = peak_load_factor(mission_trajectory(scenario))
     else:
         vehicles = limit_vehicles(args.vehicle)
+    if args.load_factor is not None:
+        check_load_factor(vehicles, load_factor)
     if args.posture and any(v.arm is None for v in vehicles):
         raise ValueError("--posture needs one vehicle with an arm")
     rows = limit_rows(
@@ -179,6 +198,7 @@ def _limit(args) -> int:
 
 __all__ = [
     "add_limit_parser",
+    "check_load_factor",
     "cmd_limit",
     "fault_sets",
     "format_limit_table",

@@ -245,7 +245,7 @@ def _cell(v) -> str:
 
 
 def _wall_text(report: dict) -> str:
-    """"wall time N s", and the parts' own sum where parts were reused from earlier runs."""
+    """ "wall time N s", and the parts' own sum where parts were reused from earlier runs."""
     wall, parts = report["wall_time_s"], report.get("parts_wall_time_s")
     text = f"wall time {wall:.0f} s"
     if parts is not None and parts > wall + 1.0:
@@ -404,8 +404,10 @@ def add_report_parser(subparsers) -> None:
 def cmd_report(args) -> int:
     """0 when every part that ran finished, 1 when one failed; bad arguments exit 2."""
     from aerialftc.errors import UsageError
+    from aerialftc.studies.checks import check_outputs
 
     try:
+        check_outputs(out=args.out, scheduler=args.scheduler)  # before any part runs
         report = run_report(
             args.out,
             quick=args.quick,
