@@ -25,8 +25,10 @@ one) and flies only there: the two estimate different factors (a rotor's speed, 
 desired PWM, 7.3).
 
 A bundle is one ``.npz`` of arrays plus a JSON string; :func:`load_model` refuses a missing,
-corrupt or truncated file, an unknown format, or a bundle for another vehicle with a one-line
-ValueError.
+corrupt or truncated file, an unknown format, an array with a NaN or infinite value (naming
+the file and the array), or a bundle for another vehicle, or whose ``feature_names`` are not
+the features the vehicle feeds in their order (:func:`aerialftc.fdd.data.feature_names`), with
+a one-line ValueError.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from aerialftc.fdd.data import (
     CONTROL_COLUMNS,
     commanded_control,
     fdd_features,
+    feature_names,
 )
 from aerialftc.fdd.inference import (
     EFFECTIVENESS_FLOOR,
@@ -255,14 +258,49 @@ class FddModel:
         return path
 
 
+def check_features(model: FddModel, vehicle, where: str = "FDD model") -> None:
+    """ValueError (one line) unless ``model`` takes the features ``vehicle`` feeds, in the order
+    it feeds them (:func:`aerialftc.fdd.data.feature_names`): a model trained on other
+    features, or on the same ones in another order, would fly on numbers it never saw."""
+    want = feature_names(vehicle)
+    got = tuple(model.feature_names)
+    if got == want:
+        return
+    if len(got) != len(want):
+        raise ValueError(f"{where} takes {len(got)} features, the vehicle gives {len(want)}")
+    k = next(i for i, (a, b) in enumerate(zip(got, want, strict=True)) if a != b)
+    raise ValueError(
+        f"{where} takes feature {k} as {got[k]!r}, but {vehicle.name} feeds {want[k]!r} there "
+        f"(features: {', '.join(want)})"
+    )
+
+
+class _NonFinite(ValueError):
+    """An array of a model file holds a NaN or infinite value (named as such, not as a
+    corrupt file)."""
+
+
+def _check_finite(d, path: Path) -> None:
+    """_NonFinite naming ``path`` and the first array of ``d`` with a NaN or infinite value."""
+    for key in d.files:
+        a = d[key]
+        if key != "meta" and a.dtype.kind in "fc" and not np.all(np.isfinite(a)):
+            raise _NonFinite(f"FDD model file {path}: array {key!r} holds "
+                             f"{a[~np.isfinite(a)].flat[0]} (weights, biases and scalings must "
+                             "be finite)")  # fmt: skip
+
+
 def load_model(path, expected_vehicle=None) -> FddModel:
-    """Read an FDD model bundle; one-line ValueError for a bad file or another vehicle."""
+    """Read an FDD model bundle; one-line ValueError for a bad file, a non-finite array, another
+    vehicle, or (``expected_vehicle`` a :class:`~aerialftc.vehicles.Vehicle` or its name)
+    features other than those the vehicle feeds (:func:`check_features`)."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"FDD model file not found: {path}")
     try:
         with np.load(path, allow_pickle=False) as d:
             meta = json.loads(str(d["meta"][()]))
+            _check_finite(d, path)  # before the nets are built from the arrays
             if meta.get("format") != MODEL_FORMAT:
                 raise ValueError(f"not an {MODEL_FORMAT} file")
             if meta.get("format_version") != MODEL_FORMAT_VERSION:
@@ -293,6 +331,8 @@ def load_model(path, expected_vehicle=None) -> FddModel:
                 period=float(meta["period"]),
                 info=dict(meta.get("info", {})),
             )
+    except _NonFinite as exc:
+        raise ValueError(str(exc)) from None
     except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise ValueError(f"FDD model file {path} is corrupt or unreadable: {reason}") from None
@@ -302,6 +342,11 @@ def load_model(path, expected_vehicle=None) -> FddModel:
             raise ValueError(
                 f"FDD model file {path} was trained for vehicle {model.vehicle!r}, not {want!r}"
             )
+        if isinstance(expected_vehicle, str):
+            from aerialftc.vehicles import vehicle_by_name
+
+            expected_vehicle = vehicle_by_name(expected_vehicle)
+        check_features(model, expected_vehicle, f"FDD model file {path}")
     return model
 
 
@@ -343,9 +388,7 @@ class NeuralFdd(LeafSystem):
         if not period > 0:
             raise ValueError(f"period must be positive, got {period!r}")
         n_arm = 2 * vehicle.arm.n_dof if vehicle.arm is not None else 0
-        if model.n_features != 14 + n_arm:
-            raise ValueError(f"FDD model takes {model.n_features} features, the vehicle "
-                             f"gives {14 + n_arm}")  # fmt: skip
+        check_features(model, vehicle)
         if model_structure(model) != structure:
             raise ValueError(f"FDD model was trained in the {model_structure(model)} structure, "
                              f"not {structure}")  # fmt: skip
@@ -380,8 +423,12 @@ class NeuralFdd(LeafSystem):
         if not scenario.fdd_model and not path.is_file():
             raise ValueError(f"no shipped FDD model for vehicle {v.name}; train one with "
                              f"'aerialftc fdd train' and set fdd.model")  # fmt: skip
-        return cls(load_model(path, expected_vehicle=v), v, period=scenario.control_period,
-                   structure=scenario.structure)
+        return cls(
+            load_model(path, expected_vehicle=v),
+            v,
+            period=scenario.control_period,
+            structure=scenario.structure,
+        )
 
     @staticmethod
     def model_path(scenario) -> Path:
