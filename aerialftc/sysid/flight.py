@@ -238,6 +238,12 @@ def fit_rotational(s, k, free, theta_held, rows, start=None):
     ``theta_held``; (θ, least-squares result, σ per row, scale, residual function)."""
     cols = [THETA.index(p) for p in free]
     x0 = _linear_start(s, k, free, theta_held, rows) if start is None else np.asarray(start)
+    x0 = np.array(x0, dtype=float)
+    for j, p in enumerate(free):  # a start of 0 or NaN (degenerate data): the held value
+        if p in OFFSETS:
+            x0[j] = x0[j] if np.isfinite(x0[j]) else 0.0
+        elif not (np.isfinite(x0[j]) and x0[j] != 0):
+            x0[j] = theta_held[THETA.index(p)]
     torque = max(float(np.std(k * s["roll_u"])), float(np.std(k * s["pitch_u"])), 1e-12)
     floor = np.array([torque if p in OFFSETS else 1e-12 for p in free])
     scale = np.maximum(np.abs(x0), floor)
@@ -254,7 +260,14 @@ def fit_rotational(s, k, free, theta_held, rows, start=None):
     sigma = np.sqrt(np.mean(e0**2, axis=1))
     sigma[sigma == 0] = 1.0
     w = np.repeat(1.0 / sigma, n)
-    res = least_squares(lambda x: residual(x) * w, x0 / scale, method="lm")
+    with np.errstate(divide="ignore", invalid="ignore"):  # a step through I = 0 is checked after
+        try:
+            res = least_squares(lambda x: residual(x) * w, x0 / scale, method="lm")
+        except ValueError as err:  # scipy: residuals not finite at the start
+            names = ", ".join(list(ROW_OF)[j] for j in rows)
+            raise ValueError(
+                f"flight log: the {names} row(s) cannot be fitted for {', '.join(free)} ({err})"
+            ) from None
     theta = theta_held.copy()
     theta[cols] = res.x * scale
     return theta, res, sigma, scale, residual
