@@ -34,7 +34,23 @@ in N·m of the firmware's CF 2.x) divided by the N·m per command unit they were
 i.e. the firmware's numbers; they are not rescaled for the vehicle (the thesis flew them
 untuned). cmd_ψ = yawThrust·U4, with yawThrust the commands per N·m at hover from 7.1, 2.86 and
 2.47: yawThrust = PWM'(ω_h)/(8 c_Q ω_h) (:meth:`FirmwareUnits.for_vehicle`). cmd_φ, cmd_θ, cmd_ψ
-are clamped to ±32000 as the firmware clamps the Mellinger's outputs; each PWM to [0, 65535].
+are clamped to ±32000 as the firmware clamps the Mellinger's outputs; cmd_Z is not limited
+(no firmware release limits it before the power distribution). The motors saturate by the rule
+of the firmware release (scenario key ``controller.firmware``, :data:`FIRMWARE_RELEASES`):
+2022.09 (the default, the thesis's firmware) clips each PWM to [0, 65535]; 2026.08 (every
+release from 2022.12, firmware commit d92c7205) subtracts the largest overshoot above 65535
+from all four motors, then floors each at 0, which keeps the roll/pitch/yaw differences: thrust
+70000 with roll 20000 gives motors 60000 60000 65535 65535 under the first, 45535 45535 65535
+65535 under the second. Neither release's battery compensation is modelled (the 2.86 map is the
+thesis's identified one). The firmware Mellinger (:mod:`aerialftc.systems.mellinger`) zeroes
+the moments and resets its six integrals while F·z_B ≤ 0, and its first D term differences
+against a previous rate of 0, as the firmware; these behaviours were checked against the
+firmware's own C sources of 2022.09 and 2026.08 compiled unchanged (float32): commands within
+1.07 counts (its int16 truncation and float32 rounding), motors within 4 PWM, integrals within
+5e-7, over 3,000 single steps, 12 tumbling sequences of 1,000 steps and 4,000 direct power
+distributions per release and vehicle, with the raw D quotient (``d_filter_hz = inf``; the
+default 30 Hz filter on that term is this project's, not the firmware's). The worked cases are
+tests/systems/test_crazyflie.py.
 
 U_TZ (a reading, the thesis does not write it out): the world-z component of the SMC's desired
 force, m·v_Z with v_Z = U_eq + U_D of the Z DoF (the SMC's U1 of 3.31 times cos θ cos φ). With
