@@ -107,7 +107,7 @@ def inspect_log(path) -> str:
     gaps = ", ".join(f"{a:.3f}-{b:.3f} s" for a, b in log.gaps) or "none"
     lines.append(f"logging gaps cut: {gaps}; segments (samples): {seg}")
     std = {a: math.degrees(float(np.std(log.gyro[:, j]))) for j, a in enumerate(RATE_OF)}
-    lines.append("fits supported (`sysid flight`):")
+    lines.append("fits its signals support (`sysid flight` decides what each identifies):")
     if log.pwm_source != "logged":
         lines.append(f"  PWMs: {PWM_SOURCE_TEXT[log.pwm_source]}")
     k_how = "accelerometer" if log.acc_z is not None else "position only (no acc.z; noisy)"
