@@ -728,6 +728,9 @@ def validate(s: Scenario) -> None:
                     f"{prefix}[[faults]] kind {f.kind!r}: the crazyflie structure's faults scale "
                     f"a rotor's desired PWM (kinds loe, total)"
                 )
+    elif s.firmware != DEFAULT_FIRMWARE:  # the release sets the power distribution's rule
+        raise ScenarioError(f"{prefix}[controller] firmware {s.firmware!r} is read by structure "
+                            f"'crazyflie' only, not {s.structure!r}")  # fmt: skip
     if s.controller in CONTROLLER_NAMES:
         resolve_gains(s)
 

@@ -161,3 +161,17 @@ def test_the_firmware_release_key_sets_the_power_distributions_rule(tmp_path):
     np.testing.assert_array_equal(power.GetOutputPort("pwm").Eval(ctx),
                                   [45535, 45535, 65535, 65535])  # fmt: skip
     assert d.controller.units.saturation == "reduce"
+
+
+def test_a_firmware_release_outside_the_crazyflie_structure_is_refused(tmp_path, capsys):
+    text = (
+        load_scenario("sample-mission")
+        .to_toml()
+        .replace('structure = "six_dof"', 'structure = "six_dof"\nfirmware = "2026.08"')
+    )
+    path = tmp_path / "six.toml"
+    path.write_text(text)
+    rc = main(["fly", str(path), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert "firmware '2026.08' is read by structure 'crazyflie' only" in err
