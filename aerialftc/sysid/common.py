@@ -190,14 +190,26 @@ def correlation_inflation(residual, max_lag: int) -> float:
 
 
 def covariance_from_jacobian(J, residual, n_params: int, inflation: float = 1.0):
-    """Parameter covariance s²(JᵀJ)⁻¹ (times ``inflation``²) and the degrees of freedom."""
+    """Parameter covariance s²(JᵀJ)⁻¹ (times ``inflation``²) and the degrees of freedom.
+
+    A parameter in a direction the data do not constrain (a zero Jacobian column, or JᵀJ
+    singular to rounding: eigenvalue below 1e-12 of the largest after column scaling) gets an
+    infinite variance, not the pseudo-inverse's zero.
+    """
     J = np.asarray(J, dtype=float)
     dof = max(len(residual) - n_params, 1)
     s2 = float(np.asarray(residual) @ np.asarray(residual)) / dof
     scale = np.linalg.norm(J, axis=0)
     scale[scale == 0] = 1.0
     Js = J / scale  # column scaling keeps the inverse well conditioned
-    cov = np.linalg.pinv(Js.T @ Js) / np.outer(scale, scale) * s2 * inflation**2
+    w, V = np.linalg.eigh(Js.T @ Js)
+    small = w <= 1e-12 * max(float(w.max()), 0.0)
+    inv = (V[:, ~small] / w[~small]) @ V[:, ~small].T
+    cov = inv / np.outer(scale, scale) * s2 * inflation**2
+    loose = np.any(np.abs(V[:, small]) > 1e-6, axis=1)
+    cov[loose, :] = 0.0
+    cov[:, loose] = 0.0
+    cov[loose, loose] = np.inf
     return cov, dof
 
 

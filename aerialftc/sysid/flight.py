@@ -229,6 +229,8 @@ def fit_k(s, mass, source):
         A, y = s["w2_sum"], mass * GRAVITY * s["acc_z"]
     else:  # (Z̈ + g) m = k Σω² cosθ cosφ
         A, y = s["w2_sum"] * s["tilt"], mass * (s["z_dd"] + GRAVITY)
+    if not A @ A > 0:
+        raise ValueError("flight log: every rotor speed is 0 (PWMs 0): no thrust to fit k on")
     k = float(A @ y / (A @ A))
     return k, A * k - y, A
 
@@ -366,7 +368,7 @@ def _point_fit(s, mass, k_mode, free, held, rows, win, start=None):
         k, res_k, A = fit_k(s, mass, k_mode)
         infl = correlation_inflation(res_k / (np.std(res_k) or 1.0), 2 * win)
         cov_k, dof_k = covariance_from_jacobian(A[:, None], res_k, 1, infl)
-        out["k_ci"] = confidence_interval(k, math.sqrt(cov_k[0, 0]), dof_k)
+        out["k_ci"] = confidence_interval(k, _std(cov_k[0, 0]), dof_k)
     else:
         k = held["k"]
     out["k"] = k
@@ -381,17 +383,22 @@ def _point_fit(s, mass, k_mode, free, held, rows, win, start=None):
         cov, dof = covariance_from_jacobian(res.jac, res.fun, len(free_all), infl)
         cov = cov * np.outer(scale, scale)
         for j, p in enumerate(free_all):
-            out["cis"][p] = confidence_interval(theta[THETA.index(p)], math.sqrt(cov[j, j]), dof)
+            out["cis"][p] = confidence_interval(theta[THETA.index(p)], _std(cov[j, j]), dof)
         if "c_Q" in free:  # c_Q/I_zz by the delta method (I_zz fitted or held)
             g = np.zeros(len(free_all))
             g[free_all.index("c_Q")] = 1.0 / theta[2]
             if "I_zz" in free:
                 g[free_all.index("I_zz")] = -theta[3] / theta[2] ** 2
-            out["ratio_ci"] = confidence_interval(
-                theta[3] / theta[2], math.sqrt(float(g @ cov @ g)), dof
-            )
+            out["ratio_ci"] = confidence_interval(theta[3] / theta[2], _std(g @ cov @ g), dof)
     out["theta"] = theta
     return out
+
+
+def _std(variance) -> float:
+    """A standard deviation from a covariance entry; inf where rounding made it < 0 or NaN (an
+    unidentifiable direction, which the interval check then reports)."""
+    v = float(variance)
+    return math.sqrt(v) if v >= 0 else math.inf
 
 
 def _problem(name, value, ci, max_rel_ci, log):
@@ -412,6 +419,8 @@ def _problem(name, value, ci, max_rel_ci, log):
     if not rel <= max_rel_ci:
         hint = " (excite the yaw rate together with roll and pitch rates)"
         hint = hint if name in ("I_zz", "c_Q") else ""
+        if not math.isfinite(rel):
+            return f"the log does not constrain {name} (95% CI unbounded){hint}"
         return f"estimate {value:.3g}, 95% CI ±{rel:.0%} > {max_rel_ci:.0%}{hint}"
     return None
 

@@ -302,3 +302,21 @@ def test_cli_bad_fit_and_fix_exit_2(tmp_path, sim_log, capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and word in err
     assert not (tmp_path / "o.json").exists()
+
+
+def test_a_parameter_the_data_do_not_constrain_is_not_identified(tmp_path, sim_log):
+    """Equal PWMs on all four rotors make the yaw torque regressor zero: c_Q has a zero Jacobian
+    column, so its interval is unbounded (the pseudo-inverse's zero variance would have
+    reported the start value as fitted, with an interval of zero width)."""
+    rows = _rows(sim_log)
+    cols = [rows[0].index(f"motor.m{j}") for j in range(1, 5)]
+    for r in rows[1:]:
+        for j in cols:
+            r[j] = r[cols[0]]
+    log = read_flight_log(_write(tmp_path / "same.csv", rows))
+    fit = fit_flight(log, CRAZYFLIE.mass, fit=("k", "c_Q"), bootstrap=0)
+    assert fit.estimates["k"].status == "fitted"
+    assert fit.estimates["c_Q"].status == "not identified"
+    assert fit.estimates["c_Q"].note.startswith("the log does not constrain c_Q (95% CI unbounded)")
+    with pytest.raises(ValueError, match=r"identifies none of c_Q \(c_Q: the log does not"):
+        fit_flight(log, CRAZYFLIE.mass, fit=("c_Q",), bootstrap=0)
