@@ -20,9 +20,15 @@ Steps (log formats and names in :mod:`aerialftc.sysid.logvars`):
        I_zz ṙ = c_Q (−ω1² + ω2² − ω3² + ω4²) + (I_xx − I_yy) p q
 
    (the −k l_s: the pitch moment U3 is about −y, see aerialftc.frames; ω̄ = −ω1 + ω2 − ω3 + ω4 in
-   rad/s, 2.44-2.45). The free unknowns are fitted by scipy.optimize.least_squares on the
-   angular-acceleration residuals of the rows they enter (Figs 2.9-2.10), each row weighted by
-   its residual spread, started from the linear torque-form solution. Angular accelerations come
+   rad/s, 2.44-2.45). Each row used also carries a constant torque offset b_x, b_y, b_z (N·m):
+   a centre-of-mass offset or a payload gives a steady torque that the Lee controller's
+   integral term holds, with no angular acceleration; without b the real log 206 gave
+   I_yy ≈ 4e-5 kg·m² at R² 0.1 instead of 1.3e-5 at R² 0.5. The free unknowns are fitted by
+   scipy.optimize.least_squares on the angular-acceleration residuals of the rows they are fitted
+   on (I_xx, I_yy, I_r: roll and pitch rows; I_zz: all three; c_Q: yaw; Figs 2.9-2.10), each row
+   weighted by its residual spread, started from the linear torque-form solution. I_xx and I_yy
+   are not fitted on the yaw row: their coupling there is weak, and a held c_Q would bias them
+   through it. Angular accelerations come
    from a Savitzky-Golay differentiator (cubic, ``smoothing_window`` seconds) of the gyro; every
    regressor is smoothed by the same filter, so its attenuation cancels between the two sides.
 
