@@ -547,9 +547,14 @@ def _build_fit(
         estimates["c_Q/I_zz"] = Estimate(ratio, _hull(est["ratio_ci"], b), "fitted", "", None,
                                          est["ratio_ci"], b)  # fmt: skip
     else:
-        status = "not identified" if "c_Q" in reasons else "held"
-        estimates["c_Q/I_zz"] = Estimate(None, None, status, reasons.get("c_Q", ""),
-                                         held["c_Q"] / held["I_zz"])  # fmt: skip
+        lost = "c_Q" in reasons
+        estimates["c_Q/I_zz"] = Estimate(
+            None,
+            None,
+            "not identified" if lost else "held",
+            "c_Q is not identified" if lost else "",
+            held["c_Q"] / held["I_zz"],
+        )
     k = est["k"]
     # residuals and R² of each row with the values used
     residuals, r2 = {}, {}

@@ -147,7 +147,9 @@ def test_no_yaw_excitation_keeps_the_other_parameters(tmp_path, crazyflie_log):
     with (tmp_path / "f.csv").open("w", newline="") as fh:
         csv.writer(fh).writerows(rows)
     fit = fit_flight(read_flight_log(tmp_path / "f.csv"), CRAZYFLIE.mass, bootstrap=0)
-    for name in ("I_zz", "c_Q", "c_Q/I_zz"):
+    assert fit.estimates["c_Q/I_zz"].status == "not identified"
+    assert fit.estimates["c_Q/I_zz"].note == "c_Q is not identified"
+    for name in ("I_zz", "c_Q"):
         est = fit.estimates[name]
         assert est.status == "not identified" and est.value is None
         # the std of N(0, 0.5 deg/s) noise over 1000 samples
