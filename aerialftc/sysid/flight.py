@@ -395,7 +395,9 @@ def _point_fit(s, mass, k_mode, free, held, rows, win, start=None):
             g[free_all.index("c_Q")] = 1.0 / theta[2]
             if "I_zz" in free:
                 g[free_all.index("I_zz")] = -theta[3] / theta[2] ** 2
-            out["ratio_ci"] = confidence_interval(theta[3] / theta[2], _std(g @ cov @ g), dof)
+            used = np.nonzero(g)[0]
+            var = g[used] @ cov[np.ix_(used, used)] @ g[used]  # inf where c_Q or I_zz is
+            out["ratio_ci"] = confidence_interval(theta[3] / theta[2], _std(var), dof)
     out["theta"] = theta
     return out
 
