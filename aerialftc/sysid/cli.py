@@ -6,7 +6,7 @@ aerialftc.cli).
     aerialftc sysid rotor LOG.csv --out FILE.json [--degree 1|2] [--plot DIR]
     aerialftc sysid flight LOG [LOG ...] --mass KG [--arm-length M] [--rotor FILE.json]
                            [--start S] [--end S] [--fit k,I_xx,...] [--fix I_zz=2.93e-5,...]
-                           [--bootstrap N] --out FILE.json [--plot DIR]
+                           [--bootstrap N] [--max-ci F] --out FILE.json [--plot DIR]
     aerialftc sysid inspect LOG [LOG ...]
     aerialftc sysid generate rotor|flight [--vehicle NAME] [--seed N] [--duration S] --out LOG.csv
 
@@ -134,7 +134,14 @@ def _flight(args):
 
     if not 0 <= args.bootstrap <= MAX_BOOTSTRAP:
         raise ValueError(f"--bootstrap = {args.bootstrap}; allowed: 0 to {MAX_BOOTSTRAP}")
-    options = {"fit": parse_fit(args.fit), "fix": parse_fix(args.fix), "bootstrap": args.bootstrap}
+    if not args.max_ci > 0:  # NaN fails too
+        raise ValueError(f"--max-ci must be a positive fraction, got {args.max_ci!r}")
+    options = {
+        "fit": parse_fit(args.fit),
+        "fix": parse_fix(args.fix),
+        "bootstrap": args.bootstrap,
+        "max_rel_ci": args.max_ci,
+    }
     rotor = None if args.rotor is None else load_rotor_fit(args.rotor)
     fits, texts = [], []
     for path in args.log:
@@ -233,6 +240,13 @@ def add_sysid_parser(sub) -> None:
     )
     flight.add_argument(
         "--bootstrap", type=int, default=200, help="block-bootstrap replicates (0: none)"
+    )
+    flight.add_argument(
+        "--max-ci",
+        type=float,
+        default=0.5,
+        help="widest 95%% half-width, as a fraction of the estimate, still reported as "
+        "identified (default 0.5)",
     )
     flight.add_argument("--out", required=True, help="output JSON")
     flight.add_argument("--plot", help="directory for fit figures")

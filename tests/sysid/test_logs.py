@@ -297,7 +297,8 @@ def test_cli_bad_fit_and_fix_exit_2(tmp_path, sim_log, capsys):
     for extra, word in [(["--fix", "I_zz"], "--fix wants NAME=VALUE"),
                         (["--fit", "k,foo"], "cannot fit 'foo'"),
                         (["--start", "9", "--end", "10"], "0 samples between"),
-                        (["--bootstrap", "-1"], "--bootstrap")]:  # fmt: skip
+                        (["--bootstrap", "-1"], "--bootstrap"),
+                        (["--max-ci", "0"], "--max-ci must be a positive fraction")]:  # fmt: skip
         assert main(base + extra) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and word in err
