@@ -19,15 +19,30 @@ def by_id(claim_id):
     return next(c for c in all_claims() if c.id == claim_id)
 
 
+def _test_functions(path: Path) -> dict:
+    """Top-level ``def test_*`` of a test module: name → source (read by ast, not imported)."""
+    import ast
+
+    text = path.read_text()
+    tree = ast.parse(text)
+    return {n.name: ast.get_source_segment(text, n) for n in tree.body
+            if isinstance(n, ast.FunctionDef) and n.name.startswith("test_")}  # fmt: skip
+
+
 def test_ids_unique_and_tests_exist():
+    """Each claim names a test function that exists (a top-level ``def test_…`` of the named
+    file, found by ast) and that test names the claim's rule (a named function) or decides
+    claims through their verdicts (``Claim.verdict``, which calls the rule)."""
     claims = all_claims()
     assert len({c.id for c in claims}) == len(claims)
-    here = Path(__file__).read_text()
+    root = README.parent
     for c in claims:
         path, name = c.test.split("::")
-        assert Path(path).name == Path(__file__).name or (README.parent / path).is_file()
-        if Path(path).name == Path(__file__).name:
-            assert f"def {name}(" in here, c.test
+        tests = _test_functions(root / path)
+        assert name in tests, f"{c.id}: {c.test} is not a test function of {path}"
+        rule, src = c.decide.__name__, tests[name]
+        named = rule != "<lambda>" and rule in src
+        assert named or "verdict" in src, f"{c.id}: {c.test} never names {rule} or a verdict"
 
 
 def test_missing_part_is_not_run():
