@@ -10,7 +10,13 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from aerialftc.frames import rh_euler, rotation_body_to_world, thesis_euler, wrap_angle
+from aerialftc.frames import (
+    PITCH_SIGN,
+    rh_euler,
+    rotation_body_to_world,
+    thesis_euler,
+    wrap_angle,
+)
 from aerialftc.systems.arm_motion import JointScheduleSource, arm_joint_motion
 from aerialftc.systems.plant import JointServo, add_plant, build_multibody, set_plant_state
 from aerialftc.systems.reference_model import (
@@ -260,20 +266,42 @@ def test_hanging_arm_level_body_equals_lumped_model():
         np.testing.assert_allclose(new, np.r_[old, 0, 0, 0, 0], rtol=0, atol=1e-12 * abs(old).max())
 
 
-def test_reference_model_without_arm_is_the_newton_euler_function_bit_for_bit():
+def test_reference_model_without_arm_is_the_multibody_plant():
+    """The 12-state reference model of a quadrotor without arm (2.81-2.85), its LeafSystem's
+    time derivatives, against computations it does not share: Drake's MultibodyPlant under
+    the same rotor wrench (2.32-2.44) and disturbance for V̇ and ω̇, and Drake's RollPitchYaw
+    kinematics for the pose rates (world velocity R·V; Θ̇ from the world angular velocity, the
+    pitch sign of the thesis); to 1e-9 relative, random states and rotor speeds."""
     v = CRAZYFLIE
     model = ReferenceModel(v)
     ctx = model.CreateDefaultContext()
     assert ctx.num_continuous_states() == 12
     assert not model.HasInputPort("joint_torque")
-    x = np.r_[0.1, -0.2, 1.0, 0.1, -0.2, 0.3, 0.5, -0.4, 0.2, 1.0, -2.0, 0.5]
-    omega = v.hover_omega * np.array([1.1, 0.9, 1.05, 0.95])
-    d = np.array([0.01, -0.02, 0.0, 1e-4, 0.0, -1e-4])
-    ctx.SetContinuousState(x)
-    model.GetInputPort("rotor_speed").FixValue(ctx, omega)
-    model.GetInputPort("disturbance").FixValue(ctx, d)
-    got = model.EvalTimeDerivatives(ctx).CopyToVector()
-    assert np.array_equal(got, newton_euler_derivatives(x, omega, v, disturbance=d))
+    plant, pctx = _multibody(v)
+    body = plant.GetBodyByName("quadrotor")
+    rng = np.random.default_rng(21)
+    for _ in range(5):
+        x = np.r_[rng.normal(size=3), rng.uniform(-0.6, 0.6, 3), rng.normal(size=6)]
+        omega = v.hover_omega * rng.uniform(0.8, 1.2, 4)
+        d = rng.normal(size=6) * np.r_[0.01, 0.01, 0.01, 1e-4, 1e-4, 1e-4]
+        ctx.SetContinuousState(x)
+        model.GetInputPort("rotor_speed").FixValue(ctx, omega)
+        model.GetInputPort("disturbance").FixValue(ctx, d)
+        got = model.EvalTimeDerivatives(ctx).CopyToVector()
+
+        rpy = RollPitchYaw(rh_euler(x[3:6]))
+        R = rpy.ToRotationMatrix().matrix()
+        V, w = x[6:9], x[9:12]
+        plant.SetFreeBodyPose(pctx, body, RigidTransform(rpy, x[0:3]))
+        plant.SetVelocities(pctx, np.r_[R @ w, R @ V])
+        f_B, t_B = rotor_wrench(omega, w, v)
+        plant.get_applied_generalized_force_input_port().FixValue(
+            pctx, np.r_[R @ (t_B + d[3:]), R @ (f_B + d[:3])]
+        )
+        vdot = plant.get_generalized_acceleration_output_port().Eval(pctx)
+        rates = rpy.CalcRpyDtFromAngularVelocityInParent(R @ w) * PITCH_SIGN
+        expected = np.r_[R @ V, rates, R.T @ vdot[3:6] - np.cross(w, V), R.T @ vdot[0:3]]
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
 
 
 def test_reference_model_ports_mirror_the_multibody_plant():
