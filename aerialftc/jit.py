@@ -35,15 +35,26 @@ borrowed array to another ``loop_njit`` kernel is safe. It reads and writes the 
 given, which outlive it."""
 
 
-def process_pool(workers: int):
+# Tasks a pool worker runs before it is replaced by a fresh process. pydrake 1.51 never frees a
+# Python LeafSystem, nor the Diagram that holds one (measured here: an empty Python LeafSystem
+# keeps ≈ 55 kB; every FTC diagram built, ≈ 2 MB), so a worker that builds a diagram per task
+# grows without bound; a fresh worker every 200 tasks caps that at ≈ 0.4 GB for ≈ 1 % more
+# start-up time (a worker starts in a few seconds; a Drake evaluation takes seconds).
+TASKS_PER_WORKER = 200
+
+
+def process_pool(workers: int, max_tasks_per_child: int | None = TASKS_PER_WORKER):
     """A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes started by
     *spawn*: a forked child of a process whose numba kernels already run OpenMP threads (the
     fast engine's ``prange``) is killed by GNU OpenMP ("fork() called from a process already
-    using GNU OpenMP"), which broke ``study envelope --workers 2`` after a fast-engine flight."""
+    using GNU OpenMP"), which broke ``study envelope --workers 2`` after a fast-engine flight.
+    Each worker is replaced after ``max_tasks_per_child`` tasks (:data:`TASKS_PER_WORKER`; None:
+    never), which bounds what pydrake's never-freed diagrams hold."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                               max_tasks_per_child=max_tasks_per_child)  # fmt: skip
 
 
 def vectorize(func):

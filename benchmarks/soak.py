@@ -2,8 +2,13 @@
 the resident memory sampled, in either engine. Memory must not grow from flight to flight.
 
 Each flight is what ``aerialftc fly`` does without writing a run directory: the Drake diagram
-built anew and simulated (``--engine drake``) or the fast engine's flight with its detail logs
-(``--engine fast``); its log is dropped before the next. A thread samples the process's
+simulated (``--engine drake``; one diagram built once and flown again and again, or with
+``--rebuild`` built anew for every flight) or the fast engine's flight with its detail logs
+(``--engine fast``); its log is dropped before the next.
+
+``--rebuild`` shows pydrake 1.51's own leak: it never frees a Python LeafSystem nor the Diagram
+holding one (≈ 2 MB per FTC diagram built here; :data:`aerialftc.jit.TASKS_PER_WORKER`), which
+the library's process pools bound by replacing their workers. A thread samples the process's
 resident set (``VmRSS`` of ``/proc/self/status``) every ``--interval`` seconds, and after each
 flight it is read again after a garbage collection. The first flight carries the one-off costs
 (kernel loading, Drake's first allocations), so growth is measured from the end of the first
@@ -37,20 +42,22 @@ def rss_mb() -> float:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def fly_once(engine: str, scenario):
+def fly_once(engine: str, scenario, built=None):
     if engine == "fast":
         from aerialftc import engine as fast
 
         return fast.fly(scenario)
     from aerialftc.diagrams.flight import make_ftc_diagram, simulate
 
-    return simulate(make_ftc_diagram(scenario))
+    return simulate(built if built is not None else make_ftc_diagram(scenario))
 
 
-def soak(name: str, engine: str, hours: float, interval: float) -> dict:
+def soak(name: str, engine: str, hours: float, interval: float, rebuild: bool = False) -> dict:
+    from aerialftc.diagrams.flight import make_ftc_diagram
     from aerialftc.scenario import load_scenario
 
     scenario = load_scenario(name)
+    built = make_ftc_diagram(scenario) if engine == "drake" and not rebuild else None
     samples, stop = [], threading.Event()
     t0 = time.perf_counter()
 
@@ -65,7 +72,7 @@ def soak(name: str, engine: str, hours: float, interval: float) -> dict:
     try:
         while flown < hours * 3600.0 - 1e-9:
             w0 = time.perf_counter()
-            log = fly_once(engine, scenario)
+            log = fly_once(engine, scenario, built)
             status, sim = log.status, float(log.sim_time_s)
             del log
             gc.collect()
@@ -92,7 +99,8 @@ def soak(name: str, engine: str, hours: float, interval: float) -> dict:
     peak = max([r for _, r in samples] + rss)
     second = rss[min(1, len(rss) - 1)]
     return {
-        "scenario": name, "engine": engine, "flights": flights, "samples": samples,
+        "scenario": name, "engine": engine, "rebuild": rebuild, "flights": flights,
+        "samples": samples,
         "rss_start_mb": start_rss, "rss_after_first_mb": rss[0], "rss_last_mb": rss[-1],
         "rss_peak_mb": peak, "rss_after_second_mb": second,
         "growth_mb": rss[-1] - second, "slope_mb_per_flight": slope,
@@ -107,13 +115,17 @@ def main(argv=None) -> int:
     p.add_argument("--hours", type=float, default=1.0, help="flight time to fly, h")
     p.add_argument("--interval", type=float, default=1.0, help="RSS sampling period, s")
     p.add_argument("--max-growth-mb", type=float, default=20.0)
+    p.add_argument("--rebuild", action="store_true",
+                   help="drake: build the diagram anew for every flight")  # fmt: skip
     p.add_argument("--json", help="write the flights and samples here")
     a = p.parse_args(argv)
     if not a.hours > 0 or not a.interval > 0:
         p.error("--hours and --interval must be > 0")
-    r = soak(a.scenario, a.engine, a.hours, a.interval)
-    print(f"{a.scenario} ({a.engine}): {len(r['flights'])} flights, {r['flown_h']:.3f} h flown "
-          f"in {r['wall_s']:.0f} s; RSS {r['rss_start_mb']:.1f} MB at start, "
+    r = soak(a.scenario, a.engine, a.hours, a.interval, a.rebuild)
+    mode = ", a diagram per flight" if a.rebuild and a.engine == "drake" else ""
+    print(f"{a.scenario} ({a.engine}{mode}): {len(r['flights'])} flights, "
+          f"{r['flown_h']:.3f} h flown in {r['wall_s']:.0f} s; RSS {r['rss_start_mb']:.1f} MB "
+          f"at start, "
           f"{r['rss_after_first_mb']:.1f} after flight 1, {r['rss_after_second_mb']:.1f} after "
           f"flight 2, {r['rss_last_mb']:.1f} after the last (growth from flight 2 "
           f"{r['growth_mb']:+.1f} MB, slope {r['slope_mb_per_flight']:+.2f} MB/flight), "
