@@ -94,35 +94,35 @@ from aerialftc.controllers import (
     field_bounds,
     gains_from_mapping,
 )
+from aerialftc.controllers.user import declared_gains, is_user_controller, user_gains
 from aerialftc.frames import DOF_NAMES
+from aerialftc.scenario_schema import (  # noqa: F401 - re-exported
+    BASELINE_NAMES,
+    FDD_MODES,
+    FOUR_DOF_NAMES,
+    GAIN_KEY,
+    GAIN_KEY_4DOF,
+    MAX_DURATION,
+    MAX_FIELD,
+    MAX_STEPS,
+    MIN_ARM_CYCLE,
+    SCHEMA,
+    STRUCTURES,
+)
 from aerialftc.schema import (
-    ABSENT,
-    REQUIRED,
     SchemaError,
     check_table,
     check_tables,
     check_value,
-    integer,
     number,
-    rows,
     short,
-    table,
-    tables,
-    text,
-    texts,
-    vector,
 )
 from aerialftc.systems.arm_recovery import ArmRecoverySpec
-from aerialftc.systems.crazyflie import DEFAULT_FIRMWARE, FIRMWARE_RELEASES
+from aerialftc.systems.crazyflie import DEFAULT_FIRMWARE
 from aerialftc.systems.disturbances import DisturbanceWindow, NoiseBounds
-from aerialftc.systems.faults import FAULT_KINDS, RotorFault
-from aerialftc.systems.wind import AIR_DENSITY, WindSpec, wind_as_mapping, wind_from_mapping
+from aerialftc.systems.faults import RotorFault
+from aerialftc.systems.wind import WindSpec, wind_as_mapping, wind_from_mapping
 from aerialftc.vehicles import Vehicle, vehicle_by_name
-
-BASELINE_NAMES = ("Mellinger", "PID")
-FDD_MODES = ("none", "perfect", "nn")
-STRUCTURES = ("six_dof", "crazyflie")  # Ch 3's six-DoF SMC, or the Ch 7 firmware structure
-FOUR_DOF_NAMES = ("X", "Y", "Z", "yaw")  # the DoFs the SMC controls in the crazyflie structure
 
 
 class ScenarioError(SchemaError):
@@ -196,8 +196,11 @@ class Scenario:
             f"structure = {_toml_value(self.structure)}",
             f"period = {self.control_period!r}",
             *([f"preset = {_toml_value(self.gains_preset)}"] if self.gains_preset else []),
-            *([f"firmware = {_toml_value(self.firmware)}"] if self.firmware != DEFAULT_FIRMWARE
-              else []),  # fmt: skip
+            *(
+                [f"firmware = {_toml_value(self.firmware)}"]
+                if self.firmware != DEFAULT_FIRMWARE
+                else []
+            ),  # fmt: skip
         ]
         if self.gains:
             lines.append("[controller.gains]")
@@ -231,8 +234,9 @@ class Scenario:
                 for k, v in wind_as_mapping(self.wind).items()
             ]
         if self.arm_recovery.active:
-            lines += ["", "[arm_recovery]"] + [f"{k} = {v!r}"
-                                               for k, v in self.arm_recovery.as_dict().items()]
+            lines += ["", "[arm_recovery]"] + [
+                f"{k} = {v!r}" for k, v in self.arm_recovery.as_dict().items()
+            ]
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
         lines += ["", "[mission]"]
@@ -338,140 +342,6 @@ def _read(name_or_path) -> tuple[str, str]:
     return candidate.read_text(), f"{name_or_path}"
 
 
-# -- the schema ------------------------------------------------------------------------------
-# Every key of every table, with its type, range, unit and default. To add a key: one line in
-# the right table below (e.g. ``"gust": number(0.0, lo=0.0, hi=30.0, unit="m/s")``), then read
-# it in scenario_from_mapping from the checked table (``plant["gust"]``). Unknown keys are
-# refused with a "did you mean"; see aerialftc.schema for the key kinds.
-MAX_DURATION = 3600.0  # s, longest flight
-MAX_STEPS = 4_000_000  # duration / controller.period and duration / plant.time_step
-MAX_FIELD = 5000.0  # m, largest field extent (circumradius, width, height, |vertex|)
-MIN_ARM_CYCLE = 0.05  # s, shortest extend + hold + retract
-
-SCHEMA: dict[str, dict] = {
-    "": {  # top level
-        "name": text(ABSENT),
-        "description": text(ABSENT),
-        "vehicle": text("LARGE_AM"),
-        "duration": number(ABSENT, gt=0.0, hi=MAX_DURATION, unit="s"),
-        "seed": integer(0, lo=0, hi=2**31 - 1),
-        "controller": table(),
-        "plant": table(),
-        "fdd": table(),
-        "faults": tables(),
-        "disturbances": tables(),
-        "noise": table(),
-        "wind": table(),
-        "arm_recovery": table(),
-        "mission": table(default=REQUIRED),
-        "tuning": table(),
-    },
-    "controller": {
-        "name": text("ISMC_h", choices=CONTROLLER_NAMES + BASELINE_NAMES),
-        "structure": text("six_dof", choices=STRUCTURES),
-        "period": number(0.002, lo=1e-4, hi=0.1, unit="s"),
-        "preset": text(""),
-        "firmware": text(DEFAULT_FIRMWARE, choices=tuple(FIRMWARE_RELEASES)),  # motor saturation
-        "gains": table(),  # keys: the controller's fields (controllers.controller_spec)
-    },
-    "controller.gains": {},  # filled per controller: vector(n=6) of each field
-    "plant": {
-        "time_step": number(0.001, lo=1e-5, hi=0.05, also=(0.0,), unit="s"),  # 0 = continuous
-    },
-    "fdd": {
-        "mode": text("none", choices=FDD_MODES),
-        "delay": number(0.0, lo=0.0, hi=MAX_DURATION, unit="s"),
-        "noise": number(0.0, lo=0.0, hi=1.0),
-        "model": text(""),
-    },
-    "faults": {
-        "rotor": integer(REQUIRED, lo=1, hi=4),
-        "loss": number(ABSENT, lo=0.0, lt=1.0),  # required for kind = "loe"
-        "t": number(REQUIRED, lo=0.0, hi=1e9, unit="s"),
-        "ramp": number(0.0, lo=0.0, hi=1e9, unit="s"),
-        "kind": text("loe", choices=FAULT_KINDS),
-        "until": number(ABSENT, lo=0.0, hi=1e9, unit="s"),
-        "on": number(0.0, lo=0.0, hi=1e9, unit="s"),
-        "off": number(0.0, lo=0.0, hi=1e9, unit="s"),
-    },
-    "disturbances": {
-        "t_start": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
-        "t_end": number(REQUIRED, lo=-1e9, hi=1e9, unit="s"),
-        "force": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N"),
-        "torque": vector([0.0, 0.0, 0.0], n=3, lo=-1e6, hi=1e6, unit="N·m"),
-    },
-    "arm_recovery": {  # aerialftc.systems.arm_recovery: off unless a threshold is given
-        "threshold": number(ABSENT, gt=0.0, lt=1.0),  # of the FDD's effectiveness estimate
-        "move_time": number(1.5, gt=0.0, hi=MAX_DURATION, unit="s"),
-    },
-    "noise": {
-        k: number(0.0, lo=0.0, hi=1e3, unit=u)
-        for k, u in (("position", "m"), ("angle", "rad"), ("velocity", "m/s"),
-                     ("rate", "rad/s"), ("accel", "m/s²"), ("angular_accel", "rad/s²"))
-    },  # fmt: skip
-    "wind": {  # aerialftc.systems.wind.WindSpec: w20 (+ height, direction) or mean/sigma/scale
-        "mean": vector(ABSENT, n=3, lo=-100.0, hi=100.0, unit="m/s"),
-        "sigma": vector(ABSENT, n=3, lo=0.0, hi=50.0, unit="m/s"),
-        "scale": vector(ABSENT, n=3, gt=0.0, hi=1e5, unit="m"),
-        "airspeed": number(0.0, lo=0.0, hi=200.0, unit="m/s"),  # 0 = the mean wind speed
-        "drag_area": vector(ABSENT, n=3, lo=0.0, hi=100.0, unit="m²"),
-        "density": number(AIR_DENSITY, gt=0.0, hi=10.0, unit="kg/m³"),
-        "seed": integer(ABSENT, lo=0, hi=2**31 - 1),
-        "w20": number(ABSENT, lo=0.0, hi=100.0, unit="m/s"),
-        "height": number(ABSENT, gt=0.0, hi=1e4, unit="m"),
-        "direction": number(ABSENT, lo=-100.0, hi=100.0, unit="rad"),
-    },
-    "mission": {  # waypoint missions; type = "coverage" uses "mission.coverage"
-        "type": text("waypoints", choices=("waypoints", "coverage")),
-        "waypoints": rows(REQUIRED, width=5, lo=-1e6, hi=1e6, min_len=2),
-        "arm_target": vector(ABSENT, lo=-10.0, hi=10.0, unit="rad", min_len=1, max_len=12),
-        "arm_cycles": rows(ABSENT, width=2, lo=0.0, hi=1e6, unit="s", max_len=10_000),
-        "attitude": rows(ABSENT, width=5, lo=-1e6, hi=1e6, min_len=2),
-        "ee_target": vector(ABSENT, n=3, lo=-100.0, hi=100.0, unit="m"),
-    },
-    "mission.coverage": {  # aerialftc.diagrams.missions.coverage_mission
-        "type": text("coverage", choices=("coverage",)),
-        "field": text("hexagon", choices=("hexagon", "rectangle", "polygon")),  # polygon: vertices
-        "vertices": rows(ABSENT, width=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m", min_len=3,
-                         max_len=1000),  # fmt: skip
-        "circumradius": number(12.0, gt=0.0, hi=MAX_FIELD, unit="m"),
-        "width": number(30.0, gt=0.0, hi=MAX_FIELD, unit="m"),
-        "height": number(20.0, gt=0.0, hi=MAX_FIELD, unit="m"),
-        "rotation": number(0.0, lo=-100.0, hi=100.0, unit="rad"),
-        "center": vector([0.0, 0.0], n=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m"),
-        "pattern": text("back-and-forth", choices=("back-and-forth", "spiral")),
-        "altitude": number(3.0, gt=0.0, hi=1000.0, unit="m"),
-        "swath": number(4.0, gt=0.0, hi=MAX_FIELD, unit="m"),
-        "speed": number(1.5, gt=0.0, hi=50.0, unit="m/s"),
-        "yaw_rate": number(0.8, gt=0.0, hi=20.0, unit="rad/s"),
-        "max_accel": number(1.0, gt=0.0, hi=100.0, unit="m/s²"),  # coverage.plan.segment_duration
-        "max_yaw_accel": number(1.0, gt=0.0, hi=100.0, unit="rad/s²"),
-        "samples": rows([], width=2, lo=-MAX_FIELD, hi=MAX_FIELD, unit="m", max_len=1000),
-        "hover_time": number(5.6, gt=0.0, hi=MAX_DURATION, unit="s"),
-        "arm_cycle_time": number(ABSENT, gt=0.0, hi=MAX_DURATION, unit="s"),
-        "ee_target": vector([0.16, 0.0, 0.0], n=3, lo=-100.0, hi=100.0, unit="m"),
-        "sample_tolerance": number(0.02, gt=0.0, hi=100.0, unit="m"),
-    },
-    "tuning": {  # read by aerialftc.tuning.problem (its TUNING_KEYS)
-        "objectives": texts(ABSENT, min_len=1),
-        "dofs": texts(ABSENT, choices=DOF_NAMES, min_len=1, max_len=len(DOF_NAMES)),
-        "algorithm": text(ABSENT),
-        "pop": integer(ABSENT, lo=1, hi=100_000),
-        "gens": integer(ABSENT, lo=1, hi=1_000_000),
-        "seed": integer(ABSENT, lo=0, hi=2**31 - 1),
-        "initial_spread": number(ABSENT, lo=1.0, hi=1e6),
-        "seeds": integer(ABSENT, lo=1, hi=1000),
-    },
-}
-GAIN_KEY = vector(n=len(DOF_NAMES), lo=-1e9, hi=1e9, doc="per DoF: X, Y, Z, roll, pitch, yaw")
-GAIN_KEY_4DOF = vector(
-    n=len(FOUR_DOF_NAMES),
-    lo=-1e9,
-    hi=1e9,
-    doc="per DoF: X, Y, Z, yaw (structure 'crazyflie': roll and pitch are the Mellinger's)",
-)
-
-
 def _table(data: dict, name: str, source: str, schema_name: str | None = None) -> dict:
     return check_table(data.get(name, {}), SCHEMA[schema_name or name], f"{source}: [{name}]")
 
@@ -481,6 +351,8 @@ def _gains(ctrl: dict, source: str) -> dict:
     gains = ctrl.get("gains", {})
     where = f"{source}: [controller.gains]"
     name = ctrl["name"]
+    if is_user_controller(name):  # the gains its factory declares (controllers.user)
+        return check_table(gains, {k: number() for k in _declared(name)}, where)
     if name in BASELINE_NAMES:
         if gains:
             raise ScenarioError(
@@ -572,8 +444,10 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             faults=tuple(_fault(f, i, source) for i, f in enumerate(faults)),
             disturbances=tuple(
                 DisturbanceWindow(
-                    t_start=d["t_start"], t_end=d["t_end"],
-                    force=tuple(d["force"]), torque=tuple(d["torque"]),
+                    t_start=d["t_start"],
+                    t_end=d["t_end"],
+                    force=tuple(d["force"]),
+                    torque=tuple(d["torque"]),
                 )  # fmt: skip
                 for d in windows
             ),
@@ -715,10 +589,11 @@ def validate(s: Scenario) -> None:
                 f"{prefix}[controller] structure 'crazyflie' needs a Crazyflie vehicle (the PWM "
                 f"map 2.86), not {s.vehicle.name}"
             )
-        if s.controller == "PID" or s.mission.attitude is not None:
+        user = is_user_controller(s.controller)  # the six-DoF ports only
+        if s.controller == "PID" or user or s.mission.attitude is not None:
             raise ScenarioError(
                 f"{prefix}[controller] structure 'crazyflie' flies an SMC or Mellinger on a "
-                "position mission (no PID, no mission.attitude)"
+                "position mission (no PID, no user controller, no mission.attitude)"
             )
         from aerialftc.systems.faults import STATE_KINDS
 
@@ -733,6 +608,19 @@ def validate(s: Scenario) -> None:
                             f"'crazyflie' only, not {s.structure!r}")  # fmt: skip
     if s.controller in CONTROLLER_NAMES:
         resolve_gains(s)
+    elif is_user_controller(s.controller):
+        try:
+            user_gains(s.controller, s.gains, s.vehicle.name)
+        except ValueError as err:
+            raise ScenarioError(f"{prefix}{err}") from None
+
+
+def _declared(name: str) -> dict:
+    """The gains a user controller declares; ScenarioError (one line) when it cannot load."""
+    try:
+        return declared_gains(name)
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
 
 
 def resolve_gains(s: Scenario):

@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import ConstantVectorSource
 
+from aerialftc.controllers.user import OPTIONAL_OUTPUTS, is_user_controller, make_user_controller
 from aerialftc.diagrams.wiring import (
     FtcDiagram,
     add_arm_reference,
@@ -82,6 +84,9 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
 
         cls = MellingerController if scenario.controller == "Mellinger" else PidController
         ctrl = b.AddNamedSystem("controller", cls(v, period=period))
+    elif is_user_controller(scenario.controller):  # "package.module:factory", ports checked
+        user = make_user_controller(scenario.controller, v, period, scenario.gains)
+        ctrl = b.AddNamedSystem("controller", user)
     else:
         ctrl = b.AddNamedSystem(
             "controller",
@@ -118,20 +123,28 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         "state": h.state_output.GetOutputPort("state"),
         "reference": traj.GetOutputPort("reference"),
         "rotor_speed": rotors.GetOutputPort("rotor_speed"),
-        "controller_state": ctrl.GetOutputPort("controller_state"),
     }
+    if ctrl.HasOutputPort("controller_state"):  # a user controller may have none
+        signals["controller_state"] = ctrl.GetOutputPort("controller_state")
     if not derive_faults:
         signals["control_actual"] = h.rotor_forces.GetOutputPort("control_actual")
         signals["effectiveness"] = faults.GetOutputPort("effectiveness")
     if not hasattr(ctrl, "held_outputs"):
-        for name in ("control", "sliding_surface", "attitude_reference"):
-            signals[name] = ctrl.GetOutputPort(name)
+        signals.update(controller_signals(b, ctrl))
     signals.update(sensed)
     if scenario.fdd == "perfect":
         add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
     elif scenario.fdd == "nn":
         add_neural_fdd(b, h, scenario, measured, control,
                        mixer.GetInputPort("effectiveness_estimate"), signals)  # fmt: skip
+    if ctrl.HasInputPort("effectiveness_estimate"):  # a user controller's optional input
+        if "effectiveness_estimate" in signals:
+            b.Connect(
+                signals["effectiveness_estimate"], ctrl.GetInputPort("effectiveness_estimate")
+            )
+        else:  # no FDD: every rotor healthy
+            healthy = b.AddNamedSystem("healthy_estimate", ConstantVectorSource(np.ones(4)))
+            b.Connect(healthy.get_output_port(), ctrl.GetInputPort("effectiveness_estimate"))
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
     loggers, layout = add_log(b, signals, ctrl, period)
     visualizer = None
@@ -145,6 +158,20 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer, layout,
         derived_signals(v, scenario.faults if derive_faults else None),
     )  # fmt: skip
+
+
+def controller_signals(builder, ctrl) -> dict:
+    """The logged ``control``, ``sliding_surface`` (6) and ``attitude_reference`` (2: φ_d, θ_d)
+    of a controller without ``held_outputs()``: its own ports, or zeros (a C++ constant source)
+    for an optional one a user controller does not have (:mod:`aerialftc.controllers.user`)."""
+    out = {}
+    for name, size in (("control", 4), *OPTIONAL_OUTPUTS.items()):
+        if ctrl.HasOutputPort(name) or name == "control":
+            out[name] = ctrl.GetOutputPort(name)
+        else:
+            zeros = builder.AddNamedSystem(f"{name}_zero", ConstantVectorSource(np.zeros(size)))
+            out[name] = zeros.get_output_port()
+    return out
 
 
 def derived_signals(vehicle, faults=None) -> dict:
