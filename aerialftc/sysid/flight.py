@@ -71,7 +71,7 @@ from aerialftc.sysid.common import (
     odd_window,
     smooth,
 )
-from aerialftc.sysid.logvars import FLIGHT_COLUMNS, PWM_SOURCE_TEXT, FlightLog, read_flight_log
+from aerialftc.sysid.logvars import FLIGHT_COLUMNS, PWM_SOURCE_TEXT, CrazyflieLog, read_flight_log
 from aerialftc.sysid.results import PARAMS, POLYORDER, REFERENCE, Estimate, FlightFit
 from aerialftc.sysid.rotor import RotorFit, load_rotor_fit
 from aerialftc.sysid.uncertainty import block_bootstrap
@@ -125,7 +125,7 @@ def _rotor_model(rotor, fix=None):
     return base[0], fix.get("T_c_up", base[1]), fix.get("T_c_down", base[2])
 
 
-def _signals(log: FlightLog, arm_length, rotor, smoothing_window, trim, fix=None):
+def _signals(log: CrazyflieLog, arm_length, rotor, smoothing_window, trim, fix=None):
     """Smoothed regressors and measured accelerations of each long enough segment, trimmed at
     both of its ends and concatenated; the segments used and dropped (times, s)."""
     dt = float(np.median(np.diff(log.t)))
@@ -282,7 +282,7 @@ def fit_rotational(s, k, free, theta_held, rows, start=None):
 
 
 def fit_flight(
-    log: FlightLog,
+    log: CrazyflieLog,
     mass: float,
     arm_length: float | None = None,
     rotor: RotorFit | None = None,
@@ -300,7 +300,7 @@ def fit_flight(
 
     Parameters
     ----------
-    log : FlightLog from :func:`aerialftc.sysid.logvars.read_flight_log`.
+    log : CrazyflieLog from :func:`aerialftc.sysid.logvars.read_flight_log`.
     mass : kg, total flying mass m (quadrotor, payload, a resting arm).
     arm_length : m, l_f = l_s; default the Crazyflie's 0.032 (Tables 2.2-2.3).
     rotor : RotorFit from :func:`aerialftc.sysid.rotor.fit_rotor`; default the thesis's Crazyflie
@@ -646,7 +646,7 @@ def run_flight(
 
 
 # --------------------------------------------------------------------------------------------
-def plot_flight_fit(fit: FlightFit, log: FlightLog, out_dir) -> list[Path]:
+def plot_flight_fit(fit: FlightFit, log: CrazyflieLog, out_dir) -> list[Path]:
     """PNGs like Figs 2.9 / 2.10: measured vs fitted Z, roll, pitch and yaw accelerations."""
     import matplotlib
 
@@ -697,7 +697,7 @@ __all__ = [
     "PWM_SOURCE_TEXT",
     "Estimate",
     "FlightFit",
-    "FlightLog",
+    "CrazyflieLog",
     "fit_flight",
     "plot_flight_fit",
     "read_flight_log",

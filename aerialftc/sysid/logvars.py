@@ -42,7 +42,7 @@ firmware was given other values (e.g. the thrust upgrade kit) gets PWMs through 
 
 Logging gaps: the SD-card logger writes some samples and then pauses (60 ms to 1.5 s in the
 crazyswarm2-tools logs). A sample period longer than 1.5 × the median is a gap: the log is cut
-there into segments that are fitted as separate stretches (:attr:`FlightLog.segments`, reported
+there into segments that are fitted as separate stretches (:attr:`CrazyflieLog.segments`, reported
 with their times). Inside a segment the periods must lie within ±10 % of the median.
 """
 
@@ -130,7 +130,7 @@ JITTER = 0.1  # allowed relative deviation of a period from the median inside a 
 
 
 @dataclass(frozen=True, eq=False)
-class FlightLog:
+class CrazyflieLog:
     """A flight log in SI units and thesis angles (see the module docstring).
 
     ``acc_z`` is None when the log has no accelerometer; ``pwm`` holds the logged PWMs or the
@@ -266,7 +266,7 @@ def find_segments(t_ms, *, kind="flight"):
     return segments, gaps
 
 
-def read_flight_log(path, *, start: float | None = None, end: float | None = None) -> FlightLog:
+def read_flight_log(path, *, start: float | None = None, end: float | None = None) -> CrazyflieLog:
     """Read a flight log (binary or CSV, module docstring), keep ``start`` … ``end`` (s from its
     first sample), cut it at logging gaps; SI units and thesis angles.
 
@@ -314,7 +314,7 @@ def read_flight_log(path, *, start: float | None = None, end: float | None = Non
         src["pwm"] = PWM_SOURCE_TEXT[pwm_source]
     t_kept = t_ms[keep]
     segments, gaps = find_segments(t_kept)
-    return FlightLog(
+    return CrazyflieLog(
         t=(t_kept - t_ms[0]) / 1000.0,
         position=np.stack([q[c] for c in GROUPS["position"]], axis=1),
         euler=np.stack([q[c] for c in GROUPS["attitude"]], axis=1),
