@@ -63,16 +63,33 @@ def test_rerun_reuses_and_changed_inputs_rerun(sysid_report, tmp_path):
     assert again["parts_wall_time_s"] == pytest.approx(took, rel=1e-12)
     assert took > again["wall_time_s"] + 1.0  # the part flew seconds; reusing it took less
     assert f"the parts took {took:.0f} s in all" in (copy / "report.md").read_text()
-    # an interrupted part (record still "running", same digest) continues; changed inputs
-    # (the full budget's digest differs) empty the folder first
-    rec = json.loads((copy / "ch2-sysid" / "part.json").read_text())
-    rec["digest"] = "changed"
-    (copy / "ch2-sysid" / "part.json").write_text(json.dumps(rec))
-    (copy / "ch2-sysid" / "stale.txt").write_text("from an older run")
+    # an interrupted part (its record left "running", the same inputs) runs again in its
+    # folder, which is kept: the interruption is a real one, raised from the report's own log
+    fresh = tmp_path / "interrupted"
+
+    def interrupt(line):
+        if line.startswith("ch2-sysid: System identification"):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        rp.run_report(fresh, quick=True, only=["ch2-sysid"], log=interrupt)
+    assert json.loads((fresh / "ch2-sysid" / "part.json").read_text())["status"] == "running"
+    (fresh / "ch2-sysid" / "kept.txt").write_text("from the interrupted run")
     lines = []
-    rp.run_report(copy, quick=True, only=["ch2-sysid"], log=lines.append)
+    rp.run_report(fresh, quick=True, only=["ch2-sysid"], log=lines.append)
     assert lines[0].startswith("ch2-sysid: System identification")
-    assert not (copy / "ch2-sysid" / "stale.txt").exists()
+    assert (fresh / "ch2-sysid" / "kept.txt").is_file()  # same inputs: the folder was kept
+    quick = json.loads((fresh / "ch2-sysid" / "part.json").read_text())
+    assert quick["status"] == "done" and quick["settings"]["flight_s"] == 3.0
+    # changed inputs (the full budget: 8 s flight logs instead of 3 s) empty the folder and
+    # run the part again on them
+    lines = []
+    full = rp.run_report(fresh, quick=False, only=["ch2-sysid"], log=lines.append)
+    assert lines[0].startswith("ch2-sysid: System identification")
+    assert not (fresh / "ch2-sysid" / "kept.txt").exists()
+    rec = json.loads((fresh / "ch2-sysid" / "part.json").read_text())
+    assert rec["status"] == "done" and rec["settings"]["flight_s"] == 8.0
+    assert rec["digest"] != quick["digest"] and full["parts"]["ch2-sysid"]["status"] == "done"
 
 
 def test_failed_part_is_recorded_and_others_go_on(tmp_path, monkeypatch):
