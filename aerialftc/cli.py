@@ -198,7 +198,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     fly = sub.add_parser("fly", help="fly a scenario and write its run directory")
     fly.add_argument("scenario", help="a shipped scenario name or a TOML file")
-    fly.add_argument("--controller", help="thesis controller name (e.g. ISMC_h, AISMC_ph)")
+    fly.add_argument(
+        "--controller",
+        help="thesis controller name (e.g. ISMC_h, AISMC_ph), Mellinger, PID, or a user "
+        "controller 'package.module:factory' (its folder on PYTHONPATH; Drake engine only)",
+    )
     fly.add_argument(
         "--fdd", choices=("none", "perfect", "nn"), help="fault detection and diagnosis"
     )

@@ -17,6 +17,8 @@ input ``state``            21     thesis coordinates (:mod:`aerialftc.frames`): 
 input ``reference``        12     X, Y, Z, ψ desired; their rates; their accelerations
 input ``effectiveness_``   4      optional: the FDD's estimate of each rotor's effectiveness
 ``estimate``                      (1 healthy); connected when the scenario has an FDD
+input ``attitude_command`` 6      optional: φ_d, θ_d and their rates and accelerations, connected
+                                  on a mission with ``mission.attitude`` (Ch 3.4.5)
 output ``control``         4      U1 [N], U2, U3, U4 [N·m], thesis signs (eq 2.47)
 output ``attitude_``       2      optional: φ_d, θ_d it tracks (logged; the roll and pitch
 ``reference``                     errors of the indices are taken against it, else against 0)
@@ -42,7 +44,7 @@ from aerialftc.frames import REFERENCE_SIZE, STATE_SIZE
 # module path (dotted identifiers) ":" factory (an identifier)
 USER_NAME = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$")
 REQUIRED_INPUTS = {"state": STATE_SIZE, "reference": REFERENCE_SIZE}
-OPTIONAL_INPUTS = {"effectiveness_estimate": 4}
+OPTIONAL_INPUTS = {"effectiveness_estimate": 4, "attitude_command": 6}
 REQUIRED_OUTPUTS = {"control": 4}
 OPTIONAL_OUTPUTS = {"attitude_reference": 2, "sliding_surface": 6}
 
