@@ -149,7 +149,7 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
     out = tmp_path / "study"
     settings = StudySettings(
         scenario=str(tiny), controllers=("CSMC", "ISMC"), modes=("passive",), pop=2, gens=2,
-        engine="drake", quick=True,  # quick: no plots of each flight
+        engine="fast", quick=True,  # tuned by the fast engine; quick: no plots of each flight
     )  # fmt: skip
 
     def interrupt_in_ismc(line):  # Ctrl-C once ISMC's first generation is checkpointed
@@ -159,6 +159,7 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_study(settings, out, log=interrupt_in_ismc)
     first, second = out / "tuning" / "CSMC-passive", out / "tuning" / "ISMC-passive"
+    assert json.loads((first / "run.json").read_text())["engine"] == "fast"  # tuned fast
     assert (first / "history.csv").is_file() and not (second / "history.csv").exists()
     assert _count(first / "evaluations.sqlite") == 4 and _count(second / "evaluations.sqlite") == 2
     stamp = (first / "evaluations.sqlite").stat().st_mtime_ns, (first / "front.csv").read_text()
@@ -175,6 +176,8 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
         ("ISMC", "passive"),
     ]
     for r in rows:  # the picked member flown through Drake reproduces its tuning objectives
+        # Δ engine: the fast engine's tuning objectives of the picked member against the same
+        # gains flown through the Drake diagram (two engines, one model: ~1e-9 or better)
         assert r["status"] == "completed" and float(r["max_rel_diff_engine"]) < 1e-9
         flight = out / "flights" / f"{r['controller']}-passive"
         summary = json.loads((flight / "summary.json").read_text())
