@@ -256,6 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     from aerialftc.studies.report import add_report_parser
 
     add_report_parser(sub)
+    from aerialftc.studies.bench_cli import add_bench_parser
+
+    add_bench_parser(sub)
     return p
 
 
