@@ -240,6 +240,36 @@ def _gains_vector(scenario, controller, fixed):
     return gains_to_vector(default_gains(controller, scenario.vehicle.name))
 
 
+def tuning_settings(scenario, objectives=None, dofs=None):
+    """(scenario, objectives, DoF names, seeds) of a tuning run: ``[tuning]`` checked, the
+    arguments over it; ValueError (one line) for an unknown key, index, DoF or seed count."""
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    table = dict(scenario.tuning)
+    unknown = sorted(set(table) - set(TUNING_KEYS))
+    if unknown:
+        raise ValueError(f"tuning: unknown key(s) {', '.join(unknown)}")
+    objectives = tuple(objectives or table.get("objectives", DEFAULT_OBJECTIVES))
+    if not objectives:
+        raise ValueError("tuning.objectives must name at least one index")
+    for name in objectives:
+        parse_objective(name)
+    dof_names = tuple(dofs or table.get("dofs", DOF_NAMES))
+    bad = [d for d in dof_names if d not in DOF_NAMES]
+    if bad or not dof_names:
+        raise ValueError(f"tuning.dofs: unknown DoF {bad[0] if bad else ''!r}")
+    if any(parse_objective(o)[1] for o in objectives):
+        faults = [f.t for f in scenario.faults if 0.0 < f.t < scenario.duration]
+        if not faults:
+            raise ValueError("tuning.objectives: _n / _f need a fault inside the flight")
+    seeds = table.get("seeds", 1)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"tuning.seeds must be an integer >= 1, got {seeds!r}")
+    if seeds > 1 and not (scenario.noise.active or scenario.fdd_noise > 0):
+        raise ValueError("tuning.seeds > 1 needs randomness to average: [noise] or fdd.noise")
+    return scenario, objectives, dof_names, seeds
+
+
 class _NoFixed(types.SimpleNamespace):
     """Stand-in for ``fixed`` when a controller has no fixed gains."""
 
@@ -266,32 +296,9 @@ class GainTuningProblem(ElementwiseProblem):
     """
 
     def __init__(self, scenario, controller=None, *, objectives=None, dofs=None, **kwargs):
-        if not isinstance(scenario, Scenario):
-            scenario = load_scenario(scenario)
-        table = dict(scenario.tuning)
-        unknown = sorted(set(table) - set(TUNING_KEYS))
-        if unknown:
-            raise ValueError(f"tuning: unknown key(s) {', '.join(unknown)}")
+        scenario, objectives, dof_names, seeds = tuning_settings(scenario, objectives, dofs)
         controller = str(controller or scenario.controller)
         spec = controller_spec(controller)
-        objectives = tuple(objectives or table.get("objectives", DEFAULT_OBJECTIVES))
-        if not objectives:
-            raise ValueError("tuning.objectives must name at least one index")
-        for name in objectives:
-            parse_objective(name)
-        dof_names = tuple(dofs or table.get("dofs", DOF_NAMES))
-        bad = [d for d in dof_names if d not in DOF_NAMES]
-        if bad or not dof_names:
-            raise ValueError(f"tuning.dofs: unknown DoF {bad[0] if bad else ''!r}")
-        if any(parse_objective(o)[1] for o in objectives):
-            faults = [f.t for f in scenario.faults if 0.0 < f.t < scenario.duration]
-            if not faults:
-                raise ValueError("tuning.objectives: _n / _f need a fault inside the flight")
-        seeds = table.get("seeds", 1)
-        if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-            raise ValueError(f"tuning.seeds must be an integer >= 1, got {seeds!r}")
-        if seeds > 1 and not (scenario.noise.active or scenario.fdd_noise > 0):
-            raise ValueError("tuning.seeds > 1 needs randomness to average: [noise] or fdd.noise")
         vehicle = scenario.vehicle.name
         if controller == scenario.controller:
             fixed = resolve_gains(scenario)
@@ -310,14 +317,16 @@ class GainTuningProblem(ElementwiseProblem):
         xl, xu = xl[self._tuned], xu[self._tuned]
         n_obj = len(objectives) * len(dof_names)
         super().__init__(n_var=xl.size, n_obj=n_obj, n_ieq_constr=1, xl=xl, xu=xu, **kwargs)
-        self.scenario = scenario
-        self.controller = controller
-        self.objectives = objectives
-        self.dofs = dof_names
-        self.fixed = fixed
+        self._keep(scenario, controller, objectives, dof_names, seeds,
+                   [labels[i] for i in self._tuned], fixed)  # fmt: skip
+
+    def _keep(self, scenario, controller, objectives, dofs, seeds, var_labels, fixed) -> None:
+        """Keep what an evaluation and the runner read (labels of variables and objectives)."""
+        self.scenario, self.controller, self.fixed = scenario, controller, fixed
+        self.objectives, self.dofs = objectives, dofs
         self.seeds = tuple(scenario.seed + k for k in range(seeds))
-        self.var_labels = [labels[i] for i in self._tuned]
-        self.obj_labels = [f"{o}_{d}" for d in dof_names for o in objectives]
+        self.var_labels = list(var_labels)
+        self.obj_labels = [f"{o}_{d}" for d in dofs for o in objectives]
 
     @property
     def nominal(self) -> np.ndarray:
@@ -428,4 +437,5 @@ __all__ = [
     "log_objectives",
     "objective_values",
     "parse_objective",
+    "tuning_settings",
 ]

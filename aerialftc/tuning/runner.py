@@ -452,6 +452,15 @@ def _make_problem(scenario, controller, engine):
 
     if engine is not None and engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    from aerialftc.controllers.user import is_user_controller
+
+    if is_user_controller(controller or scenario.controller):  # its declared gains, in Drake
+        if engine == "fast":
+            raise ValueError("--engine fast flies the shipped controllers only; a user "
+                             "controller is tuned with --engine drake")  # fmt: skip
+        from aerialftc.tuning.user import UserGainTuningProblem
+
+        return UserGainTuningProblem(scenario, controller)
     if engine == "drake":
         return GainTuningProblem(scenario, controller)
     try:
