@@ -226,3 +226,44 @@ def test_documented_example_holds_hover(scenario, monkeypatch):
     assert abs(np.mean(u1) / (s.vehicle.mass * GRAVITY) - 1.0) < 0.01
     # the logged attitude reference is the controller's own output, not zeros
     assert np.max(np.abs(log.signals["attitude_reference"][log.t > 9.5])) > 1e-3
+
+
+def test_tuning_problem_flies_the_declared_gains(scenario, monkeypatch):
+    """UserGainTuningProblem's decision vector is the declared gains within their bounds, and
+    an evaluation is the Drake flight of the scenario with those gains (same objectives)."""
+    from aerialftc.tuning.problem import log_objectives
+    from aerialftc.tuning.user import UserGainTuningProblem
+
+    monkeypatch.syspath_prepend(str(TUTORIALS))
+    s = scenario.replace(duration=2.0, faults=(), gains={}, gains_preset="",
+                         controller="mymod:make")  # fmt: skip
+    p = UserGainTuningProblem(s)
+    assert p.var_labels == ["kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att"]
+    np.testing.assert_array_equal(p.xl, [0.2, 0.2, 0.5, 0.5, 10.0, 2.0])
+    np.testing.assert_array_equal(p.xu, [10.0, 10.0, 30.0, 20.0, 800.0, 80.0])
+    np.testing.assert_array_equal(p.nominal, [2.0, 2.5, 6.0, 4.0, 150.0, 20.0])
+    x = p.nominal * 1.5
+    ev = p.evaluate_gains(x)
+    flown = p.scenario_for(x)
+    assert flown.gains == dict(zip(p.var_labels, x, strict=True))
+    log = simulate(flown)
+    assert ev.status == log.status == "completed"
+    np.testing.assert_array_equal(ev.F, log_objectives(log, flown, p.objectives, p.dofs))
+
+
+def test_tune_and_pick_a_user_controller(tmp_path, capsys, monkeypatch):
+    monkeypatch.syspath_prepend(str(TUTORIALS))
+    toml = load_scenario("am-hover-fault").replace(duration=2.0, faults=()).to_toml()
+    path = tmp_path / "short.toml"
+    path.write_text(toml)
+    out = tmp_path / "tune"
+    rc = main(["tune", str(path), "--controller", "mymod:make", "--engine", "drake",
+               "--pop", "2", "--gens", "1", "--out", str(out)])  # fmt: skip
+    assert rc == 0, capsys.readouterr().err
+    assert main(["pick", str(out), "--method", "knee", "--out", str(tmp_path / "g.toml")]) == 0
+    picked = load_scenario(tmp_path / "g.toml")
+    assert picked.controller == "mymod:make" and set(picked.gains) == {
+        "kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att"}  # fmt: skip
+    rc = main(["tune", str(path), "--controller", "mymod:make", "--engine", "fast",
+               "--out", str(tmp_path / "t2")])  # fmt: skip
+    assert rc == 2 and "tuned with --engine drake" in capsys.readouterr().err

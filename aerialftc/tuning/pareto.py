@@ -161,8 +161,8 @@ def pick(
     -------
     (row, scenario, path)
     """
-    from aerialftc.scenario import load_scenario, resolve_gains
-    from aerialftc.tuning.problem import GainTuningProblem
+    from aerialftc.scenario import load_scenario
+    from aerialftc.tuning.user import gains_mapping, tuning_problem
 
     run = Path(run_dir)
     if not (run / "front.csv").is_file() or not (run / "run.json").is_file():
@@ -175,7 +175,7 @@ def pick(
         raise ValueError(f"{run}/front.csv has no feasible members")
     row = select(F, obj_labels, method, keep=keep, weights=weights, order=order)
     base = load_scenario(run / "scenario.toml")
-    problem = GainTuningProblem(base, settings["controller"])
+    problem = tuning_problem(base, settings["controller"])  # a user controller's too
     scenario = problem.scenario_for(X[row])
     # A scenario file holds finite numbers only: a fixed gain at +inf (α_max, "no ceiling") is
     # left out and resolves to the default again; the round trip is checked below.
@@ -187,7 +187,8 @@ def pick(
         f"# gains chosen from {run / 'front.csv'} row {row} by the {method!r} method\n# {summary}\n"
     )
     path.write_text(header + written.to_toml())
-    again, chosen = resolve_gains(load_scenario(path)).as_dict(), problem.gains(X[row]).as_dict()
+    chosen = problem.gains(X[row])  # a dict for a user controller, else the dataclass
+    again, chosen = gains_mapping(load_scenario(path)), getattr(chosen, "as_dict", lambda: chosen)()
     for key, value in chosen.items():
         if not np.array_equal(np.asarray(again[key], float), np.asarray(value, float)):
             raise ValueError(f"pick: {path} does not reproduce gain {key} of row {row}")

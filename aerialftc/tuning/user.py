@@ -68,4 +68,25 @@ class UserGainTuningProblem(GainTuningProblem):
                                      gains_preset="")  # fmt: skip
 
 
-__all__ = ["UserGainTuningProblem"]
+def tuning_problem(scenario, controller=None):
+    """The Drake tuning problem of ``controller`` on ``scenario``: a user controller's declared
+    gains, else the registry's (:class:`~aerialftc.tuning.problem.GainTuningProblem`)."""
+    from aerialftc.controllers.user import is_user_controller
+
+    if is_user_controller(controller or scenario.controller):
+        return UserGainTuningProblem(scenario, controller)
+    return GainTuningProblem(scenario, controller)
+
+
+def gains_mapping(scenario) -> dict:
+    """The gains ``scenario`` resolves to, as a mapping: a user controller's declared gains
+    with the scenario's over them, else the gains dataclass's fields."""
+    from aerialftc.controllers.user import is_user_controller
+    from aerialftc.scenario import resolve_gains
+
+    if is_user_controller(scenario.controller):
+        return user_gains(scenario.controller, scenario.gains, scenario.vehicle.name)
+    return resolve_gains(scenario).as_dict()
+
+
+__all__ = ["UserGainTuningProblem", "gains_mapping", "tuning_problem"]
