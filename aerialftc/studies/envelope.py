@@ -370,7 +370,8 @@ def add_envelope_arguments(kinds):
         "computed actuator limit",
     )  # fmt: skip
     p.add_argument("scenario", help="a shipped scenario or a TOML file")
-    p.add_argument("--controller", help="thesis controller name (default: the scenario's)")
+    p.add_argument("--controller", help="thesis controller name, Mellinger, PID or a user "
+                   "controller 'package.module:factory' (default: the scenario's)")
     p.add_argument(
         "--preset",
         help="gains preset (e.g. table6.4/AISMC_ph; default: the "
