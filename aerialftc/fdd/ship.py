@@ -21,8 +21,10 @@ about 1e-10, so the shipped model is what the command gives. Ours: the flights (
 does not list its data), short and few enough that the data is flown in a few minutes on 2
 cores; manoeuvres smaller than the six-DoF data's (ΔX, ΔY of the
 LARGE_AM's ±0.8 m in about 2 s diverge with the Table 7.3 gains), and PWM losses up to 30 %
-(CRAZYFLIE, hovering at 62 % of the PWM range) and 12 % (CRAZYFLIE_AM, at 86 %: a larger loss
-cannot be made good even in principle).
+(CRAZYFLIE, hovering at 62 % of the PWM range) and 10 % (CRAZYFLIE_AM, at 86 %: a larger loss
+cannot be made good even in principle; with the firmware's own thrust path — no clip before the
+power distribution, each motor clipped, release 2022.09 — an 11 % loss of R4 already diverged
+under AISMC_r, so the recipe's 12 % became 10 %, and every recipe flight completes).
 """
 
 from __future__ import annotations
@@ -78,7 +80,7 @@ RECIPES = {
         duration=4.0,
         stride=5,
         controllers=("AISMC_p", "AISMC_r", "Mellinger"),
-        max_loss=0.12,
+        max_loss=0.10,
         moves=(0.3, 0.15, 0.3),
         algorithm="br",
         hidden=(16,),
