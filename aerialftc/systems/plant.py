@@ -37,6 +37,7 @@ from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
     Gain,
+    LinearSystem,
     MatrixGain,
 )
 
@@ -235,17 +236,23 @@ class RotorForces(LeafSystem):
 class ThesisState(LeafSystem):
     """MultibodyPlant state and acceleration → the thesis ``state`` (21, :mod:`aerialftc.frames`).
 
-    Input ports: ``plant_state``, ``generalized_acceleration``. Output port: ``state``. Drake's
-    :func:`aerialftc.frames.thesis_state_of_plant_into` (one compiled kernel, the fast engine's
-    arithmetic) converts them; it agrees with Drake's RollPitchYaw to rounding.
+    Input ports: ``plant_state``, and ``generalized_acceleration`` (a continuous plant,
+    ``time_step`` 0) or ``velocity_change`` (a discrete plant: v_n − v_{n−1} over its last
+    step, from :func:`velocity_difference`; the acceleration is that over ``time_step``, the
+    division a MultibodyPlant with sampled output ports makes, so the same number bit for bit).
+    Output port: ``state``. Drake's :func:`aerialftc.frames.thesis_state_of_plant_into` (one
+    compiled kernel, the fast engine's arithmetic) converts them; it agrees with Drake's
+    RollPitchYaw to rounding. It is evaluated only where a control-rate block reads it.
     """
 
-    def __init__(self, layout: PlantLayout):
+    def __init__(self, layout: PlantLayout, time_step: float = 0.0):
         super().__init__()
         self._nq = layout.nq
+        self._h = float(time_step)
         self._R = np.empty((3, 3))
         self._x = self.DeclareVectorInputPort("plant_state", layout.nx)
-        self._vdot = self.DeclareVectorInputPort("generalized_acceleration", layout.nv)
+        acc = "velocity_change" if self._h > 0 else "generalized_acceleration"
+        self._vdot = self.DeclareVectorInputPort(acc, layout.nv)
         # a function of the two inputs only: Drake's cache serves every consumer of one plant
         # state (the default prerequisites, "all sources", would recompute it on every event)
         self.DeclareVectorOutputPort(
@@ -259,28 +266,31 @@ class ThesisState(LeafSystem):
         )
 
     def _calc_state(self, context, output):
+        vdot = self._vdot.Eval(context)
+        if self._h > 0:
+            vdot = vdot / self._h  # (v_next − v)/h, as the sampled plant's step computes it
         # one compiled kernel, the fast engine's arithmetic (aerialftc.frames)
         thesis_state_of_plant_into(
-            self._x.Eval(context), self._vdot.Eval(context), self._nq,
-            output.get_mutable_value(), self._R,
-        )  # fmt: skip
+            self._x.Eval(context), vdot, self._nq, output.get_mutable_value(), self._R
+        )
 
 
 class StateOutput(Diagram):
     """MultibodyPlant state → thesis coordinates (the only place angles change convention).
 
-    Input ports: ``plant_state``, ``generalized_acceleration``.
+    Input ports: ``plant_state``, and ``generalized_acceleration`` (continuous plant) or
+    ``velocity_change`` (discrete plant, ``time_step`` > 0; see :class:`ThesisState`).
     Output ports: ``state`` (21: pose, rates, accelerations, body rates; aerialftc.frames) from
     the :class:`ThesisState` block ``thesis_state``, and ``arm_state`` (2·n_arm: joint angles
     then joint rates) from a C++ selection (``MatrixGain``) ``arm_selector`` of the plant state —
     the servo reads it every plant step.
     """
 
-    def __init__(self, layout: PlantLayout):
+    def __init__(self, layout: PlantLayout, time_step: float = 0.0):
         super().__init__()
         self._layout = layout
         b = DiagramBuilder()
-        thesis = b.AddNamedSystem("thesis_state", ThesisState(layout))
+        thesis = b.AddNamedSystem("thesis_state", ThesisState(layout, time_step))
         b.ExportInput(thesis.GetInputPort("plant_state"), "plant_state")
         if layout.n_arm:
             select = np.zeros((2 * layout.n_arm, layout.nx))
@@ -290,7 +300,8 @@ class StateOutput(Diagram):
             b.ConnectInput("plant_state", arm.get_input_port())
         else:  # no joints: an empty arm_state
             arm = b.AddNamedSystem("arm_selector", ConstantVectorSource(np.zeros(0)))
-        b.ExportInput(thesis.GetInputPort("generalized_acceleration"), "generalized_acceleration")
+        acc = thesis.get_input_port(1)
+        b.ExportInput(acc, acc.get_name())
         b.ExportOutput(thesis.GetOutputPort("state"), "state")
         b.ExportOutput(arm.get_output_port(), "arm_state")
         b.BuildInto(self)
@@ -332,6 +343,24 @@ class JointServo(Diagram):
         b.BuildInto(self)
 
 
+def velocity_difference(layout: PlantLayout, time_step: float) -> LinearSystem:
+    """The discrete plant's velocity change over its last step, v_n − v_{n−1}, as a C++
+    discrete ``LinearSystem`` on the plant state: x ← v (the velocities sampled at each step),
+    y = u_v − x (direct feedthrough of the state; one ±1 per row, so the difference is exact).
+    :class:`ThesisState` divides it by the step: the acceleration a MultibodyPlant with sampled
+    output ports reports (``generalized_acceleration``, (v_next − v)/h of its last step), bit
+    for bit (tests/systems/test_plant.py). The plant's own port without sampling is the
+    acceleration of the *next* step, from the current inputs; a C++ division by h does not
+    exist among Drake's primitives (``Gain(1/h)`` differs in the last bit, and the SMC's sign
+    functions at an exact hover turn that into different flights). The state starts at 0: the
+    vehicle starts at rest (:func:`set_plant_state`), so the first reading is 0, as sampled.
+    """
+    nv, nx = layout.nv, layout.nx
+    take_v = np.zeros((nv, nx))
+    take_v[np.arange(nv), layout.nq + np.arange(nv)] = 1.0
+    return LinearSystem(np.zeros((nv, nv)), take_v, -np.eye(nv), take_v, time_step)
+
+
 @dataclass
 class PlantHandles:
     """What a diagram builder needs from :func:`add_plant`."""
@@ -345,7 +374,12 @@ class PlantHandles:
 
 
 def add_plant(
-    builder: DiagramBuilder, vehicle: Vehicle, *, time_step: float = 1e-3, name: str = "plant"
+    builder: DiagramBuilder,
+    vehicle: Vehicle,
+    *,
+    time_step: float = 1e-3,
+    name: str = "plant",
+    sampled_output_ports: bool = True,
 ) -> PlantHandles:
     """Add the aerial-manipulator MultibodyPlant and its rotor, state and servo blocks.
 
@@ -356,6 +390,16 @@ def add_plant(
     time_step : float
         0 for a continuous plant (integrated by the simulator's integrator), otherwise the
         discrete MultibodyPlant period in seconds (default 1 kHz).
+    sampled_output_ports : bool
+        Drake's ``use_sampled_output_ports`` for a discrete plant. True (the flights' plant):
+        the plant steps by an unrestricted update, which Drake applies *before* the discrete
+        updates of the same instant, so the control-rate blocks at t_k read the state already
+        stepped to t_k + h (the fast engine's order); the simulator then re-asks every leaf
+        for its witness functions after every step. False: the plant steps by a discrete
+        update, simultaneous with the control-rate updates, which then read the state at t_k
+        (a plant step of delay more: other flights) and the witness query runs once per
+        ``AdvanceTo``; the accelerations are those of the last step all the same, bit for bit
+        (:func:`velocity_difference`). See DESIGN-NOTES, "The Drake diagram's speed".
 
     Returns
     -------
@@ -366,20 +410,30 @@ def add_plant(
     """
     if not time_step >= 0:
         raise ValueError(f"plant time_step must be >= 0, got {time_step!r}")
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), builder)
+    sampled = bool(sampled_output_ports) and time_step > 0
+    config = MultibodyPlantConfig(time_step=time_step, use_sampled_output_ports=sampled)
+    plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name(name)
     layout = build_multibody(plant, vehicle, scene_graph)
     forces = builder.AddNamedSystem("rotor_forces", RotorForces(vehicle, layout))
-    state_out = builder.AddNamedSystem("state_output", StateOutput(layout))
+    # the accelerations: the sampled or continuous plant's port, else from the velocities
+    state_out = builder.AddNamedSystem(
+        "state_output", StateOutput(layout, 0.0 if sampled else time_step)
+    )
     builder.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
     builder.Connect(
         forces.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port()
     )
     builder.Connect(plant.get_state_output_port(), state_out.GetInputPort("plant_state"))
-    builder.Connect(
-        plant.get_generalized_acceleration_output_port(),
-        state_out.GetInputPort("generalized_acceleration"),
-    )
+    if time_step > 0 and not sampled:
+        change = builder.AddNamedSystem("velocity_change", velocity_difference(layout, time_step))
+        builder.Connect(plant.get_state_output_port(), change.get_input_port())
+        builder.Connect(change.get_output_port(), state_out.GetInputPort("velocity_change"))
+    else:
+        builder.Connect(
+            plant.get_generalized_acceleration_output_port(),
+            state_out.GetInputPort("generalized_acceleration"),
+        )
     servo = None
     if layout.n_arm:
         servo = builder.AddNamedSystem(

@@ -154,3 +154,99 @@ def test_free_flying_arm_conserves_momentum():
     L1, P1 = momentum(x1)
     assert np.linalg.norm(L1 - L0) / np.linalg.norm(L0) < 1e-9
     assert np.linalg.norm(P1 - P0) / np.linalg.norm(P0) < 1e-9
+
+
+def _plant_with_logs(sampled):
+    """The LARGE_AM plant of add_plant with sampled output ports off (1 ms, the acceleration
+    from velocity_difference), or a twin with Drake's default sampled ports and the plant's own
+    acceleration port, under the same time-varying rotor speeds and servoed arm; the thesis
+    state and the plant state logged every 2 ms, as a flight's log."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.primitives import Adder, MatrixGain, Sine, VectorLogSink
+
+    from aerialftc.systems.plant import JointServo, RotorForces, StateOutput, build_multibody
+
+    b = DiagramBuilder()
+    if sampled:
+        plant, sg = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), b)
+        layout = build_multibody(plant, LARGE_AM, sg)
+        forces = b.AddSystem(RotorForces(LARGE_AM, layout))
+        b.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
+        b.Connect(forces.GetOutputPort("generalized_force"),
+                  plant.get_applied_generalized_force_input_port())  # fmt: skip
+        state_out = b.AddSystem(StateOutput(layout))  # the continuous plant's ports
+        b.Connect(plant.get_state_output_port(), state_out.GetInputPort("plant_state"))
+        b.Connect(plant.get_generalized_acceleration_output_port(),
+                  state_out.GetInputPort("generalized_acceleration"))  # fmt: skip
+        servo = b.AddSystem(JointServo(LARGE_AM.arm.servo_kp, LARGE_AM.arm.servo_kd))
+        sel = np.zeros((4, layout.nx))
+        sel[range(4), list(layout.arm_q) + [layout.nq + i for i in layout.arm_v]] = 1.0
+        arm = b.AddSystem(MatrixGain(sel))
+        b.Connect(plant.get_state_output_port(), arm.get_input_port())
+        b.Connect(arm.get_output_port(), servo.GetInputPort("arm_state"))
+        b.Connect(servo.GetOutputPort("joint_torque"), plant.get_actuation_input_port())
+    else:
+        h = add_plant(b, LARGE_AM, time_step=1e-3, sampled_output_ports=False)
+        plant, forces, servo, state_out = h.plant, h.rotor_forces, h.servo, h.state_output
+        assert not plant.has_sampled_output_ports()
+    hover = LARGE_AM.hover_omega
+    speeds = b.AddSystem(Sine(np.full(4, 0.03 * hover), [3.0, 5.0, 7.0, 11.0], [0, 1, 2, 3], 4))
+    offset = b.AddSystem(ConstantVectorSource(np.full(4, hover)))
+    total = b.AddSystem(Adder(2, 4))
+    b.Connect(speeds.get_output_port(0), total.get_input_port(0))
+    b.Connect(offset.get_output_port(), total.get_input_port(1))
+    b.Connect(total.get_output_port(), forces.GetInputPort("rotor_speed"))
+    ref = b.AddSystem(ConstantVectorSource(np.array([0.3, -0.4, 0.0, 0.0])))
+    b.Connect(ref.get_output_port(), servo.GetInputPort("joint_reference"))
+    logs = []
+    for port in (state_out.GetOutputPort("state"), plant.get_state_output_port()):
+        sink = b.AddSystem(VectorLogSink(port.size(), 2e-3))
+        b.Connect(port, sink.get_input_port())
+        logs.append(sink)
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    set_plant_state(plant, plant.GetMyMutableContextFromRoot(ctx), LARGE_AM, [0, 0, 2])
+    sim.AdvanceTo(1.0)
+    return [s.FindLog(ctx).data().T for s in logs]
+
+
+def test_unsampled_plant_reports_the_last_steps_acceleration():
+    """add_plant(sampled_output_ports=False) steps without sampled output ports (a discrete
+    update, no witness re-query per step); its thesis state, accelerations included
+    ((v_n − v_{n−1})/h from velocity_difference), is bit for bit that of a plant with sampled
+    ports (the acceleration of its last step), and so is the plant state. Bit for bit
+    matters: the SMC's sign functions at an exact hover turn a last-bit difference into
+    another flight (Gain(1/h) differs in the last bit)."""
+    state_on, x_on = _plant_with_logs(sampled=True)
+    state_off, x_off = _plant_with_logs(sampled=False)
+    np.testing.assert_array_equal(x_off, x_on)
+    assert np.abs(state_on[:, 12:18]).max() > 0.1  # the vehicle does accelerate
+    np.testing.assert_array_equal(state_off, state_on)
+    np.testing.assert_array_equal(state_off[0, 12:18], 0.0)  # at rest before the first step
+
+
+@pytest.mark.parametrize("sampled", [True, False])
+def test_control_rate_update_reads_the_stepped_plant_only_when_sampled(sampled):
+    """Why the flights keep sampled output ports: Drake applies a sampled plant's step (an
+    unrestricted update) before the discrete updates of the same instant, so a control-rate
+    discrete update at t = 0 (here a C++ ZeroOrderHold of the plant state, as the SMC reads it)
+    sees the state already stepped to h, the fast engine's order; without sampling the two
+    updates are simultaneous and it sees the state at 0."""
+    from pydrake.systems.primitives import ZeroOrderHold
+
+    b = DiagramBuilder()
+    h = add_plant(b, CRAZYFLIE, time_step=1e-3, sampled_output_ports=sampled)
+    src = b.AddSystem(ConstantVectorSource(np.full(4, 1.1 * CRAZYFLIE.hover_omega)))
+    b.Connect(src.get_output_port(), h.rotor_forces.GetInputPort("rotor_speed"))
+    hold = b.AddSystem(ZeroOrderHold(2e-3, h.layout.nx))
+    b.Connect(h.plant.get_state_output_port(), hold.get_input_port())
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    plant_ctx = h.plant.GetMyMutableContextFromRoot(ctx)
+    set_plant_state(h.plant, plant_ctx, CRAZYFLIE, [0, 0, 1])
+    x0 = h.plant.GetPositionsAndVelocities(plant_ctx).copy()
+    sim.AdvanceTo(0.5e-3)  # the events at t = 0 only
+    x1 = h.plant.GetPositionsAndVelocities(plant_ctx)
+    held = hold.get_output_port().Eval(hold.GetMyContextFromRoot(ctx))
+    assert x1[-1] > 0.0  # the plant stepped: climbing at 1.1 hover speed (v_z of the base)
+    np.testing.assert_array_equal(held, x1 if sampled else x0)
