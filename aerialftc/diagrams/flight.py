@@ -305,7 +305,8 @@ def simulate(
     built : FtcDiagram or Scenario
         A diagram from :func:`make_ftc_diagram`, or a scenario (the diagram is built).
     progress : bool
-        Show a tqdm progress bar in simulated seconds.
+        Show a tqdm progress bar in simulated seconds, updated every ``chunk`` simulated
+        seconds (without it the flight is one ``AdvanceTo``).
     stop_on_interrupt : bool
         Ctrl-C (KeyboardInterrupt) ends the flight with status ``interrupted`` and returns what
         was flown, instead of propagating (the command line's ``fly``).
@@ -327,13 +328,16 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=round(end, 3), unit="sim s", leave=False)
+    # the end of each AdvanceTo makes the simulator re-ask every leaf for its witness functions
+    # (besides the sampled plant's every step): one AdvanceTo unless a progress bar needs chunks
+    step = chunk if bar is not None else end
     wall0 = time.perf_counter()
     t = 0.0
     try:
         sim.Initialize()  # inside: the first evaluations compile the kernels (a Ctrl-C there too)
         while t < end - 1e-12:
-            t_next = min(t + chunk, end)
-            sim.AdvanceTo(t_next)
+            t_next = min(t + step, end)
+            sim.AdvanceTo(t_next)  # interruptible: Ctrl-C raises KeyboardInterrupt here
             if bar is not None:
                 bar.update(round(t_next - t, 3))
             t = root.get_time()

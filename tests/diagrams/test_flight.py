@@ -186,3 +186,26 @@ def test_unknown_scenario_and_negative_mass_refused(capsys):
         LARGE_AM.replace(m_Q=-1.0)
     with pytest.raises(ScenarioError, match="vehicle"):
         scenario_from_mapping({**HOVER, "vehicle": "BLIMP"})
+
+
+def test_ctrl_c_in_one_advance_to_ends_interrupted():
+    """Without a progress bar a flight is one Simulator.AdvanceTo (no chunks); Ctrl-C inside
+    it (SIGINT to this process, from a timer thread, 1.5 s into a 382 s flight) still ends the
+    flight with status ``interrupted`` and returns what was flown."""
+    import os
+    import signal
+    import threading
+
+    from aerialftc.diagrams.flight import make_ftc_diagram
+
+    scenario = load_scenario("farm-coverage")
+    built = make_ftc_diagram(scenario)
+    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        log = simulate(built, stop_on_interrupt=True)
+    finally:
+        timer.cancel()
+    assert log.status == "interrupted", log.message
+    assert 0.0 < log.sim_time_s < scenario.duration - 1.0
+    assert len(log.t) == len(log.signals["state"]) > 0
