@@ -9,21 +9,17 @@ instead of a shipped controller. The callable is a *factory*::
 (s) and ``gains`` a ``dict`` of the gains the factory declares (:func:`tunable`), the scenario's
 ``[controller.gains]`` over the declared defaults. The system has these vector ports:
 
-=========================  =====  =========================================================
-port                       size   meaning
-=========================  =====  =========================================================
-input ``state``            21     thesis coordinates (:mod:`aerialftc.frames`): X, Y, Z, φ, θ,
-                                  ψ, their rates and accelerations, body rates p, q, r
-input ``reference``        12     X, Y, Z, ψ desired; their rates; their accelerations
-input ``effectiveness_``   4      optional: the FDD's estimate of each rotor's effectiveness
-``estimate``                      (1 healthy); connected when the scenario has an FDD
-input ``attitude_command`` 6      optional: φ_d, θ_d and their rates and accelerations, connected
-                                  on a mission with ``mission.attitude`` (Ch 3.4.5)
-output ``control``         4      U1 [N], U2, U3, U4 [N·m], thesis signs (eq 2.47)
-output ``attitude_``       2      optional: φ_d, θ_d it tracks (logged; the roll and pitch
-``reference``                     errors of the indices are taken against it, else against 0)
-output ``sliding_surface`` 6      optional: logged when given, else zeros
-=========================  =====  =========================================================
+* input ``state`` (21): thesis coordinates (:mod:`aerialftc.frames`): X, Y, Z, φ, θ, ψ, their
+  rates and accelerations, the body rates p, q, r;
+* input ``reference`` (12): X, Y, Z, ψ desired, their rates, their accelerations;
+* input ``effectiveness_estimate`` (4), optional: the FDD's estimate of each rotor's
+  effectiveness (1 healthy); all ones when the scenario has no FDD;
+* input ``attitude_command`` (6), optional: φ_d, θ_d and their rates and accelerations, connected
+  on a mission with ``mission.attitude`` (Ch 3.4.5);
+* output ``control`` (4): U1 [N], U2, U3, U4 [N·m], thesis signs (eq 2.47);
+* output ``attitude_reference`` (2), optional: the φ_d, θ_d it tracks (logged; the roll and
+  pitch errors of the indices are taken against it, else against 0);
+* output ``sliding_surface`` (6), optional: logged when given, else zeros.
 
 Any other input port is refused (the diagram would leave it unconnected). The module is
 imported as Python imports it: its folder must be on ``sys.path`` (``PYTHONPATH=docs/tutorials
@@ -74,8 +70,8 @@ def tunable(**gains):
     """Decorator declaring a factory's tunable gains: ``name=(default, lo, hi)`` or a
     :class:`Gain`. ``tune --engine drake`` searches them within the bounds.
 
-    Example
-    -------
+    Examples
+    --------
     >>> @tunable(kp=(2.0, 0.5, 8.0))
     ... def make(vehicle, period, gains): ...
     >>> make.tunable_gains["kp"].hi
