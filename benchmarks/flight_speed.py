@@ -11,6 +11,9 @@ durations) this reports, all measured in one process one after the other:
   discrete time step, constant hover inputs from C++ sources, no Python block, alone and with as
   many C++ log sinks at the control rate as the diagram's logging publishes; and the ratio of the
   diagram's real-time factor to the bare floor (the number that load on the machine moves least);
+* issue 27's floor, "floor off": the bare LARGE_AM MultibodyPlant, 1 ms step, sampled output
+  ports off (the library's plant since issue 27), zero forces, measured right after the flight,
+  and each flight's real-time factor as a ratio to it ("RTF/off", goals in ``GOALS_OFF``);
 * the cost of every Python callback (output calc, discrete update, publish, the simulator
   monitor) in µs per plant step, exclusive of the callbacks it evaluates in turn, from a second,
   instrumented flight (each callback wrapped in a timer at declaration; the wrapper adds about
@@ -42,6 +45,11 @@ Run::
     python benchmarks/flight_speed.py --profile farm-coverage --duration 10   # cProfile top 25
     python benchmarks/flight_speed.py --bound --duration 60    # with the structure bound
 
+``--unsampled`` flies every diagram with ``add_plant(sampled_output_ports=False)`` (the baseline's
+too, where its ``add_plant`` has the keyword): the plant steps by a discrete update, the witness
+query runs once per ``AdvanceTo``, and the control-rate blocks read the state one plant step
+earlier than the flights do (other numbers): what that structure would give.
+
 ``--duration`` caps every flight (the real-time factor of a flight is roughly stationary; the
 goals of issue 14 are for the full flights). ``--blocks-duration`` caps the instrumented flight.
 """
@@ -59,6 +67,7 @@ from pathlib import Path
 
 DEFAULT_SCENARIOS = ("farm-coverage", "sample-mission", "quad-tuning")
 GOALS = {"farm-coverage": 20.0, "sample-mission": 25.0, "quad-tuning": 30.0}  # issue 14
+GOALS_OFF = {"farm-coverage": 0.30, "sample-mission": 0.35, "quad-tuning": 0.40}  # issue 27
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -298,10 +307,14 @@ def _fly(scenario):
     return log, n_sinks, cpu
 
 
-def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002, add=None):
-    """Real-time factor of the bare MultibodyPlant of ``vehicle``: hover generalized force and
-    zero arm torques from C++ constant sources, ``n_sinks`` C++ VectorLogSinks on its state,
-    and whatever ``add(builder)`` adds beside it. Returns (wall, CPU) real-time factors."""
+def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002, add=None,
+                sampled=True, hover=True):  # fmt: skip
+    """Real-time factor of the bare MultibodyPlant of ``vehicle``: hover generalized force
+    (zero with ``hover=False``) and zero arm torques from C++ constant sources, ``n_sinks`` C++
+    VectorLogSinks on its state, and whatever ``add(builder)`` adds beside it; ``sampled`` the
+    plant's ``use_sampled_output_ports`` (True: Drake's default, the floor of issue 14; False:
+    the library's plant since issue 27, a step by a discrete update). Returns (wall, CPU)
+    real-time factors."""
     import numpy as np
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
@@ -311,10 +324,11 @@ def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002, add=
     from aerialftc.systems.plant import build_multibody, set_plant_state
 
     b = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), b)
+    config = MultibodyPlantConfig(time_step=time_step, use_sampled_output_ports=sampled)
+    plant, scene_graph = AddMultibodyPlant(config, b)
     layout = build_multibody(plant, vehicle, scene_graph)
     force = np.zeros(layout.nv)
-    force[5] = vehicle.mass * 9.81  # world-z force on the floating joint
+    force[5] = vehicle.mass * 9.81 if hover else 0.0  # world-z force on the floating joint
     src = b.AddSystem(ConstantVectorSource(force))
     b.Connect(src.get_output_port(), plant.get_applied_generalized_force_input_port())
     if layout.n_arm:
@@ -337,6 +351,7 @@ def plant_floor(vehicle, time_step, duration, n_sinks=0, sink_period=0.002, add=
 
 def measure(name, duration=None, blocks_duration=None):
     """All numbers for one scenario in this process (see the module docstring)."""
+    from aerialftc import vehicles
     from aerialftc.scenario import load_scenario
 
     s = load_scenario(name)
@@ -364,6 +379,12 @@ def measure(name, duration=None, blocks_duration=None):
     )[0]
     out["ratio_to_floor"] = out["rtf"] / out["floor_rtf"]
     out["cpu_ratio_to_floor"] = out["cpu_rtf"] / out["floor_cpu_rtf"]
+    # issue 27's floor: the bare LARGE_AM plant, 1 ms, sampled output ports off, zero forces
+    out["floor_off_rtf"], out["floor_off_cpu_rtf"] = plant_floor(
+        vehicles.LARGE_AM, 1e-3, s.duration, sampled=False, hover=False
+    )
+    out["ratio_to_floor_off"] = out["rtf"] / out["floor_off_rtf"]
+    out["cpu_ratio_to_floor_off"] = out["cpu_rtf"] / out["floor_off_cpu_rtf"]
     # instrumented flight: cost per block per step
     bd = min(blocks_duration or s.duration, s.duration)
     sb = s.replace(duration=bd)
@@ -386,6 +407,10 @@ def measure(name, duration=None, blocks_duration=None):
 
 
 def worker(args):
+    if args.unsampled:  # every diagram's plant without sampled output ports (other flights)
+        from aerialftc.systems import plant
+
+        plant.add_plant.__kwdefaults__["sampled_output_ports"] = False
     if args.skeleton == "tax":
         results = leaf_tax()
     elif args.skeleton:
@@ -408,6 +433,8 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
     else:
         if args.duration:
             cmd += ["--duration", str(args.duration)]
+        if args.unsampled:
+            cmd += ["--unsampled"]
         if args.blocks_duration:
             cmd += ["--blocks-duration", str(args.blocks_duration)]
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
@@ -446,7 +473,8 @@ def _print(results_by_label, blocks=True):
     print()
     head = (f"{'scenario':16} {'version':10} {'sim s':>7} {'wall s':>7} {'RTF':>7} {'goal':>5} "
             f"{'floor':>7} {'floor+sinks':>11} {'sinks':>5} {'RTF/floor':>9} {'CPU RTF':>8} "
-            f"{'CPU floor':>9} {'CPU ratio':>9}")  # fmt: skip
+            f"{'CPU floor':>9} {'CPU ratio':>9} {'floor off':>9} {'RTF/off':>7} "
+            f"{'goal':>5}")  # fmt: skip
     print(head)
     print("-" * len(head))
     names = [r["scenario"] for r in results_by_label[labels[0]]]
@@ -457,8 +485,18 @@ def _print(results_by_label, blocks=True):
                 f"{name:16} {label:10} {r['sim_time_s']:7.1f} {r['flight_wall_s']:7.2f} "
                 f"{r['rtf']:6.1f}x {GOALS.get(name, 0):4.0f}x {r['floor_rtf']:6.1f}x "
                 f"{r['floor_sinks_rtf']:10.1f}x {r['n_sinks']:5d} {r['ratio_to_floor']:9.3f}"
-                + (f" {r['cpu_rtf']:7.1f}x {r['floor_cpu_rtf']:8.1f}x "
-                   f"{r['cpu_ratio_to_floor']:9.3f}" if "cpu_rtf" in r else "")
+                + (
+                    f" {r['cpu_rtf']:7.1f}x {r['floor_cpu_rtf']:8.1f}x "
+                    f"{r['cpu_ratio_to_floor']:9.3f}"
+                    if "cpu_rtf" in r
+                    else ""
+                )
+                + (
+                    f" {r['floor_off_rtf']:8.1f}x {r['ratio_to_floor_off']:7.3f} "
+                    f"{GOALS_OFF.get(name, 0):5.2f}"
+                    if "floor_off_rtf" in r
+                    else ""
+                )
                 + ("" if r["status"] == "completed" else f"  ({r['status']})")
             )
     if any("bound_noop" in r for rs in results_by_label.values() for r in rs):
@@ -512,6 +550,10 @@ def main():
                    help="also fly each scenario's structure bound (no-op callbacks)")  # fmt: skip
     p.add_argument("--bound-duration", type=float, default=20.0,
                    help="cap on the structure-bound flights (s, default 20)")  # fmt: skip
+    p.add_argument("--unsampled", action="store_true",
+                   help="fly the diagrams with add_plant(sampled_output_ports=False): the "
+                        "control-rate blocks then read the plant one step earlier (other "
+                        "flights); what the structure would give")  # fmt: skip
     p.add_argument("--worker-json", help=argparse.SUPPRESS)
     p.add_argument("--skeleton", choices=("noop", "reads", "tax"), help=argparse.SUPPRESS)
     args = p.parse_args()
