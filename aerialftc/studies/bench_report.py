@@ -97,9 +97,9 @@ def write_bench(out, result: dict) -> list[Path]:
 
 _STYLE = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1100px;color:#222}
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;
-text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}
+text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left;white-space:nowrap}
 tr.named{background:#fff7d6;font-weight:600}.ok{color:#17803d}.bad{color:#b3261e}
-img{max-width:100%}"""
+img{max-width:100%}td.ok,td.bad{text-align:center}"""
 
 
 def bench_html(result: dict, png: bytes) -> str:
@@ -111,7 +111,8 @@ def bench_html(result: dict, png: bytes) -> str:
         s = result["scores"][c]
         cls = ' class="named"' if c in result["named"] else ""
         cells = "".join(f"<td>{e(_cell(fmt, s[k]))}</td>" for k, _, fmt in SCORE_COLUMNS)
-        body.append(f"<tr{cls}><td>{e(c)}</td>{cells}</tr>")
+        mark = " *" if c in result["named"] else ""
+        body.append(f"<tr{cls}><td>{e(c + mark)}</td>{cells}</tr>")
     cases = [c["name"] for c in result["suite"]]
     grid = ["<tr><th>case</th>" + "".join(f"<th>{e(c)}</th>" for c in result["controllers"])
             + "</tr>"]  # fmt: skip
@@ -143,7 +144,8 @@ Wall time {result["wall_time_s"]:.0f} s.</p>
 <h2>Loss envelope</h2>
 <img alt="envelope" src="data:image/png;base64,{img}">
 <h2>Every flight</h2>
-<table>{"".join(grid)}</table>
+<p>✓ survived, ✗ not (hover over a cell for the status and the largest position error).</p>
+<div style="overflow-x:auto"><table>{"".join(grid)}</table></div>
 </body></html>
 """
 
