@@ -3,8 +3,8 @@
 A :class:`Claim` names the thesis section, the thesis's own statement (and number where it gives
 one), what this tool measures to test it, the report part whose results decide it, and the test
 that checks the deciding rule (``tests/studies/test_claims.py``). ``aerialftc report`` reads
-:func:`all_claims`, the README's claims table is generated from it (``python -m
-aerialftc.studies.claims``; a test keeps the README in step), and the tests decide each claim on
+:func:`all_claims`, the claims table of docs/claims.md is generated from it (``python -m
+aerialftc.studies.claims``; a test keeps the page in step), and the tests decide each claim on
 hand-made results that must hold and must not.
 
 Every rule is fixed before any result is seen (the rules are
@@ -463,7 +463,7 @@ def all_claims() -> tuple[Claim, ...]:
 
 
 def markdown_table(claims=None) -> str:
-    """The README's claims table: id, section, the thesis's statement, how it is measured."""
+    """The claims table of docs/claims.md: id, section, the thesis's statement, how measured."""
     claims = all_claims() if claims is None else claims
     lines = ["| claim | section | thesis | measured by |", "|---|---|---|---|"]
     for c in claims:

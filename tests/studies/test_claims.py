@@ -12,7 +12,8 @@ import pytest
 from aerialftc.studies import claims as cl
 from aerialftc.studies.claims import FAILS, HOLDS, NOT_RUN, PARTLY, all_claims
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+ROOT = Path(__file__).resolve().parents[2]
+CLAIMS_PAGE = ROOT / "docs" / "claims.md"  # the claims table's page in the docs
 
 
 def by_id(claim_id):
@@ -35,7 +36,7 @@ def test_ids_unique_and_tests_exist():
     claims through their verdicts (``Claim.verdict``, which calls the rule)."""
     claims = all_claims()
     assert len({c.id for c in claims}) == len(claims)
-    root = README.parent
+    root = ROOT
     for c in claims:
         path, name = c.test.split("::")
         tests = _test_functions(root / path)
@@ -49,11 +50,12 @@ def test_missing_part_is_not_run():
     assert by_id("ch4-ifap-order").verdict({}).status == NOT_RUN
 
 
-def test_readme_lists_every_claim():
-    """The README's claims table is the generated one (python -m aerialftc.studies.claims)."""
-    text = README.read_text()
+def test_docs_list_every_claim():
+    """The docs' claims table (docs/claims.md) is the generated one (python -m
+    aerialftc.studies.claims)."""
+    text = CLAIMS_PAGE.read_text()
     m = re.search(r"<!-- claims:begin -->\n(.*?)\n<!-- claims:end -->", text, re.S)
-    assert m, "README has no generated claims table"
+    assert m, "docs/claims.md has no generated claims table"
     assert m.group(1).strip() == cl.markdown_table().strip()
 
 
