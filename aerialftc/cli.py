@@ -164,9 +164,15 @@ def cmd_replay(args) -> int:
     import time
 
     from aerialftc.diagrams.flight import FlightLog
+    from aerialftc.outputs import check_out_file
     from aerialftc.scenario import load_scenario
 
     run = Path(args.run_dir)
+    if args.html is not None:  # before the flight is loaded or Meshcat started
+        try:
+            check_out_file(args.html, "--html")
+        except ValueError as err:
+            raise UsageError(str(err)) from None
     if not (run / "log.npz").is_file() or not (run / "scenario.toml").is_file():
         raise UsageError(f"{run} is not a flight directory (needs log.npz and scenario.toml)")
     try:

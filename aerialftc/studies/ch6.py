@@ -689,7 +689,8 @@ def cmd_ch6(args) -> int:
     from aerialftc.studies.checks import check_outputs
 
     out = check_outputs(  # before anything is tuned, flown or written
-        out=args.out or f"runs/study-ch6-{time.strftime('%Y%m%d-%H%M%S')}",
+        out=args.out,
+        default=f"runs/study-ch6-{time.strftime('%Y%m%d-%H%M%S')}",
         scheduler=args.scheduler,
     )
     check_settings(settings)

@@ -343,7 +343,8 @@ def cmd_ch7(args) -> int:
     from aerialftc.studies.checks import check_outputs
 
     try:  # before anything is flown or written
-        out = check_outputs(out=args.out or f"runs/study-ch7-{time.strftime('%Y%m%d-%H%M%S')}")
+        out = check_outputs(out=args.out,
+                            default=f"runs/study-ch7-{time.strftime('%Y%m%d-%H%M%S')}")
     except ValueError as err:
         raise UsageError(str(err).splitlines()[0]) from None
     rows = run_ch7(out, tuple(args.sets or ("thesis",)), workers=args.workers,

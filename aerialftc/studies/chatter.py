@@ -486,9 +486,8 @@ def cmd_study(args) -> int:
         if scenario.name not in STUDIES:
             raise ValueError(f"--scenario must be one of {', '.join(STUDIES)} (by its name)")
         out = check_outputs(
-            out=args.out
-            if args.out is not None
-            else Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}",
+            out=args.out,
+            default=Path("runs") / f"study-chatter-{time.strftime('%Y%m%d-%H%M%S')}",
             replace=True,  # a staged run directory, replaced whole
         )
     except ValueError as err:

@@ -28,9 +28,12 @@ def check_scheduler(address: str) -> None:
     client.close()
 
 
-def check_outputs(*, out=None, csv=None, scheduler=None, replace: bool = False) -> Path | None:
-    """``--out`` as a checked Path (None when not given), after checking ``--csv`` and
-    ``--scheduler``; ValueError (one line, naming the flag) for the first that fails.
+def check_outputs(
+    *, out=None, default=None, csv=None, scheduler=None, replace: bool = False
+) -> Path | None:
+    """``--out`` (``default`` when it is not given, None when neither is) as a checked Path,
+    after checking ``--csv`` and ``--scheduler``; ValueError (one line, naming the flag) for
+    the first that fails. An empty ``--out ""`` is refused, never taken for the default.
 
     ``replace``: the command replaces ``out`` whole (a staged run directory: an existing
     directory that holds something other than a run is refused); without it the command writes
@@ -38,6 +41,7 @@ def check_outputs(*, out=None, csv=None, scheduler=None, replace: bool = False) 
     """
     from aerialftc.outputs import check_out_dir, check_out_file
 
+    out = default if out is None else out
     path = None if out is None else check_out_dir(out, "--out", replace=replace)
     if csv is not None:
         check_out_file(csv, "--csv")

@@ -136,8 +136,7 @@ def cmd_controllers(args) -> int:
             check_field("duration", args.duration, "--duration")
         load_scenario(args.scenario)
         out = check_outputs(
-            out=args.out if args.out is not None
-            else f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}",
+            out=args.out, default=f"runs/study-controllers-{time.strftime('%Y%m%d-%H%M%S')}",
             replace=True,  # a staged run directory, replaced whole
         )  # fmt: skip
     except ValueError as err:

@@ -370,8 +370,11 @@ def add_envelope_arguments(kinds):
         "computed actuator limit",
     )  # fmt: skip
     p.add_argument("scenario", help="a shipped scenario or a TOML file")
-    p.add_argument("--controller", help="thesis controller name, Mellinger, PID or a user "
-                   "controller 'package.module:factory' (default: the scenario's)")
+    p.add_argument(
+        "--controller",
+        help="thesis controller name, Mellinger, PID or a user "
+        "controller 'package.module:factory' (default: the scenario's)",
+    )
     p.add_argument(
         "--preset",
         help="gains preset (e.g. table6.4/AISMC_ph; default: the "
@@ -501,7 +504,8 @@ def _envelope(args) -> int:
     from aerialftc.studies.checks import check_outputs
 
     out = check_outputs(  # before anything is flown or written
-        out=args.out or time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"),
+        out=args.out,
+        default=time.strftime("runs/study-envelope-%Y%m%d-%H%M%S"),
         scheduler=args.scheduler,
     )
     scenario = study_scenario(

@@ -95,6 +95,7 @@ def test_unreachable_scheduler_is_one_line_before_anything_runs(argv, tmp_path, 
     [
         ["study", "ch7"],
         ["study", "ch6", "--quick"],
+        ["study", "envelope", "cf-hover-fault", *SHORT],
         ["study", "chatter"],
         ["study", "controllers"],
         ["report", "--quick"],
@@ -105,6 +106,7 @@ def test_every_study_out_is_checked_before_it_runs(argv, tmp_path, capsys):
     afile.write_text("keep me")
     _refused([*argv, "--out", str(afile / "sub")], capsys, "which is a file")
     _refused([*argv, "--out", str(afile)], capsys, "is a file")
+    _refused([*argv, "--out", ""], capsys, "--out is empty")  # never the default folder
     assert afile.read_text() == "keep me"
 
 
@@ -132,3 +134,13 @@ def test_envelope_lists_refuse_what_they_would_fly_wrongly(flag, value, message,
     argv = ["study", "envelope", "cf-hover-fault", "--quiet", "--out", str(out), flag, value]
     _refused(argv, capsys, message)
     assert not out.exists()
+
+
+def test_replay_html_that_cannot_be_written_is_one_line(tmp_path, capsys):
+    """``replay --html`` under a file or at a directory: refused before the flight is loaded
+    (the fuzz found both as tracebacks after the replay was recorded)."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    run = tmp_path / "no-run"  # the --html check comes first: no flight is needed for it
+    for html, message in ((afile / "r.html", "which is a file"), (tmp_path, "is a directory")):
+        _refused(["replay", str(run), "--no-wait", "--html", str(html)], capsys, message)
