@@ -1,5 +1,7 @@
 """Fuzz the command line (hypothesis): scenario files written from scratch and mutated from the
-shipped ones, arguments of the subcommands, sysid logs and tuning stores.
+shipped ones, arguments of the subcommands, sysid logs and tuning stores, and the arguments and
+input files of ``study ch6|ch7|envelope``, ``report``, ``limit``, ``replay`` and ``fdd
+train|eval`` (one class per command; damaged flight directories and FDD datasets included).
 
 Every case runs ``aerialftc.cli.main`` in this process under an alarm and must end in one of:
 
@@ -12,8 +14,10 @@ Every case runs ``aerialftc.cli.main`` in this process under an alarm and must e
 never an exception out of ``main`` (a traceback), a hang (the alarm), or a file that does not
 load again. Flights are kept cheap by ``--duration`` values of a few control steps (or invalid).
 
-The default run takes a small sample of each class; ``pytest -m slow tests/test_fuzz.py`` runs
-the full set (>= 1,000 cases). Set ``AERIALFTC_FUZZ_REPORT=FILE`` to write the outcome counts.
+The default run takes a small sample of each class (the commands' light cases each carry one
+bad option, so they fail before anything flies); ``pytest -m slow tests/test_fuzz.py`` runs
+the full set (>= 1,000 cases; the commands' heavy cases mix good and bad values freely). Set
+``AERIALFTC_FUZZ_REPORT=FILE`` to write the outcome counts.
 """
 
 from __future__ import annotations
@@ -506,6 +510,160 @@ def _store(tmp_path_factory, fixtures, data):
     shutil.rmtree(case, ignore_errors=True)
 
 
+# -- the study, report, limit, replay and fdd train/eval commands --------------------------------
+# Each option is (flag, good values, bad values); None as a value leaves the option out, a flag
+# without values is a switch. A light case (the default run) draws one option from its bad
+# values and the others from their good ones, so it fails before anything flies; a heavy case
+# (the slow set) draws every option from both, and commands whose good values fly only briefly
+# (limit, envelope, replay, fdd) may then run. ch6, ch7 and report always get one bad option:
+# their smallest valid run tunes or flies for minutes.
+UNREACHABLE = "tcp://127.0.0.1:1"
+
+
+def _command_specs(case: Path, fx: Path) -> dict:
+    out, bad_out = [str(case / "out")], [str(case / "afile"), str(case / "afile/sub"), ""]
+    num_bad = ["0", "-1", "nan", "inf", "x", ""]
+    return {
+        "limit": ([], [
+            (None, ["CRAZYFLIE", "all", "LARGE_AM"], ["nope", ""]),
+            ("--rotor", [None, "1", "4"], ["0", "5", "x"]),
+            ("--pairs", [None, True], []),
+            ("--yaw", [None, "held", "free", "both"], ["x"]),
+            ("--load-factor", [None, "1", "1.1"], ["1e308", "2.5", *num_bad]),
+            ("--scenario", [None, "cf-hover-fault"], ["nope", str(case / "afile")]),
+            ("--pwm", [None, True], []),
+            ("--csv", [None, str(case / "out.csv")], bad_out + [str(case)]),
+        ], True),
+        "study envelope": (["study", "envelope", "--no-pairs", "--quiet"], [
+            (None, ["cf-hover-fault"], ["nope", str(case / "afile")]),
+            ("--duration", ["0.02", "0.04"], ["1e-9", *num_bad]),
+            ("--losses", ["0", "0,0.3"], ["", "1.5", "0.1,0.1", ",", "nan", "x"]),
+            ("--rotors", ["1", "2"], ["1.7", "1,1", "", "5"]),
+            ("--onsets", ["0.01"], ["5", "-1", "", "nan"]),
+            ("--fdd", [None, "none", "perfect"], ["bad", "none,none", ""]),
+            ("--engine", [None, "fast", "auto"], ["x"]),
+            ("--arm-posture", [None, "scenario"], ["stowed", "x", "", "scenario,scenario"]),
+            ("--workers", [None, "1"], ["0", "-1", "x"]),
+            ("--scheduler", [None], [UNREACHABLE]),
+            ("--wind", [None, "0"], ["-1", "nan", "200"]),
+            ("--out", out, bad_out),
+        ], True),
+        "study ch6": (["study", "ch6", "--quick", "--quiet"], [
+            ("--scenario", [None, "am-tuning"], ["nope", str(case / "afile")]),
+            ("--controllers", [None, "CSMC"], ["SMC_X", ""]),
+            ("--modes", [None, "passive"], ["hybrid"]),
+            ("--pop", [None, "2"], ["0", "-1", "x"]),
+            ("--gens", [None, "1"], ["0", "x"]),
+            ("--seed", [None, "0"], ["-1", "x"]),
+            ("--workers", [None, "1"], ["0", "x"]),
+            ("--scheduler", [None], [UNREACHABLE]),
+            ("--out", out, bad_out),
+        ], False),
+        "study ch7": (["study", "ch7", "--quiet"], [
+            ("--set", [None, "thesis"], ["x"]),
+            ("--duration", [None, "0.02"], num_bad),
+            ("--workers", [None, "1"], ["0", "-1", "x"]),
+            ("--out", out, bad_out),
+        ], False),
+        "report": (["report", "--quick"], [
+            ("--only", [None, "ch2-sysid"], ["nope", ""]),
+            ("--workers", [None, "1"], ["0", "-1", "x"]),
+            ("--scheduler", [None], [UNREACHABLE]),
+            ("--out", out, bad_out),
+        ], False),
+        "replay": (["replay", "--no-wait"], [
+            (None, [str(fx / "flight")], [str(case / "damaged"), str(case / "afile"),
+                                          str(case / "missing"), str(case)]),
+            ("--html", [None, str(case / "out.html")], [str(case / "afile/sub"), str(case)]),
+        ], True),
+        "fdd train+eval": (["fdd"], [
+            (None, ["train", "eval"], ["x"]),
+            ("--data", [str(fx / "train.npz")], [str(case / "damaged.npz"),
+                                                 str(case / "afile"), str(case / "missing")]),
+            ("--test", [None, str(fx / "test.npz")], [str(case / "damaged.npz"),
+                                                     str(fx / "train.npz")]),
+            ("--structures", ["bank"], ["x", ""]),
+            ("--networks", ["feedforward"], ["x", ""]),
+            ("--algorithm", ["adam"], ["x"]),
+            ("--epochs", ["1"], ["0", "-1", "x"]),
+            ("--hidden", ["3", "3,2"], ["0", "", "x", "3,-1"]),
+            ("--alpha", [None, "0.02"], ["0", "2", "nan"]),
+            ("--out", [str(case / "out")], bad_out),
+        ], True),
+    }
+
+
+def _damage(draw, src: Path, dst: Path) -> None:
+    """``dst``: a copy of ``src`` (file or run directory) with one file truncated, garbled or
+    deleted."""
+    if src.is_dir():
+        shutil.copytree(src, dst)
+        files = sorted(p for p in dst.iterdir() if p.is_file())
+        target = draw(st.sampled_from(files))
+    else:
+        shutil.copyfile(src, dst)
+        target = dst
+    how = draw(st.sampled_from(["truncate", "garble", "delete"]))
+    blob = target.read_bytes()
+    if how == "truncate":
+        target.write_bytes(blob[: draw(st.integers(0, max(len(blob) - 1, 0)))])
+    elif how == "garble":
+        i = draw(st.integers(0, max(len(blob) - 1, 0)))
+        target.write_bytes(blob[:i] + draw(st.binary(min_size=1, max_size=16)) + blob[i + 8 :])
+    else:
+        target.unlink()
+
+
+@pytest.fixture(scope="module")
+def command_fixtures(tmp_path_factory):
+    """A tiny flight to replay and two tiny FDD datasets (other seeds) to train and score."""
+    d = tmp_path_factory.mktemp("command-fixtures")
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["fly", "cf-hover-fault", "--duration", "0.02", "--engine", "fast",
+                     "--quiet", "--out", str(d / "flight")]) == 0  # fmt: skip
+        for name, seed in (("train", "1"), ("test", "2")):
+            assert main(["fdd", "generate", "--flights", "2", "--fault-free", "1", "--duration",
+                         "1.1", "--stride", "10", "--seed", seed,
+                         "--out", str(d / f"{name}.npz")]) == 0  # fmt: skip
+    return d
+
+
+def _commands(tmp_path_factory, fx, data, *, heavy: bool):
+    draw = data.draw
+    specs = _command_specs(Path("CASE"), fx)
+    cls = draw(st.sampled_from(sorted(specs)))
+    case = _case_dir(tmp_path_factory, cls)
+    (case / "afile").write_text("x")
+    head, options, may_run = _command_specs(case, fx)[cls]
+    if cls == "replay":
+        _damage(draw, fx / "flight", case / "damaged")
+    if cls == "fdd train+eval":
+        _damage(draw, fx / "train.npz", case / "damaged.npz")
+    forced = None
+    if not (heavy and may_run):  # one option from its bad values: a failure before any flight
+        forced = draw(st.sampled_from([i for i, (_, _, bad) in enumerate(options) if bad]))
+    argv = list(head)
+    for i, (flag, good, bad) in enumerate(options):
+        pool = bad if i == forced else (good + bad if heavy else good) or [None]
+        value = draw(st.sampled_from(pool))
+        if value is None:
+            continue
+        if flag == "--algorithm" and "eval" in argv:
+            flag = "--algorithms"
+        elif flag in ("--structures", "--networks") and "train" in argv:
+            flag = flag.rstrip("s")
+        if flag == "--data" and "eval" in argv:
+            flag = "--train"
+        if flag is None:
+            argv.append(value)
+        elif value is True:
+            argv.append(flag)
+        else:
+            argv += [flag, value]
+    run_case(cls, argv, case, {"afile", "damaged", "damaged.npz"})
+    shutil.rmtree(case, ignore_errors=True)
+
+
 # -- the tests: a fast sample in the default set, the full count in the slow set -------------------
 def _make(fn, size, *, fixture=True, slow=False):
     if fixture:
@@ -529,6 +687,21 @@ test_scenarios_mutated = _make(_mutated, FAST, fixture=False)
 test_arguments = _make(_args, FAST)
 test_sysid_logs = _make(_sysid_log, FAST)
 test_tuning_stores = _make(_store, FAST)
+
+
+@settings(**SETTINGS, max_examples=14)
+@given(data=st.data())
+def test_commands(tmp_path_factory, command_fixtures, data):
+    """study ch6/ch7/envelope, report, limit, replay, fdd train/eval: light cases."""
+    _commands(tmp_path_factory, command_fixtures, data, heavy=False)
+
+
+@pytest.mark.slow
+@settings(**SETTINGS, max_examples=300)
+@given(data=st.data())
+def test_slow_commands(tmp_path_factory, command_fixtures, data):
+    """The same commands, heavy cases: any mix of good and bad values (short runs included)."""
+    _commands(tmp_path_factory, command_fixtures, data, heavy=True)
 
 test_slow_scenarios_from_scratch = _make(_scratch, SLOW, fixture=False, slow=True)
 test_slow_scenarios_mutated = _make(_mutated, {"max_examples": 260}, fixture=False, slow=True)
