@@ -514,9 +514,9 @@ def _store(tmp_path_factory, fixtures, data):
 # Each option is (flag, good values, bad values); None as a value leaves the option out, a flag
 # without values is a switch. A light case (the default run) draws one option from its bad
 # values and the others from their good ones, so it fails before anything flies; a heavy case
-# (the slow set) draws every option from both, and commands whose good values fly only briefly
-# (limit, envelope, replay, fdd) may then run. ch6, ch7 and report always get one bad option:
-# their smallest valid run tunes or flies for minutes.
+# (the slow set) draws each option from its bad values one time in six, and commands whose good
+# values fly only briefly (limit, envelope, replay, fdd) may then run. ch6, ch7 and report
+# always get one bad option: their smallest valid run tunes or flies for minutes.
 UNREACHABLE = "tcp://127.0.0.1:1"
 
 
@@ -644,7 +644,9 @@ def _commands(tmp_path_factory, fx, data, *, heavy: bool):
         forced = draw(st.sampled_from([i for i, (_, _, bad) in enumerate(options) if bad]))
     argv = list(head)
     for i, (flag, good, bad) in enumerate(options):
-        pool = bad if i == forced else (good + bad if heavy else good) or [None]
+        # heavy: a bad value one time in six per option, so that some cases are valid throughout
+        wrong = i == forced or (heavy and bool(bad) and draw(st.integers(0, 5)) == 0)
+        pool = bad if wrong else good
         value = draw(st.sampled_from(pool))
         if value is None:
             continue
