@@ -200,12 +200,16 @@ def test_ctrl_c_in_one_advance_to_ends_interrupted():
 
     scenario = load_scenario("farm-coverage")
     built = make_ftc_diagram(scenario)
+    # Python's own SIGINT handler, as a user's terminal gives it (a shell's background job,
+    # and so a suite run in one, starts with SIGINT ignored)
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
         log = simulate(built, stop_on_interrupt=True)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, handler)
     assert log.status == "interrupted", log.message
     assert 0.0 < log.sim_time_s < scenario.duration - 1.0
     assert len(log.t) == len(log.signals["state"]) > 0
