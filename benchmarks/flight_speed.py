@@ -45,10 +45,11 @@ Run::
     python benchmarks/flight_speed.py --profile farm-coverage --duration 10   # cProfile top 25
     python benchmarks/flight_speed.py --bound --duration 60    # with the structure bound
 
-``--unsampled`` flies every diagram with ``add_plant(sampled_output_ports=False)`` (the baseline's
-too, where its ``add_plant`` has the keyword): the plant steps by a discrete update, the witness
-query runs once per ``AdvanceTo``, and the control-rate blocks read the state one plant step
-earlier than the flights do (other numbers): what that structure would give.
+``--unsampled`` also measures this checkout with ``add_plant(sampled_output_ports=False)`` in every
+diagram (version "unsampled", after "after", with its own floors): the plant steps by a discrete
+update, the witness query runs once per ``AdvanceTo``, and the control-rate blocks read the
+state one plant step earlier than the flights do (other numbers): what that structure would
+give.
 
 ``--duration`` caps every flight (the real-time factor of a flight is roughly stationary; the
 goals of issue 14 are for the full flights). ``--blocks-duration`` caps the instrumented flight.
@@ -407,7 +408,7 @@ def measure(name, duration=None, blocks_duration=None):
 
 
 def worker(args):
-    if args.unsampled:  # every diagram's plant without sampled output ports (other flights)
+    if args.worker_unsampled:  # every diagram's plant without sampled output ports
         from aerialftc.systems import plant
 
         plant.add_plant.__kwdefaults__["sampled_output_ports"] = False
@@ -423,7 +424,7 @@ def worker(args):
 # -- driver --------------------------------------------------------------------------------------
 
 
-def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
+def _run_worker(pythonpath, scenarios, args, label, skeleton=None, unsampled=False):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         path = f.name
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker-json", path, *scenarios]
@@ -433,10 +434,10 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
     else:
         if args.duration:
             cmd += ["--duration", str(args.duration)]
-        if args.unsampled:
-            cmd += ["--unsampled"]
         if args.blocks_duration:
             cmd += ["--blocks-duration", str(args.blocks_duration)]
+    if unsampled:
+        cmd += ["--worker-unsampled"]
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
     print(f"[{label}] measuring {', '.join(scenarios)} with aerialftc from {pythonpath} ...",
           flush=True)  # fmt: skip
@@ -446,12 +447,12 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None):
     return results
 
 
-def _measure_version(pythonpath, args, label):
+def _measure_version(pythonpath, args, label, unsampled=False):
     """The measurements of one version; with ``--bound`` its structure bounds merged in."""
-    results = _run_worker(pythonpath, args.scenarios, args, label)
+    results = _run_worker(pythonpath, args.scenarios, args, label, unsampled=unsampled)
     if args.bound:
         for variant in ("noop", "reads"):
-            bounds = _run_worker(pythonpath, args.scenarios, args, label, variant)
+            bounds = _run_worker(pythonpath, args.scenarios, args, label, variant, unsampled)
             for r, b in zip(results, bounds, strict=True):
                 r[f"bound_{variant}"] = b
     return results
@@ -551,10 +552,11 @@ def main():
     p.add_argument("--bound-duration", type=float, default=20.0,
                    help="cap on the structure-bound flights (s, default 20)")  # fmt: skip
     p.add_argument("--unsampled", action="store_true",
-                   help="fly the diagrams with add_plant(sampled_output_ports=False): the "
-                        "control-rate blocks then read the plant one step earlier (other "
-                        "flights); what the structure would give")  # fmt: skip
+                   help="also fly this checkout with add_plant(sampled_output_ports=False) "
+                        "(version 'unsampled': other flights, the control-rate blocks reading "
+                        "the plant one step earlier): what that structure would give")  # fmt: skip
     p.add_argument("--worker-json", help=argparse.SUPPRESS)
+    p.add_argument("--worker-unsampled", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--skeleton", choices=("noop", "reads", "tax"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.worker_json:
@@ -563,6 +565,8 @@ def main():
         return profile(args.scenarios[0], args.duration)
     results = {}
     results["after"] = _measure_version(REPO, args, "after")
+    if args.unsampled:
+        results["unsampled"] = _measure_version(REPO, args, "unsampled", unsampled=True)
     if args.baseline:
         with tempfile.TemporaryDirectory(prefix="flight-speed-") as tmp:
             rev = _checkout(args.baseline, tmp)
