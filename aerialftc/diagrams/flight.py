@@ -57,11 +57,30 @@ from aerialftc.systems.trajectory import TrajectorySource
 def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     """Build the passive (``fdd = "none"``) or active FTC diagram of ``scenario``.
 
+    The controller block is the scenario's: a thesis SMC, Mellinger, PID, or a user controller
+    ``"package.module:factory"`` (:mod:`aerialftc.controllers.user`: built by its factory and
+    its ports checked here; a mismatch is one ValueError line). Every block is named
+    (``"controller"``, ``"mixer"``, ``"rotors"``, ``"faults"``, ``"plant"``, …).
+
     Parameters
     ----------
     scenario : Scenario
+        What to fly (:func:`aerialftc.scenario.load_scenario`).
     meshcat : pydrake.geometry.Meshcat, optional
         When given, a MeshcatVisualizer is added (the caller starts and records it).
+
+    Returns
+    -------
+    FtcDiagram
+        The built diagram and the handles :func:`simulate` needs (the plant, the scene graph,
+        the loggers, the controller block, the scenario).
+
+    Examples
+    --------
+    >>> from aerialftc.scenario import load_scenario
+    >>> built = make_ftc_diagram(load_scenario("am-hover-fault"))
+    >>> built.controller.get_name()
+    'controller'
     """
     if scenario.structure == "crazyflie":  # the firmware structure of Ch 7 (Figs 7.2, 7.3)
         from aerialftc.diagrams.crazyflie import make_crazyflie_diagram
