@@ -524,7 +524,7 @@ def _command_specs(case: Path, fx: Path) -> dict:
     out, bad_out = [str(case / "out")], [str(case / "afile"), str(case / "afile/sub"), ""]
     num_bad = ["0", "-1", "nan", "inf", "x", ""]
     return {
-        "limit": ([], [
+        "limit": (["limit"], [
             (None, ["CRAZYFLIE", "all", "LARGE_AM"], ["nope", ""]),
             ("--rotor", [None, "1", "4"], ["0", "5", "x"]),
             ("--pairs", [None, True], []),
