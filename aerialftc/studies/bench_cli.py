@@ -52,7 +52,7 @@ def cmd_bench(args) -> int:
                   flush=True)  # fmt: skip
 
     try:
-        out = check_outputs(out=args.out or time.strftime("runs/bench-%Y%m%d-%H%M%S"))
+        out = check_outputs(out=args.out, default=time.strftime("runs/bench-%Y%m%d-%H%M%S"))
         result = run_bench(args.controllers, out, quick=args.quick,
                            shipped=not args.no_shipped, progress=progress)  # fmt: skip
     except (ValueError, OSError) as err:

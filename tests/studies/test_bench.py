@@ -89,6 +89,8 @@ def test_bad_controllers_one_line(capsys, tmp_path):
         assert rc == 2 and err.count("\n") == 1 and message in err, err
     assert main(["bench", "--no-shipped", "--out", str(tmp_path / "c")]) == 2
     assert "needs at least one CONTROLLER" in capsys.readouterr().err
+    assert main(["bench", "ISMC_h", "--quick", "--out", ""]) == 2  # not the default folder
+    assert "--out is empty" in capsys.readouterr().err
 
 
 def test_quick_bench_writes_its_files(tmp_path):
