@@ -199,6 +199,9 @@ def test_ctrl_c_in_one_advance_to_ends_interrupted():
     from aerialftc.diagrams.flight import make_ftc_diagram
 
     scenario = load_scenario("farm-coverage")
+    # the kernels compiled (a fresh checkout) or loaded first, so that 1.5 s falls in the flight
+    # itself, not in Initialize (CI's fresh environment was interrupted at t = 0 so)
+    simulate(make_ftc_diagram(scenario.replace(duration=0.2)))
     built = make_ftc_diagram(scenario)
     # Python's own SIGINT handler, as a user's terminal gives it (a shell's background job,
     # and so a suite run in one, starts with SIGINT ignored)
