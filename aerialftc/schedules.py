@@ -8,9 +8,10 @@ time only is built here, once, below both of them:
 * :func:`attitude_trajectory` — the (Z, φ, θ, ψ) reference of an altitude-and-attitude mission
   (Ch 3.4.5, 4.5), or None;
 * :func:`arm_windows` — the arm cycles as (t_start, ArmMotion): task space through CLIK when the
-  mission has an ``ee_target``, else joint space to ``arm_target``;
-* the monitor limits :data:`CRASH_DEPTH` and :data:`MAX_TILT` that end a flight with a status
-  (defined with the monitor's kernel in :mod:`aerialftc.systems.monitor`).
+  mission has an ``ee_target``, else joint space to ``arm_target``.
+
+The monitor's limits and the duration rule both engines share are in
+:mod:`aerialftc.systems.monitor`.
 
 The fast engine samples these (and the fault, disturbance and FDD schedules of
 :mod:`aerialftc.engine.uncertainty`) into tables at the plant and control instants.
@@ -19,7 +20,6 @@ The fast engine samples these (and the fault, disturbance and FDD schedules of
 from __future__ import annotations
 
 from aerialftc.scenario import Scenario
-from aerialftc.systems.monitor import CRASH_DEPTH, MAX_TILT  # (re-exported)
 from aerialftc.systems.trajectory import Trajectory
 
 
@@ -55,4 +55,4 @@ def arm_windows(scenario: Scenario) -> list:
     return out
 
 
-__all__ = ["CRASH_DEPTH", "MAX_TILT", "arm_windows", "attitude_trajectory", "mission_trajectory"]
+__all__ = ["arm_windows", "attitude_trajectory", "mission_trajectory"]
