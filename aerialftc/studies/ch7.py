@@ -4,9 +4,13 @@ rotor fault, in the firmware control structure of Figs 7.2/7.3.
 ``aerialftc study ch7 --out DIR [--set thesis|hover120|inertia|six-dof] [--duration S]
 [--workers N]`` flies the experiments of the set and writes:
 
-* ``DIR/flights.jsonl`` — one row per flight as it finishes (a rerun with the same ``--out``
-  skips the flights already there): status, maximum |e| per DoF before and after the fault, the
-  Chapter 4 indices IAE_n, IAE_f, IFAP per DoF;
+* ``DIR/flights.jsonl`` — one row per flight as it finishes: status, maximum |e| per DoF before
+  and after the fault (None when nothing was flown after it), the Chapter 4 indices IAE_n,
+  IAE_f, IFAP per DoF, and ``IFAP_all_frames_<DoF>`` (IFAP scored as tuning scores it: a
+  surface never reached is scored on all frames, not as chattering-free). A rerun with the same
+  ``--out`` reuses a flight only when its ``settings_key`` matches: a digest of the flight's
+  whole scenario (vehicle, gains, fault, FDD, structure, duration, …) and, for the neural FDD,
+  the shipped models; any other setting (another ``--duration``) flies it again;
 * ``DIR/flights.csv`` and ``DIR/ch7.md`` — the same as tables;
 * ``DIR/<experiment>_errors.png`` and ``DIR/<experiment>_inputs.png`` — tracking errors of
   X, Y, Z, roll, pitch, yaw and control inputs of Z, roll, pitch, yaw per controller, like
@@ -15,7 +19,8 @@ rotor fault, in the firmware control structure of Figs 7.2/7.3.
   each rotor against the truth, like Figs 7.26 and 7.40;
 * ``DIR/claims.json`` — the Chapter 7 claims (7.3.1, 7.3.2, 7.3.5, 7.3.6, 7.4.5; part ``"ch7"``
   of :mod:`aerialftc.studies.claims`, the table ``aerialftc report`` decides) with what was
-  measured and the verdict.
+  measured, the verdict (``status``: holds, partly, does not hold, or not run when a comparison
+  has no data, e.g. every flight ends before the fault) and ``seeds`` (one run: its status).
 
 Sets
 ----
@@ -134,12 +139,32 @@ def experiment_scenario(exp: Experiment, controller: str):
     return base.replace(**changes)
 
 
+def settings_key(exp: Experiment, controller: str) -> str:
+    """The digest of every setting that changes the flight's row: its whole scenario (TOML)
+    and, for the neural FDD, the shipped models' bytes."""
+    import hashlib
+    from importlib import resources
+
+    h = hashlib.sha256(experiment_scenario(exp, controller).to_toml().encode())
+    h.update(f"{ROW_VERSION}|{exp.fdd}|{exp.structure}".encode())
+    if exp.fdd == "nn":
+        models = Path(str(resources.files("aerialftc.fdd") / "models"))
+        for path in sorted(models.glob("*.npz")):
+            h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+ROW_VERSION = 2  # the row's columns (2: IFAP_all_frames_<DoF>, None after a fault not flown)
+
+
 def fly_one(exp: Experiment, controller: str, out: str) -> dict:
     """Fly one controller of an experiment; save its short log; return its row."""
     from aerialftc.diagrams.flight import simulate
-    from aerialftc.diagrams.report import flight_indices
+    from aerialftc.diagrams.report import actual_dof_inputs, flight_indices
+    from aerialftc.tuning import indices as ix
 
     s = experiment_scenario(exp, controller)
+    key = settings_key(exp, controller)
     log = simulate(s)
     t = log.t
     e = log.tracking_error()
@@ -160,12 +185,23 @@ def fly_one(exp: Experiment, controller: str, out: str) -> dict:
         "message": log.message,
         "sim_time_s": round(log.sim_time_s, 3),
         "wall_time_s": round(log.wall_time_s, 1),
+        "settings_key": key,
     }
+    frames = [None] * len(DOF_NAMES)  # IFAP as tuning scores it (unreached: all frames)
+    if len(t) >= 64:
+        u = actual_dof_inputs(log, s.vehicle.mass)
+        sl = log.signals["sliding_surface"]
+        frames = [float(ix.stft_chattering_indices(t, u[:, i], sl[:, i],
+                                                   unreached="all-frames")["IFAP"])
+                  for i in range(len(DOF_NAMES))]  # fmt: skip
     for i, dof in enumerate(DOF_NAMES):
         row[f"max_e_n_{dof}"] = float(np.abs(e[before, i]).max()) if before.any() else None
         row[f"max_e_f_{dof}"] = float(np.abs(e[after, i]).max()) if after.any() else None
         for k in ("IAE_n", "IAE_f", "IFAP"):
             row[f"{k}_{dof}"] = indices[dof][k]
+        if not after.any():  # nothing flown after the fault: IAE_f is not measured
+            row[f"IAE_f_{dof}"] = None
+        row[f"IFAP_all_frames_{dof}"] = frames[i]
     keep = {"control": log.signals["control"]}
     for name in ("command", "effectiveness_estimate"):
         if name in log.signals:
@@ -176,12 +212,14 @@ def fly_one(exp: Experiment, controller: str, out: str) -> dict:
 
 
 def _done(path: Path) -> dict:
+    """The rows of ``flights.jsonl`` keyed by (experiment, controller, settings_key); rows of
+    an older version (no key) are never reused."""
     rows = {}
     if path.is_file():
         for line in path.read_text().splitlines():
             if line.strip():
                 r = json.loads(line)
-                rows[(r["experiment"], r["controller"])] = r
+                rows[(r["experiment"], r["controller"], r.get("settings_key"))] = r
     return rows
 
 
@@ -206,18 +244,24 @@ def run_ch7(out, sets=("thesis",), *, workers: int = 1, duration: float | None =
         exps = [e for e in exps if e.controllers]
     jsonl = out / "flights.jsonl"
     rows = _done(jsonl)
-    todo = [(e, c) for e in exps for c in e.controllers if (e.id, c) not in rows]
+    keys = {(e.id, c): settings_key(e, c) for e in exps for c in e.controllers}
+    todo = [(e, c) for e in exps for c in e.controllers if (e.id, c, keys[(e.id, c)]) not in rows]
+    if progress:
+        stale = sum(1 for e, c in todo if any(k[:2] == (e.id, c) for k in rows))
+        print(f"study ch7: {len(keys) - len(todo)} flights reused, {len(todo)} to fly"
+              + (f" ({stale} with other settings before: flown again)" if stale else ""),
+              flush=True)  # fmt: skip
     with process_pool(workers) as pool:
         futures = {pool.submit(fly_one, e, c, str(out)): (e, c) for e, c in todo}
         for fut in futures:
             row = fut.result()
-            rows[(row["experiment"], row["controller"])] = row
+            rows[(row["experiment"], row["controller"], row["settings_key"])] = row
             with jsonl.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")
             if progress:
                 print(f"{row['experiment']} {row['controller']}: {row['status']} "
                       f"({row['wall_time_s']} s wall)", flush=True)  # fmt: skip
-    ordered = [rows[(e.id, c)] for e in exps for c in e.controllers]
+    ordered = [rows[(e.id, c, keys[(e.id, c)])] for e in exps for c in e.controllers]
     write_tables(out, ordered)
     write_figures(out, exps)
     claims = ch7_claims(ordered)
@@ -317,8 +361,15 @@ def ch7_claims(rows: list[dict]) -> list[dict]:
         v = c.verdict({"ch7": {"rows": rows}})
         out.append({"id": c.id, "section": c.section, "statement": c.statement,
                     "thesis": c.thesis, "measure": c.measure, "measured": v.measured,
-                    "status": v.status})  # fmt: skip
+                    "status": v.status, "seeds": list(v.seeds) or [v.status],
+                    "evidence": [e.as_dict() for e in v.evidence]})  # fmt: skip
     return out
+
+
+def not_flown_after_fault(rows: list[dict]) -> list[str]:
+    """The flights of ``rows`` that end before their fault (``duration <= t_fault``)."""
+    return [f"{r['experiment']} {r['controller']}" for r in rows
+            if r.get("duration") is not None and r["duration"] <= r["t_fault"]]  # fmt: skip
 
 
 def add_ch7_arguments(kinds) -> None:
@@ -351,9 +402,17 @@ def cmd_ch7(args) -> int:
                    duration=args.duration, progress=not args.quiet)  # fmt: skip
     if not args.quiet:
         print((out / "ch7.md").read_text(), end="")
+        early = not_flown_after_fault(rows)
+        if early:
+            print(f"{len(early)} of {len(rows)} flights end before their fault (at "
+                  f"{rows[0]['t_fault']:g} s, --duration {rows[0]['duration']:g} s): nothing "
+                  "is flown after the onset, so their comparisons are not run")  # fmt: skip
+        for c in json.loads((out / "claims.json").read_text()):
+            print(f"{c['id']}: {c['status']} ({c['measured']})")
         print(f"written to {out}")
     return 0 if all(r["status"] == "completed" for r in rows) else 1
 
 
 __all__ = ["Experiment", "SETS", "add_ch7_arguments", "ch7_claims", "cmd_ch7",
-           "experiment_scenario", "fly_one", "run_ch7"]  # fmt: skip
+           "experiment_scenario", "fly_one", "not_flown_after_fault", "run_ch7",
+           "settings_key"]  # fmt: skip

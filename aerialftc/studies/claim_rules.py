@@ -3,8 +3,31 @@
 
 The claims themselves (section, statement, how measured, which rule decides them) are the table
 of :mod:`aerialftc.studies.claims`, which re-exports every rule here. Every rule is fixed before
-any result is seen. Verdicts are :data:`HOLDS`, :data:`PARTLY`, :data:`FAILS` ("does not
-hold") and :data:`NOT_RUN` (its part has no results).
+any result is seen.
+
+Four outcomes
+-------------
+A verdict is :data:`HOLDS`, :data:`PARTLY`, :data:`FAILS` ("does not hold") or :data:`NOT_RUN`.
+Each rule is a set of comparisons, each decided by :func:`compare` into a win, a loss or
+``None`` (not run):
+
+* a comparison without its data (nothing flown after the fault onset, a missing index, a
+  controller or part not run) is *not run*: it is neither won nor lost;
+* a crashed or diverged flight (or one that could not fly) *loses* its comparison: it never
+  wins one and it never vanishes (a candidate that failed loses even against a reference that
+  failed too);
+
+and :func:`tally` turns the outcomes into the verdict: NOT_RUN when no comparison was measured,
+HOLDS when every comparison was measured and won, PARTLY when at least half of the measured
+ones were won (or all were won but some were not run), FAILS otherwise.
+
+Seeds: a claim decided on several independent runs (``study ch6 --seeds N``) is "holds in k
+of N" by :func:`combine_seeds`, fixed here before any result: HOLDS when it holds in more than
+half of the N seeds, FAILS when it does not hold in more than half, NOT_RUN when no seed ran,
+else PARTLY.
+
+Evidence rows (:class:`Evidence`) beside a verdict show what else was measured; a row with
+``decides=False`` (a wider comparison "beyond the thesis", a second source) decides nothing.
 """
 
 from __future__ import annotations
@@ -15,27 +38,115 @@ import numpy as np
 
 HOLDS, PARTLY, FAILS, NOT_RUN = "holds", "partly", "does not hold", "not run"
 VERDICTS = (HOLDS, PARTLY, FAILS, NOT_RUN)
+FAILED_STATUSES = ("crashed", "diverged", "error", "failed")  # a flight that lost
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """One row of evidence beside a verdict: what it is, its outcome, the numbers, and whether
+    it decides the claim (False: shown only, e.g. a comparison beyond the thesis)."""
+
+    label: str
+    status: str
+    measured: str
+    decides: bool = False
+
+    def as_dict(self) -> dict:
+        return {"label": self.label, "status": self.status, "measured": self.measured,
+                "decides": self.decides}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """What was measured (one line, with the numbers) and whether the claim holds."""
+    """What was measured (one line, with the numbers) and whether the claim holds; ``seeds``
+    the per-seed statuses where it was decided over seeds, ``evidence`` further rows."""
 
     measured: str
     status: str
+    seeds: tuple = ()
+    evidence: tuple = ()
 
     def __post_init__(self):
         if self.status not in VERDICTS:
             raise ValueError(f"verdict must be one of {VERDICTS}, got {self.status!r}")
+        bad = [s for s in self.seeds if s not in VERDICTS]
+        if bad:
+            raise ValueError(f"seed verdicts must be among {VERDICTS}, got {bad[0]!r}")
+
+
+def failed(row: dict | None) -> bool:
+    """True when the flight of ``row`` was flown and did not complete (crashed, diverged, could
+    not fly); False for a completed flight or no row at all (nothing flown: not run)."""
+    return row is not None and row.get("status") not in (None, "completed")
+
+
+def compare(a, b, *, a_failed: bool = False, b_failed: bool = False, lower: bool = True):
+    """One comparison of candidate value ``a`` against reference ``b``: True (won), False
+    (lost) or None (not run).
+
+    A candidate that failed loses (even against a failed reference); a candidate without a
+    finite value is not run; a reference that failed loses to a measured candidate; a reference
+    without a value is not run; otherwise the lower (``lower=False``: higher) value wins.
+    """
+    if a_failed:
+        return False
+    if not _finite(a):
+        return None
+    if b_failed:
+        return True
+    if not _finite(b):
+        return None
+    return float(a) < float(b) if lower else float(a) > float(b)
+
+
+def tally(outcomes) -> str:
+    """The verdict of comparisons (True won, False lost, None not run); see the module
+    docstring."""
+    outcomes = list(outcomes)
+    measured = [bool(o) for o in outcomes if o is not None]
+    if not measured:
+        return NOT_RUN
+    n = sum(measured)
+    if n == len(measured):
+        return HOLDS if len(measured) == len(outcomes) else PARTLY
+    return PARTLY if 2 * n >= len(measured) else FAILS
 
 
 def _share(flags) -> str:
-    """HOLDS if every flag is true, PARTLY if at least half are, else FAILS."""
-    flags = list(flags)
-    n = sum(bool(f) for f in flags)
-    if flags and n == len(flags):
-        return HOLDS
-    return PARTLY if flags and 2 * n >= len(flags) else FAILS
+    """:func:`tally` (kept under its old name for the rules that call it)."""
+    return tally(flags)
+
+
+def _count(outcomes) -> str:
+    """"k/n" won of measured, with the not-run ones named."""
+    outcomes = list(outcomes)
+    measured = [o for o in outcomes if o is not None]
+    text = f"{sum(bool(o) for o in measured)}/{len(measured)}"
+    missing = len(outcomes) - len(measured)
+    return text + (f" ({missing} not run)" if missing else "")
+
+
+def combine_seeds(verdicts, label: str = "seed") -> Verdict:
+    """One verdict from the verdicts of N independent seeds ("holds in k of N"; the rule of the
+    module docstring), its ``seeds`` the per-seed statuses, its evidence the per-seed lines."""
+    verdicts = list(verdicts)
+    statuses = [v.status for v in verdicts]
+    n = len(statuses)
+    k_holds, k_fails = statuses.count(HOLDS), statuses.count(FAILS)
+    if n == 0 or statuses.count(NOT_RUN) == n:
+        status = NOT_RUN
+    elif 2 * k_holds > n:
+        status = HOLDS
+    elif 2 * k_fails > n:
+        status = FAILS
+    else:
+        status = PARTLY
+    parts = ", ".join(f"{s} {statuses.count(s)}" for s in (PARTLY, FAILS, NOT_RUN)
+                      if statuses.count(s))  # fmt: skip
+    evidence = tuple(Evidence(f"{label} {i}", v.status, v.measured, decides=True)
+                     for i, v in enumerate(verdicts))  # fmt: skip
+    return Verdict(f"holds in {k_holds} of {n}" + (f" ({parts})" if parts else ""), status,
+                   seeds=tuple(statuses), evidence=evidence)  # fmt: skip
 
 
 def _rows(results: dict, key: str = "rows") -> dict:
@@ -365,23 +476,40 @@ def decide_fdd_training(res: dict) -> Verdict:
 
 # -- Chapter 7: the Crazyflie and the Crazyflie AM in the firmware structure ----------------------
 # ``res["rows"]`` are the flight rows of ``study ch7`` (aerialftc.studies.ch7.fly_one): experiment,
-# controller, status, max_e_f_<DoF> (largest |e| after the fault), IAE_f_<DoF>, IFAP_<DoF>.
+# controller, status, max_e_f_<DoF> (largest |e| after the fault; None when nothing was flown
+# after it), IAE_f_<DoF>, IFAP_<DoF>, IFAP_all_frames_<DoF> (the tuning's convention).
 def _ch7_table(res: dict) -> dict:
     return {(r["experiment"], r["controller"]): r for r in res["rows"]}
 
 
-def ch7_position_error(row: dict) -> float:
-    """The largest position error after the fault, max over X, Y, Z of max |e| (inf when a
-    flight did not complete or has no sample after the fault)."""
-    if row.get("status") != "completed":
+def ch7_position_error(row: dict) -> float | None:
+    """The largest position error after the fault, max over X, Y, Z of max |e|: inf when the
+    flight did not complete, None when it has no sample after the fault (not run)."""
+    if failed(row):
         return float("inf")
     vals = [row.get(f"max_e_f_{d}") for d in ("X", "Y", "Z")]
-    return max(float(v) if _finite(v) else float("inf") for v in vals)
+    if not all(_finite(v) for v in vals):
+        return None
+    return max(float(v) for v in vals)
+
+
+def _ch7_iae_f(row: dict) -> float | None:
+    """IAE_f summed over X, Y, Z (None when any is missing: nothing flown after the fault)."""
+    vals = [row.get(f"IAE_f_{d}") for d in ("X", "Y", "Z")]
+    if failed(row) or not all(_finite(v) for v in vals) or not _finite(row.get("max_e_f_X")):
+        return None
+    return sum(float(v) for v in vals)
+
+
+def _num(v, unit: str = "") -> str:
+    return "not run" if v is None else f"{v:.3g}{unit}"
 
 
 def decide_ch7_better(better: str, worse: str, res: dict) -> Verdict:
-    """Per controller flown in both experiments: the position error after the fault of
-    ``better`` below that of ``worse``; :func:`_share` of the controllers."""
+    """7.3.6 / 7.4.5, e.g. "The active FTC versions with a perfect FDD have better results than
+    the passive versions, for all of the controllers": per controller flown in both
+    experiments, the largest position error after the fault of ``better`` below that of
+    ``worse`` (:func:`compare`: a flight that did not complete loses); :func:`tally`."""
     table = _ch7_table(res)
     pairs = [(c, table[(better, c)], table[(worse, c)]) for (e, c) in table
              if e == better and (worse, c) in table]  # fmt: skip
@@ -390,42 +518,62 @@ def decide_ch7_better(better: str, worse: str, res: dict) -> Verdict:
     flags, parts = [], []
     for c, a, b in pairs:
         ea, eb = ch7_position_error(a), ch7_position_error(b)
-        flags.append(ea < eb)
-        parts.append(f"{c} {ea:.3g} vs {eb:.3g} m")
+        flags.append(compare(ea, eb, a_failed=failed(a), b_failed=failed(b)))
+        parts.append(f"{c} {_num(ea)} vs {_num(eb, ' m')}")
+    status = tally(flags)
+    why = " (nothing flown after the fault)" if status == NOT_RUN else ""
     return Verdict(f"max position error after the fault, {better} vs {worse}: "
-                   + "; ".join(parts), _share(flags))  # fmt: skip
+                   + "; ".join(parts) + why, status)  # fmt: skip
 
 
 def decide_ch7_beat_mellinger(experiment: str, res: dict) -> Verdict:
-    """IAE_f summed over X, Y, Z: each AISMC (AISMC_r, AISMC_p) flown in ``experiment`` below
-    the Mellinger's; a flight that did not complete counts as not better."""
+    """7.3.2: "As can be seen from Figure 7.14, the AISMCs are better able to recover from the
+    fault than the on-board Mellinger controller." IAE_f summed over X, Y, Z: each AISMC
+    (AISMC_r, AISMC_p) flown in ``experiment`` below the Mellinger's (:func:`compare`)."""
     table = _ch7_table(res)
     mel = table.get((experiment, "Mellinger"))
     smcs = [c for c in ("AISMC_r", "AISMC_p") if (experiment, c) in table]
     if mel is None or not smcs:
         return Verdict(f"Mellinger and an AISMC not both flown in {experiment}", NOT_RUN)
-
-    def iae(r):
-        if r.get("status") != "completed":
-            return float("inf")
-        return sum(float(r[f"IAE_f_{d}"]) if _finite(r.get(f"IAE_f_{d}")) else float("inf")
-                   for d in ("X", "Y", "Z"))  # fmt: skip
-
-    ref = iae(mel)
-    flags = [iae(table[(experiment, c)]) < ref for c in smcs]
-    parts = [f"{c} {iae(table[(experiment, c)]):.4g}" for c in smcs]
-    return Verdict(f"IAE_f X+Y+Z ({experiment}): {', '.join(parts)} vs Mellinger {ref:.4g}",
-                   _share(flags))  # fmt: skip
+    ref = _ch7_iae_f(mel)
+    flags, parts = [], []
+    for c in smcs:
+        row = table[(experiment, c)]
+        flags.append(compare(_ch7_iae_f(row), ref, a_failed=failed(row), b_failed=failed(mel)))
+        parts.append(f"{c} {'failed' if failed(row) else _num(_ch7_iae_f(row))}")
+    status = tally(flags)
+    why = " (nothing flown after the fault)" if status == NOT_RUN else ""
+    mel_text = "failed" if failed(mel) else _num(ref)
+    return Verdict(f"IAE_f X+Y+Z ({experiment}): {', '.join(parts)} vs Mellinger {mel_text}"
+                   + why, status)  # fmt: skip
 
 
 def decide_ch7_less_chattering(res: dict) -> Verdict:
-    """IFAP summed over Z and yaw (the SMC-controlled inputs) in 7.3.1: ISMC_h below ISMC."""
+    """7.3.1: "The results of the physical experiments show that the ISMC_h is able to reduce
+    the chattering experienced by the ISMC. This is especially evident by the reduced pitch
+    error oscillations experienced by the ISMC_h compared to the ISMC."
+
+    IFAP of the pitch input (N·m) over the flight, scored as tuning scores it (a surface never
+    reached on all frames, ``IFAP_all_frames_pitch``), ISMC_h below ISMC; not run unless both
+    flights reach past the fault (the experiment is a passive-FTC one: 0.5 s before a 15 s
+    fault shows nothing of it); a flight that did not complete loses."""
     table = _ch7_table(res)
     a, b = table.get(("7.3.1", "ISMC_h")), table.get(("7.3.1", "ISMC"))
     if a is None or b is None:
         return Verdict("ISMC and ISMC_h not both flown in 7.3.1", NOT_RUN)
-    ia, ib = (sum(float(r[f"IFAP_{d}"] or 0.0) for d in ("Z", "yaw")) for r in (a, b))
-    return Verdict(f"IFAP Z+yaw ISMC_h {ia:.4g} vs ISMC {ib:.4g}", HOLDS if ia < ib else FAILS)
+
+    def value(r):
+        if not _finite(r.get("max_e_f_pitch")):
+            return None  # nothing flown after the fault
+        return r.get("IFAP_all_frames_pitch")
+
+    ia, ib = value(a), value(b)
+    outcome = compare(ia, ib, a_failed=failed(a), b_failed=failed(b))
+    text = {True: "", False: "", None: " (not both flown past the fault)"}[outcome]
+    fa = "failed" if failed(a) else _num(ia)
+    fb = "failed" if failed(b) else _num(ib)
+    return Verdict(f"IFAP pitch (N·m, surface unreached scored on all frames) ISMC_h {fa} vs "
+                   f"ISMC {fb}{text}", tally([outcome]))  # fmt: skip
 
 
 def ch7_decider(kind: str, *args):
@@ -453,7 +601,8 @@ def decide_envelope_gap(res: dict) -> Verdict:
         f"rotor {b['rotors']} {_pct(b['survived_up_to'])} vs {_pct(b['limit_hover_yaw_held'])}"
         for b in rows
     )
-    return Verdict(f"survived to (limit): {parts}", _share(ok) if rows else FAILS)
+    return Verdict(f"survived to (limit): {parts}" if rows else "no single-rotor boundary flown "
+                   "(perfect FDD, the scenario's arm)", tally(ok))  # fmt: skip
 
 
 def _decide_arm(res: dict, posture: str, label: str) -> Verdict:
@@ -469,8 +618,9 @@ def _decide_arm(res: dict, posture: str, label: str) -> Verdict:
         up.append(a is not None and b is not None and b > a)
         la, lb = stowed[r]["limit_hover_yaw_held"], posed[r]["limit_hover_yaw_held"]
         parts.append(f"rotor {r} {_pct(a)} → {_pct(b)} (limit {_pct(la)} → {_pct(lb)})")
-    return Verdict(f"survived to, stowed → {label}: " + "; ".join(parts),
-                   _share(up) if common else FAILS)  # fmt: skip
+    if not common:
+        return Verdict(f"no rotor flown both stowed and with the {label}", NOT_RUN)
+    return Verdict(f"survived to, stowed → {label}: " + "; ".join(parts), tally(up))
 
 
 def decide_envelope_arm(res: dict) -> Verdict:
@@ -497,6 +647,8 @@ __all__ = [
     "CH6_SPECS",
     "Ch6Comparison",
     "ENVELOPE_GAP_PP",
+    "Evidence",
+    "FAILED_STATUSES",
     "FAILS",
     "HALF_BAND",
     "HOLDS",
@@ -508,6 +660,8 @@ __all__ = [
     "VERDICTS",
     "Verdict",
     "ch6_comparisons",
+    "combine_seeds",
+    "compare",
     "ch6_decider",
     "ch7_decider",
     "ch7_position_error",
@@ -534,5 +688,7 @@ __all__ = [
     "decide_sysid",
     "decide_wall_time",
     "decide_window_choice",
+    "failed",
     "kendall_tau",
+    "tally",
 ]

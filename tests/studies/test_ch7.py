@@ -50,6 +50,7 @@ def _row(exp, ctrl, pos, iae=0.0, ifap=0.0, status="completed"):
         r[f"max_e_f_{d}"] = pos
         r[f"IAE_f_{d}"] = iae
         r[f"IFAP_{d}"] = ifap
+        r[f"IFAP_all_frames_{d}"] = ifap
     return r
 
 
@@ -72,16 +73,49 @@ def test_claim_rules():
     assert v["ch7-perfect-beats-passive"]["status"] == PARTLY
     assert "AISMC_r 0.05 vs 0.04 m" in v["ch7-perfect-beats-passive"]["measured"]
     assert v["ch7-aismc-beat-mellinger"]["status"] == HOLDS  # 1.0 + 1.0 + 1.0 < 2.0 · 3
-    assert v["ch7-ismc-h-chatter"]["status"] == HOLDS  # IFAP Z + yaw: 2 < 6
+    assert v["ch7-ismc-h-chatter"]["status"] == HOLDS  # IFAP pitch 1 < 3
     assert v["ch7-nn-aismc-beat-mellinger"]["status"] == FAILS  # 1.5 > 1.2
     # AISMC_p 0.03 < 0.05 but Mellinger 0.2 > 0.06: one of two, half, partly
     assert v["ch7-nn-beats-passive"]["status"] == PARTLY
-    assert v["ch7-perfect-beats-nn"]["status"] == HOLDS  # 0.02 < 0.03, 0.01 < 0.2
+    assert v["ch7-perfect-beats-nn"]["status"] == HOLDS  # 0.02 < 0.03, 0.01 < 2
     assert v["ch7-am-perfect-beats-passive"]["status"] == NOT_RUN  # 7.4 not flown
-    # a flight that did not complete is never the better one
-    rows[1] = _row("7.3.3", "AISMC_p", 0.0, status="crashed")
-    assert "AISMC_p inf vs 0.05 m" in _verdicts(rows)["ch7-perfect-beats-passive"]["measured"]
+    assert all(c["seeds"] == [c["status"]] for c in v.values())
     json.dumps(list(v.values()))  # plain data
+
+
+def test_claim_rules_crashed_flights_lose():
+    """A flight that did not complete loses its comparison: never wins, never vanishes."""
+    rows = [
+        _row("7.3.2", "AISMC_p", 0.05, iae=1.0), _row("7.3.3", "AISMC_p", 0.0, status="crashed"),
+        _row("7.3.1", "ISMC", 0.0, ifap=3.0), _row("7.3.1", "ISMC_h", None, ifap=None,
+                                                     status="crashed"),
+        _row("7.3.2", "Mellinger", 0.06, iae=2.0, status="diverged"),
+        _row("7.3.2", "AISMC_r", 0.0, iae=None, status="crashed"),
+    ]  # fmt: skip
+    v = _verdicts(rows)
+    assert v["ch7-perfect-beats-passive"]["status"] == FAILS  # the crashed active flight lost
+    assert "AISMC_p inf vs 0.05 m" in v["ch7-perfect-beats-passive"]["measured"]
+    # a crashed ISMC_h never "has less chattering" (its missing IFAP is not 0)
+    assert v["ch7-ismc-h-chatter"]["status"] == FAILS
+    assert "ISMC_h failed" in v["ch7-ismc-h-chatter"]["measured"]
+    # AISMC_p beats a diverged Mellinger, the crashed AISMC_r loses even so: one of two
+    assert v["ch7-aismc-beat-mellinger"]["status"] == PARTLY
+    rows[2] = _row("7.3.1", "ISMC", 0.0, status="crashed")
+    rows[3] = _row("7.3.1", "ISMC_h", 0.1, ifap=5.0)
+    assert _verdicts(rows)["ch7-ismc-h-chatter"]["status"] == HOLDS  # the ISMC crashed
+
+
+def test_claim_rules_nothing_flown_after_the_fault_is_not_run():
+    """Flights that end before the fault (max_e_f and IAE_f None): every claim not run, with
+    the reason, never "does not hold" nor "holds"."""
+    rows = [_row(e, c, None, iae=None, ifap=0.0) for e, c in (
+        ("7.3.1", "ISMC"), ("7.3.1", "ISMC_h"), ("7.3.2", "AISMC_p"), ("7.3.2", "Mellinger"),
+        ("7.3.3", "AISMC_p"), ("7.3.3", "Mellinger"), ("7.3.5", "AISMC_p"),
+        ("7.3.5", "Mellinger"), ("7.4.1", "AISMC_p"), ("7.4.2", "AISMC_p"), ("7.4.4", "AISMC_p"))]
+    v = _verdicts(rows)
+    assert {c["status"] for c in v.values()} == {NOT_RUN}, v
+    assert "nothing flown after the fault" in v["ch7-perfect-beats-passive"]["measured"]
+    assert "not both flown past the fault" in v["ch7-ismc-h-chatter"]["measured"]
 
 
 @pytest.mark.parametrize("argv", [["--workers", "0"], ["--duration", "-1"], ["--set", "nope"]])

@@ -211,3 +211,37 @@ def test_fdd_rules():
     }
     assert cl.decide_fdd_structure(res).status == FAILS
     assert cl.decide_fdd_training(res).status == FAILS
+
+
+def test_four_outcomes_compare_tally_and_seeds():
+    """The machinery every rule uses: a comparison is won, lost or not run; a failed flight
+    loses (never wins, never vanishes); the tally's four outcomes; seeds as k of N."""
+    from aerialftc.studies import claims as cl
+
+    FAILS, HOLDS, NOT_RUN, PARTLY, Verdict = cl.FAILS, cl.HOLDS, cl.NOT_RUN, cl.PARTLY, cl.Verdict
+    combine_seeds, compare, failed, tally = cl.combine_seeds, cl.compare, cl.failed, cl.tally
+
+    assert compare(1.0, 2.0) is True and compare(2.0, 1.0) is False
+    assert compare(2.0, 1.0, lower=False) is True
+    assert compare(None, 1.0) is None and compare(1.0, None) is None
+    assert compare(float("nan"), 1.0) is None
+    assert compare(0.0, 1.0, a_failed=True) is False  # a crashed candidate never wins
+    assert compare(0.0, None, a_failed=True, b_failed=True) is False  # not even a crashed ref
+    assert compare(5.0, 1.0, b_failed=True) is True  # a crashed reference loses
+    assert compare(None, 1.0, b_failed=True) is None  # ... to a measured candidate only
+    assert failed({"status": "crashed"}) and failed({"status": "error"})
+    assert not failed({"status": "completed"}) and not failed(None)
+    assert tally([]) == NOT_RUN and tally([None, None]) == NOT_RUN
+    assert tally([True, True]) == HOLDS
+    assert tally([True, None]) == PARTLY  # all won, one not run: not "holds"
+    assert tally([True, False]) == PARTLY and tally([True, False, False]) == FAILS
+    assert tally([False, None]) == FAILS
+    v = combine_seeds([Verdict("a", HOLDS), Verdict("b", HOLDS), Verdict("c", FAILS)])
+    assert v.status == HOLDS and v.seeds == (HOLDS, HOLDS, FAILS)
+    assert v.measured.startswith("holds in 2 of 3")
+    assert combine_seeds([Verdict("a", HOLDS), Verdict("b", PARTLY)]).status == PARTLY
+    assert combine_seeds([Verdict("a", HOLDS), Verdict("b", FAILS)]).status == PARTLY
+    assert combine_seeds([Verdict("a", FAILS), Verdict("b", FAILS)]).status == FAILS
+    assert combine_seeds([Verdict("a", NOT_RUN), Verdict("b", NOT_RUN)]).status == NOT_RUN
+    assert combine_seeds([Verdict("a", HOLDS), Verdict("b", NOT_RUN)]).status == PARTLY
+    assert combine_seeds([]).status == NOT_RUN

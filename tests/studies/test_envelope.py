@@ -284,7 +284,8 @@ def test_envelope_claim_rules():
     bad = res(_boundary("perfect", "scenario", "1", None, 0.316),
               _boundary("perfect", "recovery", "1", 0.30, 0.362))  # fmt: skip
     assert gap(bad).status == cl.FAILS and arm(bad).status == cl.FAILS
-    assert gap(res()).status == cl.FAILS
+    # no rows: not run, never "does not hold"
+    assert gap(res()).status == cl.NOT_RUN and arm(res()).status == cl.NOT_RUN
     # the arm moved on the FDD's report: its own rows decide, the held posture's do not
     reactive = cl.decide_envelope_arm_reactive
     moved = res(_boundary("perfect", "scenario", "1", 0.31, 0.316),
@@ -294,7 +295,7 @@ def test_envelope_claim_rules():
                 _boundary("perfect", "reactive", "2", 0.30, 0.341))  # fmt: skip
     assert reactive(moved).status == cl.PARTLY and arm(moved).status == cl.FAILS
     assert "rotor 1 31.0 % → 32.0 %" in reactive(moved).measured
-    assert reactive(ok).status == cl.FAILS  # no reactive rows flown
+    assert reactive(ok).status == cl.NOT_RUN  # no reactive rows flown
 
 
 def test_wind_limit_balances_the_mean_drag():
