@@ -47,6 +47,8 @@ def cmd_fly(args) -> int:
             changes["fdd_model"] = args.fdd_model
         if args.fault:
             changes["faults"] = tuple(x for f in args.fault for x in parse_faults(f))
+        if args.reduced_attitude:  # the switch past the yaw-held limit, on the plant's drag
+            changes["reduced_attitude"] = changes["body_drag"] = True
         if args.seed is not None:
             changes["seed"] = args.seed
         if args.duration is not None:
@@ -229,6 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
         "the same run directory in a fraction of the time (the SMC family and the firmware "
         "Mellinger, arms, perfect and neural FDD, every mission; not the six-DoF Mellinger/PID "
         "baselines: those are refused in one line)",
+    )
+    fly.add_argument(
+        "--reduced-attitude",
+        action="store_true",
+        help="past the yaw-held limit switch to the reduced-attitude controller on the FDD's "
+        "estimate (the scenario's [ftc] reduced_attitude; turns on the plant's yaw damping)",
     )
     fly.add_argument("--seed", type=int)
     fly.add_argument("--duration", type=float, help="override the scenario's duration (s)")

@@ -172,6 +172,12 @@ class Scenario:
     noise: NoiseBounds = NoiseBounds()
     wind: WindSpec = WindSpec()
     arm_recovery: ArmRecoverySpec = ArmRecoverySpec()  # off unless a threshold is given
+    # issue 28: the switch to the reduced-attitude controller (systems.reduced_attitude), the
+    # plant's yaw damping (Vehicle.yaw_drag; not in the thesis's model) and where a coverage
+    # mission lands after the switch ("home" or "in_place")
+    reduced_attitude: bool = False
+    body_drag: bool = False
+    landing: str = "home"
     seed: int = 0
     source: str = ""
     # raw [tuning] table (objectives, algorithm settings), read by aerialftc.tuning
@@ -210,6 +216,7 @@ class Scenario:
             "",
             "[plant]",
             f"time_step = {self.time_step!r}",
+            *(["body_drag = true"] if self.body_drag else []),
             "",
             "[fdd]",
             f"mode = {_toml_value(self.fdd)}",
@@ -237,6 +244,9 @@ class Scenario:
             lines += ["", "[arm_recovery]"] + [
                 f"{k} = {v!r}" for k, v in self.arm_recovery.as_dict().items()
             ]
+        if self.reduced_attitude or self.landing != "home":
+            lines += ["", "[ftc]", f"reduced_attitude = {str(self.reduced_attitude).lower()}",
+                      f"landing = {_toml_value(self.landing)}"]  # fmt: skip
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
         lines += ["", "[mission]"]
@@ -402,6 +412,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             raise ScenarioError(f"{source}: [arm_recovery] {', '.join(sorted(given))} given "
                                 "without threshold (the recovery is off without one)")  # fmt: skip
         tuning = _table(data, "tuning", source)
+        ftc = _table(data, "ftc", source)
         faults = check_tables(data.get("faults", []), SCHEMA["faults"], f"{source}: [[faults]]")
         windows = check_tables(
             data.get("disturbances", []), SCHEMA["disturbances"], f"{source}: [[disturbances]]"
@@ -454,6 +465,9 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             noise=NoiseBounds(**noise_table),
             wind=wind_from_mapping(wind_table),
             arm_recovery=ArmRecoverySpec(recovery.get("threshold"), recovery["move_time"]),
+            reduced_attitude=ftc["reduced_attitude"],
+            body_drag=plant.get("body_drag", ftc["reduced_attitude"]),
+            landing=ftc["landing"],
             seed=top["seed"],
             source=source,
         )
@@ -583,6 +597,22 @@ def validate(s: Scenario) -> None:
         if s.fdd == "none":
             raise ScenarioError(f"{prefix}[arm_recovery] threshold needs an FDD to trigger it: "
                                 "fdd.mode perfect or nn, not 'none'")  # fmt: skip
+    if s.reduced_attitude:
+        if s.fdd == "none":
+            raise ScenarioError(f"{prefix}[ftc] reduced_attitude needs an FDD to trigger the "
+                                "switch: fdd.mode perfect or nn, not 'none'")  # fmt: skip
+        if s.structure != "six_dof":
+            raise ScenarioError(f"{prefix}[ftc] reduced_attitude flies the six-DoF structure, "
+                                f"not {s.structure!r}")  # fmt: skip
+        if not s.body_drag:
+            raise ScenarioError(f"{prefix}[ftc] reduced_attitude needs [plant] body_drag = true "
+                                "(the relaxed hover's spin is set by the yaw damping)")  # fmt: skip
+        if not s.vehicle.yaw_drag > 0:
+            raise ScenarioError(f"{prefix}[ftc] reduced_attitude: {s.vehicle.name} has no "
+                                "yaw_drag")  # fmt: skip
+    if s.landing not in ("home", "in_place"):
+        raise ScenarioError(f"{prefix}[ftc] landing must be 'home' or 'in_place', not "
+                            f"{s.landing!r}")  # fmt: skip
     if s.structure == "crazyflie":
         if len(s.vehicle.pwm_map.coeffs) != 3:
             raise ScenarioError(

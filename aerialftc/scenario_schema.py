@@ -18,6 +18,7 @@ from aerialftc.schema import (
     ABSENT,
     REQUIRED,
     Key,
+    flag,
     integer,
     number,
     rows,
@@ -33,6 +34,7 @@ from aerialftc.systems.wind import AIR_DENSITY
 
 BASELINE_NAMES = ("Mellinger", "PID")
 FDD_MODES = ("none", "perfect", "nn")
+LANDING_MODES = ("home", "in_place")  # where a coverage mission lands after the switch
 STRUCTURES = ("six_dof", "crazyflie")  # Ch 3's six-DoF SMC, or the Ch 7 firmware structure
 FOUR_DOF_NAMES = ("X", "Y", "Z", "yaw")  # the DoFs the SMC controls in the crazyflie structure
 
@@ -79,6 +81,7 @@ SCHEMA: dict[str, dict] = {
         "noise": table(),
         "wind": table(),
         "arm_recovery": table(),
+        "ftc": table(),
         "mission": table(default=REQUIRED),
         "tuning": table(),
     },
@@ -93,6 +96,12 @@ SCHEMA: dict[str, dict] = {
     "controller.gains": {},  # filled per controller: vector(n=6) of each field
     "plant": {
         "time_step": number(0.001, lo=1e-5, hi=0.05, also=(0.0,), unit="s"),  # 0 = continuous
+        # the body's yaw damping (Vehicle.yaw_drag); default: on with ftc.reduced_attitude
+        "body_drag": flag(ABSENT),
+    },
+    "ftc": {  # aerialftc.systems.reduced_attitude: past the yaw-held limit (issue 28)
+        "reduced_attitude": flag(False),  # switch to the relaxed hover on the FDD's estimate
+        "landing": text("home", choices=LANDING_MODES),  # after the switch in a coverage mission
     },
     "fdd": {
         "mode": text("none", choices=FDD_MODES),

@@ -189,6 +189,11 @@ class Vehicle:
     omega_min: float = 0.0  # RPM, lowest commanded rotor speed
     source: str = ""
     family: str = ""  # the thesis vehicle whose gain tables apply to a variant ("" = itself)
+    # N·m·s/rad, the body's yaw damping τ_z = −γ r (Mueller & D'Andrea's linear rotational
+    # drag): not in the thesis's model (2.81-2.85), so a plant applies it only where a scenario
+    # turns it on ([plant] body_drag, on with [ftc] reduced_attitude); needed for a relaxed
+    # hover (aerialftc.systems.reduced_attitude), whose spin it sets: r̄ = κ Σ s_i T_i / γ
+    yaw_drag: float = 0.0
 
     def __post_init__(self):
         if not self.name:
@@ -207,6 +212,8 @@ class Vehicle:
             "T_c_up",
             "T_c_down",
         )
+        if not (math.isfinite(self.yaw_drag) and self.yaw_drag >= 0):
+            raise ValueError(f"Vehicle.yaw_drag must be >= 0 and finite, got {self.yaw_drag!r}")
         if not (0.0 <= self.omega_min < self.omega_max):
             raise ValueError(f"Vehicle.omega_min must be in [0, omega_max), got {self.omega_min}")
 
@@ -264,6 +271,7 @@ CRAZYFLIE = Vehicle(
     T_c_down=0.095,  # s, rotor fall time constant, Table 2.3
     pwm_map=_CF_PWM,
     source="Table 2.3",
+    yaw_drag=1.2e-4,  # N·m·s/rad, chosen (no identified value): a two-rotor spin of ~20 rad/s
 )
 
 CRAZYFLIE_AM = Vehicle(
@@ -297,6 +305,7 @@ CRAZYFLIE_AM = Vehicle(
         servo_kd=(6.0e-5,),  # N·m·s/rad, chosen
     ),
     source="Table 2.2",
+    yaw_drag=1.7e-4,  # N·m·s/rad, chosen (no identified value): a two-rotor spin of ~20 rad/s
 )
 
 LARGE_AM = Vehicle(
@@ -331,6 +340,10 @@ LARGE_AM = Vehicle(
         servo_kd=(0.04, 0.015),  # N·m·s/rad, chosen
     ),
     source="Table 2.4",
+    # N·m·s/rad, chosen (the thesis and Table 2.4 have no yaw damping): with rotor 1 lost, the
+    # relaxed hover's yaw moment κ·Σ s_i T_i = 0.398 N·m spins the body at r̄ = 19.9 rad/s, the
+    # order of the spin rates of Mueller & D'Andrea's hardware flights (ICRA 2014)
+    yaw_drag=0.02,
 )
 
 # The inertia question (issue 17). Tables 2.2–2.3 give I_zz > I_xx + I_yy, which no rigid body

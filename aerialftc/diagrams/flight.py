@@ -27,6 +27,7 @@ from aerialftc.diagrams.wiring import (
     add_log,
     add_neural_fdd,
     add_perfect_fdd,
+    add_reduced_attitude,
     add_sensing,
     held_output,
 )
@@ -91,7 +92,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     v = scenario.vehicle
     period = scenario.control_period
     b = DiagramBuilder()
-    h = add_plant(b, v, time_step=scenario.time_step)
+    h = add_plant(b, v, time_step=scenario.time_step,
+                  yaw_drag=v.yaw_drag if scenario.body_drag else 0.0)  # fmt: skip
     att_traj = attitude_trajectory(scenario)
     if att_traj is None:
         traj = b.AddNamedSystem("trajectory", TrajectorySource(mission_trajectory(scenario)))
@@ -126,6 +128,11 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     measured, sensed = add_sensing(b, h, scenario)
     b.Connect(measured, ctrl.GetInputPort("state"))
     control = held_output(b, ctrl, "control")  # C++ copy of the held U: no Python call
+    ftc = None
+    if scenario.reduced_attitude:  # the switch between the controller and the mixer
+        ftc = add_reduced_attitude(b, scenario, traj.GetOutputPort("reference"), measured,
+                                   control)  # fmt: skip
+        control = ftc.GetOutputPort("control")
     b.Connect(control, mixer.GetInputPort("control"))
     b.Connect(
         mixer.GetOutputPort("rotor_speed_command"), rotors.GetInputPort("rotor_speed_command")
@@ -164,6 +171,9 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
         else:  # no FDD: every rotor healthy
             healthy = b.AddNamedSystem("healthy_estimate", ConstantVectorSource(np.ones(4)))
             b.Connect(healthy.get_output_port(), ctrl.GetInputPort("effectiveness_estimate"))
+    if ftc is not None:
+        b.Connect(signals["effectiveness_estimate"], ftc.GetInputPort("effectiveness_estimate"))
+        signals["ftc_state"] = ftc.GetOutputPort("ftc_state")
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
     loggers, layout = add_log(b, signals, ctrl, period)
     visualizer = None
@@ -175,7 +185,7 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     diagram.set_name("aerialftc")
     return FtcDiagram(
         diagram, h.plant, h.scene_graph, loggers, ctrl, scenario, visualizer, layout,
-        derived_signals(v, scenario.faults if derive_faults else None),
+        derived_signals(v, scenario.faults if derive_faults else None, ftc=ftc is not None),
     )  # fmt: skip
 
 
@@ -193,7 +203,7 @@ def controller_signals(builder, ctrl) -> dict:
     return out
 
 
-def derived_signals(vehicle, faults=None) -> dict:
+def derived_signals(vehicle, faults=None, *, ftc: bool = False) -> dict:
     """Logged signals that are functions of other logged ones at the same instant, computed
     from the record after the flight by the block's own function, with the arithmetic of the
     ports ``mixer.rotor_speed_command`` and ``mixer.saturated`` (inverse mixer and fault
@@ -201,12 +211,24 @@ def derived_signals(vehicle, faults=None) -> dict:
     With ``faults`` (a schedule without lock or float faults, whose effect is a function of the
     instant and the lagged speed) also ``effectiveness`` and ``control_actual``: the fault
     kernel on the logged ``rotor_speed`` at its instants, then the ratio
-    (``faults.effectiveness``) and eq 2.47 (``rotor_forces.control_actual``)."""
+    (``faults.effectiveness``) and eq 2.47 (``rotor_forces.control_actual``). With ``ftc``
+    (the reduced-attitude switch, :mod:`aerialftc.systems.reduced_attitude`) ``control`` is
+    first replaced by the switch's output: the controller's U until the logged ``ftc_state``
+    says the switch fired, its held U after."""
 
     def mixer(t, sig):
         return inverse_mix(sig["control"], vehicle, sig.get("effectiveness_estimate"))
 
-    out = {
+    out = {}
+    if ftc:
+        from aerialftc.systems.reduced_attitude import U_SLICE
+
+        def switched(t, sig):
+            fs = sig["ftc_state"]
+            return np.where(fs[:, 0:1] > 0.5, fs[:, U_SLICE], sig["control"])
+
+        out["control"] = switched
+    out |= {
         "rotor_command": lambda t, sig: mixer(t, sig)[0],
         "saturated": lambda t, sig: mixer(t, sig)[1].astype(float),
     }

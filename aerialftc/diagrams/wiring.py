@@ -166,6 +166,23 @@ def add_neural_fdd(builder, handles, scenario: Scenario, measured, control, esti
     signals["effectiveness_estimate"] = fdd.GetOutputPort("effectiveness_estimate")
 
 
+def add_reduced_attitude(builder, scenario: Scenario, reference, measured, control):
+    """Add the switch to the reduced-attitude controller
+    (:class:`aerialftc.systems.reduced_attitude.ReducedAttitudeFtc`, named ``"ftc_switch"``)
+    behind the primary controller's ``control`` port, reading the trajectory's ``reference``
+    and the ``measured`` state; the caller connects its ``effectiveness_estimate`` (the FDD's)
+    and feeds its ``control`` to the mixer. Returns the block."""
+    from aerialftc.systems.reduced_attitude import ReducedAttitudeFtc
+
+    ftc = builder.AddNamedSystem(
+        "ftc_switch", ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period)
+    )
+    builder.Connect(control, ftc.GetInputPort("control"))
+    builder.Connect(reference, ftc.GetInputPort("reference"))
+    builder.Connect(measured, ftc.GetInputPort("state"))
+    return ftc
+
+
 def held_output(builder, controller, name: str):
     """The port to wire for the controller's held output ``name`` (e.g. ``control``): for a
     controller with ``held_outputs()`` its columns of ``controller_state`` (Drake's state output
@@ -217,6 +234,7 @@ __all__ = [
     "add_log",
     "add_neural_fdd",
     "add_perfect_fdd",
+    "add_reduced_attitude",
     "add_sensing",
     "held_output",
 ]

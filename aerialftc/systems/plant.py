@@ -165,12 +165,14 @@ def _register_visuals(plant, vehicle, body, links):
 
 
 @njit
-def floating_rotor_force_into(x, nq, speed, dist, M, I_r, R, wrench, tau):
+def floating_rotor_force_into(x, nq, speed, dist, M, I_r, R, wrench, tau, yaw_drag=0.0):
     """The rotor wrench (2.32-2.46) plus a body-frame disturbance ``dist`` (6, or no elements)
     as the generalized force ``tau`` (nv) of a MultibodyPlant's floating joint (kernel): τ_W
     then f_W, zeros on the arm. ``x`` the plant state (quaternion, position, then at ``nq``
     world ω and v), ``speed`` the effective rotor speeds (RPM); ``R`` (3, 3) and ``wrench``
-    (9: force, torque, body rate) scratch."""
+    (9: force, torque, body rate) scratch. ``yaw_drag`` γ > 0 adds the body's yaw damping
+    −γ r to the disturbance's yaw torque (:attr:`aerialftc.vehicles.Vehicle.yaw_drag`; 0, the
+    thesis's model: nothing is added, bit for bit)."""
     quaternion_rotation_into(x[0:4], R)
     w0, w1, w2 = x[nq], x[nq + 1], x[nq + 2]
     wb = wrench[6:9]
@@ -181,7 +183,9 @@ def floating_rotor_force_into(x, nq, speed, dist, M, I_r, R, wrench, tau):
     if dist.shape[0] == 6:
         for i in range(3):
             f_B[i] += dist[i]
-            t_B[i] += dist[3 + i]
+            t_B[i] += dist[3 + i] if (i < 2 or yaw_drag == 0.0) else dist[5] - yaw_drag * wb[2]
+    elif yaw_drag != 0.0:  # as a disturbance of 0 plus the damping (the fast engine's sum)
+        t_B[2] += 0.0 - yaw_drag * wb[2]
     for i in range(tau.shape[0]):
         tau[i] = 0.0
     for i in range(3):
@@ -198,9 +202,10 @@ class RotorForces(LeafSystem):
     ``control_actual`` (4, U1..U4 that these speeds realise, eq 2.48).
     """
 
-    def __init__(self, vehicle: Vehicle, layout: PlantLayout):
+    def __init__(self, vehicle: Vehicle, layout: PlantLayout, *, yaw_drag: float = 0.0):
         super().__init__()
         self._vehicle = vehicle
+        self._yaw_drag = float(yaw_drag)  # N·m·s/rad, the body's yaw damping (0: none)
         self._nv = layout.nv
         self._nq = layout.nq
         # the kernels' constant arguments, once (the per-step path calls the kernels directly)
@@ -226,7 +231,7 @@ class RotorForces(LeafSystem):
         dist = self._dist.Eval(context) if self._dist.HasValue(context) else self._no_dist
         floating_rotor_force_into(
             self._x.Eval(context), self._nq, self._speed.Eval(context), dist, self._M,
-            self._I_r, self._R, self._wrench, output.get_mutable_value(),
+            self._I_r, self._R, self._wrench, output.get_mutable_value(), self._yaw_drag,
         )  # fmt: skip
 
     def _calc_control(self, context, output):
@@ -380,6 +385,7 @@ def add_plant(
     time_step: float = 1e-3,
     name: str = "plant",
     sampled_output_ports: bool = True,
+    yaw_drag: float = 0.0,
 ) -> PlantHandles:
     """Add the aerial-manipulator MultibodyPlant and its rotor, state and servo blocks.
 
@@ -400,6 +406,9 @@ def add_plant(
         (a plant step of delay more: other flights) and the witness query runs once per
         ``AdvanceTo``; the accelerations are those of the last step all the same, bit for bit
         (:func:`velocity_difference`). See DESIGN-NOTES, "The Drake diagram's speed".
+    yaw_drag : float
+        γ (N·m·s/rad) of the body's yaw damping τ_z = −γ r on the rotor wrench (0, the
+        thesis's model: none); a scenario's ``[plant] body_drag`` gives the vehicle's.
 
     Returns
     -------
@@ -415,7 +424,8 @@ def add_plant(
     plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name(name)
     layout = build_multibody(plant, vehicle, scene_graph)
-    forces = builder.AddNamedSystem("rotor_forces", RotorForces(vehicle, layout))
+    forces = builder.AddNamedSystem("rotor_forces", RotorForces(vehicle, layout,
+                                                                 yaw_drag=yaw_drag))
     # the accelerations: the sampled or continuous plant's port, else from the velocities
     state_out = builder.AddNamedSystem(
         "state_output", StateOutput(layout, 0.0 if sampled else time_step)

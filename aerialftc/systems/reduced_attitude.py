@@ -1,0 +1,449 @@
+"""Flying on past the yaw-held limit: the relaxed hover, its reduced-attitude controller, and the
+switch that hands the flight to it on the FDD's estimate (issue 28).
+
+**Source.** Mueller & D'Andrea, "Stability and control of a quadrocopter despite the complete
+loss of one, two, or three propellers" (ICRA 2014) and "Relaxed hover solutions for multicopters:
+application to algorithmic redundancy and novel vehicles" (IJRR 2016): the vehicle gives up yaw,
+spins about a body-fixed *primary axis* n at a constant rate, and keeps n along the thrust it
+needs; a linear (LQR) controller about that periodic solution keeps it there. Their two-opposing-
+propeller solution is the one taken here, the one the yaw-free limit of
+:mod:`aerialftc.systems.feasibility` describes: of the two diagonal pairs, the *weak pair* (the
+diagonal with the failed rotor) is set to the least thrust the moment balance allows, the
+*strong pair* carries the weight. (Sun et al., T-RO 2021, INDI with reduced attitude, needs the
+angular acceleration of an IMU-rate loop and a rotor-speed measurement; the 500 Hz loop here
+has neither, and the LQR about the relaxed hover measured stable in both engines, so it was
+chosen.)
+
+**The relaxed hover** (thrust T_i = k f_e,i² ω_i² of rotor i at (x_i, y_i), yaw signs s_i of
+2.47, centre of mass C at (c_x, c_y), weight W = m g). The thrusts that put no moment about C
+are the yaw-free line of :func:`aerialftc.systems.feasibility.thrust_solution`,
+T(δ) = T⁰ + δ·(+1 on the weak pair, −1 on the strong pair), with T⁰ the point where the weak
+pair's smaller thrust is 0 (one rotor off; a total loss needs exactly that). The rotors then
+give no torque about C but the yaw moment U4 = κ Σ s_i T_i (κ = c_Q/k), and the body spins
+about its z axis (the primary axis n = e_z: thrust and spin axis along z_B, no precession) at
+
+    r̄ = U4 / γ = κ Σ s_i T_i(δ) / γ                                  (the drag balance)
+
+with γ the body's yaw damping (:attr:`aerialftc.vehicles.Vehicle.yaw_drag`, τ_z = −γ r). A
+partial fault may let the weak pair carry δ > 0 (less spin, more margin on the strong pair):
+δ = min_j (β·T_max,j(f̂_j) − T⁰_j) over the weak rotors, β = :data:`WEAK_MARGIN`, clipped to
+[0, δ_max] with δ_max where r̄ falls to :data:`MIN_SPIN` (the one-input attitude loop below
+needs the spin).
+
+**The attitude loop about it** (Mueller & D'Andrea's linear controller). In the body frame,
+with d = ^W R_Bᵀ n_des the wanted thrust direction (unit, world n_des from the position loop),
+ω = (p, q, r) the right-handed body rates, u the strong pair's thrust difference (T_a + u,
+T_b − u: a pure couple b·u, b = (y_a − y_b, −(x_a − x_b), 0)) and u_a the same difference after
+the rotor lag (2.88, mean time constant T_c), linearised about ω = (0, 0, r̄), d = e_z:
+
+    I_xx ṗ = b_x u_a + ((I_yy − I_zz) r̄ + I_r ω̄_r) q                (Euler, gyroscopic 2.44)
+    I_yy q̇ = b_y u_a + ((I_zz − I_xx) r̄ − I_r ω̄_r) p
+    ḋ_x = −q + r̄ d_y,   ḋ_y = p − r̄ d_x                               (ḋ = −ω × d)
+    u̇_a = (u − u_a) / T_c
+
+with ω̄_r the rotors' net speed of 2.45 at the equilibrium. One input, four states plus the lag:
+controllable only through the spin r̄ ≠ 0 (the rotating input direction). The gain
+u = −K (p, q, d_x, d_y, u_a) is the discrete LQR of this model held over the control period
+(:func:`design_table`, zero-order hold, Drake's ``DiscreteTimeLinearQuadraticRegulator``);
+:data:`LQR_WEIGHTS` are its Q and R. The gains are tabulated over δ for each diagonal and
+interpolated at the switch; u_a is the controller's own lag model of its u (a state).
+
+**The position loop.** a = K_p e + K_d ė + K_i ∫e + ẍ_ref + g ẑ (e the position error),
+tilt of a limited to :data:`MAX_TILT`, n_des = a/|a|, total thrust F = m a·z_B; every thrust of
+the relaxed hover is scaled by F/W (the moment balance is linear in T) and the couple added.
+U = (ΣT, Σ y_i T_i, Σ x_i T_i, κ Σ s_i T_i) goes to the mixer, which divides by f̂ (3.1).
+
+**The switch** (:func:`ftc_step`, rule stated): while the SMC flies, a rotor whose effectiveness
+estimate f̂_i lies below its yaw-held limit 1 − L*_i (:func:`switch_thresholds`, the hover limit
+of :func:`aerialftc.systems.feasibility.feasibility_limit`, arm stowed or the scenario's
+recovery posture) for :data:`DWELL` seconds hands the flight to the reduced-attitude loop; the
+diagonal holding the rotor of the smallest f̂_i / (1 − L*_i) is the weak pair. Back never: a
+rotor that lost more than the yaw-held limit allows does not come back in a flight. Until the
+switch the output is the SMC's U itself (a copy), so a fault within the yaw-held limit flies
+bit for bit as without the switch. Only the estimate triggers it, never the injected fault:
+the perfect FDD and the neural one alike.
+
+Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
+``effectiveness_estimate`` (4), ``control`` (4, the primary controller's U); outputs ``control``
+(4: the SMC's U before the switch, the reduced-attitude U after) and ``ftc_state``
+(:data:`FTC_STATE_NAMES`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from aerialftc.jit import loop_njit, njit
+from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
+
+WEAK_MARGIN = 0.7  # β: the weak pair is asked at most this fraction of what f̂ leaves it
+MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
+DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
+MAX_TILT = math.radians(25.0)  # largest tilt of the wanted thrust direction
+GRID = 9  # equilibria tabulated over δ per diagonal
+# LQR weights on (p, q [rad/s], d_x, d_y [-], u_a [N]) and on u [N]
+LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0]),
+               1.0 / 0.5**2)  # fmt: skip
+# position loop: ω_n = 2 rad/s, ζ = 0.9 (X, Y) and ω_n = 3 rad/s, ζ = 0.9 (Z), slow integrals
+POSITION_GAINS = np.array([4.0, 4.0, 9.0, 3.6, 3.6, 5.4, 0.5, 0.5, 2.0])  # K_p, K_d, K_i per axis
+INTEGRAL_LIMIT = 1.0  # m·s, per axis
+
+# ftc_state layout (one discrete state vector; the held U at U_SLICE)
+FTC_STATE_NAMES = ("mode", "t_detect", "t_switch", "dwell", "delta", "K_p", "K_q", "K_dx",
+                   "K_dy", "K_ua", "T1", "T2", "T3", "T4", "int_X", "int_Y", "int_Z", "u_a",
+                   "U1", "U2", "U3", "U4", "weight")  # fmt: skip
+FTC_STATE_SIZE = len(FTC_STATE_NAMES)
+U_SLICE = slice(18, 22)
+_YAW = np.array([-1.0, 1.0, -1.0, 1.0])  # the yaw row of 2.47 over c_Q
+
+
+@dataclass(frozen=True)
+class RelaxedHover:
+    """One relaxed-hover equilibrium: thrusts (N), spin r̄ (rad/s), its LQR gain."""
+
+    diagonal: int  # 0: weak pair rotors 1 + 3, 1: weak pair 2 + 4
+    delta: float  # N, weak-pair thrust above T⁰
+    thrusts: np.ndarray  # (4,) N, effective thrusts T_i at hover
+    spin: float  # rad/s, r̄ (signed, about body +z)
+    gain: np.ndarray  # (5,) K on (p, q, d_x, d_y, u_a)
+    closed_loop_radius: float  # spectral radius of the discrete closed loop (< 1: stable)
+
+
+def weak_pair(diagonal: int) -> tuple[int, int]:
+    """Rotor indices (0-based) of the weak pair of ``diagonal`` (0: rotors 1, 3; 1: 2, 4)."""
+    return (0, 2) if diagonal == 0 else (1, 3)
+
+
+def strong_pair(diagonal: int) -> tuple[int, int]:
+    """Rotor indices (0-based) of the strong pair: (1, 3) for diagonal 0, (0, 2) for 1."""
+    return (1, 3) if diagonal == 0 else (0, 2)
+
+
+def base_thrusts(vehicle: Vehicle, diagonal: int, arm_q=None) -> np.ndarray:
+    """T⁰: the hover thrusts (N) with no moment about the centre of mass and the weak pair's
+    smaller thrust 0 (the yaw-free line of :mod:`aerialftc.systems.feasibility` at its end)."""
+    from aerialftc.systems.feasibility import _thrust_rows, required_wrench
+
+    U = required_wrench(vehicle, arm_q=arm_q)
+    A = _thrust_rows(vehicle)[:3]
+    T_p = np.linalg.lstsq(A, U[:3], rcond=None)[0]
+    n = np.array([1.0, -1.0, 1.0, -1.0]) if diagonal == 0 else -np.array([1.0, -1.0, 1.0, -1.0])
+    if not np.allclose(A @ n, 0.0, atol=1e-12):
+        raise ValueError(f"{vehicle.name}: the rotor layout has no yaw-free line ±(1, −1, 1, −1)")
+    w = weak_pair(diagonal)
+    return T_p - min(T_p[w[0]], T_p[w[1]]) * n
+
+
+def spin_rate(vehicle: Vehicle, thrusts) -> float:
+    """r̄ = κ Σ s_i T_i / γ (rad/s): the yaw moment of the thrusts balanced by the body's yaw
+    damping γ (:attr:`Vehicle.yaw_drag`)."""
+    if not vehicle.yaw_drag > 0:
+        raise ValueError(f"{vehicle.name}.yaw_drag must be positive for a relaxed hover")
+    return float(vehicle.c_Q / vehicle.k * (_YAW @ np.asarray(thrusts)) / vehicle.yaw_drag)
+
+
+def attitude_model(vehicle: Vehicle, diagonal: int, thrusts, spin: float):
+    """(A, B) of the linearised attitude loop about the relaxed hover (module docstring)."""
+    a, b = strong_pair(diagonal)
+    pos = vehicle.rotor_positions
+    bx, by = pos[a, 1] - pos[b, 1], -(pos[a, 0] - pos[b, 0])
+    omega = np.sqrt(np.maximum(np.asarray(thrusts, float), 0.0) / vehicle.k)  # RPM
+    wbar = -float(ROTOR_SPIN @ omega) * RPM_TO_RAD_S  # 2.45
+    Ixx, Iyy, Izz, Ir = vehicle.I_xx, vehicle.I_yy, vehicle.I_zz, vehicle.I_r
+    Tc = 0.5 * (vehicle.T_c_up + vehicle.T_c_down)
+    A = np.zeros((5, 5))
+    A[0, 1] = ((Iyy - Izz) * spin + Ir * wbar) / Ixx
+    A[0, 4] = bx / Ixx
+    A[1, 0] = ((Izz - Ixx) * spin - Ir * wbar) / Iyy
+    A[1, 4] = by / Iyy
+    A[2, 1], A[2, 3] = -1.0, spin
+    A[3, 0], A[3, 2] = 1.0, -spin
+    A[4, 4] = -1.0 / Tc
+    B = np.zeros((5, 1))
+    B[4, 0] = 1.0 / Tc
+    return A, B
+
+
+def lqr_gain(A, B, period: float):
+    """The discrete LQR gain (1, 5) of (A, B) held over ``period`` (zero-order hold) with
+    :data:`LQR_WEIGHTS`, and the closed loop's spectral radius."""
+    from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
+    from scipy.linalg import expm
+
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n:] = A, B
+    E = expm(M * period)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+    Q, R = np.diag(LQR_WEIGHTS[0]) + 1e-9 * np.eye(n), np.array([[LQR_WEIGHTS[1]]])
+    K, _ = DiscreteTimeLinearQuadraticRegulator(Ad, Bd, Q, R)
+    radius = float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))))
+    return np.asarray(K).reshape(-1), radius
+
+
+def relaxed_hover(vehicle: Vehicle, diagonal: int, delta: float = 0.0, *, period: float = 0.002,
+                  arm_q=None) -> RelaxedHover:  # fmt: skip
+    """The relaxed hover of ``diagonal`` with the weak pair ``delta`` (N) above T⁰."""
+    T0 = base_thrusts(vehicle, diagonal, arm_q)
+    sign = np.full(4, -1.0)
+    sign[list(weak_pair(diagonal))] = 1.0
+    T = T0 + delta * sign
+    r = spin_rate(vehicle, T)
+    K, radius = lqr_gain(*attitude_model(vehicle, diagonal, T, r), period)
+    return RelaxedHover(diagonal, float(delta), T, r, K, radius)
+
+
+def max_delta(vehicle: Vehicle, diagonal: int, arm_q=None) -> float:
+    """δ_max: where the spin |r̄| falls to :data:`MIN_SPIN` (0 if it starts below)."""
+    T0 = base_thrusts(vehicle, diagonal, arm_q)
+    y0 = abs(float(_YAW @ T0))  # |Σ s_i T_i| falls by 4 per unit δ
+    return max(0.0, (y0 - MIN_SPIN * vehicle.yaw_drag * vehicle.k / vehicle.c_Q) / 4.0)
+
+
+@dataclass(frozen=True)
+class DesignTable:
+    """The arrays :func:`ftc_step` reads: per diagonal T⁰ (2, 4), the δ grid (2, GRID), the
+    gains (2, GRID, 5); the switch thresholds (4) and the scalar parameters (see
+    :func:`pack_parameters`)."""
+
+    base: np.ndarray
+    deltas: np.ndarray
+    gains: np.ndarray
+    thresholds: np.ndarray
+    params: np.ndarray
+
+
+def switch_thresholds(vehicle: Vehicle, arm_q=None) -> np.ndarray:
+    """1 − L*_i: the effectiveness at each rotor's yaw-held hover limit (the switch fires
+    below it)."""
+    from aerialftc.systems.feasibility import feasibility_limit
+
+    return np.array([1.0 - feasibility_limit(vehicle, [i + 1], yaw="held", arm_q=arm_q).loss
+                     for i in range(4)])  # fmt: skip
+
+
+def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
+                 thresholds=None) -> DesignTable:  # fmt: skip
+    """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]."""
+    base, deltas, gains = np.zeros((2, 4)), np.zeros((2, GRID)), np.zeros((2, GRID, 5))
+    for d in (0, 1):
+        base[d] = base_thrusts(vehicle, d, arm_q)
+        deltas[d] = np.linspace(0.0, max_delta(vehicle, d, arm_q), GRID)
+        for j, delta in enumerate(deltas[d]):
+            gains[d, j] = relaxed_hover(vehicle, d, delta, period=period, arm_q=arm_q).gain
+    thr = switch_thresholds(vehicle, arm_q) if thresholds is None else np.asarray(thresholds)
+    return DesignTable(base, deltas, gains, thr.astype(float), pack_parameters(vehicle, period))
+
+
+def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
+    """The kernel's scalars: m, g, κ, k·ω_max², T_c, dwell steps, max tilt, β, the position
+    gains (9), the integral limit, the rotor positions x (4), y (4)."""
+    pos = vehicle.rotor_positions
+    head = [vehicle.mass, GRAVITY, vehicle.c_Q / vehicle.k, vehicle.k * vehicle.omega_max**2,
+            0.5 * (vehicle.T_c_up + vehicle.T_c_down), max(1.0, round(DWELL / period)),
+            MAX_TILT, WEAK_MARGIN]  # fmt: skip
+    return np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1]])
+
+
+def initial_ftc_state() -> np.ndarray:
+    """Mode 0 (the primary controller flies), no detection, no switch."""
+    s = np.zeros(FTC_STATE_SIZE)
+    s[1] = s[2] = -1.0
+    return s
+
+
+@loop_njit
+def _rotation_of_thesis_euler(phi, theta, psi, R):
+    """^W R_B (ZYX) from the thesis's φ, θ (= −θ_rh, :mod:`aerialftc.frames`), ψ (kernel)."""
+    th = -theta
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
+                              math.cos(psi), math.sin(psi))  # fmt: skip
+    R[0, 0], R[0, 1], R[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
+    R[1, 0], R[1, 1], R[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+    R[2, 0], R[2, 1], R[2, 2] = -st, ct * sf, ct * cf
+
+
+@loop_njit
+def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt, s_new, R):
+    """One control instant of the switch and the reduced-attitude loop (kernel; the module
+    docstring has the equations). ``s`` the held ftc state (:data:`FTC_STATE_NAMES`), written
+    updated into ``s_new``; ``R`` (3, 3) scratch. Its held U (``s_new[18:22]``) is
+    ``U_primary`` itself while the mode is 0."""
+    for i in range(s.shape[0]):
+        s_new[i] = s[i]
+    m, g, kappa, tmax, Tc, dwell, max_tilt, beta = (par[0], par[1], par[2], par[3], par[4],
+                                                     par[5], par[6], par[7])  # fmt: skip
+    if s[0] < 0.5:  # the primary controller flies: the switch rule
+        below, worst, j = False, 1e300, 0
+        for i in range(4):
+            ratio = est[i] / thr[i]
+            if est[i] < thr[i]:
+                below = True
+            if ratio < worst:
+                worst, j = ratio, i
+        if below:
+            if s[1] < 0.0:
+                s_new[1] = t
+            s_new[3] = s[3] + 1.0
+        else:
+            s_new[1], s_new[3] = -1.0, 0.0
+        if s_new[3] < dwell:
+            for i in range(4):
+                s_new[18 + i] = U_primary[i]
+            return
+        d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
+        w0, w1 = (0, 2) if d == 0 else (1, 3)
+        delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
+                    beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+        delta = min(max(delta, 0.0), deltas[d, deltas.shape[1] - 1])
+        G = deltas.shape[1]
+        step = deltas[d, G - 1] / (G - 1) if G > 1 else 0.0
+        pos = delta / step if step > 0.0 else 0.0
+        lo = min(int(pos), G - 2) if G > 1 else 0
+        f = pos - lo if G > 1 else 0.0
+        for c in range(5):
+            s_new[5 + c] = (1.0 - f) * gains[d, lo, c] + f * gains[d, min(lo + 1, G - 1), c]
+        for i in range(4):
+            weak = (i == w0) or (i == w1)
+            s_new[10 + i] = base[d, i] + (delta if weak else -delta)
+        s_new[0], s_new[2], s_new[4] = 1.0 + d, t, delta
+        s_new[14] = s_new[15] = s_new[16] = s_new[17] = 0.0
+        wsum = 0.0
+        for i in range(4):
+            wsum += s_new[10 + i]
+        s_new[22] = wsum
+    # the reduced-attitude loop
+    d = int(s_new[0] + 0.5) - 1
+    kp, kd, ki, ilim = par[8:11], par[11:14], par[14:17], par[17]
+    xs, ys = par[18:22], par[22:26]
+    ax = ay = az = 0.0
+    for i in range(3):
+        e = ref[i] - state[i]
+        ev = ref[4 + i] - state[6 + i]
+        integ = min(max(s[14 + i] + dt * e, -ilim), ilim) if s[0] >= 0.5 else 0.0
+        s_new[14 + i] = integ
+        acc = kp[i] * e + kd[i] * ev + ki[i] * integ + ref[8 + i]
+        if i == 0:
+            ax = acc
+        elif i == 1:
+            ay = acc
+        else:
+            az = acc + g
+    az = max(az, 0.3 * g)
+    h = math.sqrt(ax * ax + ay * ay)
+    hmax = math.tan(max_tilt) * az
+    if h > hmax:
+        ax, ay = ax * hmax / h, ay * hmax / h
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    nx, ny, nz = ax / na, ay / na, az / na
+    _rotation_of_thesis_euler(state[3], state[4], state[5], R)
+    dx = R[0, 0] * nx + R[1, 0] * ny + R[2, 0] * nz  # d = ^W R_Bᵀ n_des
+    dy = R[0, 1] * nx + R[1, 1] * ny + R[2, 1] * nz
+    F = m * (R[0, 2] * ax + R[1, 2] * ay + R[2, 2] * az)
+    F = max(F, 0.0)
+    p, q, ua = state[18], -state[19], s[17] if s[0] >= 0.5 else 0.0  # q_rh = −q_thesis
+    u = -(s_new[5] * p + s_new[6] * q + s_new[7] * dx + s_new[8] * dy + s_new[9] * ua)
+    scale = F / s_new[22]
+    ia, ib = (1, 3) if d == 0 else (0, 2)
+    room = min(tmax - scale * s_new[10 + ia], scale * s_new[10 + ib],
+               tmax - scale * s_new[10 + ib], scale * s_new[10 + ia])  # fmt: skip
+    room = max(room, 0.0)
+    u = min(max(u, -room), room)
+    s_new[17] = ua + (u - ua) * (1.0 - math.exp(-dt / Tc))
+    U1 = U2 = U3 = U4 = 0.0
+    for i in range(4):
+        T = scale * s_new[10 + i]
+        if i == ia:
+            T += u
+        elif i == ib:
+            T -= u
+        U1 += T
+        U2 += ys[i] * T
+        U3 += xs[i] * T
+        U4 += (1.0 if i % 2 == 1 else -1.0) * T
+    s_new[18], s_new[19], s_new[20], s_new[21] = U1, U2, U3, kappa * U4
+
+
+@njit
+def ftc_update(table, state, ref, est, U_primary, s, t, dt):
+    """:func:`ftc_step` on fresh buffers (the LeafSystem's and the tests' entry): the new state."""
+    s_new = np.empty_like(s)
+    ftc_step(table[0], table[1], table[2], table[3], table[4], state, ref, est, U_primary, s, t,
+             dt, s_new, np.empty((3, 3)))  # fmt: skip
+    return s_new
+
+
+class ReducedAttitudeFtc(LeafSystem):
+    """The switch from the primary controller to the reduced-attitude loop (module docstring).
+
+    Input ports: ``state`` (21), ``reference`` (12), ``effectiveness_estimate`` (4),
+    ``control`` (4, the primary controller's U). Output ports: ``control`` (4; before the switch
+    the ``control`` input itself, a direct feedthrough, so a fault within the yaw-held limit
+    flies bit for bit as without this block), ``ftc_state`` (:data:`FTC_STATE_NAMES`).
+    """
+
+    def __init__(self, vehicle: Vehicle, *, period: float = 0.002, arm_q=None, thresholds=None):
+        super().__init__()
+        if not vehicle.yaw_drag > 0:
+            raise ValueError(f"reduced-attitude FTC needs {vehicle.name}.yaw_drag > 0")
+        self._dt = float(period)
+        self._table = design_table(vehicle, self._dt, arm_q=arm_q, thresholds=thresholds)
+        t = self._table
+        self._arrays = (t.base, t.deltas, t.gains, t.thresholds, t.params)
+        self._state = self.DeclareVectorInputPort("state", 21)
+        self._ref = self.DeclareVectorInputPort("reference", 12)
+        self._est = self.DeclareVectorInputPort("effectiveness_estimate", 4)
+        self._u = self.DeclareVectorInputPort("control", 4)
+        self._xd = self.DeclareDiscreteState(initial_ftc_state())
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        xd_ticket = {self.discrete_state_ticket(self._xd)}
+        self.DeclareVectorOutputPort(
+            "control", 4, self._calc_control,
+            prerequisites_of_calc=xd_ticket | {self.input_port_ticket(self._u.get_index())},
+        )  # fmt: skip
+        self.DeclareVectorOutputPort("ftc_state", FTC_STATE_SIZE, self._calc_state,
+                                     prerequisites_of_calc=xd_ticket)  # fmt: skip
+
+    @property
+    def table(self) -> DesignTable:
+        return self._table
+
+    @staticmethod
+    def ftc_state_names() -> tuple[str, ...]:
+        return FTC_STATE_NAMES
+
+    def _update(self, context, discrete_state):
+        s = context.get_discrete_state(self._xd).get_value()
+        new = ftc_update(self._arrays, self._state.Eval(context), self._ref.Eval(context),
+                         self._est.Eval(context), self._u.Eval(context), s,
+                         context.get_time(), self._dt)  # fmt: skip
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+
+    def _calc_control(self, context, output: BasicVector):
+        s = context.get_discrete_state(self._xd).get_value()
+        if s[0] < 0.5:
+            output.SetFromVector(self._u.Eval(context))
+        else:
+            output.SetFromVector(s[U_SLICE])
+
+    def _calc_state(self, context, output: BasicVector):
+        output.SetFromVector(context.get_discrete_state(self._xd).get_value())
+
+
+__all__ = [
+    "FTC_STATE_NAMES",
+    "DesignTable",
+    "ReducedAttitudeFtc",
+    "RelaxedHover",
+    "base_thrusts",
+    "design_table",
+    "ftc_step",
+    "ftc_update",
+    "relaxed_hover",
+    "spin_rate",
+    "switch_thresholds",
+]

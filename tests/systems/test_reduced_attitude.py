@@ -1,0 +1,155 @@
+"""The reduced-attitude FTC past the yaw-held limit (aerialftc.systems.reduced_attitude, issue 28):
+the relaxed hover against its closed form, the switch rule, and Drake flights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aerialftc.diagrams.flight import simulate
+from aerialftc.scenario import ScenarioError, load_scenario, scenario_from_mapping
+from aerialftc.systems.faults import RotorFault
+from aerialftc.systems.feasibility import centre_of_mass, feasibility_limit
+from aerialftc.systems.reduced_attitude import (
+    FTC_STATE_NAMES,
+    MIN_SPIN,
+    U_SLICE,
+    base_thrusts,
+    design_table,
+    ftc_update,
+    initial_ftc_state,
+    max_delta,
+    relaxed_hover,
+    spin_rate,
+)
+from aerialftc.vehicles import GRAVITY, LARGE_AM
+
+V = LARGE_AM
+
+
+@pytest.mark.parametrize("diagonal", [0, 1])
+def test_relaxed_hover_is_the_moment_free_two_rotor_solution(diagonal):
+    """T⁰ carries the weight (ΣT = m g) with no moment about the centre of mass C (Σ (y_i − c_y)
+    T_i = Σ (x_i − c_x) T_i = 0), the weak pair's smaller thrust 0, none negative; with C on the
+    centre line (c_y = 0) and rotor i off the opposite one carries T = −c_x m g / (2 l_s)
+    (moments about C in x, solved by hand: rotor 1 off, T_3 = −c_x W / (2 l_s))."""
+    T = base_thrusts(V, diagonal)
+    c = centre_of_mass(V)
+    pos = V.rotor_positions
+    W = V.mass * GRAVITY
+    np.testing.assert_allclose(T.sum(), W, rtol=1e-12)
+    np.testing.assert_allclose(T @ (pos[:, 1] - c[1]), 0.0, atol=1e-12)
+    np.testing.assert_allclose(T @ (pos[:, 0] - c[0]), 0.0, atol=1e-12)
+    weak = (0, 2) if diagonal == 0 else (1, 3)
+    assert min(T[weak[0]], T[weak[1]]) == pytest.approx(0.0, abs=1e-12) and T.min() >= -1e-12
+    if diagonal == 0:
+        np.testing.assert_allclose(T[2], -c[0] * W / (2 * V.l_s), rtol=1e-9)
+
+
+@pytest.mark.parametrize("diagonal", [0, 1])
+def test_spin_rate_is_the_drag_balance_and_every_gain_is_stable(diagonal):
+    """r̄ = κ Σ s_i T_i / γ (κ = c_Q/k, s = (−1, 1, −1, 1) the yaw row of 2.47), falling by
+    4κ/γ per newton of δ to MIN_SPIN at δ_max; every tabulated LQR closes a stable loop."""
+    kappa = V.c_Q / V.k
+    T0 = base_thrusts(V, diagonal)
+    s = np.array([-1.0, 1.0, -1.0, 1.0])
+    assert spin_rate(V, T0) == pytest.approx(kappa * (s @ T0) / V.yaw_drag, rel=1e-12)
+    dmax = max_delta(V, diagonal)
+    assert abs(relaxed_hover(V, diagonal, dmax).spin) == pytest.approx(MIN_SPIN, rel=1e-9)
+    for delta in np.linspace(0.0, dmax, 4):
+        assert relaxed_hover(V, diagonal, delta).closed_loop_radius < 1.0
+
+
+def _table():
+    t = design_table(V, 0.002)
+    return (t.base, t.deltas, t.gains, t.thresholds, t.params), t
+
+
+def test_switch_thresholds_are_the_yaw_held_limits():
+    """The switch fires below 1 − L* of each rotor (feasibility_limit, yaw held, hover)."""
+    _, t = _table()
+    for i in range(4):
+        L = feasibility_limit(V, [i + 1], yaw="held").loss
+        assert t.thresholds[i] == pytest.approx(1.0 - L, abs=1e-9)
+
+
+def test_switch_rule_dwell_then_never_back():
+    """Above the thresholds the held U is the primary controller's U itself (bit for bit) and
+    the mode stays 0; a rotor below its threshold for the dwell (5 instants at 2 ms) switches
+    to the weak pair of its diagonal, the detection instant the first one below; an estimate
+    that comes back does not switch back."""
+    arrays, t = _table()
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2] = ref[2] = 2.0
+    U = np.array([8.0, 1e-3, -2e-3, 3e-4])
+    s = initial_ftc_state()
+    healthy = np.array([1.0, 1.0, t.thresholds[2] + 1e-9, 1.0])  # just above the limit
+    for k in range(3):
+        s = ftc_update(arrays, state, ref, healthy, U, s, 0.002 * k, 0.002)
+        assert s[0] == 0.0 and np.array_equal(s[U_SLICE], U)
+    lost = np.array([1.0, 1.0, 1e-3, 1.0])
+    times = []
+    for k in range(3, 20):
+        s = ftc_update(arrays, state, ref, lost if k < 12 else np.ones(4), U, s, 0.002 * k, 0.002)
+        times.append(s[0])
+    assert s[0] == 1.0  # diagonal 0: rotors 1 and 3, never back
+    names = dict(zip(FTC_STATE_NAMES, s, strict=True))
+    assert names["t_detect"] == pytest.approx(0.006) and names["t_switch"] == pytest.approx(0.014)
+    assert times.index(1.0) == 4  # the fifth instant below
+    # rotor 3 can give nothing more than T⁰ asks of it (0.077 N ≫ 0.7·k·(1e-3 ω_max)²): δ = 0
+    assert names["delta"] == 0.0 and np.array_equal(s[10:14], t.base[0])
+
+
+def _hover(duration, *, onset=1.0, faults=None, fdd="perfect", ftc=True, drag=None):
+    s = load_scenario("am-hover-fault")
+    return s.replace(duration=duration, faults=faults or (RotorFault(1, 0.0, onset, kind="total"),),
+                     fdd=fdd, reduced_attitude=ftc,
+                     body_drag=ftc if drag is None else drag)  # fmt: skip
+
+
+def test_total_loss_spins_up_to_the_relaxed_hover():
+    """Rotor 1 lost at 0.5 s, perfect FDD: the switch fires within 12 ms; 2.5 s later the body
+    spins about its z axis at r̄ = κ Σ s_i T_i / γ (19.9 rad/s for LARGE_AM; the spin-up's
+    time constant I_zz/γ is 0.41 s) within 0.5 %, the axis within 1.5° of vertical, and the
+    hover point holds within 0.2 m all the flight."""
+    log = simulate(_hover(3.5, onset=0.5))
+    assert log.status == "completed"
+    fs, st, t = log.signals["ftc_state"], log.signals["state"], log.t
+    k = int(np.argmax(fs[:, 0] > 0.5))
+    assert fs[k, 0] == 1.0 and fs[-1, 2] - 0.5 < 0.012
+    late = t > 3.0
+    r_bar = relaxed_hover(V, 0, fs[-1, 4]).spin
+    assert np.mean(st[late, 20]) == pytest.approx(r_bar, rel=5e-3)
+    tilt = np.degrees(np.arccos(np.cos(st[late, 3]) * np.cos(st[late, 4])))
+    assert tilt.max() < 1.5
+    err = np.linalg.norm(st[:, 0:3] - log.signals["reference"][:, 0:3], axis=1)
+    assert err.max() < 0.2
+
+
+def test_fault_within_the_yaw_held_limit_flies_bit_for_bit():
+    """A 30 % loss (limit 31.6 %) never switches: with the switch block the flight is the one
+    without it, bit for bit (same plant, body drag on in both)."""
+    faults = (RotorFault(1, 0.3, 1.0),)
+    a = simulate(_hover(2.0, faults=faults, ftc=True))
+    b = simulate(_hover(2.0, faults=faults, ftc=False, drag=True))
+    assert np.all(a.signals["ftc_state"][:, 0] == 0.0)
+    for name in ("state", "rotor_speed", "control"):
+        assert np.array_equal(a.signals[name], b.signals[name]), name
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"ftc": {"reduced_attitude": True}}, "needs an FDD"),
+        ({"ftc": {"reduced_attitude": True}, "fdd": {"mode": "perfect"},
+          "plant": {"body_drag": False}}, "needs [plant] body_drag"),
+        ({"ftc": {"landing": "roof"}}, "landing"),
+        ({"ftc": {"reduced_atitude": True}}, "did you mean"),
+    ],
+)  # fmt: skip
+def test_bad_ftc_settings_are_one_line_errors(table, message):
+    data = {"vehicle": "LARGE_AM", "duration": 2.0,
+            "mission": {"waypoints": [[0, 0, 0, 2, 0], [2, 0, 0, 2, 0]]}, **table}  # fmt: skip
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[")) as err:
+        scenario_from_mapping(data)
+    assert "\n" not in str(err.value)
