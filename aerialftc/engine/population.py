@@ -153,11 +153,13 @@ _NETS: dict = {}
 
 
 def _neural_net(scenario: Scenario):
-    """(dense net arrays, two-net layout, EMA weight per control period) of the scenario's
-    neural FDD: the model the diagram's :meth:`aerialftc.fdd.system.NeuralFdd.from_scenario`
-    loads (and its checks). one_net or a merged bank: one net, an empty layout; two_net: the
-    sysid and fault nets' arrays concatenated and the layout [sysid layers, its weights,
-    its biases, the columns of :func:`aerialftc.fdd.inference.two_net_forward_into`...];
+    """(dense net arrays, two-net layout, EMA weight per control period, detector parameters)
+    of the scenario's neural FDD: the model the diagram's :meth:`aerialftc.fdd.system.NeuralFdd.
+    from_scenario` loads (and its checks). one_net or a merged bank: one net, an empty layout;
+    two_net: the sysid and fault nets' arrays concatenated and the layout [sysid layers, its
+    weights, its biases, the columns of :func:`aerialftc.fdd.inference.two_net_forward_into`...];
+    a total-loss detector (:mod:`aerialftc.fdd.total_loss`): its arrays after those and the
+    parameters [its layers, weights, biases, threshold, confirm], else no parameters;
     ValueError (one line) for a bank whose nets do not merge."""
     from aerialftc.fdd.system import NeuralFdd
 
@@ -185,6 +187,15 @@ def _neural_net(scenario: Scenario):
                                  f"mergeable bank FDD models, not this {model.structure} "
                                  f"(use --engine drake)")  # fmt: skip
             _NETS[key] = (net.dense, np.zeros(0, dtype=np.int64), alpha)
+        det = model.detector
+        if det is not None:  # its arrays after the net's, its layout in the parameters
+            dense, layout, alpha = _NETS[key]
+            dd = det.net.dense
+            dense = tuple(np.concatenate([a, b]) for a, b in zip(dense, dd, strict=True))
+            _NETS[key] = (dense, layout, alpha,
+                          np.r_[dd[2].size, dd[0].size, dd[1].size, det.params])  # fmt: skip
+        else:
+            _NETS[key] = (*_NETS[key], np.zeros(0))
     return _NETS[key]
 
 
@@ -338,12 +349,13 @@ def simulate_population(
     noise, noise_of = sensor_noise(scenario, seeds, dt_c)
     fdd, fdd_of = fdd_estimate(scenario, seeds, np.arange(n_steps + 1) * h)
     if scenario.fdd == "nn":  # the net in the loop; the table is not read
-        (W_nn, c_nn, sizes_nn, widths_nn), two_nn, alpha = _neural_net(scenario)
+        (W_nn, c_nn, sizes_nn, widths_nn), two_nn, alpha, det_par = _neural_net(scenario)
     else:
-        W_nn, c_nn, alpha = np.zeros(0), np.zeros(0), 1.0
+        W_nn, c_nn, alpha, det_par = np.zeros(0), np.zeros(0), 1.0, np.zeros(0)
         sizes_nn, widths_nn = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         two_nn = np.zeros(0, dtype=np.int64)
-    nn_par = np.array([alpha, v.mass * GRAVITY, 0.0, 0.0, 0.0])  # NeuralFdd's initial state
+    # NeuralFdd's initial state, then the total-loss detector's layout and parameters
+    nn_par = np.r_[alpha, v.mass * GRAVITY, 0.0, 0.0, 0.0, det_par]
     est_log = np.zeros((bd_nn := (B if detail and scenario.fdd == "nn" else 0), n_samples, 4))
     wind, wind_of = wind_tables(scenario, seeds)
     stateful = needs_state(scenario.faults)  # lock, float, hard-over: the fault kernel per step

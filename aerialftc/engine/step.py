@@ -18,6 +18,7 @@ from aerialftc.fdd.inference import (
     dense_forward_into,
     two_net_forward_into,
 )
+from aerialftc.fdd.total_loss import DETECTOR_STATE, any_latched, total_loss_update_into
 from aerialftc.frames import (
     euler_rates_into,
     quaternion_rotation_into,
@@ -156,9 +157,23 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
     f̂ = clip(EMA) (:func:`aerialftc.fdd.data.commanded_control`; in the crazyflie structure,
     ``fw_cmd`` with rows, the U of the held commands through 7.1 ÷ f̂, 2.86 and 2.47,
     :func:`aerialftc.systems.crazyflie.command_to_control_into`) and the EMA of Ch 3.2.3;
-    ``ema`` and ``u_prev`` updated in place."""
-    W, c, sizes, widths, alpha, two = nn
-    st, R, feat, seen, raw, fh, om, sat, cw = work
+    ``ema`` and ``u_prev`` updated in place. With a total-loss detector (``nn``'s parameters
+    beyond [α, hover U]: its layers, weights, biases, threshold and confirm count; its arrays at
+    the end of the net's) :func:`aerialftc.fdd.total_loss.total_loss_update_into` runs on the
+    same features (state in ``work``); once it latches, the lost rotor's EMA is 0 and the state
+    is held, as :class:`~aerialftc.fdd.system.NeuralFdd`."""
+    W, c, sizes, widths, par, two = nn
+    st, R, feat, seen, raw, fh, om, sat, cw, det, det_z = work
+    alpha = par[0]
+    has_det = par.shape[0] > 5
+    if has_det:
+        if any_latched(det):
+            return
+        L_d, nW_d, nc_d = int(par[5]), int(par[6]), int(par[7])
+        W_d, c_d = W[W.shape[0] - nW_d:], c[c.shape[0] - nc_d:]
+        sizes_d, widths_d = sizes[sizes.shape[0] - L_d:], widths[widths.shape[0] - L_d:]
+        W, c = W[:W.shape[0] - nW_d], c[:c.shape[0] - nc_d]
+        sizes, widths = sizes[:sizes.shape[0] - L_d], widths[:widths.shape[0] - L_d]
     thesis_state_of_plant_into(px, vd, 7, st, R)
     for i in range(21):
         st[i] += noise_row[i]
@@ -188,6 +203,11 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
         mix_into(M, om, u_prev)
     for i in range(4):
         ema[i] = alpha * raw[i] + (1.0 - alpha) * ema[i]
+    if has_det:
+        lost = total_loss_update_into(W_d, c_d, sizes_d, widths_d, par[8:10], feat, seen, det_z,
+                                      det)  # fmt: skip
+        if lost >= 0:
+            ema[lost] = 0.0
 
 
 @loop_njit
@@ -240,7 +260,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
     K_clik, lam_clik, weighting = clik_par[0], clik_par[1], clik_par[2] > 0.5
     n_arm = q_init.shape[0]
     has_cmd = att_cmd.shape[0] > 0
-    nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par[0], two_nn)
+    nn_args = (W_nn, c_nn, sizes_nn, widths_nn, nn_par, two_nn)
     rec_log = rec[4]
     (latch, window, dist, drag, ema, u_prev, f_nn, px, vd, v_prev, w_prev, xd, xd_new, w_fw, pwm,
      pwm_sat, x, xdot, p_W, v_W, w_W, quat, dq, omega, omega_cmd, sat, we, U, s_held, att_held,
@@ -474,7 +494,8 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
             arm_tabs[0].copy(), z(n_arm), e(n_arm), z(6 + n_arm), e(n2), e(3), e(n2),
             clik[4].copy(), z(n_r), e(n_r), e(n2), e(n2), e(n_arm), e(n_arm), e(n_arm), e(3),
             e(8 + n2))  # fmt: skip
-    nn_work = (e(21), e((3, 3)), e(14 + n2), e(n_nn), e(4), e(4), e(4), e(4), e(12))
+    nn_work = (e(21), e((3, 3)), e(14 + n2), e(n_nn), e(4), e(4), e(4), e(4), e(12),
+               z(DETECTOR_STATE), e(4))  # (the total-loss detector's state, from 0)
     fb = (e((6 + n_arm, 6 + n_arm)), e(6 + n_arm), e((4 * n_arm + 12, 3)), e(3), e(3), e(3), e(3),
           e(3), e(3))  # fmt: skip
     _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,

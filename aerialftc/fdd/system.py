@@ -20,8 +20,11 @@ cmd_φ, cmd_θ, cmd_ψ), ``arm_state`` (2n, only for a vehicle with an arm). Out
 the previous step's commanded U (4) — the desired U through the compensator and the mixer limits
 (see :mod:`aerialftc.fdd.data`); in the Crazyflie structure the U the commands give through the
 power distribution divided by f̂ (7.1), the PWM map (2.86) and 2.47, as Fig 7.3 feeds its FDD.
-A model records the structure its data was flown in (``info["structure"]``, absent: the six-DoF
-one) and flies only there: the two estimate different factors (a rotor's speed, 2.48, or its
+With a total-loss detector in the model (``FddModel.detector``, :mod:`aerialftc.fdd.total_loss`)
+the state also holds its counts (4) and latch flags (4); once it latches, the lost rotor's EMA
+is 0 (estimate: the 1e-3 floor, as the perfect FDD's for a total loss) and the whole state is
+held. A model records the structure its data was flown in (``info["structure"]``, absent: the
+six-DoF one) and flies only there: the two estimate different factors (a rotor's speed, 2.48, or its
 desired PWM, 7.3).
 
 A bundle is one ``.npz`` of arrays plus a JSON string; :func:`load_model` refuses a missing,
@@ -58,6 +61,12 @@ from aerialftc.fdd.inference import (
     two_net_work_size,
 )
 from aerialftc.fdd.spec import NetworkSpec
+from aerialftc.fdd.total_loss import (
+    DETECTOR_STATE,
+    TotalLossDetector,
+    any_latched,
+    total_loss_update_into,
+)
 from aerialftc.frames import STATE_SIZE
 from aerialftc.vehicles import GRAVITY
 
@@ -67,6 +76,7 @@ from aerialftc.fdd import STRUCTURES  # noqa: E402
 
 NET_ROLES = {"two_net": ("sysid", "fault"), "one_net": ("fault",), "bank": ("r1", "r2", "r3", "r4")}
 DEFAULT_ALPHA = 0.02  # EMA weight per 2 ms step: time constant ≈ 0.1 s
+DETECTOR_ROLE = "total"  # the total-loss detector's arrays in a bundle
 
 
 def sysid_columns(n_features: int) -> np.ndarray:
@@ -146,6 +156,8 @@ class FddModel:
     ``nets`` maps roles to nets: ``two_net`` → ``sysid``, ``fault``; ``one_net`` → ``fault``;
     ``bank`` → ``r1``..``r4``. ``alpha`` is the EMA weight per ``period`` seconds.
     ``info`` is free-form provenance (network kind, algorithm, dataset, command).
+    ``detector``: the total-loss detector beside the nets (:mod:`aerialftc.fdd.total_loss`),
+    or None (the estimate alone, as before issue 28).
     """
 
     structure: str
@@ -155,6 +167,7 @@ class FddModel:
     alpha: float = DEFAULT_ALPHA
     period: float = 0.002
     info: dict = field(default_factory=dict)
+    detector: TotalLossDetector | None = None
     _merged: NumpyNet | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
@@ -177,6 +190,14 @@ class FddModel:
             if spec.n_in != n_in or spec.n_out != n_out:
                 raise ValueError(f"FddModel.nets[{role!r}] must map {n_in} -> {n_out}, "
                                  f"got {spec.n_in} -> {spec.n_out}")  # fmt: skip
+        det = self.detector
+        if det is not None:
+            if not isinstance(det, TotalLossDetector):
+                raise ValueError(f"FddModel.detector must be a TotalLossDetector, got "
+                                 f"{type(det).__name__}")  # fmt: skip
+            if det.net.spec.n_in != n_f:
+                raise ValueError(f"FddModel.detector must take the {n_f} features, got "
+                                 f"{det.net.spec.n_in}")  # fmt: skip
         merged = None
         if self.structure == "bank":
             try:
@@ -248,11 +269,12 @@ class FddModel:
                 "feature_names": list(net.feature_names),
                 "output_names": list(net.output_names),
             }
-            for i, (w, b) in enumerate(zip(net.weights, net.biases, strict=True)):
-                arrays[f"{role}.W{i}"] = w
-                arrays[f"{role}.b{i}"] = b
-            for name in ("x_offset", "x_gain", "y_offset", "y_gain"):
-                arrays[f"{role}.{name}"] = getattr(net, name)
+            arrays.update(_net_arrays(role, net))
+        if self.detector is not None:
+            d = self.detector
+            meta["detector"] = {"spec": d.net.spec.to_dict(), "threshold": d.threshold,
+                                "confirm": d.confirm, "info": d.info}  # fmt: skip
+            arrays.update(_net_arrays(DETECTOR_ROLE, d.net))
         with open(path, "wb") as f:
             np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
         return path
@@ -290,6 +312,35 @@ def _check_finite(d, path: Path) -> None:
                              "be finite)")  # fmt: skip
 
 
+def _net_arrays(role: str, net: NumpyNet) -> dict:
+    """The arrays of ``net`` in a bundle, under ``role.``."""
+    arrays = {}
+    for i, (w, b) in enumerate(zip(net.weights, net.biases, strict=True)):
+        arrays[f"{role}.W{i}"] = w
+        arrays[f"{role}.b{i}"] = b
+    for name in ("x_offset", "x_gain", "y_offset", "y_gain"):
+        arrays[f"{role}.{name}"] = getattr(net, name)
+    return arrays
+
+
+def _load_net(d, role: str, m: dict, meta: dict) -> NumpyNet:
+    """The net ``role`` of an open bundle ``d`` (``m`` its metadata)."""
+    spec = NetworkSpec.from_dict(m["spec"])
+    n_layers = len(spec.layer_sizes)
+    return NumpyNet(
+        spec=spec,
+        weights=tuple(d[f"{role}.W{i}"] for i in range(n_layers)),
+        biases=tuple(d[f"{role}.b{i}"] for i in range(n_layers)),
+        x_offset=d[f"{role}.x_offset"],
+        x_gain=d[f"{role}.x_gain"],
+        y_offset=d[f"{role}.y_offset"],
+        y_gain=d[f"{role}.y_gain"],
+        feature_names=tuple(m.get("feature_names", ())),
+        output_names=tuple(m.get("output_names", ())),
+        vehicle=meta.get("vehicle", ""),
+    )
+
+
 def load_model(path, expected_vehicle=None) -> FddModel:
     """Read an FDD model bundle; one-line ValueError for a bad file, a non-finite array, another
     vehicle, or (``expected_vehicle`` a :class:`~aerialftc.vehicles.Vehicle` or its name)
@@ -306,21 +357,15 @@ def load_model(path, expected_vehicle=None) -> FddModel:
             if meta.get("format_version") != MODEL_FORMAT_VERSION:
                 raise ValueError(f"format_version {meta.get('format_version')!r}, "
                                  f"this library reads {MODEL_FORMAT_VERSION}")  # fmt: skip
-            nets = {}
-            for role, m in meta["nets"].items():
-                spec = NetworkSpec.from_dict(m["spec"])
-                n_layers = len(spec.layer_sizes)
-                nets[role] = NumpyNet(
-                    spec=spec,
-                    weights=tuple(d[f"{role}.W{i}"] for i in range(n_layers)),
-                    biases=tuple(d[f"{role}.b{i}"] for i in range(n_layers)),
-                    x_offset=d[f"{role}.x_offset"],
-                    x_gain=d[f"{role}.x_gain"],
-                    y_offset=d[f"{role}.y_offset"],
-                    y_gain=d[f"{role}.y_gain"],
-                    feature_names=tuple(m.get("feature_names", ())),
-                    output_names=tuple(m.get("output_names", ())),
-                    vehicle=meta.get("vehicle", ""),
+            nets = {role: _load_net(d, role, m, meta) for role, m in meta["nets"].items()}
+            detector = None
+            if "detector" in meta:
+                m = meta["detector"]
+                detector = TotalLossDetector(
+                    net=_load_net(d, DETECTOR_ROLE, m, meta),
+                    threshold=float(m["threshold"]),
+                    confirm=m["confirm"],
+                    info=dict(m.get("info", {})),
                 )
             model = FddModel(
                 structure=meta["structure"],
@@ -330,6 +375,7 @@ def load_model(path, expected_vehicle=None) -> FddModel:
                 alpha=float(meta["alpha"]),
                 period=float(meta["period"]),
                 info=dict(meta.get("info", {})),
+                detector=detector,
             )
     except _NonFinite as exc:
         raise ValueError(str(exc)) from None
@@ -406,6 +452,11 @@ class NeuralFdd(LeafSystem):
         self._control = self.DeclareVectorInputPort(control_port, 4)
         self._arm = self.DeclareVectorInputPort("arm_state", n_arm) if n_arm else None
         x0 = np.concatenate([np.ones(4), [vehicle.mass * GRAVITY, 0.0, 0.0, 0.0]])  # hover U
+        det = model.detector
+        if det is not None:  # the total-loss detector's counts and latch flags, from 0
+            x0 = np.concatenate([x0, np.zeros(DETECTOR_STATE)])
+            self._det = (*det.net.dense, det.params)
+            self._det_work = (np.empty(int(det.net.dense[3][-1])), np.empty(4))
         self._xd = self.DeclareDiscreteState(BasicVector(x0))  # [EMA (4), previous U_cmd (4)]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -447,13 +498,24 @@ class NeuralFdd(LeafSystem):
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state(self._xd).get_value()
-        ema, u_prev = xd[:4], xd[4:]
+        ema, u_prev = xd[:4], xd[4:8]
+        if self._model.detector is not None and any_latched(xd[8:]):
+            # a total loss diagnosed: the state is held (aerialftc.fdd.total_loss)
+            discrete_state.get_mutable_vector(self._xd).set_value(xd)
+            return
         arm = self._arm.Eval(context) if self._arm is not None else None
         x = fdd_features(self._state_in.Eval(context), u_prev, arm)
         raw = self._model.raw_estimate(x)
         f_hat = np.clip(ema, EFFECTIVENESS_FLOOR, 1.0)  # what the compensator uses now
         u_cmd = self._commanded(self._control.Eval(context), self._vehicle, f_hat)
-        new = np.empty(8)
+        new = np.empty(xd.size)
         new[:4] = self._alpha * raw + (1.0 - self._alpha) * ema  # EMA (Ch 3.2.3)
-        new[4:] = u_cmd
+        new[4:8] = u_cmd
+        if self._model.detector is not None:  # the total-loss rule, on the same features
+            new[8:] = xd[8:]
+            W, c, sizes, widths, par = self._det
+            lost = total_loss_update_into(W, c, sizes, widths, par, np.ascontiguousarray(x),
+                                          *self._det_work, new[8:])  # fmt: skip
+            if lost >= 0:
+                new[lost] = 0.0  # its estimate: clip(0) = the floor, latched
         discrete_state.get_mutable_vector(self._xd).set_value(new)
