@@ -8,6 +8,9 @@
                         [--network feedforward] [--algorithm br] [--hidden 10] [--epochs 60]
     aerialftc fdd eval --out DIR [--train train.npz --test test.npz]
     aerialftc fdd ship CRAZYFLIE|CRAZYFLIE_AM [--out model.npz] [--data-out data.npz]
+    aerialftc fdd ship-detector LARGE_AM [--out model.npz]
+    aerialftc fdd evaluate-detector LARGE_AM --out DIR [--model model.npz] [--flights N]
+                                    [--long-flights N]
 
 ``train`` and ``eval`` need PyTorch (``pip install 'aerialftc[train]'``); without it they say
 so in one line (exit 2) and ``generate`` still works.
@@ -15,6 +18,13 @@ so in one line (exit 2) and ``generate`` still works.
 ``ship`` rebuilds a shipped Crazyflie model from its recipe (:mod:`aerialftc.fdd.ship`): flies
 the training flights in the firmware structure, trains, and writes the model to the package's
 ``fdd/models/`` (or ``--out``).
+
+``ship-detector`` retrains the total-loss detector of a shipped model from its recipe
+(:mod:`aerialftc.fdd.detector`, :data:`aerialftc.fdd.ship.DETECTOR_RECIPES`) and writes it
+beside the model's estimator nets, which it leaves as they are. ``evaluate-detector`` flies the
+recipe's held-out flights with the detector in the loop and prints its detection latency,
+missed detections and false alarms per flight-hour (DIR/detector_eval.csv, one row a flight;
+DIR/detector_eval.json, the figures).
 
 ``eval`` without datasets generates small ones (training seed 1, held-out seed 2), prints the
 comparison table, writes DIR/fdd_eval.csv (and the datasets it generated).
@@ -102,6 +112,18 @@ def add_fdd_parser(subparsers) -> None:
     sh.add_argument("vehicle", choices=tuple(RECIPES), help="vehicle of the model")
     sh.add_argument("--out", help="model file (default: the shipped model in the package)")
     sh.add_argument("--data-out", help="also write the training dataset here (.npz)")
+    from aerialftc.fdd.ship import DETECTOR_RECIPES
+
+    sd = sub.add_parser("ship-detector", help="retrain a shipped model's total-loss detector")
+    sd.add_argument("vehicle", choices=tuple(DETECTOR_RECIPES), help="vehicle of the model")
+    sd.add_argument("--out", help="model file (default: the shipped model in the package)")
+    ed = sub.add_parser("evaluate-detector",
+                        help="fly held-out flights with a total-loss detector and score it")
+    ed.add_argument("vehicle", choices=tuple(DETECTOR_RECIPES), help="vehicle of the model")
+    ed.add_argument("--model", help="model file (default: the vehicle's shipped model)")
+    ed.add_argument("--out", required=True, help="output directory")
+    ed.add_argument("--flights", type=int, help="random held-out flights (default: recipe's)")
+    ed.add_argument("--long-flights", type=int, help="held-out long missions (recipe's)")
     fdd.set_defaults(func=cmd_fdd)
 
 
@@ -165,18 +187,20 @@ def cmd_fdd(args) -> int:
 
     cmd = args.fdd_command
     try:  # before anything is flown, trained or written
-        if cmd == "eval":
+        if cmd in ("eval", "evaluate-detector"):
             check_out_dir(args.out)
-        elif cmd == "ship":
+        elif cmd in ("ship", "ship-detector"):
             from aerialftc.fdd.system import shipped_model_path
 
             check_out_file(args.out or shipped_model_path(args.vehicle))
-            if args.data_out:
+            if getattr(args, "data_out", None):
                 check_out_file(args.data_out, "--data-out")
         else:
             check_out_file(args.out)
     except ValueError as err:
         raise _usage(err) from None
+    if cmd == "evaluate-detector":
+        return _evaluate_detector(args)
     if cmd == "generate":
         data = _generate(args, flights=args.flights, fault_free=args.fault_free, seed=args.seed)
         data.save(args.out)
@@ -197,6 +221,16 @@ def cmd_fdd(args) -> int:
               f"completed), {len(data.X)} samples; {model.structure} {model.info['network']} "
               f"{model.info['algorithm']} trained; {time.perf_counter() - t0:.0f} s; "
               f"written to {path}")  # fmt: skip
+        return 0
+    if cmd == "ship-detector":
+        from aerialftc.fdd.ship import build_detector
+
+        t0 = time.perf_counter()
+        model, path = build_detector(args.vehicle, args.out, progress=True)
+        d = model.detector
+        print(f"total-loss detector: {d.info['training_flights']} training flights, "
+              f"{d.info['n_samples']} samples, threshold {d.threshold:.3f} (logit), confirm "
+              f"{d.confirm}; {time.perf_counter() - t0:.0f} s; written to {path}")  # fmt: skip
         return 0
     from aerialftc.fdd import evaluate as ev
 
@@ -252,6 +286,31 @@ def cmd_fdd(args) -> int:
             models[key].save(tmp / "best_model.npz")
     print(f"best (lowest rmse): {best['structure']} {best['network']} {best['training']}; "
           f"written to {out / 'fdd_eval.csv'}")  # fmt: skip
+    return 0
+
+
+def _evaluate_detector(args) -> int:
+    """``fdd evaluate-detector``: held-out flights, the figures, DIR/detector_eval.csv|json."""
+    from aerialftc.fdd.detector import evaluate_detector, format_summary, write_evaluation
+    from aerialftc.fdd.ship import detector_recipe
+    from aerialftc.fdd.system import load_model
+
+    for flag, n in (("--flights", args.flights), ("--long-flights", args.long_flights)):
+        if n is not None and n < 0:
+            raise _usage(f"{flag} must be >= 0, got {n}")
+    r = detector_recipe(args.vehicle)
+    try:
+        if args.model:
+            load_model(args.model, expected_vehicle=args.vehicle)
+        t0 = time.perf_counter()
+        rows, summary = evaluate_detector(r, args.model, n_random=args.flights,
+                                          n_long=args.long_flights, progress=True)  # fmt: skip
+    except ValueError as err:
+        raise _usage(err) from None
+    print(format_summary(summary))
+    out = write_evaluation(rows, summary, args.out)
+    print(f"{len(rows)} flights in {time.perf_counter() - t0:.0f} s; written to "
+          f"{out / 'detector_eval.csv'} and detector_eval.json")  # fmt: skip
     return 0
 
 

@@ -88,6 +88,92 @@ RECIPES = {
 }
 
 
+@dataclass(frozen=True)
+class DetectorRecipe:
+    """How a shipped total-loss detector is made (:mod:`aerialftc.fdd.detector`): the flights
+    (``flights`` random ones from ``scenario`` of ``duration`` s with the ``controllers`` and
+    ``moves``, ``long_flights`` of ``long_scenario``, drawn from ``seed``; partial losses up to
+    ``partial_max``), the net (``hidden``, Adam at ``lr`` for ``epochs`` in batches of
+    ``batch``, seeded by ``train_seed``), the rule (``confirm`` updates, the threshold
+    ``margin`` logits above the training negatives' peak) and the held-out flights
+    (``test_seed``, ``test_flights``, ``test_long_flights``; the named ones on
+    ``hover_scenario`` and ``long_scenario`` at ``long_onset``)."""
+
+    vehicle: str
+    scenario: str
+    long_scenario: str
+    hover_scenario: str
+    seed: int
+    flights: int
+    long_flights: int
+    test_seed: int
+    test_flights: int
+    test_long_flights: int
+    duration: float = 4.0
+    controllers: tuple[str, ...] = ("ISMC_h", "AISMC_ph", "AISMC_rh")
+    moves: tuple[float, float, float] = (0.8, 0.3, 0.6)
+    partial_max: float = 0.30
+    long_onset: float = 150.0
+    beyond_losses: tuple[float, ...] = (0.4, 0.5, 0.7, 0.9)
+    hidden: tuple[int, ...] = (16,)
+    lr: float = 0.01
+    epochs: int = 30
+    batch: int = 1024
+    train_seed: int = 0
+    confirm: int = 5
+    margin: float = 2.0
+
+    def command(self) -> str:
+        return f"aerialftc fdd ship-detector {self.vehicle}"
+
+    def to_dict(self) -> dict:
+        from dataclasses import asdict
+
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+DETECTOR_RECIPES = {
+    "LARGE_AM": DetectorRecipe(
+        vehicle="LARGE_AM",
+        scenario="am-hover-fault",
+        long_scenario="farm-coverage",
+        hover_scenario="am-hover-fault",
+        seed=28,
+        flights=240,
+        long_flights=8,
+        test_seed=29,
+        test_flights=200,
+        test_long_flights=20,
+    ),
+}
+
+
+def detector_recipe(vehicle: str) -> DetectorRecipe:
+    """The detector recipe of ``vehicle``; one-line ValueError for another vehicle."""
+    if vehicle not in DETECTOR_RECIPES:
+        raise ValueError(f"no total-loss detector recipe for {vehicle!r}; recipes: "
+                         f"{', '.join(DETECTOR_RECIPES)}")  # fmt: skip
+    return DETECTOR_RECIPES[vehicle]
+
+
+def build_detector(vehicle: str, out=None, *, progress: bool = False):
+    """Train ``vehicle``'s total-loss detector from its recipe and write the shipped model
+    (or ``out``) with it beside the estimator's nets, which are kept as they are (read from
+    the shipped model). Returns ``(model, path)``. Needs PyTorch."""
+    from dataclasses import replace
+
+    from aerialftc.fdd.detector import train_detector
+    from aerialftc.fdd.system import load_model, shipped_model_path
+
+    r = detector_recipe(vehicle)
+    shipped = shipped_model_path(vehicle)
+    det, _ = train_detector(r, progress=progress, model_path=shipped)
+    model = replace(load_model(shipped), detector=det)
+    path = Path(out) if out is not None else shipped
+    model.save(path)
+    return model, path
+
+
 def recipe(vehicle: str) -> ShipRecipe:
     """The recipe of ``vehicle``'s shipped model; one-line ValueError for another vehicle."""
     if vehicle not in RECIPES:
@@ -139,5 +225,6 @@ def build_shipped(vehicle: str, out=None, *, data_out=None, progress: bool = Fal
     return model, data, path
 
 
-__all__ = ["RECIPES", "ShipRecipe", "build_shipped", "generate_recipe_data", "recipe",
+__all__ = ["DETECTOR_RECIPES", "RECIPES", "DetectorRecipe", "ShipRecipe", "build_detector",
+           "build_shipped", "detector_recipe", "generate_recipe_data", "recipe",
            "train_recipe"]  # fmt: skip
