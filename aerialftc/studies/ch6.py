@@ -27,10 +27,15 @@ writes, in ``DIR``::
                           relative difference from the tuning engine's objectives of the member
     fronts.csv            per run: front size and the front's minimum of every objective
     gains.csv / .md       the picked gains beside Table 6.4 (AISMC_ph, AISMC_rh, active)
-    claims.csv / .md      the Chapter 6 claims (aerialftc.studies.claims, part "ch6") beside
-                          the thesis's words: holds / partly / does not hold, decided by the
-                          claims' own rules on the Drake flights of the picked gains and on the
-                          front minima; claims_detail.csv: every comparison
+    claims.json / .csv / .md  the Chapter 6 claims (aerialftc.studies.claims, part "ch6")
+                          beside the thesis's words: status (holds / partly / does not hold /
+                          not run), seeds (per seed) and evidence rows; each compares exactly
+                          what its section compares, decided on the Pareto fronts (each
+                          front's minimum of the index), "holds in k of N" over the seeds;
+                          the picked members' Drake flights and the rows beyond the thesis
+                          decide nothing; claims_detail.csv: every comparison
+    reaching_laws.csv/.md the reaching laws alone: ISMC's picked gains flown with sgn, tanh
+                          (ISMC_h) and sat (ISMC_b), lambda 0.3 (flights/reaching-ISMC-MODE/)
     fig6_IAE_n.png …      the four indices per DoF, controllers side by side, passive and active
     fig6_fronts.png       the Pareto fronts (IAE_f against IFAP and IACI, Z), as Figs 6.8–6.21
 
@@ -39,6 +44,9 @@ tuning runs (``run.json`` has its record) and flights (``summary.json``) are reu
 unfinished run resumes from its checkpoint and stored evaluations. A run whose flights all
 failed is finished with an empty front; its row says "no front". A confirmation flight that
 cannot load or fly is recorded with status "error".
+
+``--seeds N`` tunes every controller N times (seeds ``--seed`` … ``--seed``+N−1; the k-th
+further seed's runs are ``NAME-MODE-seedK``), seed by seed, each run resumable on its own.
 
 ``--quick`` uses population 8 and 3 generations for every controller (a smoke check).
 """
@@ -88,7 +96,8 @@ class StudySettings:
     quick: bool = False
     pop: int | None = None  # override of Table 6.1 / --quick
     gens: int | None = None
-    seed: int = 0
+    seed: int = 0  # the first seed; seed k of --seeds N is seed + k
+    seeds: int = 1  # independent tunings of every controller (--seeds N)
     keep: float = 0.25  # fraction kept by each range stage of the pick
     engine: str | None = None  # tuning engine; None: tune()'s default for the scenario
 
@@ -117,9 +126,17 @@ class RunRecord:
     wall_time_s: float  # of the run, every call (run.json's record)
     front_size: int
 
+    seed_index: int = 0  # k of --seeds N (the run's seed: settings.seed + k)
+
     @property
     def key(self) -> str:
-        return f"{self.controller}-{self.mode}"
+        return run_key(self.controller, self.mode, self.seed_index)
+
+
+def run_key(controller: str, mode: str, k: int = 0) -> str:
+    """The run's folder name under tuning/ and flights/: NAME-MODE, NAME-MODE-seedK for the
+    k-th further seed (k >= 1), so that a one-seed study keeps its layout."""
+    return f"{controller}-{mode}" + (f"-seed{k}" if k else "")
 
 
 def check_settings(settings: StudySettings):
@@ -142,7 +159,8 @@ def check_settings(settings: StudySettings):
     bad = [m for m in settings.modes if m not in MODES]
     if bad or not settings.modes:
         raise ValueError(f"unknown mode {bad[0] if bad else ''!r}; choose from {', '.join(MODES)}")
-    for name, value in (("pop", settings.pop), ("gens", settings.gens)):
+    for name, value in (("pop", settings.pop), ("gens", settings.gens),
+                        ("seeds", settings.seeds)):  # fmt: skip
         if value is not None and (
             isinstance(value, bool) or not isinstance(value, int) or value < 1
         ):
@@ -171,23 +189,25 @@ def _record(run: Path) -> dict | None:
     return json.loads(path.read_text()).get("record") if path.is_file() else None
 
 
-def tune_one(settings, base, controller, mode, out: Path, *, workers=1, scheduler=None, log=None):
-    """Tune (or resume, or reuse) the run of ``controller`` in ``mode``; a :class:`RunRecord`.
+def tune_one(settings, base, controller, mode, out: Path, *, workers=1, scheduler=None, log=None,
+             k: int = 0):  # fmt: skip
+    """Tune (or resume, or reuse) the run of ``controller`` in ``mode`` with seed
+    ``settings.seed + k``; a :class:`RunRecord`.
 
     A run whose evaluations all failed has an empty front (:class:`EmptyFrontError`); it is
     finished all the same, and the study goes on (its row says "no front").
     """
     from aerialftc.tuning.runner import EmptyFrontError, tune
 
-    run = out / "tuning" / f"{controller}-{mode}"
+    run = out / "tuning" / run_key(controller, mode, k)
     pop, gens = settings.budget(controller)
     record = _record(run)
     if record is not None:
         return RunRecord(
             controller, mode, "reused", pop, gens, 0, record["wall_time_total_s"],
-            record["front_size"],
+            record["front_size"], k,
         )  # fmt: skip
-    prefix = f"{controller} {mode}: "
+    prefix = f"{controller} {mode}" + (f" seed {settings.seed + k}" if k else "") + ": "
     line = None if log is None else (lambda s: log(prefix + s))
     try:
         if (run / "run.json").is_file():
@@ -203,7 +223,7 @@ def tune_one(settings, base, controller, mode, out: Path, *, workers=1, schedule
                 algorithm="mopso",
                 pop=pop,
                 gens=gens,
-                seed=settings.seed,
+                seed=settings.seed + k,
                 out_dir=run,
                 workers=workers,
                 scheduler=scheduler,
@@ -217,7 +237,7 @@ def tune_one(settings, base, controller, mode, out: Path, *, workers=1, schedule
         result = err.result
     return RunRecord(
         controller, mode, state, pop, gens, result.n_flown,
-        result.record["wall_time_total_s"], len(result.F),
+        result.record["wall_time_total_s"], len(result.F), k,
     )  # fmt: skip
 
 
@@ -290,19 +310,20 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
     progress_path = out / "progress.json"
     progress = json.loads(progress_path.read_text()) if progress_path.is_file() else {}
     records = []
-    for controller in settings.controllers:
-        for mode in settings.modes:
-            rec = tune_one(
-                settings, base, controller, mode, out, workers=workers, scheduler=scheduler,
-                log=log,
-            )  # fmt: skip
-            progress[rec.key] = {**asdict(rec), "key": rec.key}
-            write_json(progress_path, progress)
-            records.append(rec)
-            say(
-                f"{rec.key}: {rec.state}, {rec.n_flown} evaluations flown, front of "
-                f"{rec.front_size} ({rec.wall_time_s:.0f} s)"
-            )
+    runs = [(k, c, m) for k in range(settings.seeds) for c in settings.controllers
+            for m in settings.modes]  # fmt: skip
+    for k, controller, mode in runs:  # seed by seed: a stopped study has whole seeds first
+        rec = tune_one(
+            settings, base, controller, mode, out, workers=workers, scheduler=scheduler,
+            log=log, k=k,
+        )  # fmt: skip
+        progress[rec.key] = {**asdict(rec), "key": rec.key}
+        write_json(progress_path, progress)
+        records.append(rec)
+        say(
+            f"{rec.key}: {rec.state}, {rec.n_flown} evaluations flown, front of "
+            f"{rec.front_size} ({rec.wall_time_s:.0f} s)"
+        )
     # pick and fly through Drake
     jobs, picks = [], {}
     for rec in records:
@@ -322,6 +343,7 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
         }
         if not (flight / "summary.json").is_file():
             jobs.append((str(path), str(flight), objectives, not settings.quick))
+    jobs += reaching_law_jobs(out, records, picks, objectives)
     if jobs:
         say(f"flying {len(jobs)} picked gain sets through the Drake diagram")
         executor, client = _executor(workers, scheduler)
@@ -337,9 +359,61 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
                 executor.shutdown(wait=True)
             if client is not None:
                 client.close()
-    tables = collect(out, records, picks, objectives)
+    tables = collect(out, records, picks, objectives, settings)
     write_outputs(out, tables, settings)
     return tables
+
+
+# -- the reaching laws alone: ISMC's picked gains flown with sgn, tanh and sat ---------------------
+REACHING_LAWS = {"ISMC": "sgn", "ISMC_h": "tanh", "ISMC_b": "sat"}
+
+
+def reaching_law_jobs(out: Path, records, picks, objectives) -> list[tuple]:
+    """Flights of ISMC's picked gains (k1, k2, c1, c2 per DoF; the same surface and gains)
+    with the tanh (ISMC_h) and saturation (ISMC_b) reaching laws, λ the controllers' default
+    (0.3, Table 7.2's continuous λ), into ``flights/reaching-<ISMC key>/<controller>``; the
+    ISMC's own flight is its picked member's. Only flights not yet flown."""
+    from aerialftc.scenario import load_scenario
+
+    jobs = []
+    for rec in records:
+        if rec.controller != "ISMC" or picks.get(rec.key) is None:
+            continue
+        picked = load_scenario(out / "flights" / rec.key / "scenario.toml")
+        for law in ("ISMC_h", "ISMC_b"):
+            d = out / "flights" / f"reaching-{rec.key}" / law
+            if (d / "summary.json").is_file():
+                continue
+            d.mkdir(parents=True, exist_ok=True)
+            same = picked.replace(controller=law, gains=dict(picked.gains), gains_preset="",
+                                  name=f"{picked.name}-{law}-same-gains")  # fmt: skip
+            (d / "scenario.toml").write_text(same.to_toml())
+            jobs.append((str(d / "scenario.toml"), str(d), objectives, False))
+    return jobs
+
+
+def reaching_law_rows(out: Path, records, objectives) -> list[dict]:
+    """The same-gain reaching-law table: per ISMC run (mode, seed) the IFAP, IACI and IAE_f of
+    each DoF with sgn, tanh and sat on ISMC's picked gains (Drake flights)."""
+    rows = []
+    for rec in records:
+        if rec.controller != "ISMC":
+            continue
+        dirs = {"ISMC": out / "flights" / rec.key}
+        dirs |= {law: out / "flights" / f"reaching-{rec.key}" / law for law in ("ISMC_h", "ISMC_b")}
+        for law, d in dirs.items():
+            path = d / "summary.json"
+            if not path.is_file():
+                continue
+            summary = json.loads(path.read_text())
+            row = {"mode": rec.mode, "seed_index": rec.seed_index, "controller": law,
+                   "reaching_law": REACHING_LAWS[law], "status": summary["status"]}  # fmt: skip
+            values = summary.get("objectives", {})
+            for index in ("IFAP", "IACI", "IAE_f"):
+                for dof in DOF_NAMES:
+                    row[f"{index}_{dof}"] = values.get(f"{index}_{dof}")
+            rows.append(row)
+    return rows
 
 
 # =================================================================================================
@@ -347,24 +421,27 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
 # =================================================================================================
 
 
-def collect(out: Path, records, picks, objectives) -> dict:
-    """The study's tables from its run and flight directories."""
+def collect(out: Path, records, picks, objectives, settings: StudySettings | None = None) -> dict:
+    """The study's tables from its run and flight directories; ``verdicts["seeds"]`` the
+    claims' inputs per seed: ``front_rows`` (every run: its front's minima, status "no front"
+    when it is empty) and ``drake_rows`` (every picked member's Drake flight, crashed or not)."""
     from aerialftc.tuning.pareto import read_front
 
+    seed0 = 0 if settings is None else settings.seed
     comparison, fronts, gains = [], [], []
-    drake_table, front_table = {}, {}
     for rec in records:
-        key = (rec.controller, rec.mode)
         _, X, obj_labels, F = read_front(out / "tuning" / rec.key / "front.csv")
-        fr = {"controller": rec.controller, "mode": rec.mode, "front_size": len(F)}
+        fr = {"controller": rec.controller, "mode": rec.mode, "seed": seed0 + rec.seed_index,
+              "seed_index": rec.seed_index, "status": "completed" if len(F) else "no front",
+              "front_size": len(F)}  # fmt: skip
         minima = {lab: float(F[:, j].min()) for j, lab in enumerate(obj_labels)} if len(F) else {}
         fr.update({lab: minima.get(lab) for lab in obj_labels})
         fronts.append(fr)
-        if minima:
-            front_table[key] = minima
         row = {
             "controller": rec.controller,
             "mode": rec.mode,
+            "seed": seed0 + rec.seed_index,
+            "seed_index": rec.seed_index,
             "status": "no front",
             "front_size": len(F),
             "pick_row": None,
@@ -389,15 +466,15 @@ def collect(out: Path, records, picks, objectives) -> dict:
                     if values.get(k) is not None
                 ]  # fmt: skip
                 row["max_rel_diff_engine"] = max(diffs) if diffs else None
-                drake_table[key] = values
             for label in obj_labels:
                 row[label] = values.get(label)
             spec = controller_spec(rec.controller)
             for field in spec.tuned:
                 gains.append(
-                    {"controller": rec.controller, "mode": rec.mode, "gain": field}
+                    {"controller": rec.controller, "mode": rec.mode, "gain": field,
+                     "seed": seed0 + rec.seed_index}
                     | {d: p["x"][f"{field}_{d}"] for d in DOF_NAMES}
-                )
+                )  # fmt: skip
         else:
             for label in obj_labels:
                 row[label] = None
@@ -410,14 +487,20 @@ def collect(out: Path, records, picks, objectives) -> dict:
                     {"controller": controller, "mode": "Table 6.4", "gain": field}
                     | {d: float(v) for d, v in zip(DOF_NAMES, getattr(preset, field), strict=True)}
                 )
-    drake_rows = [r for r in comparison if (r["controller"], r["mode"]) in drake_table]
-    front_rows = [r for r in fronts if (r["controller"], r["mode"]) in front_table]
-    verdicts = {"drake": {"rows": drake_rows}, "front": {"rows": front_rows}}
+    n_seeds = 1 + max((r.seed_index for r in records), default=0)
+    reaching = reaching_law_rows(out, records, objectives)
+    verdicts = {"seeds": [
+        {"seed": seed0 + k,
+         "front_rows": [r for r in fronts if r["seed_index"] == k],
+         "drake_rows": [r for r in comparison if r["seed_index"] == k]}
+        for k in range(n_seeds)
+    ], "reaching_laws": reaching}  # fmt: skip
     return {
         "comparison": comparison,
         "fronts": fronts,
         "gains": gains,
         "verdicts": verdicts,
+        "reaching_laws": reaching,
         "objectives": list(objectives),
         "records": records,
     }
@@ -504,47 +587,63 @@ def ch6_claims() -> list:
     return [c for c in all_claims() if c.part == "ch6"]
 
 
-def claim_rows(sources: dict) -> list[dict]:
-    """Rows of claims.csv: one per claim, its verdict on each source (``{"drake": results,
-    "front": results}``, results as the claims' part "ch6": ``{"rows": [...]}``) side by side."""
+def claim_verdicts(verdicts: dict) -> list[tuple]:
+    """[(claim, Verdict), ...]: each Chapter 6 claim decided by its own rule on the study's
+    seeds (``verdicts`` as :func:`collect` gives them, the claims' part "ch6")."""
+    return [(claim, claim.decide(verdicts)) for claim in ch6_claims()]
+
+
+def claim_rows(verdicts: dict) -> list[dict]:
+    """Rows of claims.csv / claims.json: one per claim, its verdict (decided on the Pareto
+    fronts, "holds in k of N" over the seeds), the per-seed statuses and the evidence rows."""
     rows = []
-    for claim in ch6_claims():
-        row = {
-            "id": claim.id,
-            "section": claim.section,
-            "statement": claim.statement,
-            "thesis": claim.thesis,
-            "measured_by": claim.measure,
-        }
-        for source, results in sources.items():
-            v = claim.decide(results)
-            row[f"{source}_verdict"], row[f"{source}_measured"] = v.status, v.measured
-        rows.append(row)
+    for claim, v in claim_verdicts(verdicts):
+        rows.append({
+            "id": claim.id, "section": claim.section, "statement": claim.statement,
+            "thesis": claim.thesis, "measured_by": claim.measure, "status": v.status,
+            "measured": v.measured, "seeds": list(v.seeds),
+            "evidence": [e.as_dict() for e in v.evidence],
+        })  # fmt: skip
     return rows
 
 
 def claims_markdown(rows: list[dict]) -> str:
+    from aerialftc.studies.claims import CH6_FRONT_MEASURE
+
     lines = [
         "# Chapter 6 claims beside the study's numbers",
         "",
-        "*drake*: the Drake flights of the picked gains; *front*: the minimum of each "
-        "objective over the Pareto front. A comparison holds when the candidate's index is "
-        "lower; a claim holds when all its measured comparisons do, partly when at least half "
-        "do, and does not hold otherwise (aerialftc.studies.claims).",
+        "Each claim compares exactly what its sections compare (aerialftc.studies.claim_rules, "
+        "CH6_SPECS), decided on the Pareto fronts: " + CH6_FRONT_MEASURE + ". A run with an "
+        "empty front, or a picked member that crashed, loses its comparisons; a controller "
+        "not run gives 'not run'. Over N seeds a claim holds when it holds in more than half "
+        "of them. The Drake flights of the picked members, the comparisons beyond the thesis "
+        "and the reaching laws on the same gains are evidence rows that decide nothing.",
         "",
     ]
     lines += _md_table(
-        ["claim", "section", "thesis", "measured by", "drake", "front"],
-        [
-            [r["id"], r["section"], r["statement"], r["measured_by"], r["drake_verdict"],
-             r["front_verdict"]]
-            for r in rows
-        ],
+        ["claim", "section", "thesis", "status", "seeds", "measured"],
+        [[r["id"], r["section"], r["statement"], r["status"], ", ".join(r["seeds"]),
+          r["measured"]] for r in rows],
     )  # fmt: skip
-    lines += ["", "## The numbers", ""]
+    lines += ["", "## Evidence", ""]
     for r in rows:
-        lines += [f"- **{r['id']}** drake: {r['drake_measured']}",
-                  f"  front: {r['front_measured']}"]  # fmt: skip
+        lines.append(f"- **{r['id']}**: {r['status']} ({r['measured']})")
+        for e in r["evidence"]:
+            tag = "" if e["decides"] else " (decides nothing)"
+            lines.append(f"  - {e['label']}{tag}: {e['status']}; {e['measured']}")
+    return "\n".join(lines) + "\n"
+
+
+def reaching_law_markdown(rows: list[dict]) -> str:
+    """The same-gain reaching-law table: IFAP per DoF of sgn, tanh and sat on ISMC's gains."""
+    lines = ["# The reaching laws alone: ISMC's picked gains flown with sgn, tanh and sat", "",
+             "Drake flights; ISMC_h and ISMC_b take ISMC's picked k1, k2, c1, c2 and the "
+             "default lambda 0.3.", ""]  # fmt: skip
+    header = ["mode", "seed", "controller", "law", "status"] + [f"IFAP {d}" for d in DOF_NAMES]
+    lines += _md_table(header, [[r["mode"], r["seed_index"], r["controller"], r["reaching_law"],
+                                 r["status"]] + [r.get(f"IFAP_{d}") for d in DOF_NAMES]
+                                for r in rows])  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -557,19 +656,31 @@ def write_outputs(out: Path, tables: dict, settings: StudySettings) -> None:
     _write_csv(out / "gains.csv", tables["gains"])
     (out / "gains.md").write_text(gains_markdown(tables["gains"]))
     rows = claim_rows(tables["verdicts"])
-    _write_csv(out / "claims.csv", rows)
+    write_json(out / "claims.json", rows)
+    _write_csv(out / "claims.csv", [
+        {**r, "seeds": " ".join(s.replace(" ", "_") for s in r["seeds"]),
+         "evidence": " | ".join(f"{e['label']}: {e['status']}; {e['measured']}"
+                                for e in r["evidence"])} for r in rows])  # fmt: skip
     (out / "claims.md").write_text(claims_markdown(rows))
+    if tables["reaching_laws"]:
+        _write_csv(out / "reaching_laws.csv", tables["reaching_laws"])
+        (out / "reaching_laws.md").write_text(reaching_law_markdown(tables["reaching_laws"]))
     detail = []
-    for source, results in tables["verdicts"].items():
-        for claim in ch6_claims():
-            for c in ch6_comparisons(CH6_SPECS[claim.id], results["rows"]):
-                detail.append({
-                    "claim": claim.id, "source": source, **c,
-                    "candidate": " ".join(c["candidate"]), "reference": " ".join(c["reference"]),
-                })  # fmt: skip
+    for seed in tables["verdicts"]["seeds"]:
+        for source in ("front_rows", "drake_rows"):
+            for claim in ch6_claims():
+                spec = CH6_SPECS[claim.id]
+                for beyond in (False, True):
+                    for c in ch6_comparisons(spec, seed[source], beyond):
+                        detail.append({
+                            "claim": claim.id, "seed": seed["seed"],
+                            "source": source.split("_")[0], **c,
+                            "candidate": " ".join(c["candidate"]),
+                            "reference": " ".join(c["reference"]),
+                        })  # fmt: skip
     _write_csv(out / "claims_detail.csv", detail)
-    plot_indices(out, tables["comparison"], objectives)
-    plot_fronts(out / "fig6_fronts.png", out, tables["records"])
+    plot_indices(out, [r for r in tables["comparison"] if r["seed_index"] == 0], objectives)
+    plot_fronts(out / "fig6_fronts.png", out, [r for r in tables["records"] if r.seed_index == 0])
 
 
 def plot_indices(out: Path, comparison: list[dict], objectives) -> list[Path]:
@@ -660,6 +771,9 @@ def add_ch6_arguments(kinds) -> None:
     p.add_argument("--pop", type=int, help="population of every run (overrides Table 6.1)")
     p.add_argument("--gens", type=int, help="generations of every run (overrides Table 6.1)")
     p.add_argument("--seed", type=int, default=0, help="seed of every run (default 0)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="tune every controller N times (seeds SEED..SEED+N-1); each claim "
+                        "is then 'holds in k of N' (default 1)")  # fmt: skip
     p.add_argument("--engine", choices=("fast", "drake"), help="tuning engine (default: tune's)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
@@ -676,6 +790,8 @@ def cmd_ch6(args) -> int:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     settings = StudySettings(
         scenario=args.scenario,
         controllers=tuple(args.controllers or CONTROLLER_NAMES),
@@ -684,6 +800,7 @@ def cmd_ch6(args) -> int:
         pop=args.pop,
         gens=args.gens,
         seed=args.seed,
+        seeds=args.seeds,
         engine=args.engine,
     )
     from aerialftc.studies.checks import check_outputs
@@ -699,9 +816,8 @@ def cmd_ch6(args) -> int:
         settings, out, workers=args.workers, scheduler=args.scheduler,
         log=None if args.quiet else functools.partial(print, flush=True),
     )  # fmt: skip
-    rows = claim_rows(tables["verdicts"])
-    for r in rows:
-        print(f"{r['id']}: drake {r['drake_verdict']}, front {r['front_verdict']}")
+    for r in claim_rows(tables["verdicts"]):
+        print(f"{r['id']}: {r['status']} ({r['measured']})")
     print(f"study ch6: {time.perf_counter() - wall0:.0f} s; written to {out}")
     return 0 if all(r["status"] == "completed" for r in tables["comparison"]) else 1
 

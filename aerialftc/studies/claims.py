@@ -10,8 +10,11 @@ hand-made results that must hold and must not.
 Every rule is fixed before any result is seen (the rules are
 :mod:`aerialftc.studies.claim_rules`, re-exported here): a claim that does not hold on the
 measured numbers is reported as not holding, with the numbers. Verdicts are :data:`HOLDS`,
-:data:`PARTLY`, :data:`FAILS` ("does not hold") and :data:`NOT_RUN` (its part has no results,
-e.g. ``report --only`` left it out).
+:data:`PARTLY`, :data:`FAILS` ("does not hold") and :data:`NOT_RUN` (a comparison without its
+data: its part has no results, e.g. ``report --only`` left it out, nothing was flown after the
+fault, an index is missing). A crashed or diverged flight loses its comparison, never wins one
+and never vanishes (:func:`claim_rules.compare`); a claim decided over seeds is "holds in k of
+N" (:func:`claim_rules.combine_seeds`), and its verdict carries ``seeds`` and ``evidence``.
 
 Results of a part are a JSON-able dict (see each part in :mod:`aerialftc.studies.report`); a
 decision function takes the results of every part, keyed by part name, and returns a
@@ -73,7 +76,7 @@ class Claim:
     def verdict(self, results: dict) -> Verdict:
         """Decide the claim on ``results`` (part name → results dict); NOT_RUN if absent."""
         if self.part not in results or results[self.part] is None:
-            return Verdict("part not run", NOT_RUN)
+            return Verdict("part not run", NOT_RUN, seeds=(NOT_RUN,))
         return self.decide(results[self.part])
 
 
@@ -240,10 +243,12 @@ CLAIMS: tuple[Claim, ...] = (
         "The ISMC results in lower IAE_f indices for all of the DoFs than the CSMC: it is better "
         "at decreasing the tracking errors caused by rotor loss of effectiveness faults.",
         "ISMC lower IAE_f, all DoFs (Figs 6.8, 6.14)",
-        "`study ch6`: IAE_f per DoF of each integral first-order SMC (ISMC, ISMC_h, ISMC_b, "
-        "AISMC_p, AISMC_ph, AISMC_r, AISMC_rh) against CSMC, passive and active.",
+        "`study ch6`, on the Pareto fronts (each front's minimum of the index): IAE_f of ISMC "
+        "against CSMC, all six DoFs passive (6.3.1), Z active (6.4.1: 'no other significant "
+        "differences'); the other integral SMCs are rows beyond the thesis; holds in k of N "
+        "seeds.",
         "ch6",
-        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        "tests/studies/test_ch6.py::test_integral_rule_compares_what_6_3_1_and_6_4_1_compare",
         ch6_decider("ch6-integral-iae-f"),
     ),
     Claim(
@@ -253,10 +258,11 @@ CLAIMS: tuple[Claim, ...] = (
         "counterparts: ISMC_h and ISMC_b that of the ISMC, AISMC_ph and AISMC_rh that of "
         "AISMC_p and AISMC_r.",
         "lower IFAP (Figs 6.9, 6.11, 6.12, 6.15, 6.17, 6.18)",
-        "`study ch6`: IFAP per DoF, ISMC_h and ISMC_b vs ISMC, AISMC_ph vs AISMC_p, AISMC_rh "
-        "vs AISMC_r, passive and active.",
+        "`study ch6`, on the fronts: IFAP, ISMC_h and ISMC_b vs ISMC (all DoFs), AISMC_ph vs "
+        "AISMC_p and AISMC_rh vs AISMC_r (X, Z, roll, pitch, yaw passive, 6.3.2; all DoFs "
+        "active, 6.4.2); evidence: the three reaching laws on ISMC's picked gains (Drake).",
         "ch6",
-        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        "tests/studies/test_ch6.py::test_continuous_adaptive_and_active_rules_on_the_thesis_dofs",
         ch6_decider("ch6-continuous-ifap"),
     ),
     Claim(
@@ -265,10 +271,10 @@ CLAIMS: tuple[Claim, ...] = (
         "For the Z, roll, pitch and yaw DoFs the adaptive controllers significantly reduce the "
         "control inputs of the ISMC (and AISMC_rh, AISMC_ph those of ISMC_h).",
         "lower IACI for Z, roll, pitch, yaw (Figs 6.10-6.12, 6.16-6.18)",
-        "`study ch6`: IACI of Z, roll, pitch, yaw, AISMC_p and AISMC_r vs ISMC, AISMC_ph and "
-        "AISMC_rh vs ISMC_h, passive and active.",
+        "`study ch6`, on the fronts: IACI of Z, roll, pitch, yaw, AISMC_p and AISMC_r vs ISMC, "
+        "AISMC_ph and AISMC_rh vs ISMC_h, passive and active.",
         "ch6",
-        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        "tests/studies/test_ch6.py::test_continuous_adaptive_and_active_rules_on_the_thesis_dofs",
         ch6_decider("ch6-adaptive-iaci"),
     ),
     Claim(
@@ -278,10 +284,11 @@ CLAIMS: tuple[Claim, ...] = (
         "trajectory better than the passive ones (AISMC_rh, AISMC_ph); in most instances they "
         "had better results.",
         "active lower IAE_f (Figs 6.20, 6.21)",
-        "`study ch6`: IAE_f per DoF of each of the ten SMCs with the perfect FDD against the "
-        "same controller without FDD.",
+        "`study ch6`, on the fronts: IAE_f per DoF of AISMC_rh and AISMC_ph (6.5's two) with "
+        "the perfect FDD against the same controller without FDD; the other eight SMCs are "
+        "rows beyond the thesis.",
         "ch6",
-        "tests/studies/test_ch6.py::test_claim_rules_on_hand_made_tables",
+        "tests/studies/test_ch6.py::test_claims_over_seeds_are_k_of_n_and_drake_is_evidence",
         ch6_decider("ch6-active-iae-f"),
     ),
     Claim(
@@ -361,8 +368,9 @@ CH7_CLAIMS: tuple[Claim, ...] = (
         "7.3.1",
         "The ISMC_h reduces the chattering of the ISMC (Crazyflie, firmware structure).",
         "less chattering (Figs 7.8-7.9)",
-        "`study ch7`, 7.3.1 (R3 PWM fault, Table 7.2): IFAP summed over Z and yaw, the inputs "
-        "the SMC drives, ISMC_h against ISMC.",
+        "`study ch7`, 7.3.1 (R3 PWM fault, Table 7.2): IFAP of the pitch input (N·m, the DoF "
+        "7.3.1 shows; an unreached surface scored on all frames, as tuning does), ISMC_h "
+        "against ISMC; not run unless both fly past the fault.",
         "ch7",
         _T7,
         decide_ch7_less_chattering,

@@ -193,6 +193,9 @@ def _decide(records: dict, quick: bool, wall: float) -> dict:
                 "test": c.test,
                 "measured": v.measured,
                 "verdict": v.status,
+                "status": v.status,
+                "seeds": list(v.seeds) or [v.status],
+                "evidence": [ev.as_dict() for ev in v.evidence],
             }
         )
     counts = {s: sum(c["verdict"] == s for c in claims) for s in (HOLDS, PARTLY, FAILS, NOT_RUN)}
@@ -253,6 +256,14 @@ def _wall_text(report: dict) -> str:
     return text
 
 
+def _seeds_text(c: dict) -> str:
+    """"holds in k of N" where a claim was decided over several seeds, else ""."""
+    seeds = c.get("seeds") or []
+    if len(seeds) < 2:
+        return ""
+    return f"holds in {seeds.count(HOLDS)} of {len(seeds)}: " + ", ".join(seeds)
+
+
 def render_markdown(report: dict, records: dict) -> str:
     """``report.md``: claims table, then each part's tables, figures (linked), environment."""
     lines = [
@@ -263,14 +274,20 @@ def render_markdown(report: dict, records: dict) -> str:
         "",
         "## Claims",
         "",
-        "| claim | section | thesis | measured | verdict | evidence |",
-        "|---|---|---|---|---|---|",
+        "| claim | section | thesis | measured | verdict | seeds | evidence |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in report["claims"]:
         lines.append(
             f"| {c['statement']} | {c['section']} | {c['thesis']} | {c['measured']} | "
-            f"**{c['verdict']}** | [{c['part']}]({c['part']}/) |"
+            f"**{c['verdict']}** | {_seeds_text(c)} | [{c['part']}]({c['part']}/) |"
         )
+    rows = [(c, ev) for c in report["claims"] for ev in c.get("evidence", [])]
+    if rows:
+        lines += ["", "### Evidence rows", "",
+                  "| claim | evidence | decides | status | measured |", "|---|---|---|---|---|"]
+        lines += [f"| `{c['id']}` | {ev['label']} | {'yes' if ev['decides'] else 'no'} | "
+                  f"{ev['status']} | {ev['measured']} |" for c, ev in rows]  # fmt: skip
     for part in PARTS:
         rec = records.get(part.name)
         lines += ["", f"## {part.chapter} {part.title} (`{part.name}`)", ""]
@@ -333,11 +350,19 @@ def render_html(report: dict, records: dict, out: Path) -> str:
         "<th>evidence</th></tr>"
     )
     for c in report["claims"]:
+        rows = "".join(
+            f"<li>{e(ev['label'])}{'' if ev['decides'] else ' (decides nothing)'}: "
+            f"<b>{e(ev['status'])}</b>; {e(ev['measured'])}</li>"
+            for ev in c.get("evidence", [])
+        )
+        seeds = _seeds_text(c)
         body.append(
             f"<tr><td>{e(c['statement'])}<br><small><code>{e(c['id'])}</code>; "
             f"{e(c['measure'])}</small></td><td>{e(c['section'])}</td><td>{e(c['thesis'])}</td>"
-            f'<td>{e(c["measured"])}</td><td class="{_CLASS[c["verdict"]]}">{e(c["verdict"])}'
-            f'</td><td><a href="#{e(c["part"])}">{e(c["part"])}</a> '
+            f'<td>{e(c["measured"])}' + (f"<ul><small>{rows}</small></ul>" if rows else "")
+            + f'</td><td class="{_CLASS[c["verdict"]]}">{e(c["verdict"])}'
+            + (f"<br><small>{e(seeds)}</small>" if seeds else "")
+            + f'</td><td><a href="#{e(c["part"])}">{e(c["part"])}</a> '
             f'(<a href="{e(c["part"])}/">folder</a>)</td></tr>'
         )
     body.append("</table>")

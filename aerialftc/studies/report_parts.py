@@ -410,6 +410,9 @@ def _run_farm(folder: Path, s: dict, budget: Budget) -> dict:
 QUICK_CH6_CONTROLLERS = ("CSMC", "ISMC", "ISMC_h", "AISMC_p", "AISMC_ph")
 
 
+CH6_SEEDS = {False: 5, True: 2}  # independent tunings per controller: full, --quick
+
+
 def _ch6_settings(quick: bool) -> dict:
     from aerialftc.controllers import CONTROLLER_NAMES
     from aerialftc.studies.ch6 import DEFAULT_SCENARIO
@@ -419,37 +422,45 @@ def _ch6_settings(quick: bool) -> dict:
         "controllers": list(QUICK_CH6_CONTROLLERS if quick else CONTROLLER_NAMES),
         "quick": quick,
         "seed": 0,
+        "seeds": CH6_SEEDS[quick],
     }
 
 
 def _run_ch6(folder: Path, s: dict, budget: Budget) -> dict:
-    """``study ch6`` into ``folder/study`` (resumable on its own: an interrupted report resumes
-    its tuning runs); the claims of part "ch6" are decided on the Drake flights of the picked
-    gains (``rows``), as the study's own claims table is."""
+    """``study ch6`` into ``folder/study`` (resumable on its own, seed by seed: an interrupted
+    report resumes its tuning runs); the claims of part "ch6" are decided as the study's own
+    claims are: on the Pareto fronts of every seed, "holds in k of N", with the Drake flights
+    of the picked members and the same-gain reaching laws as evidence."""
     from aerialftc.frames import DOF_NAMES
-    from aerialftc.studies.ch6 import StudySettings, run_study
+    from aerialftc.studies.ch6 import StudySettings, claim_rows, run_study
 
     settings = StudySettings(
         scenario=s["scenario"], controllers=tuple(s["controllers"]), quick=s["quick"],
-        seed=s["seed"],
+        seed=s["seed"], seeds=s.get("seeds", 1),
     )  # fmt: skip
     study = folder / "study"
     tables = run_study(
         settings, study, workers=budget.workers, scheduler=budget.scheduler, log=budget.log
     )
     comparison = tables["comparison"]
-    runs = ("controller", "mode", "status", "front_size", "evaluations", "tune_wall_s",
+    runs = ("controller", "mode", "seed", "status", "front_size", "evaluations", "tune_wall_s",
             "max_rel_diff_engine")  # fmt: skip
     result_tables = [_table("Tuning runs and the Drake flight of each picked member", comparison,
                             [c for c in runs if any(c in r for r in comparison)])]  # fmt: skip
+    if tables["reaching_laws"]:
+        cols = ["mode", "seed_index", "controller", "reaching_law", "status"]
+        cols += [f"IFAP_{d}" for d in DOF_NAMES]
+        result_tables.append(_table("The reaching laws alone: ISMC's picked gains flown with "
+                                    "sgn, tanh (ISMC_h) and sat (ISMC_b), lambda 0.3 (Drake)",
+                                    tables["reaching_laws"], cols))  # fmt: skip
     for index in tables["objectives"]:
-        cols = ["controller", "mode"] + [f"{index}_{d}" for d in DOF_NAMES]
+        cols = ["controller", "mode", "seed"] + [f"{index}_{d}" for d in DOF_NAMES]
         result_tables.append(_table(f"{index} per DoF (Drake flights of the picked gains)",
                                     comparison, cols))  # fmt: skip
     figures = [f"study/{p.name}" for p in sorted(study.glob("fig6_*.png"))]
     return {
-        "rows": tables["verdicts"]["drake"]["rows"],
-        "front_rows": tables["verdicts"]["front"]["rows"],
+        **tables["verdicts"],
+        "claims": claim_rows(tables["verdicts"]),
         "tables": result_tables,
         "figures": figures,
     }

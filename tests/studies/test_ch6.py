@@ -85,58 +85,163 @@ def test_am_tuning_scenario_is_the_ch6_2_flight():
 
 
 # -- the claims ----------------------------------------------------------------------------------
-def _rows(values: dict) -> list[dict]:
-    """Rows {controller, mode, "IAE_f_X": v, ...} from {(controller, mode): v}, every DoF/index."""
+def _rows(values: dict, status: dict | None = None) -> list[dict]:
+    """Rows {controller, mode, status, "IAE_f_X": v, ...} from {(controller, mode): v}, every
+    DoF/index; ``status`` overrides a row's status ("completed" by default)."""
     labels = [f"{i}_{d}" for i in ("IAE_f", "IFAP", "IACI") for d in CH6_DOFS]
-    return [{"controller": c, "mode": m} | dict.fromkeys(labels, v) for (c, m), v in values.items()]
+    status = status or {}
+    return [{"controller": c, "mode": m, "status": status.get((c, m), "completed")}
+            | dict.fromkeys(labels, v) for (c, m), v in values.items()]  # fmt: skip
 
 
 def _claim(claim_id):
     return next(c for c in all_claims() if c.id == claim_id)
 
 
-def test_claim_rules_on_hand_made_tables():
+def _res(*seeds):
+    """The part's results: one seed per rows list, the rows as both fronts and Drake flights."""
+    return {"ch6": {"seeds": [{"seed": k, "front_rows": r, "drake_rows": r}
+                              for k, r in enumerate(seeds)]}}  # fmt: skip
+
+
+_ALL = {(c, m): 1.0 for c in CONTROLLER_NAMES for m in ("passive", "active")}
+
+
+def test_integral_rule_compares_what_6_3_1_and_6_4_1_compare():
+    """ISMC against CSMC only: all six DoFs passive (6.3.1), Z only active (6.4.1); the other
+    integral controllers are rows beyond the thesis that decide nothing."""
     integral = _claim("ch6-integral-iae-f")
     assert integral.part == "ch6" and {c.id for c in ch6_claims()} == set(CH6_SPECS)
-    # every integral controller below CSMC in both modes: holds, 7 × 6 × 2 comparisons
-    values = {(c, m): 1.0 for c in CONTROLLER_NAMES for m in ("passive", "active")}
-    values |= {("CSMC", "passive"): 2.0, ("CSMC", "active"): 2.0}
-    v = integral.verdict({"ch6": {"rows": _rows(values)}})
-    assert v.status == HOLDS and v.measured.startswith("IAE_f lower in 84/84")
-    # CSMC lower in the active mode: half hold → partly
-    values[("CSMC", "active")] = 0.5
-    v = integral.verdict({"ch6": {"rows": _rows(values)}})
-    assert v.status == PARTLY and "84" in v.measured and "42/84" in v.measured
-    assert "ISMC<CSMC passive 6/6" in v.measured and "ISMC<CSMC active 0/6" in v.measured
-    # equal is not lower: fewer than half hold → does not hold
-    values[("CSMC", "passive")] = 1.0
-    assert integral.verdict({"ch6": {"rows": _rows(values)}}).status == FAILS
-    # the study not run, or nothing comparable: not run
+    assert len(CH6_SPECS["ch6-integral-iae-f"].comparisons()) == 6 + 1
+    values = _ALL | {("CSMC", "passive"): 2.0, ("CSMC", "active"): 2.0}
+    v = integral.verdict(_res(_rows(values)))
+    assert v.status == HOLDS and v.measured.startswith("IAE_f lower in 7/7"), v.measured
+    assert v.seeds == (HOLDS,)
+    # a wider comparison failing (ISMC_b above CSMC) changes nothing: beyond the thesis
+    rows = _rows(values | {("ISMC_b", "passive"): 3.0})
+    v = integral.verdict(_res(rows))
+    assert v.status == HOLDS
+    beyond = next(e for e in v.evidence if e.label.startswith("beyond the thesis"))
+    assert not beyond.decides and beyond.status == PARTLY
+    # CSMC lower in active Z: 6 of 7, partly; CSMC lower everywhere: does not hold
+    assert integral.verdict(_res(_rows(values | {("CSMC", "active"): 0.5}))).status == PARTLY
+    both = values | {("CSMC", "active"): 0.5, ("CSMC", "passive"): 0.5}
+    assert integral.verdict(_res(_rows(both))).status == FAILS
+    # not run: no part, no rows, or the two controllers not tuned
     assert integral.verdict({}).status == NOT_RUN
-    assert integral.verdict({"ch6": {"rows": []}}).status == NOT_RUN
-    # adaptive vs non-adaptive IACI on Z, roll, pitch, yaw only: X and Y do not count
+    assert integral.verdict(_res([])).status == NOT_RUN
+    only = _rows({k: v for k, v in values.items() if k[0] not in ("ISMC", "CSMC")})
+    assert integral.verdict(_res(only)).status == NOT_RUN
+    # the ISMC's run crashed everywhere (an empty front): it loses, never vanishes
+    crashed = _rows(values, {("ISMC", "passive"): "no front", ("ISMC", "active"): "no front"})
+    v = integral.verdict(_res(crashed))
+    assert v.status == FAILS and "0/7" in v.measured
+    # ... and a crashed CSMC loses to a measured ISMC
+    crashed = _rows(values | {("CSMC", "passive"): 0.1, ("CSMC", "active"): 0.1},
+                    {("CSMC", "passive"): "crashed", ("CSMC", "active"): "crashed"})
+    assert integral.verdict(_res(crashed)).status == HOLDS
+
+
+def test_continuous_adaptive_and_active_rules_on_the_thesis_dofs():
+    """6.3.2's DoFs for the adaptive continuous pairs (X, Z, roll, pitch, yaw), IACI on Z,
+    roll, pitch, yaw, 6.5's two controllers across modes; each on all four outcomes."""
+    cont = _claim("ch6-continuous-ifap")
+    low = {k: 0.5 for k in _ALL if k[0] in ("ISMC_h", "ISMC_b", "AISMC_rh", "AISMC_ph")}
+    assert cont.verdict(_res(_rows(_ALL | low))).status == HOLDS
+    # passive Y of the adaptive pairs is beyond the thesis: a higher Y IFAP decides nothing
+    rows = _rows(_ALL | low)
+    for r in rows:
+        if r["mode"] == "passive" and r["controller"] in ("AISMC_rh", "AISMC_ph"):
+            r["IFAP_Y"] = 9.0
+    assert cont.verdict(_res(rows)).status == HOLDS
+    active = {k: v for k, v in low.items() if k[1] == "active"}  # 24 of 46 comparisons
+    assert cont.verdict(_res(_rows(_ALL | active))).status == PARTLY
+    passive = {k: v for k, v in low.items() if k[1] == "passive"}  # 22 of 46
+    assert cont.verdict(_res(_rows(_ALL | passive))).status == FAILS
+    assert cont.verdict(_res(_rows(_ALL))).status == FAILS  # equal is not lower
+    assert cont.verdict(_res(_rows({("CSMC", "passive"): 1.0}))).status == NOT_RUN
     adaptive = _claim("ch6-adaptive-iaci")
-    rows = _rows({(c, m): 1.0 for c in CONTROLLER_NAMES for m in ("passive", "active")})
+    rows = _rows(_ALL)
     for r in rows:
         if r["controller"] in ("ISMC", "ISMC_h"):
             r.update({"IACI_Z": 2.0, "IACI_roll": 2.0, "IACI_pitch": 2.0, "IACI_yaw": 2.0})
-    v = adaptive.verdict({"ch6": {"rows": rows}})
-    assert v.status == HOLDS and "32/32" in v.measured
+    v = adaptive.verdict(_res(rows))
+    assert v.status == HOLDS and "32/32" in v.measured  # X and Y do not count
+    assert adaptive.verdict(_res(_rows(_ALL))).status == FAILS
+    assert adaptive.verdict(_res(_rows({("CSMC", "active"): 1.0}))).status == NOT_RUN
+    active = _claim("ch6-active-iae-f")
+    assert len(CH6_SPECS["ch6-active-iae-f"].comparisons()) == 2 * 6  # AISMC_rh, AISMC_ph
+    better = {(c, "active"): 0.5 for c in ("AISMC_rh", "AISMC_ph")}
+    assert active.verdict(_res(_rows(_ALL | better))).status == HOLDS
+    one = {("AISMC_rh", "active"): 0.5}
+    assert active.verdict(_res(_rows(_ALL | one))).status == PARTLY
+    assert active.verdict(_res(_rows(_ALL))).status == FAILS
+    crashed = _rows(_ALL | better, {("AISMC_ph", "active"): "crashed",
+                                    ("AISMC_rh", "active"): "no front"})  # fmt: skip
+    assert active.verdict(_res(crashed)).status == FAILS
+    assert active.verdict(_res(_rows({("CSMC", "active"): 1.0}))).status == NOT_RUN
+
+
+def test_claims_over_seeds_are_k_of_n_and_drake_is_evidence():
+    """'holds in k of N' by the fixed rule (more than half); the picked members' Drake
+    flights are a second row that decides nothing, a crashed pick counts there."""
+    integral = _claim("ch6-integral-iae-f")
+    good = _rows(_ALL | {("CSMC", "passive"): 2.0, ("CSMC", "active"): 2.0})
+    bad = _rows(_ALL | {("CSMC", "passive"): 0.5, ("CSMC", "active"): 0.5})
+    v = integral.verdict(_res(good, good, bad))
+    assert v.status == HOLDS and v.seeds == (HOLDS, HOLDS, FAILS)
+    assert v.measured.startswith("holds in 2 of 3")
+    assert integral.verdict(_res(good, bad)).status == PARTLY
+    assert integral.verdict(_res(bad, bad, good)).status == FAILS
+    # fronts hold; the picked ISMC crashed in Drake: the Drake row says so, the claim holds
+    crashed = _rows(_ALL | {("CSMC", "passive"): 2.0, ("CSMC", "active"): 2.0},
+                    {("ISMC", "passive"): "crashed", ("ISMC", "active"): "crashed"})
+    res = {"ch6": {"seeds": [{"seed": 0, "front_rows": good, "drake_rows": crashed}]}}
+    v = integral.verdict(res)
+    assert v.status == HOLDS
+    drake = next(e for e in v.evidence if e.label.startswith("picked members flown in Drake"))
+    assert drake.status == FAILS and not drake.decides
+
+
+def test_reaching_law_evidence_on_the_same_gains():
+    """The same-gain rows (ISMC's gains with sgn, tanh, sat) are an evidence row of
+    ch6-continuous-ifap; a crashed continuous flight loses."""
+    from aerialftc.studies.claims import reaching_law_evidence
+
+    def row(law, v, status="completed"):
+        return {"mode": "passive", "seed_index": 0, "controller": law, "status": status,
+                **{f"IFAP_{d}": v for d in CH6_DOFS}}  # fmt: skip
+
+    e = reaching_law_evidence([row("ISMC", 2.0), row("ISMC_h", 1.0), row("ISMC_b", 1.0)])
+    assert e.status == HOLDS and not e.decides and "ISMC_h passive seed 0 6/6" in e.measured
+    e = reaching_law_evidence([row("ISMC", 2.0), row("ISMC_h", 1.0), row("ISMC_b", 3.0)])
+    assert e.status == PARTLY
+    e = reaching_law_evidence([row("ISMC", 2.0), row("ISMC_h", 0.0, "crashed")])
+    assert e.status == FAILS
+    assert reaching_law_evidence([row("ISMC", 2.0)]).status == NOT_RUN
+    res = _res(_rows(_ALL))
+    res["ch6"]["reaching_laws"] = [row("ISMC", 2.0), row("ISMC_h", 1.0)]
+    v = _claim("ch6-continuous-ifap").verdict(res)
+    assert any(ev.label.startswith("reaching law alone") for ev in v.evidence)
+    assert v.status == FAILS  # the evidence row decides nothing
 
 
 def test_claim_comparisons_skip_missing_and_non_finite_numbers():
     spec = CH6_SPECS["ch6-active-iae-f"]
     rows = [
-        {"controller": "ISMC", "mode": "active", "IAE_f_X": 1.0, "IAE_f_Y": float("nan"),
+        {"controller": "AISMC_ph", "mode": "active", "IAE_f_X": 1.0, "IAE_f_Y": float("nan"),
          "IAE_f_Z": 3.0},
-        {"controller": "ISMC", "mode": "passive", "IAE_f_X": 2.0, "IAE_f_Y": 1.0, "IAE_f_Z": 1.0},
+        {"controller": "AISMC_ph", "mode": "passive", "IAE_f_X": 2.0, "IAE_f_Y": 1.0,
+         "IAE_f_Z": 1.0},
     ]  # fmt: skip
     comps = ch6_comparisons(spec, rows)
-    assert len(comps) == 10 * 6  # every controller and DoF is asked for
+    assert len(comps) == 2 * 6  # every controller and DoF is asked for
     measured = {c["dof"]: c["holds"] for c in comps if c["holds"] is not None}
-    assert measured == {"X": True, "Z": False}  # Y not finite, roll.. missing, others not flown
-    v = _claim("ch6-active-iae-f").verdict({"ch6": {"rows": rows}})
-    assert v.status == PARTLY and v.measured == "IAE_f lower in 1/2 (ISMC 1/2)"
+    assert measured == {"X": True, "Z": False}  # Y not finite, roll.. missing, others not run
+    v = _claim("ch6-active-iae-f").verdict({"ch6": {"seeds": [{"front_rows": rows}]}})
+    assert v.status == PARTLY
+    assert v.measured == ("IAE_f lower in 1/2 (10 not run) (AISMC_rh active<passive 0/0 "
+                          "(6 not run); AISMC_ph active<passive 1/2 (4 not run))")
 
 
 # -- the study ---------------------------------------------------------------------------------
@@ -183,13 +288,21 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
         summary = json.loads((flight / "summary.json").read_text())
         assert summary["controller"] == r["controller"] and summary["fdd"] == "none"
         assert float(r["IAE_f_Z"]) == summary["objectives"]["IAE_f_Z"] > 0
-    claims = list(csv.DictReader(open(out / "claims.csv")))
+    claims = json.loads((out / "claims.json").read_text())
     assert [c["id"] for c in claims] == [c.id for c in ch6_claims()]
-    # ISMC against CSMC on the six DoFs: the verdict follows the flown numbers
+    assert all(c["seeds"] == [c["status"]] for c in claims)  # one seed
+    # ISMC against CSMC on the six DoFs of 6.3.1 (passive only here: 6.4.1's Z not run),
+    # decided on the fronts' minima; the Drake flights are a second row
+    fronts = {r["controller"]: r for r in csv.DictReader(open(out / "fronts.csv"))}
+    held = sum(float(fronts["ISMC"][f"IAE_f_{d}"]) < float(fronts["CSMC"][f"IAE_f_{d}"])
+               for d in CH6_DOFS)  # fmt: skip
+    assert claims[0]["measured"] == (f"IAE_f lower in {held}/6 (1 not run) (ISMC<CSMC passive "
+                                     f"{held}/6; ISMC<CSMC active 0/0 (1 not run))")
+    assert claims[0]["status"] == (PARTLY if held >= 3 else FAILS)  # one not run: never holds
+    drake = next(e for e in claims[0]["evidence"] if e["label"].startswith("picked members"))
     held = sum(float(rows[1][f"IAE_f_{d}"]) < float(rows[0][f"IAE_f_{d}"]) for d in CH6_DOFS)
-    assert claims[0]["drake_measured"] == f"IAE_f lower in {held}/6 (ISMC<CSMC passive {held}/6)"
-    assert claims[0]["drake_verdict"] == (HOLDS if held == 6 else PARTLY if held >= 3 else FAILS)
-    assert claims[1]["drake_verdict"] == NOT_RUN  # no continuous controller in this study
+    assert f"ISMC<CSMC passive {held}/6" in drake["measured"] and not drake["decides"]
+    assert claims[1]["status"] == NOT_RUN  # no continuous controller in this study
     gains = list(csv.DictReader(open(out / "gains.csv")))
     assert {(g["controller"], g["gain"]) for g in gains} >= {("ISMC", "c2"), ("CSMC", "k1")}
     for name in ("comparison.md", "gains.md", "claims.md", "fig6_IAE_f.png", "fig6_fronts.png"):

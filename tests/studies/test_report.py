@@ -47,7 +47,7 @@ def test_page_and_markdown(sysid_report):
     assert "data:image/png;base64," in page  # figures embedded: one file
     assert "ch2-sysid/" in page  # evidence link
     md = (out / "report.md").read_text()
-    assert "| claim | section | thesis | measured | verdict | evidence |" in md
+    assert "| claim | section | thesis | measured | verdict | seeds | evidence |" in md
     assert md.count("\n| ") >= len(all_claims())
 
 
