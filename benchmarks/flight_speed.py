@@ -51,6 +51,13 @@ update, the witness query runs once per ``AdvanceTo``, and the control-rate bloc
 state one plant step earlier than the flights do (other numbers): what that structure would
 give.
 
+``--cpp-plant-path`` also measures this checkout with the plant-rate path off Python
+(:mod:`cpp_plant_path`, version "cpp-plant-path": the plant unsampled, the rotor wrench from
+Drake's C++ ``SymbolicVectorSystem`` and ``Propeller`` without the gyroscopic term and the
+disturbance input, no simulator monitor; other flights): what the issue's aim, no Python
+callback on the 1 ms step with the control-rate blocks as they are, would give. With
+``--bound`` its structure bounds are flown too.
+
 ``--duration`` caps every flight (the real-time factor of a flight is roughly stationary; the
 goals of issue 14 are for the full flights). ``--blocks-duration`` caps the instrumented flight.
 """
@@ -408,6 +415,11 @@ def measure(name, duration=None, blocks_duration=None):
 
 
 def worker(args):
+    if args.worker_cpp_plant_path:  # the plant-rate path in C++ (issue 27's second attempt)
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import cpp_plant_path
+
+        cpp_plant_path.install()
     if args.worker_unsampled:  # every diagram's plant without sampled output ports
         from aerialftc.systems import plant
 
@@ -424,7 +436,8 @@ def worker(args):
 # -- driver --------------------------------------------------------------------------------------
 
 
-def _run_worker(pythonpath, scenarios, args, label, skeleton=None, unsampled=False):
+def _run_worker(pythonpath, scenarios, args, label, skeleton=None, unsampled=False,
+                cpp_plant_path=False):  # fmt: skip
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         path = f.name
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker-json", path, *scenarios]
@@ -438,6 +451,8 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None, unsampled=Fal
             cmd += ["--blocks-duration", str(args.blocks_duration)]
     if unsampled:
         cmd += ["--worker-unsampled"]
+    if cpp_plant_path:
+        cmd += ["--worker-cpp-plant-path"]
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
     print(f"[{label}] measuring {', '.join(scenarios)} with aerialftc from {pythonpath} ...",
           flush=True)  # fmt: skip
@@ -447,12 +462,14 @@ def _run_worker(pythonpath, scenarios, args, label, skeleton=None, unsampled=Fal
     return results
 
 
-def _measure_version(pythonpath, args, label, unsampled=False):
+def _measure_version(pythonpath, args, label, unsampled=False, cpp_plant_path=False):
     """The measurements of one version; with ``--bound`` its structure bounds merged in."""
-    results = _run_worker(pythonpath, args.scenarios, args, label, unsampled=unsampled)
+    results = _run_worker(pythonpath, args.scenarios, args, label, unsampled=unsampled,
+                          cpp_plant_path=cpp_plant_path)  # fmt: skip
     if args.bound:
         for variant in ("noop", "reads"):
-            bounds = _run_worker(pythonpath, args.scenarios, args, label, variant, unsampled)
+            bounds = _run_worker(pythonpath, args.scenarios, args, label, variant, unsampled,
+                                 cpp_plant_path)  # fmt: skip
             for r, b in zip(results, bounds, strict=True):
                 r[f"bound_{variant}"] = b
     return results
@@ -555,7 +572,12 @@ def main():
                    help="also fly this checkout with add_plant(sampled_output_ports=False) "
                         "(version 'unsampled': other flights, the control-rate blocks reading "
                         "the plant one step earlier): what that structure would give")  # fmt: skip
+    p.add_argument("--cpp-plant-path", action="store_true",
+                   help="also fly this checkout with the plant-rate path in C++ (version "
+                        "'cpp-plant-path', benchmarks/cpp_plant_path.py: other flights): what "
+                        "no Python callback on the 1 ms step would give")  # fmt: skip
     p.add_argument("--worker-json", help=argparse.SUPPRESS)
+    p.add_argument("--worker-cpp-plant-path", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--worker-unsampled", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--skeleton", choices=("noop", "reads", "tax"), help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -567,6 +589,9 @@ def main():
     results["after"] = _measure_version(REPO, args, "after")
     if args.unsampled:
         results["unsampled"] = _measure_version(REPO, args, "unsampled", unsampled=True)
+    if args.cpp_plant_path:
+        results["cpp-plant-path"] = _measure_version(REPO, args, "cpp-plant-path",
+                                                     cpp_plant_path=True)  # fmt: skip
     if args.baseline:
         with tempfile.TemporaryDirectory(prefix="flight-speed-") as tmp:
             rev = _checkout(args.baseline, tmp)
