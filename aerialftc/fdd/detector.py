@@ -41,6 +41,7 @@ import numpy as np
 
 from aerialftc.fdd.data import feature_names, log_features
 from aerialftc.fdd.generate import random_flight, with_controller
+from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR
 from aerialftc.fdd.total_loss import TotalLossDetector, latch_times
 from aerialftc.systems.rotors import RotorFault
 
@@ -286,7 +287,24 @@ def score_flight(f: DetectorFlight, log) -> dict:
         if f.kind in ("partial", "beyond"):  # the estimator's lowest estimate of the rotor
             after = log.t >= f.onset
             row["min_estimate"] = float(est[after, f.rotor - 1].min()) if after.any() else 1.0
+    # the longest time an estimate stays below its rotor's yaw-held limit 1 - L*_i (hover, arm
+    # stowed) without a latch: what an estimate-triggered switch past that limit would see
+    from aerialftc.fdd.evaluate import longest_run
+
+    thr = yaw_held_thresholds(f.scenario.vehicle)
+    unl = est > EFFECTIVENESS_FLOOR
+    row["below_limit_s"] = max(longest_run((est[:, i] < thr[i]) & unl[:, i], log.t)
+                               for i in range(4))  # fmt: skip
     return row
+
+
+def yaw_held_thresholds(vehicle) -> np.ndarray:
+    """1 − L*_i (4,): the effectiveness at each rotor's yaw-held hover limit (arm stowed;
+    :func:`aerialftc.systems.feasibility.feasibility_limit`)."""
+    from aerialftc.systems.feasibility import feasibility_limit
+
+    return np.array([1.0 - feasibility_limit(vehicle, [i], yaw="held").loss
+                     for i in range(1, 5)])  # fmt: skip
 
 
 def summarise(rows) -> dict:
@@ -318,6 +336,8 @@ def summarise(rows) -> dict:
         "false_alarms_per_flight_hour": fa / (hours + pre) if hours + pre > 0 else float("nan"),
         "lowest_partial_estimate": (min(r["min_estimate"] for r in partial) if partial
                                     else float("nan")),  # fmt: skip
+        "longest_below_limit_s": max((r["below_limit_s"] for r in neg), default=float("nan")),
+        "below_limit_10ms_flights": sum(1 for r in neg if r["below_limit_s"] >= 0.01),
         "beyond_limit": [{"loss": r["loss"], "latched_rotor": r["latched_rotor"],
                           "after_s": r["latch_t"] - r["onset"], "status": r["status"]}
                          for r in rows if r["kind"] == "beyond"],  # fmt: skip
@@ -373,7 +393,10 @@ def format_summary(s: dict) -> str:
         f"false alarms: {s['false_alarms']} in {s['negative_flight_hours']:.2f} flight-hours "
         f"({s['fault_free_flights']} fault-free, {s['partial_flights']} partial-loss flights, "
         f"losses {s['partial_loss_range']}, and the total-loss flights before their onset)",
-        f"lowest estimate of a partially lost rotor: {s['lowest_partial_estimate']:.3f}",
+        f"lowest estimate of a partially lost rotor: {s['lowest_partial_estimate']:.3f}; "
+        f"{s['below_limit_10ms_flights']} fault-free or partial-loss flights hold an estimate "
+        f"below its rotor's yaw-held limit for 10 ms or more (longest "
+        f"{1e3 * s['longest_below_limit_s']:.0f} ms)",
         *(f"beyond the yaw-held limit: rotor 1 losing {b['loss']:.0%}: "
           + (f"latched rotor {b['latched_rotor']} {1e3 * b['after_s']:.0f} ms after the onset"
              if b["latched_rotor"] else "not latched") + f" ({b['status']})"
