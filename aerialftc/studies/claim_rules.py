@@ -302,8 +302,35 @@ def decide_front_size(res: dict) -> Verdict:
     return _pair_verdict(res, "front_size", False, "MOPSO front larger in")
 
 
+THESIS_MOGA_CAUSE = (
+    "the thesis's cause of the gap (5.5: 'A significant amount of time is spent generating "
+    "the initial population, since the MOGA requires a large population ... and only gains "
+    "that result in feasible outputs are selected for the initial population') is not "
+    "reproduced: NSGA-II here takes its initial population as sampled, infeasible members "
+    "included"
+)
+
+
 def decide_wall_time(res: dict) -> Verdict:
-    return _pair_verdict(res, "wall_time_s", True, "MOPSO faster in")
+    """5.5: "The MOPSO algorithm also has much lower completion time for the same number of
+    function evaluations than the MOGA."
+
+    Decided on what the algorithms cost, not on batching: ``algorithm_s`` of each run, the run
+    replayed with every evaluation read from its store (no flight:
+    :func:`aerialftc.studies.report_parts.algorithm_time`), MOPSO_i against MOGA_i of the same
+    seed, lower wins. The wall time with the flights (where the fast engine's per-generation
+    batch cost favours NSGA-II's 8x fewer generations before any algorithm runs) is an
+    evidence row that decides nothing. Runs without ``algorithm_s`` are not run."""
+    pairs = list(_pairs(res))
+    flags = [compare(a.get("algorithm_s"), b.get("algorithm_s")) for a, b in pairs]
+    detail = "; ".join(f"{a['layout']}/{b['layout']} s{a['seed']}: {_num(a.get('algorithm_s'))}"
+                       f" vs {_num(b.get('algorithm_s'), ' s')}" for a, b in pairs)  # fmt: skip
+    wall = _pair_verdict(res, "wall_time_s", True, "MOPSO faster with its flights in")
+    status = tally(flags)
+    return Verdict(f"MOPSO's own work (replayed, no flight) lower in {_count(flags)} ({detail}); "
+                   + THESIS_MOGA_CAUSE, status,
+                   evidence=(Evidence("wall time with the flights", wall.status, wall.measured),
+                             ))  # fmt: skip
 
 
 def decide_hypervolume(res: dict) -> Verdict:
@@ -812,6 +839,7 @@ __all__ = [
     "PARTLY",
     "REL_TOLERANCE",
     "THESIS_IFAP_ORDER",
+    "THESIS_MOGA_CAUSE",
     "VERDICTS",
     "Verdict",
     "ch6_comparisons",

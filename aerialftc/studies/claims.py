@@ -200,8 +200,10 @@ CLAIMS: tuple[Claim, ...] = (
         "5.5",
         "MOPSO has a much lower completion time than NSGA-II for the same number of evaluations.",
         "5655.6 s vs 17908.6 s for 6,000 (Table 5.4)",
-        "Wall time of each run pair on this machine (flights dominate both; the fast engine's "
-        "one-off compile is done before the first run).",
+        "The algorithms' own work: each run replayed with every evaluation read from its store "
+        "(no flight), MOPSO_i against MOGA_i; the wall time with the flights is an evidence row "
+        "(the fast engine's per-generation batches favour NSGA-II's fewer generations); the "
+        "thesis's cause (MOGA's feasible initial population) is not reproduced.",
         "ch5-tuning",
         _T + "test_tuning_rules",
         decide_wall_time,

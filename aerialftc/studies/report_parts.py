@@ -242,6 +242,44 @@ def _tuned_run(d: Path, scenario, algorithm, pop, gens, seed, engine, budget: Bu
     return json.loads(settings.read_text())
 
 
+def algorithm_time(run: Path) -> dict:
+    """The algorithm's own work in run directory ``run``: the run replayed from scratch (same
+    seed, no checkpoint) in a copy of it, every evaluation served from its store
+    (``flown`` 0), so that the call's wall time is the algorithm's generations (sampling,
+    selection, archive or non-dominated sorting, crowding) plus one store read per
+    evaluation, and no flight; ``{"algorithm_s", "replayed_front_size"}``, kept in
+    ``run/algorithm_time.json`` (a finished run is measured once).
+
+    ValueError if the replay flew anything or did not rebuild the same front (then its time
+    would not be the algorithm's)."""
+    from aerialftc.tuning.runner import EmptyFrontError, tune
+
+    done = run / "algorithm_time.json"  # measured once per finished run
+    if done.is_file():
+        return json.loads(done.read_text())
+    copy = run.parent / f".replay-{run.name}"
+    if copy.exists():
+        shutil.rmtree(copy)
+    shutil.copytree(run, copy)
+    try:
+        (copy / "checkpoint.pkl").unlink(missing_ok=True)
+        info = json.loads((copy / "run.json").read_text())
+        front_size = info.pop("record")["front_size"]
+        (copy / "run.json").write_text(json.dumps(info))
+        try:
+            record = tune(None, out_dir=copy, resume=True).record
+        except EmptyFrontError as err:
+            record = err.result.record
+        if record["flown"] != 0 or record["front_size"] != front_size:
+            raise ValueError(f"{run.name}: the replay flew {record['flown']} evaluations and "
+                             f"rebuilt a front of {record['front_size']} (not {front_size})")
+        result = {"algorithm_s": record["wall_time_s"], "replayed_front_size": front_size}
+        write_json(done, result)
+        return result
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
+
+
 def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
     from aerialftc.scenario import load_scenario
     from aerialftc.tuning.pareto import read_front
@@ -261,6 +299,7 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
             d = folder / f"{label}-seed{seed}"
             budget.log(f"  {label} seed {seed}: {algorithm} {pop} x {gens}")
             info = _tuned_run(d, scenario, algorithm, pop, gens, seed, s["engine"], budget)
+            algo = algorithm_time(d)  # the algorithm's own work, no flight
             _, _, labels, F = read_front(d / "front.csv")
             fronts.append(F)
             rec = info["record"]
@@ -274,6 +313,7 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
                     "evaluations": rec["evaluations"],
                     "infeasible": rec["infeasible"],
                     "wall_time_s": rec["wall_time_total_s"],
+                    "algorithm_s": algo["algorithm_s"],
                     "front_size": len(F),
                     "front_min_ifap": {
                         lab.split("_", 1)[1]: float(F[:, j].min()) if len(F) else None
@@ -302,10 +342,12 @@ def _run_tuning(folder: Path, s: dict, budget: Budget) -> dict:
         "evaluations",
         "infeasible",
         "wall_time_s",
+        "algorithm_s",
         "front_size",
         "hypervolume",
     )
-    title = "Table 5.4 on this machine"
+    title = ("Table 5.4 on this machine (wall_time_s: the run with its flights; algorithm_s: "
+             "the run replayed with every evaluation read from its store, no flight)")
     if load_s is not None:
         title += f" (the fast engine's kernels compiled or loaded first, in {load_s:.0f} s)"
     return {

@@ -147,12 +147,13 @@ def test_kendall_tau():
 
 
 # -- Ch 5 -----------------------------------------------------------------------------------------
-def run(layout, seed, size, wall, hv, ifap):
+def run(layout, seed, size, wall, hv, ifap, algo=None):
     return {
         "layout": layout,
         "seed": seed,
         "front_size": size,
         "wall_time_s": wall,
+        "algorithm_s": wall / 10 if algo is None else algo,
         "hypervolume": hv,
         "front_min_ifap": {"X": ifap, "Y": ifap, "Z": ifap},
     }
@@ -185,6 +186,27 @@ def test_tuning_rules():
     assert cl.decide_hypervolume(res).status == FAILS
     assert cl.decide_front_growth(res).status == FAILS  # 50 < 80
     assert cl.decide_front_chatter(res).status == FAILS
+
+
+def test_wall_time_rule_is_the_algorithms_own_work():
+    """ch5-wall-time on algorithm_s (the replay without flights) on all four outcomes; the wall
+    time with the flights is an evidence row that decides nothing."""
+    def res(*algo):
+        layouts = ("MOPSO_1", "MOGA_1", "MOPSO_2", "MOGA_2")
+        runs = [run(lay, 0, 10, 1.0 if lay.startswith("MOPSO") else 9.0, 0.1, 0.1)
+                for lay in layouts]  # fmt: skip
+        for r, a in zip(runs, algo, strict=True):
+            r["algorithm_s"] = a
+        return {"runs": runs}
+
+    v = cl.decide_wall_time(res(1.0, 2.0, 1.0, 2.0))
+    assert v.status == HOLDS and "not reproduced" in v.measured
+    assert v.evidence[0].status == HOLDS and not v.evidence[0].decides
+    # the flights favour MOPSO everywhere, its own work does not: the work decides
+    assert cl.decide_wall_time(res(3.0, 2.0, 3.0, 2.0)).status == FAILS
+    assert cl.decide_wall_time(res(1.0, 2.0, 3.0, 2.0)).status == PARTLY
+    assert cl.decide_wall_time(res(None, 2.0, None, 2.0)).status == NOT_RUN
+    assert cl.decide_wall_time({"runs": []}).status == NOT_RUN
 
 
 # -- FDD ------------------------------------------------------------------------------------------

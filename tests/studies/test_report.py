@@ -187,6 +187,9 @@ def test_tuning_part_small_budget(tmp_path):
         front = (tmp_path / f"{r['layout']}-seed0" / "front.csv").read_text().splitlines()
         assert r["front_size"] == len(front) - 1
         assert 0.0 <= r["hypervolume"] <= 1.0
+        # the algorithm's own work: the run replayed from its store, no flight, far cheaper
+        assert 0.0 < r["algorithm_s"] < r["wall_time_s"]
+    assert not list(tmp_path.glob(".replay-*"))  # the replay's copies are gone
     mtime = (tmp_path / "MOPSO_t-seed0" / "run.json").stat().st_mtime_ns
     again = rp._jsonable(_run_tuning(tmp_path, s, Budget(log=lambda line: None)))
     assert again["runs"] == res["runs"]
