@@ -103,6 +103,20 @@ def log_features(log, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     return fdd_features(state, u_prev, arm), np.asarray(sig["effectiveness"], dtype=float)
 
 
+def longest_run(mask, t) -> float:
+    """Longest time span (s) over which ``mask`` holds on consecutive samples at times ``t``."""
+    mask = np.asarray(mask, bool)
+    best, start = 0.0, None
+    for k, m in enumerate(mask):
+        if m and start is None:
+            start = k
+        if start is not None and (not m or k == len(mask) - 1):
+            end = k if m else k - 1
+            best = max(best, float(t[end] - t[start]))
+            start = None
+    return best
+
+
 @dataclass(frozen=True)
 class FddDataset:
     """Features ``X`` (N, n), targets ``Y`` (N, 4) and where each row came from.

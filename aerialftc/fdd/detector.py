@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aerialftc.fdd.data import feature_names, log_features
+from aerialftc.fdd.data import feature_names, log_features, longest_run
 from aerialftc.fdd.generate import random_flight, with_controller
 from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR
 from aerialftc.fdd.total_loss import TotalLossDetector, latch_times
@@ -289,21 +289,21 @@ def score_flight(f: DetectorFlight, log) -> dict:
             row["min_estimate"] = float(est[after, f.rotor - 1].min()) if after.any() else 1.0
     # the longest time an estimate stays below its rotor's yaw-held limit 1 - L*_i (hover, arm
     # stowed) without a latch: what an estimate-triggered switch past that limit would see
-    from aerialftc.fdd.evaluate import longest_run
-
-    thr = yaw_held_thresholds(f.scenario.vehicle)
+    thr = yaw_held_thresholds(f.scenario.vehicle, f.scenario.structure)
     unl = est > EFFECTIVENESS_FLOOR
     row["below_limit_s"] = max(longest_run((est[:, i] < thr[i]) & unl[:, i], log.t)
                                for i in range(4))  # fmt: skip
     return row
 
 
-def yaw_held_thresholds(vehicle) -> np.ndarray:
+def yaw_held_thresholds(vehicle, structure: str = "six_dof") -> np.ndarray:
     """1 − L*_i (4,): the effectiveness at each rotor's yaw-held hover limit (arm stowed;
-    :func:`aerialftc.systems.feasibility.feasibility_limit`)."""
+    :func:`aerialftc.systems.feasibility.feasibility_limit`; in the Crazyflie structure the
+    PWM-level limit, the factor its faults and its FDD's estimate scale)."""
     from aerialftc.systems.feasibility import feasibility_limit
 
-    return np.array([1.0 - feasibility_limit(vehicle, [i], yaw="held").loss
+    level = "pwm" if structure == "crazyflie" else "speed"
+    return np.array([1.0 - feasibility_limit(vehicle, [i], yaw="held", level=level).loss
                      for i in range(1, 5)])  # fmt: skip
 
 

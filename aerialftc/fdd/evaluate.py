@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aerialftc.fdd.data import ACCEL_COLUMNS, FddDataset
+from aerialftc.fdd.data import ACCEL_COLUMNS, FddDataset, longest_run
 from aerialftc.fdd.inference import export_weights
 from aerialftc.fdd.networks import KINDS, NetworkSpec
 from aerialftc.fdd.system import (
@@ -171,20 +171,6 @@ def _control_period(data: FddDataset) -> float:
         return float(data.scenario(0).control_period)
     except ValueError:
         return 0.002
-
-
-def longest_run(mask, t) -> float:
-    """Longest time span (s) over which ``mask`` holds on consecutive samples at times ``t``."""
-    mask = np.asarray(mask, bool)
-    best, start = 0.0, None
-    for k, m in enumerate(mask):
-        if m and start is None:
-            start = k
-        if start is not None and (not m or k == len(mask) - 1):
-            end = k if m else k - 1
-            best = max(best, float(t[end] - t[start]))
-            start = None
-    return best
 
 
 def flight_estimates(model: FddModel, data: FddDataset, i: int):

@@ -145,6 +145,44 @@ DETECTOR_RECIPES = {
         test_flights=200,
         test_long_flights=20,
     ),
+    # the Crazyflie firmware structure (Fig 7.3): the recipes' controllers and manoeuvres of
+    # RECIPES; partial losses of the desired PWM up to 35 % (CRAZYFLIE: the PWM-level yaw-held
+    # limit is 37.5 %) and 10 % (CRAZYFLIE_AM: 13.2 % for R1, R4; 15.3 % for R2, R3; an 11 %
+    # loss of R4 already diverges under AISMC_r); the "long" flights: the whole 30 s hover
+    "CRAZYFLIE": DetectorRecipe(
+        vehicle="CRAZYFLIE",
+        scenario="cf-hover-fault",
+        long_scenario="cf-hover-fault",
+        hover_scenario="cf-hover-fault",
+        seed=30,
+        flights=240,
+        long_flights=20,
+        test_seed=31,
+        test_flights=200,
+        test_long_flights=60,
+        long_onset=20.0,
+        controllers=("ISMC", "AISMC_p", "AISMC_r", "Mellinger"),
+        moves=(0.3, 0.15, 0.3),
+        partial_max=0.35,
+        beyond_losses=(0.45, 0.6, 0.8),
+    ),
+    "CRAZYFLIE_AM": DetectorRecipe(
+        vehicle="CRAZYFLIE_AM",
+        scenario="cfam-hover-fault",
+        long_scenario="cfam-hover-fault",
+        hover_scenario="cfam-hover-fault",
+        seed=32,
+        flights=240,
+        long_flights=20,
+        test_seed=33,
+        test_flights=200,
+        test_long_flights=60,
+        long_onset=20.0,
+        controllers=("AISMC_p", "AISMC_r", "Mellinger"),
+        moves=(0.3, 0.15, 0.3),
+        partial_max=0.10,
+        beyond_losses=(0.2, 0.4, 0.7),
+    ),
 }
 
 
@@ -156,17 +194,18 @@ def detector_recipe(vehicle: str) -> DetectorRecipe:
     return DETECTOR_RECIPES[vehicle]
 
 
-def build_detector(vehicle: str, out=None, *, progress: bool = False):
+def build_detector(vehicle: str, out=None, *, estimator=None, progress: bool = False):
     """Train ``vehicle``'s total-loss detector from its recipe and write the shipped model
     (or ``out``) with it beside the estimator's nets, which are kept as they are (read from
-    the shipped model). Returns ``(model, path)``. Needs PyTorch."""
+    ``estimator``, default the shipped model; its flights fly them). Returns
+    ``(model, path)``. Needs PyTorch."""
     from dataclasses import replace
 
     from aerialftc.fdd.detector import train_detector
     from aerialftc.fdd.system import load_model, shipped_model_path
 
     r = detector_recipe(vehicle)
-    shipped = shipped_model_path(vehicle)
+    shipped = shipped_model_path(vehicle) if estimator is None else Path(estimator)
     det, _ = train_detector(r, progress=progress, model_path=shipped)
     model = replace(load_model(shipped), detector=det)
     path = Path(out) if out is not None else shipped
@@ -222,6 +261,8 @@ def build_shipped(vehicle: str, out=None, *, data_out=None, progress: bool = Fal
     model = train_recipe(r, data)
     path = Path(out) if out is not None else shipped_model_path(vehicle)
     model.save(path)
+    if vehicle in DETECTOR_RECIPES:  # its detector flies with the new estimator: rebuilt too
+        model, _ = build_detector(vehicle, path, estimator=path, progress=progress)
     return model, data, path
 
 

@@ -61,6 +61,7 @@ COMMANDS = {
     "train": ["fdd", "train", "--data", "d.npz", "--out", "m.npz"],
     "eval": ["fdd", "eval", "--out", "ev"],
     "ship": ["fdd", "ship", "CRAZYFLIE", "--out", "s.npz"],
+    "ship-detector": ["fdd", "ship-detector", "LARGE_AM", "--out", "s.npz"],
 }
 
 
@@ -90,7 +91,7 @@ def test_flight_with_the_shipped_neural_fdd_and_generate(no_torch):
     assert (cwd / "d.npz").is_file()
 
 
-@pytest.mark.parametrize("command", ["train", "eval", "ship"])
+@pytest.mark.parametrize("command", ["train", "eval", "ship", "ship-detector"])
 def test_training_commands_say_what_to_install(no_torch, command):
     cwd, _, runs = no_torch
     rc, err = runs[command]
