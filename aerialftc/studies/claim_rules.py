@@ -161,8 +161,15 @@ def decide_sysid(res: dict) -> Verdict:
     """HOLDS when every true parameter lies in its 95 % interval, PARTLY when all are within
     :data:`REL_TOLERANCE`, else FAILS."""
     inside, close, worst = [], [], ("", 0.0)
+    if not any(res.get("parameters", {}).values()):
+        return Verdict("no parameter identified", NOT_RUN)
     for vehicle, params in res["parameters"].items():
         for name, p in params.items():
+            if not (_finite(p.get("estimate")) and all(_finite(c) for c in p.get("ci", [None]))):
+                inside.append(False)  # a fit that gave no estimate loses
+                close.append(False)
+                worst = (f"{vehicle} {name} (no estimate)", float("inf"))
+                continue
             rel = abs(p["estimate"] - p["true"]) / abs(p["true"])
             inside.append(p["ci"][0] <= p["true"] <= p["ci"][1])
             close.append(rel <= REL_TOLERANCE)
@@ -176,28 +183,56 @@ def decide_sysid(res: dict) -> Verdict:
     )
 
 
-# -- Chapter 3.4.5: the k1 = 0 pitch step --------------------------------------------------------
+# -- Chapter 3.4.5 and 4.5: the chattering studies (aerialftc study chatter) ---------------------
+# ``res["flights"]`` gives each flight's status; a controller whose flight did not complete loses
+# its comparisons (its indices are those of a partial flight), one not flown is not run.
+def _failed_flights(res: dict) -> set:
+    return {f["controller"] for f in res.get("flights", []) if failed(f)}
+
+
+def _index(res: dict, controller: str, key: str, table: str = "rows"):
+    """(value, failed) of ``controller``'s ``key`` in ``res[table]``; value None when the
+    controller or the index is missing."""
+    rows = {r["controller"]: r for r in res.get(table, [])}
+    r = rows.get(controller)
+    return (None if r is None else r.get(key)), controller in _failed_flights(res)
+
+
 NO_CHATTER_RATIO = 0.1  # "no chattering": IFAP at most a tenth of the chattering controller's
 
 
 def decide_k1_error(res: dict) -> Verdict:
-    r = _rows(res)
-    e0, e1 = r["CSMC_0"]["IAE"], r["CSMC_1"]["IAE"]
-    return Verdict(f"pitch IAE CSMC_0 {e0:.4g} vs CSMC_1 {e1:.4g}", HOLDS if e0 > e1 else FAILS)
+    """3.4.5: "CSMC_0 has a high pitch error" (k1 matters): CSMC_1's pitch IAE below
+    CSMC_0's (:func:`compare`)."""
+    (e1, f1), (e0, f0) = _index(res, "CSMC_1", "IAE"), _index(res, "CSMC_0", "IAE")
+    o = compare(e1, e0, a_failed=f1, b_failed=f0)
+    return Verdict(f"pitch IAE CSMC_0 {_num(e0)}{' (failed)' if f0 else ''} vs CSMC_1 "
+                   f"{_num(e1)}{' (failed)' if f1 else ''}", tally([o]))  # fmt: skip
 
 
 def decide_k1_chatter(res: dict) -> Verdict:
-    r = _rows(res)
-    c0, c1 = r["CSMC_0"]["IFAP"], r["CSMC_1"]["IFAP"]
+    """3.4.5: "Since CSMC_0 has k1 = 0, no chattering is observed in its control input":
+    HOLDS when CSMC_0's IFAP is at most :data:`NO_CHATTER_RATIO` of CSMC_1's, PARTLY when it
+    is below it, FAILS otherwise or when CSMC_0's flight failed (a failed CSMC_1 loses)."""
+    (c0, f0), (c1, f1) = _index(res, "CSMC_0", "IFAP"), _index(res, "CSMC_1", "IFAP")
+    if not f0 and (c0 is None or (c1 is None and not f1)):
+        return Verdict("CSMC_0 and CSMC_1 not both flown", NOT_RUN)
+    if f0 or f1:
+        return Verdict(f"IFAP CSMC_0 {_num(c0)} vs CSMC_1 {_num(c1)}; failed: "
+                       + ", ".join(c for c, f in (("CSMC_0", f0), ("CSMC_1", f1)) if f),
+                       FAILS if f0 else HOLDS)  # fmt: skip
     ratio = c0 / c1 if c1 > 0 else float("inf")
     status = HOLDS if ratio <= NO_CHATTER_RATIO else PARTLY if ratio < 1 else FAILS
     return Verdict(f"IFAP CSMC_0 {c0:.4g} vs CSMC_1 {c1:.4g} (ratio {ratio:.3g})", status)
 
 
 def decide_noise_peaks(res: dict) -> Verdict:
-    peak = {f["controller"]: f["max_abs_u"] for f in res["flights"]}
-    a, b = peak["CSMC_1"], peak["CSMC_1 (no noise)"]
-    return Verdict(f"max |U3| with noise {a:.4g} vs without {b:.4g} N·m", HOLDS if a > b else FAILS)
+    """3.4.5: "CSMC_1 has instances of higher control input than CSMC_1 without noise": the
+    largest |U3| with noise above that without (:func:`compare`, higher wins)."""
+    a, fa = _index(res, "CSMC_1", "max_abs_u", "flights")
+    b, fb = _index(res, "CSMC_1 (no noise)", "max_abs_u", "flights")
+    o = compare(a, b, a_failed=fa, b_failed=fb, lower=False)
+    return Verdict(f"max |U3| with noise {_num(a)} vs without {_num(b, ' N·m')}", tally([o]))
 
 
 # -- Chapter 4.5: the chattering indices ---------------------------------------------------------
@@ -205,8 +240,26 @@ THESIS_IFAP_ORDER = ("CSMC_1", "CSMC_3", "CSMC_2", "CSMC_4", "CSMC_0")  # 4.5.4,
 HALF_BAND = (0.375, 0.625)  # "approximately half": 0.5 ± 25 %
 
 
+def _order_guard(res: dict, named, key: str = "IFAP") -> Verdict | None:
+    """NOT_RUN when a named controller is not in the ``key`` ranking (not flown); FAILS when
+    one of the named controllers' flights
+    failed (a failed flight is never in its place: it loses); else None (decide)."""
+    ranked = res.get("ranking_high_to_low", {}).get(key, [])
+    missing = [c for c in named if c not in ranked]
+    if missing:
+        return Verdict(f"not flown: {', '.join(missing)}", NOT_RUN)
+    bad = sorted(_failed_flights(res) & set(named))
+    if bad:
+        return Verdict(f"flights that did not complete lose: {', '.join(bad)}", FAILS)
+    return None
+
+
 def decide_ifap_order(res: dict) -> Verdict:
-    """HOLDS for the thesis's whole order, PARTLY for its highest and lowest only."""
+    """4.5.4: "the CSMC_1 has the highest chattering, followed by the CSMC_3, CSMC_2, CSMC_4
+    and CSMC_0": HOLDS for the whole order, PARTLY for its highest and lowest only."""
+    guard = _order_guard(res, THESIS_IFAP_ORDER)
+    if guard is not None:
+        return guard
     order = tuple(res["ranking_high_to_low"]["IFAP"])
     if order == THESIS_IFAP_ORDER:
         status = HOLDS
@@ -218,28 +271,57 @@ def decide_ifap_order(res: dict) -> Verdict:
 
 
 def decide_ifap_halves(res: dict) -> Verdict:
+    """4.5.4: CSMC_2 about half the chattering of CSMC_1, CSMC_4 about half of CSMC_3: each
+    ratio inside :data:`HALF_BAND`; a ratio with a failed flight is outside."""
+    guard = _order_guard(res, ("CSMC_1", "CSMC_2", "CSMC_3", "CSMC_4"))
+    if guard is not None and guard.status == NOT_RUN:
+        return guard
+    bad = _failed_flights(res)
     r = _rows(res)
-    ratios = (r["CSMC_2"]["IFAP"] / r["CSMC_1"]["IFAP"], r["CSMC_4"]["IFAP"] / r["CSMC_3"]["IFAP"])
-    flags = [HALF_BAND[0] <= q <= HALF_BAND[1] for q in ratios]
+    flags, ratios = [], []
+    for num, den in (("CSMC_2", "CSMC_1"), ("CSMC_4", "CSMC_3")):
+        q = r[num]["IFAP"] / r[den]["IFAP"] if r[den]["IFAP"] else float("inf")
+        ratios.append(q)
+        flags.append(num not in bad and den not in bad and HALF_BAND[0] <= q <= HALF_BAND[1])
     status = HOLDS if all(flags) else PARTLY if any(flags) else FAILS
+    failed_text = f"; failed: {', '.join(sorted(bad))}" if bad else ""
     return Verdict(
-        f"IFAP ratios CSMC_2/CSMC_1 {ratios[0]:.3f}, CSMC_4/CSMC_3 {ratios[1]:.3f}", status
+        f"IFAP ratios CSMC_2/CSMC_1 {ratios[0]:.3f}, CSMC_4/CSMC_3 {ratios[1]:.3f}{failed_text}",
+        status,
     )
 
 
 def decide_lowest_error(res: dict) -> Verdict:
-    spans = {}
-    for row in res["error_rows"]:
+    """4.5.5: CSMC_1 has the lowest error indices in the trajectory and the disturbance part:
+    per span, CSMC_1's pitch IAE below every other controller's (:func:`compare`: a failed
+    flight loses); :func:`tally` of the spans."""
+    spans: dict[str, list] = {}
+    for row in res.get("error_rows", []):
         spans.setdefault(row["span"], []).append(row)
-    best = {s: min(rows, key=lambda r: r["IAE"])["controller"] for s, rows in spans.items()}
-    flags = [b == "CSMC_1" for b in best.values()]
-    return Verdict(
-        "lowest pitch IAE: " + ", ".join(f"{s} {b}" for s, b in best.items()), _share(flags)
-    )
+    bad = _failed_flights(res)
+    flags, parts = [], []
+    for span, rows in spans.items():
+        mine = next((r for r in rows if r["controller"] == "CSMC_1"), None)
+        if mine is None:
+            flags.append(None)
+            continue
+        wins = [compare(mine["IAE"], r["IAE"], a_failed="CSMC_1" in bad,
+                        b_failed=r["controller"] in bad) for r in rows if r is not mine]
+        flags.append(None if None in wins else all(wins))
+        best = min(rows, key=lambda r: (r["controller"] in bad, r["IAE"]))["controller"]
+        parts.append(f"{span} {best}")
+    return Verdict("lowest pitch IAE: " + (", ".join(parts) or "no span flown"), tally(flags))
 
 
 def decide_control_effort(res: dict) -> Verdict:
-    order = tuple(res["ranking_high_to_low"]["IACI"])
+    """4.5.6: "The CSMC_3 has the highest control effort and CSMC_4 the second highest":
+    HOLDS for that top two of the IACI ranking, PARTLY for CSMC_3 highest only; a failed
+    CSMC_3 or CSMC_4 loses (FAILS), a failed other controller is ranked below them."""
+    guard = _order_guard(res, ("CSMC_3", "CSMC_4"), "IACI")
+    if guard is not None:
+        return guard
+    bad = _failed_flights(res)
+    order = tuple(c for c in res["ranking_high_to_low"]["IACI"] if c not in bad)
     status = (
         HOLDS if order[:2] == ("CSMC_3", "CSMC_4") else PARTLY if order[0] == "CSMC_3" else FAILS
     )
@@ -260,6 +342,11 @@ def kendall_tau(order, reference) -> float:
 def decide_window_choice(res: dict) -> Verdict:
     """HOLDS when Hann / 45 / 90 % orders IFAP closest to the thesis's expected order (ties
     allowed), PARTLY when it is within the best three settings, else FAILS."""
+    guard = _order_guard(res, THESIS_IFAP_ORDER)
+    if guard is not None:
+        return guard
+    if not res.get("window_rows"):
+        return Verdict("window study not run", NOT_RUN)
     settings = {}
     for row in res["window_rows"]:
         settings.setdefault((row["window"], row["size"], row["overlap"]), []).append(row)
@@ -360,8 +447,8 @@ def decide_front_chatter(res: dict) -> Verdict:
     for r in res["runs"]:
         family = r["layout"].split("_")[0]
         if family in best:
-            for dof, v in r["front_min_ifap"].items():
-                best[family].setdefault(dof, []).append(v)
+            for dof, v in r["front_min_ifap"].items():  # an empty front (None) loses
+                best[family].setdefault(dof, []).append(float(v) if _finite(v) else np.inf)
     flags, parts = [], []
     for dof in ("X", "Y", "Z"):
         if dof in best["MOPSO"] and dof in best["MOGA"]:
@@ -631,7 +718,16 @@ def _best_by(rows, key):
 
 
 def decide_fdd_structure(res: dict) -> Verdict:
-    best = _best_by(res["rows"], "structure")
+    """7.3.4 / 8.1: the four-network structure ("bank") has the lowest held-out rmse of the
+    structures' best networks; NOT_RUN when the bank or no other structure was trained, a
+    structure whose rmse is not finite loses."""
+    rows = [r for r in res.get("rows", []) if _finite(r.get("rmse"))]
+    structures = {r["structure"] for r in res.get("rows", [])}
+    if "bank" not in structures or len(structures) < 2:
+        return Verdict("the bank and another structure not both trained", NOT_RUN)
+    if not any(r["structure"] == "bank" for r in rows):
+        return Verdict("the bank structure gave no finite rmse", FAILS)
+    best = _best_by(rows, "structure")
     winner = min(best, key=lambda s: best[s]["rmse"])
     return Verdict(
         "best held-out rmse per structure: "
@@ -642,13 +738,14 @@ def decide_fdd_structure(res: dict) -> Verdict:
 
 def decide_fdd_training(res: dict) -> Verdict:
     """Bank structure: BR's rmse below LM's for each network type (mean when several)."""
-    rows = [r for r in res["rows"] if r["structure"] == "bank"]
+    rows = [r for r in res.get("rows", []) if r["structure"] == "bank"]
     flags, parts = [], []
     for net in sorted({r["network"] for r in rows}):
         by = {r["training"]: r["rmse"] for r in rows if r["network"] == net}
         if "br" in by and "lm" in by:
-            flags.append(by["br"] < by["lm"])
-            parts.append(f"{net} BR {by['br']:.4f} vs LM {by['lm']:.4f}")
+            flags.append(compare(by["br"], by["lm"], a_failed=not _finite(by["br"]),
+                                 b_failed=not _finite(by["lm"])))  # fmt: skip
+            parts.append(f"{net} BR {_num(by['br'])} vs LM {_num(by['lm'])}")
     if not flags:
         return Verdict("bank structure not trained with both algorithms", NOT_RUN)
     return Verdict("; ".join(parts), _share(flags))

@@ -157,10 +157,12 @@ def _run_chatter(folder: Path, s: dict, budget: Budget) -> dict:
     info = out["summary"]["flights"]
     for entry, fl in zip(info, flights, strict=True):
         entry["max_abs_u"] = float(np.abs(pitch_signals(fl.log, fl.scenario)["u"]).max())
-    bad = [f"{f['controller']}: {f['status']}" for f in info if f["status"] != "completed"]
-    if bad:
-        raise RuntimeError("flights did not complete: " + ", ".join(bad))
-    shown = ("controller", "IAE", "ITAE", "IACI", "IFAP", "IAP", "IFAFA", "IAFA")
+    # a flight that did not complete stays in the results with its status: it loses its
+    # comparisons in the claims' rules (it never vanishes into a failed part)
+    status = {f["controller"]: f["status"] for f in info}
+    for r in out["rows"] + out["error_rows"]:
+        r["status"] = status.get(r["controller"])
+    shown = ("controller", "status", "IAE", "ITAE", "IACI", "IFAP", "IAP", "IFAFA", "IAFA")
     figures = sorted(p.name for p in folder.glob("fig*.png"))
     return {
         "rows": out["rows"],
@@ -245,10 +247,12 @@ def _tuned_run(d: Path, scenario, algorithm, pop, gens, seed, engine, budget: Bu
 def algorithm_time(run: Path) -> dict:
     """The algorithm's own work in run directory ``run``: the run replayed from scratch (same
     seed, no checkpoint) in a copy of it, every evaluation served from its store
-    (``flown`` 0), so that the call's wall time is the algorithm's generations (sampling,
-    selection, archive or non-dominated sorting, crowding) plus one store read per
-    evaluation, and no flight; ``{"algorithm_s", "replayed_front_size"}``, kept in
-    ``run/algorithm_time.json`` (a finished run is measured once).
+    (``flown`` 0). ``algorithm_s`` is the sum of the replay's generation times (history.csv):
+    the algorithm's step (sampling, selection, archive or non-dominated sorting, crowding)
+    with one store read per evaluation instead of a flight, and the runner's per-generation
+    front extraction and hypervolume; the call's set-up and the front's plot are left out
+    (``replay_call_s`` is the whole call). Kept in ``run/algorithm_time.json`` (a finished run
+    is measured once).
 
     ValueError if the replay flew anything or did not rebuild the same front (then its time
     would not be the algorithm's)."""
@@ -273,7 +277,12 @@ def algorithm_time(run: Path) -> dict:
         if record["flown"] != 0 or record["front_size"] != front_size:
             raise ValueError(f"{run.name}: the replay flew {record['flown']} evaluations and "
                              f"rebuilt a front of {record['front_size']} (not {front_size})")
-        result = {"algorithm_s": record["wall_time_s"], "replayed_front_size": front_size}
+        import csv
+
+        with open(copy / "history.csv", newline="") as fh:  # the replay's own generations
+            generations_s = sum(float(r["wall_time_s"]) for r in csv.DictReader(fh))
+        result = {"algorithm_s": round(generations_s, 3), "replay_call_s": record["wall_time_s"],
+                  "replayed_front_size": front_size}  # fmt: skip
         write_json(done, result)
         return result
     finally:

@@ -68,6 +68,8 @@ def test_sysid_rule():
     assert cl.decide_sysid(sysid_results(1.01, 0.99, 1.03)).status == HOLDS
     assert cl.decide_sysid(sysid_results(1.04, 1.035, 1.045)).status == PARTLY  # 4 %, CI misses
     assert cl.decide_sysid(sysid_results(1.2, 1.19, 1.21)).status == FAILS
+    assert cl.decide_sysid(sysid_results(None, 0.9, 1.1)).status == FAILS  # no estimate loses
+    assert cl.decide_sysid({"parameters": {}}).status == NOT_RUN
 
 
 # -- Ch 3.4.5 -------------------------------------------------------------------------------------
@@ -93,6 +95,18 @@ def test_k1_rules():
     assert cl.decide_k1_chatter(bad).status == FAILS
     assert cl.decide_noise_peaks(bad).status == FAILS
     assert cl.decide_k1_chatter(pitch_results(2, 1, 0.5, 1.0, 3, 2)).status == PARTLY
+    # not run: the flights missing
+    empty = {"rows": [], "flights": []}
+    for rule in (cl.decide_k1_error, cl.decide_k1_chatter, cl.decide_noise_peaks):
+        assert rule(empty).status == NOT_RUN, rule
+    # a crashed flight loses: CSMC_1 crashed cannot have the lower error, a crashed noisy
+    # flight has no higher peaks, a crashed CSMC_0 is not chattering-free
+    crashed = pitch_results(2.0, 1.0, 0.05, 1.0, 3.0, 2.0)
+    crashed["flights"] = [dict(f, status="crashed") for f in crashed["flights"]]
+    crashed["flights"].append({"controller": "CSMC_0", "status": "crashed", "max_abs_u": 1.0})
+    assert cl.decide_k1_error(crashed).status == FAILS
+    assert cl.decide_noise_peaks(crashed).status == FAILS
+    assert cl.decide_k1_chatter(crashed).status == FAILS
 
 
 # -- Ch 4.5 ---------------------------------------------------------------------------------------
@@ -129,13 +143,36 @@ def test_chatter_rules():
     assert cl.decide_lowest_error(res).status == HOLDS
     assert cl.decide_control_effort(res).status == HOLDS
     swapped = dict(THESIS, CSMC_3=4.5, CSMC_4=8.0)  # 1 > 4 > 2 > 3 > 0
-    res = chatter_results(swapped, ("CSMC_1", "CSMC_3"), iae_best="CSMC_2")
+    res = chatter_results(swapped, ("CSMC_1", "CSMC_3", "CSMC_4", "CSMC_2", "CSMC_0"),
+                          iae_best="CSMC_2")
     assert cl.decide_ifap_order(res).status == PARTLY
     assert cl.decide_ifap_halves(res).status == PARTLY  # 0.5 holds, 8/4.5 does not
     assert cl.decide_lowest_error(res).status == FAILS
     assert cl.decide_control_effort(res).status == FAILS
     reversed_ = {c: 20.0 - v for c, v in THESIS.items()}
     assert cl.decide_ifap_order(chatter_results(reversed_, ("CSMC_3",))).status == FAILS
+
+
+def test_chatter_rules_not_run_and_crashed():
+    """Chapter 4's rules when a controller was not flown (not run) and when a flight crashed
+    (it loses: never in its place, never the lowest error)."""
+    rules = (cl.decide_ifap_order, cl.decide_ifap_halves, cl.decide_window_choice,
+             cl.decide_lowest_error, cl.decide_control_effort)  # fmt: skip
+    empty = {"rows": [], "error_rows": [], "window_rows": [], "flights": [],
+             "ranking_high_to_low": {"IFAP": [], "IACI": []}}  # fmt: skip
+    for rule in rules:
+        assert rule(empty).status == NOT_RUN, rule
+    res = chatter_results(THESIS, ("CSMC_3", "CSMC_4", "CSMC_1", "CSMC_2", "CSMC_0"))
+    res["flights"] = [{"controller": "CSMC_1", "status": "crashed"}]
+    for rule in (cl.decide_ifap_order, cl.decide_window_choice, cl.decide_lowest_error):
+        assert rule(res).status == FAILS, rule
+    assert cl.decide_ifap_halves(res).status == PARTLY  # CSMC_2/CSMC_1 lost, CSMC_4/CSMC_3 held
+    assert cl.decide_control_effort(res).status == HOLDS  # CSMC_1 crashed: ranked below
+    res["flights"] = [{"controller": "CSMC_4", "status": "crashed"}]
+    assert cl.decide_control_effort(res).status == FAILS
+    res["flights"] = [{"controller": "CSMC_0", "status": "diverged"}]  # not in the IACI top 2
+    assert cl.decide_control_effort(res).status == HOLDS
+    assert cl.decide_ifap_halves(res).status == HOLDS  # CSMC_0 is in neither ratio
 
 
 def test_kendall_tau():
@@ -186,6 +223,14 @@ def test_tuning_rules():
     assert cl.decide_hypervolume(res).status == FAILS
     assert cl.decide_front_growth(res).status == FAILS  # 50 < 80
     assert cl.decide_front_chatter(res).status == FAILS
+    # not run: no pair of layouts; an empty front (no IFAP minimum) loses
+    empty = {"runs": []}
+    for rule in (cl.decide_front_size, cl.decide_hypervolume, cl.decide_front_growth,
+                 cl.decide_front_chatter):  # fmt: skip
+        assert rule(empty).status == NOT_RUN, rule
+    res["runs"][0]["front_min_ifap"] = {"X": None, "Y": None, "Z": None}  # MOPSO_1 empty
+    res["runs"][2]["front_min_ifap"] = {"X": None, "Y": None, "Z": None}
+    assert cl.decide_front_chatter(res).status == FAILS
 
 
 def test_wall_time_rule_is_the_algorithms_own_work():
@@ -233,6 +278,19 @@ def test_fdd_rules():
     }
     assert cl.decide_fdd_structure(res).status == FAILS
     assert cl.decide_fdd_training(res).status == FAILS
+    # not run: nothing trained, or the bank without another structure / training
+    assert cl.decide_fdd_structure({"rows": []}).status == NOT_RUN
+    assert cl.decide_fdd_training({"rows": []}).status == NOT_RUN
+    assert cl.decide_fdd_structure({"rows": res["rows"][:2]}).status == NOT_RUN
+    # a training that diverged (rmse not finite) loses; two networks, one each: partly
+    nan = float("nan")
+    res = {"rows": [fdd_row("bank", "feedforward", "br", nan),
+                    fdd_row("bank", "feedforward", "lm", 0.03),
+                    fdd_row("bank", "cascade", "br", 0.02),
+                    fdd_row("bank", "cascade", "lm", 0.03),
+                    fdd_row("one_net", "feedforward", "br", 0.025)]}  # fmt: skip
+    assert cl.decide_fdd_training(res).status == PARTLY
+    assert cl.decide_fdd_structure(res).status == HOLDS  # the cascade bank's 0.02
 
 
 def test_four_outcomes_compare_tally_and_seeds():
