@@ -118,6 +118,26 @@ def test_claim_rules_nothing_flown_after_the_fault_is_not_run():
     assert "not both flown past the fault" in v["ch7-ismc-h-chatter"]["measured"]
 
 
+def test_rerun_reuses_only_flights_of_the_same_settings(tmp_path, capsys):
+    """A rerun into the same folder reuses a flight only when its settings_key matches:
+    another --duration flies again (the old 0.5 s rows were reused before issue 25)."""
+    def lines():
+        return (tmp_path / "flights.jsonl").read_text().count("\n")
+
+    rows = run_ch7(tmp_path, duration=0.3, controllers=["ISMC_h"])
+    assert [(r["experiment"], r["duration"]) for r in rows] == [("7.3.1", 0.3)]
+    assert rows[0]["max_e_f_Z"] is None and rows[0]["IAE_f_Z"] is None  # the fault is at 15 s
+    assert "1 to fly" in capsys.readouterr().out and lines() == 1
+    again = run_ch7(tmp_path, duration=0.3, controllers=["ISMC_h"])
+    assert again == rows and lines() == 1
+    assert "1 flights reused, 0 to fly" in capsys.readouterr().out
+    other = run_ch7(tmp_path, duration=0.4, controllers=["ISMC_h"])
+    assert other[0]["duration"] == 0.4 and lines() == 2
+    assert "with other settings before: flown again" in capsys.readouterr().out
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert {c["status"] for c in claims} == {NOT_RUN}
+
+
 @pytest.mark.parametrize("argv", [["--workers", "0"], ["--duration", "-1"], ["--set", "nope"]])
 def test_bad_arguments_exit_2(argv, tmp_path, capsys):
     try:
