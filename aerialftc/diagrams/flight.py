@@ -39,6 +39,7 @@ from aerialftc.systems.faults import LATCHING_KINDS, fault_schedule, stateless_e
 from aerialftc.systems.monitor import (
     COS_MAX_TILT,
     CRASH_DEPTH,
+    LANDED,
     STATUS_MESSAGES,
     flight_end,
     plant_state_status,
@@ -301,8 +302,9 @@ class FlightLog:
                            self.signals["attitude_reference"])  # fmt: skip
 
 
-def _monitor(plant, plant_context, time_step):
-    """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt.
+def _monitor(plant, plant_context, time_step, ftc=None, ftc_context=None):
+    """Simulator monitor: termination on a non-finite state, a crash or an excessive tilt, and
+    with the reduced-attitude switch ``ftc`` on its touchdown (status ``landed``).
 
     Called after every plant step (a flight ends at the step that fails, as in the fast engine,
     whose penalty uses that time); the per-step path is one compiled check on a view of the
@@ -316,10 +318,17 @@ def _monitor(plant, plant_context, time_step):
     nothing = EventStatus.DidNothing()
     view = state.get_value if hasattr(state, "get_value") else state.CopyToVector
 
+    if ftc is not None:
+        from aerialftc.systems.reduced_attitude import T_TOUCHDOWN
+
+        held = ftc_context.get_discrete_state_vector()
+
     def check(root_context):
         code = plant_state_status(view(), CRASH_DEPTH, COS_MAX_TILT)
         if code:
             return EventStatus.ReachedTermination(plant, STATUS_MESSAGES[code])
+        if ftc is not None and held.GetAtIndex(T_TOUCHDOWN) >= 0.0:
+            return EventStatus.ReachedTermination(ftc, STATUS_MESSAGES[LANDED])
         return nothing
 
     return check
@@ -360,7 +369,9 @@ def simulate(
     plant_ctx = built.plant.GetMyMutableContextFromRoot(root)
     start = scenario.mission.waypoints[0]
     set_plant_state(built.plant, plant_ctx, scenario.vehicle, start[1:4], yaw=start[4])
-    monitor = _monitor(built.plant, plant_ctx, scenario.time_step)
+    ftc = built.diagram.GetSubsystemByName("ftc_switch") if scenario.reduced_attitude else None
+    monitor = _monitor(built.plant, plant_ctx, scenario.time_step, ftc,
+                       ftc.GetMyContextFromRoot(root) if ftc is not None else None)  # fmt: skip
     sim.set_monitor(monitor)
     status, message = "completed", ""
     end = flight_end(scenario.duration, scenario.time_step)  # the fast engine's rule too
@@ -400,7 +411,7 @@ def simulate(
     if status == "completed" and t < end - 1e-9:
         status_msg = monitor(root)
         message = status_msg.message() or "stopped early"
-        status = "crashed" if message.startswith("crashed") else "diverged"
+        status = message.split(":")[0] if message.startswith(("crashed", "landed")) else "diverged"
     signals, times = {}, None
     if built.log_layout:  # one multiplexed record (add_log)
         record = built.loggers["signals"].FindLog(root)

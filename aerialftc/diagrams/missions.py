@@ -196,12 +196,74 @@ def arm_recovery_record(log, scenario) -> dict:
     }}  # fmt: skip
 
 
+def reduced_attitude_record(log, scenario, collected: int | None = None) -> dict:
+    """With ``[ftc] reduced_attitude``: ``{"reduced_attitude": {...}}`` — the FDD's detection
+    and the switch instants (s; null if the switch never fired), the onset of the first fault,
+    the switch's delay after it, and over the flight after the onset the peak tilt (deg, of the
+    body z axis) and the peak position error (m, from the reference the controller tracked: the
+    mission's, or after the switch of a coverage mission the landing's); a coverage mission's
+    flight after the switch adds ``{"landing": {...}}``: the mode, the touchdown instant,
+    ``distance_to_home_m`` (horizontal, from the take-off point), ``touchdown_speed_m_s``, the
+    instants of detection and switch and the ``samples_collected`` (all before the switch)."""
+    fs = log.signals.get("ftc_state")
+    if fs is None or not scenario.reduced_attitude or not len(log.t):
+        return {}
+    from aerialftc.systems.reduced_attitude import FTC_STATE_NAMES
+
+    col = {n: i for i, n in enumerate(FTC_STATE_NAMES)}
+    last = fs[-1]
+    switched = last[col["mode"]] > 0.5
+    onset = min((f.t for f in scenario.faults), default=None)
+    st, t = log.signals["state"], log.t
+    after = t >= (onset if onset is not None else np.inf)
+    tilt = np.degrees(np.arccos(np.clip(np.cos(st[:, 3]) * np.cos(st[:, 4]), -1.0, 1.0)))
+    landing = scenario.mission.coverage is not None
+    ref = log.signals["reference"][:, 0:3]
+    if landing and switched:  # after the switch: the landing's reference (the kernel's)
+        from aerialftc.systems.reduced_attitude import landing_reference
+
+        ref = ref.copy()
+        on = fs[:, col["mode"]] > 0.5
+        ref[on] = landing_reference(scenario, last, t[on])
+    err = np.linalg.norm(st[:, 0:3] - ref, axis=1)
+    rec = {
+        "switched": bool(switched),
+        "fault_onset_s": onset,
+        "detected_s": float(last[col["t_detect"]]) if switched else None,
+        "switched_s": float(last[col["t_switch"]]) if switched else None,
+        "switch_delay_s": (float(last[col["t_switch"]] - onset)
+                           if switched and onset is not None else None),  # fmt: skip
+        "weak_pair": ([1, 3] if last[col["mode"]] < 1.5 else [2, 4]) if switched else None,
+        "peak_tilt_deg": float(tilt[after].max()) if after.any() else None,
+        "peak_position_error_m": (float(np.nanmax(err[after]))
+                                  if after.any() and np.isfinite(err[after]).any() else None),
+    }  # fmt: skip
+    out = {"reduced_attitude": rec}
+    if landing and switched:
+        # the flight ends at the control instant of the touchdown: its sample is the last
+        # logged (the state the switch read; its own record of it was not logged)
+        home = scenario.mission.waypoints[0, 1:4]
+        landed = log.status == "landed"
+        out["landing"] = {
+            "mode": scenario.landing,
+            "landed": landed,
+            "touchdown_s": float(t[-1]) if landed else None,
+            "distance_to_home_m": float(np.linalg.norm(st[-1, 0:2] - home[0:2])),
+            "touchdown_speed_m_s": float(np.linalg.norm(st[-1, 6:9])) if landed else None,
+            "detected_s": rec["detected_s"],
+            "switched_s": rec["switched_s"],
+            "samples_collected": collected,
+        }
+    return out
+
+
 def mission_metrics(log, scenario) -> dict:
     """``coverage_fraction``, ``samples_collected``, ``samples_planned`` and per-sample misses;
-    with ``[arm_recovery]`` also :func:`arm_recovery_record`."""
+    with ``[arm_recovery]`` also :func:`arm_recovery_record`; with ``[ftc] reduced_attitude``
+    also :func:`reduced_attitude_record`."""
     spec = scenario.mission.coverage
     if spec is None:
-        return arm_recovery_record(log, scenario)
+        return {**arm_recovery_record(log, scenario), **reduced_attitude_record(log, scenario)}
     track = thin_track(log.signals["state"][:, 0:2], spec.swath / 40.0)
     # the default grid pitch is swath/20; coarser on a field many swaths across (the grid is
     # then at most METRIC_MAX_CELLS² points)
@@ -223,4 +285,5 @@ def mission_metrics(log, scenario) -> dict:
         "samples_planned": len(spec.hovers),
         "sample_miss_distance_m": misses,
         **arm_recovery_record(log, scenario),
+        **reduced_attitude_record(log, scenario, collected),
     }

@@ -171,11 +171,16 @@ def add_reduced_attitude(builder, scenario: Scenario, reference, measured, contr
     (:class:`aerialftc.systems.reduced_attitude.ReducedAttitudeFtc`, named ``"ftc_switch"``)
     behind the primary controller's ``control`` port, reading the trajectory's ``reference``
     and the ``measured`` state; the caller connects its ``effectiveness_estimate`` (the FDD's)
-    and feeds its ``control`` to the mixer. Returns the block."""
-    from aerialftc.systems.reduced_attitude import ReducedAttitudeFtc
+    and feeds its ``control`` to the mixer. A coverage mission lands after the switch
+    (``[ftc] landing``: at its take-off point or where it is); any other holds its reference.
+    Returns the block."""
+    from aerialftc.systems.reduced_attitude import ReducedAttitudeFtc, landing_parameters
 
+    mode = scenario.landing if scenario.mission.coverage is not None else "none"
+    landing = landing_parameters(mode, scenario.mission.waypoints[0, 1:4])
     ftc = builder.AddNamedSystem(
-        "ftc_switch", ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period)
+        "ftc_switch",
+        ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period, landing=landing),
     )
     builder.Connect(control, ftc.GetInputPort("control"))
     builder.Connect(reference, ftc.GetInputPort("reference"))

@@ -383,6 +383,7 @@ def simulate_population(
         h, dt_c, m, v.I_r, v.omega_min, v.omega_max, v.T_c_up, v.T_c_down,
         max_tilt, filter_omega, CRASH_DEPTH, COS_MAX_TILT, v.m_Q, GRAVITY,
         scenario.wind.density, h,  # the wind table's period: the plant step, as WindDrag's
+        v.yaw_drag if scenario.body_drag else 0.0,  # the body's yaw damping γ
     ], dtype=float)  # fmt: skip
     if v.arm is not None:
         arm = ArmArrays.of(v.arm)
@@ -406,6 +407,7 @@ def simulate_population(
         np.abs(joint_limit_gradient(q_init, q_min, q_max)) if v.arm else np.zeros(0),
     )
     rec = _arm_recovery(scenario, bd, n_samples)
+    ftc = _reduced_attitude(scenario, bd, n_samples)
     I_S_inv = np.linalg.inv(I_S)
     M, Minv = mixer_matrix(v), _inverse_mixer_matrix(v)
     arrays = FlightArrays(
@@ -435,6 +437,8 @@ def simulate_population(
         rec_log=rec[4],
         fw_par=fw[0], xd0=fw[1], fw_F=fw[2], fw_A=fw[3], fw_units=fw[4], fw_quad=fw[5],
         pwm_eff=fw[6], fwcmd_log=fw[7],
+        ftc_base=ftc[0], ftc_deltas=ftc[1], ftc_gains=ftc[2], ftc_thr=ftc[3], ftc_par=ftc[4],
+        ftc_log=ftc[5],
     )  # fmt: skip
     fly_batch(B, arrays)
     status = np.array(STATUS_NAMES, dtype=object)[code]
@@ -452,9 +456,29 @@ def simulate_population(
         sim_time,
         time.perf_counter() - wall0,
         _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                     est_log if bd_nn else None, rec[4], fw[-1] if firmware else None),
+                     est_log if bd_nn else None, rec[4], fw[-1] if firmware else None,
+                     ftc[5]),
         fw[-2][::ratio] if firmware else eff_log[::ratio],
     )
+
+
+def _reduced_attitude(scenario: Scenario, bd: int, n_samples: int) -> tuple:
+    """The reduced-attitude switch's arrays for the step loop (:mod:`aerialftc.systems.
+    reduced_attitude`, :func:`~aerialftc.systems.reduced_attitude.cached_design_table`): T⁰,
+    the δ grid, the gains, the thresholds (no elements: off), the parameters, and the log of
+    its state (``bd`` rows when on)."""
+    from aerialftc.systems.reduced_attitude import (
+        FTC_STATE_SIZE,
+        cached_design_table,
+        scenario_parameters,
+    )
+
+    if not scenario.reduced_attitude:
+        return (np.zeros((2, 4)), np.zeros((2, 1)), np.zeros((2, 1, 5)), np.zeros(0),
+                np.zeros(1), np.zeros((0, n_samples, FTC_STATE_SIZE)))  # fmt: skip
+    t = cached_design_table(scenario.vehicle, float(scenario.control_period))
+    return (t.base, t.deltas, t.gains, t.thresholds, scenario_parameters(scenario),
+            np.zeros((bd, n_samples, FTC_STATE_SIZE)))  # fmt: skip
 
 
 def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
@@ -501,7 +525,7 @@ def _firmware(scenario: Scenario, cs0, n_log: int, pwm_eff) -> tuple:
 
 
 def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_of,
-                 est_log=None, rec_log=None, command=None) -> dict:
+                 est_log=None, rec_log=None, command=None, ftc_log=None) -> dict:
     """The detail signals of :class:`BatchResult` (empty unless flown with ``detail=True``)."""
     if not bd:
         return {}
@@ -519,6 +543,8 @@ def _detail_logs(bd, detail, arm_logs, fdd, fdd_of, ratio, scenario, wind, wind_
         out["ee_reference"], out["ee_position"] = arm_logs[2:4]
     if rec_log is not None and rec_log.shape[0]:
         out["recovery_state"] = rec_log
+    if ftc_log is not None and ftc_log.shape[0]:
+        out["ftc_state"] = ftc_log
     if est_log is not None:  # the neural FDD's, logged in the loop
         out["effectiveness_estimate"] = est_log
     elif scenario.fdd != "none":

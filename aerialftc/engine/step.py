@@ -36,7 +36,13 @@ from aerialftc.systems.crazyflie import (
 )
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.faults import apply_faults_into
-from aerialftc.systems.monitor import STATUS_MESSAGES, STATUS_NAMES, plant_state_status
+from aerialftc.systems.monitor import (
+    LANDED,
+    STATUS_MESSAGES,
+    STATUS_NAMES,
+    plant_state_status,
+)
+from aerialftc.systems.reduced_attitude import FTC_STATE_SIZE, T_TOUCHDOWN, ftc_step
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
@@ -237,9 +243,13 @@ def _recovery_reference(rec, rstate, t, mission, out):
 @loop_njit
 def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
          sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
-         bufs):  # fmt: skip
+         bufs, ftc):  # fmt: skip
     """The step loop of :func:`fly_one` on the buffers ``bufs`` it allocated, the state ones at
     their initial values (kernel, no reference counting: :data:`aerialftc.jit.loop_njit`)."""
+    ftc_base, ftc_deltas, ftc_gains, ftc_thr, ftc_par, ftc_log = ftc
+    use_ftc = ftc_thr.shape[0] > 0  # the reduced-attitude switch (systems.reduced_attitude)
+    fs, fs_new, est_pre, u_pre, R_ftc = bufs[6]
+    yaw_drag = params[16]  # the body's yaw damping γ (0: the thesis's plant)
     eff_log, eff_next, dist0, dist_next, ref = sched
     h, dt_c, m, I_r, lo, hi, T_up, T_down = params[0:8]
     max_tilt, filter_omega, crash_depth, cos_max_tilt = params[8:12]
@@ -272,10 +282,12 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
         jcur[j], jcur[n_arm + j] = q_init[j], 0.0
     _effective_speeds(omega, eff_log, 0, fsched, 0.0, hi, T_down, latch, window, we, True)
     _disturbance_into(dist0.reshape((1, 6)), 0, wind, 0, v_W, R, drag_area, density, dist, drag)
+    if yaw_drag != 0.0:  # −γ r on the yaw torque, as the diagram's RotorForces
+        dist[5] = dist[5] - yaw_drag * x[11]
     _accelerations(x, R, we, dist, mats, params, arm, arm_q, arm_qd,
                    jcur if use_clik else jref0, kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
     k = 0
-    stopped = False
+    stopped = landed = False
     for n in range(n_steps + 1):
         tick = n % ratio == 0
         if tick:  # the loggers publish the values held at t_n, before its updates
@@ -312,6 +324,8 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                                                                  rout))  # fmt: skip
             if rec_log.shape[0] > 0:
                 _log_row(rec_log, b, k, rstate)
+            if ftc_log.shape[0] > 0:
+                _log_row(ftc_log, b, k, fs)
         if n == n_steps or stopped:
             break
         for i in range(3):  # the neural FDD reads the step's acceleration (v_{n+1} − v_n)/h
@@ -369,6 +383,8 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                           True)  # fmt: skip
         _disturbance_into(dist_next, n, wind, wind_index(n * h + h, w_period, n_wind) if n_wind
                           else 0, v_W, R, drag_area, density, dist, drag)  # fmt: skip
+        if yaw_drag != 0.0:
+            dist[5] = dist[5] - yaw_drag * x[11]
         if tick and use_clik:  # CLIK sees the arm already stepped (3.93-3.102)
             planar_kinematics_into(arm.lengths, arm_q, p_ee, J_ee)
             clik_step_into(jcur[:n_arm], ee_ref[k, 0:2], ee_ref[k, 3:5], p_ee[0:2], J_ee[0:2],
@@ -382,6 +398,9 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                        kp, kd, tau, acc, xdot, w_ne, fb)  # fmt: skip
         if tick:  # the controller sees the airframe already stepped
             row = noise_index(n * h, dt_c, noise.shape[0])
+            if use_ftc:  # the switch reads the estimate and the U held before the updates
+                for i in range(4):
+                    est_pre[i], u_pre[i] = f_nn[i], U[i]
             if use_nn:  # the FDD too, with the controller's held U (simultaneous updates)
                 for i in range(4):
                     px[i] = quat[i]
@@ -413,6 +432,16 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                          cmd, U, s_held, att_held, cs_new, w_smc)  # fmt: skip
                 for i in range(cs.shape[0]):
                     cs[i] = cs_new[i]
+                if use_ftc:  # past the yaw-held limit: the reduced-attitude U instead
+                    ftc_step(ftc_base, ftc_deltas, ftc_gains, ftc_thr, ftc_par, state, ref[k],
+                             est_pre, u_pre, fs, n * h, dt_c, fs_new, R_ftc)  # fmt: skip
+                    for i in range(fs.shape[0]):
+                        fs[i] = fs_new[i]
+                    if fs[0] > 0.5:
+                        for i in range(4):
+                            U[i] = fs[18 + i]
+                    if fs[T_TOUCHDOWN] >= 0.0:  # the emergency landing's touchdown
+                        landed = True
         # the diagram's monitor, after the step, on the MultibodyPlant's state layout
         for i in range(4):
             pstate[i] = quat[i]
@@ -420,7 +449,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
             pstate[4 + i], pstate[7 + n_arm + i], pstate[10 + n_arm + i] = p_W[i], w_W[i], v_W[i]
         for j in range(n_arm):
             pstate[7 + j], pstate[13 + n_arm + j] = arm_q[j], arm_qd[j]
-        code = plant_state_status(pstate, crash_depth, cos_max_tilt)
+        code = LANDED if landed else plant_state_status(pstate, crash_depth, cos_max_tilt)
         if code:
             status[b] = code
             sim_time[b] = n * h + h
@@ -433,7 +462,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
 @njit
 def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_steps, logs,
             detail, status, sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik,
-            faults_wind, nn, rec, fw):  # fmt: skip
+            faults_wind, nn, rec, fw, ftc):  # fmt: skip
     """Fly particle ``b`` for ``n_steps`` plant steps (kernel; see
     :func:`aerialftc.engine.population.simulate_population`).
 
@@ -474,7 +503,12 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     crazyflie_controller_step` at the control instants; the rotors are commanded through the
     power distribution (7.1, PWM / f̂), the PWM fault (f(t_n)·PWM) and the inverse of 2.86
     (at least ω_min), as the diagram's PowerDistribution, PwmFault and PwmToSpeed blocks; the
-    speed-fault tables of ``sched`` are then ones.
+    speed-fault tables of ``sched`` are then ones. ``ftc``: the reduced-attitude switch
+    (:mod:`aerialftc.systems.reduced_attitude`: T⁰, the δ grid, the gains, the thresholds —
+    no elements: off —, the parameters, and its state's log), :func:`~aerialftc.systems.
+    reduced_attitude.ftc_step` after the SMC at the control instants on the estimate and the U
+    held before them; past the switch its U is the one held. ``params[16]`` is the plant's
+    yaw damping γ (−γ r on the yaw torque with the disturbance, as the diagram's RotorForces).
 
     The buffers are allocated here and the steps run in :func:`_fly`, compiled without
     reference counting.
@@ -498,9 +532,12 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
                z(DETECTOR_STATE), e(4))  # (the total-loss detector's state, from 0)
     fb = (e((6 + n_arm, 6 + n_arm)), e(6 + n_arm), e((4 * n_arm + 12, 3)), e(3), e(3), e(3), e(3),
           e(3), e(3))  # fmt: skip
+    fs0 = z(FTC_STATE_SIZE)
+    fs0[1] = fs0[2] = fs0[T_TOUCHDOWN] = -1.0  # initial_ftc_state: mode 0, nothing yet
     _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
          sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
-         (flat, e((3, 3)), e((3, n_arm)), nn_work, fb, e(13 + n2)))  # fmt: skip
+         (flat, e((3, 3)), e((3, n_arm)), nn_work, fb, e(13 + n2),
+          (fs0, e(FTC_STATE_SIZE), e(4), e(4), e((6, 3)))), ftc)  # fmt: skip
 
 
 @parallel_njit
@@ -514,7 +551,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                    ee_ref, clik_par, q_min, q_max, grad0, fsched, wind, wind_of,
                    drag_area, W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn,
                    rec_par, rec_windows, rec_postures, rec_coeffs, rec_log, fw_par, xd0,
-                   fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log):  # fmt: skip
+                   fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log,
+                   ftc_base, ftc_deltas, ftc_gains, ftc_thr, ftc_par, ftc_log):  # fmt: skip
     """All particles, spread over the cores (plain array arguments: numba's parfor lowering
     does not take tuples)."""
     for b in prange(n_particles):
@@ -529,7 +567,8 @@ def fly_population(n_particles, codes, vt, G, cs0, x0, quat0, omega0, U0, eff_lo
                 (fsched, wind[wind_of[b]], drag_area),
                 (W_nn, c_nn, sizes_nn, widths_nn, nn_par, est_log, two_nn),
                 (rec_par, rec_windows, rec_postures, rec_coeffs, rec_log),
-                (fw_par, xd0[b], fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log))  # fmt: skip
+                (fw_par, xd0[b], fw_F, fw_A, fw_units, fw_quad, pwm_eff, fwcmd_log),
+                (ftc_base, ftc_deltas, ftc_gains, ftc_thr, ftc_par, ftc_log))  # fmt: skip
 
 
 # The arguments of fly_population after n_particles, by name: the Python side builds them by

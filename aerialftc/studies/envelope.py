@@ -37,6 +37,11 @@ from aerialftc.systems.feasibility import YAW_MODES, centre_of_mass, feasibility
 
 DEFAULT_LOSSES = tuple(round(0.05 * i, 2) for i in range(13))  # 0 … 60 %
 POSITION_ERROR_LIMIT = 0.2  # m: a flight that completes farther than this from its path failed
+# issue 28's rule with the reduced-attitude switch (--reduced-attitude): from SETTLE_TIME after
+# the onset to the end the position stays within SETTLED_ERROR_LIMIT of the reference, and
+# every rotor speed stays within its limits; a loss of 1 (100 %) is the fault kind "total"
+SETTLE_TIME = 3.0  # s
+SETTLED_ERROR_LIMIT = 0.5  # m
 REACTIVE = "reactive"  # the arm moved to the recovery posture when the FDD reports the loss
 # the study's trigger: the FDD reports a loss larger than the thesis's own 10 % fault (Ch 6)
 RECOVERY_THRESHOLD = 0.9
@@ -136,7 +141,9 @@ def case_scenario(scenario, case: EnvelopeCase):
     """The scenario flown for ``case`` (its faults replaced; its arm held at the posture)."""
     from aerialftc.systems.faults import RotorFault
 
-    faults = tuple(RotorFault(r, case.loss, case.onset) for r in case.rotors if case.loss > 0)
+    faults = tuple(RotorFault(r, case.loss, case.onset) if case.loss < 1.0
+                   else RotorFault(r, 0.0, case.onset, kind="total")
+                   for r in case.rotors if case.loss > 0)  # fmt: skip
     s = scenario.replace(faults=faults, fdd=case.fdd)
     if case.posture == REACTIVE:
         from aerialftc.systems.arm_recovery import ArmRecoverySpec
@@ -280,6 +287,21 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
     collected = metrics.get("samples_collected", 0)
     survived = (log.status == "completed" and pos_err <= POSITION_ERROR_LIMIT
                 and collected == planned)  # fmt: skip
+    st, ref = log.signals["state"], log.signals["reference"]
+    late = log.t >= case.onset + SETTLE_TIME
+    settled = (float(np.linalg.norm(st[late, 0:3] - ref[late, 0:3], axis=1).max())
+               if late.any() else None)  # fmt: skip
+    speeds = log.signals.get("rotor_speed")
+    speed_ratio = (float(np.max(speeds) / s.vehicle.omega_max) if speeds is not None
+                   and len(speeds) else None)  # fmt: skip
+    switched = None
+    if s.reduced_attitude:  # issue 28's rule (module constants)
+        survived = (log.status == "completed" and settled is not None
+                    and settled <= SETTLED_ERROR_LIMIT and collected == planned
+                    and (speed_ratio is None or speed_ratio <= 1.0 + 1e-9))  # fmt: skip
+        fs = log.signals.get("ftc_state")
+        if fs is not None and len(fs) and fs[-1, 0] > 0.5:
+            switched = float(fs[-1, 2])
     sat = log.signals.get("saturated")
     moved = arm_recovery_record(log, s).get("arm_recovery", {})  # reactive: when, for which
     return {
@@ -302,6 +324,9 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
         "message": log.message,
         "arm_moved_at": moved.get("moved_at_s"),
         "arm_rotors": "+".join(map(str, moved.get("rotors", ()))),
+        "settled_position_error": settled,
+        "max_rotor_speed_ratio": speed_ratio,
+        "switched_at": switched,
     }
 
 
@@ -383,10 +408,18 @@ def add_envelope_arguments(kinds):
     p.add_argument("--fdd", default="none",
                    help="none, perfect, nn, or several comma-separated (side by side)")  # fmt: skip
     p.add_argument("--rotors", default="1,2,3,4", help="rotors faulted one at a time")
-    p.add_argument("--losses", help="comma-separated speed losses (default 0, 0.05, …, 0.6)")
+    p.add_argument("--losses", help="comma-separated speed losses in [0, 1] (1: the rotor "
+                   "lost, kind total; default 0, 0.05, …, 0.6)")  # fmt: skip
     p.add_argument("--onsets", help="comma-separated fault times, s (default: the scenario's "
                    "first fault time, else a third of the flight)")  # fmt: skip
     p.add_argument("--no-pairs", action="store_true", help="skip the two-rotor faults")
+    p.add_argument("--diagonal-pairs", action="store_true",
+                   help="of the two-rotor faults, fly the diagonal pairs 1+3 and 2+4 only")
+    p.add_argument("--reduced-attitude", action="store_true",
+                   help="past the yaw-held limit switch to the reduced-attitude controller on "
+                   "the FDD's estimate (issue 28; with the plant's yaw damping); survival is "
+                   f"then within {SETTLED_ERROR_LIMIT:g} m of the reference from {SETTLE_TIME:g} s "
+                   "after the onset, rotor speeds within their limits")  # fmt: skip
     p.add_argument("--arm-posture", default="scenario", metavar="P[,P...]",
                    help="scenario (the arm as the mission moves it), stowed, recovery (the "
                    "posture that unloads the faulted rotors, 8.2) or joint angles q1;q2 (rad), "
@@ -435,11 +468,15 @@ def cmd_envelope(args) -> int:
         raise UsageError(str(err).splitlines()[0]) from None
 
 
-def study_scenario(scenario, *, controller=None, preset=None, duration=None, wind=None):
+def study_scenario(scenario, *, controller=None, preset=None, duration=None, wind=None,
+                   reduced_attitude=False):  # fmt: skip
     """``scenario`` with the study's changes: another controller (its default gains), a gains
     preset, a shorter flight, a wind level W20 (m/s: MIL-F-8785C low-altitude turbulence and a
-    mean wind along X at the mission's start height; 0 removes the wind)."""
+    mean wind along X at the mission's start height; 0 removes the wind), the switch to the
+    reduced-attitude controller past the yaw-held limit (with the plant's yaw damping)."""
     changes = {}
+    if reduced_attitude:
+        changes.update(reduced_attitude=True, body_drag=True)
     if controller and controller != scenario.controller:
         changes.update(controller=controller, gains={}, gains_preset="")
     if preset:
@@ -514,6 +551,7 @@ def _envelope(args) -> int:
         preset=args.preset,
         duration=args.duration,
         wind=args.wind,
+        reduced_attitude=args.reduced_attitude,
     )
     fdds = _items(args.fdd, "--fdd")
     bad = [f for f in fdds if f not in FDD_MODES]
@@ -521,8 +559,8 @@ def _envelope(args) -> int:
         raise ValueError(f"--fdd {bad[0]!r}: choose from {', '.join(FDD_MODES)}")
     rotors = _items(args.rotors, "--rotors", _rotor)
     losses = DEFAULT_LOSSES if args.losses is None else _items(args.losses, "--losses", _finite)
-    if any(not 0.0 <= L < 1.0 for L in losses):
-        raise ValueError("--losses must lie in [0, 1)")
+    if any(not 0.0 <= L <= 1.0 for L in losses):
+        raise ValueError("--losses must lie in [0, 1] (1: the rotor lost, fault kind total)")
     if args.onsets is not None:
         onsets = _items(args.onsets, "--onsets", _finite)
     else:
@@ -552,6 +590,8 @@ def _envelope(args) -> int:
     cases = envelope_cases(fdds, rotors, losses, onsets, pairs=not args.no_pairs,
                            postures=postures, recovery_threshold=args.recovery_threshold,
                            recovery_time=args.recovery_time)  # fmt: skip
+    if args.diagonal_pairs:  # of the pairs, the diagonal ones only (1+3, 2+4)
+        cases = [c for c in cases if len(c.rotors) == 1 or c.rotors in ((1, 3), (2, 4))]
 
     def progress(i, n, row):
         if not args.quiet:

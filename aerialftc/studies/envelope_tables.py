@@ -16,7 +16,7 @@ ENVELOPE_COLUMNS = (
     "fdd", "posture", "rotors", "kind", "loss", "onset", "engine", "status", "sim_time_s",
     "survived", "IAE_f_position", "max_position_error", "saturation_fraction",
     "samples_collected", "samples_planned", "wall_time_s", "message", "arm_moved_at",
-    "arm_rotors",
+    "arm_rotors", "settled_position_error", "max_rotor_speed_ratio", "switched_at",
 )  # fmt: skip
 POSTURES = ("scenario", "stowed", "recovery", "reactive")  # or joint angles "q1;q2"
 

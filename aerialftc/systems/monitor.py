@@ -25,13 +25,17 @@ CRASH_DEPTH = 0.2  # m below the ground (Z = 0) that counts as a crash
 MAX_TILT = np.deg2rad(80.0)  # rad, tilt of the body z axis beyond which a flight has diverged
 COS_MAX_TILT = float(np.cos(MAX_TILT))
 
-STATUS_NAMES = ("completed", "diverged", "crashed", "diverged")  # by plant_state_status code
+# by plant_state_status code; 4, "landed", is the reduced-attitude FTC's touchdown after an
+# emergency return (aerialftc.systems.reduced_attitude), not a plant-state condition
+STATUS_NAMES = ("completed", "diverged", "crashed", "diverged", "landed")
 STATUS_MESSAGES = (
     "",
     "diverged: non-finite plant state",
     "crashed: below the ground",
     "diverged: tilt beyond 80 degrees",
+    "landed: touchdown after the emergency return",
 )
+LANDED = 4
 
 # a duration within this many plant steps below a step instant ends at that instant (the
 # floating-point quotient of an on-grid duration, e.g. 0.3 / 0.001 = 299.99999999999994)

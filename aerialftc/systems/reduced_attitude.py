@@ -71,6 +71,7 @@ Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -83,19 +84,35 @@ from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 WEAK_MARGIN = 0.7  # β: the weak pair is asked at most this fraction of what f̂ leaves it
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
-MAX_TILT = math.radians(25.0)  # largest tilt of the wanted thrust direction
+MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
+ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
+MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
 GRID = 9  # equilibria tabulated over δ per diagonal
 # LQR weights on (p, q [rad/s], d_x, d_y [-], u_a [N]) and on u [N]
 LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0]),
                1.0 / 0.5**2)  # fmt: skip
-# position loop: ω_n = 2 rad/s, ζ = 0.9 (X, Y) and ω_n = 3 rad/s, ζ = 0.9 (Z), slow integrals
-POSITION_GAINS = np.array([4.0, 4.0, 9.0, 3.6, 3.6, 5.4, 0.5, 0.5, 2.0])  # K_p, K_d, K_i per axis
+# position loop: ω_n = 1 rad/s, ζ = 0.9 (X, Y) and ω_n = 2 rad/s, ζ = 0.9 (Z), slow integrals
+POSITION_GAINS = np.array([1.0, 1.0, 4.0, 1.8, 1.8, 3.6, 0.1, 0.1, 1.0])  # K_p, K_d, K_i per axis
 INTEGRAL_LIMIT = 1.0  # m·s, per axis
 
 # ftc_state layout (one discrete state vector; the held U at U_SLICE)
 FTC_STATE_NAMES = ("mode", "t_detect", "t_switch", "dwell", "delta", "K_p", "K_q", "K_dx",
                    "K_dy", "K_ua", "T1", "T2", "T3", "T4", "int_X", "int_Y", "int_Z", "u_a",
-                   "U1", "U2", "U3", "U4", "weight")  # fmt: skip
+                   "U1", "U2", "U3", "U4", "weight", "start_X", "start_Y", "start_Z",
+                   "t_touchdown", "touchdown_speed")  # fmt: skip
+T_TOUCHDOWN = FTC_STATE_NAMES.index("t_touchdown")
+# the emergency landing of a coverage mission (landing_parameters): after the switch the
+# vehicle holds where it is for LAND_HOLD, flies at its height to home (or stays) on a rest-to-
+# rest min-snap profile of peak speed LAND_CRUISE, descends to LAND_APPROACH above the take-off
+# height on one of peak LAND_DESCENT, then sinks at LAND_FINAL until its height reaches the
+# take-off height: the touchdown, which ends the flight with status "landed"
+LANDING_CODES = {"none": 0.0, "home": 1.0, "in_place": 2.0}
+LAND_HOLD = 2.0  # s
+LAND_CRUISE = 1.0  # m/s
+LAND_DESCENT = 0.5  # m/s
+LAND_APPROACH = 0.4  # m
+LAND_FINAL = 0.25  # m/s
+LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
 FTC_STATE_SIZE = len(FTC_STATE_NAMES)
 U_SLICE = slice(18, 22)
 _YAW = np.array([-1.0, 1.0, -1.0, 1.0])  # the yaw row of 2.47 over c_Q
@@ -239,6 +256,13 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
     return DesignTable(base, deltas, gains, thr.astype(float), pack_parameters(vehicle, period))
 
 
+@functools.lru_cache(maxsize=32)
+def cached_design_table(vehicle: Vehicle, period: float) -> DesignTable:
+    """:func:`design_table` of the stowed arm, once per (vehicle, period) in a process (the
+    fast engine's populations and studies build it per flight)."""
+    return design_table(vehicle, period)
+
+
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
     """The kernel's scalars: m, g, κ, k·ω_max², T_c, dwell steps, max tilt, β, the position
     gains (9), the integral limit, the rotor positions x (4), y (4)."""
@@ -249,10 +273,102 @@ def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
     return np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1]])
 
 
+def landing_parameters(mode: str = "none", home=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The landing's scalars the kernel reads after :func:`pack_parameters`: the mode
+    (:data:`LANDING_CODES`: none holds the mission's reference, home, in place), the take-off
+    point (m), the profile's speeds, hold and approach, and the min-snap profile's c_0..c_7
+    (:func:`aerialftc.systems.arm_recovery.blend_coefficients`)."""
+    from aerialftc.systems.arm_recovery import blend_coefficients
+
+    if mode not in LANDING_CODES:
+        raise ValueError(f"landing must be one of {', '.join(LANDING_CODES)}, got {mode!r}")
+    out = np.concatenate([[LANDING_CODES[mode]], np.asarray(home, float).reshape(3),
+                          [LAND_CRUISE, LAND_DESCENT, LAND_HOLD, LAND_FINAL, LAND_APPROACH],
+                          blend_coefficients(), [ATTITUDE_SHARE, MIN_SCALE]])  # fmt: skip
+    assert out.size == LANDING_SIZE + 2
+    return out
+
+
+def scenario_parameters(scenario) -> np.ndarray:
+    """:func:`pack_parameters` then :func:`landing_parameters` of ``scenario``: a coverage
+    mission lands (``[ftc] landing``: at its take-off point or where it is), any other holds
+    its mission's reference after the switch."""
+    mode = scenario.landing if scenario.mission.coverage is not None else "none"
+    home = scenario.mission.waypoints[0, 1:4]
+    return np.concatenate([pack_parameters(scenario.vehicle, scenario.control_period),
+                           landing_parameters(mode, home)])  # fmt: skip
+
+
+@loop_njit
+def _profile(c, u, T, out):
+    """The rest-to-rest profile s(u), ds/dt, d²s/dt² at u = t/T ∈ [0, 1] (clipped) into
+    ``out[0:3]`` (kernel): the polynomial Σ c_j u^j and its derivatives."""
+    u = min(max(u, 0.0), 1.0)
+    p = dp = ddp = 0.0
+    for j in range(c.shape[0] - 1, -1, -1):  # Horner, with the derivatives
+        ddp = ddp * u + 2.0 * dp
+        dp = dp * u + p
+        p = p * u + c[j]
+    out[0], out[1], out[2] = p, dp / T, ddp / (T * T)
+
+
+@loop_njit
+def _landing_reference(lp, s, t, out):
+    """The emergency landing's position, velocity and acceleration references (rows 0-2 of
+    ``out``, (3, 3)) at ``t`` after the switch of the state ``s`` (kernel; module constants
+    LAND_*). Returns whether the final sink has begun."""
+    mode, hx, hy, hz = lp[0], lp[1], lp[2], lp[3]
+    cruise, descent, hold, final, approach = lp[4], lp[5], lp[6], lp[7], lp[8]
+    c = lp[9:]
+    sx, sy, sz = s[23], s[24], s[25]
+    tx, ty = (hx, hy) if mode < 1.5 else (sx, sy)
+    dist = math.sqrt((tx - sx) ** 2 + (ty - sy) ** 2)
+    T1 = max(2.0, 2.1875 * dist / cruise)  # the min-snap profile's peak rate is 35/16
+    z1 = hz + approach
+    T2 = max(2.0, 2.1875 * abs(sz - z1) / descent)
+    tau = t - s[2]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = 0.0
+    out[0, 0], out[0, 1], out[0, 2] = sx, sy, sz
+    if tau <= hold:
+        return False
+    prof = out[2]  # scratch row, rewritten below
+    _profile(c, (tau - hold) / T1, T1, prof)
+    a0, a1, a2 = prof[0], prof[1], prof[2]
+    out[0, 0], out[0, 1] = sx + (tx - sx) * a0, sy + (ty - sy) * a0
+    out[1, 0], out[1, 1] = (tx - sx) * a1, (ty - sy) * a1
+    out[2, 0], out[2, 1], out[2, 2] = (tx - sx) * a2, (ty - sy) * a2, 0.0
+    tau2 = tau - hold - T1
+    if tau2 <= 0.0:
+        return False
+    if tau2 <= T2:
+        ax, ay = out[2, 0], out[2, 1]
+        _profile(c, tau2 / T2, T2, prof)
+        b0, b1, b2 = prof[0], prof[1], prof[2]
+        out[2, 0], out[2, 1] = ax, ay
+        out[0, 2], out[1, 2], out[2, 2] = sz + (z1 - sz) * b0, (z1 - sz) * b1, (z1 - sz) * b2
+        return False
+    out[0, 2], out[1, 2], out[2, 2] = z1 - final * (tau2 - T2), -final, 0.0
+    return True
+
+
+def landing_reference(scenario, ftc_state, t) -> np.ndarray:
+    """(len(t), 3) positions of the emergency landing's reference at times ``t`` after the
+    switch recorded in ``ftc_state`` (the kernel's :func:`_landing_reference`; for a log)."""
+    lp = scenario_parameters(scenario)[26:26 + LANDING_SIZE]
+    out, buf = np.empty((len(t), 3)), np.empty((3, 3))
+    s = np.asarray(ftc_state, dtype=float)
+    for i, ti in enumerate(np.asarray(t, dtype=float)):
+        _landing_reference(lp, s, float(ti), buf)
+        out[i] = buf[0]
+    return out
+
+
 def initial_ftc_state() -> np.ndarray:
-    """Mode 0 (the primary controller flies), no detection, no switch."""
+    """Mode 0 (the primary controller flies), no detection, no switch, no touchdown."""
     s = np.zeros(FTC_STATE_SIZE)
-    s[1] = s[2] = -1.0
+    s[1] = s[2] = s[T_TOUCHDOWN] = -1.0
     return s
 
 
@@ -271,8 +387,10 @@ def _rotation_of_thesis_euler(phi, theta, psi, R):
 def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt, s_new, R):
     """One control instant of the switch and the reduced-attitude loop (kernel; the module
     docstring has the equations). ``s`` the held ftc state (:data:`FTC_STATE_NAMES`), written
-    updated into ``s_new``; ``R`` (3, 3) scratch. Its held U (``s_new[18:22]``) is
-    ``U_primary`` itself while the mode is 0."""
+    updated into ``s_new``; ``R`` (6, 3) scratch. Its held U (``s_new[18:22]``) is
+    ``U_primary`` itself while the mode is 0. ``par`` is :func:`pack_parameters` then
+    :func:`landing_parameters` (a coverage mission's emergency landing, whose touchdown instant
+    and speed it records in the state, and the attitude's share of the strong rotors)."""
     for i in range(s.shape[0]):
         s_new[i] = s[i]
     m, g, kappa, tmax, Tc, dwell, max_tilt, beta = (par[0], par[1], par[2], par[3], par[4],
@@ -312,6 +430,7 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
             s_new[10 + i] = base[d, i] + (delta if weak else -delta)
         s_new[0], s_new[2], s_new[4] = 1.0 + d, t, delta
         s_new[14] = s_new[15] = s_new[16] = s_new[17] = 0.0
+        s_new[23], s_new[24], s_new[25] = state[0], state[1], state[2]
         wsum = 0.0
         for i in range(4):
             wsum += s_new[10 + i]
@@ -320,13 +439,23 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     d = int(s_new[0] + 0.5) - 1
     kp, kd, ki, ilim = par[8:11], par[11:14], par[14:17], par[17]
     xs, ys = par[18:22], par[22:26]
+    lp = par[26:26 + LANDING_SIZE]
+    rf = R[3:6]  # rows: position, velocity, acceleration references
+    if lp[0] > 0.5:  # a coverage mission: the emergency landing
+        sinking = _landing_reference(lp, s_new, t, rf)
+        if sinking and s_new[T_TOUCHDOWN] < 0.0 and state[2] <= lp[3]:
+            s_new[T_TOUCHDOWN] = t
+            s_new[T_TOUCHDOWN + 1] = math.sqrt(state[6] ** 2 + state[7] ** 2 + state[8] ** 2)
+    else:
+        for i in range(3):
+            rf[0, i], rf[1, i], rf[2, i] = ref[i], ref[4 + i], ref[8 + i]
     ax = ay = az = 0.0
     for i in range(3):
-        e = ref[i] - state[i]
-        ev = ref[4 + i] - state[6 + i]
+        e = rf[0, i] - state[i]
+        ev = rf[1, i] - state[6 + i]
         integ = min(max(s[14 + i] + dt * e, -ilim), ilim) if s[0] >= 0.5 else 0.0
         s_new[14 + i] = integ
-        acc = kp[i] * e + kd[i] * ev + ki[i] * integ + ref[8 + i]
+        acc = kp[i] * e + kd[i] * ev + ki[i] * integ + rf[2, i]
         if i == 0:
             ax = acc
         elif i == 1:
@@ -347,11 +476,16 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     F = max(F, 0.0)
     p, q, ua = state[18], -state[19], s[17] if s[0] >= 0.5 else 0.0  # q_rh = −q_thesis
     u = -(s_new[5] * p + s_new[6] * q + s_new[7] * dx + s_new[8] * dy + s_new[9] * ua)
-    scale = F / s_new[22]
+    # the attitude first: the couple may use ATTITUDE_SHARE of the strong rotors' top thrust;
+    # the thrust scale F/W then takes what is left (at least MIN_SCALE of the hover thrust)
     ia, ib = (1, 3) if d == 0 else (0, 2)
-    room = min(tmax - scale * s_new[10 + ia], scale * s_new[10 + ib],
-               tmax - scale * s_new[10 + ib], scale * s_new[10 + ia])  # fmt: skip
-    room = max(room, 0.0)
+    t_hi = max(s_new[10 + ia], s_new[10 + ib])
+    t_lo = min(s_new[10 + ia], s_new[10 + ib])
+    u_max = par[26 + LANDING_SIZE] * tmax
+    u = min(max(u, -u_max), u_max)
+    scale = min(F / s_new[22], (tmax - abs(u)) / t_hi)
+    scale = max(scale, par[27 + LANDING_SIZE])
+    room = max(min(tmax - scale * t_hi, scale * t_lo), 0.0)
     u = min(max(u, -room), room)
     s_new[17] = ua + (u - ua) * (1.0 - math.exp(-dt / Tc))
     U1 = U2 = U3 = U4 = 0.0
@@ -373,27 +507,30 @@ def ftc_update(table, state, ref, est, U_primary, s, t, dt):
     """:func:`ftc_step` on fresh buffers (the LeafSystem's and the tests' entry): the new state."""
     s_new = np.empty_like(s)
     ftc_step(table[0], table[1], table[2], table[3], table[4], state, ref, est, U_primary, s, t,
-             dt, s_new, np.empty((3, 3)))  # fmt: skip
+             dt, s_new, np.empty((6, 3)))  # fmt: skip
     return s_new
 
 
 class ReducedAttitudeFtc(LeafSystem):
     """The switch from the primary controller to the reduced-attitude loop (module docstring).
 
+    ``landing``: :func:`landing_parameters` (default: mode none, the mission's reference held).
     Input ports: ``state`` (21), ``reference`` (12), ``effectiveness_estimate`` (4),
     ``control`` (4, the primary controller's U). Output ports: ``control`` (4; before the switch
     the ``control`` input itself, a direct feedthrough, so a fault within the yaw-held limit
     flies bit for bit as without this block), ``ftc_state`` (:data:`FTC_STATE_NAMES`).
     """
 
-    def __init__(self, vehicle: Vehicle, *, period: float = 0.002, arm_q=None, thresholds=None):
+    def __init__(self, vehicle: Vehicle, *, period: float = 0.002, landing=None):
         super().__init__()
         if not vehicle.yaw_drag > 0:
             raise ValueError(f"reduced-attitude FTC needs {vehicle.name}.yaw_drag > 0")
         self._dt = float(period)
-        self._table = design_table(vehicle, self._dt, arm_q=arm_q, thresholds=thresholds)
+        self._table = cached_design_table(vehicle, self._dt)
         t = self._table
-        self._arrays = (t.base, t.deltas, t.gains, t.thresholds, t.params)
+        landing = landing_parameters() if landing is None else landing
+        par = np.concatenate([t.params, landing])
+        self._arrays = (t.base, t.deltas, t.gains, t.thresholds, par)
         self._state = self.DeclareVectorInputPort("state", 21)
         self._ref = self.DeclareVectorInputPort("reference", 12)
         self._est = self.DeclareVectorInputPort("effectiveness_estimate", 4)

@@ -18,6 +18,7 @@ from aerialftc.systems.reduced_attitude import (
     design_table,
     ftc_update,
     initial_ftc_state,
+    landing_parameters,
     max_delta,
     relaxed_hover,
     spin_rate,
@@ -62,7 +63,8 @@ def test_spin_rate_is_the_drag_balance_and_every_gain_is_stable(diagonal):
 
 def _table():
     t = design_table(V, 0.002)
-    return (t.base, t.deltas, t.gains, t.thresholds, t.params), t
+    return (t.base, t.deltas, t.gains, t.thresholds,
+            np.concatenate([t.params, landing_parameters()])), t  # fmt: skip
 
 
 def test_switch_thresholds_are_the_yaw_held_limits():
@@ -153,3 +155,55 @@ def test_bad_ftc_settings_are_one_line_errors(table, message):
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[")) as err:
         scenario_from_mapping(data)
     assert "\n" not in str(err.value)
+
+
+def test_both_engines_agree_through_the_switch():
+    """The fast engine flies the same switch and relaxed hover: the pose, rates and the U the
+    mixer used agree with the Drake diagram to 1e-9 through the fault, the switch and the
+    spin-up (rotor 1 lost at 0.5 s, 2 s flown)."""
+    from aerialftc import engine
+
+    s = _hover(2.0, onset=0.5)
+    a, b = simulate(s), engine.fly(s)
+    assert a.status == b.status == "completed"
+    np.testing.assert_allclose(b.signals["state"][:, 0:12], a.signals["state"][:, 0:12],
+                               rtol=0, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(b.signals["state"][:, 18:21], a.signals["state"][:, 18:21],
+                               rtol=0, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(b.signals["control"], a.signals["control"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(b.signals["ftc_state"][:, 0:3], a.signals["ftc_state"][:, 0:3])
+
+
+def _farm(onset=12.0, landing="home"):
+    s = load_scenario("farm-coverage")
+    return s.replace(faults=(RotorFault(1, 0.0, onset, kind="total"),), reduced_attitude=True,
+                     body_drag=True, landing=landing)  # fmt: skip
+
+
+@pytest.mark.parametrize("landing", ["home", "in_place"])
+def test_coverage_mission_lands_after_a_total_loss(landing):
+    """farm-coverage, rotor 1 lost at 12 s (climbing out on the first leg), perfect FDD, fast
+    engine: the flight ends ``landed`` at the take-off height; home: within 0.1 m of the take-off
+    point; in place: within 0.1 m of where the switch found it; at a touchdown speed below
+    0.5 m/s (the final sink is 0.25 m/s); the landing fields say when the FDD saw it and when
+    the switch fired."""
+    from aerialftc import engine
+    from aerialftc.diagrams.missions import mission_metrics
+
+    s = _farm(landing=landing)
+    log = engine.fly(s)
+    assert log.status == "landed"
+    m = mission_metrics(log, s)
+    land = m["landing"]
+    assert land["landed"] and land["mode"] == landing
+    assert land["detected_s"] == pytest.approx(12.0) and 12.0 < land["switched_s"] < 12.012
+    assert land["touchdown_speed_m_s"] < 0.5
+    st = log.signals["state"]
+    assert abs(st[-1, 2] - s.mission.waypoints[0, 3]) < 0.01
+    if landing == "home":
+        assert land["distance_to_home_m"] < 0.1
+    else:
+        fs = log.signals["ftc_state"][-1]
+        start = fs[[FTC_STATE_NAMES.index("start_X"), FTC_STATE_NAMES.index("start_Y")]]
+        assert np.linalg.norm(st[-1, 0:2] - start) < 0.1
+    assert land["samples_collected"] == m["samples_collected"] == 0
