@@ -475,8 +475,9 @@ def study_scenario(scenario, *, controller=None, preset=None, duration=None, win
     mean wind along X at the mission's start height; 0 removes the wind), the switch to the
     reduced-attitude controller past the yaw-held limit (with the plant's yaw damping)."""
     changes = {}
-    if reduced_attitude:
-        changes.update(reduced_attitude=True, body_drag=True)
+    if reduced_attitude:  # each case sets its FDD (perfect or nn: the switch needs one)
+        changes.update(reduced_attitude=True, body_drag=True,
+                       fdd="perfect" if scenario.fdd == "none" else scenario.fdd)
     if controller and controller != scenario.controller:
         changes.update(controller=controller, gains={}, gains_preset="")
     if preset:
@@ -557,6 +558,9 @@ def _envelope(args) -> int:
     bad = [f for f in fdds if f not in FDD_MODES]
     if bad:
         raise ValueError(f"--fdd {bad[0]!r}: choose from {', '.join(FDD_MODES)}")
+    if args.reduced_attitude and "none" in fdds:
+        raise ValueError("--reduced-attitude switches on the FDD's estimate: give --fdd perfect "
+                         "or nn, not none")  # fmt: skip
     rotors = _items(args.rotors, "--rotors", _rotor)
     losses = DEFAULT_LOSSES if args.losses is None else _items(args.losses, "--losses", _finite)
     if any(not 0.0 <= L <= 1.0 for L in losses):
