@@ -365,8 +365,14 @@ def test_quick_study_end_to_end(tmp_path):
         assert int(history[-1]["n_eval"]) == 8 * 3
         if r["status"] == "completed":  # the Drake flight reproduces the tuning engine's numbers
             assert float(r["max_rel_diff_engine"]) < 1e-3
-    claims = {c["id"]: c for c in csv.DictReader(open(out / "claims.csv"))}
+    claims = {c["id"]: c for c in json.loads((out / "claims.json").read_text())}
     assert set(claims) == set(CH6_SPECS)
-    assert all(c["front_verdict"] != NOT_RUN for c in claims.values())
+    # every controller tuned in both modes: every claim measured on the fronts, one seed
+    assert all(c["status"] != NOT_RUN and len(c["seeds"]) == 1 for c in claims.values())
+    assert any(e["label"].startswith("reaching law alone")
+               for e in claims["ch6-continuous-ifap"]["evidence"])  # fmt: skip
+    laws = list(csv.DictReader(open(out / "reaching_laws.csv")))
+    assert {(r["mode"], r["controller"]) for r in laws} == {
+        (m, c) for m in ("passive", "active") for c in ("ISMC", "ISMC_h", "ISMC_b")}
     gains = list(csv.DictReader(open(out / "gains.csv")))
     assert {g["mode"] for g in gains if g["controller"] == "AISMC_ph"} >= {"Table 6.4"}
