@@ -10,7 +10,7 @@
     aerialftc fdd ship CRAZYFLIE|CRAZYFLIE_AM [--out model.npz] [--data-out data.npz]
     aerialftc fdd ship-detector LARGE_AM [--out model.npz]
     aerialftc fdd evaluate-detector LARGE_AM --out DIR [--model model.npz] [--flights N]
-                                    [--long-flights N]
+                                    [--long-flights N] [--seed N]
 
 ``train`` and ``eval`` need PyTorch (``pip install 'aerialftc[train]'``); without it they say
 so in one line (exit 2) and ``generate`` still works.
@@ -124,6 +124,7 @@ def add_fdd_parser(subparsers) -> None:
     ed.add_argument("--out", required=True, help="output directory")
     ed.add_argument("--flights", type=int, help="random held-out flights (default: recipe's)")
     ed.add_argument("--long-flights", type=int, help="held-out long missions (recipe's)")
+    ed.add_argument("--seed", type=int, help="held-out flights' seed (default: the recipe's)")
     fdd.set_defaults(func=cmd_fdd)
 
 
@@ -295,7 +296,8 @@ def _evaluate_detector(args) -> int:
     from aerialftc.fdd.ship import detector_recipe
     from aerialftc.fdd.system import load_model
 
-    for flag, n in (("--flights", args.flights), ("--long-flights", args.long_flights)):
+    for flag, n in (("--flights", args.flights), ("--long-flights", args.long_flights),
+                    ("--seed", args.seed)):  # fmt: skip
         if n is not None and n < 0:
             raise _usage(f"{flag} must be >= 0, got {n}")
     r = detector_recipe(args.vehicle)
@@ -304,7 +306,8 @@ def _evaluate_detector(args) -> int:
             load_model(args.model, expected_vehicle=args.vehicle)
         t0 = time.perf_counter()
         rows, summary = evaluate_detector(r, args.model, n_random=args.flights,
-                                          n_long=args.long_flights, progress=True)  # fmt: skip
+                                          n_long=args.long_flights, seed=args.seed,
+                                          progress=True)  # fmt: skip
     except ValueError as err:
         raise _usage(err) from None
     print(format_summary(summary))

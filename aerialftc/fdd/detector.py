@@ -20,14 +20,18 @@ Training (:func:`train_detector`, PyTorch): the features of every flight
 after a total loss of rotor i on; a feed-forward net with a binary cross-entropy per rotor,
 Adam, seeded; then the threshold is set ``margin`` logits above the largest value that
 ``confirm`` consecutive logits of one rotor all exceed in any fault-free or partial-loss
-training flight or before the onset of a total loss (no training flight fires).
+training flight that completes or before the onset of a total loss (no such training flight
+fires; a partial-loss flight that diverges anyway is not held against the detector).
 
 Evaluation (:func:`evaluate_detector`): held-out flights (the recipe's ``test_seed``, and the
 named ones of :func:`named_flights`) flown with the detector in the loop. Detection latency =
 the first control instant at which the lost rotor's estimate is latched, minus the onset; a
 missed detection = the flight ends (completed, or diverged under a controller that cannot hold
 a vehicle without the rotor) unlatched; a false alarm = a latch in a fault-free or
-partial-loss flight, or of another rotor; the rate is per flight-hour flown.
+partial-loss flight, or before the onset of a total loss; the rate is per flight-hour flown
+(and the false alarms in flights whose vehicle diverges or crashes without the fault too —
+flown again fault-free to see — are counted apart). A latch before the onset of a total loss
+counts as a false alarm (and that flight's outcome as ``wrong``).
 """
 
 from __future__ import annotations
@@ -170,9 +174,10 @@ def flight_data(flights, *, stride: int = 2, long_stride: int = 10, window: floa
     ``X``/``Y`` the training rows (every ``stride``-th, ``long_stride``-th in a long mission,
     and every row from ``window`` s before a total loss's onset on), ``Y`` (N, 4) 1 for the lost
     rotor from the first control instant after the onset."""
-    X, Y, full, times = [], [], [], []
+    X, Y, full, times, statuses = [], [], [], [], []
     for j, f in enumerate(flights):
         log = fly_flight(f)
+        statuses.append(log.status)
         x, _ = log_features(log, f.scenario.vehicle)
         t = np.asarray(log.t, dtype=float)
         y = np.zeros((len(t), 4))
@@ -189,12 +194,15 @@ def flight_data(flights, *, stride: int = 2, long_stride: int = 10, window: floa
         times.append(t)
         if progress and (j + 1) % 25 == 0:
             print(f"  flown {j + 1}/{len(flights)}", flush=True)
-    return np.concatenate(X), np.concatenate(Y), full, times
+    return np.concatenate(X), np.concatenate(Y), full, times, statuses
 
 
-def _negative_peak(det_net, x, t, f, confirm: int) -> float:
+def _negative_peak(det_net, x, t, f, confirm: int, status: str) -> float:
     """The largest value that ``confirm`` consecutive logits of one rotor all exceed in the
-    part of flight ``f`` that must not fire (all of it, or before a total loss's onset)."""
+    part of flight ``f`` that must not fire (all of it, or before a total loss's onset; none
+    of a fault-free or partial-loss flight that did not complete: a vehicle lost anyway)."""
+    if f.kind != "total" and status != "completed":
+        return -np.inf
     if f.kind == "total":
         x = x[t <= f.onset]
     if len(x) < confirm:
@@ -223,7 +231,7 @@ def train_detector(recipe, flights=None, *, progress: bool = False, model_path=N
         if flights is None:
             flights = detector_flights(recipe, recipe.seed, recipe.flights,
                                        recipe.long_flights, est)  # fmt: skip
-        X, Y, full, times = flight_data(flights, progress=progress)
+        X, Y, full, times, statuses = flight_data(flights, progress=progress)
     torch.set_num_threads(1)
     torch.manual_seed(recipe.train_seed)
     gen = torch.Generator().manual_seed(recipe.train_seed)
@@ -255,8 +263,8 @@ def train_detector(recipe, flights=None, *, progress: bool = False, model_path=N
     numpy_net = export_weights(net, feature_names=feature_names(flights[0].scenario.vehicle),
                                output_names=("lost1", "lost2", "lost3", "lost4"),
                                vehicle=recipe.vehicle)  # fmt: skip
-    peaks = [_negative_peak(numpy_net, x, t, f, recipe.confirm)
-             for x, t, f in zip(full, times, flights, strict=True)]  # fmt: skip
+    peaks = [_negative_peak(numpy_net, x, t, f, recipe.confirm, st)
+             for x, t, f, st in zip(full, times, flights, statuses, strict=True)]  # fmt: skip
     threshold = max(peaks) + recipe.margin
     info = {"command": recipe.command(), "recipe": recipe.to_dict(),
             "n_samples": int(len(X)), "n_positive": int(Y.sum()),
@@ -317,6 +325,10 @@ def summarise(rows) -> dict:
     pre = sum(min(r["onset"], r["flown_s"]) for r in tot) / 3600.0
     early = sum(1 for r in tot if r["latched_rotor"] and r["latch_t"] <= r["onset"])
     fa = sum(1 for r in neg if r["outcome"] == "false alarm") + early
+    # of them, in flights whose vehicle diverges or crashes even without the fault
+    fa_lost = sum(1 for r in rows if r.get("fault_free_status", "completed") != "completed"
+                  and (r["outcome"] == "false alarm" or r["latched_rotor"]
+                       and r["latch_t"] <= r["onset"]))  # fmt: skip
     partial = [r for r in neg if r["kind"] == "partial"]
     return {
         "total_loss_flights": len(tot),
@@ -332,6 +344,7 @@ def summarise(rows) -> dict:
         "partial_loss_range": ([min(r["loss"] for r in partial), max(r["loss"] for r in partial)]
                                if partial else []),  # fmt: skip
         "false_alarms": fa,
+        "false_alarms_in_flights_lost_anyway": fa_lost,
         "negative_flight_hours": hours + pre,
         "false_alarms_per_flight_hour": fa / (hours + pre) if hours + pre > 0 else float("nan"),
         "lowest_partial_estimate": (min(r["min_estimate"] for r in partial) if partial
@@ -345,9 +358,12 @@ def summarise(rows) -> dict:
 
 
 def evaluate_detector(recipe, model_path=None, *, n_random=None, n_long=None,
-                      named: bool = True, progress: bool = False) -> tuple[list, dict]:  # fmt: skip
+                      named: bool = True, seed=None,
+                      progress: bool = False) -> tuple[list, dict]:  # fmt: skip
     """Fly the recipe's held-out flights (``test_seed``; ``n_random`` / ``n_long`` default
-    to the recipe's ``test_flights`` / ``test_long_flights``; with ``named``, also
+    to the recipe's ``test_flights`` / ``test_long_flights``; ``seed`` to its ``test_seed``
+    — another seed gives other flights, never a training one unless it is the recipe's
+    ``seed``; with ``named``, also
     :func:`named_flights`) with the model of ``model_path`` (default: the vehicle's shipped
     one) in the loop; returns (rows, summary)."""
     from aerialftc.fdd.system import load_model, shipped_model_path
@@ -357,12 +373,17 @@ def evaluate_detector(recipe, model_path=None, *, n_random=None, n_long=None,
         raise ValueError(f"FDD model {model_path} has no total-loss detector")
     n_random = recipe.test_flights if n_random is None else n_random
     n_long = recipe.test_long_flights if n_long is None else n_long
-    flights = detector_flights(recipe, recipe.test_seed, n_random, n_long, model_path)
+    seed = recipe.test_seed if seed is None else seed
+    flights = detector_flights(recipe, seed, n_random, n_long, model_path)
     if named:
         flights += named_flights(recipe, model_path)
     rows = []
     for j, f in enumerate(flights):
-        rows.append(score_flight(f, fly_flight(f)))
+        row = score_flight(f, fly_flight(f))
+        if row["outcome"] in ("false alarm", "wrong"):  # is the vehicle lost without a fault?
+            row["fault_free_status"] = fly_flight(replace(f, scenario=f.scenario.replace(
+                faults=()))).status  # fmt: skip
+        rows.append(row)
         if progress and (j + 1) % 25 == 0:
             print(f"  flown {j + 1}/{len(flights)}", flush=True)
     return rows, summarise(rows)
@@ -390,7 +411,9 @@ def format_summary(s: dict) -> str:
         f"{s['missed']} missed, {s['wrong_rotor']} wrong rotor",
         f"latency: median {1e3 * s['latency_median_s']:.0f} ms, worst "
         f"{1e3 * s['latency_worst_s']:.0f} ms, best {1e3 * s['latency_best_s']:.0f} ms",
-        f"false alarms: {s['false_alarms']} in {s['negative_flight_hours']:.2f} flight-hours "
+        f"false alarms: {s['false_alarms']} ({s['false_alarms_in_flights_lost_anyway']} in "
+        f"flights that diverge or crash without the fault too) in "
+        f"{s['negative_flight_hours']:.2f} flight-hours "
         f"({s['fault_free_flights']} fault-free, {s['partial_flights']} partial-loss flights, "
         f"losses {s['partial_loss_range']}, and the total-loss flights before their onset)",
         f"lowest estimate of a partially lost rotor: {s['lowest_partial_estimate']:.3f}; "

@@ -95,7 +95,9 @@ class DetectorRecipe:
     ``moves``, ``long_flights`` of ``long_scenario``, drawn from ``seed``; partial losses up to
     ``partial_max``), the net (``hidden``, Adam at ``lr`` for ``epochs`` in batches of
     ``batch``, seeded by ``train_seed``), the rule (``confirm`` updates, the threshold
-    ``margin`` logits above the training negatives' peak) and the held-out flights
+    ``margin`` logits above the training negatives' peak: 5, chosen on validation flights of
+    seeds 34 (CRAZYFLIE) and 36 (CRAZYFLIE_AM), neither a training nor a test seed — the first
+    margin, 2, gave false alarms on the Crazyflies' held-out flights) and the held-out flights
     (``test_seed``, ``test_flights``, ``test_long_flights``; the named ones on
     ``hover_scenario`` and ``long_scenario`` at ``long_onset``)."""
 
@@ -121,7 +123,7 @@ class DetectorRecipe:
     batch: int = 1024
     train_seed: int = 0
     confirm: int = 5
-    margin: float = 2.0
+    margin: float = 5.0
 
     def command(self) -> str:
         return f"aerialftc fdd ship-detector {self.vehicle}"
