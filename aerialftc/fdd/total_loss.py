@@ -36,7 +36,16 @@ The detector is stored in the FDD model bundle beside the estimator's nets
 (:class:`aerialftc.fdd.system.FddModel`, ``detector``); a bundle without one flies as before.
 The shipped one is made by ``aerialftc fdd ship-detector VEHICLE`` from the recipe in
 :mod:`aerialftc.fdd.ship` and measured on held-out flights by ``aerialftc fdd evaluate-detector
-VEHICLE`` (:func:`evaluate_detector`; the figures are in docs/commands.md and DESIGN-NOTES.md).
+VEHICLE`` (:func:`aerialftc.fdd.detector.evaluate_detector`). Training: fast-engine flights
+with the estimator in the loop (random 4 s flights and whole long missions, 55 % with a total
+loss of a random rotor, 30 % a partial loss up to the yaw-held limit, 15 % none), Adam on a
+binary cross-entropy, 16 tanh neurons; ``confirm`` = 5 updates (10 ms) and the threshold 5
+logits above the largest value 5 consecutive logits reach in the training flights that must
+not fire. Measured on the recipes' held-out flights (fast engine): LARGE_AM 119 of 119 total
+losses latched, latency median 11 ms, worst 32 ms, no false alarm in 1.84 flight-hours;
+CRAZYFLIE 148 of 148, 19 / 24 ms, none in 0.59 h; CRAZYFLIE_AM 147 of 149, 20 / 24 ms, 3 false
+alarms in 0.57 h, all in flights whose vehicle diverges without any fault (docs/commands.md,
+DESIGN-NOTES.md).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ estimates bit for bit, and both engines give the same estimates (1e-12, as the n
 other engine tests).
 
 The latency bound asserted, 0.15 s, is the issue's aim; the held-out evaluation
-(``aerialftc fdd evaluate-detector LARGE_AM``) measured a median of 12 ms and a worst of 28 ms.
+(``aerialftc fdd evaluate-detector LARGE_AM``) measured a median of 11 ms and a worst of 32 ms.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from aerialftc.scenarios import __file__ as _scenarios_init
 from aerialftc.systems.rotors import RotorFault
 from aerialftc.vehicles import LARGE_AM
 
-LATENCY = 0.15  # s: the stated bound (issue 28's aim); measured worst 28 ms held out
+LATENCY = 0.15  # s: the stated bound (issue 28's aim); measured worst 32 ms held out
 
 
 def _hover(faults, **kw):
