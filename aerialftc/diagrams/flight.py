@@ -159,11 +159,12 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
     if not hasattr(ctrl, "held_outputs"):
         signals.update(controller_signals(b, ctrl))
     signals.update(sensed)
+    # the FDD's estimate to the mixer, or through the switch (frozen at the switch instant)
+    estimate_in = (mixer if ftc is None else ftc).GetInputPort("effectiveness_estimate")
     if scenario.fdd == "perfect":
-        add_perfect_fdd(b, scenario, mixer.GetInputPort("effectiveness_estimate"), signals)
+        add_perfect_fdd(b, scenario, estimate_in, signals)
     elif scenario.fdd == "nn":
-        add_neural_fdd(b, h, scenario, measured, control,
-                       mixer.GetInputPort("effectiveness_estimate"), signals)  # fmt: skip
+        add_neural_fdd(b, h, scenario, measured, control, estimate_in, signals)
     if ctrl.HasInputPort("effectiveness_estimate"):  # a user controller's optional input
         if "effectiveness_estimate" in signals:
             b.Connect(
@@ -173,7 +174,8 @@ def make_ftc_diagram(scenario: Scenario, *, meshcat=None) -> FtcDiagram:
             healthy = b.AddNamedSystem("healthy_estimate", ConstantVectorSource(np.ones(4)))
             b.Connect(healthy.get_output_port(), ctrl.GetInputPort("effectiveness_estimate"))
     if ftc is not None:
-        b.Connect(signals["effectiveness_estimate"], ftc.GetInputPort("effectiveness_estimate"))
+        b.Connect(ftc.GetOutputPort("effectiveness_estimate"),
+                  mixer.GetInputPort("effectiveness_estimate"))  # fmt: skip
         signals["ftc_state"] = ftc.GetOutputPort("ftc_state")
     add_arm_reference(b, h, scenario, arm_windows(scenario), signals)
     loggers, layout = add_log(b, signals, ctrl, period)
@@ -215,10 +217,16 @@ def derived_signals(vehicle, faults=None, *, ftc: bool = False) -> dict:
     (``faults.effectiveness``) and eq 2.47 (``rotor_forces.control_actual``). With ``ftc``
     (the reduced-attitude switch, :mod:`aerialftc.systems.reduced_attitude`) ``control`` is
     first replaced by the switch's output: the controller's U until the logged ``ftc_state``
-    says the switch fired, its held U after."""
+    says the switch fired, its held U after; the mixer's estimate is then the one it froze."""
 
     def mixer(t, sig):
-        return inverse_mix(sig["control"], vehicle, sig.get("effectiveness_estimate"))
+        est = sig.get("effectiveness_estimate")
+        if ftc and est is not None:  # past the switch: the estimate it froze
+            from aerialftc.systems.reduced_attitude import ESTIMATE_SLICE
+
+            fs = sig["ftc_state"]
+            est = np.where(fs[:, 0:1] > 0.5, fs[:, ESTIMATE_SLICE], est)
+        return inverse_mix(sig["control"], vehicle, est)
 
     out = {}
     if ftc:

@@ -304,7 +304,8 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
             if state_log.shape[0] > 0:
                 reference_state_into(x, R, xdot, state_log[b, k], w_ref)
                 _log_row(rotor_log, b, k, omega)
-                inverse_mix_into(Minv, U, f_nn if use_nn else fdd[n], lo, hi, cmd_log[b, k],
+                inverse_mix_into(Minv, U, fs[28:32] if use_ftc and fs[0] > 0.5 else
+                                 (f_nn if use_nn else fdd[n]), lo, hi, cmd_log[b, k],
                                  sat_log[b, k])  # fmt: skip
             if est_log.shape[0] > 0:
                 _log_row(est_log, b, k, f_nn)
@@ -376,7 +377,9 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                 omega_cmd[i] = max(pwm_to_speed(pwm_eff[n, i] * pwm[i], fw_quad[0], fw_quad[1],
                                                 fw_quad[2]), lo)  # fmt: skip
         else:
-            inverse_mix_into(Minv, U, f_nn, lo, hi, omega_cmd, sat)
+            # past the switch the mixer divides by the estimate of the switch instant
+            inverse_mix_into(Minv, U, fs[28:32] if use_ftc and fs[0] > 0.5 else f_nn, lo, hi,
+                             omega_cmd, sat)  # fmt: skip
         for i in range(4):
             omega[i] = rotor_lag_step(omega[i], omega_cmd[i], h, T_up, T_down)  # 2.88
         _effective_speeds(omega, eff_next, n, fsched, n * h + h, hi, T_down, latch, window, we,

@@ -81,7 +81,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from aerialftc.jit import loop_njit, njit
 from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
-WEAK_MARGIN = 0.7  # β: the weak pair is asked at most this fraction of what f̂ leaves it
+# β: the weak pair is asked at most this fraction of what f̂ leaves it. 0: the weak pair stays at
+# T⁰ (the failed rotor off) whatever f̂ says, so the relaxed hover does not lean on the estimate
+# of a rotor that failed; measured: with β = 0.7 the neural FDD's estimate of a partial loss
+# (through the mixer's ω/f̂) put a thrust on the weak rotor that the loop did not expect, and
+# losses of 35-70 % crashed that survive with the weak rotor off
+WEAK_MARGIN = 0.0
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
@@ -99,7 +104,7 @@ INTEGRAL_LIMIT = 1.0  # m·s, per axis
 FTC_STATE_NAMES = ("mode", "t_detect", "t_switch", "dwell", "delta", "K_p", "K_q", "K_dx",
                    "K_dy", "K_ua", "T1", "T2", "T3", "T4", "int_X", "int_Y", "int_Z", "u_a",
                    "U1", "U2", "U3", "U4", "weight", "start_X", "start_Y", "start_Z",
-                   "t_touchdown", "touchdown_speed")  # fmt: skip
+                   "t_touchdown", "touchdown_speed", "f1", "f2", "f3", "f4")  # fmt: skip
 T_TOUCHDOWN = FTC_STATE_NAMES.index("t_touchdown")
 # the emergency landing of a coverage mission (landing_parameters): after the switch the
 # vehicle holds where it is for LAND_HOLD, flies at its height to home (or stays) on a rest-to-
@@ -115,6 +120,7 @@ LAND_FINAL = 0.25  # m/s
 LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
 FTC_STATE_SIZE = len(FTC_STATE_NAMES)
 U_SLICE = slice(18, 22)
+ESTIMATE_SLICE = slice(28, 32)  # the estimate the mixer divides by: frozen at the switch
 _YAW = np.array([-1.0, 1.0, -1.0, 1.0])  # the yaw row of 2.47 over c_Q
 
 
@@ -412,7 +418,10 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
         if s_new[3] < dwell:
             for i in range(4):
                 s_new[18 + i] = U_primary[i]
+                s_new[28 + i] = est[i]
             return
+        for i in range(4):  # the mixer divides by the estimate of the switch from now on
+            s_new[28 + i] = est[i]
         d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
         w0, w1 = (0, 2) if d == 0 else (1, 3)
         delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
@@ -518,7 +527,10 @@ class ReducedAttitudeFtc(LeafSystem):
     Input ports: ``state`` (21), ``reference`` (12), ``effectiveness_estimate`` (4),
     ``control`` (4, the primary controller's U). Output ports: ``control`` (4; before the switch
     the ``control`` input itself, a direct feedthrough, so a fault within the yaw-held limit
-    flies bit for bit as without this block), ``ftc_state`` (:data:`FTC_STATE_NAMES`).
+    flies bit for bit as without this block), ``effectiveness_estimate`` (4, for the mixer: the
+    input itself before the switch, the estimate of the switch instant after it — the FDD's
+    estimate of a spinning vehicle, out of anything it was trained on, does not reach the
+    rotors), ``ftc_state`` (:data:`FTC_STATE_NAMES`).
     """
 
     def __init__(self, vehicle: Vehicle, *, period: float = 0.002, landing=None):
@@ -541,6 +553,10 @@ class ReducedAttitudeFtc(LeafSystem):
         self.DeclareVectorOutputPort(
             "control", 4, self._calc_control,
             prerequisites_of_calc=xd_ticket | {self.input_port_ticket(self._u.get_index())},
+        )  # fmt: skip
+        self.DeclareVectorOutputPort(
+            "effectiveness_estimate", 4, self._calc_estimate,
+            prerequisites_of_calc=xd_ticket | {self.input_port_ticket(self._est.get_index())},
         )  # fmt: skip
         self.DeclareVectorOutputPort("ftc_state", FTC_STATE_SIZE, self._calc_state,
                                      prerequisites_of_calc=xd_ticket)  # fmt: skip
@@ -566,6 +582,13 @@ class ReducedAttitudeFtc(LeafSystem):
             output.SetFromVector(self._u.Eval(context))
         else:
             output.SetFromVector(s[U_SLICE])
+
+    def _calc_estimate(self, context, output: BasicVector):
+        s = context.get_discrete_state(self._xd).get_value()
+        if s[0] < 0.5:
+            output.SetFromVector(self._est.Eval(context))
+        else:
+            output.SetFromVector(s[ESTIMATE_SLICE])
 
     def _calc_state(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._xd).get_value())
