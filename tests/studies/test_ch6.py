@@ -325,6 +325,7 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
         (["--controllers", "CSMC", "SMC_X"], "unknown controller 'SMC_X'"),
         (["--modes", "hybrid"], "unknown mode 'hybrid'"),
         (["--workers", "0"], "--workers must be >= 1"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(extra, message, tmp_path, capsys):
