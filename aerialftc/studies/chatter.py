@@ -293,6 +293,48 @@ def write_study(out, flights, *, window_study: bool = False, figures: bool = Tru
 
 
 # -- figures -------------------------------------------------------------------------------------
+CLAIM_PARTS = {"pitch-step": "ch3-pitch-step", "pitch-chatter": "ch4-chatter"}  # claims' parts
+
+
+def claim_results(result: dict, flights) -> dict:
+    """The results the claims of part ``ch3-pitch-step`` / ``ch4-chatter`` are decided on,
+    from :func:`write_study`'s ``result`` and the flights: index rows, span rows and window
+    rows, each with its flight's status (a flight that did not complete stays, with its
+    status, and loses its comparisons), the flights (status, largest |U3|) and the rankings."""
+    info = result["summary"]["flights"]
+    for entry, fl in zip(info, flights, strict=True):
+        entry["max_abs_u"] = float(np.abs(pitch_signals(fl.log, fl.scenario)["u"]).max())
+    status = {f["controller"]: f["status"] for f in info}
+    for r in result["rows"] + result["error_rows"]:
+        r["status"] = status.get(r["controller"])
+    return {
+        "rows": result["rows"],
+        "error_rows": result["error_rows"],
+        "window_rows": result["window_rows"] or [],
+        "flights": info,
+        "ranking_high_to_low": result["summary"]["ranking_high_to_low"],
+    }
+
+
+def write_claims(out: Path, part: str, results: dict) -> list[dict]:
+    """``out/claims.json``: the claims of ``part`` decided on ``results`` (id, section,
+    statement, measured, status, seeds, evidence), as ``study ch6`` and ``study ch7`` write."""
+    import json
+
+    from aerialftc.studies.claims import all_claims
+
+    rows = []
+    for c in all_claims():
+        if c.part == part:
+            v = c.verdict({part: results})
+            rows.append({"id": c.id, "section": c.section, "statement": c.statement,
+                         "thesis": c.thesis, "measure": c.measure, "measured": v.measured,
+                         "status": v.status, "seeds": list(v.seeds) or [v.status],
+                         "evidence": [e.as_dict() for e in v.evidence]})  # fmt: skip
+    (Path(out) / "claims.json").write_text(json.dumps(rows, indent=2) + "\n")
+    return rows
+
+
 def write_figures(out, flights, rows, span_rows, win_rows=None) -> list[Path]:
     """PNG figures like Figures 4.2–4.15 of the thesis."""
     import matplotlib
@@ -501,7 +543,10 @@ def cmd_study(args) -> int:
             )
         except ValueError as err:  # e.g. a --duration too short for the STFT window
             raise UsageError(str(err).splitlines()[0]) from None
+        claims = write_claims(tmp, CLAIM_PARTS[scenario.name], claim_results(result, flights))
     if not args.quiet:
+        for c in claims:
+            print(f"{c['id']}: {c['status']} ({c['measured']})")
         for fl in flights:
             print(f"{fl.case.label}: {fl.log.status} ({fl.log.wall_time_s:.1f} s wall)")
         print("IFAP high to low: " + " > ".join(result["summary"]["ranking_high_to_low"]["IFAP"]))
@@ -510,6 +555,7 @@ def cmd_study(args) -> int:
 
 
 __all__ = [
+    "CLAIM_PARTS",
     "ChatterCase",
     "ERROR_NAMES",
     "Flight",
@@ -518,6 +564,7 @@ __all__ = [
     "THESIS_STFT",
     "add_study_parser",
     "case_scenario",
+    "claim_results",
     "cmd_study",
     "dof_indices",
     "error_span_rows",
@@ -529,5 +576,6 @@ __all__ = [
     "write_csv",
     "write_figures",
     "write_markdown",
+    "write_claims",
     "write_study",
 ]

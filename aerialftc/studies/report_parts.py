@@ -150,26 +150,16 @@ def _chatter_settings(scenario: str, window_study: bool):
 
 def _run_chatter(folder: Path, s: dict, budget: Budget) -> dict:
     from aerialftc.scenario import load_scenario
-    from aerialftc.studies.chatter import INDEX_COLUMNS, fly_study, pitch_signals, write_study
+    from aerialftc.studies.chatter import INDEX_COLUMNS, claim_results, fly_study, write_study
 
     flights = fly_study(load_scenario(s["scenario"]))
     out = write_study(folder, flights, window_study=s["window_study"])
-    info = out["summary"]["flights"]
-    for entry, fl in zip(info, flights, strict=True):
-        entry["max_abs_u"] = float(np.abs(pitch_signals(fl.log, fl.scenario)["u"]).max())
-    # a flight that did not complete stays in the results with its status: it loses its
-    # comparisons in the claims' rules (it never vanishes into a failed part)
-    status = {f["controller"]: f["status"] for f in info}
-    for r in out["rows"] + out["error_rows"]:
-        r["status"] = status.get(r["controller"])
+    res = claim_results(out, flights)  # a failed flight stays, with its status, and loses
+    info = res["flights"]
     shown = ("controller", "status", "IAE", "ITAE", "IACI", "IFAP", "IAP", "IFAFA", "IAFA")
     figures = sorted(p.name for p in folder.glob("fig*.png"))
     return {
-        "rows": out["rows"],
-        "error_rows": out["error_rows"],
-        "window_rows": out["window_rows"] or [],
-        "flights": info,
-        "ranking_high_to_low": out["summary"]["ranking_high_to_low"],
+        **res,
         "tables": [
             _table("Pitch-DoF indices (actual U3)", out["rows"], shown),
             _table(

@@ -140,6 +140,14 @@ def test_study_cli_writes_indices_csv_on_a_short_run(tmp_path):
     # each flight's scenario reproduces it: the preset is recorded, the pitch gains differ
     toml = tomllib.loads((out / "runs" / "CSMC_3" / "scenario.toml").read_text())
     assert toml["controller"]["preset"] == "table4.1/CSMC_3"
+    # claims.json: the Chapter 4 claims decided on these flights; no window study: not run
+    import json
+
+    claims = {c["id"]: c for c in json.loads((out / "claims.json").read_text())}
+    assert set(claims) == {"ch4-ifap-order", "ch4-ifap-halves", "ch4-window",
+                           "ch4-lowest-error", "ch4-control-effort"}  # fmt: skip
+    assert claims["ch4-window"]["status"] == "not run"
+    assert all(c["seeds"] == [c["status"]] for c in claims.values())
 
 
 def test_study_cli_bad_arguments_exit_2(capsys):
