@@ -87,6 +87,11 @@ SCRIPT = textwrap.dedent(
         simulate(s)
         engine.fly(s)
     engine.fly(load_scenario("cfam-hover-fault").replace(duration=0.05, fdd="nn"))
+    # the neural FDD's total-loss detector latching (issue 28), then its held state
+    from aerialftc.systems.rotors import RotorFault
+    lost = (RotorFault(rotor=1, kind="total", t=0.02),)
+    log = engine.fly(load_scenario("am-hover-fault").replace(duration=0.1, fdd="nn", faults=lost))
+    assert log.signals["effectiveness_estimate"][-1, 0] == 1e-3, "not latched"
     print("ok")
     """
 )
