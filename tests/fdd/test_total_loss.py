@@ -135,3 +135,19 @@ def test_both_engines_latch_alike():
     np.testing.assert_allclose(est_f, est_d, rtol=0, atol=1e-12)
     lt = latch_times(est_d, ld.t[:n])
     assert 1.0 < lt[2] <= 1.0 + LATENCY and np.isnan(lt[[0, 1, 3]]).all()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--flights", "-1"], "--flights must be >= 0"),
+    (["--seed", "-2"], "--seed must be >= 0"),
+    (["--model", "{tmp}/missing.npz"], "FDD model file not found"),
+    (["--model", "{estimator}"], "has no total-loss detector"),
+])  # fmt: skip
+def test_evaluate_detector_bad_arguments_exit_2(argv, words, tmp_path, estimator_only, capsys):
+    from aerialftc.cli import main
+
+    args = [a.format(tmp=tmp_path, estimator=estimator_only) for a in argv]
+    rc = main(["fdd", "evaluate-detector", "LARGE_AM", "--out", str(tmp_path / "ev"), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and err.count("\n") == 1, err
+    assert not (tmp_path / "ev").exists()
