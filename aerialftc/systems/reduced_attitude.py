@@ -87,6 +87,13 @@ from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 # (through the mixer's ω/f̂) put a thrust on the weak rotor that the loop did not expect, and
 # losses of 35-70 % crashed that survive with the weak rotor off
 WEAK_MARGIN = 0.0
+# a weak rotor whose estimate at the switch is below this is commanded off (T = 0, so ω = 0
+# whatever f̂ is): T⁰ may ask the failed rotor for a little thrust (LARGE_AM's CoM offset: 0.077 N
+# of rotor 2 or 3), which through ω/f̂ with f̂ ≈ 0 is the top speed; measured: the neural FDD's
+# total-loss detector latching on a 50 % loss of rotor 2 then put 1.05 N on it and crashed the
+# flight, and with the rotor off the spinning body balances that small moment (100 % losses of
+# rotors 2 and 3 survive with the perfect FDD)
+LOST_ESTIMATE = 0.05
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
@@ -437,6 +444,8 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
         for i in range(4):
             weak = (i == w0) or (i == w1)
             s_new[10 + i] = base[d, i] + (delta if weak else -delta)
+            if weak and est[i] < LOST_ESTIMATE:
+                s_new[10 + i] = 0.0
         s_new[0], s_new[2], s_new[4] = 1.0 + d, t, delta
         s_new[14] = s_new[15] = s_new[16] = s_new[17] = 0.0
         s_new[23], s_new[24], s_new[25] = state[0], state[1], state[2]
