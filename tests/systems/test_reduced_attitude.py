@@ -98,8 +98,12 @@ def test_switch_rule_dwell_then_never_back():
     names = dict(zip(FTC_STATE_NAMES, s, strict=True))
     assert names["t_detect"] == pytest.approx(0.006) and names["t_switch"] == pytest.approx(0.014)
     assert times.index(1.0) == 4  # the fifth instant below
-    # rotor 3 can give nothing more than T⁰ asks of it (0.077 N ≫ 0.7·k·(1e-3 ω_max)²): δ = 0
-    assert names["delta"] == 0.0 and np.array_equal(s[10:14], t.base[0])
+    # δ = 0 (WEAK_MARGIN 0: the weak pair at T⁰), and rotor 3, estimated below LOST_ESTIMATE,
+    # is off (T⁰'s 0.077 N through ω/f̂ with f̂ = 1e-3 would be the top speed)
+    expected = t.base[0].copy()
+    expected[2] = 0.0
+    assert names["delta"] == 0.0 and np.array_equal(s[10:14], expected)
+    assert np.array_equal(s[28:32], lost)  # the estimate the mixer divides by, frozen
 
 
 def _hover(duration, *, onset=1.0, faults=None, fdd="perfect", ftc=True, drag=None):
