@@ -918,6 +918,31 @@ def _pct(x) -> str:
     return "none" if x is None else f"{100 * x:.1f} %"
 
 
+ENVELOPE_TOTAL_PP = 3.0  # issue 28's goal: within 3 pp of the yaw-free limit, past the switch
+
+
+def decide_envelope_total_loss(res: dict) -> Verdict:
+    """HOLDS when, with the perfect FDD and the reduced-attitude switch (``res["total"]``: the
+    hover envelope flown with ``--reduced-attitude`` up to 100 % and on the diagonal pairs),
+    every fault set flown survives to within :data:`ENVELOPE_TOTAL_PP` of its yaw-free hover
+    limit (a boundary at or beyond the limit counts as within), PARTLY when at least half do,
+    else FAILS; NOT_RUN without that part."""
+    part = res.get("total") if isinstance(res, dict) else None
+    rows = [b for b in (part or {}).get("boundaries", ())
+            if b["fdd"] == "perfect" and b["posture"] == "scenario"]  # fmt: skip
+    if not rows:
+        return Verdict("no reduced-attitude envelope flown (perfect FDD)", NOT_RUN)
+    ok, parts = [], []
+    for b in rows:
+        lim, got = b.get("limit_hover_yaw_free"), b.get("survived_up_to")
+        if lim is None:
+            ok.append(None)
+            continue
+        ok.append(got is not None and 100.0 * (lim - got) <= ENVELOPE_TOTAL_PP + 1e-9)
+        parts.append(f"rotors {b['rotors']} {_pct(got)} vs {_pct(lim)}")
+    return Verdict("survived to (yaw-free limit): " + ", ".join(parts), tally(ok))
+
+
 __all__ = [
     "CH6_DOFS",
     "CH6_FRONT_MEASURE",
@@ -926,6 +951,7 @@ __all__ = [
     "Ch6Comparison",
     "Ch6Group",
     "ENVELOPE_GAP_PP",
+    "ENVELOPE_TOTAL_PP",
     "Evidence",
     "FAILED_STATUSES",
     "FAILS",
@@ -955,6 +981,7 @@ __all__ = [
     "decide_envelope_arm",
     "decide_envelope_arm_reactive",
     "decide_envelope_gap",
+    "decide_envelope_total_loss",
     "decide_fdd_structure",
     "decide_fdd_training",
     "decide_front_chatter",

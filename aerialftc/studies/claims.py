@@ -30,6 +30,7 @@ from aerialftc.studies import claim_rules as _rules
 from aerialftc.studies.claim_rules import *  # noqa: F403 - every rule, re-exported (__all__)
 from aerialftc.studies.claim_rules import (  # the rules the table names
     ENVELOPE_GAP_PP,
+    ENVELOPE_TOTAL_PP,
     HALF_BAND,
     NO_CHATTER_RATIO,
     NOT_RUN,
@@ -42,6 +43,7 @@ from aerialftc.studies.claim_rules import (  # the rules the table names
     decide_envelope_arm,
     decide_envelope_arm_reactive,
     decide_envelope_gap,
+    decide_envelope_total_loss,
     decide_fdd_structure,
     decide_fdd_training,
     decide_front_chatter,
@@ -359,6 +361,24 @@ ENVELOPE_CLAIMS: tuple[Claim, ...] = (
         "envelope",
         "tests/studies/test_envelope.py::test_envelope_claim_rules",
         decide_envelope_arm_reactive,
+    ),
+    Claim(
+        "envelope-total-loss",
+        "8.2 (goal)",
+        "Not a thesis claim but this tool's goal past the thesis (issue 28): with a perfect FDD "
+        "and the switch to the reduced-attitude controller, the vehicle survives hover faults of "
+        "one rotor and of a diagonal pair up to within 3 percentage points of the yaw-free limit "
+        "(the largest loss the rotors can hover with when yaw is given up; 100 % for rotors 1 "
+        "and 4 of LARGE_AM).",
+        f"≤ {ENVELOPE_TOTAL_PP:g} pp below the yaw-free limit",
+        "`study envelope am-hover-fault --reduced-attitude --diagonal-pairs`: LARGE_AM hovering "
+        "30 s, AISMC_ph (Table 6.4) until the switch, perfect FDD, each rotor and diagonal pair, "
+        "losses to 100 % (total); survived: within 0.5 m of the hover point from 3 s after the "
+        "onset to the end, rotor speeds within their limits; against `aerialftc limit --yaw "
+        "free`.",
+        "envelope",
+        "tests/studies/test_envelope.py::test_envelope_total_loss_rule",
+        decide_envelope_total_loss,
     ),
 )
 

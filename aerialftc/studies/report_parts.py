@@ -534,6 +534,21 @@ def _envelope_settings(quick: bool) -> dict:
             "postures": ["scenario", "reactive"],  # a held posture needs onsets after 32 s
             "pairs": False,
         },
+        # issue 28: past the yaw-held limit with the reduced-attitude switch, to 100 % and on
+        # the diagonal pairs, 30 s flights (envelope-total-loss)
+        "total": {
+            "scenario": "am-hover-fault",
+            "fdd": ["perfect"] if quick else ["perfect", "nn"],
+            "rotors": [1, 2] if quick else [1, 2, 3, 4],
+            "losses": [0.0, 0.3, 0.5, 1.0] if quick else
+                      [0.0, 0.2, 0.3, *(round(0.35 + 0.05 * i, 2) for i in range(14))],
+            "onsets": [9.0],
+            "postures": ["scenario"],
+            "pairs": not quick,
+            "diagonal": True,
+            "duration": 30.0,
+            "reduced_attitude": True,
+        },
     }  # fmt: skip
 
 
@@ -545,17 +560,21 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
     columns = ("fdd", "posture", "rotors", "kind", "survived_up_to", "first_failed",
                "limit_hover_yaw_held", "limit_yaw_held", "limit_hover_yaw_free", "gap_hover_pp",
                "gap_pp")  # fmt: skip
-    for key in ("hover", "mission"):
-        spec = s[key]
+    for key in ("hover", "mission", "total"):
+        spec = s.get(key)
         if spec is None:
             continue
         scenario = study_scenario(
             load_scenario(spec["scenario"]),
             controller=spec.get("controller"),
             preset=spec.get("preset"),
+            duration=spec.get("duration"),
+            reduced_attitude=spec.get("reduced_attitude", False),
         )
         cases = envelope_cases(spec["fdd"], spec["rotors"], spec["losses"], spec["onsets"],
                                pairs=spec["pairs"], postures=spec["postures"])  # fmt: skip
+        if spec.get("diagonal"):  # of the pairs, 1+3 and 2+4 only
+            cases = [c for c in cases if len(c.rotors) == 1 or c.rotors in ((1, 3), (2, 4))]
         budget.log(f"  {spec['scenario']}: {len(cases)} flights")
         summary = run_study(scenario, cases, folder / key, workers=budget.workers,
                             scheduler=budget.scheduler)  # fmt: skip

@@ -330,11 +330,42 @@ def test_report_part_runs_the_envelope(tmp_path):
     s = _envelope_settings(True)
     assert s["mission"] is None and s["hover"]["scenario"] == "am-hover-fault"
     s["hover"].update(fdd=["perfect"], rotors=[2], losses=[0.0, 0.55], postures=["scenario"])
+    # issue 28's part: rotor 1 lost (100 %) past the switch, against its yaw-free limit, 100 %
+    assert s["total"]["reduced_attitude"] and s["total"]["duration"] == 30.0
+    s["total"].update(rotors=[1], losses=[0.0, 1.0])
     res = _run_envelope(tmp_path, s, Budget(quick=True, log=lambda m: None))
     (b,) = res["hover"]["boundaries"]
     assert b["survived_up_to"] == 0.0 and b["first_failed"] == 0.55
     assert b["limit_hover_yaw_held"] == pytest.approx(feasibility_limit(LARGE_AM, [2]).loss)
-    assert res["figures"] == ["hover/envelope_onset_9.png"]
-    assert (tmp_path / res["figures"][0]).is_file()
+    assert res["figures"] == ["hover/envelope_onset_9.png", "total/envelope_onset_9.png"]
+    assert all((tmp_path / f).is_file() for f in res["figures"])
     verdict = cl.decide_envelope_gap(res)
     assert verdict.status == cl.FAILS and "rotor 2 0.0 % vs 30.3 %" in verdict.measured
+    (t,) = res["total"]["boundaries"]
+    assert t["survived_up_to"] == 1.0 and t["limit_hover_yaw_free"] == pytest.approx(1.0)
+    assert cl.decide_envelope_total_loss(res).status == cl.HOLDS
+
+
+def test_envelope_total_loss_rule():
+    """Issue 28's 3 pp goal against the yaw-free limit, on hand-made boundaries of the
+    reduced-attitude part (``res["total"]``): within 3 pp (or beyond the limit) holds, half
+    partly, none does not hold; no such part is not run; the passive or nn rows do not decide."""
+    from aerialftc.studies import claims as cl
+
+    def row(fdd, rotors, survived, free):
+        return {"fdd": fdd, "posture": "scenario", "rotors": rotors, "survived_up_to": survived,
+                "limit_hover_yaw_free": free}  # fmt: skip
+
+    rule = cl.decide_envelope_total_loss
+    ok = {"total": {"boundaries": [row("perfect", "1", 1.0, 1.0), row("perfect", "2", 0.85, 0.865),
+                                   row("perfect", "1+3", 0.9, 0.865), row("nn", "2", 0.3, 0.865)]}}
+    assert rule(ok).status == cl.HOLDS and "85.0 % vs 86.5 %" in rule(ok).measured
+    half = {"total": {"boundaries": [row("perfect", "1", 1.0, 1.0),
+                                     row("perfect", "2", 0.8, 0.865)]}}  # fmt: skip
+    assert rule(half).status == cl.PARTLY
+    bad = {"total": {"boundaries": [row("perfect", "1", None, 1.0),
+                                    row("perfect", "2", 0.5, 0.865)]}}  # fmt: skip
+    assert rule(bad).status == cl.FAILS
+    assert rule({}).status == cl.NOT_RUN
+    assert rule({"total": {"boundaries": [row("nn", "1", 1.0, 1.0)]}}).status == cl.NOT_RUN
+    assert "envelope-total-loss" in {c.id for c in cl.ENVELOPE_CLAIMS}
