@@ -180,7 +180,8 @@ def add_reduced_attitude(builder, scenario: Scenario, reference, measured, contr
     landing = landing_parameters(mode, scenario.mission.waypoints[0, 1:4])
     ftc = builder.AddNamedSystem(
         "ftc_switch",
-        ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period, landing=landing),
+        ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period, landing=landing,
+                           fdd=scenario.fdd),  # fmt: skip
     )
     builder.Connect(control, ftc.GetInputPort("control"))
     builder.Connect(reference, ftc.GetInputPort("reference"))

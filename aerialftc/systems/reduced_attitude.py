@@ -61,7 +61,12 @@ diagonal holding the rotor of the smallest f̂_i / (1 − L*_i) is the weak pair
 rotor that lost more than the yaw-held limit allows does not come back in a flight. Until the
 switch the output is the SMC's U itself (a copy), so a fault within the yaw-held limit flies
 bit for bit as without the switch. Only the estimate triggers it, never the injected fault:
-the perfect FDD and the neural one alike.
+the perfect FDD and the neural one alike. With the neural FDD (``fdd="nn"``) the threshold is
+:data:`LATCHED_ESTIMATE` for every rotor instead, so only its total-loss detector's latch
+(:mod:`aerialftc.fdd.total_loss`: the lost rotor's estimate at the 1e-3 floor) switches: the
+estimator's own estimate of a partial loss within the yaw-held limit can sit below 1 − L*_i
+(measured: 0.678 for 486 ms on a 29 % loss of rotor 4 in farm-coverage, against rotor 4's
+0.6835), and a switch there would change a flight the sliding-mode controller flies.
 
 Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 ``effectiveness_estimate`` (4), ``control`` (4, the primary controller's U); outputs ``control``
@@ -96,6 +101,10 @@ WEAK_MARGIN = 0.0
 LOST_ESTIMATE = 0.05
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
+# the neural FDD's switch threshold, every rotor: only its total-loss detector's latched estimate
+# (the 1e-3 floor) lies below it; its estimator's error near the yaw-held limit (≈ 0.02) is
+# larger than the limit's margin, so its continuous estimate does not decide the switch
+LATCHED_ESTIMATE = 0.01
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
 ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
 MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
@@ -247,11 +256,14 @@ class DesignTable:
     params: np.ndarray
 
 
-def switch_thresholds(vehicle: Vehicle, arm_q=None) -> np.ndarray:
+def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.ndarray:
     """1 − L*_i: the effectiveness at each rotor's yaw-held hover limit (the switch fires
-    below it)."""
+    below it); for the neural FDD (``fdd="nn"``) :data:`LATCHED_ESTIMATE` for every rotor,
+    so that only its total-loss detector's latch switches (module docstring)."""
     from aerialftc.systems.feasibility import feasibility_limit
 
+    if fdd == "nn":
+        return np.full(4, LATCHED_ESTIMATE)
     return np.array([1.0 - feasibility_limit(vehicle, [i + 1], yaw="held", arm_q=arm_q).loss
                      for i in range(4)])  # fmt: skip
 
@@ -270,10 +282,11 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
 
 
 @functools.lru_cache(maxsize=32)
-def cached_design_table(vehicle: Vehicle, period: float) -> DesignTable:
-    """:func:`design_table` of the stowed arm, once per (vehicle, period) in a process (the
-    fast engine's populations and studies build it per flight)."""
-    return design_table(vehicle, period)
+def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect") -> DesignTable:
+    """:func:`design_table` of the stowed arm with the switch thresholds of ``fdd``
+    (:func:`switch_thresholds`), once per (vehicle, period, fdd) in a process (the fast
+    engine's populations and studies build it per flight)."""
+    return design_table(vehicle, period, thresholds=switch_thresholds(vehicle, fdd=fdd))
 
 
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
@@ -533,6 +546,7 @@ class ReducedAttitudeFtc(LeafSystem):
     """The switch from the primary controller to the reduced-attitude loop (module docstring).
 
     ``landing``: :func:`landing_parameters` (default: mode none, the mission's reference held).
+    ``fdd``: the FDD whose estimate comes in ("perfect" or "nn"; :func:`switch_thresholds`).
     Input ports: ``state`` (21), ``reference`` (12), ``effectiveness_estimate`` (4),
     ``control`` (4, the primary controller's U). Output ports: ``control`` (4; before the switch
     the ``control`` input itself, a direct feedthrough, so a fault within the yaw-held limit
@@ -542,12 +556,13 @@ class ReducedAttitudeFtc(LeafSystem):
     rotors), ``ftc_state`` (:data:`FTC_STATE_NAMES`).
     """
 
-    def __init__(self, vehicle: Vehicle, *, period: float = 0.002, landing=None):
+    def __init__(self, vehicle: Vehicle, *, period: float = 0.002, landing=None,
+                 fdd: str = "perfect"):  # fmt: skip
         super().__init__()
         if not vehicle.yaw_drag > 0:
             raise ValueError(f"reduced-attitude FTC needs {vehicle.name}.yaw_drag > 0")
         self._dt = float(period)
-        self._table = cached_design_table(vehicle, self._dt)
+        self._table = cached_design_table(vehicle, self._dt, fdd)
         t = self._table
         landing = landing_parameters() if landing is None else landing
         par = np.concatenate([t.params, landing])

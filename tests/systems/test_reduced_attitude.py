@@ -12,6 +12,7 @@ from aerialftc.systems.faults import RotorFault
 from aerialftc.systems.feasibility import centre_of_mass, feasibility_limit
 from aerialftc.systems.reduced_attitude import (
     FTC_STATE_NAMES,
+    LATCHED_ESTIMATE,
     MIN_SPIN,
     U_SLICE,
     base_thrusts,
@@ -22,6 +23,7 @@ from aerialftc.systems.reduced_attitude import (
     max_delta,
     relaxed_hover,
     spin_rate,
+    switch_thresholds,
 )
 from aerialftc.vehicles import GRAVITY, LARGE_AM
 
@@ -105,6 +107,31 @@ def test_switch_rule_dwell_then_never_back():
     assert names["delta"] == 0.0 and np.array_equal(s[10:14], expected)
     assert np.array_equal(s[28:32], lost)  # the estimate the mixer divides by, frozen
 
+
+
+def test_neural_fdd_switches_only_on_the_detectors_latch():
+    """With the neural FDD the threshold is LATCHED_ESTIMATE for every rotor: an estimate held
+    just below rotor 4's yaw-held limit (the estimator's 0.678 on a 29 % loss, against 0.6835)
+    for 0.5 s does not switch, where the perfect FDD's threshold switches after the dwell; the
+    detector's latched floor (1e-3) switches after the dwell."""
+    assert np.array_equal(switch_thresholds(V, fdd="nn"), np.full(4, LATCHED_ESTIMATE))
+    perfect, _ = _table()
+    t = design_table(V, 0.002, thresholds=switch_thresholds(V, fdd="nn"))
+    nn = (t.base, t.deltas, t.gains, t.thresholds, perfect[4])
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2] = ref[2] = 2.0
+    U = np.array([8.0, 1e-3, -2e-3, 3e-4])
+    dip = np.array([1.0, 1.0, 1.0, switch_thresholds(V)[3] - 0.005])
+
+    def mode_after(arrays, est, n):
+        s = initial_ftc_state()
+        for k in range(n):
+            s = ftc_update(arrays, state, ref, est, U, s, 0.002 * k, 0.002)
+        return s[0]
+
+    assert mode_after(perfect, dip, 250) != 0.0  # the perfect FDD's rule switches on it
+    assert mode_after(nn, dip, 250) == 0.0  # 0.5 s below the yaw-held limit: no switch
+    assert mode_after(nn, np.array([1.0, 1.0, 1.0, 1e-3]), 5) == 2.0  # latched: diagonal 1
 
 def _hover(duration, *, onset=1.0, faults=None, fdd="perfect", ftc=True, drag=None):
     s = load_scenario("am-hover-fault")
