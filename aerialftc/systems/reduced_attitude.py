@@ -62,11 +62,11 @@ rotor that lost more than the yaw-held limit allows does not come back in a flig
 switch the output is the SMC's U itself (a copy), so a fault within the yaw-held limit flies
 bit for bit as without the switch. Only the estimate triggers it, never the injected fault:
 the perfect FDD and the neural one alike. With the neural FDD (``fdd="nn"``) the threshold is
-:data:`LATCHED_ESTIMATE` for every rotor instead, so only its total-loss detector's latch
-(:mod:`aerialftc.fdd.total_loss`: the lost rotor's estimate at the 1e-3 floor) switches: the
-estimator's own estimate of a partial loss within the yaw-held limit can sit below 1 − L*_i
-(measured: 0.678 for 486 ms on a 29 % loss of rotor 4 in farm-coverage, against rotor 4's
-0.6835), and a switch there would change a flight the sliding-mode controller flies.
+1 − L*_i − :data:`NN_SWITCH_MARGIN`: the estimator's own estimate of a partial loss within the
+yaw-held limit can sit below 1 − L*_i (measured: 0.678 for 486 ms on a 29 % loss of rotor 4 in
+farm-coverage, against rotor 4's 0.6835), and a switch there would change a flight the
+sliding-mode controller flies; its total-loss detector's latch (:mod:`aerialftc.fdd.total_loss`:
+the lost rotor's estimate at the 1e-3 floor) lies below any threshold.
 
 Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 ``effectiveness_estimate`` (4), ``control`` (4, the primary controller's U); outputs ``control``
@@ -101,10 +101,12 @@ WEAK_MARGIN = 0.0
 LOST_ESTIMATE = 0.05
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
-# the neural FDD's switch threshold, every rotor: only its total-loss detector's latched estimate
-# (the 1e-3 floor) lies below it; its estimator's error near the yaw-held limit (≈ 0.02) is
-# larger than the limit's margin, so its continuous estimate does not decide the switch
-LATCHED_ESTIMATE = 0.01
+# the neural FDD's switch threshold lies this far below the yaw-held limit's 1 − L*_i: its
+# estimator's lowest estimate of a partial loss within the limit, 0.678 on a 29 % loss of rotor
+# 4 (0.6835), is then 0.024 above rotor 4's threshold and 0.011 above rotors 2 and 3's (0.667);
+# measured (study envelope, am-hover-fault): with only the detector's latch switching (a
+# threshold of 0.01), the diagonal pairs crashed at 35-50 % losses
+NN_SWITCH_MARGIN = 0.03
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
 ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
 MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
@@ -258,14 +260,13 @@ class DesignTable:
 
 def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.ndarray:
     """1 − L*_i: the effectiveness at each rotor's yaw-held hover limit (the switch fires
-    below it); for the neural FDD (``fdd="nn"``) :data:`LATCHED_ESTIMATE` for every rotor,
-    so that only its total-loss detector's latch switches (module docstring)."""
+    below it); for the neural FDD (``fdd="nn"``) :data:`NN_SWITCH_MARGIN` lower (module
+    docstring)."""
     from aerialftc.systems.feasibility import feasibility_limit
 
-    if fdd == "nn":
-        return np.full(4, LATCHED_ESTIMATE)
+    margin = NN_SWITCH_MARGIN if fdd == "nn" else 0.0
     return np.array([1.0 - feasibility_limit(vehicle, [i + 1], yaw="held", arm_q=arm_q).loss
-                     for i in range(4)])  # fmt: skip
+                     - margin for i in range(4)])  # fmt: skip
 
 
 def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
@@ -444,8 +445,15 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
             s_new[28 + i] = est[i]
         d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
         w0, w1 = (0, 2) if d == 0 else (1, 3)
-        delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
-                    beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+        s0, s1 = (1, 3) if d == 0 else (0, 2)
+        need = max(base[d, s0], base[d, s1]) - tmax  # the strong pair's T⁰ above its reach
+        if need > 0.0:  # the weak pair must help: equal headroom on strong and weak rotors
+            reach = min(tmax * est[w0] * est[w0] - base[d, w0],
+                        tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+            delta = 0.5 * (need + reach)
+        else:
+            delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
+                        beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
         delta = min(max(delta, 0.0), deltas[d, deltas.shape[1] - 1])
         G = deltas.shape[1]
         step = deltas[d, G - 1] / (G - 1) if G > 1 else 0.0
@@ -515,6 +523,9 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     u_max = par[26 + LANDING_SIZE] * tmax
     u = min(max(u, -u_max), u_max)
     scale = min(F / s_new[22], (tmax - abs(u)) / t_hi)
+    for i in (w0, w1):  # the weak rotors' reach by the switch's estimate (δ > 0 only)
+        if s_new[10 + i] > 0.0 and s_new[4] > 0.0:
+            scale = min(scale, tmax * s_new[28 + i] * s_new[28 + i] / s_new[10 + i])
     scale = max(scale, par[27 + LANDING_SIZE])
     room = max(min(tmax - scale * t_hi, scale * t_lo), 0.0)
     u = min(max(u, -room), room)

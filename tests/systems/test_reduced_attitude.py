@@ -12,8 +12,8 @@ from aerialftc.systems.faults import RotorFault
 from aerialftc.systems.feasibility import centre_of_mass, feasibility_limit
 from aerialftc.systems.reduced_attitude import (
     FTC_STATE_NAMES,
-    LATCHED_ESTIMATE,
     MIN_SPIN,
+    NN_SWITCH_MARGIN,
     U_SLICE,
     base_thrusts,
     design_table,
@@ -109,12 +109,13 @@ def test_switch_rule_dwell_then_never_back():
 
 
 
-def test_neural_fdd_switches_only_on_the_detectors_latch():
-    """With the neural FDD the threshold is LATCHED_ESTIMATE for every rotor: an estimate held
-    just below rotor 4's yaw-held limit (the estimator's 0.678 on a 29 % loss, against 0.6835)
-    for 0.5 s does not switch, where the perfect FDD's threshold switches after the dwell; the
-    detector's latched floor (1e-3) switches after the dwell."""
-    assert np.array_equal(switch_thresholds(V, fdd="nn"), np.full(4, LATCHED_ESTIMATE))
+def test_neural_fdd_switches_below_the_limit_less_its_margin():
+    """With the neural FDD the thresholds are NN_SWITCH_MARGIN below the yaw-held limits: an
+    estimate held 0.005 below rotor 4's limit (as the estimator's 0.678 on a 29 % loss sat
+    below 0.6835) for 0.5 s does not switch, where the perfect FDD's threshold switches after
+    the dwell; the total-loss detector's latched floor (1e-3) switches after the dwell."""
+    nn_thresholds = switch_thresholds(V, fdd="nn")
+    np.testing.assert_allclose(nn_thresholds, switch_thresholds(V) - NN_SWITCH_MARGIN, atol=1e-15)
     perfect, _ = _table()
     t = design_table(V, 0.002, thresholds=switch_thresholds(V, fdd="nn"))
     nn = (t.base, t.deltas, t.gains, t.thresholds, perfect[4])
