@@ -445,15 +445,8 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
             s_new[28 + i] = est[i]
         d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
         w0, w1 = (0, 2) if d == 0 else (1, 3)
-        s0, s1 = (1, 3) if d == 0 else (0, 2)
-        need = max(base[d, s0], base[d, s1]) - tmax  # the strong pair's T⁰ above its reach
-        if need > 0.0:  # the weak pair must help: equal headroom on strong and weak rotors
-            reach = min(tmax * est[w0] * est[w0] - base[d, w0],
-                        tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
-            delta = 0.5 * (need + reach)
-        else:
-            delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
-                        beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+        delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
+                    beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
         delta = min(max(delta, 0.0), deltas[d, deltas.shape[1] - 1])
         G = deltas.shape[1]
         step = deltas[d, G - 1] / (G - 1) if G > 1 else 0.0
@@ -523,9 +516,6 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     u_max = par[26 + LANDING_SIZE] * tmax
     u = min(max(u, -u_max), u_max)
     scale = min(F / s_new[22], (tmax - abs(u)) / t_hi)
-    for i in (w0, w1):  # the weak rotors' reach by the switch's estimate (δ > 0 only)
-        if s_new[10 + i] > 0.0 and s_new[4] > 0.0:
-            scale = min(scale, tmax * s_new[28 + i] * s_new[28 + i] / s_new[10 + i])
     scale = max(scale, par[27 + LANDING_SIZE])
     room = max(min(tmax - scale * t_hi, scale * t_lo), 0.0)
     u = min(max(u, -room), room)
