@@ -102,11 +102,14 @@ LOST_ESTIMATE = 0.05
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
 # the neural FDD's switch threshold lies this far below the yaw-held limit's 1 − L*_i: its
-# estimator's lowest estimate of a partial loss within the limit, 0.678 on a 29 % loss of rotor
-# 4 (0.6835), is then 0.024 above rotor 4's threshold and 0.011 above rotors 2 and 3's (0.667);
-# measured (study envelope, am-hover-fault): with only the detector's latch switching (a
-# threshold of 0.01), the diagonal pairs crashed at 35-50 % losses
-NN_SWITCH_MARGIN = 0.03
+# estimator's lowest estimates of partial losses within the limit were 0.678 on a 29 % loss of
+# rotor 4 (limit 0.6835, threshold 0.6685) and 0.696 for rotors 2 and 3 (limit 0.697, threshold
+# 0.682); measured (study envelope am-hover-fault, nn, 0-100 %): with only the detector's latch
+# switching the diagonal pairs crashed at 35-50 %, with a margin of 0.03 pair 1+3 at 35-50 %
+# and the single rotors from 35 %; with 0.015 pair 1+3 fails at 45 % only, pair 2+4 never,
+# single rotors from 35-40 % (their estimate falls below the threshold too late, the detector
+# latches from 50 %)
+NN_SWITCH_MARGIN = 0.015
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
 ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
 MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
