@@ -64,32 +64,16 @@ def install():
 
     from aerialftc.diagrams import flight
     from aerialftc.systems import plant as plant_mod
-    from aerialftc.systems.plant import (
-        JointServo,
-        PlantHandles,
-        StateOutput,
-        build_multibody,
-        velocity_difference,
-    )
+    from aerialftc.systems.plant import PlantHandles, add_state_and_servo, build_multibody
 
-    def add_plant(builder, vehicle, *, time_step=1e-3, name="plant", sampled_output_ports=True):
+    def add_plant(builder, vehicle, *, time_step=1e-3, name="plant", **unused):
+        # sampled_output_ports and yaw_drag are not used: unsampled, and no body drag
         config = MultibodyPlantConfig(time_step=time_step, use_sampled_output_ports=False)
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name(name)
         layout = build_multibody(plant, vehicle, scene_graph)
         forces = _rotor_path(builder, vehicle, plant)
-        state_out = builder.AddNamedSystem("state_output", StateOutput(layout, time_step))
-        builder.Connect(plant.get_state_output_port(), state_out.GetInputPort("plant_state"))
-        change = builder.AddNamedSystem("velocity_change", velocity_difference(layout, time_step))
-        builder.Connect(plant.get_state_output_port(), change.get_input_port())
-        builder.Connect(change.get_output_port(), state_out.GetInputPort("velocity_change"))
-        servo = None
-        if layout.n_arm:
-            servo = builder.AddNamedSystem(
-                "servo", JointServo(vehicle.arm.servo_kp, vehicle.arm.servo_kd)
-            )
-            builder.Connect(state_out.GetOutputPort("arm_state"), servo.GetInputPort("arm_state"))
-            builder.Connect(servo.GetOutputPort("joint_torque"), plant.get_actuation_input_port())
+        state_out, servo = add_state_and_servo(builder, vehicle, plant, layout, time_step, False)
         return PlantHandles(plant, scene_graph, layout, forces, state_out, servo)
 
     plant_mod.add_plant = add_plant

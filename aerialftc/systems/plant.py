@@ -426,13 +426,23 @@ def add_plant(
     layout = build_multibody(plant, vehicle, scene_graph)
     forces = builder.AddNamedSystem("rotor_forces", RotorForces(vehicle, layout,
                                                                  yaw_drag=yaw_drag))
-    # the accelerations: the sampled or continuous plant's port, else from the velocities
-    state_out = builder.AddNamedSystem(
-        "state_output", StateOutput(layout, 0.0 if sampled else time_step)
-    )
     builder.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
     builder.Connect(
         forces.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port()
+    )
+    state_out, servo = add_state_and_servo(builder, vehicle, plant, layout, time_step, sampled)
+    return PlantHandles(plant, scene_graph, layout, forces, state_out, servo)
+
+
+def add_state_and_servo(builder, vehicle: Vehicle, plant, layout: PlantLayout, time_step: float,
+                        sampled: bool):  # fmt: skip
+    """The thesis-state block ``state_output`` (:class:`StateOutput`) of ``plant`` and, with an
+    arm, its ``servo`` (:class:`JointServo`) on the plant's actuation input: the part of
+    :func:`add_plant` after the rotor wrench. The accelerations come from the sampled or
+    continuous plant's port, else (``sampled`` False, a discrete plant) from the velocities
+    (:func:`velocity_difference`). Returns (state_out, servo or None)."""
+    state_out = builder.AddNamedSystem(
+        "state_output", StateOutput(layout, 0.0 if sampled else time_step)
     )
     builder.Connect(plant.get_state_output_port(), state_out.GetInputPort("plant_state"))
     if time_step > 0 and not sampled:
@@ -451,7 +461,7 @@ def add_plant(
         )
         builder.Connect(state_out.GetOutputPort("arm_state"), servo.GetInputPort("arm_state"))
         builder.Connect(servo.GetOutputPort("joint_torque"), plant.get_actuation_input_port())
-    return PlantHandles(plant, scene_graph, layout, forces, state_out, servo)
+    return state_out, servo
 
 
 def set_plant_state(plant, plant_context, vehicle: Vehicle, position, yaw=0.0, arm_q=None):
