@@ -78,7 +78,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -289,8 +289,15 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
 def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect") -> DesignTable:
     """:func:`design_table` of the stowed arm with the switch thresholds of ``fdd``
     (:func:`switch_thresholds`), once per (vehicle, period, fdd) in a process (the fast
-    engine's populations and studies build it per flight)."""
-    return design_table(vehicle, period, thresholds=switch_thresholds(vehicle, fdd=fdd))
+    engine's populations and studies build it per flight); the relaxed hovers and LQR gains,
+    which do not depend on the FDD, are tabulated once per (vehicle, period)."""
+    table = _stowed_design_table(vehicle, period)
+    return replace(table, thresholds=switch_thresholds(vehicle, fdd=fdd).astype(float))
+
+
+@functools.lru_cache(maxsize=32)
+def _stowed_design_table(vehicle: Vehicle, period: float) -> DesignTable:
+    return design_table(vehicle, period)
 
 
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
