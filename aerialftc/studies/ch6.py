@@ -48,6 +48,11 @@ cannot load or fly is recorded with status "error".
 ``--seeds N`` tunes every controller N times (seeds ``--seed`` … ``--seed``+N−1; the k-th
 further seed's runs are ``NAME-MODE-seedK``), seed by seed, each run resumable on its own.
 
+``--workers N`` tunes N runs side by side, each in its own process with its kernels on one
+thread (the fast engine's population call cannot keep two threads busy; two runs can), and
+flies the picked members N at a time; the numbers are those of the sequential study.
+``--scheduler`` spreads the evaluations of one run at a time instead.
+
 ``--quick`` uses population 8 and 3 generations for every controller (a smoke check).
 """
 
@@ -241,6 +246,45 @@ def tune_one(settings, base, controller, mode, out: Path, *, workers=1, schedule
     )  # fmt: skip
 
 
+def _tune_task(settings, base, controller, mode, out: str, k: int, verbose: bool):
+    """One tuning run in a worker process (:func:`_tune_concurrently`), its numba kernels on
+    one thread: the other workers hold the other cores."""
+    import numba
+
+    numba.set_num_threads(1)
+    log = functools.partial(print, flush=True) if verbose else None
+    return tune_one(settings, base, controller, mode, Path(out), workers=1, log=log, k=k)
+
+
+def _tune_concurrently(settings, base, out: Path, runs, workers: int, verbose: bool, done):
+    """The study's tuning runs, ``workers`` at a time, each in its own process on one core.
+
+    Why: the fast engine flies a whole population in one call, spread over the cores by
+    ``prange``, so ``--workers`` had nothing to spread within a run; a population of 20 keeps
+    two threads only about 1.5x busier than one (the threads wait for the slowest particle
+    and the objectives run between the calls), while two single-threaded runs side by side
+    use both cores whole (``benchmarks/fast_engine.py am-population``: 0.70 s per population
+    on one thread, 0.57 s on two). Every run is the same run as sequentially (its seed, its
+    store; the kernels are per particle, so the thread count changes no number). Records come
+    back in the study's order; ``done`` is called as each run ends. Drake-engine runs are
+    spread the same way (one evaluation at a time in each worker)."""
+    from concurrent.futures import as_completed
+
+    from aerialftc.jit import process_pool
+
+    records: list[RunRecord | None] = [None] * len(runs)
+    with process_pool(workers) as pool:
+        futures = {
+            pool.submit(_tune_task, settings, base, c, m, str(out), k, verbose): i
+            for i, (k, c, m) in enumerate(runs)
+        }
+        for fut in as_completed(futures):
+            rec = fut.result()
+            records[futures[fut]] = rec
+            done(rec)
+    return records
+
+
 def fly_picked(gains_path: str, flight_dir: str, objectives, plots: bool) -> dict:
     """Fly a picked scenario through the Drake diagram (a worker's task); its summary dict.
 
@@ -309,21 +353,28 @@ def run_study(settings: StudySettings, out, *, workers: int = 1, scheduler=None,
     say = log or (lambda s: None)
     progress_path = out / "progress.json"
     progress = json.loads(progress_path.read_text()) if progress_path.is_file() else {}
-    records = []
     runs = [(k, c, m) for k in range(settings.seeds) for c in settings.controllers
             for m in settings.modes]  # fmt: skip
-    for k, controller, mode in runs:  # seed by seed: a stopped study has whole seeds first
-        rec = tune_one(
-            settings, base, controller, mode, out, workers=workers, scheduler=scheduler,
-            log=log, k=k,
-        )  # fmt: skip
+
+    def done(rec: RunRecord) -> None:
         progress[rec.key] = {**asdict(rec), "key": rec.key}
         write_json(progress_path, progress)
-        records.append(rec)
         say(
             f"{rec.key}: {rec.state}, {rec.n_flown} evaluations flown, front of "
             f"{rec.front_size} ({rec.wall_time_s:.0f} s)"
         )
+
+    if workers > 1 and scheduler is None and len(runs) > 1:
+        records = _tune_concurrently(settings, base, out, runs, workers, log is not None, done)
+    else:
+        records = []
+        for k, controller, mode in runs:  # seed by seed: a stopped study has whole seeds first
+            rec = tune_one(
+                settings, base, controller, mode, out, workers=workers, scheduler=scheduler,
+                log=log, k=k,
+            )  # fmt: skip
+            done(rec)
+            records.append(rec)
     # pick and fly through Drake
     jobs, picks = [], {}
     for rec in records:
@@ -776,7 +827,8 @@ def add_ch6_arguments(kinds) -> None:
                         "is then 'holds in k of N' (default 1)")  # fmt: skip
     p.add_argument("--engine", choices=("fast", "drake"), help="tuning engine (default: tune's)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument("--workers", type=int, default=1,
+                       help="tuning runs side by side, one process each (default 1)")
     where.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 

@@ -319,6 +319,25 @@ def test_interrupted_study_resumes_and_reuses_finished_runs(tiny, tmp_path):
     assert main(argv) == 2
 
 
+def test_runs_spread_over_workers_give_the_sequential_study(tiny, tmp_path):
+    """--workers 2 tunes the runs side by side, one process (one numba thread) each: every
+    run is the run the sequential study makes (same seed, same kernels per particle), so the
+    fronts are the same to the bit, and the records come back in the study's order."""
+    settings = StudySettings(
+        scenario=str(tiny), controllers=("CSMC", "ISMC"), modes=("passive",), pop=4, gens=2,
+        engine="fast", quick=True, seeds=2,
+    )  # fmt: skip
+    one = run_study(settings, tmp_path / "one")
+    two = run_study(settings, tmp_path / "two", workers=2)
+    assert [r.key for r in two["records"]] == [r.key for r in one["records"]]
+    assert all(r.state == "tuned" for r in two["records"])
+    for r in one["records"]:
+        a = (tmp_path / "one" / "tuning" / r.key / "front.csv").read_text()
+        assert a == (tmp_path / "two" / "tuning" / r.key / "front.csv").read_text()
+    progress = json.loads((tmp_path / "two" / "progress.json").read_text())
+    assert sorted(progress) == sorted(r.key for r in one["records"])
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
