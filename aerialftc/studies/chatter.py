@@ -316,25 +316,6 @@ def claim_results(result: dict, flights) -> dict:
     }
 
 
-def write_claims(out: Path, part: str, results: dict) -> list[dict]:
-    """``out/claims.json``: the claims of ``part`` decided on ``results`` (id, section,
-    statement, measured, status, seeds, evidence), as ``study ch6`` and ``study ch7`` write."""
-    import json
-
-    from aerialftc.studies.claims import all_claims
-
-    rows = []
-    for c in all_claims():
-        if c.part == part:
-            v = c.verdict({part: results})
-            rows.append({"id": c.id, "section": c.section, "statement": c.statement,
-                         "thesis": c.thesis, "measure": c.measure, "measured": v.measured,
-                         "status": v.status, "seeds": list(v.seeds) or [v.status],
-                         "evidence": [e.as_dict() for e in v.evidence]})  # fmt: skip
-    (Path(out) / "claims.json").write_text(json.dumps(rows, indent=2) + "\n")
-    return rows
-
-
 def write_figures(out, flights, rows, span_rows, win_rows=None) -> list[Path]:
     """PNG figures like Figures 4.2–4.15 of the thesis."""
     import matplotlib
@@ -543,6 +524,8 @@ def cmd_study(args) -> int:
             )
         except ValueError as err:  # e.g. a --duration too short for the STFT window
             raise UsageError(str(err).splitlines()[0]) from None
+        from aerialftc.studies.claims import write_claims
+
         claims = write_claims(tmp, CLAIM_PARTS[scenario.name], claim_results(result, flights))
     if not args.quiet:
         for c in claims:
@@ -576,6 +559,5 @@ __all__ = [
     "write_csv",
     "write_figures",
     "write_markdown",
-    "write_claims",
     "write_study",
 ]

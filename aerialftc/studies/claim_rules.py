@@ -863,7 +863,7 @@ ENVELOPE_GAP_PP = 2.0  # the goal: the active controller survives to within 2 pp
 
 
 def _envelope_boundaries(res: dict, fdd: str, posture: str) -> list[dict]:
-    return [b for b in res["hover"]["boundaries"]
+    return [b for b in (res.get("hover") or {}).get("boundaries", ())
             if b["fdd"] == fdd and b["posture"] == posture and b["kind"] == "single"]  # fmt: skip
 
 

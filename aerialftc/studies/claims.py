@@ -492,6 +492,31 @@ def all_claims() -> tuple[Claim, ...]:
     return claims
 
 
+def write_claims(out, part: str, results: dict, *, not_run_because: str | None = None) -> list:
+    """``out/claims.json``: the claims of ``part`` decided on ``results`` (id, section,
+    statement, thesis, measure, measured, status, seeds, evidence), as every study writes it;
+    the rows are returned. ``not_run_because`` marks every claim not run, with that reason as
+    its ``measured`` (a study that flew something other than what the claims are measured on).
+    """
+    import json
+    from pathlib import Path
+
+    rows = []
+    for c in all_claims():
+        if c.part != part:
+            continue
+        if not_run_because is None:
+            v = c.verdict({part: results})
+        else:
+            v = Verdict(not_run_because, NOT_RUN)
+        rows.append({"id": c.id, "section": c.section, "statement": c.statement,
+                     "thesis": c.thesis, "measure": c.measure, "measured": v.measured,
+                     "status": v.status, "seeds": list(v.seeds) or [v.status],
+                     "evidence": [e.as_dict() for e in v.evidence]})  # fmt: skip
+    (Path(out) / "claims.json").write_text(json.dumps(rows, indent=2) + "\n")
+    return rows
+
+
 def markdown_table(claims=None) -> str:
     """The claims table of docs/claims.md: id, section, the thesis's statement, how measured."""
     claims = all_claims() if claims is None else claims
@@ -503,6 +528,7 @@ def markdown_table(claims=None) -> str:
 
 __all__ = [  # the rules of claim_rules, re-exported, and the table
     *_rules.__all__,
+    "write_claims",
     "CH7_CLAIMS",
     "CLAIMS",
     "Claim",

@@ -535,6 +535,44 @@ def run_study(
     return summary
 
 
+def _claim_signature(scenario) -> str:
+    """What decides whether a study flew what the envelope claims are measured on: the whole
+    scenario but its FDD mode (each case sets its own)."""
+    return scenario.replace(fdd="perfect").to_toml()
+
+
+# What the envelope claims are measured on: the report's envelope part flies these (its
+# "hover" and "total" studies, report_parts._envelope_settings); a study decides the claims
+# only where it flew the same scenario (:func:`write_study_claims`).
+CLAIM_STUDIES = {
+    "hover": {"scenario": "am-hover-fault"},  # as shipped: AISMC_ph, Table 6.4, 12 s
+    "total": {"scenario": "am-hover-fault", "duration": 30.0, "reduced_attitude": True},
+}
+
+
+def write_study_claims(out, scenario, summary) -> list[dict]:
+    """``out/claims.json``: the envelope claims (part ``"envelope"``), decided on this study
+    where it flew what they are measured on (:data:`CLAIM_STUDIES`): ``am-hover-fault`` as
+    shipped for the yaw-held claims (its summary is the part's ``hover``), the same hover with
+    ``--reduced-attitude --duration 30`` for ``envelope-total-loss`` (``total``). A claim whose
+    flights this study does not hold (no perfect-FDD rows, no recovery posture) is not run;
+    a study of another scenario, controller, gains, length or wind decides none, and says so."""
+    from aerialftc.scenario import load_scenario
+    from aerialftc.studies.claims import write_claims
+
+    mine = _claim_signature(scenario)
+    for key, spec in CLAIM_STUDIES.items():
+        ref = study_scenario(load_scenario(spec["scenario"]), duration=spec.get("duration"),
+                             reduced_attitude=spec.get("reduced_attitude", False))  # fmt: skip
+        if _claim_signature(ref) == mine:
+            return write_claims(out, "envelope", {key: summary})
+    why = (f"not measured: this study flew {scenario.name} ({scenario.controller}, "
+           f"{scenario.duration:g} s{', reduced attitude' if scenario.reduced_attitude else ''});"
+           " the envelope claims are measured on am-hover-fault as shipped, or with "
+           "--reduced-attitude --duration 30 for envelope-total-loss")  # fmt: skip
+    return write_claims(out, "envelope", {}, not_run_because=why)
+
+
 def _envelope(args) -> int:
     import time
 
@@ -613,11 +651,15 @@ def _envelope(args) -> int:
         f"({summary['wall_time_per_flight_s']:.2f} s each, {', '.join(summary['engines'])})"
     )
     print(format_boundaries(summary["boundaries"]))
+    summary.pop("rows")
+    for c in write_study_claims(out, scenario, summary):
+        print(f"{c['id']}: {c['status']} ({c['measured']})")
     print(f"written to {out}")
     return 0
 
 
 __all__ = [
+    "CLAIM_STUDIES",
     "ENVELOPE_COLUMNS",
     "add_limit_parser",
     "cmd_limit",
@@ -648,4 +690,5 @@ __all__ = [
     "study_scenario",
     "survival_boundary",
     "write_envelope",
+    "write_study_claims",
 ]

@@ -512,10 +512,12 @@ ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 39))  # 1 pp s
 
 
 def _envelope_settings(quick: bool) -> dict:
+    from aerialftc.studies.envelope import CLAIM_STUDIES  # what the envelope claims name
+
     hover_losses = (0.0, 0.2) + ENVELOPE_NEAR_LIMIT
     return {
         "hover": {
-            "scenario": "am-hover-fault",
+            **CLAIM_STUDIES["hover"],
             "fdd": ["none", "perfect", "nn"],
             "rotors": [1, 2] if quick else [1, 2, 3, 4],
             "losses": list(hover_losses if quick else hover_losses + (0.45,)),
@@ -537,7 +539,7 @@ def _envelope_settings(quick: bool) -> dict:
         # issue 28: past the yaw-held limit with the reduced-attitude switch, to 100 % and on
         # the diagonal pairs, 30 s flights (envelope-total-loss)
         "total": {
-            "scenario": "am-hover-fault",
+            **CLAIM_STUDIES["total"],
             "fdd": ["perfect"] if quick else ["perfect", "nn"],
             "rotors": [1, 2] if quick else [1, 2, 3, 4],
             "losses": [0.0, 0.3, 0.5, 1.0] if quick else
@@ -546,8 +548,6 @@ def _envelope_settings(quick: bool) -> dict:
             "postures": ["scenario"],
             "pairs": not quick,
             "diagonal": True,
-            "duration": 30.0,
-            "reduced_attitude": True,
         },
     }  # fmt: skip
 

@@ -82,6 +82,12 @@ def test_envelope_study_against_the_limit(tmp_path, capsys):
     assert by_set["1+3"]["limit_hover_yaw_held"] == pytest.approx(b2["limit_hover_yaw_held"])
     assert by_set["1+3"]["onset"] == 1.0 and by_set["1+3"]["first_failed"] <= 0.55
     assert (out / "envelope_onset_1.png").is_file()
+    # claims.json as every study writes it: a Crazyflie hover is not what the envelope claims
+    # are measured on (am-hover-fault), so each is not run and says why, never "does not hold"
+    claims = json.loads((out / "claims.json").read_text())
+    assert {c["id"] for c in claims} == {"envelope-hover-gap", "envelope-arm-recovery",
+                                         "envelope-arm-reactive", "envelope-total-loss"}
+    assert all(c["status"] == "not run" and "cf-hover" in c["measured"] for c in claims)
     assert main(["study", "envelope", str(scenario), "--fdd", "psychic"]) == 2
     assert "--fdd" in capsys.readouterr().err
     assert main(["study", "envelope", str(scenario), "--wind", "-3"]) == 2
@@ -220,6 +226,16 @@ def test_the_reactive_arm_flies_past_the_stowed_limit(tmp_path):
     assert rows["reactive"]["arm_moved_at"] == pytest.approx(9.0, abs=1e-9)
     assert rows["reactive"]["arm_rotors"] == "1" and rows["scenario"]["arm_rotors"] == ""
     assert rows["scenario"]["arm_moved_at"] is None
+    # the shipped scenario is what the envelope claims are measured on: its claims.json
+    # decides those it flew (rotor 1 fails at 32 %: the 2 pp goal does not hold on this grid)
+    # and leaves the rest not run (no recovery posture, no reduced-attitude flight)
+    import json
+
+    claims = {c["id"]: c for c in json.loads((tmp_path / "env" / "claims.json").read_text())}
+    assert claims["envelope-hover-gap"]["status"] == "does not hold"
+    assert "rotor 1 none vs 31.6 %" in claims["envelope-hover-gap"]["measured"]
+    assert claims["envelope-arm-recovery"]["status"] == "not run"
+    assert claims["envelope-total-loss"]["status"] == "not run"
     # a flight that diverges still names the rotors its arm moved for (rotor 1 at 35 %)
     from aerialftc.scenario import load_scenario
     from aerialftc.studies.envelope import EnvelopeCase, fly_case
@@ -284,8 +300,9 @@ def test_envelope_claim_rules():
     bad = res(_boundary("perfect", "scenario", "1", None, 0.316),
               _boundary("perfect", "recovery", "1", 0.30, 0.362))  # fmt: skip
     assert gap(bad).status == cl.FAILS and arm(bad).status == cl.FAILS
-    # no rows: not run, never "does not hold"
+    # no rows: not run, never "does not hold"; nor without the hover part at all
     assert gap(res()).status == cl.NOT_RUN and arm(res()).status == cl.NOT_RUN
+    assert gap({}).status == cl.NOT_RUN and arm({"total": {"boundaries": []}}).status == cl.NOT_RUN
     # the arm moved on the FDD's report: its own rows decide, the held posture's do not
     reactive = cl.decide_envelope_arm_reactive
     moved = res(_boundary("perfect", "scenario", "1", 0.31, 0.316),
