@@ -8,8 +8,9 @@ aerialftc.studies.claims``; a test keeps the page in step), and the tests decide
 hand-made results that must hold and must not.
 
 Every rule is fixed before any result is seen (the rules are
-:mod:`aerialftc.studies.claim_rules`, re-exported here): a claim that does not hold on the
-measured numbers is reported as not holding, with the numbers. Verdicts are :data:`HOLDS`,
+:mod:`aerialftc.studies.claim_rules` and, for Chapter 6,
+:mod:`aerialftc.studies.claim_rules_ch6`, both re-exported here): a claim that does not hold
+on the measured numbers is reported as not holding, with the numbers. Verdicts are :data:`HOLDS`,
 :data:`PARTLY`, :data:`FAILS` ("does not hold") and :data:`NOT_RUN` (a comparison without its
 data: its part has no results, e.g. ``report --only`` left it out, nothing was flown after the
 fault, an index is missing). A crashed or diverged flight loses its comparison, never wins one
@@ -27,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from aerialftc.studies import claim_rules as _rules
+from aerialftc.studies import claim_rules_ch6 as _rules_ch6
 from aerialftc.studies.claim_rules import *  # noqa: F403 - every rule, re-exported (__all__)
 from aerialftc.studies.claim_rules import (  # the rules the table names
     ENVELOPE_GAP_PP,
@@ -36,7 +38,6 @@ from aerialftc.studies.claim_rules import (  # the rules the table names
     NOT_RUN,
     THESIS_IFAP_ORDER,
     Verdict,
-    ch6_decider,
     ch7_decider,
     decide_ch7_less_chattering,
     decide_control_effort,
@@ -60,6 +61,8 @@ from aerialftc.studies.claim_rules import (  # the rules the table names
     decide_wall_time,
     decide_window_choice,
 )
+from aerialftc.studies.claim_rules_ch6 import *  # noqa: F403 - the Chapter 6 rules, re-exported
+from aerialftc.studies.claim_rules_ch6 import ch6_decider
 
 
 @dataclass(frozen=True)
@@ -528,6 +531,7 @@ def markdown_table(claims=None) -> str:
 
 __all__ = [  # the rules of claim_rules, re-exported, and the table
     *_rules.__all__,
+    *_rules_ch6.__all__,
     "write_claims",
     "CH7_CLAIMS",
     "CLAIMS",
