@@ -42,7 +42,12 @@ from aerialftc.systems.monitor import (
     STATUS_NAMES,
     plant_state_status,
 )
-from aerialftc.systems.reduced_attitude import FTC_STATE_SIZE, T_TOUCHDOWN, ftc_step
+from aerialftc.systems.reduced_attitude import (
+    FTC_STATE_SIZE,
+    FTC_WORK_SHAPE,
+    T_TOUCHDOWN,
+    ftc_step,
+)
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
     REFERENCE_STATE_WORK,
@@ -540,7 +545,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, detail, status,
          sim_time, arm, arm_tabs, fdd, att_cmd, arm_logs, clik, faults_wind, nn, rec, fw,
          (flat, e((3, 3)), e((3, n_arm)), nn_work, fb, e(13 + n2),
-          (fs0, e(FTC_STATE_SIZE), e(4), e(4), e((6, 3)))), ftc)  # fmt: skip
+          (fs0, e(FTC_STATE_SIZE), e(4), e(4), e(FTC_WORK_SHAPE))), ftc)  # fmt: skip
 
 
 @parallel_njit

@@ -48,6 +48,36 @@ u = −K (p, q, d_x, d_y, u_a) is the discrete LQR of this model held over the c
 :data:`LQR_WEIGHTS` are its Q and R. The gains are tabulated over δ for each diagonal and
 interpolated at the switch; u_a is the controller's own lag model of its u (a state).
 
+**The four-rotor hover** (a partial loss where the strong pair alone cannot carry T⁰,
+:func:`four_rotor_hover`: the Crazyflies, whose strong pair carries 79 % (CRAZYFLIE) and 58 %
+(CRAZYFLIE_AM) of the weight). The damaged rotor still spins; every rotor carries: on the same
+yaw-free line, δ = ½(need + reach) with need = max T⁰_strong − k ω_max² and reach =
+min_weak (k f̂_j² ω_max² − T⁰_j), which leaves the strong and the weak pair the same headroom
+h = ½(reach − need) (h ≥ 0 is the yaw-free limit of :mod:`aerialftc.systems.feasibility`).
+Closed form, C at the centre, the weak pair reaching f̂² T_max (T_max = k ω_max², W = m g):
+
+    T_w = ½(f̂² T_max + W/2 − T_max),  T_s = W/2 − T_w,  h = ½(T_max (1 + f̂²) − W/2)
+    r̄ = ± κ Σ s_i T_i / γ = ± 2 κ T_max (1 − f̂²) / γ,   axis n = e_z            (drag balance)
+
+(+ for the weak pair 1 + 3; h = 0 at f̂² = 2ρ² − 1, the yaw-free limit L* = 1 − √(2ρ² − 1)).
+Both pairs' couples are inputs, u on the strong pair and v on the weak one (T_c + v, T_e − v),
+so the model above gains the column b_w v_a (b_w = (y_c − y_e, −(x_c − x_e))) and the state
+v_a: controllable at r̄ = 0 too, where the body has not spun up (I_zz/γ = 2.9 s for CRAZYFLIE).
+Its gain is the discrete LQR with :data:`FOUR_ROTOR_WEIGHTS`, the rates weighed with the
+largest scale of :data:`RATE_SCALES` whose closed loop damps the nutation (the fastest-turning
+pole, ≈ r̄·√((I_zz − I_xx)(I_zz − I_yy)/(I_xx I_yy)), 17·r̄ for CRAZYFLIE) at least
+:data:`NUTATION_DAMPING` (:func:`nutation_damping`), tabulated from T⁰ to the yaw-held hover
+(r̄ from its largest to 0) and **scheduled on the measured spin r** (the tabulated hover whose
+r̄ is r). The lagged couples u_a, v_a are not the controller's own lag model but
+**observed**: a rotor-speed observer (2.88 on the mixer's commands of each period, the mixer
+2.47/3.1; :func:`_observe_rotors`) gives k f̂_i² ω̂_i², so the couples the fault's transient
+leaves (rotor 3 still at its pre-fault speed, 95 ms to come down) are in the state at the
+switch. Allocation: a thrust above W is shared in proportion to each rotor's headroom (equal
+headroom: the same on every rotor, no moment) within what :data:`COUPLE_RESERVE` of the couple
+raising a rotor leaves it; below W the hover's thrusts scale by F/W, and couples never take
+them below min(F/W, :data:`COUPLE_MIN_SCALE`); each rotor is then clipped to
+[0, k f̂_i² ω_max²] (the couple realised by the rotor that can move).
+
 **The position loop.** a = K_p e + K_d ė + K_i ∫e + ẍ_ref + g ẑ (e the position error),
 tilt of a limited to :data:`MAX_TILT`, n_des = a/|a|, total thrust F = m a·z_B; every thrust of
 the relaxed hover is scaled by F/W (the moment balance is linear in T) and the couple added.
@@ -68,6 +98,16 @@ farm-coverage, against rotor 4's 0.6835), and a switch there would change a flig
 sliding-mode controller flies; its total-loss detector's latch (:mod:`aerialftc.fdd.total_loss`:
 the lost rotor's estimate at the 1e-3 floor) lies below any threshold.
 
+Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
+structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
+to 6e-9 in the pose over a 30 s flight): the largest loss survived is 45.2 % (rotors 1, 4),
+43 % (2), 44 % (3), 46 % (pairs 1 + 3, 2 + 4) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
+(rotors 1, 4, pairs; limit 13.8 %) and 14.5 % (rotors 2, 3; limit 14.9 %) for CRAZYFLIE_AM.
+What bounds it: the fault's transient through the 70-95 ms rotor lag (the damaged rotor's
+partner takes 0.1-0.2 s to come down, the tilt reaches 15-28°, the vehicle sinks 0.4-0.6 m/s)
+against the thrust margin left, 2(T_max(1 + f̂²) − W/2), 2.7 % of the weight at 45 %; the
+sliding-mode controller's hover limit cycle (±6°, 3 Hz) sets the transient's start.
+
 Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 ``effectiveness_estimate`` (4), ``control`` (4, the primary controller's U); outputs ``control``
 (4: the SMC's U before the switch, the reduced-attitude U after) and ``ftc_state``
@@ -84,6 +124,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from aerialftc.jit import loop_njit, njit
+from aerialftc.systems.rotors import _inverse_mixer_matrix, inverse_mix_into, rotor_lag_step
 from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
 # β: the weak pair is asked at most this fraction of what f̂ leaves it. 0: the weak pair stays at
@@ -117,6 +158,27 @@ GRID = 9  # equilibria tabulated over δ per diagonal
 # LQR weights on (p, q [rad/s], d_x, d_y [-], u_a [N]) and on u [N]
 LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0]),
                1.0 / 0.5**2)  # fmt: skip
+# the four-rotor hover's LQR weights on (p, q [rad/s], d_x, d_y [-], the lagged couples of the
+# strong and the weak pair [N]) and its input scale: both couples weighed as 1/(share·k·ω_max²)²;
+# the rates' weight 1/s² takes the largest s of RATE_SCALES whose closed loop damps the
+# nutation (≈ 17·r̄ rad/s for CRAZYFLIE's I_zz/I_xx, through the rotors' 70-95 ms lag) at least
+# NUTATION_DAMPING. Measured (hover-CRAZYFLIE, Drake): LARGE_AM's s = 4 (model damping ratio
+# 0.015 at r̄ = 7) let it grow from r ≈ 7 rad/s in a 30 % loss, s = 0.3 (0.068 at r̄ = 11)
+# from r ≈ 10.6 in a 42 % loss; s = 0.1 everywhere (0.18 at r̄ = 11) flew both but slowed the
+# tilt loop at a low spin (its slowest mode 2 rad/s against 5.8 with s = 0.3 at r̄ = 3): the
+# vehicle drifted 1.4 m after a 42 % loss of rotor 2
+FOUR_ROTOR_WEIGHTS = (np.array([1.0, 1.0, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0, 0.0]), 0.1)
+RATE_SCALES = (0.3, 0.2, 0.15, 0.1)  # rad/s
+NUTATION_DAMPING = 0.15
+# the four-rotor hover's thrust above W leaves the couple raising a rotor this share of its
+# headroom (the rest may go to the thrust; what does not fit is clipped per rotor); measured
+# (42 % loss of rotor 1, Drake): 1 (the couples first) sank the vehicle to the ground, 0 (the thrust
+# first) let it drift 1.2 m (late error 0.51 m), 0.5: late error 0.29 m
+COUPLE_RESERVE = 0.5
+# couples never take the four-rotor hover's thrust below min(F/W, this); measured (45 %): 0.85
+# (MIN_SCALE) 0.54 m/s of sink in the fault's transient, 1.0 0.45 m/s
+COUPLE_MIN_SCALE = 1.0
+GAIN_SIZE = 12  # gains per tabulated hover: 5 (two rotors, one input), 2 × 6 (four rotors)
 # position loop: ω_n = 1 rad/s, ζ = 0.9 (X, Y) and ω_n = 2 rad/s, ζ = 0.9 (Z), slow integrals
 POSITION_GAINS = np.array([1.0, 1.0, 4.0, 1.8, 1.8, 3.6, 0.1, 0.1, 1.0])  # K_p, K_d, K_i per axis
 INTEGRAL_LIMIT = 1.0  # m·s, per axis
@@ -125,8 +187,14 @@ INTEGRAL_LIMIT = 1.0  # m·s, per axis
 FTC_STATE_NAMES = ("mode", "t_detect", "t_switch", "dwell", "delta", "K_p", "K_q", "K_dx",
                    "K_dy", "K_ua", "T1", "T2", "T3", "T4", "int_X", "int_Y", "int_Z", "u_a",
                    "U1", "U2", "U3", "U4", "weight", "start_X", "start_Y", "start_Z",
-                   "t_touchdown", "touchdown_speed", "f1", "f2", "f3", "f4")  # fmt: skip
+                   "t_touchdown", "touchdown_speed", "f1", "f2", "f3", "f4",
+                   "u_w", "w1", "w2", "w3", "w4")  # fmt: skip
 T_TOUCHDOWN = FTC_STATE_NAMES.index("t_touchdown")
+U_W = FTC_STATE_NAMES.index("u_w")  # the four-rotor hover's observed weak-pair couple (N)
+# the rotor-speed observer: 2.88 on the mixer's commands of each period, RPM (from 0 at t = 0:
+# within 1 % of the rotors' speeds after 5·T_c_down)
+ROTOR_SPEED = FTC_STATE_NAMES.index("w1")
+FTC_WORK_SHAPE = (8, 4)  # ftc_step's scratch: the rotation, the references, the mixer's output
 # the emergency landing of a coverage mission (landing_parameters): after the switch the
 # vehicle holds where it is for LAND_HOLD, flies at its height to home (or stays) on a rest-to-
 # rest min-snap profile of peak speed LAND_CRUISE, descends to LAND_APPROACH above the take-off
@@ -138,6 +206,7 @@ LAND_CRUISE = 1.0  # m/s
 LAND_DESCENT = 0.5  # m/s
 LAND_APPROACH = 0.4  # m
 LAND_FINAL = 0.25  # m/s
+PARAMETER_SIZE = 48  # pack_parameters' length: landing_parameters follow
 LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
 FTC_STATE_SIZE = len(FTC_STATE_NAMES)
 U_SLICE = slice(18, 22)
@@ -153,7 +222,7 @@ class RelaxedHover:
     delta: float  # N, weak-pair thrust above T⁰
     thrusts: np.ndarray  # (4,) N, effective thrusts T_i at hover
     spin: float  # rad/s, r̄ (signed, about body +z)
-    gain: np.ndarray  # (5,) K on (p, q, d_x, d_y, u_a)
+    gain: np.ndarray  # (5,) K on (p, q, d_x, d_y, u_a); four rotors (12,): K (2, 6) by rows
     closed_loop_radius: float  # spectral radius of the discrete closed loop (< 1: stable)
 
 
@@ -176,10 +245,31 @@ def base_thrusts(vehicle: Vehicle, diagonal: int, arm_q=None) -> np.ndarray:
     A = _thrust_rows(vehicle)[:3]
     T_p = np.linalg.lstsq(A, U[:3], rcond=None)[0]
     n = np.array([1.0, -1.0, 1.0, -1.0]) if diagonal == 0 else -np.array([1.0, -1.0, 1.0, -1.0])
-    if not np.allclose(A @ n, 0.0, atol=1e-12):
+    if not np.allclose(A @ n, 0.0, atol=1e-12):  # n: the line's direction, +1 on the weak pair
         raise ValueError(f"{vehicle.name}: the rotor layout has no yaw-free line ±(1, −1, 1, −1)")
     w = weak_pair(diagonal)
     return T_p - min(T_p[w[0]], T_p[w[1]]) * n
+
+
+def line_direction(diagonal: int) -> np.ndarray:
+    """The yaw-free line's direction in thrusts: +1 on the weak pair, −1 on the strong pair."""
+    n = np.full(4, -1.0)
+    n[list(weak_pair(diagonal))] = 1.0
+    return n
+
+
+def four_rotor_hover(vehicle: Vehicle, diagonal: int, arm_q=None) -> bool:
+    """Whether the relaxed hover of ``diagonal`` needs its weak pair: the strong pair alone
+    cannot carry T⁰ (a strong rotor of T⁰ above k·ω_max²; the Crazyflies, whose strong pair
+    carries 79 % and 58 % of their weight)."""
+    T0 = base_thrusts(vehicle, diagonal, arm_q)
+    return bool(T0[list(strong_pair(diagonal))].max() > vehicle.k * vehicle.omega_max**2)
+
+
+def held_delta(vehicle: Vehicle, diagonal: int, arm_q=None) -> float:
+    """δ where the yaw-free line meets the yaw-held hover (Σ s_i T_i = 0, r̄ = 0)."""
+    T0 = base_thrusts(vehicle, diagonal, arm_q)
+    return float(-(_YAW @ T0) / (_YAW @ line_direction(diagonal)))
 
 
 def spin_rate(vehicle: Vehicle, thrusts) -> float:
@@ -190,11 +280,23 @@ def spin_rate(vehicle: Vehicle, thrusts) -> float:
     return float(vehicle.c_Q / vehicle.k * (_YAW @ np.asarray(thrusts)) / vehicle.yaw_drag)
 
 
-def attitude_model(vehicle: Vehicle, diagonal: int, thrusts, spin: float):
-    """(A, B) of the linearised attitude loop about the relaxed hover (module docstring)."""
+def attitude_model(vehicle: Vehicle, diagonal: int, thrusts, spin: float, *,
+                   weak_input: bool = False):  # fmt: skip
+    """(A, B) of the linearised attitude loop about the relaxed hover (module docstring): on
+    (p, q, d_x, d_y, u_a) with the strong pair's couple u; with ``weak_input`` on (p, q, d_x,
+    d_y, u_a, v_a) with the couples (u, v) of both pairs (the four-rotor hover)."""
     a, b = strong_pair(diagonal)
     pos = vehicle.rotor_positions
     bx, by = pos[a, 1] - pos[b, 1], -(pos[a, 0] - pos[b, 0])
+    if weak_input:
+        A5, B5 = attitude_model(vehicle, diagonal, thrusts, spin)
+        c, e = weak_pair(diagonal)
+        A, B = np.zeros((6, 6)), np.zeros((6, 2))
+        A[:5, :5], B[:5, :1] = A5, B5
+        A[0, 5] = (pos[c, 1] - pos[e, 1]) / vehicle.I_xx  # the weak pair's couple v_a
+        A[1, 5] = -(pos[c, 0] - pos[e, 0]) / vehicle.I_yy
+        A[5, 5], B[5, 1] = A5[4, 4], B5[4, 0]  # the same rotor lag
+        return A, B
     omega = np.sqrt(np.maximum(np.asarray(thrusts, float), 0.0) / vehicle.k)  # RPM
     wbar = -float(ROTOR_SPIN @ omega) * RPM_TO_RAD_S  # 2.45
     Ixx, Iyy, Izz, Ir = vehicle.I_xx, vehicle.I_yy, vehicle.I_zz, vehicle.I_r
@@ -212,32 +314,58 @@ def attitude_model(vehicle: Vehicle, diagonal: int, thrusts, spin: float):
     return A, B
 
 
-def lqr_gain(A, B, period: float):
-    """The discrete LQR gain (1, 5) of (A, B) held over ``period`` (zero-order hold) with
-    :data:`LQR_WEIGHTS`, and the closed loop's spectral radius."""
-    from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
+def _zero_order_hold(A, B, period: float):
+    """(A_d, B_d) of (A, B) with the input held over ``period``."""
     from scipy.linalg import expm
 
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
     M[:n, :n], M[:n, n:] = A, B
     E = expm(M * period)
-    Ad, Bd = E[:n, :n], E[:n, n:]
-    Q, R = np.diag(LQR_WEIGHTS[0]) + 1e-9 * np.eye(n), np.array([[LQR_WEIGHTS[1]]])
+    return E[:n, :n], E[:n, n:]
+
+
+def lqr_gain(A, B, period: float, weights=LQR_WEIGHTS):
+    """The discrete LQR gain (m, n) of (A, B) held over ``period`` (zero-order hold), flat,
+    with ``weights`` (Q's diagonal, R: a scalar for every input), and the closed loop's
+    spectral radius."""
+    from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
+
+    Ad, Bd = _zero_order_hold(A, B, period)
+    n = A.shape[0]
+    Q, R = np.diag(weights[0]) + 1e-9 * np.eye(n), weights[1] * np.eye(B.shape[1])
     K, _ = DiscreteTimeLinearQuadraticRegulator(Ad, Bd, Q, R)
     radius = float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))))
     return np.asarray(K).reshape(-1), radius
 
 
+def nutation_damping(A, B, K, period: float) -> float:
+    """The damping ratio of the fastest-turning closed-loop pole of (A, B) under the flat gain
+    ``K`` held over ``period``: the discrete pole z mapped to ln(z)/period."""
+    Ad, Bd = _zero_order_hold(A, B, period)
+    z = np.linalg.eigvals(Ad - Bd @ np.reshape(K, (B.shape[1], A.shape[0])))
+    lam = np.log(z.astype(complex)) / period
+    fast = lam[np.argmax(np.abs(lam.imag))]
+    return float(-fast.real / abs(fast))
+
+
 def relaxed_hover(vehicle: Vehicle, diagonal: int, delta: float = 0.0, *, period: float = 0.002,
                   arm_q=None) -> RelaxedHover:  # fmt: skip
-    """The relaxed hover of ``diagonal`` with the weak pair ``delta`` (N) above T⁰."""
-    T0 = base_thrusts(vehicle, diagonal, arm_q)
-    sign = np.full(4, -1.0)
-    sign[list(weak_pair(diagonal))] = 1.0
-    T = T0 + delta * sign
+    """The relaxed hover of ``diagonal`` with the weak pair ``delta`` (N) above T⁰; where the
+    weak pair must carry (:func:`four_rotor_hover`) its gain is the two-input one (2 × 6,
+    :data:`FOUR_ROTOR_WEIGHTS`)."""
+    T = base_thrusts(vehicle, diagonal, arm_q) + delta * line_direction(diagonal)
     r = spin_rate(vehicle, T)
-    K, radius = lqr_gain(*attitude_model(vehicle, diagonal, T, r), period)
+    if four_rotor_hover(vehicle, diagonal, arm_q):
+        scale = FOUR_ROTOR_WEIGHTS[1] * vehicle.k * vehicle.omega_max**2
+        A, B = attitude_model(vehicle, diagonal, T, r, weak_input=True)
+        for rate in RATE_SCALES:
+            Q = FOUR_ROTOR_WEIGHTS[0] * np.array([1 / rate**2, 1 / rate**2, 1, 1, 1, 1])
+            K, radius = lqr_gain(A, B, period, (Q, 1.0 / scale**2))
+            if nutation_damping(A, B, K, period) >= NUTATION_DAMPING:
+                break
+    else:
+        K, radius = lqr_gain(*attitude_model(vehicle, diagonal, T, r), period)
     return RelaxedHover(diagonal, float(delta), T, r, K, radius)
 
 
@@ -251,8 +379,8 @@ def max_delta(vehicle: Vehicle, diagonal: int, arm_q=None) -> float:
 @dataclass(frozen=True)
 class DesignTable:
     """The arrays :func:`ftc_step` reads: per diagonal T⁰ (2, 4), the δ grid (2, GRID), the
-    gains (2, GRID, 5); the switch thresholds (4) and the scalar parameters (see
-    :func:`pack_parameters`)."""
+    gains (2, GRID, :data:`GAIN_SIZE`: the two-rotor hover's 5 first, then zeros); the switch
+    thresholds (4) and the scalar parameters (see :func:`pack_parameters`)."""
 
     base: np.ndarray
     deltas: np.ndarray
@@ -274,13 +402,19 @@ def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.
 
 def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
                  thresholds=None) -> DesignTable:  # fmt: skip
-    """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]."""
-    base, deltas, gains = np.zeros((2, 4)), np.zeros((2, GRID)), np.zeros((2, GRID, 5))
+    """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]; a
+    four-rotor hover (:func:`four_rotor_hover`) over δ from T⁰ to the yaw-held hover
+    (:func:`held_delta`, r̄ from its largest to 0: its gain is scheduled on the spin)."""
+    base, deltas = np.zeros((2, 4)), np.zeros((2, GRID))
+    gains = np.zeros((2, GRID, GAIN_SIZE))
     for d in (0, 1):
         base[d] = base_thrusts(vehicle, d, arm_q)
-        deltas[d] = np.linspace(0.0, max_delta(vehicle, d, arm_q), GRID)
+        top = (held_delta(vehicle, d, arm_q) if four_rotor_hover(vehicle, d, arm_q)
+               else max_delta(vehicle, d, arm_q))  # fmt: skip
+        deltas[d] = np.linspace(0.0, top, GRID)
         for j, delta in enumerate(deltas[d]):
-            gains[d, j] = relaxed_hover(vehicle, d, delta, period=period, arm_q=arm_q).gain
+            K = relaxed_hover(vehicle, d, delta, period=period, arm_q=arm_q).gain
+            gains[d, j, :K.size] = K
     thr = switch_thresholds(vehicle, arm_q) if thresholds is None else np.asarray(thresholds)
     return DesignTable(base, deltas, gains, thr.astype(float), pack_parameters(vehicle, period))
 
@@ -301,13 +435,20 @@ def _stowed_design_table(vehicle: Vehicle, period: float) -> DesignTable:
 
 
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
-    """The kernel's scalars: m, g, κ, k·ω_max², T_c, dwell steps, max tilt, β, the position
-    gains (9), the integral limit, the rotor positions x (4), y (4)."""
+    """The kernel's scalars (:data:`PARAMETER_SIZE`): m, g, κ, k·ω_max², T_c, dwell steps,
+    max tilt, β, the position gains (9), the integral limit, the rotor positions x (4), y (4),
+    the yaw damping γ, k, ω_min, ω_max, T_c_up, T_c_down and the mixer's inverse M⁻¹ (16, by
+    rows; the rotor-speed observer)."""
     pos = vehicle.rotor_positions
     head = [vehicle.mass, GRAVITY, vehicle.c_Q / vehicle.k, vehicle.k * vehicle.omega_max**2,
             0.5 * (vehicle.T_c_up + vehicle.T_c_down), max(1.0, round(DWELL / period)),
             MAX_TILT, WEAK_MARGIN]  # fmt: skip
-    return np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1]])
+    rotor = [vehicle.yaw_drag, vehicle.k, vehicle.omega_min, vehicle.omega_max, vehicle.T_c_up,
+             vehicle.T_c_down]  # fmt: skip
+    out = np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1], rotor,
+                          _inverse_mixer_matrix(vehicle).ravel()])  # fmt: skip
+    assert out.size == PARAMETER_SIZE
+    return out
 
 
 def landing_parameters(mode: str = "none", home=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -393,7 +534,7 @@ def _landing_reference(lp, s, t, out):
 def landing_reference(scenario, ftc_state, t) -> np.ndarray:
     """(len(t), 3) positions of the emergency landing's reference at times ``t`` after the
     switch recorded in ``ftc_state`` (the kernel's :func:`_landing_reference`; for a log)."""
-    lp = scenario_parameters(scenario)[26:26 + LANDING_SIZE]
+    lp = scenario_parameters(scenario)[PARAMETER_SIZE:PARAMETER_SIZE + LANDING_SIZE]
     out, buf = np.empty((len(t), 3)), np.empty((3, 3))
     s = np.asarray(ftc_state, dtype=float)
     for i, ti in enumerate(np.asarray(t, dtype=float)):
@@ -421,10 +562,106 @@ def _rotation_of_thesis_euler(phi, theta, psi, R):
 
 
 @loop_njit
+def _observe_rotors(par, U, est, s, s_new, dt, w_cmd, saturated):
+    """The rotor-speed observer (kernel): the mixer's commands for ``U`` over the estimate
+    ``est`` (2.47, 3.1; :func:`aerialftc.systems.rotors.inverse_mix_into`) through the rotor lag
+    2.88 (:func:`aerialftc.systems.rotors.rotor_lag_step`, exact for a command held over
+    ``dt``) from ``s``'s speeds into ``s_new``'s; ``w_cmd``, ``saturated`` (4) scratch."""
+    inverse_mix_into(par[32:48].reshape((4, 4)), U, est, par[28], par[29], w_cmd, saturated)
+    for i in range(4):
+        j = ROTOR_SPEED + i
+        s_new[j] = rotor_lag_step(s[j], w_cmd[i], dt, par[30], par[31])
+
+
+@loop_njit
+def _strong_pair_short(base, d, tmax):
+    """Whether the strong pair of diagonal ``d`` cannot carry T⁰ alone (kernel;
+    :func:`four_rotor_hover`)."""
+    a, b = (1, 3) if d == 0 else (0, 2)
+    return max(base[d, a], base[d, b]) > tmax
+
+
+@loop_njit
+def _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new):
+    """The four-rotor hover's attitude loop and allocation at one control instant (kernel;
+    module docstring): the two-input LQR gain at the measured spin r on the couples the
+    observed rotors give (into u_a, u_w), the couples u (strong pair) and v (weak pair) within
+    ATTITUDE_SHARE of their pair's top thrust, the thrust scale F/W within every rotor's top
+    k f̂_i² ω_max² less its couple (at least MIN_SCALE), each rotor's thrust clipped to
+    [0, k f̂_i² ω_max²]; U into ``s_new[18:22]``."""
+    kappa, tmax, gamma, k = par[2], par[3], par[26], par[27]
+    xs, ys = par[18:22], par[22:26]
+    ia, ib = (1, 3) if d == 0 else (0, 2)
+    wa, wb = (0, 2) if d == 0 else (1, 3)
+    # the tabulated hover whose spin κ Σ s_i T_i(δ) / γ is the measured r: Σ s_i T_i(δ) = y0 + c δ
+    y0 = c = 0.0
+    for i in range(4):
+        si = 1.0 if i % 2 == 1 else -1.0
+        y0 += si * base[d, i]
+        c += si * (1.0 if i == wa or i == wb else -1.0)
+    G = deltas.shape[1]
+    top = deltas[d, G - 1]
+    de = min(max((gamma * state[20] / kappa - y0) / c, 0.0), top)
+    pos = de * (G - 1) / top if top > 0.0 else 0.0
+    lo = min(int(pos), G - 2)
+    f = pos - lo
+    # the couples the rotors give now (the observer's thrusts k f̂² ω̂², less the hover's own)
+    w = s_new[ROTOR_SPEED:ROTOR_SPEED + 4]
+    Th = s_new[28:32]  # the estimate the mixer divides by
+    ua = 0.5 * k * ((Th[ia] * w[ia]) ** 2 - (Th[ib] * w[ib]) ** 2) - 0.5 * (
+        s_new[10 + ia] - s_new[10 + ib])  # fmt: skip
+    va = 0.5 * k * ((Th[wa] * w[wa]) ** 2 - (Th[wb] * w[wb]) ** 2) - 0.5 * (
+        s_new[10 + wa] - s_new[10 + wb])  # fmt: skip
+    s_new[17], s_new[U_W] = ua, va
+    p, q = state[18], -state[19]  # q_rh = −q_thesis
+    u = v = 0.0
+    for col in range(6):
+        x = p if col == 0 else q if col == 1 else dx if col == 2 else dy if col == 3 else (
+            ua if col == 4 else va)  # fmt: skip
+        u -= ((1.0 - f) * gains[d, lo, col] + f * gains[d, lo + 1, col]) * x
+        v -= ((1.0 - f) * gains[d, lo, 6 + col] + f * gains[d, lo + 1, 6 + col]) * x
+    # the couples first: a thrust above the hover's W is shared in proportion to each rotor's
+    # headroom h_i (equal headroom: the same on every rotor, no moment) within what the couple
+    # raising a rotor leaves it; below W (or where a couple needs it) the hover's thrusts
+    # scale by F/W (at least MIN_SCALE); what still does not fit is clipped per rotor (the
+    # couple realised by the rotor that can move: the fault's transient)
+    W = s_new[22]
+    h_sum = 0.0
+    for i in range(4):
+        h_sum += max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0)
+    dF = F - W
+    for i in range(4):
+        cpl = u if i == ia else -u if i == ib else v if i == wa else -v
+        h = max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0)
+        if h > 0.0:
+            dF = min(dF, (h - COUPLE_RESERVE * max(cpl, 0.0)) * h_sum / h)
+    scale = 1.0 if dF >= 0.0 else max((W + dF) / W, min(F / W, COUPLE_MIN_SCALE))
+    U1 = U2 = U3 = U4 = 0.0
+    for i in range(4):
+        T = scale * s_new[10 + i]
+        if dF > 0.0:
+            T += dF * max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0) / h_sum
+        if i == ia:
+            T += u
+        elif i == ib:
+            T -= u
+        elif i == wa:
+            T += v
+        else:
+            T -= v
+        T = min(max(T, 0.0), tmax * s_new[28 + i] ** 2)  # each rotor within its reach
+        U1 += T
+        U2 += ys[i] * T
+        U3 += xs[i] * T
+        U4 += (1.0 if i % 2 == 1 else -1.0) * T
+    s_new[18], s_new[19], s_new[20], s_new[21] = U1, U2, U3, kappa * U4
+
+
+@loop_njit
 def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt, s_new, R):
     """One control instant of the switch and the reduced-attitude loop (kernel; the module
     docstring has the equations). ``s`` the held ftc state (:data:`FTC_STATE_NAMES`), written
-    updated into ``s_new``; ``R`` (6, 3) scratch. Its held U (``s_new[18:22]``) is
+    updated into ``s_new``; ``R`` (:data:`FTC_WORK_SHAPE`) scratch. Its held U (``s_new[18:22]``) is
     ``U_primary`` itself while the mode is 0. ``par`` is :func:`pack_parameters` then
     :func:`landing_parameters` (a coverage mission's emergency landing, whose touchdown instant
     and speed it records in the state, and the attitude's share of the strong rotors)."""
@@ -432,6 +669,10 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
         s_new[i] = s[i]
     m, g, kappa, tmax, Tc, dwell, max_tilt, beta = (par[0], par[1], par[2], par[3], par[4],
                                                      par[5], par[6], par[7])  # fmt: skip
+    # the rotor-speed observer on what the mixer had over the last period (its U and estimate)
+    on = s[0] >= 0.5
+    _observe_rotors(par, s[18:22] if on else U_primary, s[28:32] if on else est, s, s_new, dt,
+                    R[6], R[7])  # fmt: skip
     if s[0] < 0.5:  # the primary controller flies: the switch rule
         below, worst, j = False, 1e300, 0
         for i in range(4):
@@ -455,16 +696,25 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
             s_new[28 + i] = est[i]
         d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
         w0, w1 = (0, 2) if d == 0 else (1, 3)
-        delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
-                    beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+        four = _strong_pair_short(base, d, tmax)
+        if four:  # equal headroom on the strong pair and on the weak pair at f̂'s reach
+            s0, s1 = (1, 3) if d == 0 else (0, 2)
+            need = max(base[d, s0], base[d, s1]) - tmax
+            reach = min(tmax * est[w0] * est[w0] - base[d, w0],
+                        tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
+            delta = 0.5 * (need + reach)
+        else:
+            delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
+                        beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
         delta = min(max(delta, 0.0), deltas[d, deltas.shape[1] - 1])
         G = deltas.shape[1]
         step = deltas[d, G - 1] / (G - 1) if G > 1 else 0.0
         pos = delta / step if step > 0.0 else 0.0
         lo = min(int(pos), G - 2) if G > 1 else 0
         f = pos - lo if G > 1 else 0.0
-        for c in range(5):
-            s_new[5 + c] = (1.0 - f) * gains[d, lo, c] + f * gains[d, min(lo + 1, G - 1), c]
+        for c in range(5):  # the two-rotor hover's gain (the four-rotor one: on the spin)
+            s_new[5 + c] = 0.0 if four else ((1.0 - f) * gains[d, lo, c]
+                                             + f * gains[d, min(lo + 1, G - 1), c])  # fmt: skip
         for i in range(4):
             weak = (i == w0) or (i == w1)
             s_new[10 + i] = base[d, i] + (delta if weak else -delta)
@@ -481,7 +731,7 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     d = int(s_new[0] + 0.5) - 1
     kp, kd, ki, ilim = par[8:11], par[11:14], par[14:17], par[17]
     xs, ys = par[18:22], par[22:26]
-    lp = par[26:26 + LANDING_SIZE]
+    lp = par[PARAMETER_SIZE:PARAMETER_SIZE + LANDING_SIZE]
     rf = R[3:6]  # rows: position, velocity, acceleration references
     if lp[0] > 0.5:  # a coverage mission: the emergency landing
         sinking = _landing_reference(lp, s_new, t, rf)
@@ -516,6 +766,9 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     dy = R[0, 1] * nx + R[1, 1] * ny + R[2, 1] * nz
     F = m * (R[0, 2] * ax + R[1, 2] * ay + R[2, 2] * az)
     F = max(F, 0.0)
+    if _strong_pair_short(base, d, tmax):
+        _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new)
+        return
     p, q, ua = state[18], -state[19], s[17] if s[0] >= 0.5 else 0.0  # q_rh = −q_thesis
     u = -(s_new[5] * p + s_new[6] * q + s_new[7] * dx + s_new[8] * dy + s_new[9] * ua)
     # the attitude first: the couple may use ATTITUDE_SHARE of the strong rotors' top thrust;
@@ -523,10 +776,10 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     ia, ib = (1, 3) if d == 0 else (0, 2)
     t_hi = max(s_new[10 + ia], s_new[10 + ib])
     t_lo = min(s_new[10 + ia], s_new[10 + ib])
-    u_max = par[26 + LANDING_SIZE] * tmax
+    u_max = par[PARAMETER_SIZE + LANDING_SIZE] * tmax
     u = min(max(u, -u_max), u_max)
     scale = min(F / s_new[22], (tmax - abs(u)) / t_hi)
-    scale = max(scale, par[27 + LANDING_SIZE])
+    scale = max(scale, par[PARAMETER_SIZE + 1 + LANDING_SIZE])
     room = max(min(tmax - scale * t_hi, scale * t_lo), 0.0)
     u = min(max(u, -room), room)
     s_new[17] = ua + (u - ua) * (1.0 - math.exp(-dt / Tc))
@@ -549,7 +802,7 @@ def ftc_update(table, state, ref, est, U_primary, s, t, dt):
     """:func:`ftc_step` on fresh buffers (the LeafSystem's and the tests' entry): the new state."""
     s_new = np.empty_like(s)
     ftc_step(table[0], table[1], table[2], table[3], table[4], state, ref, est, U_primary, s, t,
-             dt, s_new, np.empty((6, 3)))  # fmt: skip
+             dt, s_new, np.empty(FTC_WORK_SHAPE))  # fmt: skip
     return s_new
 
 

@@ -17,6 +17,7 @@ from aerialftc.systems.reduced_attitude import (
     U_SLICE,
     base_thrusts,
     design_table,
+    four_rotor_hover,
     ftc_update,
     initial_ftc_state,
     landing_parameters,
@@ -25,7 +26,7 @@ from aerialftc.systems.reduced_attitude import (
     spin_rate,
     switch_thresholds,
 )
-from aerialftc.vehicles import GRAVITY, LARGE_AM
+from aerialftc.vehicles import CRAZYFLIE, GRAVITY, LARGE_AM
 
 V = LARGE_AM
 
@@ -133,6 +134,62 @@ def test_neural_fdd_switches_below_the_limit_less_its_margin():
     assert mode_after(perfect, dip, 250) != 0.0  # the perfect FDD's rule switches on it
     assert mode_after(nn, dip, 250) == 0.0  # 0.5 s below the yaw-held limit: no switch
     assert mode_after(nn, np.array([1.0, 1.0, 1.0, 1e-3]), 5) == 2.0  # latched: diagonal 1
+
+def test_four_rotor_hover_against_its_closed_form():
+    """CRAZYFLIE's strong pair cannot carry T⁰ (79 % of the weight), LARGE_AM's can; a 45 %
+    speed loss of rotor 1 (f̂ = 0.55): at the switch the thrusts are the equal-headroom point
+    T_w = ½(f̂² T_max + W/2 − T_max) on rotors 1, 3 and T_s = W/2 − T_w on 2, 4 (T_max =
+    k ω_max²), with no moment about C, and they spin the body at r̄ = 2κ T_max (1 − f̂²) / γ;
+    every tabulated two-input gain closes a stable loop."""
+    v, f = CRAZYFLIE, 0.55
+    assert four_rotor_hover(v, 0) and four_rotor_hover(v, 1)
+    assert not four_rotor_hover(V, 0) and not four_rotor_hover(V, 1)
+    t = design_table(v, 0.002)
+    arrays = (t.base, t.deltas, t.gains, t.thresholds,
+              np.concatenate([t.params, landing_parameters()]))  # fmt: skip
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2] = ref[2] = 1.0
+    est = np.array([f, 1.0, 1.0, 1.0])
+    s = initial_ftc_state()
+    for k in range(6):
+        s = ftc_update(arrays, state, ref, est, np.array([v.mass * GRAVITY, 0, 0, 0]), s,
+                       0.002 * k, 0.002)  # fmt: skip
+    assert s[0] == 1.0
+    W, tmax, kappa = v.mass * GRAVITY, v.k * v.omega_max**2, v.c_Q / v.k
+    Tw = 0.5 * (f * f * tmax + W / 2 - tmax)
+    np.testing.assert_allclose(s[10:14], [Tw, W / 2 - Tw, Tw, W / 2 - Tw], rtol=1e-12)
+    pos = v.rotor_positions
+    assert abs(s[10:14] @ pos[:, 0]) < 1e-15 and abs(s[10:14] @ pos[:, 1]) < 1e-15
+    headroom = tmax - s[11]
+    assert f * f * tmax - s[10] == pytest.approx(headroom, rel=1e-9) and headroom > 0
+    r_bar = 2 * kappa * tmax * (1 - f * f) / v.yaw_drag
+    assert spin_rate(v, s[10:14]) == pytest.approx(r_bar, rel=1e-12)
+    for d in (0, 1):
+        for delta in t.deltas[d]:
+            h = relaxed_hover(v, d, delta)
+            assert h.gain.shape == (12,) and h.closed_loop_radius < 1.0
+
+
+def test_crazyflie_flies_on_past_the_yaw_held_limit():
+    """CRAZYFLIE hovering at 1 m (AISMC_p, table7.2), a 30 % speed loss of rotor 1 at 1 s
+    (yaw-held limit 20.4 %), perfect FDD, Drake: the four-rotor hover holds it, the tilt below
+    15° and the position within 0.25 m through the transient and the spin-up."""
+    data = {"vehicle": "CRAZYFLIE", "duration": 5.0,
+            "controller": {"name": "AISMC_p", "period": 0.002, "preset": "table7.2/AISMC_p"},
+            "plant": {"time_step": 0.001}, "fdd": {"mode": "perfect"},
+            "ftc": {"reduced_attitude": True},
+            "faults": [{"rotor": 1, "kind": "loe", "loss": 0.3, "t": 1.0}],
+            "mission": {"waypoints": [[0, 0, 0, 1, 0], [5, 0, 0, 1, 0]]}}  # fmt: skip
+    log = simulate(scenario_from_mapping(data))
+    assert log.status == "completed"
+    fs, st = log.signals["ftc_state"], log.signals["state"]
+    assert fs[-1, 0] == 1.0 and fs[-1, 2] - 1.0 < 0.012
+    after = log.t >= 1.0
+    tilt = np.degrees(np.arccos(np.cos(st[after, 3]) * np.cos(st[after, 4])))
+    assert tilt.max() < 15.0
+    err = np.linalg.norm(st[:, 0:3] - log.signals["reference"][:, 0:3], axis=1)
+    assert err.max() < 0.25
+
 
 def _hover(duration, *, onset=1.0, faults=None, fdd="perfect", ftc=True, drag=None):
     s = load_scenario("am-hover-fault")
