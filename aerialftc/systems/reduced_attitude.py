@@ -100,8 +100,8 @@ the lost rotor's estimate at the 1e-3 floor) lies below any threshold.
 
 Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
 structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
-to 6e-9 in the pose over a 30 s flight): the largest loss survived is 45.2 % (rotors 1, 4),
-43 % (2), 44 % (3), 46 % (pairs 1 + 3, 2 + 4) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
+to 7e-9 in the pose over a 30 s flight): the largest loss survived is 46 % (rotors 1, 4 and
+the pairs 1 + 3, 2 + 4), 44 % (2), 45.2 % (3) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
 (rotors 1, 4, pairs; limit 13.8 %) and 14.5 % (rotors 2, 3; limit 14.9 %) for CRAZYFLIE_AM.
 What bounds it: the fault's transient through the 70-95 ms rotor lag (the damaged rotor's
 partner takes 0.1-0.2 s to come down, the tilt reaches 15-28°, the vehicle sinks 0.4-0.6 m/s)
@@ -162,13 +162,14 @@ LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**
 # strong and the weak pair [N]) and its input scale: both couples weighed as 1/(share·k·ω_max²)²;
 # the rates' weight 1/s² takes the largest s of RATE_SCALES whose closed loop damps the
 # nutation (≈ 17·r̄ rad/s for CRAZYFLIE's I_zz/I_xx, through the rotors' 70-95 ms lag) at least
-# NUTATION_DAMPING. Measured (hover-CRAZYFLIE, Drake): LARGE_AM's s = 4 (model damping ratio
-# 0.015 at r̄ = 7) let it grow from r ≈ 7 rad/s in a 30 % loss, s = 0.3 (0.068 at r̄ = 11)
-# from r ≈ 10.6 in a 42 % loss; s = 0.1 everywhere (0.18 at r̄ = 11) flew both but slowed the
-# tilt loop at a low spin (its slowest mode 2 rad/s against 5.8 with s = 0.3 at r̄ = 3): the
-# vehicle drifted 1.4 m after a 42 % loss of rotor 2
-FOUR_ROTOR_WEIGHTS = (np.array([1.0, 1.0, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0, 0.0]), 0.1)
-RATE_SCALES = (0.3, 0.2, 0.15, 0.1)  # rad/s
+# NUTATION_DAMPING. Measured (hover-CRAZYFLIE): with LARGE_AM's s = 4 (model damping ratio 0.015
+# at r̄ = 7) the nutation grew from r ≈ 7 rad/s in a 30 % loss, with s = 0.3 (0.068 at r̄ = 11)
+# from r ≈ 10.6 in a 42 % loss, with a model ζ of 0.095 at r̄ = 10 it grew too (the plant
+# damps it ≈ 0.1 less than the model: not found); a lighter input weight (share 0.05, d at
+# 1/0.07²) flies the fault's transient with less thrust given to the couples: largest losses
+# survived 46/44/45.2/46 % against 45.2/43/44/45.2 % with share 0.1 and d at 1/0.05²
+FOUR_ROTOR_WEIGHTS = (np.array([1.0, 1.0, 1.0 / 0.07**2, 1.0 / 0.07**2, 0.0, 0.0]), 0.05)
+RATE_SCALES = (0.3, 0.2, 0.15, 0.1, 0.07, 0.05)  # rad/s
 NUTATION_DAMPING = 0.15
 # the four-rotor hover's thrust above W leaves the couple raising a rotor this share of its
 # headroom (the rest may go to the thrust; what does not fit is clipped per rotor); measured
