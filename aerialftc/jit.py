@@ -15,6 +15,8 @@ kernels inside its compiled step loop — one implementation of each equation.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 
@@ -49,12 +51,34 @@ def process_pool(workers: int, max_tasks_per_child: int | None = TASKS_PER_WORKE
     fast engine's ``prange``) is killed by GNU OpenMP ("fork() called from a process already
     using GNU OpenMP"), which broke ``study envelope --workers 2`` after a fast-engine flight.
     Each worker is replaced after ``max_tasks_per_child`` tasks (:data:`TASKS_PER_WORKER`; None:
-    never), which bounds what pydrake's never-freed diagrams hold."""
+    never), which bounds what pydrake's never-freed diagrams hold; a worker is spawned whenever
+    fewer than ``workers`` run (:func:`_replacing_pool_class`: CPython's own replacement hangs
+    with a backlog)."""
     import multiprocessing as mp
+
+    return _replacing_pool_class()(workers, mp_context=mp.get_context("spawn"),
+                                   max_tasks_per_child=max_tasks_per_child)  # fmt: skip
+
+
+@functools.cache
+def _replacing_pool_class():
+    """``ProcessPoolExecutor`` whose ``_adjust_process_count`` spawns workers while fewer than
+    ``max_workers`` run. CPython 3.11's (gh-115634, fixed upstream only in 3.13/3.14) returns
+    early when its idle-worker semaphore holds a token, and that semaphore counts completions,
+    not idle workers: with more tasks queued than ``workers × max_tasks_per_child`` (``map``
+    over a whole study) a worker that exits at its limit is not replaced, and once every worker
+    has exited the pool waits forever with no process left. Measured here: ``aerialftc report
+    --workers 2`` hung in its envelope part (1,280 flights, 200 tasks a worker), no worker
+    left, 0 % CPU for 20 min. The pool now starts all its workers at the first submit (no
+    on-demand spawning; every user of it keeps them busy)."""
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
-                               max_tasks_per_child=max_tasks_per_child)  # fmt: skip
+    class ReplacingProcessPool(ProcessPoolExecutor):
+        def _adjust_process_count(self):
+            while len(self._processes) < self._max_workers:
+                self._spawn_process()
+
+    return ReplacingProcessPool
 
 
 def vectorize(func):
