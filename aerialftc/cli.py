@@ -7,6 +7,7 @@ status 2; a flight that crashes or diverges still writes its run directory and e
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -159,7 +160,7 @@ def _write_replay(out: Path, log, scenario) -> None:
     meshcat = StartMeshcat()
     draw_mission(meshcat, scenario, log)
     record_replay(meshcat, scenario, log)
-    (out / "replay.html").write_text(replay_html(meshcat))
+    (out / "replay.html").write_text(replay_html(meshcat, scenario, log))
 
 
 def cmd_replay(args) -> int:
@@ -170,6 +171,9 @@ def cmd_replay(args) -> int:
     from aerialftc.scenario import load_scenario
 
     run = Path(args.run_dir)
+    for flag, value in (("--from", args.start), ("--to", args.stop)):
+        if value is not None and not math.isfinite(value):
+            raise UsageError(f"{flag} {value!r} is not a finite time (s)")
     if args.html is not None:  # before the flight is loaded or Meshcat started
         try:
             check_out_file(args.html, "--html")
@@ -184,13 +188,19 @@ def cmd_replay(args) -> int:
         raise UsageError(f"{run}: {str(err).splitlines()[0]}") from None
     from pydrake.geometry import StartMeshcat
 
-    from aerialftc.diagrams.visual import draw_mission, record_replay, replay_html
+    from aerialftc.diagrams.visual import draw_mission, record_replay, replay_html, replay_window
 
+    try:
+        replay_window(log, args.start, args.stop)  # before Meshcat starts
+    except ValueError as err:
+        raise UsageError(f"--from/--to: {err}") from None
     meshcat = StartMeshcat()
     draw_mission(meshcat, scenario, log)
-    record_replay(meshcat, scenario, log)
+    record_replay(meshcat, scenario, log, start=args.start, stop=args.stop)
     if args.html:
-        Path(args.html).write_text(replay_html(meshcat))
+        Path(args.html).write_text(
+            replay_html(meshcat, scenario, log, start=args.start, stop=args.stop)
+        )
     print(f"replaying {run} at {meshcat.web_url()} (use the animation controls)")
     if args.no_wait:
         return 0
@@ -250,6 +260,15 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("run_dir", help="a directory written by `aerialftc fly`")
     replay.add_argument("--html", help="also save a standalone replay file here")
     replay.add_argument("--no-wait", action="store_true", help="return instead of serving")
+    replay.add_argument(
+        "--from",
+        dest="start",
+        type=float,
+        metavar="S",
+        help="replay from this flight time (s); the replay's clock starts here",
+    )
+    replay.add_argument("--to", dest="stop", type=float, metavar="S",
+                        help="replay up to this flight time (s)")  # fmt: skip
     replay.set_defaults(func=cmd_replay)
     from aerialftc.sysid.cli import add_sysid_parser
 

@@ -575,6 +575,8 @@ def _command_specs(case: Path, fx: Path) -> dict:
             (None, [str(fx / "flight")], [str(case / "damaged"), str(case / "afile"),
                                           str(case / "missing"), str(case)]),
             ("--html", [None, str(case / "out.html")], [str(case / "afile/sub"), str(case)]),
+            ("--from", [None, "0"], ["nan", "1", "x"]),  # the fixture's flight lasts 0.02 s
+            ("--to", [None, "0.01", "5"], ["-1", "inf", ""]),
         ], True),
         "fdd train+eval": (["fdd"], [
             (None, ["train", "eval"], ["x"]),

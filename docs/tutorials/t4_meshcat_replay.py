@@ -28,10 +28,11 @@ print("open", meshcat.web_url())
 draw_mission(meshcat, scenario, log)
 record_replay(meshcat, scenario, log)
 out = Path(tempfile.mkdtemp(prefix="aerialftc-replay-")) / "replay.html"
-out.write_text(replay_html(meshcat))
+out.write_text(replay_html(meshcat, scenario, log))
 print(f"replay saved: {out} ({out.stat().st_size / 1e6:.1f} MB)")
 assert out.stat().st_size > 10_000
 
 # %% [markdown]
 # From the command line: `aerialftc fly am-hover-fault --meshcat` writes `replay.html` in the
-# run directory, and `aerialftc replay RUN_DIR` re-opens a saved flight in a live Meshcat.
+# run directory, and `aerialftc replay RUN_DIR` re-opens a saved flight in a live Meshcat
+# (`--from S --to S` cut it to a window, e.g. the seconds after a fault).

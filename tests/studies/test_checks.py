@@ -4,7 +4,9 @@ argument checks)."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import io
 
 import pytest
 
@@ -144,3 +146,19 @@ def test_replay_html_that_cannot_be_written_is_one_line(tmp_path, capsys):
     run = tmp_path / "no-run"  # the --html check comes first: no flight is needed for it
     for html, message in ((afile / "r.html", "which is a file"), (tmp_path, "is a directory")):
         _refused(["replay", str(run), "--no-wait", "--html", str(html)], capsys, message)
+
+
+def test_replay_window_outside_the_flight_is_one_line(tmp_path, capsys):
+    """``replay --from/--to``: a non-finite time, or a window holding no sample of the flight,
+    is refused in one line before Meshcat starts."""
+    run = tmp_path / "run"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["fly", "cf-hover-fault", "--duration", "0.1", "--engine", "fast",
+                     "--quiet", "--out", str(run)]) == 0  # fmt: skip
+    capsys.readouterr()
+    for window, message in ((["--from", "nan"], "--from nan is not a finite time"),
+                            (["--to", "inf"], "--to inf is not a finite time"),
+                            (["--from", "5"], "holds no sample of the flight (0 to 0.1 s)"),
+                            (["--from", "0.08", "--to", "0.02"], "holds no sample"),
+                            (["--to", "-1"], "[-inf, -1] s holds no sample")):  # fmt: skip
+        _refused(["replay", str(run), "--no-wait", *window], capsys, message)
