@@ -101,7 +101,7 @@ the lost rotor's estimate at the 1e-3 floor) lies below any threshold.
 Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
 structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
 to 7e-9 in the pose over a 30 s flight): the largest loss survived is 46 % (rotors 1, 4 and
-the pairs 1 + 3, 2 + 4), 44 % (2), 45.2 % (3) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
+the pairs 1 + 3, 2 + 4), 44.5 % (2), 45.2 % (3) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
 (rotors 1, 4, pairs; limit 13.8 %) and 14.5 % (rotors 2, 3; limit 14.9 %) for CRAZYFLIE_AM.
 What bounds it: the fault's transient through the 70-95 ms rotor lag (the damaged rotor's
 partner takes 0.1-0.2 s to come down, the tilt reaches 15-28°, the vehicle sinks 0.4-0.6 m/s)
