@@ -9,6 +9,11 @@ the data does not depend on an earlier detector):
   hover or a manoeuvre to a random waypoint, an arm cycle, a controller drawn from a list), each
   with a total loss of a random rotor at a random onset (55 %), a partial loss of a random
   rotor up to the recipe's ``partial_max`` (the yaw-held limit; 30 %), or no fault (15 %);
+  where the recipe gives ``severe_losses`` (lo, hi), half the total losses are instead a
+  **severe** loss, uniform in [lo, hi): past the yaw-held limit, where the estimator's estimate
+  saturates (it was trained up to that limit) and the switch to the reduced-attitude loop
+  would come late or never, the detector reports the rotor lost and the vehicle flies as
+  after a total loss (the rotor commanded off);
 * whole long missions (``farm-coverage``) with the same three kinds of fault at a random onset
   and a controller drawn from the list.
 
@@ -17,8 +22,8 @@ Flight ``i`` is drawn from ``numpy.random.default_rng([seed, i])`` (the long mis
 
 Training (:func:`train_detector`, PyTorch): the features of every flight
 (:func:`aerialftc.fdd.data.log_features`), labelled 1 for rotor i from the first control instant
-after a total loss of rotor i on; a feed-forward net with a binary cross-entropy per rotor,
-Adam, seeded; then the threshold is set ``margin`` logits above the largest value that
+after a total (or severe) loss of rotor i on; a feed-forward net with a binary cross-entropy per
+rotor, Adam, seeded; then the threshold is set ``margin`` logits above the largest value that
 ``confirm`` consecutive logits of one rotor all exceed in any fault-free or partial-loss
 training flight that completes or before the onset of a total loss (no such training flight
 fires; a partial-loss flight that diverges anyway is not held against the detector).
@@ -49,13 +54,15 @@ from aerialftc.fdd.inference import EFFECTIVENESS_FLOOR
 from aerialftc.fdd.total_loss import TotalLossDetector, latch_times
 from aerialftc.systems.rotors import RotorFault
 
-KINDS = ("total", "partial", "none")
+KINDS = ("total", "severe", "partial", "none")
+LOST_KINDS = ("total", "severe")  # what the detector must report: the rotor lost
 
 
 @dataclass(frozen=True)
 class DetectorFlight:
     """One flight of the detector's data: its scenario, and its fault (kind ``total``,
-    ``partial`` or ``none``; rotor 1..4, 0 for none; the loss; the onset, inf for none)."""
+    ``severe``, ``partial`` or ``none``, or ``beyond`` for the named flights between the limits;
+    rotor 1..4, 0 for none; the loss; the onset, inf for none)."""
 
     scenario: object
     kind: str
@@ -63,22 +70,38 @@ class DetectorFlight:
     loss: float
     onset: float
     source: str  # "random", or the long mission's name
+    partner: int = 0  # a diagonal pair's second rotor lost alike (0: one rotor)
 
 
-def _fault(rng, kind, onset_range, partial_max):
+def _fault(rng, kind, onset_range, partial_max, severe=()):
+    """(rotor, partner, loss, onset, faults) of one drawn flight; with ``severe`` losses a
+    quarter of the total and severe ones hit a diagonal pair (the rotor and its partner alike:
+    both labelled lost), drawn after the rest so a recipe without them draws as before."""
     rotor = int(rng.integers(1, 5))
     onset = float(rng.uniform(*onset_range))
     if kind == "total":
-        return rotor, 1.0, onset, (RotorFault(rotor=rotor, kind="total", t=onset),)
-    if kind == "partial":
-        loss = float(rng.uniform(0.0, partial_max))
-        return rotor, loss, onset, (RotorFault(rotor=rotor, loss=loss, t=onset),)
-    return 0, 0.0, np.inf, ()
+        loss, make = 1.0, lambda r: RotorFault(rotor=r, kind="total", t=onset)
+    elif kind in ("partial", "severe"):
+        lo, hi = (0.0, partial_max) if kind == "partial" else severe
+        loss = float(rng.uniform(lo, hi))
+        make = lambda r: RotorFault(rotor=r, loss=loss, t=onset)  # noqa: E731
+    else:
+        return 0, 0, 0.0, np.inf, ()
+    partner = 0
+    if severe and kind in LOST_KINDS and rng.random() < 0.25:
+        partner = (rotor + 1) % 4 + 1  # 1 ↔ 3, 2 ↔ 4
+    faults = (make(rotor),) + ((make(partner),) if partner else ())
+    return rotor, partner, loss, onset, faults
 
 
-def _kind(rng) -> str:
+def _kind(rng, severe=()) -> str:
+    """The fault's kind; with ``severe`` losses, half the total losses become severe ones
+    (one more draw, so a recipe without them draws its flights as before)."""
     u = rng.random()
-    return "total" if u < 0.55 else ("partial" if u < 0.85 else "none")
+    kind = "total" if u < 0.55 else ("partial" if u < 0.85 else "none")
+    if kind == "total" and severe and rng.random() < 0.5:
+        return "severe"
+    return kind
 
 
 def detector_flights(recipe, seed: int, n_random: int, n_long: int,
@@ -95,23 +118,28 @@ def detector_flights(recipe, seed: int, n_random: int, n_long: int,
         s = random_flight(base, rng, duration=recipe.duration, controllers=recipe.controllers,
                           fault_free=True, seed=seed * 1000 + i, name=f"det-{seed}-{i}",
                           moves=recipe.moves)  # fmt: skip
-        kind = _kind(rng)
-        rotor, loss, onset, faults = _fault(
-            rng, kind, (0.25 * recipe.duration, 0.8 * recipe.duration), recipe.partial_max
+        kind = _kind(rng, recipe.severe_losses)
+        rotor, partner, loss, onset, faults = _fault(
+            rng,
+            kind,
+            (0.25 * recipe.duration, 0.8 * recipe.duration),
+            recipe.partial_max,
+            recipe.severe_losses,
         )
         s = s.replace(fdd="nn", fdd_model=str(model_path), faults=faults)
-        out.append(DetectorFlight(s, kind, rotor, loss, onset, "random"))
+        out.append(DetectorFlight(s, kind, rotor, loss, onset, "random", partner))
     if recipe.long_scenario:
         long = load_scenario(recipe.long_scenario)
         for i in range(n_long):
             rng = np.random.default_rng([seed, 10_000 + i])
             s = with_controller(long, str(rng.choice(list(recipe.controllers))))
-            kind = _kind(rng)
-            rotor, loss, onset, faults = _fault(rng, kind, (5.0, long.duration - 5.0),
-                                                recipe.partial_max)  # fmt: skip
+            kind = _kind(rng, recipe.severe_losses)
+            rotor, partner, loss, onset, faults = _fault(rng, kind, (5.0, long.duration - 5.0),
+                                                         recipe.partial_max,
+                                                         recipe.severe_losses)  # fmt: skip
             s = s.replace(name=f"det-{seed}-long-{i}", fdd="nn", fdd_model=str(model_path),
                           faults=faults, seed=seed * 1000 + 500 + i)  # fmt: skip
-            out.append(DetectorFlight(s, kind, rotor, loss, onset, long.name))
+            out.append(DetectorFlight(s, kind, rotor, loss, onset, long.name, partner))
     return out
 
 
@@ -172,8 +200,8 @@ def flight_data(flights, *, stride: int = 2, long_stride: int = 10, window: floa
                 progress: bool = False):  # fmt: skip
     """Fly ``flights`` and return (X, Y, per-flight full-rate features, per-flight times):
     ``X``/``Y`` the training rows (every ``stride``-th, ``long_stride``-th in a long mission,
-    and every row from ``window`` s before a total loss's onset on), ``Y`` (N, 4) 1 for the lost
-    rotor from the first control instant after the onset."""
+    and every row from ``window`` s before a total or severe loss's onset on), ``Y`` (N, 4) 1
+    for the lost rotor from the first control instant after the onset."""
     X, Y, full, times, statuses = [], [], [], [], []
     for j, f in enumerate(flights):
         log = fly_flight(f)
@@ -181,12 +209,14 @@ def flight_data(flights, *, stride: int = 2, long_stride: int = 10, window: floa
         x, _ = log_features(log, f.scenario.vehicle)
         t = np.asarray(log.t, dtype=float)
         y = np.zeros((len(t), 4))
-        if f.kind == "total":
+        if f.kind in LOST_KINDS:
             y[t > f.onset, f.rotor - 1] = 1.0
+            if f.partner:
+                y[t > f.onset, f.partner - 1] = 1.0
         s = stride if f.source == "random" else long_stride
         keep = np.zeros(len(t), dtype=bool)
         keep[::s] = True
-        if f.kind == "total":
+        if f.kind in LOST_KINDS:
             keep |= t >= f.onset - window
         X.append(x[keep])
         Y.append(y[keep])
@@ -201,9 +231,9 @@ def _negative_peak(det_net, x, t, f, confirm: int, status: str) -> float:
     """The largest value that ``confirm`` consecutive logits of one rotor all exceed in the
     part of flight ``f`` that must not fire (all of it, or before a total loss's onset; none
     of a fault-free or partial-loss flight that did not complete: a vehicle lost anyway)."""
-    if f.kind != "total" and status != "completed":
+    if f.kind not in LOST_KINDS and status != "completed":
         return -np.inf
-    if f.kind == "total":
+    if f.kind in LOST_KINDS:
         x = x[t <= f.onset]
     if len(x) < confirm:
         return -np.inf
@@ -281,20 +311,22 @@ def score_flight(f: DetectorFlight, log) -> dict:
     fired = np.flatnonzero(np.isfinite(lt))
     rotor = int(fired[np.argmin(lt[fired])]) + 1 if fired.size else 0
     t_latch = float(np.nanmin(lt)) if fired.size else float("nan")
-    row = {"source": f.source, "kind": f.kind, "rotor": f.rotor, "loss": round(f.loss, 4),
-           "onset": f.onset, "controller": f.scenario.controller, "status": log.status,
-           "flown_s": float(log.t[-1]), "latched_rotor": rotor, "latch_t": t_latch}  # fmt: skip
-    if f.kind == "total":
-        row["latency_s"] = t_latch - f.onset if rotor == f.rotor else float("nan")
-        row["outcome"] = ("detected" if rotor == f.rotor and t_latch > f.onset else
+    hit = rotor != 0 and rotor in (f.rotor, f.partner)  # a pair's: on either rotor
+    row = {"source": f.source, "kind": f.kind, "rotor": f.rotor, "partner": f.partner,
+           "loss": round(f.loss, 4), "onset": f.onset, "controller": f.scenario.controller,
+           "status": log.status, "flown_s": float(log.t[-1]), "latched_rotor": rotor,
+           "latch_t": t_latch}  # fmt: skip
+    if f.kind in LOST_KINDS:
+        row["latency_s"] = t_latch - f.onset if hit else float("nan")
+        row["outcome"] = ("detected" if hit and t_latch > f.onset else
                           ("missed" if rotor == 0 else "wrong"))  # fmt: skip
     else:
         row["latency_s"] = float("nan")
         row["outcome"] = ("fired" if rotor else "quiet") if f.kind == "beyond" else (
             "false alarm" if rotor else "quiet")  # fmt: skip
-        if f.kind in ("partial", "beyond"):  # the estimator's lowest estimate of the rotor
-            after = log.t >= f.onset
-            row["min_estimate"] = float(est[after, f.rotor - 1].min()) if after.any() else 1.0
+    if f.kind in ("partial", "beyond", "severe"):  # the estimator's lowest estimate of it
+        after = log.t >= f.onset
+        row["min_estimate"] = float(est[after, f.rotor - 1].min()) if after.any() else 1.0
     # the longest time an estimate stays below its rotor's yaw-held limit 1 - L*_i (hover, arm
     # stowed) without a latch: what an estimate-triggered switch past that limit would see
     thr = yaw_held_thresholds(f.scenario.vehicle, f.scenario.structure)
@@ -318,12 +350,14 @@ def yaw_held_thresholds(vehicle, structure: str = "six_dof") -> np.ndarray:
 def summarise(rows) -> dict:
     """The figures of :func:`evaluate_detector` from its rows."""
     tot = [r for r in rows if r["kind"] == "total"]
+    sev = [r for r in rows if r["kind"] == "severe"]
     neg = [r for r in rows if r["kind"] in ("partial", "none")]
     lat = np.array([r["latency_s"] for r in tot if r["outcome"] == "detected"])
+    lat_sev = np.array([r["latency_s"] for r in sev if r["outcome"] == "detected"])
     hours = sum(r["flown_s"] for r in neg) / 3600.0
-    # a total-loss flight's time before its onset is fault-free flight too
-    pre = sum(min(r["onset"], r["flown_s"]) for r in tot) / 3600.0
-    early = sum(1 for r in tot if r["latched_rotor"] and r["latch_t"] <= r["onset"])
+    # a total- or severe-loss flight's time before its onset is fault-free flight too
+    pre = sum(min(r["onset"], r["flown_s"]) for r in tot + sev) / 3600.0
+    early = sum(1 for r in tot + sev if r["latched_rotor"] and r["latch_t"] <= r["onset"])
     fa = sum(1 for r in neg if r["outcome"] == "false alarm") + early
     # of them, in flights whose vehicle diverges or crashes even without the fault
     fa_lost = sum(1 for r in rows if r.get("fault_free_status", "completed") != "completed"
@@ -338,22 +372,40 @@ def summarise(rows) -> dict:
         "latency_median_s": float(np.median(lat)) if lat.size else float("nan"),
         "latency_worst_s": float(lat.max()) if lat.size else float("nan"),
         "latency_best_s": float(lat.min()) if lat.size else float("nan"),
+        "severe_loss_flights": len(sev),
+        "severe_loss_range": [min(r["loss"] for r in sev), max(r["loss"] for r in sev)]
+        if sev
+        else [],
+        "severe_detected": int(lat_sev.size),
+        "severe_missed": sum(1 for r in sev if r["outcome"] == "missed"),
+        "severe_wrong_rotor": sum(1 for r in sev if r["outcome"] == "wrong"),
+        "severe_latency_median_s": float(np.median(lat_sev)) if lat_sev.size else float("nan"),
+        "severe_latency_worst_s": float(lat_sev.max()) if lat_sev.size else float("nan"),
         "negative_flights": len(neg),
         "fault_free_flights": sum(1 for r in neg if r["kind"] == "none"),
         "partial_flights": len(partial),
-        "partial_loss_range": ([min(r["loss"] for r in partial), max(r["loss"] for r in partial)]
-                               if partial else []),  # fmt: skip
+        "partial_loss_range": (
+            [min(r["loss"] for r in partial), max(r["loss"] for r in partial)] if partial else []
+        ),  # fmt: skip
         "false_alarms": fa,
         "false_alarms_in_flights_lost_anyway": fa_lost,
         "negative_flight_hours": hours + pre,
         "false_alarms_per_flight_hour": fa / (hours + pre) if hours + pre > 0 else float("nan"),
-        "lowest_partial_estimate": (min(r["min_estimate"] for r in partial) if partial
-                                    else float("nan")),  # fmt: skip
+        "lowest_partial_estimate": (
+            min(r["min_estimate"] for r in partial) if partial else float("nan")
+        ),  # fmt: skip
         "longest_below_limit_s": max((r["below_limit_s"] for r in neg), default=float("nan")),
         "below_limit_10ms_flights": sum(1 for r in neg if r["below_limit_s"] >= 0.01),
-        "beyond_limit": [{"loss": r["loss"], "latched_rotor": r["latched_rotor"],
-                          "after_s": r["latch_t"] - r["onset"], "status": r["status"]}
-                         for r in rows if r["kind"] == "beyond"],  # fmt: skip
+        "beyond_limit": [
+            {
+                "loss": r["loss"],
+                "latched_rotor": r["latched_rotor"],
+                "after_s": r["latch_t"] - r["onset"],
+                "status": r["status"],
+            }
+            for r in rows
+            if r["kind"] == "beyond"
+        ],  # fmt: skip
     }
 
 
@@ -411,6 +463,12 @@ def format_summary(s: dict) -> str:
         f"{s['missed']} missed, {s['wrong_rotor']} wrong rotor",
         f"latency: median {1e3 * s['latency_median_s']:.0f} ms, worst "
         f"{1e3 * s['latency_worst_s']:.0f} ms, best {1e3 * s['latency_best_s']:.0f} ms",
+        *([f"severe losses {s['severe_loss_range']}: {s['severe_loss_flights']} flights, "
+           f"{s['severe_detected']} detected, {s['severe_missed']} missed, "
+           f"{s['severe_wrong_rotor']} wrong rotor; latency median "
+           f"{1e3 * s['severe_latency_median_s']:.0f} ms, worst "
+           f"{1e3 * s['severe_latency_worst_s']:.0f} ms"] if s.get("severe_loss_flights")
+          else []),
         f"false alarms: {s['false_alarms']} ({s['false_alarms_in_flights_lost_anyway']} in "
         f"flights that diverge or crash without the fault too) in "
         f"{s['negative_flight_hours']:.2f} flight-hours "

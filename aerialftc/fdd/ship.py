@@ -117,6 +117,7 @@ class DetectorRecipe:
     partial_max: float = 0.30
     long_onset: float = 150.0
     beyond_losses: tuple[float, ...] = (0.4, 0.5, 0.7, 0.9)
+    severe_losses: tuple[float, ...] = ()  # (lo, hi): partial losses the detector reports lost
     hidden: tuple[int, ...] = (16,)
     lr: float = 0.01
     epochs: int = 30
@@ -146,6 +147,7 @@ DETECTOR_RECIPES = {
         test_seed=29,
         test_flights=200,
         test_long_flights=20,
+        severe_losses=(0.34, 0.95),
     ),
     # the Crazyflie firmware structure (Fig 7.3): the recipes' controllers and manoeuvres of
     # RECIPES; partial losses of the desired PWM up to 35 % (CRAZYFLIE: the PWM-level yaw-held

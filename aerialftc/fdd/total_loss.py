@@ -14,7 +14,10 @@ rates and angular accelerations, Z̈, the previous commanded U1..U4, the arm's q
 same control instants. Network: one feed-forward net (tanh hidden layer, linear output; min-max
 input scaling folded into the weights, :class:`~aerialftc.fdd.inference.NumpyNet`) with 4
 outputs, the logits z_i of "rotor i is lost whole", trained with PyTorch on a binary
-cross-entropy (:func:`train_detector`).
+cross-entropy (:func:`train_detector`). LARGE_AM's is trained to report a severe partial loss
+(34-95 %, past the yaw-held limit, where the estimator's estimate saturates and an
+estimate-triggered switch comes late or never) as lost too: the vehicle then flies as after a
+total loss, the rotor commanded off (:mod:`aerialftc.fdd.detector`).
 
 Rule (:func:`total_loss_update_into`, one kernel for the Drake block and the fast engine):
 
@@ -38,11 +41,14 @@ The shipped one is made by ``aerialftc fdd ship-detector VEHICLE`` from the reci
 :mod:`aerialftc.fdd.ship` and measured on held-out flights by ``aerialftc fdd evaluate-detector
 VEHICLE`` (:func:`aerialftc.fdd.detector.evaluate_detector`). Training: fast-engine flights
 with the estimator in the loop (random 4 s flights and whole long missions, 55 % with a total
-loss of a random rotor, 30 % a partial loss up to the yaw-held limit, 15 % none), Adam on a
+loss of a random rotor — for LARGE_AM half of them a severe partial loss of 34-95 % instead and
+a quarter of both a diagonal pair, reported lost alike —, 30 % a partial loss up to the
+yaw-held limit, 15 % none), Adam on a
 binary cross-entropy, 16 tanh neurons; ``confirm`` = 5 updates (10 ms) and the threshold 5
 logits above the largest value 5 consecutive logits reach in the training flights that must
-not fire. Measured on the recipes' held-out flights (fast engine): LARGE_AM 119 of 119 total
-losses latched, latency median 11 ms, worst 32 ms, no false alarm in 1.84 flight-hours;
+not fire. Measured on the recipes' held-out flights (fast engine): LARGE_AM 65 of 65 total
+losses latched, latency median 11 ms, worst 19 ms, 54 of 54 severe ones (12 / 714 ms), no
+false alarm in 1.73 flight-hours;
 CRAZYFLIE 148 of 148, 19 / 24 ms, none in 0.59 h; CRAZYFLIE_AM 147 of 149, 20 / 24 ms, 3 false
 alarms in 0.57 h, all in flights whose vehicle diverges without any fault (docs/commands.md,
 DESIGN-NOTES.md).
