@@ -66,6 +66,11 @@ Layout (all sections but ``mission`` optional)::
     [noise]                    # uniform bounded sensor noise on the state the controller sees
     position = 0.0             # m; also angle (rad), velocity (m/s), rate (rad/s),
                                # accel (m/s²), angular_accel (rad/s²)
+    [ftc]                      # past the yaw-held limit (systems.reduced_attitude, issue 28)
+    reduced_attitude = false   # switch to the relaxed hover on the FDD's estimate
+    landing = "home"           # after the switch, a coverage mission lands: home | in_place
+    arm_posture = [q1, q2]     # rad, the held arm posture the switch and the hover are
+                               # designed for (default: the stowed arm)
     [mission]
     waypoints = [[t, X, Y, Z, yaw], ...]      # rest-to-rest min-snap segments between them
     arm_target = [q1, q2]                     # rad, joint angles at full extension
@@ -81,6 +86,7 @@ Layout (all sections but ``mission`` optional)::
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -178,6 +184,10 @@ class Scenario:
     reduced_attitude: bool = False
     body_drag: bool = False
     landing: str = "home"
+    # the arm posture (joint angles, rad) the switch's thresholds and the relaxed hover are
+    # designed for ([ftc] arm_posture; () = the stowed arm): a held posture moves the yaw-held
+    # limit (feasibility_limit with arm_q)
+    ftc_arm_posture: tuple[float, ...] = ()
     seed: int = 0
     source: str = ""
     # raw [tuning] table (objectives, algorithm settings), read by aerialftc.tuning
@@ -244,9 +254,11 @@ class Scenario:
             lines += ["", "[arm_recovery]"] + [
                 f"{k} = {v!r}" for k, v in self.arm_recovery.as_dict().items()
             ]
-        if self.reduced_attitude or self.landing != "home":
+        if self.reduced_attitude or self.landing != "home" or self.ftc_arm_posture:
             lines += ["", "[ftc]", f"reduced_attitude = {str(self.reduced_attitude).lower()}",
                       f"landing = {_toml_value(self.landing)}"]  # fmt: skip
+            if self.ftc_arm_posture:
+                lines.append(f"arm_posture = {_toml_list(list(self.ftc_arm_posture))}")
         if self.noise.active:
             lines += ["", "[noise]"] + [f"{k} = {v!r}" for k, v in self.noise.__dict__.items()]
         lines += ["", "[mission]"]
@@ -468,6 +480,7 @@ def scenario_from_mapping(data: dict, *, source: str = "<mapping>") -> Scenario:
             reduced_attitude=ftc["reduced_attitude"],
             body_drag=plant.get("body_drag", ftc["reduced_attitude"]),
             landing=ftc["landing"],
+            ftc_arm_posture=tuple(float(q) for q in ftc.get("arm_posture", ())),
             seed=top["seed"],
             source=source,
         )
@@ -610,6 +623,19 @@ def validate(s: Scenario) -> None:
         if not s.vehicle.yaw_drag > 0:
             raise ScenarioError(f"{prefix}[ftc] reduced_attitude: {s.vehicle.name} has no "
                                 "yaw_drag")  # fmt: skip
+    if s.ftc_arm_posture:
+        arm = s.vehicle.arm
+        if arm is None:
+            raise ScenarioError(f"{prefix}[ftc] arm_posture given, but {s.vehicle.name} has no "
+                                "arm")  # fmt: skip
+        if len(s.ftc_arm_posture) != arm.n_dof:
+            raise ScenarioError(f"{prefix}[ftc] arm_posture = {list(s.ftc_arm_posture)}; "
+                                f"allowed: {arm.n_dof} joint angles (rad)")  # fmt: skip
+        for i, q in enumerate(s.ftc_arm_posture):
+            if not (math.isfinite(q) and arm.joint_lower[i] <= q <= arm.joint_upper[i]):
+                raise ScenarioError(f"{prefix}[ftc] arm_posture[{i}] = {q!r} is outside the "
+                                    f"joint limits; allowed: [{arm.joint_lower[i]}, "
+                                    f"{arm.joint_upper[i]}] rad")  # fmt: skip
     if s.landing not in ("home", "in_place"):
         raise ScenarioError(f"{prefix}[ftc] landing must be 'home' or 'in_place', not "
                             f"{s.landing!r}")  # fmt: skip

@@ -181,7 +181,7 @@ def add_reduced_attitude(builder, scenario: Scenario, reference, measured, contr
     ftc = builder.AddNamedSystem(
         "ftc_switch",
         ReducedAttitudeFtc(scenario.vehicle, period=scenario.control_period, landing=landing,
-                           fdd=scenario.fdd),  # fmt: skip
+                           fdd=scenario.fdd, arm_q=scenario.ftc_arm_posture),  # fmt: skip
     )
     builder.Connect(control, ftc.GetInputPort("control"))
     builder.Connect(reference, ftc.GetInputPort("reference"))

@@ -476,7 +476,8 @@ def _reduced_attitude(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     if not scenario.reduced_attitude:
         return (np.zeros((2, 4)), np.zeros((2, 1)), np.zeros((2, 1, 5)), np.zeros(0),
                 np.zeros(1), np.zeros((0, n_samples, FTC_STATE_SIZE)))  # fmt: skip
-    t = cached_design_table(scenario.vehicle, float(scenario.control_period), scenario.fdd)
+    t = cached_design_table(scenario.vehicle, float(scenario.control_period), scenario.fdd,
+                            tuple(scenario.ftc_arm_posture))
     return (t.base, t.deltas, t.gains, t.thresholds, scenario_parameters(scenario),
             np.zeros((bd, n_samples, FTC_STATE_SIZE)))  # fmt: skip
 

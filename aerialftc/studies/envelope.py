@@ -157,7 +157,10 @@ def case_scenario(scenario, case: EnvelopeCase):
         if case.onset < held_from(scenario) - 1e-9:
             raise ValueError(f"a held arm posture needs onsets after {held_from(scenario):g} s "
                              f"(two thirds of the flight), got {case.onset:g} s")  # fmt: skip
-        s = hold_posture(s, posture_angles(scenario, case.rotors, case.posture))
+        q = posture_angles(scenario, case.rotors, case.posture)
+        s = hold_posture(s, q)
+        if s.reduced_attitude:  # the switch's thresholds and the hover: the held posture's
+            s = s.replace(ftc_arm_posture=tuple(float(x) for x in q))
     return s
 
 

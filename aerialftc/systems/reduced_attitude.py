@@ -421,18 +421,21 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
 
 
 @functools.lru_cache(maxsize=32)
-def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect") -> DesignTable:
-    """:func:`design_table` of the stowed arm with the switch thresholds of ``fdd``
-    (:func:`switch_thresholds`), once per (vehicle, period, fdd) in a process (the fast
-    engine's populations and studies build it per flight); the relaxed hovers and LQR gains,
-    which do not depend on the FDD, are tabulated once per (vehicle, period)."""
-    table = _stowed_design_table(vehicle, period)
-    return replace(table, thresholds=switch_thresholds(vehicle, fdd=fdd).astype(float))
+def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect",
+                        arm_q: tuple = ()) -> DesignTable:  # fmt: skip
+    """:func:`design_table` of the arm at ``arm_q`` (a scenario's ``[ftc] arm_posture``;
+    empty: stowed) with the switch thresholds of ``fdd`` and that posture
+    (:func:`switch_thresholds`), once per (vehicle, period, fdd, posture) in a process (the
+    fast engine's populations and studies build it per flight); the relaxed hovers and LQR
+    gains, which do not depend on the FDD, are tabulated once per (vehicle, period, posture)."""
+    table = _posture_design_table(vehicle, period, tuple(arm_q))
+    q = np.asarray(arm_q, dtype=float) if len(arm_q) else None
+    return replace(table, thresholds=switch_thresholds(vehicle, q, fdd=fdd).astype(float))
 
 
 @functools.lru_cache(maxsize=32)
-def _stowed_design_table(vehicle: Vehicle, period: float) -> DesignTable:
-    return design_table(vehicle, period)
+def _posture_design_table(vehicle: Vehicle, period: float, arm_q: tuple = ()) -> DesignTable:
+    return design_table(vehicle, period, arm_q=np.asarray(arm_q, dtype=float) if arm_q else None)
 
 
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
@@ -822,12 +825,13 @@ class ReducedAttitudeFtc(LeafSystem):
     """
 
     def __init__(self, vehicle: Vehicle, *, period: float = 0.002, landing=None,
-                 fdd: str = "perfect"):  # fmt: skip
+                 fdd: str = "perfect", arm_q=()):  # fmt: skip
         super().__init__()
         if not vehicle.yaw_drag > 0:
             raise ValueError(f"reduced-attitude FTC needs {vehicle.name}.yaw_drag > 0")
         self._dt = float(period)
-        self._table = cached_design_table(vehicle, self._dt, fdd)
+        self._table = cached_design_table(vehicle, self._dt, fdd,
+                                          tuple(float(q) for q in arm_q))  # fmt: skip
         t = self._table
         landing = landing_parameters() if landing is None else landing
         par = np.concatenate([t.params, landing])

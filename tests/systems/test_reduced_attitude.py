@@ -236,6 +236,9 @@ def test_fault_within_the_yaw_held_limit_flies_bit_for_bit():
           "plant": {"body_drag": False}}, "needs [plant] body_drag"),
         ({"ftc": {"landing": "roof"}}, "landing"),
         ({"ftc": {"reduced_atitude": True}}, "did you mean"),
+        ({"ftc": {"arm_posture": [0.1]}}, "allowed: 2 joint angles"),
+        ({"ftc": {"arm_posture": [0.0, 9.0]}}, "arm_posture[1] = 9.0 is outside the joint limits"),
+        ({"vehicle": "CRAZYFLIE", "ftc": {"arm_posture": [0.0]}}, "CRAZYFLIE has no arm"),
     ],
 )  # fmt: skip
 def test_bad_ftc_settings_are_one_line_errors(table, message):
@@ -296,3 +299,48 @@ def test_coverage_mission_lands_after_a_total_loss(landing):
         start = fs[[FTC_STATE_NAMES.index("start_X"), FTC_STATE_NAMES.index("start_Y")]]
         assert np.linalg.norm(st[-1, 0:2] - start) < 0.1
     assert land["samples_collected"] == m["samples_collected"] == 0
+
+
+def _held_posture(loss, *, ftc=True, posture=True):
+    """am-hover-fault 36 s with the arm held from 24 s at the recovery posture of rotor 2
+    (envelope's hold_posture), rotor 2 losing ``loss`` at 24 s, perfect FDD, body drag on."""
+    from aerialftc.studies.envelope import hold_posture, posture_angles
+
+    s = load_scenario("am-hover-fault").replace(
+        duration=36.0, fdd="perfect", faults=(RotorFault(2, loss, 24.0),),
+        reduced_attitude=ftc, body_drag=True)  # fmt: skip
+    q = posture_angles(s, (2,), "recovery")
+    s = hold_posture(s, q)
+    return s.replace(ftc_arm_posture=tuple(q)) if posture else s
+
+
+def test_a_held_arm_posture_moves_the_switch_thresholds_with_the_yaw_held_limit():
+    """``[ftc] arm_posture``: the thresholds are 1 − L*_i of that posture (the recovery posture
+    of rotor 2 lifts rotor 2's yaw-held limit from 30.3 to 34.1 %), so a 32 % loss of rotor 2
+    (past the stowed arm's limit, within the posture's) is the sliding-mode controller's, bit
+    for bit as without the switch, where with the stowed arm's thresholds it switched 8 ms in
+    (and crashed: the relaxed hover of the stowed arm with the arm extended)."""
+    from aerialftc import engine
+    from aerialftc.systems.reduced_attitude import cached_design_table
+
+    s = _held_posture(0.32)
+    q = np.asarray(s.ftc_arm_posture)
+    thr = cached_design_table(V, 0.002, "perfect", s.ftc_arm_posture).thresholds
+    want = [1.0 - feasibility_limit(V, [i], yaw="held", arm_q=q).loss for i in range(1, 5)]
+    np.testing.assert_allclose(thr, want, rtol=0, atol=1e-15)
+    assert thr[1] < 1.0 - 0.32 < switch_thresholds(V)[1]  # the 32 % sits between the two
+    a = engine.fly(s)
+    b = engine.fly(_held_posture(0.32, ftc=False))
+    assert a.status == b.status == "completed"
+    assert np.all(a.signals["ftc_state"][:, 0] == 0.0)
+    for name in ("state", "rotor_speed", "control"):
+        assert np.array_equal(a.signals[name], b.signals[name]), name
+    stowed = engine.fly(_held_posture(0.32, posture=False))
+    assert np.any(stowed.signals["ftc_state"][:, 0] > 0.5)  # what the posture now avoids
+
+
+def test_an_arm_posture_round_trips_through_the_scenario_file(tmp_path):
+    s = _held_posture(0.3)
+    path = tmp_path / "s.toml"
+    path.write_text(s.to_toml())
+    assert load_scenario(path).ftc_arm_posture == s.ftc_arm_posture
