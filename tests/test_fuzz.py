@@ -385,7 +385,9 @@ def _args(tmp_path_factory, fixtures, data):
             argv += _opt(draw, "--degree", ["1", "2", "3", "x"])
         argv += _opt(draw, "--plot", [str(case / "plots"), str(case / "afile")])
     elif cmd == "sysid generate":
-        argv += [draw(st.sampled_from(["rotor", "flight", "x"])), "--out", out + ".csv"]
+        # an empty --out stays empty (refused), not ".csv": a file in the working directory
+        argv += [draw(st.sampled_from(["rotor", "flight", "x"])), "--out",
+                 out + ".csv" if out else ""]  # fmt: skip
         argv += _opt(draw, "--vehicle", ["CRAZYFLIE", "LARGE_AM", "nope"])
         argv += _opt(draw, "--seed", num) + _opt(draw, "--duration", ["1", "2", *num])
     elif cmd.startswith("study"):
