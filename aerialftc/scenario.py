@@ -69,8 +69,8 @@ Layout (all sections but ``mission`` optional)::
     [ftc]                      # past the yaw-held limit (systems.reduced_attitude, issue 28)
     reduced_attitude = false   # switch to the relaxed hover on the FDD's estimate
     landing = "home"           # after the switch, a coverage mission lands: home | in_place
-    arm_posture = [q1, q2]     # rad, the held arm posture the switch and the hover are
-                               # designed for (default: the stowed arm)
+    arm_posture = [q1, q2]     # rad, the held arm posture the switch's thresholds are for;
+                               # the arm is stowed at the switch (default: stowed throughout)
     [mission]
     waypoints = [[t, X, Y, Z, yaw], ...]      # rest-to-rest min-snap segments between them
     arm_target = [q1, q2]                     # rad, joint angles at full extension
@@ -184,9 +184,9 @@ class Scenario:
     reduced_attitude: bool = False
     body_drag: bool = False
     landing: str = "home"
-    # the arm posture (joint angles, rad) the switch's thresholds and the relaxed hover are
-    # designed for ([ftc] arm_posture; () = the stowed arm): a held posture moves the yaw-held
-    # limit (feasibility_limit with arm_q)
+    # the held arm posture (joint angles, rad) the switch's thresholds are for ([ftc]
+    # arm_posture; () = the stowed arm): a held posture moves the yaw-held limit
+    # (feasibility_limit with arm_q); at the switch the arm is stowed ([arm_recovery] move_time)
     ftc_arm_posture: tuple[float, ...] = ()
     seed: int = 0
     source: str = ""
@@ -628,6 +628,13 @@ def validate(s: Scenario) -> None:
         if arm is None:
             raise ScenarioError(f"{prefix}[ftc] arm_posture given, but {s.vehicle.name} has no "
                                 "arm")  # fmt: skip
+        if not s.reduced_attitude:
+            raise ScenarioError(f"{prefix}[ftc] arm_posture is the reduced-attitude switch's: "
+                                "it needs reduced_attitude = true")  # fmt: skip
+        if s.arm_recovery.active:
+            raise ScenarioError(f"{prefix}[ftc] arm_posture (a held posture, stowed at the "
+                                "switch) and [arm_recovery] (a move on the FDD's report) both "
+                                "given: give one")  # fmt: skip
         if len(s.ftc_arm_posture) != arm.n_dof:
             raise ScenarioError(f"{prefix}[ftc] arm_posture = {list(s.ftc_arm_posture)}; "
                                 f"allowed: {arm.n_dof} joint angles (rad)")  # fmt: skip

@@ -102,8 +102,8 @@ SCHEMA: dict[str, dict] = {
     "ftc": {  # aerialftc.systems.reduced_attitude: past the yaw-held limit (issue 28)
         "reduced_attitude": flag(False),  # switch to the relaxed hover on the FDD's estimate
         "landing": text("home", choices=LANDING_MODES),  # after the switch in a coverage mission
-        # the arm's joint angles the switch thresholds and the relaxed hover are designed for
-        # (the yaw-held limit moves with the centre of mass); absent: the stowed arm
+        # the held arm's joint angles the switch's thresholds are for (the yaw-held limit
+        # moves with the centre of mass; the arm is stowed at the switch); absent: stowed
         "arm_posture": vector(ABSENT, lo=-10.0, hi=10.0, unit="rad", min_len=1, max_len=12),
     },
     "fdd": {

@@ -103,6 +103,17 @@ def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: di
         arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
     if scenario.arm_recovery.active:  # the FDD-triggered recovery posture (8.2)
         arm_ref = add_arm_recovery(b, scenario, windows, arm_ref, signals)
+    if scenario.reduced_attitude and scenario.ftc_arm_posture:  # stowed at the switch
+        from aerialftc.systems.arm_recovery import ArmStow
+        from aerialftc.systems.reduced_attitude import FTC_STATE_SIZE
+
+        stow = ArmStow(v, move_time=scenario.arm_recovery.move_time, period=period,
+                       ftc_size=FTC_STATE_SIZE)  # fmt: skip
+        stow = b.AddNamedSystem("arm_stow", stow)
+        b.Connect(arm_ref.GetOutputPort("joint_reference"), stow.GetInputPort("joint_reference"))
+        b.Connect(signals["ftc_state"], stow.GetInputPort("ftc_state"))
+        signals["recovery_state"] = stow.GetOutputPort("recovery_state")
+        arm_ref = stow
     b.Connect(arm_ref.GetOutputPort("joint_reference"), h.servo.GetInputPort("joint_reference"))
     signals["arm_state"] = h.state_output.GetOutputPort("arm_state")
     signals["joint_reference"] = arm_ref.GetOutputPort("joint_reference")

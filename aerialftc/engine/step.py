@@ -26,7 +26,11 @@ from aerialftc.frames import (
     thesis_state_of_plant_into,
 )
 from aerialftc.jit import cross_into, loop_njit, njit, parallel_njit
-from aerialftc.systems.arm_recovery import recovery_output_into, recovery_update_into
+from aerialftc.systems.arm_recovery import (
+    recovery_output_into,
+    recovery_update_into,
+    stow_update_into,
+)
 from aerialftc.systems.clik import clik_step_into, planar_kinematics_into
 from aerialftc.systems.crazyflie import (
     CONTROLLER_WORK,
@@ -222,15 +226,20 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
 
 
 @loop_njit
-def _recovery_tick(rec, rstate, t, estimate, mission, rnew, rbuf):
+def _recovery_tick(rec, rstate, t, estimate, mode, mission, rnew, rbuf):
     """The FDD-triggered arm recovery's update at the control instant ``t`` (kernel of
     :class:`aerialftc.systems.arm_recovery.ArmRecovery`): ``rstate`` from the estimate and the
-    mission's joint reference at ``t``; nothing when the scenario has no ``[arm_recovery]``."""
+    mission's joint reference at ``t``; nothing when the scenario has no ``[arm_recovery]``.
+    In its stow form (``rec``'s parameters [0.5, move time, 1]: :class:`~aerialftc.systems.
+    arm_recovery.ArmStow`) the switch's held ``mode`` starts the move to the stowed posture."""
     par, windows, postures, coeffs = rec[0], rec[1], rec[2], rec[3]
     if postures.shape[0] == 0:
         return
-    recovery_update_into(rstate, t, estimate, par[0], mission, windows, postures, coeffs, par[1],
-                         rnew, rbuf)  # fmt: skip
+    if par.shape[0] > 2 and par[2] > 0.5:
+        stow_update_into(rstate, t, mode, mission, postures[0], rnew)
+    else:
+        recovery_update_into(rstate, t, estimate, par[0], mission, windows, postures, coeffs,
+                             par[1], rnew, rbuf)  # fmt: skip
     for j in range(rstate.shape[0]):
         rstate[j] = rnew[j]
 
@@ -373,7 +382,8 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
             for i in range(4):
                 f_nn[i] = fdd[n, i]  # the estimate at t_n (a copy: no array view per step)
         if tick and rstate.shape[0]:  # the arm recovery, before CLIK's and the FDD's updates
-            _recovery_tick(rec, rstate, n * h, f_nn, jcur if use_clik else
+            _recovery_tick(rec, rstate, n * h, f_nn, fs[0] if use_ftc else 0.0,
+                           jcur if use_clik else
                            (jref0 if n == 0 else _row_into(jref_next, n - 1, jbuf)), rnew,
                            rbuf)  # fmt: skip
         if use_fw:  # 7.1 (PWM / f̂), the PWM fault f(t_n)·PWM, the inverse of 2.86

@@ -41,6 +41,11 @@ Functional core: :func:`recovery_update_into` (the discrete update) and
 diagnosed mask, t_start, q_from (n), q_to (n)]; target mask 0: the mission's reference passes
 through.
 
+**The stow at the reduced-attitude switch** (:class:`ArmStow`, :func:`stow_update_into`): with
+a held posture (``[ftc] arm_posture``) the same move starts at the control instant after the
+switch fires, from the reference then to the stowed posture, under the stowed arm's relaxed
+hover (:mod:`aerialftc.systems.reduced_attitude`).
+
 System
 ------
 ``ArmRecovery(vehicle, spec, windows, *, period)``
@@ -160,7 +165,61 @@ def recovery_update_into(state, t, estimate, threshold, reference, windows, post
         new_state[STATE_HEAD + n + j] = postures[diagnosed, j]
 
 
-class ArmRecovery(LeafSystem):
+@loop_njit
+def stow_update_into(state, t, mode, reference, stowed, new_state):
+    """The stow at the reduced-attitude switch (kernel; :class:`ArmStow` and the fast
+    engine): at the control instant ``t``, once the switch's ``mode`` (its ftc state's mode,
+    held before ``t``) is past 0.5, a move starts from the ``reference`` (2n) the servo gets
+    at ``t`` to the ``stowed`` posture (n), in :func:`recovery_output_into`'s state layout
+    (target mask 1, t_start, q_from, q_to); it starts once and holds the stowed posture after."""
+    n = stowed.shape[0]
+    for j in range(new_state.shape[0]):
+        new_state[j] = state[j]
+    if state[0] != 0.0 or mode < 0.5:
+        return
+    new_state[0], new_state[1], new_state[2] = 1.0, 1.0, t
+    for j in range(n):
+        new_state[STATE_HEAD + j] = reference[j]
+        new_state[STATE_HEAD + n + j] = stowed[j]
+
+
+class _ArmMove(LeafSystem):
+    """What :class:`ArmRecovery` and :class:`ArmStow` share: the ``joint_reference`` input
+    (2n), the move's discrete state (3 + 2n, updated every control period by the subclass's
+    ``_update``), the ``joint_reference`` output (the input, or the move:
+    :func:`recovery_output_into`) and ``recovery_state``."""
+
+    def _declare_move(self, n: int, period: float, move_time: float) -> None:
+        self._move_time = float(move_time)
+        self._coeffs = blend_coefficients()
+        self._new = np.empty(STATE_HEAD + 2 * n)
+        self._reference = self.DeclareVectorInputPort("joint_reference", 2 * n)
+        self._xd = self.DeclareDiscreteState(BasicVector(initial_state(n)))
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "joint_reference", 2 * n, self._calc_reference,
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
+                                   self.input_port_ticket(self._reference.get_index())},
+        )  # fmt: skip
+        self.DeclareVectorOutputPort(
+            "recovery_state", STATE_HEAD + 2 * n, self._calc_state,
+            prerequisites_of_calc={self.xd_ticket()},
+        )  # fmt: skip
+
+    def _update(self, context, discrete_state) -> None:  # the subclass's rule
+        raise NotImplementedError
+
+    def _calc_reference(self, context, output) -> None:
+        state = context.get_discrete_state(self._xd).get_value()
+        reference = self._reference.Eval(context) if state[0] == 0.0 else self._new[:0]
+        recovery_output_into(state, context.get_time(), reference, self._coeffs,
+                             self._move_time, output.get_mutable_value())  # fmt: skip
+
+    def _calc_state(self, context, output) -> None:
+        output.SetFromVector(context.get_discrete_state(self._xd).get_value())
+
+
+class ArmRecovery(_ArmMove):
     """The FDD-triggered arm reference (see the module docstring for the rule and the ports).
 
     Parameters
@@ -188,24 +247,11 @@ class ArmRecovery(LeafSystem):
         n = vehicle.arm.n_dof
         self._n = n
         self._threshold = float(spec.threshold)
-        self._move_time = float(spec.move_time)
         self._windows = window_table(windows)
         self._postures = np.ascontiguousarray(recovery_posture_table(vehicle))
-        self._coeffs = blend_coefficients()
-        self._scratch, self._new = np.empty(2 * n), np.empty(STATE_HEAD + 2 * n)
-        self._reference = self.DeclareVectorInputPort("joint_reference", 2 * n)
+        self._scratch = np.empty(2 * n)
+        self._declare_move(n, period, spec.move_time)
         self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
-        self._xd = self.DeclareDiscreteState(BasicVector(initial_state(n)))
-        self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "joint_reference", 2 * n, self._calc_reference,
-            prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
-                                   self.input_port_ticket(self._reference.get_index())},
-        )  # fmt: skip
-        self.DeclareVectorOutputPort(
-            "recovery_state", STATE_HEAD + 2 * n, self._calc_state,
-            prerequisites_of_calc={self.xd_ticket()},
-        )  # fmt: skip
 
     @property
     def postures(self) -> np.ndarray:
@@ -220,19 +266,36 @@ class ArmRecovery(LeafSystem):
                              self._scratch)  # fmt: skip
         discrete_state.get_mutable_vector(self._xd).set_value(self._new)
 
-    def _calc_reference(self, context, output) -> None:
-        state = context.get_discrete_state(self._xd).get_value()
-        reference = self._reference.Eval(context) if state[0] == 0.0 else self._scratch[:0]
-        recovery_output_into(state, context.get_time(), reference, self._coeffs,
-                             self._move_time, output.get_mutable_value())  # fmt: skip
 
-    def _calc_state(self, context, output) -> None:
-        output.SetFromVector(context.get_discrete_state(self._xd).get_value())
+class ArmStow(_ArmMove):
+    """The arm's return to its stowed posture at the reduced-attitude switch (issue 28): a
+    held posture (``[ftc] arm_posture``, e.g. the recovery posture of 8.2) moves the centre of
+    mass off the strong pair's axis, where the relaxed hover saturates a strong rotor; stowed,
+    the relaxed hover is the stowed arm's (DESIGN-NOTES). Inputs ``joint_reference`` (2n) and
+    ``ftc_state`` (the switch's, ``ftc_size`` long, its mode first); outputs ``joint_reference``
+    (2n: the input until the switch, then the min-snap move of ``move_time`` s to the stowed
+    posture) and ``recovery_state`` (3 + 2n, :func:`recovery_output_into`'s layout)."""
+
+    def __init__(self, vehicle, *, move_time: float, period: float, ftc_size: int):
+        super().__init__()
+        if vehicle.arm is None:
+            raise ValueError(f"vehicle {vehicle.name!r} has no arm to stow")
+        self._stowed = np.ascontiguousarray(vehicle.arm.stowed, dtype=float)
+        self._declare_move(vehicle.arm.n_dof, period, move_time)
+        self._ftc = self.DeclareVectorInputPort("ftc_state", int(ftc_size))
+
+    def _update(self, context, discrete_state) -> None:
+        state = context.get_discrete_state(self._xd).get_value()
+        stow_update_into(state, context.get_time(), float(self._ftc.Eval(context)[0]),
+                         self._reference.Eval(context), self._stowed, self._new)  # fmt: skip
+        discrete_state.get_mutable_vector(self._xd).set_value(self._new)
 
 
 __all__ = [
     "ArmRecovery",
     "ArmRecoverySpec",
+    "ArmStow",
+    "stow_update_into",
     "blend_coefficients",
     "initial_state",
     "recovery_output_into",

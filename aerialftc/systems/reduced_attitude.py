@@ -423,19 +423,21 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
 @functools.lru_cache(maxsize=32)
 def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect",
                         arm_q: tuple = ()) -> DesignTable:  # fmt: skip
-    """:func:`design_table` of the arm at ``arm_q`` (a scenario's ``[ftc] arm_posture``;
-    empty: stowed) with the switch thresholds of ``fdd`` and that posture
-    (:func:`switch_thresholds`), once per (vehicle, period, fdd, posture) in a process (the
-    fast engine's populations and studies build it per flight); the relaxed hovers and LQR
-    gains, which do not depend on the FDD, are tabulated once per (vehicle, period, posture)."""
-    table = _posture_design_table(vehicle, period, tuple(arm_q))
+    """:func:`design_table` of the stowed arm with the switch thresholds of ``fdd`` and of
+    the arm posture ``arm_q`` (a scenario's held ``[ftc] arm_posture``; empty: stowed;
+    :func:`switch_thresholds`), once per (vehicle, period, fdd, posture) in a process (the fast
+    engine's populations and studies build it per flight). The relaxed hovers and LQR gains,
+    which depend on neither, are the stowed arm's, tabulated once per (vehicle, period): with a
+    held posture the arm is stowed at the switch (:class:`aerialftc.systems.arm_recovery.
+    ArmStow`), where the posture's own relaxed hover saturates a strong rotor (DESIGN-NOTES)."""
+    table = _stowed_design_table(vehicle, period)
     q = np.asarray(arm_q, dtype=float) if len(arm_q) else None
     return replace(table, thresholds=switch_thresholds(vehicle, q, fdd=fdd).astype(float))
 
 
 @functools.lru_cache(maxsize=32)
-def _posture_design_table(vehicle: Vehicle, period: float, arm_q: tuple = ()) -> DesignTable:
-    return design_table(vehicle, period, arm_q=np.asarray(arm_q, dtype=float) if arm_q else None)
+def _stowed_design_table(vehicle: Vehicle, period: float) -> DesignTable:
+    return design_table(vehicle, period)
 
 
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:

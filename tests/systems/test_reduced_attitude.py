@@ -236,9 +236,14 @@ def test_fault_within_the_yaw_held_limit_flies_bit_for_bit():
           "plant": {"body_drag": False}}, "needs [plant] body_drag"),
         ({"ftc": {"landing": "roof"}}, "landing"),
         ({"ftc": {"reduced_atitude": True}}, "did you mean"),
-        ({"ftc": {"arm_posture": [0.1]}}, "allowed: 2 joint angles"),
-        ({"ftc": {"arm_posture": [0.0, 9.0]}}, "arm_posture[1] = 9.0 is outside the joint limits"),
+        ({"ftc": {"reduced_attitude": True, "arm_posture": [0.1]}, "fdd": {"mode": "perfect"}},
+         "allowed: 2 joint angles"),
+        ({"ftc": {"reduced_attitude": True, "arm_posture": [0.0, 9.0]},
+          "fdd": {"mode": "perfect"}}, "arm_posture[1] = 9.0 is outside the joint limits"),
         ({"vehicle": "CRAZYFLIE", "ftc": {"arm_posture": [0.0]}}, "CRAZYFLIE has no arm"),
+        ({"ftc": {"arm_posture": [0.0, -1.0]}}, "it needs reduced_attitude = true"),
+        ({"ftc": {"reduced_attitude": True, "arm_posture": [0.0, -1.0]},
+          "fdd": {"mode": "perfect"}, "arm_recovery": {"threshold": 0.8}}, "give one"),
     ],
 )  # fmt: skip
 def test_bad_ftc_settings_are_one_line_errors(table, message):
@@ -311,7 +316,7 @@ def _held_posture(loss, *, ftc=True, posture=True):
         reduced_attitude=ftc, body_drag=True)  # fmt: skip
     q = posture_angles(s, (2,), "recovery")
     s = hold_posture(s, q)
-    return s.replace(ftc_arm_posture=tuple(q)) if posture else s
+    return s.replace(ftc_arm_posture=tuple(q)) if posture and ftc else s
 
 
 def test_a_held_arm_posture_moves_the_switch_thresholds_with_the_yaw_held_limit():
@@ -337,6 +342,31 @@ def test_a_held_arm_posture_moves_the_switch_thresholds_with_the_yaw_held_limit(
         assert np.array_equal(a.signals[name], b.signals[name]), name
     stowed = engine.fly(_held_posture(0.32, posture=False))
     assert np.any(stowed.signals["ftc_state"][:, 0] > 0.5)  # what the posture now avoids
+
+
+def test_the_arm_is_stowed_at_the_switch_and_the_vehicle_flies_on():
+    """The recovery posture of rotor 2 held, rotor 2 lost whole: at the switch the arm moves
+    to its stowed posture (min snap, [arm_recovery] move_time 1.5 s; with the posture's own
+    relaxed hover a strong rotor saturated and it crashed) and the stowed arm's hover holds the
+    hover point within 0.5 m from 3 s after the onset; the arm's reference ends at the stowed
+    posture and both engines fly it alike (1e-8 in the pose, as the other switch tests)."""
+    from aerialftc import engine
+    from aerialftc.studies.envelope import hold_posture
+
+    s = _held_posture(0.0).replace(duration=15.0, faults=(RotorFault(2, 0.0, 10.5, kind="total"),))
+    s = hold_posture(s, s.ftc_arm_posture)  # held from 10 s (2/3 of the flight)
+    a, b = engine.fly(s), simulate(s)
+    assert a.status == b.status == "completed"
+    rec = a.signals["recovery_state"]
+    k = int(np.argmax(rec[:, 0] > 0.5))
+    switched = a.t[np.argmax(a.signals["ftc_state"][:, 0] > 0.5)]
+    assert 0.0 < a.t[k] - switched <= 0.0021  # the stow starts at the instant after the switch
+    np.testing.assert_allclose(a.signals["joint_reference"][-1, :2], V.arm.stowed, atol=1e-12)
+    err = np.linalg.norm(a.signals["state"][:, 0:3] - a.signals["reference"][:, 0:3], axis=1)
+    assert err[a.t >= 13.5].max() < 0.5
+    d = a.signals["state"][:, 0:6] - b.signals["state"][:, 0:6]
+    d[:, 5] = np.angle(np.exp(1j * d[:, 5]))
+    assert np.abs(d).max() < 1e-8
 
 
 def test_an_arm_posture_round_trips_through_the_scenario_file(tmp_path):
