@@ -86,7 +86,6 @@ Layout (all sections but ``mission`` optional)::
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -545,18 +544,7 @@ def _mission(table: dict, vehicle: Vehicle, source: str) -> Mission:
         except ValueError as err:
             raise ScenarioError(f"{where} ee_target: {str(err).splitlines()[0]}") from None
     elif vehicle.arm is not None and cycles:
-        arm = vehicle.arm
-        if len(target) != arm.n_dof:
-            raise ScenarioError(
-                f"{where} arm_target = {short(list(target))}; allowed: {arm.n_dof} joint angles "
-                "(rad), needed with arm_cycles"
-            )
-        for i, q in enumerate(target):
-            if not (arm.joint_lower[i] <= q <= arm.joint_upper[i]):
-                raise ScenarioError(
-                    f"{where} arm_target[{i}] = {q!r} is outside the joint limits; allowed: "
-                    f"[{arm.joint_lower[i]}, {arm.joint_upper[i]}] rad"
-                )
+        _check_joint_angles(vehicle.arm, target, f"{where} arm_target", ", needed with arm_cycles")
     attitude = None
     if "attitude" in table:
         attitude = np.asarray(table["attitude"], dtype=float)
@@ -592,6 +580,18 @@ def check_field(field_name: str, value, where: str = ""):
         return check_value(SCHEMA[tbl][key], value, where or (f"[{tbl}] {key}" if tbl else key))
     except SchemaError as err:
         raise ScenarioError(str(err)) from None
+
+
+def _check_joint_angles(arm, q, label: str, note: str = "") -> None:
+    """ScenarioError naming ``label`` unless ``q`` holds one angle per joint, each within its
+    limits (a NaN is outside them)."""
+    if len(q) != arm.n_dof:
+        raise ScenarioError(f"{label} = {short(list(q))}; allowed: {arm.n_dof} joint angles "
+                            f"(rad){note}")  # fmt: skip
+    for i, qi in enumerate(q):
+        if not (arm.joint_lower[i] <= qi <= arm.joint_upper[i]):
+            raise ScenarioError(f"{label}[{i}] = {qi!r} is outside the joint limits; allowed: "
+                                f"[{arm.joint_lower[i]}, {arm.joint_upper[i]}] rad")  # fmt: skip
 
 
 def validate(s: Scenario) -> None:
@@ -635,14 +635,7 @@ def validate(s: Scenario) -> None:
             raise ScenarioError(f"{prefix}[ftc] arm_posture (a held posture, stowed at the "
                                 "switch) and [arm_recovery] (a move on the FDD's report) both "
                                 "given: give one")  # fmt: skip
-        if len(s.ftc_arm_posture) != arm.n_dof:
-            raise ScenarioError(f"{prefix}[ftc] arm_posture = {list(s.ftc_arm_posture)}; "
-                                f"allowed: {arm.n_dof} joint angles (rad)")  # fmt: skip
-        for i, q in enumerate(s.ftc_arm_posture):
-            if not (math.isfinite(q) and arm.joint_lower[i] <= q <= arm.joint_upper[i]):
-                raise ScenarioError(f"{prefix}[ftc] arm_posture[{i}] = {q!r} is outside the "
-                                    f"joint limits; allowed: [{arm.joint_lower[i]}, "
-                                    f"{arm.joint_upper[i]}] rad")  # fmt: skip
+        _check_joint_angles(arm, s.ftc_arm_posture, f"{prefix}[ftc] arm_posture")
     if s.landing not in ("home", "in_place"):
         raise ScenarioError(f"{prefix}[ftc] landing must be 'home' or 'in_place', not "
                             f"{s.landing!r}")  # fmt: skip

@@ -488,7 +488,7 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     rows: off), the min-snap profile, and the log of its state (``bd`` rows when on); with
     ``[ftc] arm_posture`` under the reduced-attitude switch, the stow at the switch instead
     (:class:`~aerialftc.systems.arm_recovery.ArmStow`: [0.5, move time, 1], the stowed
-    posture in every row)."""
+    posture as the one row)."""
     from aerialftc.systems.arm_recovery import blend_coefficients, window_table
     from aerialftc.systems.feasibility import recovery_posture_table
 
@@ -496,7 +496,7 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     n = v.arm.n_dof if v.arm is not None else 0
     if scenario.reduced_attitude and scenario.ftc_arm_posture and v.arm is not None:
         # the stow at the switch (ArmStow): the same move, started by the switch's mode
-        stowed = np.tile(np.asarray(v.arm.stowed, dtype=float), (16, 1))
+        stowed = np.asarray(v.arm.stowed, dtype=float).reshape(1, n)
         return (np.array([0.5, spec.move_time, 1.0]), np.zeros((0, 2)), stowed,
                 blend_coefficients(), np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
     if not spec.active or v.arm is None:

@@ -347,13 +347,25 @@ def yaw_held_thresholds(vehicle, structure: str = "six_dof") -> np.ndarray:
                      for i in range(1, 5)])  # fmt: skip
 
 
+def _detections(rows, prefix: str = "") -> dict:
+    """The detection figures of the loss flights ``rows`` (keys after ``prefix``): detected,
+    missed, wrong rotor, and the latency's median, worst and best."""
+    lat = np.array([r["latency_s"] for r in rows if r["outcome"] == "detected"])
+    return {
+        f"{prefix}detected": int(lat.size),
+        f"{prefix}missed": sum(1 for r in rows if r["outcome"] == "missed"),
+        f"{prefix}wrong_rotor": sum(1 for r in rows if r["outcome"] == "wrong"),
+        f"{prefix}latency_median_s": float(np.median(lat)) if lat.size else float("nan"),
+        f"{prefix}latency_worst_s": float(lat.max()) if lat.size else float("nan"),
+        f"{prefix}latency_best_s": float(lat.min()) if lat.size else float("nan"),
+    }
+
+
 def summarise(rows) -> dict:
     """The figures of :func:`evaluate_detector` from its rows."""
     tot = [r for r in rows if r["kind"] == "total"]
     sev = [r for r in rows if r["kind"] == "severe"]
     neg = [r for r in rows if r["kind"] in ("partial", "none")]
-    lat = np.array([r["latency_s"] for r in tot if r["outcome"] == "detected"])
-    lat_sev = np.array([r["latency_s"] for r in sev if r["outcome"] == "detected"])
     hours = sum(r["flown_s"] for r in neg) / 3600.0
     # a total- or severe-loss flight's time before its onset is fault-free flight too
     pre = sum(min(r["onset"], r["flown_s"]) for r in tot + sev) / 3600.0
@@ -366,46 +378,27 @@ def summarise(rows) -> dict:
     partial = [r for r in neg if r["kind"] == "partial"]
     return {
         "total_loss_flights": len(tot),
-        "detected": int(lat.size),
-        "missed": sum(1 for r in tot if r["outcome"] == "missed"),
-        "wrong_rotor": sum(1 for r in tot if r["outcome"] == "wrong"),
-        "latency_median_s": float(np.median(lat)) if lat.size else float("nan"),
-        "latency_worst_s": float(lat.max()) if lat.size else float("nan"),
-        "latency_best_s": float(lat.min()) if lat.size else float("nan"),
+        **_detections(tot),
         "severe_loss_flights": len(sev),
-        "severe_loss_range": [min(r["loss"] for r in sev), max(r["loss"] for r in sev)]
-        if sev
-        else [],
-        "severe_detected": int(lat_sev.size),
-        "severe_missed": sum(1 for r in sev if r["outcome"] == "missed"),
-        "severe_wrong_rotor": sum(1 for r in sev if r["outcome"] == "wrong"),
-        "severe_latency_median_s": float(np.median(lat_sev)) if lat_sev.size else float("nan"),
-        "severe_latency_worst_s": float(lat_sev.max()) if lat_sev.size else float("nan"),
+        "severe_loss_range": ([min(r["loss"] for r in sev), max(r["loss"] for r in sev)]
+                              if sev else []),  # fmt: skip
+        **_detections(sev, "severe_"),
         "negative_flights": len(neg),
         "fault_free_flights": sum(1 for r in neg if r["kind"] == "none"),
         "partial_flights": len(partial),
-        "partial_loss_range": (
-            [min(r["loss"] for r in partial), max(r["loss"] for r in partial)] if partial else []
-        ),  # fmt: skip
+        "partial_loss_range": ([min(r["loss"] for r in partial), max(r["loss"] for r in partial)]
+                               if partial else []),  # fmt: skip
         "false_alarms": fa,
         "false_alarms_in_flights_lost_anyway": fa_lost,
         "negative_flight_hours": hours + pre,
         "false_alarms_per_flight_hour": fa / (hours + pre) if hours + pre > 0 else float("nan"),
-        "lowest_partial_estimate": (
-            min(r["min_estimate"] for r in partial) if partial else float("nan")
-        ),  # fmt: skip
+        "lowest_partial_estimate": (min(r["min_estimate"] for r in partial) if partial
+                                    else float("nan")),  # fmt: skip
         "longest_below_limit_s": max((r["below_limit_s"] for r in neg), default=float("nan")),
         "below_limit_10ms_flights": sum(1 for r in neg if r["below_limit_s"] >= 0.01),
-        "beyond_limit": [
-            {
-                "loss": r["loss"],
-                "latched_rotor": r["latched_rotor"],
-                "after_s": r["latch_t"] - r["onset"],
-                "status": r["status"],
-            }
-            for r in rows
-            if r["kind"] == "beyond"
-        ],  # fmt: skip
+        "beyond_limit": [{"loss": r["loss"], "latched_rotor": r["latched_rotor"],
+                          "after_s": r["latch_t"] - r["onset"], "status": r["status"]}
+                         for r in rows if r["kind"] == "beyond"],  # fmt: skip
     }
 
 

@@ -186,16 +186,16 @@ def stow_update_into(state, t, mode, reference, stowed, new_state):
 class _ArmMove(LeafSystem):
     """What :class:`ArmRecovery` and :class:`ArmStow` share: the ``joint_reference`` input
     (2n), the move's discrete state (3 + 2n, updated every control period by the subclass's
-    ``_update``), the ``joint_reference`` output (the input, or the move:
+    rule, ``update``), the ``joint_reference`` output (the input, or the move:
     :func:`recovery_output_into`) and ``recovery_state``."""
 
-    def _declare_move(self, n: int, period: float, move_time: float) -> None:
+    def _declare_move(self, n: int, period: float, move_time: float, update) -> None:
         self._move_time = float(move_time)
         self._coeffs = blend_coefficients()
         self._new = np.empty(STATE_HEAD + 2 * n)
         self._reference = self.DeclareVectorInputPort("joint_reference", 2 * n)
         self._xd = self.DeclareDiscreteState(BasicVector(initial_state(n)))
-        self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, update)
         self.DeclareVectorOutputPort(
             "joint_reference", 2 * n, self._calc_reference,
             prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
@@ -205,9 +205,6 @@ class _ArmMove(LeafSystem):
             "recovery_state", STATE_HEAD + 2 * n, self._calc_state,
             prerequisites_of_calc={self.xd_ticket()},
         )  # fmt: skip
-
-    def _update(self, context, discrete_state) -> None:  # the subclass's rule
-        raise NotImplementedError
 
     def _calc_reference(self, context, output) -> None:
         state = context.get_discrete_state(self._xd).get_value()
@@ -250,7 +247,7 @@ class ArmRecovery(_ArmMove):
         self._windows = window_table(windows)
         self._postures = np.ascontiguousarray(recovery_posture_table(vehicle))
         self._scratch = np.empty(2 * n)
-        self._declare_move(n, period, spec.move_time)
+        self._declare_move(n, period, spec.move_time, self._update)
         self._estimate = self.DeclareVectorInputPort("effectiveness_estimate", 4)
 
     @property
@@ -281,7 +278,7 @@ class ArmStow(_ArmMove):
         if vehicle.arm is None:
             raise ValueError(f"vehicle {vehicle.name!r} has no arm to stow")
         self._stowed = np.ascontiguousarray(vehicle.arm.stowed, dtype=float)
-        self._declare_move(vehicle.arm.n_dof, period, move_time)
+        self._declare_move(vehicle.arm.n_dof, period, move_time, self._update)
         self._ftc = self.DeclareVectorInputPort("ftc_state", int(ftc_size))
 
     def _update(self, context, discrete_state) -> None:
