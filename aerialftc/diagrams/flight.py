@@ -222,7 +222,7 @@ def derived_signals(vehicle, faults=None, *, ftc: bool = False) -> dict:
     def mixer(t, sig):
         est = sig.get("effectiveness_estimate")
         if ftc and est is not None:  # past the switch: the estimate it froze
-            from aerialftc.systems.reduced_attitude import ESTIMATE_SLICE
+            from aerialftc.systems.ftc_kernel import ESTIMATE_SLICE
 
             fs = sig["ftc_state"]
             est = np.where(fs[:, 0:1] > 0.5, fs[:, ESTIMATE_SLICE], est)
@@ -230,7 +230,7 @@ def derived_signals(vehicle, faults=None, *, ftc: bool = False) -> dict:
 
     out = {}
     if ftc:
-        from aerialftc.systems.reduced_attitude import U_SLICE
+        from aerialftc.systems.ftc_kernel import U_SLICE
 
         def switched(t, sig):
             fs = sig["ftc_state"]
@@ -327,7 +327,7 @@ def _monitor(plant, plant_context, time_step, ftc=None, ftc_context=None):
     view = state.get_value if hasattr(state, "get_value") else state.CopyToVector
 
     if ftc is not None:
-        from aerialftc.systems.reduced_attitude import T_TOUCHDOWN
+        from aerialftc.systems.ftc_kernel import T_TOUCHDOWN
 
         held = ftc_context.get_discrete_state_vector()
 

@@ -208,7 +208,7 @@ def reduced_attitude_record(log, scenario, collected: int | None = None) -> dict
     fs = log.signals.get("ftc_state")
     if fs is None or not scenario.reduced_attitude or not len(log.t):
         return {}
-    from aerialftc.systems.reduced_attitude import FTC_STATE_NAMES
+    from aerialftc.systems.ftc_kernel import FTC_STATE_NAMES
 
     col = {n: i for i, n in enumerate(FTC_STATE_NAMES)}
     last = fs[-1]
@@ -220,7 +220,7 @@ def reduced_attitude_record(log, scenario, collected: int | None = None) -> dict
     landing = scenario.mission.coverage is not None
     ref = log.signals["reference"][:, 0:3]
     if landing and switched:  # after the switch: the landing's reference (the kernel's)
-        from aerialftc.systems.reduced_attitude import landing_reference
+        from aerialftc.systems.ftc_kernel import landing_reference
 
         ref = ref.copy()
         on = fs[:, col["mode"]] > 0.5

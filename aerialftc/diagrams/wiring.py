@@ -105,7 +105,7 @@ def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: di
         arm_ref = add_arm_recovery(b, scenario, windows, arm_ref, signals)
     if scenario.reduced_attitude and scenario.ftc_arm_posture:  # stowed at the switch
         from aerialftc.systems.arm_recovery import ArmStow
-        from aerialftc.systems.reduced_attitude import FTC_STATE_SIZE
+        from aerialftc.systems.ftc_kernel import FTC_STATE_SIZE
 
         stow = ArmStow(v, move_time=scenario.arm_recovery.move_time, period=period,
                        ftc_size=FTC_STATE_SIZE)  # fmt: skip
@@ -185,7 +185,8 @@ def add_reduced_attitude(builder, scenario: Scenario, reference, measured, contr
     and feeds its ``control`` to the mixer. A coverage mission lands after the switch
     (``[ftc] landing``: at its take-off point or where it is); any other holds its reference.
     Returns the block."""
-    from aerialftc.systems.reduced_attitude import ReducedAttitudeFtc, landing_parameters
+    from aerialftc.systems.ftc_kernel import landing_parameters
+    from aerialftc.systems.reduced_attitude import ReducedAttitudeFtc
 
     mode = scenario.landing if scenario.mission.coverage is not None else "none"
     landing = landing_parameters(mode, scenario.mission.waypoints[0, 1:4])

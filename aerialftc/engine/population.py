@@ -467,11 +467,8 @@ def _reduced_attitude(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     reduced_attitude`, :func:`~aerialftc.systems.reduced_attitude.cached_design_table`): T⁰,
     the δ grid, the gains, the thresholds (no elements: off), the parameters, and the log of
     its state (``bd`` rows when on)."""
-    from aerialftc.systems.reduced_attitude import (
-        FTC_STATE_SIZE,
-        cached_design_table,
-        scenario_parameters,
-    )
+    from aerialftc.systems.ftc_kernel import FTC_STATE_SIZE, scenario_parameters
+    from aerialftc.systems.reduced_attitude import cached_design_table
 
     if not scenario.reduced_attitude:
         return (np.zeros((2, 4)), np.zeros((2, 1)), np.zeros((2, 1, 5)), np.zeros(0),

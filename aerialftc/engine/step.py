@@ -40,17 +40,17 @@ from aerialftc.systems.crazyflie import (
 )
 from aerialftc.systems.disturbances import noise_index
 from aerialftc.systems.faults import apply_faults_into
+from aerialftc.systems.ftc_kernel import (
+    FTC_STATE_SIZE,
+    FTC_WORK_SHAPE,
+    T_TOUCHDOWN,
+    ftc_step,
+)
 from aerialftc.systems.monitor import (
     LANDED,
     STATUS_MESSAGES,
     STATUS_NAMES,
     plant_state_status,
-)
-from aerialftc.systems.reduced_attitude import (
-    FTC_STATE_SIZE,
-    FTC_WORK_SHAPE,
-    T_TOUCHDOWN,
-    ftc_step,
 )
 from aerialftc.systems.reference_model import (
     NEWTON_EULER_WORK,
@@ -524,7 +524,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     speed-fault tables of ``sched`` are then ones. ``ftc``: the reduced-attitude switch
     (:mod:`aerialftc.systems.reduced_attitude`: T⁰, the δ grid, the gains, the thresholds —
     no elements: off —, the parameters, and its state's log), :func:`~aerialftc.systems.
-    reduced_attitude.ftc_step` after the SMC at the control instants on the estimate and the U
+    ftc_kernel.ftc_step` after the SMC at the control instants on the estimate and the U
     held before them; past the switch its U is the one held. ``params[16]`` is the plant's
     yaw damping γ (−γ r on the yaw torque with the disturbance, as the diagram's RotorForces).
 

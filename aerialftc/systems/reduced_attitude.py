@@ -96,7 +96,20 @@ the perfect FDD and the neural one alike. With the neural FDD (``fdd="nn"``) the
 yaw-held limit can sit below 1 − L*_i (measured: 0.678 for 486 ms on a 29 % loss of rotor 4 in
 farm-coverage, against rotor 4's 0.6835), and a switch there would change a flight the
 sliding-mode controller flies; its total-loss detector's latch (:mod:`aerialftc.fdd.total_loss`:
-the lost rotor's estimate at the 1e-3 floor) lies below any threshold.
+the lost rotor's estimate at the 1e-3 floor) lies below any threshold. The neural FDD has a
+second rule, *yaw lost*: the yaw error |ψ − ψ_ref| past :data:`YAW_LOST` while the rotor j of
+the smallest ratio is estimated below 1 − L*_j + :data:`YAW_LOST_BAND`, the mixer saturates it
+(its command for the SMC's U over f̂ leaves [ω_min, ω_max]) and both rotors of the other
+diagonal are estimated at or above their own bounds (a strong pair the estimate calls healthy:
+with an adjacent pair faulted the yaw-free limit is the yaw-held one, and the switch cannot
+help) — the symptom of a yaw-held hover that the rotors cannot give, where the estimator cannot
+resolve the loss: its estimates of losses of 31-35 % sit at 0.67-0.70, within 0.02 of the
+limits, so it neither crosses the threshold nor latches the detector (trained from 34 %) for
+seconds, and the SMC flies on saturated while the yaw error grows (measured, am-hover-fault,
+nn: the largest yaw error of a loss within the limit, 0-30 % and every rotor, 9.0° at rotor 2's
+30 %, its limit 30.3 %; beyond it 12° is passed 0.5-0.9 s after the onset, with 10-14° of tilt
+and 0.1-0.3 m of sink still recoverable). The bounds ride in ``thr[4:8]`` (no elements: the
+rule off, the perfect FDD's table).
 
 Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
 structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
@@ -117,31 +130,24 @@ Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from aerialftc.jit import loop_njit, njit
-from aerialftc.systems.rotors import _inverse_mixer_matrix, inverse_mix_into, rotor_lag_step
-from aerialftc.vehicles import GRAVITY, ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
+from aerialftc.systems.ftc_kernel import (
+    ESTIMATE_SLICE,
+    FTC_STATE_NAMES,
+    FTC_STATE_SIZE,
+    U_SLICE,
+    ftc_update,
+    initial_ftc_state,
+    landing_parameters,
+    pack_parameters,
+)
+from aerialftc.vehicles import ROTOR_SPIN, RPM_TO_RAD_S, Vehicle
 
-# β: the weak pair is asked at most this fraction of what f̂ leaves it. 0: the weak pair stays at
-# T⁰ (the failed rotor off) whatever f̂ says, so the relaxed hover does not lean on the estimate
-# of a rotor that failed; measured: with β = 0.7 the neural FDD's estimate of a partial loss
-# (through the mixer's ω/f̂) put a thrust on the weak rotor that the loop did not expect, and
-# losses of 35-70 % crashed that survive with the weak rotor off
-WEAK_MARGIN = 0.0
-# a weak rotor whose estimate at the switch is below this is commanded off (T = 0, so ω = 0
-# whatever f̂ is): T⁰ may ask the failed rotor for a little thrust (LARGE_AM's CoM offset: 0.077 N
-# of rotor 2 or 3), which through ω/f̂ with f̂ ≈ 0 is the top speed; measured: the neural FDD's
-# total-loss detector latching on a 50 % loss of rotor 2 then put 1.05 N on it and crashed the
-# flight, and with the rotor off the spinning body balances that small moment (100 % losses of
-# rotors 2 and 3 survive with the perfect FDD)
-LOST_ESTIMATE = 0.05
 MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loop is designed at
-DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
 # the neural FDD's switch threshold lies this far below the yaw-held limit's 1 − L*_i: its
 # estimator's lowest estimates of partial losses within the limit were 0.678 on a 29 % loss of
 # rotor 4 (limit 0.6835, threshold 0.6685) and 0.696 for rotors 2 and 3 (limit 0.697, threshold
@@ -151,9 +157,7 @@ DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before 
 # single rotors from 35-40 % (their estimate falls below the threshold too late, the detector
 # latches from 50 %)
 NN_SWITCH_MARGIN = 0.015
-MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
-ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
-MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
+YAW_LOST_BAND = 0.15  # the rotor's estimate lies this far above 1 − L*_i at most (a loss ≥ 15 %)
 GRID = 9  # equilibria tabulated over δ per diagonal
 # LQR weights on (p, q [rad/s], d_x, d_y [-], u_a [N]) and on u [N]
 LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0]),
@@ -171,47 +175,7 @@ LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**
 FOUR_ROTOR_WEIGHTS = (np.array([1.0, 1.0, 1.0 / 0.07**2, 1.0 / 0.07**2, 0.0, 0.0]), 0.05)
 RATE_SCALES = (0.3, 0.2, 0.15, 0.1, 0.07, 0.05)  # rad/s
 NUTATION_DAMPING = 0.15
-# the four-rotor hover's thrust above W leaves the couple raising a rotor this share of its
-# headroom (the rest may go to the thrust; what does not fit is clipped per rotor); measured
-# (42 % loss of rotor 1, Drake): 1 (the couples first) sank the vehicle to the ground, 0 (the thrust
-# first) let it drift 1.2 m (late error 0.51 m), 0.5: late error 0.29 m
-COUPLE_RESERVE = 0.5
-# couples never take the four-rotor hover's thrust below min(F/W, this); measured (45 %): 0.85
-# (MIN_SCALE) 0.54 m/s of sink in the fault's transient, 1.0 0.45 m/s
-COUPLE_MIN_SCALE = 1.0
 GAIN_SIZE = 12  # gains per tabulated hover: 5 (two rotors, one input), 2 × 6 (four rotors)
-# position loop: ω_n = 1 rad/s, ζ = 0.9 (X, Y) and ω_n = 2 rad/s, ζ = 0.9 (Z), slow integrals
-POSITION_GAINS = np.array([1.0, 1.0, 4.0, 1.8, 1.8, 3.6, 0.1, 0.1, 1.0])  # K_p, K_d, K_i per axis
-INTEGRAL_LIMIT = 1.0  # m·s, per axis
-
-# ftc_state layout (one discrete state vector; the held U at U_SLICE)
-FTC_STATE_NAMES = ("mode", "t_detect", "t_switch", "dwell", "delta", "K_p", "K_q", "K_dx",
-                   "K_dy", "K_ua", "T1", "T2", "T3", "T4", "int_X", "int_Y", "int_Z", "u_a",
-                   "U1", "U2", "U3", "U4", "weight", "start_X", "start_Y", "start_Z",
-                   "t_touchdown", "touchdown_speed", "f1", "f2", "f3", "f4",
-                   "u_w", "w1", "w2", "w3", "w4")  # fmt: skip
-T_TOUCHDOWN = FTC_STATE_NAMES.index("t_touchdown")
-U_W = FTC_STATE_NAMES.index("u_w")  # the four-rotor hover's observed weak-pair couple (N)
-# the rotor-speed observer: 2.88 on the mixer's commands of each period, RPM (from 0 at t = 0:
-# within 1 % of the rotors' speeds after 5·T_c_down)
-ROTOR_SPEED = FTC_STATE_NAMES.index("w1")
-FTC_WORK_SHAPE = (8, 4)  # ftc_step's scratch: the rotation, the references, the mixer's output
-# the emergency landing of a coverage mission (landing_parameters): after the switch the
-# vehicle holds where it is for LAND_HOLD, flies at its height to home (or stays) on a rest-to-
-# rest min-snap profile of peak speed LAND_CRUISE, descends to LAND_APPROACH above the take-off
-# height on one of peak LAND_DESCENT, then sinks at LAND_FINAL until its height reaches the
-# take-off height: the touchdown, which ends the flight with status "landed"
-LANDING_CODES = {"none": 0.0, "home": 1.0, "in_place": 2.0}
-LAND_HOLD = 2.0  # s
-LAND_CRUISE = 1.0  # m/s
-LAND_DESCENT = 0.5  # m/s
-LAND_APPROACH = 0.4  # m
-LAND_FINAL = 0.25  # m/s
-PARAMETER_SIZE = 48  # pack_parameters' length: landing_parameters follow
-LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
-FTC_STATE_SIZE = len(FTC_STATE_NAMES)
-U_SLICE = slice(18, 22)
-ESTIMATE_SLICE = slice(28, 32)  # the estimate the mixer divides by: frozen at the switch
 _YAW = np.array([-1.0, 1.0, -1.0, 1.0])  # the yaw row of 2.47 over c_Q
 
 
@@ -381,7 +345,8 @@ def max_delta(vehicle: Vehicle, diagonal: int, arm_q=None) -> float:
 class DesignTable:
     """The arrays :func:`ftc_step` reads: per diagonal T⁰ (2, 4), the δ grid (2, GRID), the
     gains (2, GRID, :data:`GAIN_SIZE`: the two-rotor hover's 5 first, then zeros); the switch
-    thresholds (4) and the scalar parameters (see :func:`pack_parameters`)."""
+    thresholds (4; then the yaw-lost rule's bounds, 4, with the neural FDD) and the scalar
+    parameters (see :func:`pack_parameters`)."""
 
     base: np.ndarray
     deltas: np.ndarray
@@ -401,11 +366,20 @@ def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.
                      - margin for i in range(4)])  # fmt: skip
 
 
+def yaw_lost_bounds(vehicle: Vehicle, arm_q=None) -> np.ndarray:
+    """1 − L*_i + :data:`YAW_LOST_BAND` (4): below it a rotor's estimate may fire the yaw-lost
+    rule (the neural FDD's; module docstring)."""
+    return switch_thresholds(vehicle, arm_q) + YAW_LOST_BAND
+
+
 def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
-                 thresholds=None) -> DesignTable:  # fmt: skip
+                 thresholds=None, yaw_bounds=None) -> DesignTable:  # fmt: skip
     """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]; a
     four-rotor hover (:func:`four_rotor_hover`) over δ from T⁰ to the yaw-held hover
-    (:func:`held_delta`, r̄ from its largest to 0: its gain is scheduled on the spin)."""
+    (:func:`held_delta`, r̄ from its largest to 0: its gain is scheduled on the spin).
+    ``thresholds`` (4; default :func:`switch_thresholds`) and ``yaw_bounds`` (4, the yaw-lost
+    rule's estimate bounds, :func:`yaw_lost_bounds`; default none: the rule off) make the
+    table's ``thresholds``."""
     base, deltas = np.zeros((2, 4)), np.zeros((2, GRID))
     gains = np.zeros((2, GRID, GAIN_SIZE))
     for d in (0, 1):
@@ -417,6 +391,8 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
             K = relaxed_hover(vehicle, d, delta, period=period, arm_q=arm_q).gain
             gains[d, j, :K.size] = K
     thr = switch_thresholds(vehicle, arm_q) if thresholds is None else np.asarray(thresholds)
+    if thr.size == 4 and yaw_bounds is not None:
+        thr = np.concatenate([thr, yaw_bounds])
     return DesignTable(base, deltas, gains, thr.astype(float), pack_parameters(vehicle, period))
 
 
@@ -432,384 +408,15 @@ def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect",
     ArmStow`), where the posture's own relaxed hover saturates a strong rotor (DESIGN-NOTES)."""
     table = _stowed_design_table(vehicle, period)
     q = np.asarray(arm_q, dtype=float) if len(arm_q) else None
-    return replace(table, thresholds=switch_thresholds(vehicle, q, fdd=fdd).astype(float))
+    thr = switch_thresholds(vehicle, q, fdd=fdd)
+    if fdd == "nn":
+        thr = np.concatenate([thr, yaw_lost_bounds(vehicle, q)])
+    return replace(table, thresholds=thr.astype(float))
 
 
 @functools.lru_cache(maxsize=32)
 def _stowed_design_table(vehicle: Vehicle, period: float) -> DesignTable:
     return design_table(vehicle, period)
-
-
-def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
-    """The kernel's scalars (:data:`PARAMETER_SIZE`): m, g, κ, k·ω_max², T_c, dwell steps,
-    max tilt, β, the position gains (9), the integral limit, the rotor positions x (4), y (4),
-    the yaw damping γ, k, ω_min, ω_max, T_c_up, T_c_down and the mixer's inverse M⁻¹ (16, by
-    rows; the rotor-speed observer)."""
-    pos = vehicle.rotor_positions
-    head = [vehicle.mass, GRAVITY, vehicle.c_Q / vehicle.k, vehicle.k * vehicle.omega_max**2,
-            0.5 * (vehicle.T_c_up + vehicle.T_c_down), max(1.0, round(DWELL / period)),
-            MAX_TILT, WEAK_MARGIN]  # fmt: skip
-    rotor = [vehicle.yaw_drag, vehicle.k, vehicle.omega_min, vehicle.omega_max, vehicle.T_c_up,
-             vehicle.T_c_down]  # fmt: skip
-    out = np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1], rotor,
-                          _inverse_mixer_matrix(vehicle).ravel()])  # fmt: skip
-    assert out.size == PARAMETER_SIZE
-    return out
-
-
-def landing_parameters(mode: str = "none", home=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """The landing's scalars the kernel reads after :func:`pack_parameters`: the mode
-    (:data:`LANDING_CODES`: none holds the mission's reference, home, in place), the take-off
-    point (m), the profile's speeds, hold and approach, and the min-snap profile's c_0..c_7
-    (:func:`aerialftc.systems.arm_recovery.blend_coefficients`)."""
-    from aerialftc.systems.arm_recovery import blend_coefficients
-
-    if mode not in LANDING_CODES:
-        raise ValueError(f"landing must be one of {', '.join(LANDING_CODES)}, got {mode!r}")
-    out = np.concatenate([[LANDING_CODES[mode]], np.asarray(home, float).reshape(3),
-                          [LAND_CRUISE, LAND_DESCENT, LAND_HOLD, LAND_FINAL, LAND_APPROACH],
-                          blend_coefficients(), [ATTITUDE_SHARE, MIN_SCALE]])  # fmt: skip
-    assert out.size == LANDING_SIZE + 2
-    return out
-
-
-def scenario_parameters(scenario) -> np.ndarray:
-    """:func:`pack_parameters` then :func:`landing_parameters` of ``scenario``: a coverage
-    mission lands (``[ftc] landing``: at its take-off point or where it is), any other holds
-    its mission's reference after the switch."""
-    mode = scenario.landing if scenario.mission.coverage is not None else "none"
-    home = scenario.mission.waypoints[0, 1:4]
-    return np.concatenate([pack_parameters(scenario.vehicle, scenario.control_period),
-                           landing_parameters(mode, home)])  # fmt: skip
-
-
-@loop_njit
-def _profile(c, u, T, out):
-    """The rest-to-rest profile s(u), ds/dt, d²s/dt² at u = t/T ∈ [0, 1] (clipped) into
-    ``out[0:3]`` (kernel): the polynomial Σ c_j u^j and its derivatives."""
-    u = min(max(u, 0.0), 1.0)
-    p = dp = ddp = 0.0
-    for j in range(c.shape[0] - 1, -1, -1):  # Horner, with the derivatives
-        ddp = ddp * u + 2.0 * dp
-        dp = dp * u + p
-        p = p * u + c[j]
-    out[0], out[1], out[2] = p, dp / T, ddp / (T * T)
-
-
-@loop_njit
-def _landing_reference(lp, s, t, out):
-    """The emergency landing's position, velocity and acceleration references (rows 0-2 of
-    ``out``, (3, 3)) at ``t`` after the switch of the state ``s`` (kernel; module constants
-    LAND_*). Returns whether the final sink has begun."""
-    mode, hx, hy, hz = lp[0], lp[1], lp[2], lp[3]
-    cruise, descent, hold, final, approach = lp[4], lp[5], lp[6], lp[7], lp[8]
-    c = lp[9:]
-    sx, sy, sz = s[23], s[24], s[25]
-    tx, ty = (hx, hy) if mode < 1.5 else (sx, sy)
-    dist = math.sqrt((tx - sx) ** 2 + (ty - sy) ** 2)
-    T1 = max(2.0, 2.1875 * dist / cruise)  # the min-snap profile's peak rate is 35/16
-    z1 = hz + approach
-    T2 = max(2.0, 2.1875 * abs(sz - z1) / descent)
-    tau = t - s[2]
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = 0.0
-    out[0, 0], out[0, 1], out[0, 2] = sx, sy, sz
-    if tau <= hold:
-        return False
-    prof = out[2]  # scratch row, rewritten below
-    _profile(c, (tau - hold) / T1, T1, prof)
-    a0, a1, a2 = prof[0], prof[1], prof[2]
-    out[0, 0], out[0, 1] = sx + (tx - sx) * a0, sy + (ty - sy) * a0
-    out[1, 0], out[1, 1] = (tx - sx) * a1, (ty - sy) * a1
-    out[2, 0], out[2, 1], out[2, 2] = (tx - sx) * a2, (ty - sy) * a2, 0.0
-    tau2 = tau - hold - T1
-    if tau2 <= 0.0:
-        return False
-    if tau2 <= T2:
-        ax, ay = out[2, 0], out[2, 1]
-        _profile(c, tau2 / T2, T2, prof)
-        b0, b1, b2 = prof[0], prof[1], prof[2]
-        out[2, 0], out[2, 1] = ax, ay
-        out[0, 2], out[1, 2], out[2, 2] = sz + (z1 - sz) * b0, (z1 - sz) * b1, (z1 - sz) * b2
-        return False
-    out[0, 2], out[1, 2], out[2, 2] = z1 - final * (tau2 - T2), -final, 0.0
-    return True
-
-
-def landing_reference(scenario, ftc_state, t) -> np.ndarray:
-    """(len(t), 3) positions of the emergency landing's reference at times ``t`` after the
-    switch recorded in ``ftc_state`` (the kernel's :func:`_landing_reference`; for a log)."""
-    lp = scenario_parameters(scenario)[PARAMETER_SIZE:PARAMETER_SIZE + LANDING_SIZE]
-    out, buf = np.empty((len(t), 3)), np.empty((3, 3))
-    s = np.asarray(ftc_state, dtype=float)
-    for i, ti in enumerate(np.asarray(t, dtype=float)):
-        _landing_reference(lp, s, float(ti), buf)
-        out[i] = buf[0]
-    return out
-
-
-def initial_ftc_state() -> np.ndarray:
-    """Mode 0 (the primary controller flies), no detection, no switch, no touchdown."""
-    s = np.zeros(FTC_STATE_SIZE)
-    s[1] = s[2] = s[T_TOUCHDOWN] = -1.0
-    return s
-
-
-@loop_njit
-def _rotation_of_thesis_euler(phi, theta, psi, R):
-    """^W R_B (ZYX) from the thesis's φ, θ (= −θ_rh, :mod:`aerialftc.frames`), ψ (kernel)."""
-    th = -theta
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
-                              math.cos(psi), math.sin(psi))  # fmt: skip
-    R[0, 0], R[0, 1], R[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
-    R[1, 0], R[1, 1], R[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
-    R[2, 0], R[2, 1], R[2, 2] = -st, ct * sf, ct * cf
-
-
-@loop_njit
-def _observe_rotors(par, U, est, s, s_new, dt, w_cmd, saturated):
-    """The rotor-speed observer (kernel): the mixer's commands for ``U`` over the estimate
-    ``est`` (2.47, 3.1; :func:`aerialftc.systems.rotors.inverse_mix_into`) through the rotor lag
-    2.88 (:func:`aerialftc.systems.rotors.rotor_lag_step`, exact for a command held over
-    ``dt``) from ``s``'s speeds into ``s_new``'s; ``w_cmd``, ``saturated`` (4) scratch."""
-    inverse_mix_into(par[32:48].reshape((4, 4)), U, est, par[28], par[29], w_cmd, saturated)
-    for i in range(4):
-        j = ROTOR_SPEED + i
-        s_new[j] = rotor_lag_step(s[j], w_cmd[i], dt, par[30], par[31])
-
-
-@loop_njit
-def _strong_pair_short(base, d, tmax):
-    """Whether the strong pair of diagonal ``d`` cannot carry T⁰ alone (kernel;
-    :func:`four_rotor_hover`)."""
-    a, b = (1, 3) if d == 0 else (0, 2)
-    return max(base[d, a], base[d, b]) > tmax
-
-
-@loop_njit
-def _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new):
-    """The four-rotor hover's attitude loop and allocation at one control instant (kernel;
-    module docstring): the two-input LQR gain at the measured spin r on the couples the
-    observed rotors give (into u_a, u_w), the couples u (strong pair) and v (weak pair) within
-    ATTITUDE_SHARE of their pair's top thrust, the thrust scale F/W within every rotor's top
-    k f̂_i² ω_max² less its couple (at least MIN_SCALE), each rotor's thrust clipped to
-    [0, k f̂_i² ω_max²]; U into ``s_new[18:22]``."""
-    kappa, tmax, gamma, k = par[2], par[3], par[26], par[27]
-    xs, ys = par[18:22], par[22:26]
-    ia, ib = (1, 3) if d == 0 else (0, 2)
-    wa, wb = (0, 2) if d == 0 else (1, 3)
-    # the tabulated hover whose spin κ Σ s_i T_i(δ) / γ is the measured r: Σ s_i T_i(δ) = y0 + c δ
-    y0 = c = 0.0
-    for i in range(4):
-        si = 1.0 if i % 2 == 1 else -1.0
-        y0 += si * base[d, i]
-        c += si * (1.0 if i == wa or i == wb else -1.0)
-    G = deltas.shape[1]
-    top = deltas[d, G - 1]
-    de = min(max((gamma * state[20] / kappa - y0) / c, 0.0), top)
-    pos = de * (G - 1) / top if top > 0.0 else 0.0
-    lo = min(int(pos), G - 2)
-    f = pos - lo
-    # the couples the rotors give now (the observer's thrusts k f̂² ω̂², less the hover's own)
-    w = s_new[ROTOR_SPEED:ROTOR_SPEED + 4]
-    Th = s_new[28:32]  # the estimate the mixer divides by
-    ua = 0.5 * k * ((Th[ia] * w[ia]) ** 2 - (Th[ib] * w[ib]) ** 2) - 0.5 * (
-        s_new[10 + ia] - s_new[10 + ib])  # fmt: skip
-    va = 0.5 * k * ((Th[wa] * w[wa]) ** 2 - (Th[wb] * w[wb]) ** 2) - 0.5 * (
-        s_new[10 + wa] - s_new[10 + wb])  # fmt: skip
-    s_new[17], s_new[U_W] = ua, va
-    p, q = state[18], -state[19]  # q_rh = −q_thesis
-    u = v = 0.0
-    for col in range(6):
-        x = p if col == 0 else q if col == 1 else dx if col == 2 else dy if col == 3 else (
-            ua if col == 4 else va)  # fmt: skip
-        u -= ((1.0 - f) * gains[d, lo, col] + f * gains[d, lo + 1, col]) * x
-        v -= ((1.0 - f) * gains[d, lo, 6 + col] + f * gains[d, lo + 1, 6 + col]) * x
-    # the couples first: a thrust above the hover's W is shared in proportion to each rotor's
-    # headroom h_i (equal headroom: the same on every rotor, no moment) within what the couple
-    # raising a rotor leaves it; below W (or where a couple needs it) the hover's thrusts
-    # scale by F/W (at least MIN_SCALE); what still does not fit is clipped per rotor (the
-    # couple realised by the rotor that can move: the fault's transient)
-    W = s_new[22]
-    h_sum = 0.0
-    for i in range(4):
-        h_sum += max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0)
-    dF = F - W
-    for i in range(4):
-        cpl = u if i == ia else -u if i == ib else v if i == wa else -v
-        h = max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0)
-        if h > 0.0:
-            dF = min(dF, (h - COUPLE_RESERVE * max(cpl, 0.0)) * h_sum / h)
-    scale = 1.0 if dF >= 0.0 else max((W + dF) / W, min(F / W, COUPLE_MIN_SCALE))
-    U1 = U2 = U3 = U4 = 0.0
-    for i in range(4):
-        T = scale * s_new[10 + i]
-        if dF > 0.0:
-            T += dF * max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0) / h_sum
-        if i == ia:
-            T += u
-        elif i == ib:
-            T -= u
-        elif i == wa:
-            T += v
-        else:
-            T -= v
-        T = min(max(T, 0.0), tmax * s_new[28 + i] ** 2)  # each rotor within its reach
-        U1 += T
-        U2 += ys[i] * T
-        U3 += xs[i] * T
-        U4 += (1.0 if i % 2 == 1 else -1.0) * T
-    s_new[18], s_new[19], s_new[20], s_new[21] = U1, U2, U3, kappa * U4
-
-
-@loop_njit
-def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt, s_new, R):
-    """One control instant of the switch and the reduced-attitude loop (kernel; the module
-    docstring has the equations). ``s`` the held ftc state (:data:`FTC_STATE_NAMES`), written
-    updated into ``s_new``; ``R`` (:data:`FTC_WORK_SHAPE`) scratch. Its held U (``s_new[18:22]``) is
-    ``U_primary`` itself while the mode is 0. ``par`` is :func:`pack_parameters` then
-    :func:`landing_parameters` (a coverage mission's emergency landing, whose touchdown instant
-    and speed it records in the state, and the attitude's share of the strong rotors)."""
-    for i in range(s.shape[0]):
-        s_new[i] = s[i]
-    m, g, kappa, tmax, Tc, dwell, max_tilt, beta = (par[0], par[1], par[2], par[3], par[4],
-                                                     par[5], par[6], par[7])  # fmt: skip
-    # the rotor-speed observer on what the mixer had over the last period (its U and estimate)
-    on = s[0] >= 0.5
-    _observe_rotors(par, s[18:22] if on else U_primary, s[28:32] if on else est, s, s_new, dt,
-                    R[6], R[7])  # fmt: skip
-    if s[0] < 0.5:  # the primary controller flies: the switch rule
-        below, worst, j = False, 1e300, 0
-        for i in range(4):
-            ratio = est[i] / thr[i]
-            if est[i] < thr[i]:
-                below = True
-            if ratio < worst:
-                worst, j = ratio, i
-        if below:
-            if s[1] < 0.0:
-                s_new[1] = t
-            s_new[3] = s[3] + 1.0
-        else:
-            s_new[1], s_new[3] = -1.0, 0.0
-        if s_new[3] < dwell:
-            for i in range(4):
-                s_new[18 + i] = U_primary[i]
-                s_new[28 + i] = est[i]
-            return
-        for i in range(4):  # the mixer divides by the estimate of the switch from now on
-            s_new[28 + i] = est[i]
-        d = j % 2  # rotors 1, 3 (0-based 0, 2) → diagonal 0; rotors 2, 4 → diagonal 1
-        w0, w1 = (0, 2) if d == 0 else (1, 3)
-        four = _strong_pair_short(base, d, tmax)
-        if four:  # equal headroom on the strong pair and on the weak pair at f̂'s reach
-            s0, s1 = (1, 3) if d == 0 else (0, 2)
-            need = max(base[d, s0], base[d, s1]) - tmax
-            reach = min(tmax * est[w0] * est[w0] - base[d, w0],
-                        tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
-            delta = 0.5 * (need + reach)
-        else:
-            delta = min(beta * tmax * est[w0] * est[w0] - base[d, w0],
-                        beta * tmax * est[w1] * est[w1] - base[d, w1])  # fmt: skip
-        delta = min(max(delta, 0.0), deltas[d, deltas.shape[1] - 1])
-        G = deltas.shape[1]
-        step = deltas[d, G - 1] / (G - 1) if G > 1 else 0.0
-        pos = delta / step if step > 0.0 else 0.0
-        lo = min(int(pos), G - 2) if G > 1 else 0
-        f = pos - lo if G > 1 else 0.0
-        for c in range(5):  # the two-rotor hover's gain (the four-rotor one: on the spin)
-            s_new[5 + c] = 0.0 if four else ((1.0 - f) * gains[d, lo, c]
-                                             + f * gains[d, min(lo + 1, G - 1), c])  # fmt: skip
-        for i in range(4):
-            weak = (i == w0) or (i == w1)
-            s_new[10 + i] = base[d, i] + (delta if weak else -delta)
-            if weak and est[i] < LOST_ESTIMATE:
-                s_new[10 + i] = 0.0
-        s_new[0], s_new[2], s_new[4] = 1.0 + d, t, delta
-        s_new[14] = s_new[15] = s_new[16] = s_new[17] = 0.0
-        s_new[23], s_new[24], s_new[25] = state[0], state[1], state[2]
-        wsum = 0.0
-        for i in range(4):
-            wsum += s_new[10 + i]
-        s_new[22] = wsum
-    # the reduced-attitude loop
-    d = int(s_new[0] + 0.5) - 1
-    kp, kd, ki, ilim = par[8:11], par[11:14], par[14:17], par[17]
-    xs, ys = par[18:22], par[22:26]
-    lp = par[PARAMETER_SIZE:PARAMETER_SIZE + LANDING_SIZE]
-    rf = R[3:6]  # rows: position, velocity, acceleration references
-    if lp[0] > 0.5:  # a coverage mission: the emergency landing
-        sinking = _landing_reference(lp, s_new, t, rf)
-        if sinking and s_new[T_TOUCHDOWN] < 0.0 and state[2] <= lp[3]:
-            s_new[T_TOUCHDOWN] = t
-            s_new[T_TOUCHDOWN + 1] = math.sqrt(state[6] ** 2 + state[7] ** 2 + state[8] ** 2)
-    else:
-        for i in range(3):
-            rf[0, i], rf[1, i], rf[2, i] = ref[i], ref[4 + i], ref[8 + i]
-    ax = ay = az = 0.0
-    for i in range(3):
-        e = rf[0, i] - state[i]
-        ev = rf[1, i] - state[6 + i]
-        integ = min(max(s[14 + i] + dt * e, -ilim), ilim) if s[0] >= 0.5 else 0.0
-        s_new[14 + i] = integ
-        acc = kp[i] * e + kd[i] * ev + ki[i] * integ + rf[2, i]
-        if i == 0:
-            ax = acc
-        elif i == 1:
-            ay = acc
-        else:
-            az = acc + g
-    az = max(az, 0.3 * g)
-    h = math.sqrt(ax * ax + ay * ay)
-    hmax = math.tan(max_tilt) * az
-    if h > hmax:
-        ax, ay = ax * hmax / h, ay * hmax / h
-    na = math.sqrt(ax * ax + ay * ay + az * az)
-    nx, ny, nz = ax / na, ay / na, az / na
-    _rotation_of_thesis_euler(state[3], state[4], state[5], R)
-    dx = R[0, 0] * nx + R[1, 0] * ny + R[2, 0] * nz  # d = ^W R_Bᵀ n_des
-    dy = R[0, 1] * nx + R[1, 1] * ny + R[2, 1] * nz
-    F = m * (R[0, 2] * ax + R[1, 2] * ay + R[2, 2] * az)
-    F = max(F, 0.0)
-    if _strong_pair_short(base, d, tmax):
-        _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new)
-        return
-    p, q, ua = state[18], -state[19], s[17] if s[0] >= 0.5 else 0.0  # q_rh = −q_thesis
-    u = -(s_new[5] * p + s_new[6] * q + s_new[7] * dx + s_new[8] * dy + s_new[9] * ua)
-    # the attitude first: the couple may use ATTITUDE_SHARE of the strong rotors' top thrust;
-    # the thrust scale F/W then takes what is left (at least MIN_SCALE of the hover thrust)
-    ia, ib = (1, 3) if d == 0 else (0, 2)
-    t_hi = max(s_new[10 + ia], s_new[10 + ib])
-    t_lo = min(s_new[10 + ia], s_new[10 + ib])
-    u_max = par[PARAMETER_SIZE + LANDING_SIZE] * tmax
-    u = min(max(u, -u_max), u_max)
-    scale = min(F / s_new[22], (tmax - abs(u)) / t_hi)
-    scale = max(scale, par[PARAMETER_SIZE + 1 + LANDING_SIZE])
-    room = max(min(tmax - scale * t_hi, scale * t_lo), 0.0)
-    u = min(max(u, -room), room)
-    s_new[17] = ua + (u - ua) * (1.0 - math.exp(-dt / Tc))
-    U1 = U2 = U3 = U4 = 0.0
-    for i in range(4):
-        T = scale * s_new[10 + i]
-        if i == ia:
-            T += u
-        elif i == ib:
-            T -= u
-        U1 += T
-        U2 += ys[i] * T
-        U3 += xs[i] * T
-        U4 += (1.0 if i % 2 == 1 else -1.0) * T
-    s_new[18], s_new[19], s_new[20], s_new[21] = U1, U2, U3, kappa * U4
-
-
-@njit
-def ftc_update(table, state, ref, est, U_primary, s, t, dt):
-    """:func:`ftc_step` on fresh buffers (the LeafSystem's and the tests' entry): the new state."""
-    s_new = np.empty_like(s)
-    ftc_step(table[0], table[1], table[2], table[3], table[4], state, ref, est, U_primary, s, t,
-             dt, s_new, np.empty(FTC_WORK_SHAPE))  # fmt: skip
-    return s_new
 
 
 class ReducedAttitudeFtc(LeafSystem):
@@ -890,15 +497,13 @@ class ReducedAttitudeFtc(LeafSystem):
 
 
 __all__ = [
-    "FTC_STATE_NAMES",
     "DesignTable",
     "ReducedAttitudeFtc",
     "RelaxedHover",
     "base_thrusts",
     "design_table",
-    "ftc_step",
-    "ftc_update",
     "relaxed_hover",
     "spin_rate",
     "switch_thresholds",
+    "yaw_lost_bounds",
 ]

@@ -10,21 +10,28 @@ from aerialftc.diagrams.flight import simulate
 from aerialftc.scenario import ScenarioError, load_scenario, scenario_from_mapping
 from aerialftc.systems.faults import RotorFault
 from aerialftc.systems.feasibility import centre_of_mass, feasibility_limit
-from aerialftc.systems.reduced_attitude import (
+from aerialftc.systems.ftc_kernel import (
     FTC_STATE_NAMES,
-    MIN_SPIN,
-    NN_SWITCH_MARGIN,
     U_SLICE,
-    base_thrusts,
-    design_table,
-    four_rotor_hover,
+    WEAK_MARGIN,
+    YAW_LOST,
     ftc_update,
     initial_ftc_state,
     landing_parameters,
+)
+from aerialftc.systems.reduced_attitude import (
+    MIN_SPIN,
+    NN_SWITCH_MARGIN,
+    YAW_LOST_BAND,
+    base_thrusts,
+    cached_design_table,
+    design_table,
+    four_rotor_hover,
     max_delta,
     relaxed_hover,
     spin_rate,
     switch_thresholds,
+    yaw_lost_bounds,
 )
 from aerialftc.vehicles import CRAZYFLIE, GRAVITY, LARGE_AM
 
@@ -101,8 +108,9 @@ def test_switch_rule_dwell_then_never_back():
     names = dict(zip(FTC_STATE_NAMES, s, strict=True))
     assert names["t_detect"] == pytest.approx(0.006) and names["t_switch"] == pytest.approx(0.014)
     assert times.index(1.0) == 4  # the fifth instant below
-    # δ = 0 (WEAK_MARGIN 0: the weak pair at T⁰), and rotor 3, estimated below LOST_ESTIMATE,
-    # is off (T⁰'s 0.077 N through ω/f̂ with f̂ = 1e-3 would be the top speed)
+    # δ = 0 (β k f̂_3² ω_max² with f̂_3 = 1e-3 lies below T⁰_3: the weak pair at T⁰), and rotor
+    # 3, estimated below LOST_ESTIMATE, is off (T⁰'s 0.077 N through ω/f̂ with f̂ = 1e-3 would be
+    # the top speed)
     expected = t.base[0].copy()
     expected[2] = 0.0
     assert names["delta"] == 0.0 and np.array_equal(s[10:14], expected)
@@ -134,6 +142,93 @@ def test_neural_fdd_switches_below_the_limit_less_its_margin():
     assert mode_after(perfect, dip, 250) != 0.0  # the perfect FDD's rule switches on it
     assert mode_after(nn, dip, 250) == 0.0  # 0.5 s below the yaw-held limit: no switch
     assert mode_after(nn, np.array([1.0, 1.0, 1.0, 1e-3]), 5) == 2.0  # latched: diagonal 1
+
+def _mode_after(arrays, state, ref, est, U, n):
+    s = initial_ftc_state()
+    for k in range(n):
+        s = ftc_update(arrays, state, ref, est, U, s, 0.002 * k, 0.002)
+    return s
+
+
+def test_weak_pair_carries_beta_of_what_its_estimate_leaves():
+    """A partial loss past the limit (f̂_3 = 0.6): the two-rotor hover's weak pair carries
+    δ = min_i(β k f̂_i² ω_max² − T⁰_i) above T⁰ (β = WEAK_MARGIN), the strong pair δ less, so
+    the thrust and the moment balance about the CoM are T⁰'s."""
+    arrays, t = _table()
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2] = ref[2] = 2.0
+    f = np.array([1.0, 1.0, 0.6, 1.0])
+    s = _mode_after(arrays, state, ref, f, np.array([V.mass * GRAVITY, 0, 0, 0]), 6)
+    assert s[0] == 1.0
+    tmax = V.k * V.omega_max**2
+    delta = min(WEAK_MARGIN * tmax * f[0] ** 2 - t.base[0, 0],
+                WEAK_MARGIN * tmax * f[2] ** 2 - t.base[0, 2])  # fmt: skip
+    assert 0.0 < delta < t.deltas[0, -1]
+    names = dict(zip(FTC_STATE_NAMES, s, strict=True))
+    assert names["delta"] == pytest.approx(delta, rel=1e-12)
+    T = s[10:14]
+    np.testing.assert_allclose(T, t.base[0] + delta * np.array([1, -1, 1, -1]), rtol=1e-12)
+    pos = V.rotor_positions
+    np.testing.assert_allclose([T.sum(), pos[:, 0] @ T, pos[:, 1] @ T],
+                               [t.base[0].sum(), pos[:, 0] @ t.base[0], pos[:, 1] @ t.base[0]],
+                               atol=1e-12)  # fmt: skip
+
+
+def test_yaw_lost_rule_of_the_neural_fdd():
+    """The neural FDD's table carries the yaw-lost bounds 1 − L*_i + YAW_LOST_BAND; with rotor
+    3 estimated between its switch threshold and that bound (the estimator's unresolved
+    31-35 % losses) the switch fires after the dwell only when the yaw error passes YAW_LOST,
+    the mixer saturates rotor 3 and the other diagonal is estimated healthy; the perfect FDD's
+    table has no bounds (the rule off)."""
+    nn = cached_design_table(V, 0.002, "nn")
+    np.testing.assert_allclose(nn.thresholds[4:], yaw_lost_bounds(V), atol=0)
+    np.testing.assert_allclose(yaw_lost_bounds(V), switch_thresholds(V) + YAW_LOST_BAND)
+    assert cached_design_table(V, 0.002, "perfect").thresholds.size == 4
+    perfect, _ = _table()
+    arrays = (nn.base, nn.deltas, nn.gains, nn.thresholds, perfect[4])
+    ref, state = np.zeros(12), np.zeros(21)
+    state[2] = ref[2] = 2.0
+    est = np.array([1.0, 1.0, switch_thresholds(V)[2] + 0.01, 1.0])  # above both thresholds
+    W = V.mass * GRAVITY
+    saturating, inside = np.array([1.15 * W, 0, 0, 0]), np.array([0.9 * W, 0, 0, 0])
+
+    def mode(yaw_deg, e=est, U=saturating, table=arrays):
+        st = state.copy()
+        st[5] = np.radians(yaw_deg)
+        return _mode_after(table, st, ref, e, U, 6)[0]
+
+    assert mode(np.degrees(YAW_LOST) + 1.0) == 1.0  # diagonal 0: rotors 1 and 3
+    assert mode(-np.degrees(YAW_LOST) - 1.0) == 1.0  # either sign, wrapped
+    assert mode(np.degrees(YAW_LOST) - 1.0) == 0.0
+    assert mode(13.0, U=inside) == 0.0  # rotor 3 not saturated
+    assert mode(13.0, e=np.array([1.0, yaw_lost_bounds(V)[1] - 0.01, est[2], 1.0])) == 0.0
+    assert mode(13.0, e=np.array([1.0, 1.0, yaw_lost_bounds(V)[2] + 0.01, 1.0])) == 0.0
+    assert mode(13.0, table=perfect) == 0.0
+
+
+def test_yaw_lost_rule_flies_a_loss_the_estimator_cannot_resolve():
+    """am-hover-fault, neural FDD, rotor 1 losing 34 % (yaw-held limit 31.6 %): the estimate
+    stays above the threshold and the detector (trained from 34 %) does not latch; the yaw-lost
+    rule switches within a second of the onset and the vehicle hovers within 0.5 m from 3 s
+    after it (without the rule it crashed 2.4 s after the onset: the constant's comment)."""
+    from aerialftc import engine
+
+    s = load_scenario("am-hover-fault").replace(
+        duration=15.0, fdd="nn", reduced_attitude=True, body_drag=True,
+        faults=(RotorFault(1, 0.34, 9.0),))  # fmt: skip
+    log = engine.fly(s)
+    assert log.status == "completed"
+    fs = log.signals["ftc_state"]
+    names = list(FTC_STATE_NAMES)
+    t_switch = fs[-1, names.index("t_switch")]
+    assert fs[-1, 0] == 1.0 and 0.2 < t_switch - 9.0 < 1.0
+    est = log.signals["effectiveness_estimate"][:, 0]
+    assert est[(log.t > 9.0) & (log.t < t_switch)].min() > switch_thresholds(V, fdd="nn")[0]
+    late = log.t >= 12.0
+    sig = log.signals
+    err = np.linalg.norm(sig["state"][late, :3] - sig["reference"][late, :3], axis=1)
+    assert err.max() < 0.5
+
 
 def test_four_rotor_hover_against_its_closed_form():
     """CRAZYFLIE's strong pair cannot carry T⁰ (79 % of the weight), LARGE_AM's can; a 45 %
@@ -326,7 +421,6 @@ def test_a_held_arm_posture_moves_the_switch_thresholds_with_the_yaw_held_limit(
     for bit as without the switch, where with the stowed arm's thresholds it switched 8 ms in
     (and crashed: the relaxed hover of the stowed arm with the arm extended)."""
     from aerialftc import engine
-    from aerialftc.systems.reduced_attitude import cached_design_table
 
     s = _held_posture(0.32)
     q = np.asarray(s.ftc_arm_posture)
