@@ -62,7 +62,8 @@ Layout (all sections but ``mission`` optional)::
     [arm_recovery]             # the arm as a recovery actuator (systems.arm_recovery)
     threshold = 0.8            # move the arm when the FDD's estimate of a rotor drops below
                                # (default: off; needs fdd perfect or nn and an arm)
-    move_time = 1.5            # s, the min-snap move to the recovery posture
+    move_time = 1.5            # s, the min-snap move to the recovery posture (and, under
+                               # [ftc] reduced_attitude, back to stowed at the switch)
     [noise]                    # uniform bounded sensor noise on the state the controller sees
     position = 0.0             # m; also angle (rad), velocity (m/s), rate (rad/s),
                                # accel (m/s²), angular_accel (rad/s²)

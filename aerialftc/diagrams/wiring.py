@@ -103,7 +103,8 @@ def add_arm_reference(builder, handles, scenario: Scenario, windows, signals: di
         arm_ref = b.AddNamedSystem("arm_schedule", JointScheduleSource(v, windows))
     if scenario.arm_recovery.active:  # the FDD-triggered recovery posture (8.2)
         arm_ref = add_arm_recovery(b, scenario, windows, arm_ref, signals)
-    if scenario.reduced_attitude and scenario.ftc_arm_posture:  # stowed at the switch
+    if scenario.reduced_attitude and (scenario.ftc_arm_posture or scenario.arm_recovery.active):
+        # stowed at the switch: a held posture, or the recovery's posture (after its move)
         from aerialftc.systems.arm_recovery import ArmStow
         from aerialftc.systems.ftc_kernel import FTC_STATE_SIZE
 

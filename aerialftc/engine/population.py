@@ -485,7 +485,8 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     rows: off), the min-snap profile, and the log of its state (``bd`` rows when on); with
     ``[ftc] arm_posture`` under the reduced-attitude switch, the stow at the switch instead
     (:class:`~aerialftc.systems.arm_recovery.ArmStow`: [0.5, move time, 1], the stowed
-    posture as the one row)."""
+    posture as the one row); with ``[arm_recovery]`` under the switch the recovery, then the
+    stow at the switch ([threshold, move time, 2], the stowed posture as a 17th row)."""
     from aerialftc.systems.arm_recovery import blend_coefficients, window_table
     from aerialftc.systems.feasibility import recovery_posture_table
 
@@ -499,8 +500,12 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     if not spec.active or v.arm is None:
         return (np.zeros(2), np.zeros((0, 2)), np.zeros((0, n)), blend_coefficients(),
                 np.zeros((0, 1, 3 + 2 * n)))  # fmt: skip
-    return (np.array([spec.threshold, spec.move_time]), window_table(arm_windows(scenario)),
-            np.ascontiguousarray(recovery_posture_table(v)), blend_coefficients(),
+    postures = np.ascontiguousarray(recovery_posture_table(v))
+    par = np.array([spec.threshold, spec.move_time])
+    if scenario.reduced_attitude:  # the recovery, then the stow at the switch (the last row)
+        postures = np.vstack([postures, np.asarray(v.arm.stowed, dtype=float).reshape(1, n)])
+        par = np.array([spec.threshold, spec.move_time, 2.0])
+    return (par, window_table(arm_windows(scenario)), postures, blend_coefficients(),
             np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
 
 

@@ -231,12 +231,22 @@ def _recovery_tick(rec, rstate, t, estimate, mode, mission, rnew, rbuf):
     :class:`aerialftc.systems.arm_recovery.ArmRecovery`): ``rstate`` from the estimate and the
     mission's joint reference at ``t``; nothing when the scenario has no ``[arm_recovery]``.
     In its stow form (``rec``'s parameters [0.5, move time, 1]: :class:`~aerialftc.systems.
-    arm_recovery.ArmStow`) the switch's held ``mode`` starts the move to the stowed posture."""
+    arm_recovery.ArmStow`) the switch's held ``mode`` starts the move to the stowed posture;
+    in its recovery-then-stow form ([threshold, move time, 2]: ArmRecovery then ArmStow, as
+    the diagram chains them) ``rstate`` holds both moves' states, the recovery's first, and the
+    stow starts from the recovery's reference at ``t`` (from its state before this update)."""
     par, windows, postures, coeffs = rec[0], rec[1], rec[2], rec[3]
     if postures.shape[0] == 0:
         return
-    if par.shape[0] > 2 and par[2] > 0.5:
-        stow_update_into(rstate, t, mode, mission, postures[0], rnew)
+    stowed = postures[postures.shape[0] - 1]  # the stow forms' last row
+    if par.shape[0] > 2 and par[2] > 1.5:
+        m = rstate.shape[0] // 2
+        recovery_output_into(rstate[:m], t, mission, coeffs, par[1], rbuf)
+        stow_update_into(rstate[m:], t, mode, rbuf, stowed, rnew[m:])
+        recovery_update_into(rstate[:m], t, estimate, par[0], mission, windows, postures,
+                             coeffs, par[1], rnew[:m], rbuf)  # fmt: skip
+    elif par.shape[0] > 2 and par[2] > 0.5:
+        stow_update_into(rstate, t, mode, mission, stowed, rnew)
     else:
         recovery_update_into(rstate, t, estimate, par[0], mission, windows, postures, coeffs,
                              par[1], rnew, rbuf)  # fmt: skip
@@ -247,11 +257,29 @@ def _recovery_tick(rec, rstate, t, estimate, mode, mission, rnew, rbuf):
 @loop_njit
 def _recovery_reference(rec, rstate, t, mission, out):
     """The joint reference the servo gets at ``t`` (kernel; :class:`aerialftc.systems.
-    arm_recovery.ArmRecovery`'s output): ``mission`` until a recovery move starts."""
-    if rstate.shape[0] == 0 or rstate[0] == 0.0:
+    arm_recovery.ArmRecovery`'s output): ``mission`` until a recovery move starts; in the
+    recovery-then-stow form the recovery's until the stow starts, then the stow's move."""
+    if rstate.shape[0] == 0:
+        return mission
+    if rec[0].shape[0] > 2 and rec[0][2] > 1.5:
+        m = rstate.shape[0] // 2
+        if rstate[m] != 0.0:  # the stow has started: its move alone
+            recovery_output_into(rstate[m:], t, mission, rec[3], rec[0][1], out)
+            return out
+        rstate = rstate[:m]
+    if rstate[0] == 0.0:
         return mission
     recovery_output_into(rstate, t, mission, rec[3], rec[0][1], out)
     return out
+
+
+@loop_njit
+def _recovery_log_start(rec, rstate):
+    """Where the recovery state the log keeps starts in ``rstate`` (the diagram's
+    ``recovery_state``: the last block's, the stow's in the recovery-then-stow form)."""
+    if rec[0].shape[0] > 2 and rec[0][2] > 1.5:
+        return rstate.shape[0] // 2
+    return 0
 
 
 @loop_njit
@@ -338,7 +366,7 @@ def _fly(b, codes, vt, G, sched, noise, mats, params, ratio, n_steps, logs, deta
                     _log_row(jref_log, b, k, _recovery_reference(rec, rstate, n * h, mission,
                                                                  rout))  # fmt: skip
             if rec_log.shape[0] > 0:
-                _log_row(rec_log, b, k, rstate)
+                _log_row(rec_log, b, k, rstate[_recovery_log_start(rec, rstate):])
             if ftc_log.shape[0] > 0:
                 _log_row(ftc_log, b, k, fs)
         if n == n_steps or stopped:
@@ -537,7 +565,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     e, z = np.empty, np.zeros  # scratch, and the state buffers at their initial values
     x0, quat0, omega0, U0 = init
     n_xd, n2 = fw[1].shape[0], 2 * n_arm
-    n_r = 3 + n2 if n_rec else 0
+    n_r = (3 + n2) * (2 if rec[0].shape[0] > 2 and rec[0][2] > 1.5 else 1) if n_rec else 0
     flat = (z(n_fs), np.full(n_fs, -1.0), e(6), e(3), np.ones(4), nn[4][1:5].copy(), np.ones(4),
             e(13), e(6), e(3), e(3), fw[1].copy(), e(n_xd), e(CONTROLLER_WORK), e(4), e(4),
             x0.copy(), e(12), x0[0:3].copy(), z(3), z(3), quat0.copy(), e(4), omega0.copy(), e(4),

@@ -268,8 +268,10 @@ class ArmStow(_ArmMove):
     """The arm's return to its stowed posture at the reduced-attitude switch (issue 28): a
     held posture (``[ftc] arm_posture``, e.g. the recovery posture of 8.2) moves the centre of
     mass off the strong pair's axis, where the relaxed hover saturates a strong rotor; stowed,
-    the relaxed hover is the stowed arm's (DESIGN-NOTES). Inputs ``joint_reference`` (2n) and
-    ``ftc_state`` (the switch's, ``ftc_size`` long, its mode first); outputs ``joint_reference``
+    the relaxed hover is the stowed arm's (DESIGN-NOTES); after :class:`ArmRecovery` (an active
+    ``[arm_recovery]`` under the switch) it stows from the recovery's reference. Inputs
+    ``joint_reference`` (2n) and ``ftc_state`` (the switch's, ``ftc_size`` long, its mode
+    first); outputs ``joint_reference``
     (2n: the input until the switch, then the min-snap move of ``move_time`` s to the stowed
     posture) and ``recovery_state`` (3 + 2n, :func:`recovery_output_into`'s layout)."""
 

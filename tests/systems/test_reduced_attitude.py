@@ -468,3 +468,38 @@ def test_an_arm_posture_round_trips_through_the_scenario_file(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     assert load_scenario(path).ftc_arm_posture == s.ftc_arm_posture
+
+
+def test_the_recovery_then_the_stow_in_both_engines():
+    """``[arm_recovery]`` under the switch: a 25 % loss of rotor 2 at 5 s (within its limit)
+    moves the arm to rotor 2's recovery posture (8.2), the total loss at 9 s switches, and
+    the arm then returns from that posture to the stowed one (ArmRecovery then ArmStow in the
+    diagram; the fast engine's recovery-then-stow slot): stowed 1.5 s after the switch, the
+    hover point held within 0.1 m from 3 s after the loss, the engines within 1e-8 m and rad of
+    each other and their joint references and recovery states equal."""
+    from aerialftc import engine
+    from aerialftc.systems.arm_recovery import ArmRecoverySpec
+    from aerialftc.systems.feasibility import recovery_posture
+
+    s = load_scenario("am-hover-fault").replace(
+        duration=14.0, fdd="perfect", reduced_attitude=True, body_drag=True,
+        faults=(RotorFault(2, 0.25, 5.0), RotorFault(2, 0.0, 9.0, kind="total")),
+        arm_recovery=ArmRecoverySpec(0.9, 1.5))  # fmt: skip
+    a, b = engine.fly(s), simulate(s)
+    assert a.status == b.status == "completed"
+    d = a.signals["state"][:, :6] - b.signals["state"][:, :6]
+    d[:, 5] = np.angle(np.exp(1j * d[:, 5]))
+    assert np.abs(d).max() < 1e-8
+    for name in ("joint_reference", "recovery_state"):
+        np.testing.assert_array_equal(a.signals[name], b.signals[name])
+    jref, t = a.signals["joint_reference"], a.t
+    q2 = recovery_posture(V, (2,))[0]
+    np.testing.assert_allclose(jref[np.searchsorted(t, 8.9), :2], q2, atol=1e-12)
+    t_switch = a.signals["ftc_state"][-1, list(FTC_STATE_NAMES).index("t_switch")]
+    assert 9.0 < t_switch < 9.02
+    after = t >= t_switch + 1.5 + 0.01
+    np.testing.assert_allclose(jref[after, :2], np.broadcast_to(V.arm.stowed, (after.sum(), 2)),
+                               atol=1e-12)  # fmt: skip
+    late = t >= 12.0
+    err = np.linalg.norm(a.signals["state"][late, :3] - a.signals["reference"][late, :3], axis=1)
+    assert err.max() < 0.1
