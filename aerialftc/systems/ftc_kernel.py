@@ -36,12 +36,20 @@ WEAK_MARGIN = 0.3
 # rotors 2 and 3 survive with the perfect FDD)
 LOST_ESTIMATE = 0.05
 DWELL = 0.01  # s, the estimate stays below the yaw-held limit this long before the switch
-# the yaw-lost rule (module docstring; the neural FDD's second switch rule): measured on
-# am-hover-fault (study envelope, nn, 30 s, losses 0-100 %, rotors and diagonal pairs): with it
-# every one of 102 flights beyond the yaw-held limit survives, without it 6 failed (rotor 1 at
-# 32-35 %, rotor 2 at 32 %, rotor 3 at 32-34 %: the switch came 1.9-7.9 s after the onset); the
-# 0-30 % losses fly as without it (their largest yaw error 9.0°)
+# the attitude-lost rule (reduced_attitude's module docstring; the second switch rule): its yaw
+# error, measured on am-hover-fault (study envelope, nn, 30 s, 30-100 % by 1-2 pp, rotors and
+# diagonal pairs): with it every one of 102 flights beyond the yaw-held limit survives, without
+# it 6 failed (rotor 1 at 32-35 %, rotor 2 at 32 %, rotor 3 at 32-34 %: the switch came 1.9-7.9 s
+# after the onset); the 0-30 % losses fly as without it (their largest yaw error 9.0°)
 YAW_LOST = math.radians(12.0)
+# the attitude-lost rule's tilt (module docstring of reduced_attitude): measured (hover-CRAZYFLIE,
+# AISMC_p of table 7.2 in the six-DoF structure, perfect FDD, 5-20 % on every rotor and diagonal
+# pair): without it 21 of 30 flights diverge or crash under the SMC within the yaw-held limit
+# (20.4 %); with 20°, 14°, 12°, 10°, 8°: 13, 4, 4, 2, 0 fail (the switch 0.1-0.3 s after the
+# onset). 12° because farm-coverage's turns tilt LARGE_AM to 8.3° with a 20 % loss of rotor 2
+# or 3 saturating it (with 8° those flights switched at 342 s and landed; with 12° they
+# complete, and the 29 % ones, which crash without the rule, switch and land)
+TILT_LOST = math.radians(12.0)
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
 ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
 MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
@@ -342,12 +350,14 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
                 below = True
             if ratio < worst:
                 worst, j = ratio, i
-        # yaw lost (the neural FDD's second rule): the yaw error past YAW_LOST while the rotor
-        # nearest its limit is estimated below its bound and the mixer saturates it
+        # attitude lost (the second rule): the yaw error past YAW_LOST or the tilt past
+        # TILT_LOST while the rotor nearest its limit is estimated below its bound, the mixer
+        # saturates it and the other diagonal (the strong pair) is estimated at its bounds
         ey = abs(wrap_angle(state[5] - ref[3]))
-        k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)  # the other diagonal: the strong pair
-        if (thr.shape[0] > 4 and ey > YAW_LOST and est[j] < thr[4 + j] and R[7, j] > 0.5
-                and est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1]):
+        tilt = math.acos(min(math.cos(state[3]) * math.cos(state[4]), 1.0))
+        k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)
+        if (thr.shape[0] > 4 and (ey > YAW_LOST or tilt > TILT_LOST) and est[j] < thr[4 + j]
+                and R[7, j] > 0.5 and est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1]):
             below = True
         if below:
             if s[1] < 0.0:

@@ -96,20 +96,28 @@ the perfect FDD and the neural one alike. With the neural FDD (``fdd="nn"``) the
 yaw-held limit can sit below 1 − L*_i (measured: 0.678 for 486 ms on a 29 % loss of rotor 4 in
 farm-coverage, against rotor 4's 0.6835), and a switch there would change a flight the
 sliding-mode controller flies; its total-loss detector's latch (:mod:`aerialftc.fdd.total_loss`:
-the lost rotor's estimate at the 1e-3 floor) lies below any threshold. The neural FDD has a
-second rule, *yaw lost*: the yaw error |ψ − ψ_ref| past :data:`YAW_LOST` while the rotor j of
-the smallest ratio is estimated below 1 − L*_j + :data:`YAW_LOST_BAND`, the mixer saturates it
-(its command for the SMC's U over f̂ leaves [ω_min, ω_max]) and both rotors of the other
-diagonal are estimated at or above their own bounds (a strong pair the estimate calls healthy:
-with an adjacent pair faulted the yaw-free limit is the yaw-held one, and the switch cannot
-help) — the symptom of a yaw-held hover that the rotors cannot give, where the estimator cannot
-resolve the loss: its estimates of losses of 31-35 % sit at 0.67-0.70, within 0.02 of the
-limits, so it neither crosses the threshold nor latches the detector (trained from 34 %) for
-seconds, and the SMC flies on saturated while the yaw error grows (measured, am-hover-fault,
-nn: the largest yaw error of a loss within the limit, 0-30 % and every rotor, 9.0° at rotor 2's
-30 %, its limit 30.3 %; beyond it 12° is passed 0.5-0.9 s after the onset, with 10-14° of tilt
-and 0.1-0.3 m of sink still recoverable). The bounds ride in ``thr[4:8]`` (no elements: the
-rule off, the perfect FDD's table).
+the lost rotor's estimate at the 1e-3 floor) lies below any threshold. A second rule,
+*attitude lost*, fires for both FDDs: the yaw error |ψ − ψ_ref| past :data:`YAW_LOST` or the
+tilt past :data:`TILT_LOST` while the rotor j of the smallest ratio is estimated below its
+bound (:func:`attitude_lost_bounds`: any reported loss for the perfect FDD, 1 − L*_j +
+:data:`YAW_LOST_BAND` for the neural one), the mixer saturates it (its command for the SMC's U
+over f̂ leaves [ω_min, ω_max]) and both rotors of the other diagonal are estimated at or above
+their bounds (a strong pair the estimate calls healthy: with an adjacent pair faulted the
+yaw-free limit is the yaw-held one, and the switch cannot help). It is the symptom of a
+sliding-mode controller that is losing the vehicle with a rotor it cannot drive further,
+which the estimate alone does not show in two cases: (1) the neural estimator cannot resolve
+LARGE_AM's losses of 31-35 %: its estimates sit at 0.67-0.70, within 0.02 of the limits, so it
+neither crosses the threshold nor latches the detector (trained from 34 %) for seconds, and the
+SMC flies on saturated while the yaw error grows (measured, am-hover-fault, nn: the largest yaw
+error of a loss within the limit, 0-30 % and every rotor, 9.0° at rotor 2's 30 %, its limit
+30.3 %; beyond it 12° is passed 0.5-0.9 s after the onset, with 10-14° of tilt and 0.1-0.3 m
+of sink still recoverable); (2) the Crazyflies' six-DoF SMC (table 7.2 / 7.3 gains, tuned in
+the firmware structure) diverges on losses far within the yaw-held limit (CRAZYFLIE from 5 %,
+CRAZYFLIE_AM from 5.5 %: tilt past 80° 0.4 s after the onset), where the four-rotor hover of
+a small loss, near the yaw-held hover with a slow spin, holds. So a fault within the yaw-held
+limit flies bit for bit as without the switch unless the SMC is losing the vehicle (measured:
+LARGE_AM's losses of 0-30 % on every rotor and pair, perfect FDD: no switch). The bounds ride
+in ``thr[4:8]`` (no elements: the rule off, :func:`design_table`'s default).
 
 Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
 structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
@@ -157,7 +165,8 @@ MIN_SPIN = 8.0  # rad/s, the least relaxed-hover spin the one-input attitude loo
 # single rotors from 35-40 % (their estimate falls below the threshold too late, the detector
 # latches from 50 %)
 NN_SWITCH_MARGIN = 0.015
-YAW_LOST_BAND = 0.15  # the rotor's estimate lies this far above 1 − L*_i at most (a loss ≥ 15 %)
+YAW_LOST_BAND = 0.15  # nn: the rotor's estimate this far above 1 − L*_i at most (a loss ≥ 15 %)
+PERFECT_LOST_BOUND = 0.99  # perfect FDD: the rotor's estimate below this (a loss ≥ 1 %)
 GRID = 9  # equilibria tabulated over δ per diagonal
 # LQR weights on (p, q [rad/s], d_x, d_y [-], u_a [N]) and on u [N]
 LQR_WEIGHTS = (np.array([1.0 / 4.0**2, 1.0 / 4.0**2, 1.0 / 0.05**2, 1.0 / 0.05**2, 0.0]),
@@ -345,7 +354,7 @@ def max_delta(vehicle: Vehicle, diagonal: int, arm_q=None) -> float:
 class DesignTable:
     """The arrays :func:`ftc_step` reads: per diagonal T⁰ (2, 4), the δ grid (2, GRID), the
     gains (2, GRID, :data:`GAIN_SIZE`: the two-rotor hover's 5 first, then zeros); the switch
-    thresholds (4; then the yaw-lost rule's bounds, 4, with the neural FDD) and the scalar
+    thresholds (4; then the attitude-lost rule's bounds, 4, in the flights' tables) and the scalar
     parameters (see :func:`pack_parameters`)."""
 
     base: np.ndarray
@@ -366,10 +375,14 @@ def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.
                      - margin for i in range(4)])  # fmt: skip
 
 
-def yaw_lost_bounds(vehicle: Vehicle, arm_q=None) -> np.ndarray:
-    """1 − L*_i + :data:`YAW_LOST_BAND` (4): below it a rotor's estimate may fire the yaw-lost
-    rule (the neural FDD's; module docstring)."""
-    return switch_thresholds(vehicle, arm_q) + YAW_LOST_BAND
+def attitude_lost_bounds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.ndarray:
+    """The estimates (4) below which a rotor may fire the attitude-lost rule (module
+    docstring): :data:`PERFECT_LOST_BOUND` for the perfect FDD (a rotor it reports faulted at
+    all), 1 − L*_i + :data:`YAW_LOST_BAND` for the neural one (its estimates of healthy rotors
+    scatter a few hundredths below 1)."""
+    if fdd == "nn":
+        return switch_thresholds(vehicle, arm_q) + YAW_LOST_BAND
+    return np.full(4, PERFECT_LOST_BOUND)
 
 
 def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
@@ -377,8 +390,9 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
     """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]; a
     four-rotor hover (:func:`four_rotor_hover`) over δ from T⁰ to the yaw-held hover
     (:func:`held_delta`, r̄ from its largest to 0: its gain is scheduled on the spin).
-    ``thresholds`` (4; default :func:`switch_thresholds`) and ``yaw_bounds`` (4, the yaw-lost
-    rule's estimate bounds, :func:`yaw_lost_bounds`; default none: the rule off) make the
+    ``thresholds`` (4; default :func:`switch_thresholds`) and ``yaw_bounds`` (4, the
+    attitude-lost rule's estimate bounds, :func:`attitude_lost_bounds`; default none: the rule
+    off) make the
     table's ``thresholds``."""
     base, deltas = np.zeros((2, 4)), np.zeros((2, GRID))
     gains = np.zeros((2, GRID, GAIN_SIZE))
@@ -408,9 +422,8 @@ def cached_design_table(vehicle: Vehicle, period: float, fdd: str = "perfect",
     ArmStow`), where the posture's own relaxed hover saturates a strong rotor (DESIGN-NOTES)."""
     table = _stowed_design_table(vehicle, period)
     q = np.asarray(arm_q, dtype=float) if len(arm_q) else None
-    thr = switch_thresholds(vehicle, q, fdd=fdd)
-    if fdd == "nn":
-        thr = np.concatenate([thr, yaw_lost_bounds(vehicle, q)])
+    thr = np.concatenate([switch_thresholds(vehicle, q, fdd=fdd),
+                          attitude_lost_bounds(vehicle, q, fdd)])  # fmt: skip
     return replace(table, thresholds=thr.astype(float))
 
 
@@ -505,5 +518,5 @@ __all__ = [
     "relaxed_hover",
     "spin_rate",
     "switch_thresholds",
-    "yaw_lost_bounds",
+    "attitude_lost_bounds",
 ]

@@ -12,6 +12,7 @@ from aerialftc.systems.faults import RotorFault
 from aerialftc.systems.feasibility import centre_of_mass, feasibility_limit
 from aerialftc.systems.ftc_kernel import (
     FTC_STATE_NAMES,
+    TILT_LOST,
     U_SLICE,
     WEAK_MARGIN,
     YAW_LOST,
@@ -22,7 +23,9 @@ from aerialftc.systems.ftc_kernel import (
 from aerialftc.systems.reduced_attitude import (
     MIN_SPIN,
     NN_SWITCH_MARGIN,
+    PERFECT_LOST_BOUND,
     YAW_LOST_BAND,
+    attitude_lost_bounds,
     base_thrusts,
     cached_design_table,
     design_table,
@@ -31,7 +34,6 @@ from aerialftc.systems.reduced_attitude import (
     relaxed_hover,
     spin_rate,
     switch_thresholds,
-    yaw_lost_bounds,
 )
 from aerialftc.vehicles import CRAZYFLIE, GRAVITY, LARGE_AM
 
@@ -174,39 +176,73 @@ def test_weak_pair_carries_beta_of_what_its_estimate_leaves():
                                atol=1e-12)  # fmt: skip
 
 
-def test_yaw_lost_rule_of_the_neural_fdd():
-    """The neural FDD's table carries the yaw-lost bounds 1 − L*_i + YAW_LOST_BAND; with rotor
-    3 estimated between its switch threshold and that bound (the estimator's unresolved
-    31-35 % losses) the switch fires after the dwell only when the yaw error passes YAW_LOST,
-    the mixer saturates rotor 3 and the other diagonal is estimated healthy; the perfect FDD's
-    table has no bounds (the rule off)."""
+def test_attitude_lost_rule():
+    """The flights' tables carry the attitude-lost bounds: 1 − L*_i + YAW_LOST_BAND for the
+    neural FDD, PERFECT_LOST_BOUND for the perfect one. With rotor 3 estimated between its
+    switch threshold and that bound the switch fires after the dwell only when the yaw error
+    passes YAW_LOST or the tilt TILT_LOST, the mixer saturates rotor 3 and the other diagonal is
+    estimated at its bounds; a table without bounds (design_table's default) never fires it."""
     nn = cached_design_table(V, 0.002, "nn")
-    np.testing.assert_allclose(nn.thresholds[4:], yaw_lost_bounds(V), atol=0)
-    np.testing.assert_allclose(yaw_lost_bounds(V), switch_thresholds(V) + YAW_LOST_BAND)
-    assert cached_design_table(V, 0.002, "perfect").thresholds.size == 4
-    perfect, _ = _table()
-    arrays = (nn.base, nn.deltas, nn.gains, nn.thresholds, perfect[4])
+    np.testing.assert_allclose(nn.thresholds[4:], switch_thresholds(V) + YAW_LOST_BAND)
+    np.testing.assert_allclose(nn.thresholds[4:], attitude_lost_bounds(V, fdd="nn"), atol=0)
+    perfect_table = cached_design_table(V, 0.002, "perfect")
+    np.testing.assert_array_equal(perfect_table.thresholds[4:], np.full(4, PERFECT_LOST_BOUND))
+    bare, _ = _table()
+    assert bare[3].size == 4
     ref, state = np.zeros(12), np.zeros(21)
     state[2] = ref[2] = 2.0
     est = np.array([1.0, 1.0, switch_thresholds(V)[2] + 0.01, 1.0])  # above both thresholds
     W = V.mass * GRAVITY
     saturating, inside = np.array([1.15 * W, 0, 0, 0]), np.array([0.9 * W, 0, 0, 0])
+    yaw_past, tilt_past = np.degrees(YAW_LOST) + 1.0, np.degrees(TILT_LOST) + 0.5
 
-    def mode(yaw_deg, e=est, U=saturating, table=arrays):
+    def mode(yaw_deg=0.0, roll_deg=0.0, e=est, U=saturating, table=nn):
         st = state.copy()
-        st[5] = np.radians(yaw_deg)
-        return _mode_after(table, st, ref, e, U, 6)[0]
+        st[3], st[5] = np.radians(roll_deg), np.radians(yaw_deg)
+        arrays = (table.base, table.deltas, table.gains, table.thresholds, bare[4])
+        return _mode_after(arrays, st, ref, e, U, 6)[0]
 
-    assert mode(np.degrees(YAW_LOST) + 1.0) == 1.0  # diagonal 0: rotors 1 and 3
-    assert mode(-np.degrees(YAW_LOST) - 1.0) == 1.0  # either sign, wrapped
+    assert mode(yaw_past) == 1.0  # diagonal 0: rotors 1 and 3
+    assert mode(-yaw_past) == 1.0  # either sign, wrapped
     assert mode(np.degrees(YAW_LOST) - 1.0) == 0.0
-    assert mode(13.0, U=inside) == 0.0  # rotor 3 not saturated
-    assert mode(13.0, e=np.array([1.0, yaw_lost_bounds(V)[1] - 0.01, est[2], 1.0])) == 0.0
-    assert mode(13.0, e=np.array([1.0, 1.0, yaw_lost_bounds(V)[2] + 0.01, 1.0])) == 0.0
-    assert mode(13.0, table=perfect) == 0.0
+    assert mode(roll_deg=tilt_past) == 1.0
+    assert mode(roll_deg=np.degrees(TILT_LOST) - 0.5) == 0.0
+    assert mode(yaw_past, U=inside) == 0.0  # rotor 3 not saturated
+    bounds = attitude_lost_bounds(V, fdd="nn")
+    assert mode(yaw_past, e=np.array([1.0, bounds[1] - 0.01, est[2], 1.0])) == 0.0
+    assert mode(yaw_past, e=np.array([1.0, 1.0, bounds[2] + 0.01, 1.0])) == 0.0
+    assert mode(yaw_past, table=perfect_table) == 1.0
+    assert mode(yaw_past, e=np.array([1.0, 1.0, 0.995, 1.0]), table=perfect_table) == 0.0
+    bare_table = design_table(V, 0.002)
+    assert mode(yaw_past, roll_deg=tilt_past, table=bare_table) == 0.0
 
 
-def test_yaw_lost_rule_flies_a_loss_the_estimator_cannot_resolve():
+def test_attitude_lost_rule_catches_the_crazyflie_smc_within_its_limit():
+    """CRAZYFLIE hovering at 1 m (AISMC_p of table 7.2 in the six-DoF structure), a 5 % speed
+    loss of rotor 2 at 9 s, far within the yaw-held limit (20.4 %), perfect FDD: the
+    sliding-mode controller alone tilts past 80° 0.43 s after the onset (diverged); with the
+    switch the tilt passes TILT_LOST, the four-rotor hover takes over within 0.25 s of the
+    onset and holds the hover point within 0.5 m to the end."""
+    from aerialftc import engine
+
+    data = {"vehicle": "CRAZYFLIE", "duration": 14.0,
+            "controller": {"name": "AISMC_p", "period": 0.002, "preset": "table7.2/AISMC_p"},
+            "plant": {"time_step": 0.001, "body_drag": True}, "fdd": {"mode": "perfect"},
+            "ftc": {"reduced_attitude": True},
+            "faults": [{"rotor": 2, "kind": "loe", "loss": 0.05, "t": 9.0}],
+            "mission": {"waypoints": [[0, 0, 0, 1, 0], [14, 0, 0, 1, 0]]}}  # fmt: skip
+    s = scenario_from_mapping(data)
+    smc = engine.fly(s.replace(reduced_attitude=False))
+    assert smc.status == "diverged"
+    log = engine.fly(s)
+    assert log.status == "completed"
+    fs, st = log.signals["ftc_state"], log.signals["state"]
+    assert fs[-1, 0] == 2.0 and 0.0 < fs[-1, 2] - 9.0 < 0.25  # diagonal 1: rotors 2 and 4
+    err = np.linalg.norm(st[:, 0:3] - log.signals["reference"][:, 0:3], axis=1)
+    assert err.max() < 0.5
+
+
+def test_attitude_lost_rule_flies_a_loss_the_estimator_cannot_resolve():
     """am-hover-fault, neural FDD, rotor 1 losing 34 % (yaw-held limit 31.6 %): the estimate
     stays above the threshold and the detector (trained from 34 %) does not latch; the yaw-lost
     rule switches within a second of the onset and the vehicle hovers within 0.5 m from 3 s
@@ -426,7 +462,7 @@ def test_a_held_arm_posture_moves_the_switch_thresholds_with_the_yaw_held_limit(
     q = np.asarray(s.ftc_arm_posture)
     thr = cached_design_table(V, 0.002, "perfect", s.ftc_arm_posture).thresholds
     want = [1.0 - feasibility_limit(V, [i], yaw="held", arm_q=q).loss for i in range(1, 5)]
-    np.testing.assert_allclose(thr, want, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(thr[:4], want, rtol=0, atol=1e-15)
     assert thr[1] < 1.0 - 0.32 < switch_thresholds(V)[1]  # the 32 % sits between the two
     a = engine.fly(s)
     b = engine.fly(_held_posture(0.32, ftc=False))
