@@ -283,7 +283,7 @@ def fly_case(scenario, case: EnvelopeCase, engine: str = "auto") -> dict:
         log = simulate(s)
     wall = time.perf_counter() - w0
     indices, _, max_err = flight_indices(log, s)
-    metrics = mission_metrics(log, s) if log.status == "completed" else {}
+    metrics = mission_metrics(log, s) if log.status in ("completed", "landed") else {}
     iae_f = [indices[d]["IAE_f"] for d in ("X", "Y", "Z")]
     pos_err = max((max_err[d] or 0.0) for d in ("X", "Y", "Z"))
     planned = metrics.get("samples_planned", len(getattr(s.mission.coverage, "hovers", ())))
