@@ -484,18 +484,24 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     arm_recovery`): [threshold, move time], the sampling windows, the recovery postures (no
     rows: off), the min-snap profile, and the log of its state (``bd`` rows when on); with
     ``[ftc] arm_posture`` under the reduced-attitude switch, the stow at the switch instead
-    (:class:`~aerialftc.systems.arm_recovery.ArmStow`: [0.5, move time, 1], the stowed
-    posture as the one row); with ``[arm_recovery]`` under the switch the recovery, then the
-    stow at the switch ([threshold, move time, 2], the stowed posture as a 17th row)."""
-    from aerialftc.systems.arm_recovery import blend_coefficients, window_table
+    (:class:`~aerialftc.systems.arm_recovery.ArmStow`: [0.5, move time, SLOT_STOW], the
+    stowed posture as the one row); with ``[arm_recovery]`` under the switch the recovery,
+    then the stow at the switch ([threshold, move time, SLOT_RECOVERY_THEN_STOW], the stowed
+    posture as a 17th row)."""
+    from aerialftc.systems.arm_recovery import (
+        SLOT_RECOVERY_THEN_STOW,
+        SLOT_STOW,
+        blend_coefficients,
+        window_table,
+    )
     from aerialftc.systems.feasibility import recovery_posture_table
 
     spec, v = scenario.arm_recovery, scenario.vehicle
     n = v.arm.n_dof if v.arm is not None else 0
+    stowed = np.asarray(v.arm.stowed, dtype=float).reshape(1, n) if v.arm is not None else None
     if scenario.reduced_attitude and scenario.ftc_arm_posture and v.arm is not None:
         # the stow at the switch (ArmStow): the same move, started by the switch's mode
-        stowed = np.asarray(v.arm.stowed, dtype=float).reshape(1, n)
-        return (np.array([0.5, spec.move_time, 1.0]), np.zeros((0, 2)), stowed,
+        return (np.array([0.5, spec.move_time, SLOT_STOW]), np.zeros((0, 2)), stowed,
                 blend_coefficients(), np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
     if not spec.active or v.arm is None:
         return (np.zeros(2), np.zeros((0, 2)), np.zeros((0, n)), blend_coefficients(),
@@ -503,8 +509,8 @@ def _arm_recovery(scenario: Scenario, bd: int, n_samples: int) -> tuple:
     postures = np.ascontiguousarray(recovery_posture_table(v))
     par = np.array([spec.threshold, spec.move_time])
     if scenario.reduced_attitude:  # the recovery, then the stow at the switch (the last row)
-        postures = np.vstack([postures, np.asarray(v.arm.stowed, dtype=float).reshape(1, n)])
-        par = np.array([spec.threshold, spec.move_time, 2.0])
+        postures = np.vstack([postures, stowed])
+        par = np.array([spec.threshold, spec.move_time, SLOT_RECOVERY_THEN_STOW])
     return (par, window_table(arm_windows(scenario)), postures, blend_coefficients(),
             np.zeros((bd, n_samples, 3 + 2 * n)))  # fmt: skip
 

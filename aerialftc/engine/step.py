@@ -27,6 +27,8 @@ from aerialftc.frames import (
 )
 from aerialftc.jit import cross_into, loop_njit, njit, parallel_njit
 from aerialftc.systems.arm_recovery import (
+    SLOT_RECOVERY_THEN_STOW,
+    SLOT_STOW,
     recovery_output_into,
     recovery_update_into,
     stow_update_into,
@@ -226,26 +228,40 @@ def _neural_fdd_update(nn, px, vd, noise_row, arm_q, arm_qd, U, Minv, M, lo, hi,
 
 
 @loop_njit
+def _recovery_slot(par):
+    """The form of the recovery slot with parameters ``par`` (kernel): 0 the recovery alone,
+    :data:`~aerialftc.systems.arm_recovery.SLOT_STOW` or ``SLOT_RECOVERY_THEN_STOW``."""
+    if par.shape[0] > 2:
+        if par[2] > 0.5 * (SLOT_STOW + SLOT_RECOVERY_THEN_STOW):
+            return SLOT_RECOVERY_THEN_STOW
+        if par[2] > 0.5 * SLOT_STOW:
+            return SLOT_STOW
+    return 0.0
+
+
+@loop_njit
 def _recovery_tick(rec, rstate, t, estimate, mode, mission, rnew, rbuf):
     """The FDD-triggered arm recovery's update at the control instant ``t`` (kernel of
     :class:`aerialftc.systems.arm_recovery.ArmRecovery`): ``rstate`` from the estimate and the
     mission's joint reference at ``t``; nothing when the scenario has no ``[arm_recovery]``.
-    In its stow form (``rec``'s parameters [0.5, move time, 1]: :class:`~aerialftc.systems.
-    arm_recovery.ArmStow`) the switch's held ``mode`` starts the move to the stowed posture;
-    in its recovery-then-stow form ([threshold, move time, 2]: ArmRecovery then ArmStow, as
+    In its stow form (``rec``'s parameters [0.5, move time, SLOT_STOW]: :class:`~aerialftc.
+    systems.arm_recovery.ArmStow`) the switch's held ``mode`` starts the move to the stowed
+    posture; in its recovery-then-stow form ([threshold, move time, SLOT_RECOVERY_THEN_STOW]:
+    ArmRecovery then ArmStow, as
     the diagram chains them) ``rstate`` holds both moves' states, the recovery's first, and the
     stow starts from the recovery's reference at ``t`` (from its state before this update)."""
     par, windows, postures, coeffs = rec[0], rec[1], rec[2], rec[3]
     if postures.shape[0] == 0:
         return
     stowed = postures[postures.shape[0] - 1]  # the stow forms' last row
-    if par.shape[0] > 2 and par[2] > 1.5:
+    form = _recovery_slot(par)
+    if form == SLOT_RECOVERY_THEN_STOW:
         m = rstate.shape[0] // 2
         recovery_output_into(rstate[:m], t, mission, coeffs, par[1], rbuf)
         stow_update_into(rstate[m:], t, mode, rbuf, stowed, rnew[m:])
         recovery_update_into(rstate[:m], t, estimate, par[0], mission, windows, postures,
                              coeffs, par[1], rnew[:m], rbuf)  # fmt: skip
-    elif par.shape[0] > 2 and par[2] > 0.5:
+    elif form == SLOT_STOW:
         stow_update_into(rstate, t, mode, mission, stowed, rnew)
     else:
         recovery_update_into(rstate, t, estimate, par[0], mission, windows, postures, coeffs,
@@ -261,7 +277,7 @@ def _recovery_reference(rec, rstate, t, mission, out):
     recovery-then-stow form the recovery's until the stow starts, then the stow's move."""
     if rstate.shape[0] == 0:
         return mission
-    if rec[0].shape[0] > 2 and rec[0][2] > 1.5:
+    if _recovery_slot(rec[0]) == SLOT_RECOVERY_THEN_STOW:
         m = rstate.shape[0] // 2
         if rstate[m] != 0.0:  # the stow has started: its move alone
             recovery_output_into(rstate[m:], t, mission, rec[3], rec[0][1], out)
@@ -277,7 +293,7 @@ def _recovery_reference(rec, rstate, t, mission, out):
 def _recovery_log_start(rec, rstate):
     """Where the recovery state the log keeps starts in ``rstate`` (the diagram's
     ``recovery_state``: the last block's, the stow's in the recovery-then-stow form)."""
-    if rec[0].shape[0] > 2 and rec[0][2] > 1.5:
+    if _recovery_slot(rec[0]) == SLOT_RECOVERY_THEN_STOW:
         return rstate.shape[0] // 2
     return 0
 
@@ -565,7 +581,7 @@ def fly_one(b, codes, vt, G, cs0, init, sched, noise, mats, params, ratio, n_ste
     e, z = np.empty, np.zeros  # scratch, and the state buffers at their initial values
     x0, quat0, omega0, U0 = init
     n_xd, n2 = fw[1].shape[0], 2 * n_arm
-    n_r = (3 + n2) * (2 if rec[0].shape[0] > 2 and rec[0][2] > 1.5 else 1) if n_rec else 0
+    n_r = (3 + n2) * (2 if _recovery_slot(rec[0]) == SLOT_RECOVERY_THEN_STOW else 1) if n_rec else 0
     flat = (z(n_fs), np.full(n_fs, -1.0), e(6), e(3), np.ones(4), nn[4][1:5].copy(), np.ones(4),
             e(13), e(6), e(3), e(3), fw[1].copy(), e(n_xd), e(CONTROLLER_WORK), e(4), e(4),
             x0.copy(), e(12), x0[0:3].copy(), z(3), z(3), quat0.copy(), e(4), omega0.copy(), e(4),

@@ -42,7 +42,8 @@ diagnosed mask, t_start, q_from (n), q_to (n)]; target mask 0: the mission's ref
 through.
 
 **The stow at the reduced-attitude switch** (:class:`ArmStow`, :func:`stow_update_into`): with
-a held posture (``[ftc] arm_posture``) the same move starts at the control instant after the
+a held posture (``[ftc] arm_posture``) or after :class:`ArmRecovery` (an active
+``[arm_recovery]`` under the switch) the same move starts at the control instant after the
 switch fires, from the reference then to the stowed posture, under the stowed arm's relaxed
 hover (:mod:`aerialftc.systems.reduced_attitude`).
 
@@ -65,6 +66,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from aerialftc.jit import loop_njit
 
 STATE_HEAD = 3  # target mask, diagnosed mask, t_start
+# the fast engine's recovery slot (its parameters' third entry; absent: the recovery alone):
+# the stow at the switch alone (ArmStow under a held posture), or the recovery then the stow
+# (ArmRecovery then ArmStow under the switch)
+SLOT_STOW = 1.0
+SLOT_RECOVERY_THEN_STOW = 2.0
 
 
 @dataclass(frozen=True)
@@ -271,9 +277,9 @@ class ArmStow(_ArmMove):
     the relaxed hover is the stowed arm's (DESIGN-NOTES); after :class:`ArmRecovery` (an active
     ``[arm_recovery]`` under the switch) it stows from the recovery's reference. Inputs
     ``joint_reference`` (2n) and ``ftc_state`` (the switch's, ``ftc_size`` long, its mode
-    first); outputs ``joint_reference``
-    (2n: the input until the switch, then the min-snap move of ``move_time`` s to the stowed
-    posture) and ``recovery_state`` (3 + 2n, :func:`recovery_output_into`'s layout)."""
+    first); outputs ``joint_reference`` (2n: the input until the switch, then the min-snap
+    move of ``move_time`` s to the stowed posture) and ``recovery_state`` (3 + 2n,
+    :func:`recovery_output_into`'s layout)."""
 
     def __init__(self, vehicle, *, move_time: float, period: float, ftc_size: int):
         super().__init__()
@@ -294,6 +300,8 @@ __all__ = [
     "ArmRecovery",
     "ArmRecoverySpec",
     "ArmStow",
+    "SLOT_RECOVERY_THEN_STOW",
+    "SLOT_STOW",
     "stow_update_into",
     "blend_coefficients",
     "initial_state",

@@ -50,6 +50,7 @@ YAW_LOST = math.radians(12.0)
 # or 3 saturating it (with 8° those flights switched at 342 s and landed; with 12° they
 # complete, and the 29 % ones, which crash without the rule, switch and land)
 TILT_LOST = math.radians(12.0)
+COS_TILT_LOST = math.cos(TILT_LOST)
 MAX_TILT = math.radians(15.0)  # largest tilt of the wanted thrust direction
 ATTITUDE_SHARE = 0.15  # of k·ω_max², the largest couple u the attitude loop may take first
 MIN_SCALE = 0.85  # the thrust scale F/W never falls below this to make room for the couple
@@ -351,14 +352,15 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
             if ratio < worst:
                 worst, j = ratio, i
         # attitude lost (the second rule): the yaw error past YAW_LOST or the tilt past
-        # TILT_LOST while the rotor nearest its limit is estimated below its bound, the mixer
-        # saturates it and the other diagonal (the strong pair) is estimated at its bounds
-        ey = abs(wrap_angle(state[5] - ref[3]))
-        tilt = math.acos(min(math.cos(state[3]) * math.cos(state[4]), 1.0))
-        k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)
-        if (thr.shape[0] > 4 and (ey > YAW_LOST or tilt > TILT_LOST) and est[j] < thr[4 + j]
-                and R[7, j] > 0.5 and est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1]):
-            below = True
+        # TILT_LOST (cos φ cos θ below its cosine) while the rotor nearest its limit is
+        # estimated below its bound, the mixer saturates it and the other diagonal (the strong
+        # pair) is estimated at its bounds
+        if not below and thr.shape[0] > 4 and est[j] < thr[4 + j] and R[7, j] > 0.5:
+            k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)
+            if est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1] and (
+                    abs(wrap_angle(state[5] - ref[3])) > YAW_LOST
+                    or math.cos(state[3]) * math.cos(state[4]) < COS_TILT_LOST):
+                below = True
         if below:
             if s[1] < 0.0:
                 s_new[1] = t

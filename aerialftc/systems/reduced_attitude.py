@@ -386,14 +386,12 @@ def attitude_lost_bounds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> 
 
 
 def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
-                 thresholds=None, yaw_bounds=None) -> DesignTable:  # fmt: skip
+                 thresholds=None) -> DesignTable:  # fmt: skip
     """Tabulate the relaxed hovers and LQR gains of both diagonals over δ ∈ [0, δ_max]; a
     four-rotor hover (:func:`four_rotor_hover`) over δ from T⁰ to the yaw-held hover
     (:func:`held_delta`, r̄ from its largest to 0: its gain is scheduled on the spin).
-    ``thresholds`` (4; default :func:`switch_thresholds`) and ``yaw_bounds`` (4, the
-    attitude-lost rule's estimate bounds, :func:`attitude_lost_bounds`; default none: the rule
-    off) make the
-    table's ``thresholds``."""
+    ``thresholds``: the table's (default :func:`switch_thresholds`: 4, the attitude-lost rule
+    off; :func:`cached_design_table` appends that rule's bounds)."""
     base, deltas = np.zeros((2, 4)), np.zeros((2, GRID))
     gains = np.zeros((2, GRID, GAIN_SIZE))
     for d in (0, 1):
@@ -405,8 +403,6 @@ def design_table(vehicle: Vehicle, period: float, *, arm_q=None,
             K = relaxed_hover(vehicle, d, delta, period=period, arm_q=arm_q).gain
             gains[d, j, :K.size] = K
     thr = switch_thresholds(vehicle, arm_q) if thresholds is None else np.asarray(thresholds)
-    if thr.size == 4 and yaw_bounds is not None:
-        thr = np.concatenate([thr, yaw_bounds])
     return DesignTable(base, deltas, gains, thr.astype(float), pack_parameters(vehicle, period))
 
 
