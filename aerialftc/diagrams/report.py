@@ -48,6 +48,12 @@ def flight_indices(log: FlightLog, scenario: Scenario) -> tuple[dict, dict, dict
     e = log.tracking_error()
     u = actual_dof_inputs(log, scenario.vehicle.mass)
     s = log.signals["sliding_surface"]
+    # a diverged flight's last row can hold the non-finite command that diverged it: the
+    # indices are of the rows before the first non-finite one
+    finite = np.isfinite(e).all(axis=1) & np.isfinite(u).all(axis=1) & np.isfinite(s).all(axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        t, e, u, s = t[:k], e[:k], u[:k], s[:k]
     t_end = float(t[-1]) if len(t) else 0.0
     fault_times = [f.t for f in scenario.faults if f.t < t_end]
     t_fault = min(fault_times) if fault_times else None

@@ -313,7 +313,7 @@ def _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new, thrus
     scale = 1.0 if dF >= 0.0 else max((W + dF) / W, min(F / W, COUPLE_MIN_SCALE))
     for i in range(4):
         T = scale * s_new[10 + i]
-        if dF > 0.0:
+        if dF > 0.0 and h_sum > 0.0:  # none: every rotor at its reach (past the yaw-free limit)
             T += dF * max(tmax * s_new[28 + i] ** 2 - s_new[10 + i], 0.0) / h_sum
         if i == ia:
             T += u

@@ -216,3 +216,22 @@ def test_ctrl_c_in_one_advance_to_ends_interrupted():
     assert log.status == "interrupted", log.message
     assert 0.0 < log.sim_time_s < scenario.duration - 1.0
     assert len(log.t) == len(log.signals["state"]) > 0
+
+
+def test_indices_of_a_diverged_log_end_before_its_non_finite_row():
+    """A diverged flight's last logged row can hold the non-finite command that diverged it:
+    summary.json's indices are then those of the rows before it (they raised "u contains
+    non-finite values", which stopped a whole envelope study), equal to the indices of the log
+    cut there."""
+    from aerialftc import engine
+    from aerialftc.diagrams.report import flight_indices
+
+    s = _hover(duration=2.0)
+    log = engine.fly(s)
+    cut = {k: np.array(v[:-1]) for k, v in log.signals.items()}
+    bad = {k: np.array(v) for k, v in log.signals.items()}
+    for name in ("control", "control_actual"):
+        bad[name][-1] = np.nan
+    ref = flight_indices(FlightLog(log.t[:-1], cut, "diverged", "", log.t[-2], 0.0), s)
+    got = flight_indices(FlightLog(log.t, bad, "diverged", "", log.t[-1], 0.0), s)
+    assert got == ref and all(math.isfinite(v) for v in got[0]["Z"].values() if v is not None)

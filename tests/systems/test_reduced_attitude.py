@@ -35,6 +35,7 @@ from aerialftc.systems.reduced_attitude import (
     spin_rate,
     switch_thresholds,
 )
+from aerialftc.systems.rotors import mixer_matrix
 from aerialftc.vehicles import CRAZYFLIE, GRAVITY, LARGE_AM
 
 V = LARGE_AM
@@ -299,6 +300,31 @@ def test_four_rotor_hover_against_its_closed_form():
         for delta in t.deltas[d]:
             h = relaxed_hover(v, d, delta)
             assert h.gain.shape == (12,) and h.closed_loop_radius < 1.0
+
+
+def test_four_rotor_hover_past_the_yaw_free_limit_commands_finite_thrusts():
+    """CRAZYFLIE, rotors 2 and 4 at f̂ = 0.5 (a 50 % loss; the yaw-free limit is 48.2 %): no
+    rotor has headroom left (h = ½(T_max (1 + f̂²) − W/2) < 0 by the closed form), and a vehicle
+    below its hover point asks for more than W. The allocation has nothing to share it with: U
+    stays finite (it was 0/0, NaN, which the plant turned into a "diverged" flight), every rotor
+    within [0, k f̂_i² ω_max²]."""
+    v, f = CRAZYFLIE, 0.5
+    W, tmax = v.mass * GRAVITY, v.k * v.omega_max**2
+    assert 0.5 * (tmax * (1 + f * f) - W / 2) < 0.0
+    t = design_table(v, 0.002)
+    arrays = (t.base, t.deltas, t.gains, t.thresholds,
+              np.concatenate([t.params, landing_parameters()]))  # fmt: skip
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2], ref[2] = 0.8, 1.0  # 0.2 m low: the position loop asks for F > W
+    est = np.array([1.0, f, 1.0, f])
+    s = initial_ftc_state()
+    for k in range(12):
+        s = ftc_update(arrays, state, ref, est, np.array([W, 0, 0, 0]), s, 0.002 * k, 0.002)
+        assert np.all(np.isfinite(s)), k
+    assert s[0] == 2.0  # diagonal 1: rotors 2 and 4
+    thrusts = v.k * np.linalg.solve(mixer_matrix(v), s[18:22])  # k ω² of U (2.47)
+    reach = tmax * est**2
+    assert np.all(thrusts >= -1e-9) and np.all(thrusts <= reach * (1 + 1e-9))
 
 
 def test_crazyflie_flies_on_past_the_yaw_held_limit():
