@@ -64,6 +64,18 @@ COUPLE_RESERVE = 0.5
 COUPLE_MIN_SCALE = 1.0
 # position loop: ω_n = 1 rad/s, ζ = 0.9 (X, Y) and ω_n = 2 rad/s, ζ = 0.9 (Z), slow integrals
 POSITION_GAINS = np.array([1.0, 1.0, 4.0, 1.8, 1.8, 3.6, 0.1, 0.1, 1.0])  # K_p, K_d, K_i per axis
+# the four-rotor hover's (the Crazyflies'): X, Y at ω_n = 1.22 rad/s, ζ = 0.9; its two-input
+# attitude loop (both couples, no spin needed) follows a faster thrust direction than the
+# two-rotor one. Measured (study envelope cf-relaxed-hover and cfam-relaxed-hover, perfect FDD,
+# every rotor and diagonal pair, 2 % to past the yaw-free limit by 0.5-5 pp): with
+# POSITION_GAINS CRAZYFLIE_AM's rotors 1, 4 failed at 5.5 %, where AISMC_p loses the vehicle
+# within its yaw-held limit (6.6 %) and the attitude-lost rule switches 1.0-1.2 s after the
+# onset with it tilted 15° and moving at 0.3 m/s (drift 0.72 m, 0.51 m off 3 s after the
+# onset); with ω_n = 1.41 (K_p 2, K_d 2.6) they held, but CRAZYFLIE's single rotors fell from
+# 45.5 % to 45 % (at 45.5 % 0.54 m off: the horizontal demand tilts away the thrust the sink
+# needs); with these both hold (the closest: CRAZYFLIE 45.5 % 0.46 m, CRAZYFLIE_AM rotor 4 at
+# 5.5 % 0.45 m). ω_n = 1.41 on LARGE_AM's two-rotor hover failed rotors 2, 3 at 80-100 % (nn)
+FOUR_ROTOR_POSITION_GAINS = np.array([1.5, 1.5, 4.0, 2.2, 2.2, 3.6, 0.15, 0.15, 1.0])
 INTEGRAL_LIMIT = 1.0  # m·s, per axis
 
 # ftc_state layout (one discrete state vector; the held U at U_SLICE)
@@ -89,7 +101,8 @@ LAND_CRUISE = 1.0  # m/s
 LAND_DESCENT = 0.5  # m/s
 LAND_APPROACH = 0.4  # m
 LAND_FINAL = 0.25  # m/s
-PARAMETER_SIZE = 48  # pack_parameters' length: landing_parameters follow
+PARAMETER_SIZE = 57  # pack_parameters' length: landing_parameters follow
+_FOUR_GAINS = 48  # where pack_parameters holds FOUR_ROTOR_POSITION_GAINS
 LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
 FTC_STATE_SIZE = len(FTC_STATE_NAMES)
 U_SLICE = slice(18, 22)
@@ -99,8 +112,8 @@ ESTIMATE_SLICE = slice(28, 32)  # the estimate the mixer divides by: frozen at t
 def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
     """The kernel's scalars (:data:`PARAMETER_SIZE`): m, g, κ, k·ω_max², T_c, dwell steps,
     max tilt, β, the position gains (9), the integral limit, the rotor positions x (4), y (4),
-    the yaw damping γ, k, ω_min, ω_max, T_c_up, T_c_down and the mixer's inverse M⁻¹ (16, by
-    rows; the rotor-speed observer)."""
+    the yaw damping γ, k, ω_min, ω_max, T_c_up, T_c_down, the mixer's inverse M⁻¹ (16, by
+    rows; the rotor-speed observer) and the four-rotor hover's position gains (9)."""
     pos = vehicle.rotor_positions
     head = [vehicle.mass, GRAVITY, vehicle.c_Q / vehicle.k, vehicle.k * vehicle.omega_max**2,
             0.5 * (vehicle.T_c_up + vehicle.T_c_down), max(1.0, round(DWELL / period)),
@@ -108,7 +121,8 @@ def pack_parameters(vehicle: Vehicle, period: float) -> np.ndarray:
     rotor = [vehicle.yaw_drag, vehicle.k, vehicle.omega_min, vehicle.omega_max, vehicle.T_c_up,
              vehicle.T_c_down]  # fmt: skip
     out = np.concatenate([head, POSITION_GAINS, [INTEGRAL_LIMIT], pos[:, 0], pos[:, 1], rotor,
-                          _inverse_mixer_matrix(vehicle).ravel()])  # fmt: skip
+                          _inverse_mixer_matrix(vehicle).ravel(),
+                          FOUR_ROTOR_POSITION_GAINS])  # fmt: skip
     assert out.size == PARAMETER_SIZE
     return out
 
@@ -409,7 +423,9 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
         s_new[22] = wsum
     # the reduced-attitude loop
     d = int(s_new[0] + 0.5) - 1
-    kp, kd, ki, ilim = par[8:11], par[11:14], par[14:17], par[17]
+    four = _strong_pair_short(base, d, tmax)
+    g0 = _FOUR_GAINS if four else 8  # the position gains of the hover flown
+    kp, kd, ki, ilim = par[g0:g0 + 3], par[g0 + 3:g0 + 6], par[g0 + 6:g0 + 9], par[17]
     xs, ys = par[18:22], par[22:26]
     lp = par[PARAMETER_SIZE:PARAMETER_SIZE + LANDING_SIZE]
     rf = R[3:6]  # rows: position, velocity, acceleration references
@@ -446,7 +462,7 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
     dy = R[0, 1] * nx + R[1, 1] * ny + R[2, 1] * nz
     F = m * (R[0, 2] * ax + R[1, 2] * ay + R[2, 2] * az)
     F = max(F, 0.0)
-    if _strong_pair_short(base, d, tmax):
+    if four:
         _four_rotor_step(base, deltas, gains, par, d, state, dx, dy, F, s_new, R[6])
         return
     p, q, ua = state[18], -state[19], s[17] if s[0] >= 0.5 else 0.0  # q_rh = −q_thesis

@@ -78,7 +78,10 @@ raising a rotor leaves it; below W the hover's thrusts scale by F/W, and couples
 them below min(F/W, :data:`COUPLE_MIN_SCALE`); each rotor is then clipped to
 [0, k f̂_i² ω_max²] (the couple realised by the rotor that can move).
 
-**The position loop.** a = K_p e + K_d ė + K_i ∫e + ẍ_ref + g ẑ (e the position error),
+**The position loop.** a = K_p e + K_d ė + K_i ∫e + ẍ_ref + g ẑ (e the position error; the
+gains :data:`~aerialftc.systems.ftc_kernel.POSITION_GAINS` in the two-rotor hover,
+:data:`~aerialftc.systems.ftc_kernel.FOUR_ROTOR_POSITION_GAINS`, stiffer in X and Y, in the
+four-rotor one),
 tilt of a limited to :data:`MAX_TILT`, n_des = a/|a|, total thrust F = m a·z_B; every thrust of
 the relaxed hover is scaled by F/W (the moment balance is linear in T) and the couple added.
 U = (ΣT, Σ y_i T_i, Σ x_i T_i, κ Σ s_i T_i) goes to the mixer, which divides by f̂ (3.1).
@@ -119,15 +122,22 @@ limit flies bit for bit as without the switch unless the SMC is losing the vehic
 LARGE_AM's losses of 0-30 % on every rotor and pair, perfect FDD: no switch). The bounds ride
 in ``thr[4:8]`` (no elements: the rule off, :func:`design_table`'s default).
 
-Measured (hover-CRAZYFLIE and hover-CRAZYFLIE_AM: AISMC_p of table7.2 / table7.3 in the six-DoF
-structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine; the Drake diagram agrees
-to 7e-9 in the pose over a 30 s flight): the largest loss survived is 46 % (rotors 1, 4 and
-the pairs 1 + 3, 2 + 4), 44.5 % (2), 45.2 % (3) for CRAZYFLIE (yaw-free limit 48.2 %), 13.5 %
-(rotors 1, 4, pairs; limit 13.8 %) and 14.5 % (rotors 2, 3; limit 14.9 %) for CRAZYFLIE_AM.
-What bounds it: the fault's transient through the 70-95 ms rotor lag (the damaged rotor's
-partner takes 0.1-0.2 s to come down, the tilt reaches 15-28°, the vehicle sinks 0.4-0.6 m/s)
-against the thrust margin left, 2(T_max(1 + f̂²) − W/2), 2.7 % of the weight at 45 %; the
-sliding-mode controller's hover limit cycle (±6°, 3 Hz) sets the transient's start.
+Measured (``study envelope cf-relaxed-hover`` and ``cfam-relaxed-hover --diagonal-pairs``:
+CRAZYFLIE under AISMC_ph of table7.2, CRAZYFLIE_AM under AISMC_p of table7.3, six-DoF
+structure, 1 m hover, perfect FDD, a speed loss at 9 s, fast engine, every rotor and diagonal
+pair from 2 %; the Drake diagram agrees to 2e-11 in CRAZYFLIE's pose over a 30 s flight): the
+largest loss survived, every smaller one survived too, is 45.5 % for CRAZYFLIE's rotors and
+47 % for its pairs (yaw-free limit 48.2 %), 13.5 % (rotors 1, 4, pairs; limit 13.8 %) and
+14.5 % (rotors 2, 3; limit 14.9 %) for CRAZYFLIE_AM. What bounds it: the fault's transient
+through the 70-95 ms rotor lag (the damaged rotor's partner takes 0.1-0.2 s to come down, the
+vehicle sinks 0.4-0.6 m/s) against the thrust margin left, 2(T_max(1 + f̂²) − W/2), 2.7 % of
+the weight at 45 %. CRAZYFLIE flies AISMC_ph: under AISMC_p its sign switching holds the
+hover in a ±6° tilt limit cycle (8.8° peak before any fault), and a fault in the cycle's wrong
+phase tilted the vehicle 27° (rotor 2 then survived only to 44.5 %, and rotors 2, 3 and pair
+1 + 3 failed at 20 %, within the yaw-held limit). CRAZYFLIE_AM's pose differs between the
+engines by 1e-2 to 6e-2 after a few seconds: AISMC_p's sign function turns the ~1e-20 by
+which the two round X's sliding surface at the first control instant into θ_d = ±1.03e-3 rad
+(the pose still agrees to 1e-12 there), a difference the discontinuous law keeps.
 
 Ports of :class:`ReducedAttitudeFtc`: inputs ``state`` (21), ``reference`` (12),
 ``effectiveness_estimate`` (4), ``control`` (4, the primary controller's U); outputs ``control``
