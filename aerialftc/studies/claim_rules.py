@@ -683,25 +683,36 @@ ENVELOPE_TOTAL_PP = 3.0  # issue 28's goal: within 3 pp of the yaw-free limit, p
 
 
 def decide_envelope_total_loss(res: dict) -> Verdict:
-    """HOLDS when, with the perfect FDD and the reduced-attitude switch (``res["total"]``: the
-    hover envelope flown with ``--reduced-attitude`` up to 100 % and on the diagonal pairs),
-    every fault set flown survives to within :data:`ENVELOPE_TOTAL_PP` of its yaw-free hover
-    limit (a boundary at or beyond the limit counts as within), PARTLY when at least half do,
-    else FAILS; NOT_RUN without that part."""
-    part = res.get("total") if isinstance(res, dict) else None
-    rows = [b for b in (part or {}).get("boundaries", ())
-            if b["fdd"] == "perfect" and b["posture"] == "scenario"]  # fmt: skip
-    if not rows:
-        return Verdict("no reduced-attitude envelope flown (perfect FDD)", NOT_RUN)
-    ok, parts = [], []
-    for b in rows:
-        lim, got = b.get("limit_hover_yaw_free"), b.get("survived_up_to")
-        if lim is None:
-            ok.append(None)
+    """HOLDS when, with the perfect FDD and the reduced-attitude switch (the parts ``total``,
+    LARGE_AM on am-hover-fault, and ``total_cf``, ``total_cfam``, the Crazyflies on
+    cf-relaxed-hover and cfam-relaxed-hover: the hover envelope flown up to 100 % and on the
+    diagonal pairs), every fault set flown on every vehicle survives to within
+    :data:`ENVELOPE_TOTAL_PP` of its yaw-free hover limit (a boundary at or beyond the limit
+    counts as within), PARTLY when at least half do, else FAILS; NOT_RUN without such a part.
+    The verdict names the vehicles it was decided on."""
+    parts = {k: v for k, v in res.items() if k == "total" or k.startswith("total_")} \
+        if isinstance(res, dict) else {}  # fmt: skip
+    ok, texts, vehicles = [], [], []
+    for key in sorted(parts, key=lambda k: (k != "total", k)):
+        part = parts[key] or {}
+        rows = [b for b in part.get("boundaries", ())
+                if b["fdd"] == "perfect" and b["posture"] == "scenario"]  # fmt: skip
+        if not rows:
             continue
-        ok.append(got is not None and 100.0 * (lim - got) <= ENVELOPE_TOTAL_PP + 1e-9)
-        parts.append(f"rotors {b['rotors']} {_pct(got)} vs {_pct(lim)}")
-    return Verdict("survived to (yaw-free limit): " + ", ".join(parts), tally(ok))
+        vehicle = part.get("vehicle", key)
+        vehicles.append(vehicle)
+        shown = []
+        for b in rows:
+            lim, got = b.get("limit_hover_yaw_free"), b.get("survived_up_to")
+            if lim is None:
+                ok.append(None)
+                continue
+            ok.append(got is not None and 100.0 * (lim - got) <= ENVELOPE_TOTAL_PP + 1e-9)
+            shown.append(f"rotors {b['rotors']} {_pct(got)} vs {_pct(lim)}")
+        texts.append(f"{vehicle}: " + ", ".join(shown))
+    if not vehicles:
+        return Verdict("no reduced-attitude envelope flown (perfect FDD)", NOT_RUN)
+    return Verdict("survived to (yaw-free limit): " + "; ".join(texts), tally(ok))
 
 
 __all__ = [

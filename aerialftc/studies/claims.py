@@ -369,16 +369,20 @@ ENVELOPE_CLAIMS: tuple[Claim, ...] = (
         "envelope-total-loss",
         "8.2 (goal)",
         "Not a thesis claim but this tool's goal past the thesis (issue 28): with a perfect FDD "
-        "and the switch to the reduced-attitude controller, the vehicle survives hover faults of "
-        "one rotor and of a diagonal pair up to within 3 percentage points of the yaw-free limit "
-        "(the largest loss the rotors can hover with when yaw is given up; 100 % for rotors 1 "
-        "and 4 of LARGE_AM).",
+        "and the switch to the reduced-attitude controller, every shipped vehicle (LARGE_AM, "
+        "CRAZYFLIE, CRAZYFLIE_AM) survives hover faults of one rotor and of a diagonal pair up "
+        "to within 3 percentage points of the yaw-free limit (the largest loss the rotors can "
+        "hover with when yaw is given up; 100 % for rotors 1 and 4 of LARGE_AM, 48.2 % for "
+        "CRAZYFLIE).",
         f"≤ {ENVELOPE_TOTAL_PP:g} pp below the yaw-free limit",
-        "`study envelope am-hover-fault --reduced-attitude --diagonal-pairs`: LARGE_AM hovering "
-        "30 s, AISMC_ph (Table 6.4) until the switch, perfect FDD, each rotor and diagonal pair, "
-        "losses to 100 % (total); survived: within 0.5 m of the hover point from 3 s after the "
-        "onset to the end, rotor speeds within their limits; against `aerialftc limit --yaw "
-        "free`.",
+        "`study envelope am-hover-fault --reduced-attitude --diagonal-pairs --duration 30` "
+        "(LARGE_AM, AISMC_ph of Table 6.4 until the switch), `study envelope cf-relaxed-hover "
+        "--diagonal-pairs` (CRAZYFLIE, six-DoF AISMC_ph of Table 7.2) and `study envelope "
+        "cfam-relaxed-hover --diagonal-pairs` (CRAZYFLIE_AM, six-DoF AISMC_p of Table 7.3): "
+        "30 s hovers, perfect FDD, each rotor and diagonal pair, losses from 0 to 100 % "
+        "(total); survived: within 0.5 m of the hover point from 3 s after the onset to the "
+        "end, rotor speeds within their limits, and every smaller loss survived; against "
+        "`aerialftc limit --yaw free`.",
         "envelope",
         "tests/studies/test_envelope.py::test_envelope_total_loss_rule",
         decide_envelope_total_loss,

@@ -550,6 +550,8 @@ def _claim_signature(scenario) -> str:
 CLAIM_STUDIES = {
     "hover": {"scenario": "am-hover-fault"},  # as shipped: AISMC_ph, Table 6.4, 12 s
     "total": {"scenario": "am-hover-fault", "duration": 30.0, "reduced_attitude": True},
+    "total_cf": {"scenario": "cf-relaxed-hover"},  # as shipped: six-DoF AISMC_ph, 30 s, switch
+    "total_cfam": {"scenario": "cfam-relaxed-hover"},  # six-DoF AISMC_p (Table 7.3), 30 s
 }
 
 
@@ -557,7 +559,9 @@ def write_study_claims(out, scenario, summary) -> list[dict]:
     """``out/claims.json``: the envelope claims (part ``"envelope"``), decided on this study
     where it flew what they are measured on (:data:`CLAIM_STUDIES`): ``am-hover-fault`` as
     shipped for the yaw-held claims (its summary is the part's ``hover``), the same hover with
-    ``--reduced-attitude --duration 30`` for ``envelope-total-loss`` (``total``). A claim whose
+    ``--reduced-attitude --duration 30`` for ``envelope-total-loss`` (``total``), or
+    ``cf-relaxed-hover`` / ``cfam-relaxed-hover`` as shipped (``total_cf``, ``total_cfam``: that
+    claim decided on that vehicle alone). A claim whose
     flights this study does not hold (no perfect-FDD rows, no recovery posture) is not run;
     a study of another scenario, controller, gains, length or wind decides none, and says so."""
     from aerialftc.scenario import load_scenario
@@ -572,7 +576,8 @@ def write_study_claims(out, scenario, summary) -> list[dict]:
     why = (f"not measured: this study flew {scenario.name} ({scenario.controller}, "
            f"{scenario.duration:g} s{', reduced attitude' if scenario.reduced_attitude else ''});"
            " the envelope claims are measured on am-hover-fault as shipped, or with "
-           "--reduced-attitude --duration 30 for envelope-total-loss")  # fmt: skip
+           "--reduced-attitude --duration 30 for envelope-total-loss, or on cf-relaxed-hover "
+           "and cfam-relaxed-hover as shipped")  # fmt: skip
     return write_claims(out, "envelope", {}, not_run_because=why)
 
 

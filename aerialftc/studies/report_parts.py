@@ -549,6 +549,33 @@ def _envelope_settings(quick: bool) -> dict:
             "pairs": not quick,
             "diagonal": True,
         },
+        # the Crazyflies in the six-DoF structure, as shipped (perfect FDD: the shipped neural
+        # FDDs were trained in the firmware structure and refuse this one); the losses step
+        # finer near each yaw-free limit (CRAZYFLIE 48.2 %; CRAZYFLIE_AM 13.8 %, 14.9 %)
+        "total_cf": {
+            **CLAIM_STUDIES["total_cf"],
+            "fdd": ["perfect"],
+            "rotors": [1, 2] if quick else [1, 2, 3, 4],
+            "losses": [0.0, 0.2, 0.455, 1.0] if quick else
+                      [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.44, 0.45, 0.455,
+                       0.46, 0.47, 0.48, 0.5, 1.0],
+            "onsets": [9.0],
+            "postures": ["scenario"],
+            "pairs": not quick,
+            "diagonal": True,
+        },
+        "total_cfam": {
+            **CLAIM_STUDIES["total_cfam"],
+            "fdd": ["perfect"],
+            "rotors": [1, 2] if quick else [1, 2, 3, 4],
+            "losses": [0.0, 0.06, 0.135, 1.0] if quick else
+                      [0.0, 0.02, 0.04, 0.05, 0.055, 0.06, 0.065, 0.07, 0.08, 0.1, 0.12, 0.13,
+                       0.135, 0.14, 0.145, 0.15, 0.2, 1.0],
+            "onsets": [9.0],
+            "postures": ["scenario"],
+            "pairs": not quick,
+            "diagonal": True,
+        },
     }  # fmt: skip
 
 
@@ -560,7 +587,7 @@ def _run_envelope(folder: Path, s: dict, budget: Budget) -> dict:
     columns = ("fdd", "posture", "rotors", "kind", "survived_up_to", "first_failed",
                "limit_hover_yaw_held", "limit_yaw_held", "limit_hover_yaw_free", "gap_hover_pp",
                "gap_pp")  # fmt: skip
-    for key in ("hover", "mission", "total"):
+    for key in ("hover", "mission", "total", "total_cf", "total_cfam"):
         spec = s.get(key)
         if spec is None:
             continue

@@ -385,4 +385,12 @@ def test_envelope_total_loss_rule():
     assert rule(bad).status == cl.FAILS
     assert rule({}).status == cl.NOT_RUN
     assert rule({"total": {"boundaries": [row("nn", "1", 1.0, 1.0)]}}).status == cl.NOT_RUN
+    # every vehicle's part decides: the Crazyflies' (total_cf, total_cfam) beside LARGE_AM's
+    cf = {"vehicle": "CRAZYFLIE", "boundaries": [row("perfect", "2", 0.455, 0.482)]}
+    both = {**ok, "total_cf": cf}
+    assert rule(both).status == cl.HOLDS and "CRAZYFLIE: rotors 2 45.5 % vs 48.2 %" in \
+        rule(both).measured  # fmt: skip
+    short = {**ok, "total_cf": {**cf, "boundaries": [row("perfect", "2", 0.445, 0.482)]}}
+    assert rule(short).status == cl.PARTLY  # 3.7 pp short on one of four fault sets
+    assert rule({"total_cf": cf}).status == cl.HOLDS  # a study of one vehicle decides on it
     assert "envelope-total-loss" in {c.id for c in cl.ENVELOPE_CLAIMS}
