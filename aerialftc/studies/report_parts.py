@@ -511,6 +511,16 @@ def _run_ch6(folder: Path, s: dict, budget: Budget) -> dict:
 ENVELOPE_NEAR_LIMIT = tuple(round(0.01 * i, 2) for i in range(26, 39))  # 1 pp steps, 26–38 %
 
 
+def _total_spec(key: str, quick: bool, fdds, quick_losses, losses) -> dict:
+    """A reduced-attitude envelope study of the report (``key`` of ``CLAIM_STUDIES``): every
+    rotor and the diagonal pairs (quick: rotors 1, 2), onset 9 s, the scenario's arm."""
+    from aerialftc.studies.envelope import CLAIM_STUDIES
+
+    return {**CLAIM_STUDIES[key], "fdd": list(fdds), "rotors": [1, 2] if quick else [1, 2, 3, 4],
+            "losses": list(quick_losses if quick else losses), "onsets": [9.0],
+            "postures": ["scenario"], "pairs": not quick, "diagonal": True}  # fmt: skip
+
+
 def _envelope_settings(quick: bool) -> dict:
     from aerialftc.studies.envelope import CLAIM_STUDIES  # what the envelope claims name
 
@@ -538,44 +548,18 @@ def _envelope_settings(quick: bool) -> dict:
         },
         # issue 28: past the yaw-held limit with the reduced-attitude switch, to 100 % and on
         # the diagonal pairs, 30 s flights (envelope-total-loss)
-        "total": {
-            **CLAIM_STUDIES["total"],
-            "fdd": ["perfect"] if quick else ["perfect", "nn"],
-            "rotors": [1, 2] if quick else [1, 2, 3, 4],
-            "losses": [0.0, 0.3, 0.5, 1.0] if quick else
-                      [0.0, 0.2, 0.3, *(round(0.35 + 0.05 * i, 2) for i in range(14))],
-            "onsets": [9.0],
-            "postures": ["scenario"],
-            "pairs": not quick,
-            "diagonal": True,
-        },
+        "total": _total_spec("total", quick, ["perfect"] if quick else ["perfect", "nn"],
+                             [0.0, 0.3, 0.5, 1.0],
+                             [0.0, 0.2, 0.3, *(round(0.35 + 0.05 * i, 2) for i in range(14))]),
         # the Crazyflies in the six-DoF structure, as shipped (perfect FDD: the shipped neural
         # FDDs were trained in the firmware structure and refuse this one); the losses step
         # finer near each yaw-free limit (CRAZYFLIE 48.2 %; CRAZYFLIE_AM 13.8 %, 14.9 %)
-        "total_cf": {
-            **CLAIM_STUDIES["total_cf"],
-            "fdd": ["perfect"],
-            "rotors": [1, 2] if quick else [1, 2, 3, 4],
-            "losses": [0.0, 0.2, 0.455, 1.0] if quick else
-                      [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.44, 0.45, 0.455,
-                       0.46, 0.47, 0.48, 0.5, 1.0],
-            "onsets": [9.0],
-            "postures": ["scenario"],
-            "pairs": not quick,
-            "diagonal": True,
-        },
-        "total_cfam": {
-            **CLAIM_STUDIES["total_cfam"],
-            "fdd": ["perfect"],
-            "rotors": [1, 2] if quick else [1, 2, 3, 4],
-            "losses": [0.0, 0.06, 0.135, 1.0] if quick else
-                      [0.0, 0.02, 0.04, 0.05, 0.055, 0.06, 0.065, 0.07, 0.08, 0.1, 0.12, 0.13,
-                       0.135, 0.14, 0.145, 0.15, 0.2, 1.0],
-            "onsets": [9.0],
-            "postures": ["scenario"],
-            "pairs": not quick,
-            "diagonal": True,
-        },
+        "total_cf": _total_spec("total_cf", quick, ["perfect"], [0.0, 0.2, 0.455, 1.0],
+                                [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.44, 0.45,
+                                 0.455, 0.46, 0.47, 0.48, 0.5, 1.0]),
+        "total_cfam": _total_spec("total_cfam", quick, ["perfect"], [0.0, 0.06, 0.135, 1.0],
+                                  [0.0, 0.02, 0.04, 0.05, 0.055, 0.06, 0.065, 0.07, 0.08, 0.1,
+                                   0.12, 0.13, 0.135, 0.14, 0.145, 0.15, 0.2, 1.0]),
     }  # fmt: skip
 
 
