@@ -340,11 +340,9 @@ def yaw_held_thresholds(vehicle, structure: str = "six_dof") -> np.ndarray:
     """1 − L*_i (4,): the effectiveness at each rotor's yaw-held hover limit (arm stowed;
     :func:`aerialftc.systems.feasibility.feasibility_limit`; in the Crazyflie structure the
     PWM-level limit, the factor its faults and its FDD's estimate scale)."""
-    from aerialftc.systems.feasibility import feasibility_limit
+    from aerialftc.systems.feasibility import yaw_held_effectiveness
 
-    level = "pwm" if structure == "crazyflie" else "speed"
-    return np.array([1.0 - feasibility_limit(vehicle, [i], yaw="held", level=level).loss
-                     for i in range(1, 5)])  # fmt: skip
+    return yaw_held_effectiveness(vehicle, level="pwm" if structure == "crazyflie" else "speed")
 
 
 def _detections(rows, prefix: str = "") -> dict:

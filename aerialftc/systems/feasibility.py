@@ -297,6 +297,15 @@ def feasibility_limit(
     return result(good)
 
 
+def yaw_held_effectiveness(vehicle: Vehicle, arm_q=None, level: str = "speed") -> np.ndarray:
+    """1 − L*_i (4,): the effectiveness at each rotor's yaw-held hover limit L*_i
+    (:func:`feasibility_limit` of that rotor alone, the arm at ``arm_q``, default stowed; in the
+    Crazyflie structure ``level="pwm"``, the PWM factor its faults and its FDD's estimate scale).
+    The reduced-attitude switch's thresholds and the detector's evaluation read it."""
+    return np.array([1.0 - feasibility_limit(vehicle, [i], yaw="held", arm_q=arm_q,
+                                             level=level).loss for i in range(1, 5)])  # fmt: skip
+
+
 def weak_rotor_share(vehicle: Vehicle, rotors, arm_q, *, load_factor: float = 1.0) -> float:
     """The largest yaw-held hover thrust (N) of the rotors in ``rotors`` at posture ``arm_q``:
     what the weak rotors must give (the fault-free solution of 2.47)."""
@@ -389,4 +398,5 @@ __all__ = [
     "thrust_bounds",
     "thrust_solution",
     "weak_rotor_share",
+    "yaw_held_effectiveness",
 ]

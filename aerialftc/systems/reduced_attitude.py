@@ -378,11 +378,9 @@ def switch_thresholds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.
     """1 − L*_i: the effectiveness at each rotor's yaw-held hover limit (the switch fires
     below it); for the neural FDD (``fdd="nn"``) :data:`NN_SWITCH_MARGIN` lower (module
     docstring)."""
-    from aerialftc.systems.feasibility import feasibility_limit
+    from aerialftc.systems.feasibility import yaw_held_effectiveness
 
-    margin = NN_SWITCH_MARGIN if fdd == "nn" else 0.0
-    return np.array([1.0 - feasibility_limit(vehicle, [i + 1], yaw="held", arm_q=arm_q).loss
-                     - margin for i in range(4)])  # fmt: skip
+    return yaw_held_effectiveness(vehicle, arm_q) - (NN_SWITCH_MARGIN if fdd == "nn" else 0.0)
 
 
 def attitude_lost_bounds(vehicle: Vehicle, arm_q=None, fdd: str = "perfect") -> np.ndarray:
