@@ -369,11 +369,13 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
         # TILT_LOST (cos φ cos θ below its cosine) while the rotor nearest its limit is
         # estimated below its bound, the mixer saturates it and the other diagonal (the strong
         # pair) is estimated at its bounds
-        if not below and thr.shape[0] > 4 and est[j] < thr[4 + j] and R[7, j] > 0.5:
-            k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)
-            if est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1] and (
-                    abs(wrap_angle(state[5] - ref[3])) > YAW_LOST
-                    or math.cos(state[3]) * math.cos(state[4]) < COS_TILT_LOST):
+        k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)  # the strong pair, were j's diagonal weak
+        strong_ok = thr.shape[0] <= 4 or (est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1])
+        if below and not strong_ok:
+            below = False  # an adjacent pair: the relaxed hover's strong pair is faulted too
+        elif not below and thr.shape[0] > 4 and est[j] < thr[4 + j] and R[7, j] > 0.5:
+            if strong_ok and (abs(wrap_angle(state[5] - ref[3])) > YAW_LOST
+                              or math.cos(state[3]) * math.cos(state[4]) < COS_TILT_LOST):
                 below = True
         if below:
             if s[1] < 0.0:

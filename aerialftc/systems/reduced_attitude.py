@@ -90,7 +90,15 @@ U = (ΣT, Σ y_i T_i, Σ x_i T_i, κ Σ s_i T_i) goes to the mixer, which divide
 estimate f̂_i lies below its yaw-held limit 1 − L*_i (:func:`switch_thresholds`, the hover limit
 of :func:`aerialftc.systems.feasibility.feasibility_limit`, arm stowed or the scenario's
 recovery posture) for :data:`DWELL` seconds hands the flight to the reduced-attitude loop; the
-diagonal holding the rotor of the smallest f̂_i / (1 − L*_i) is the weak pair. Back never: a
+diagonal holding the rotor of the smallest f̂_i / (1 − L*_i) is the weak pair, and where the
+flight's table carries the attitude-lost bounds (below) only while both rotors of the other
+diagonal, the strong pair, are estimated at or above them: with an adjacent pair faulted the
+strong pair is faulted too and the switch cannot help (measured, am-hover-fault, neural FDD,
+pair 1+4 losing 30 %: the estimate put rotor 1 below its threshold and rotor 4 at 0.797, the
+switch came 0.6 s in and crashed, where the SMC flies it within 3 mm; with the guard it does;
+no other flight of the 204-flight 30-100 % grid, the farm-coverage 20 / 29 % losses, or the
+Crazyflies' envelopes moved, and with the reactive arm the neural FDD's two failures within the
+limit, rotor 3 at 30 % and pair 1+3 at 20 %, now survive). Back never: a
 rotor that lost more than the yaw-held limit allows does not come back in a flight. Until the
 switch the output is the SMC's U itself (a copy), so a fault within the yaw-held limit flies
 bit for bit as without the switch. Only the estimate triggers it, never the injected fault:

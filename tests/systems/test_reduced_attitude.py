@@ -218,6 +218,26 @@ def test_attitude_lost_rule():
     assert mode(yaw_past, roll_deg=tilt_past, table=bare_table) == 0.0
 
 
+def test_no_switch_with_the_strong_pair_estimated_faulted():
+    """The threshold rule too needs the other diagonal (the relaxed hover's strong pair)
+    estimated at its attitude-lost bounds: rotor 1 estimated below its switch threshold with
+    rotor 4 at 0.797 (the neural FDD on an adjacent pair 1+4 losing 30 %, which the SMC flies
+    and the switch crashed 0.6 s after the onset) does not switch; with rotor 4 healthy, or a
+    table without bounds (the rule's old form), it switches after the dwell."""
+    nn = cached_design_table(V, 0.002, "nn")
+    bare, _ = _table()
+    state, ref = np.zeros(21), np.zeros(12)
+    state[2] = ref[2] = 2.0
+    U = np.array([V.mass * GRAVITY, 0, 0, 0])
+    low = switch_thresholds(V, fdd="nn")[0] - 0.01
+    assert 0.797 < attitude_lost_bounds(V, fdd="nn")[3]
+    arrays = (nn.base, nn.deltas, nn.gains, nn.thresholds, bare[4])
+    adjacent, diagonal = np.array([low, 1.0, 1.0, 0.797]), np.array([low, 1.0, 1.0, 1.0])
+    assert _mode_after(arrays, state, ref, adjacent, U, 50)[0] == 0.0
+    assert _mode_after(arrays, state, ref, diagonal, U, 6)[0] == 1.0
+    assert _mode_after(bare, state, ref, adjacent, U, 6)[0] == 1.0
+
+
 def test_attitude_lost_rule_catches_the_crazyflie_smc_within_its_limit():
     """CRAZYFLIE hovering at 1 m (AISMC_p of table 7.2 in the six-DoF structure), a 5 % speed
     loss of rotor 2 at 9 s, far within the yaw-held limit (20.4 %), perfect FDD: the
