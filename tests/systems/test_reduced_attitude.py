@@ -448,6 +448,41 @@ def test_both_engines_agree_through_the_switch():
     np.testing.assert_array_equal(b.signals["ftc_state"][:, 0:3], a.signals["ftc_state"][:, 0:3])
 
 
+def test_the_crazyflie_relaxed_hover_in_both_engines():
+    """cf-relaxed-hover as shipped (CRAZYFLIE, six-DoF AISMC_ph) with rotor 2 losing 45 % at
+    1 s, 6 s flown: the switch 8 ms after the onset (the dwell, weak pair 2 + 4) to the
+    four-rotor hover, the same in Drake and the fast engine (pose, rates and the mixer's U to
+    1e-8), the tilt under 20° and the position within 0.75 m, and the body spinning up towards
+    the closed form's r̄ = 2κ T_max (1 − f̂²) / γ (its time constant I_zz/γ is 2.9 s)."""
+    from aerialftc import engine
+
+    s = load_scenario("cf-relaxed-hover").replace(duration=6.0,
+                                                  faults=(RotorFault(2, 0.45, 1.0),))  # fmt: skip
+    a, b = simulate(s), engine.fly(s)
+    assert a.status == b.status == "completed"
+    for cols in (slice(0, 12), slice(18, 21)):  # rates of 2 rad/s in the transient: 1e-9 apart
+        np.testing.assert_allclose(b.signals["state"][:, cols], a.signals["state"][:, cols],
+                                   rtol=0, atol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(b.signals["control"], a.signals["control"], rtol=0, atol=1e-8)
+    fs, st = a.signals["ftc_state"], a.signals["state"]
+    assert fs[-1, 0] == 2.0 and fs[-1, 2] - 1.0 == pytest.approx(0.008, abs=1e-9)
+    after = a.t >= 1.0
+    tilt = np.degrees(np.arccos(np.cos(st[after, 3]) * np.cos(st[after, 4])))
+    assert tilt.max() < 20.0
+    err = np.linalg.norm(st[:, 0:3] - a.signals["reference"][:, 0:3], axis=1)
+    assert err.max() < 0.75
+    # the yaw torque of the hover's thrusts against the drag γ r: r(t) = −r̄ (1 − e^(−t'/τ)),
+    # t' from the switch, τ = I_zz/γ (− for the weak pair 2 + 4); 10 %: the transient's thrusts
+    # are the hover's only on average (measured 5-7 % short)
+    v, f = CRAZYFLIE, 0.55
+    r_bar = 2 * (v.c_Q / v.k) * v.k * v.omega_max**2 * (1 - f * f) / v.yaw_drag
+    tau = v.I_zz / v.yaw_drag
+    for t in (3.0, 4.0, 5.0, 6.0 - 1e-9):
+        k = int(np.searchsorted(a.t, t))
+        closed = -r_bar * (1.0 - np.exp(-(a.t[k] - fs[-1, 2]) / tau))
+        assert st[k, 20] == pytest.approx(closed, rel=0.10)
+
+
 def _farm(onset=12.0, landing="home"):
     s = load_scenario("farm-coverage")
     return s.replace(faults=(RotorFault(1, 0.0, onset, kind="total"),), reduced_attitude=True,
