@@ -341,7 +341,7 @@ def test_report_part_runs_the_envelope(tmp_path):
     from aerialftc.studies import claims as cl
     from aerialftc.studies.report_parts import PART_NAMES, Budget, _envelope_settings, _run_envelope
     from aerialftc.systems.feasibility import feasibility_limit
-    from aerialftc.vehicles import LARGE_AM
+    from aerialftc.vehicles import CRAZYFLIE, LARGE_AM
 
     assert "envelope" in PART_NAMES
     s = _envelope_settings(True)
@@ -350,17 +350,28 @@ def test_report_part_runs_the_envelope(tmp_path):
     # issue 28's part: rotor 1 lost (100 %) past the switch, against its yaw-free limit, 100 %
     assert s["total"]["reduced_attitude"] and s["total"]["duration"] == 30.0
     s["total"].update(rotors=[1], losses=[0.0, 1.0])
+    # the Crazyflies' parts (cf-relaxed-hover, cfam-relaxed-hover as shipped): one rotor each,
+    # within 3 pp of its yaw-free limit (48.2 %, 13.8 %)
+    assert s["total_cf"]["scenario"] == "cf-relaxed-hover"
+    s["total_cf"].update(rotors=[2], losses=[0.0, 0.455])
+    s["total_cfam"].update(rotors=[1], losses=[0.0, 0.12])
     res = _run_envelope(tmp_path, s, Budget(quick=True, log=lambda m: None))
     (b,) = res["hover"]["boundaries"]
     assert b["survived_up_to"] == 0.0 and b["first_failed"] == 0.55
     assert b["limit_hover_yaw_held"] == pytest.approx(feasibility_limit(LARGE_AM, [2]).loss)
-    assert res["figures"] == ["hover/envelope_onset_9.png", "total/envelope_onset_9.png"]
+    assert res["figures"] == ["hover/envelope_onset_9.png", "total/envelope_onset_9.png",
+                              "total_cf/envelope_onset_9.png", "total_cfam/envelope_onset_9.png"]
     assert all((tmp_path / f).is_file() for f in res["figures"])
     verdict = cl.decide_envelope_gap(res)
     assert verdict.status == cl.FAILS and "rotor 2 0.0 % vs 30.3 %" in verdict.measured
     (t,) = res["total"]["boundaries"]
     assert t["survived_up_to"] == 1.0 and t["limit_hover_yaw_free"] == pytest.approx(1.0)
-    assert cl.decide_envelope_total_loss(res).status == cl.HOLDS
+    (c,) = res["total_cf"]["boundaries"]
+    assert c["survived_up_to"] == 0.455 and c["limit_hover_yaw_free"] == pytest.approx(
+        feasibility_limit(CRAZYFLIE, [2], yaw="free").loss)  # fmt: skip
+    verdict = cl.decide_envelope_total_loss(res)
+    assert verdict.status == cl.HOLDS
+    assert all(f"{v}:" in verdict.measured for v in ("LARGE_AM", "CRAZYFLIE", "CRAZYFLIE_AM"))
 
 
 def test_envelope_total_loss_rule():
