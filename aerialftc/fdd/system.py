@@ -436,8 +436,10 @@ class NeuralFdd(LeafSystem):
         n_arm = 2 * vehicle.arm.n_dof if vehicle.arm is not None else 0
         check_features(model, vehicle)
         if model_structure(model) != structure:
-            raise ValueError(f"FDD model was trained in the {model_structure(model)} structure, "
-                             f"not {structure}")  # fmt: skip
+            raise ValueError(f"the {model.vehicle} FDD model was trained in the "
+                             f"{model_structure(model)} structure, not {structure}: fly "
+                             f"--fdd perfect, or set [fdd] model to one trained in {structure} "
+                             f"(aerialftc fdd generate, then fdd train)")  # fmt: skip
         self._model = model
         self._vehicle = vehicle
         self._alpha = model.alpha_for(period)
