@@ -692,15 +692,13 @@ def decide_envelope_total_loss(res: dict) -> Verdict:
     The verdict names the vehicles it was decided on."""
     parts = {k: v for k, v in res.items() if k == "total" or k.startswith("total_")} \
         if isinstance(res, dict) else {}  # fmt: skip
-    ok, texts, vehicles = [], [], []
+    ok, texts = [], []
     for key in sorted(parts, key=lambda k: (k != "total", k)):
         part = parts[key] or {}
         rows = [b for b in part.get("boundaries", ())
                 if b["fdd"] == "perfect" and b["posture"] == "scenario"]  # fmt: skip
         if not rows:
             continue
-        vehicle = part.get("vehicle", key)
-        vehicles.append(vehicle)
         shown = []
         for b in rows:
             lim, got = b.get("limit_hover_yaw_free"), b.get("survived_up_to")
@@ -709,8 +707,8 @@ def decide_envelope_total_loss(res: dict) -> Verdict:
                 continue
             ok.append(got is not None and 100.0 * (lim - got) <= ENVELOPE_TOTAL_PP + 1e-9)
             shown.append(f"rotors {b['rotors']} {_pct(got)} vs {_pct(lim)}")
-        texts.append(f"{vehicle}: " + ", ".join(shown))
-    if not vehicles:
+        texts.append(f"{part.get('vehicle', key)}: " + ", ".join(shown))
+    if not texts:
         return Verdict("no reduced-attitude envelope flown (perfect FDD)", NOT_RUN)
     return Verdict("survived to (yaw-free limit): " + "; ".join(texts), tally(ok))
 

@@ -102,7 +102,8 @@ LAND_DESCENT = 0.5  # m/s
 LAND_APPROACH = 0.4  # m
 LAND_FINAL = 0.25  # m/s
 PARAMETER_SIZE = 57  # pack_parameters' length: landing_parameters follow
-_FOUR_GAINS = 48  # where pack_parameters holds FOUR_ROTOR_POSITION_GAINS
+# where pack_parameters holds FOUR_ROTOR_POSITION_GAINS: its last entries
+_FOUR_GAINS = PARAMETER_SIZE - FOUR_ROTOR_POSITION_GAINS.size
 LANDING_SIZE = 17  # landing_parameters' length: mode, home (3), speeds, hold, approach, c (8)
 FTC_STATE_SIZE = len(FTC_STATE_NAMES)
 U_SLICE = slice(18, 22)
@@ -365,10 +366,10 @@ def ftc_step(base, deltas, gains, thr, par, state, ref, est, U_primary, s, t, dt
                 below = True
             if ratio < worst:
                 worst, j = ratio, i
-        # attitude lost (the second rule): the yaw error past YAW_LOST or the tilt past
-        # TILT_LOST (cos φ cos θ below its cosine) while the rotor nearest its limit is
-        # estimated below its bound, the mixer saturates it and the other diagonal (the strong
-        # pair) is estimated at its bounds
+        # both rules need the other diagonal (the strong pair) estimated at its bounds; attitude
+        # lost (the second rule): the yaw error past YAW_LOST or the tilt past TILT_LOST
+        # (cos φ cos θ below its cosine) while the rotor nearest its limit is estimated below
+        # its bound and the mixer saturates it
         k0, k1 = (1, 3) if j % 2 == 0 else (0, 2)  # the strong pair, were j's diagonal weak
         strong_ok = thr.shape[0] <= 4 or (est[k0] >= thr[4 + k0] and est[k1] >= thr[4 + k1])
         if below and not strong_ok:
